@@ -1,0 +1,159 @@
+"""Gross-error rejection around :func:`camtip.estimation.camera.fit_camera`.
+
+1. A start that one bad measurement cannot drag: MSAC over fits on small random subsets
+   (each with the prior), plus the fit on all measurements; each hypothesis is scored by
+   the sum of the capped Mahalanobis residuals of every measurement.
+2. A statistical test per measurement, iterated to a fixed point: the leave-one-out
+   residual ``d2_i = r_i^T S_i^-1 r_i`` with ``S_i = Sigma_i -+ J_i C J_i^T`` (minus for a
+   measurement in the fit, plus for one left out: for a linear model both are the exact
+   leave-one-out statistic) against the chi-square quantile at ``1 - alpha``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import se3
+from .camera import CameraFit, Prior, fit_camera, point_jacobians
+from .stats import chi2_quantile
+
+DEFAULT_ALPHA = 0.01
+"""False-alarm probability per good measurement of the outlier test."""
+
+
+@dataclass
+class RobustFit:
+    """The fit on the measurements kept, and the test of every measurement.
+
+    Attributes
+    ----------
+    fit : CameraFit
+        Fit on the inliers; its ``residuals`` cover the inliers only.
+    inliers : ndarray of bool, shape (N,)
+    residuals : ndarray, shape (N, 3)
+        ``inverse(eMc) @ p_i - h_i`` for every measurement, camera frame, m.
+    mahalanobis2 : ndarray, shape (N,)
+        Leave-one-out squared Mahalanobis residual of every measurement.
+    threshold : float
+        The chi-square quantile (3 dof) it was compared with.
+    rounds : int
+        Test-and-refit rounds until the inlier set stopped changing.
+    """
+
+    fit: CameraFit
+    inliers: np.ndarray
+    residuals: np.ndarray
+    mahalanobis2: np.ndarray
+    threshold: float
+    rounds: int
+
+
+def leave_one_out_mahalanobis2(
+    fit_eMc: np.ndarray,
+    covariance_xi: np.ndarray,
+    points_e: np.ndarray,
+    holes_c: np.ndarray,
+    covariances: np.ndarray,
+    in_fit: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Residuals (N, 3) and their leave-one-out squared Mahalanobis norms (N,)."""
+    points_c = se3.transform_points(se3.inverse(fit_eMc), points_e)
+    residuals = points_c - holes_c
+    jacobians = point_jacobians(points_c)
+    spread = np.einsum("nij,jk,nlk->nil", jacobians, covariance_xi, jacobians)
+    sign = np.where(in_fit, -1.0, 1.0)[:, None, None]
+    innovation = covariances + sign * spread
+    # A measurement that alone fixes a direction has a (near) singular S_i: that
+    # direction carries no test, and pinv drops it.
+    inverse = np.linalg.pinv(innovation, rcond=1e-9, hermitian=True)
+    return residuals, np.einsum("ni,nij,nj->n", residuals, inverse, residuals)
+
+
+def _capped_score(eMc, points_e, holes_c, weights, threshold) -> float:
+    residuals = se3.transform_points(se3.inverse(eMc), points_e) - holes_c
+    d2 = np.einsum("ni,nij,nj->n", residuals, weights, residuals)
+    return float(np.minimum(d2, threshold).sum())
+
+
+def _subsets(count: int, size: int, number: int, rng: np.random.Generator) -> list[np.ndarray]:
+    if math.comb(count, size) <= number:
+        from itertools import combinations
+        return [np.array(c) for c in combinations(range(count), size)]
+    return [rng.choice(count, size=size, replace=False) for _ in range(number)]
+
+
+def robust_fit_camera(
+    points_e: np.ndarray,
+    holes_c: np.ndarray,
+    covariances: np.ndarray,
+    eMc_start: np.ndarray,
+    *,
+    prior: Prior | None,
+    alpha: float = DEFAULT_ALPHA,
+    subset_size: int = 3,
+    hypotheses: int = 24,
+    max_rounds: int = 20,
+    seed: int = 0,
+) -> RobustFit:
+    """Fit the camera pose and reject the measurements that the noise model cannot explain.
+
+    Parameters
+    ----------
+    points_e : ndarray, shape (N, 3)
+        ``e_t + Delta_i``, end-effector frame, m.
+    holes_c : ndarray, shape (N, 3)
+        ``cMo_i @ o_h``, camera frame, m.
+    covariances : ndarray, shape (N, 3, 3)
+        Residual covariance of each measurement, camera frame, m^2.
+    eMc_start : ndarray, shape (4, 4)
+    prior : Prior or None
+    alpha : float
+        Probability that the test rejects a good measurement.
+    subset_size, hypotheses : int
+        Size and number of the random subsets of the MSAC start.
+    max_rounds : int
+        Cap on test-and-refit rounds.
+    seed : int
+        The subsets are drawn from this seed: the same input gives the same answer.
+
+    Returns
+    -------
+    RobustFit
+    """
+    count = len(points_e)
+    weights = np.linalg.inv(covariances)
+    threshold = chi2_quantile(1.0 - alpha, 3)
+    best = fit_camera(points_e, holes_c, weights, eMc_start, prior=prior)
+    if count > subset_size + 1:
+        best_score = _capped_score(best.eMc, points_e, holes_c, weights, threshold)
+        rng = np.random.default_rng(seed)
+        for subset in _subsets(count, subset_size, hypotheses, rng):
+            trial = fit_camera(points_e[subset], holes_c[subset], weights[subset], eMc_start,
+                               prior=prior, max_iterations=3)
+            score = _capped_score(trial.eMc, points_e, holes_c, weights, threshold)
+            if score < best_score:
+                best, best_score = trial, score
+    inliers = np.ones(count, dtype=bool)
+    fit, rounds = best, 0
+    if count > 1:
+        residuals = se3.transform_points(se3.inverse(best.eMc), points_e) - holes_c
+        inliers = np.einsum("ni,nij,nj->n", residuals, weights, residuals) < threshold
+        if not inliers.any():
+            inliers[:] = True
+    seen: list[bytes] = []
+    for rounds in range(1, max_rounds + 1):
+        fit = fit_camera(points_e[inliers], holes_c[inliers], weights[inliers], fit.eMc, prior=prior)
+        residuals, d2 = leave_one_out_mahalanobis2(
+            fit.eMc, fit.covariance, points_e, holes_c, covariances, inliers)
+        new_inliers = d2 < threshold
+        if not new_inliers.any() or np.array_equal(new_inliers, inliers):
+            break
+        key = new_inliers.tobytes()
+        if key in seen:  # a cycle between two sets: stop at the current one
+            break
+        seen.append(inliers.tobytes())
+        inliers = new_inliers
+    return RobustFit(fit, inliers, residuals, d2, threshold, rounds)

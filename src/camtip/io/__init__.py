@@ -1,0 +1,1 @@
+"""Readers and writers: every file format converts to camtip's internal form here."""

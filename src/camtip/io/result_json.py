@@ -1,0 +1,72 @@
+"""The result JSON (CONTRACT.md) and the robot-model snippets printed with it."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..uncertainty import pose_parameters
+from .files import atomic_write_text
+
+SCHEMA_VERSION = 1
+
+
+def urdf_origin(aMb: np.ndarray) -> str:
+    """``<origin xyz=".." rpy=".."/>`` of a joint whose origin is the pose ``aMb``."""
+    from ..se3 import matrix_to_rpy
+
+    xyz = " ".join(f"{v:.6f}" for v in aMb[:3, 3])
+    rpy = " ".join(f"{v:.6f}" for v in matrix_to_rpy(aMb[:3, :3]))
+    return f'<origin xyz="{xyz}" rpy="{rpy}"/>'
+
+
+def tip_offsets(result) -> dict[str, float]:
+    """The xacro arguments ``tip_offset_x/y/z``: calibrated tooltip minus the nominal one (m)."""
+    offset = result.tooltip.in_end_effector - result.setup.tooltip_nominal
+    return {f"tip_offset_{axis}": float(v) for axis, v in zip("xyz", offset)}
+
+
+def result_to_dict(result) -> dict:
+    """The contract's JSON mapping of a :class:`camtip.CalibrationResult`, with extra keys."""
+    camera = pose_parameters(result.eMc, result.covariance)
+    tooltip = result.tooltip
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "camera_in_end_effector": {
+            "description": "pose of the camera frame in the end-effector frame (eMc): "
+                           "p_end_effector = eMc * p_camera",
+            "translation": camera.translation.tolist(),
+            "quaternion_xyzw": camera.quaternion_xyzw.tolist(),
+            "rpy": camera.rpy.tolist(),
+            "covariance": result.covariance.tolist(),
+            "translation_std": camera.translation_std.tolist(),
+            "rpy_std": camera.rpy_std.tolist(),
+            "matrix": result.eMc.tolist(),
+        },
+        "tooltip_in_end_effector": tooltip.in_end_effector.tolist(),
+        "tooltip_in_end_effector_covariance": tooltip.covariance.tolist(),
+        "tooltip_from_camera": tooltip.from_camera.tolist(),
+        "tooltip_from_camera_covariance": tooltip.from_camera_covariance.tolist(),
+        "tooltip_from_offsets": tooltip.from_offsets.tolist(),
+        "tooltip_from_offsets_covariance": tooltip.from_offsets_covariance.tolist(),
+        "tooltip_check_chi2": tooltip.disagreement2,
+        "tooltip_in_camera": tooltip.in_camera.tolist(),
+        "residuals_m": result.residuals.tolist(),
+        "residual_mahalanobis2": result.mahalanobis2.tolist(),
+        "outlier_threshold_chi2": result.outlier_threshold,
+        "outliers": list(result.outliers),
+        "unobservable": [{"twist": d.twist.tolist(), "description": d.description,
+                          "information_ratio": d.information_ratio} for d in result.unobservable],
+        "warnings": list(result.warnings),
+        "noise_sigma_m": result.noise_sigma_m,
+        "measurements": [{"file": f, "line": n} for f, n in result.measurements.sources],
+        "camera_joint_origin": urdf_origin(result.eMc),
+        "xacro_args": tip_offsets(result),
+    }
+
+
+def write_result_json(path: str | Path, result) -> None:
+    """Write the result JSON atomically (temporary file renamed into place)."""
+    atomic_write_text(path, json.dumps(result_to_dict(result), indent=2) + "\n")

@@ -1,0 +1,213 @@
+"""The setup YAML (CONTRACT.md), validated key by key with line numbers.
+
+::
+
+    hole_in_part: [0.1075, 0.0, 1.32]      # o_h, m, part frame
+    tooltip_nominal: [0.0, 0.0, 0.25]      # e_t, m, end-effector frame
+    camera_nominal:                        # eMc: camera pose in the end-effector frame
+      translation: [0.0023, 0.1175, -0.0101]
+      quaternion_xyzw: [qx, qy, qz, qw]    # or   rpy: [roll, pitch, yaw]  (URDF order)
+    prior_std: {translation_m: 0.01, rotation_rad: 0.035}
+    localization_noise: {translation_m: [0.003, 0.001, 0.001], rotation_rad: 0.0035}
+    offset_resolution_m: 0.001
+"""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .. import se3
+from ..errors import SetupError
+from ..model import (DEFAULT_OFFSET_RESOLUTION_M, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
+                     LocalizationNoise, Setup)
+from .files import atomic_write_text, read_text
+
+QUATERNION_TOLERANCE = 1e-3
+"""A setup quaternion must have a norm within this of 1 (it is typed by hand)."""
+
+TOP_LEVEL_KEYS = {"hole_in_part", "tooltip_nominal", "camera_nominal", "prior_std",
+                  "localization_noise", "offset_resolution_m", "robot_model"}
+
+
+class _LineDict(dict):
+    """A mapping that remembers the line of each key (1-based) and of itself."""
+
+    lines: dict[str, int]
+    line: int
+
+
+class _Loader(yaml.SafeLoader):
+    pass
+
+
+def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> _LineDict:
+    mapping = _LineDict(loader.construct_mapping(node, deep=True))
+    mapping.lines = {str(k.value): k.start_mark.line + 1 for k, _ in node.value}
+    mapping.line = node.start_mark.line + 1
+    return mapping
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+class _Section:
+    """Validation of one mapping of the setup: every error names the file, the line and the key."""
+
+    def __init__(self, mapping: Any, name: str, path: str, line: int | None) -> None:
+        if not isinstance(mapping, _LineDict):
+            raise SetupError(f"{name or 'the setup'} should be a mapping", path=path, line=line,
+                             expected="key: value pairs", found=type(mapping).__name__)
+        self.mapping, self.name, self.path = mapping, name, path
+
+    def line(self, key: str) -> int:
+        return self.mapping.lines.get(key, self.mapping.line)
+
+    def label(self, key: str) -> str:
+        return f"{self.name}.{key}" if self.name else key
+
+    def check_keys(self, allowed: set[str], required: set[str] = frozenset()) -> None:
+        for key in self.mapping:
+            if key not in allowed:
+                close = difflib.get_close_matches(str(key), sorted(allowed), n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise SetupError(f"unknown key {self.label(str(key))!r}{hint}", path=self.path,
+                                 line=self.line(str(key)), expected="one of " + ", ".join(sorted(allowed)),
+                                 found=repr(key))
+        for key in sorted(required - set(self.mapping)):
+            raise SetupError(f"missing key {self.label(key)!r}", path=self.path, line=self.mapping.line,
+                             expected=f"{self.label(key)}: ...", found="no such key")
+
+    def vector(self, key: str, size: int, *, positive: bool = False, scalar_ok: bool = False) -> np.ndarray:
+        value = self.mapping[key]
+        if scalar_ok and isinstance(value, (int, float)) and not isinstance(value, bool):
+            value = [value] * size
+        if (not isinstance(value, list) or len(value) != size
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            shape = f"a list of {size} numbers" + (" or one number" if scalar_ok else "")
+            raise SetupError(f"{self.label(key)} has the wrong shape", path=self.path, line=self.line(key),
+                             expected=shape, found=repr(value)[:60])
+        array = np.array(value, dtype=float)
+        if not np.all(np.isfinite(array)):
+            raise SetupError(f"{self.label(key)} is not finite", path=self.path, line=self.line(key),
+                             expected="finite numbers", found=repr(value)[:60])
+        if positive and np.any(array < 0):
+            raise SetupError(f"{self.label(key)} is negative", path=self.path, line=self.line(key),
+                             expected="values >= 0", found=repr(value)[:60])
+        return array
+
+    def positive(self, key: str, default: float) -> float:
+        if key not in self.mapping:
+            return default
+        value = self.mapping[key]
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not np.isfinite(value) or value <= 0:
+            raise SetupError(f"{self.label(key)} should be a positive number", path=self.path,
+                             line=self.line(key), expected="a number > 0", found=repr(value)[:60])
+        return float(value)
+
+    def section(self, key: str) -> "_Section":
+        return _Section(self.mapping[key], self.label(key), self.path, self.line(key))
+
+
+def _camera_nominal(section: _Section) -> np.ndarray:
+    section.check_keys({"translation", "quaternion_xyzw", "rpy"}, {"translation"})
+    translation = section.vector("translation", 3)
+    if ("quaternion_xyzw" in section.mapping) == ("rpy" in section.mapping):
+        raise SetupError(f"{section.name} needs exactly one orientation", path=section.path,
+                         line=section.mapping.line, expected="quaternion_xyzw: [x, y, z, w] or rpy: [r, p, y]",
+                         found="both" if "rpy" in section.mapping else "neither")
+    if "rpy" in section.mapping:
+        return se3.make_pose(se3.rpy_to_matrix(section.vector("rpy", 3)), translation)
+    quaternion = section.vector("quaternion_xyzw", 4)
+    try:
+        quaternion = se3.check_quaternion(quaternion, tolerance=QUATERNION_TOLERANCE)
+    except ValueError as exc:
+        raise SetupError(f"{section.label('quaternion_xyzw')}: {exc}", path=section.path,
+                         line=section.line("quaternion_xyzw")) from exc
+    return se3.pose_from_translation_quaternion(translation, quaternion)
+
+
+def load_yaml(path: str | Path) -> _LineDict:
+    """Parse a YAML file into mappings that remember their lines; SetupError on bad syntax."""
+    text = read_text(path, SetupError)
+    try:
+        document = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise SetupError(f"YAML syntax error: {getattr(exc, 'problem', None) or exc}", path=str(path),
+                         line=None if mark is None else mark.line + 1, expected="valid YAML") from exc
+    if document is None:
+        raise SetupError("the setup file is empty", path=str(path), expected="a YAML mapping",
+                         found="nothing")
+    return document
+
+
+def read_setup(path: str | Path) -> Setup:
+    """Read and validate a setup YAML file.
+
+    Returns
+    -------
+    Setup
+        ``hole_in_part`` (part frame), ``tooltip_nominal`` (end-effector frame), ``eMc_nominal``
+        (camera pose in the end-effector frame), the prior, the noise model; metres, radians.
+
+    Raises
+    ------
+    SetupError
+        Naming the file, the line, the key, what was expected and what was found.
+    """
+    path = str(path)
+    top = _Section(load_yaml(path), "", path, 1)
+    has_model = "robot_model" in top.mapping
+    top.check_keys(TOP_LEVEL_KEYS, {"hole_in_part"} | (set() if has_model else {"tooltip_nominal", "camera_nominal"}))
+    setup = Setup(
+        hole_in_part=top.vector("hole_in_part", 3),
+        tooltip_nominal=top.vector("tooltip_nominal", 3) if "tooltip_nominal" in top.mapping else np.full(3, np.nan),
+        eMc_nominal=_camera_nominal(top.section("camera_nominal")) if "camera_nominal" in top.mapping
+        else np.full((4, 4), np.nan),
+        offset_resolution_m=top.positive("offset_resolution_m", DEFAULT_OFFSET_RESOLUTION_M),
+        path=path,
+        robot_model=dict(top.mapping["robot_model"]) if has_model else None,
+    )
+    if "prior_std" in top.mapping:
+        prior = top.section("prior_std")
+        prior.check_keys({"translation_m", "rotation_rad"})
+        setup.prior_std_translation_m = prior.positive("translation_m", DEFAULT_PRIOR_TRANSLATION_M)
+        setup.prior_std_rotation_rad = prior.positive("rotation_rad", DEFAULT_PRIOR_ROTATION_RAD)
+    if "localization_noise" in top.mapping:
+        noise = top.section("localization_noise")
+        noise.check_keys({"translation_m", "rotation_rad"}, {"translation_m", "rotation_rad"})
+        rotation = noise.vector("rotation_rad", 1, positive=True, scalar_ok=True)[0]
+        setup.localization_noise = LocalizationNoise(
+            noise.vector("translation_m", 3, positive=True, scalar_ok=True), float(rotation))
+    return setup
+
+
+def setup_to_dict(setup: Setup) -> dict:
+    """The YAML mapping of a setup (quaternion form), the inverse of :func:`read_setup`."""
+    document = {
+        "hole_in_part": setup.hole_in_part.tolist(),
+        "tooltip_nominal": setup.tooltip_nominal.tolist(),
+        "camera_nominal": {
+            "translation": setup.eMc_nominal[:3, 3].tolist(),
+            "quaternion_xyzw": se3.matrix_to_quaternion(setup.eMc_nominal[:3, :3]).tolist(),
+        },
+        "prior_std": {"translation_m": setup.prior_std_translation_m,
+                      "rotation_rad": setup.prior_std_rotation_rad},
+        "offset_resolution_m": setup.offset_resolution_m,
+    }
+    if setup.localization_noise is not None:
+        document["localization_noise"] = {
+            "translation_m": np.asarray(setup.localization_noise.translation_m).tolist(),
+            "rotation_rad": float(setup.localization_noise.rotation_rad)}
+    return document
+
+
+def write_setup(path: str | Path, setup: Setup, *, header: str = "") -> None:
+    """Write a setup YAML atomically; :func:`read_setup` reads it back to the same values."""
+    comment = "".join(f"# {row}\n" for row in header.splitlines())
+    atomic_write_text(path, comment + yaml.safe_dump(setup_to_dict(setup), sort_keys=False))

@@ -1,0 +1,1 @@
+"""Human-facing output: the text summary, and (lazily) figures and reports."""

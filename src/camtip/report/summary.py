@@ -1,0 +1,58 @@
+"""The human summary that ``camtip solve`` prints."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..io.result_json import tip_offsets, urdf_origin
+from ..uncertainty import pose_parameters
+
+
+def _vector(values, stds, scale: float, unit: str, digits: int) -> str:
+    return "  ".join(f"{scale * v:+.{digits}f} ± {scale * s:.{digits}f}" for v, s in zip(values, stds)) + f"  {unit}"
+
+
+def format_summary(result) -> str:
+    """Multi-line text: camera pose with ±, tooltip with ±, residuals, outliers, warnings, snippets."""
+    camera = pose_parameters(result.eMc, result.covariance)
+    tooltip = result.tooltip
+    tip_std = np.sqrt(np.diag(tooltip.covariance))
+    kept = int(result.inliers.sum())
+    lines = [
+        f"camtip: {len(result.measurements)} measurements, {kept} used, "
+        f"residual RMS {1e3 * result.residual_rms_m:.2f} mm",
+        "",
+        "Camera pose in the end-effector frame (eMc: where the camera frame sits, seen from the end effector)",
+        "  xyz        " + _vector(camera.translation, camera.translation_std, 1e3, "mm", 2),
+        "  rpy        " + _vector(camera.rpy, camera.rpy_std, 180 / np.pi, "deg (URDF: Rz(yaw) Ry(pitch) Rx(roll))", 3),
+        "  quaternion " + "  ".join(f"{q:+.6f}" for q in camera.quaternion_xyzw) + "  (x, y, z, w)",
+        "",
+        "Tooltip in the end-effector frame",
+        "  xyz        " + _vector(tooltip.in_end_effector, tip_std, 1e3, "mm", 2),
+        "  from the camera  " + "  ".join(f"{1e3 * v:+.2f}" for v in tooltip.from_camera)
+        + f" mm; from the offsets " + "  ".join(f"{1e3 * v:+.2f}" for v in tooltip.from_offsets)
+        + f" mm (agreement chi-square {tooltip.disagreement2:.2f}, 3 dof)",
+        "Tooltip in the camera frame (mean of the measured holes)",
+        "  xyz        " + "  ".join(f"{1e3 * v:+.2f}" for v in tooltip.in_camera) + "  mm",
+    ]
+    if result.outliers:
+        lines += ["", f"Rejected measurements (leave-one-out chi-square > {result.outlier_threshold:.2f}, 3 dof):"]
+        for index in result.outliers:
+            r = result.residuals[index]
+            lines.append(f"  #{index} {result.measurements.describe(index)}: residual "
+                         + " ".join(f"{1e3 * v:+.1f}" for v in r)
+                         + f" mm (|r| {1e3 * np.linalg.norm(r):.1f} mm, chi-square {result.mahalanobis2[index]:.1f})")
+    if result.unobservable:
+        lines += ["", f"Not determined by these data ({len(result.unobservable)} direction(s)):"]
+        lines += [f"  - {d.description}" for d in result.unobservable]
+    other = [w for w in result.warnings if w not in {d.description for d in result.unobservable}]
+    if other:
+        lines += ["", "Warnings:"] + [f"  - {w}" for w in other]
+    offsets = tip_offsets(result)
+    lines += [
+        "",
+        "For the robot model:",
+        f"  camera joint (parent: end effector, child: camera frame)  {urdf_origin(result.eMc)}",
+        "  xacro  " + " ".join(f"{k}:={v:.6f}" for k, v in offsets.items()),
+    ]
+    return "\n".join(lines)

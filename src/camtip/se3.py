@@ -1,0 +1,267 @@
+"""SE(3) helpers on numpy arrays: pure math, no I/O.
+
+Conventions (the same everywhere in camtip, see ``docs/conventions.md``):
+
+- ``aMb`` is a 4x4 homogeneous matrix, the pose of frame ``b`` in frame ``a``: a point
+  ``p_b`` in ``b`` is ``aMb @ [p_b, 1]`` in ``a``, and frames cancel in
+  ``aMc = aMb @ bMc``.
+- A twist ``xi = [v, w]`` puts translation first, as pinocchio orders a motion; ``exp``
+  maps it to SE(3) and ``log`` back. A small pose error is applied on the right:
+  ``aMb_true = aMb_est @ exp(xi)`` (``xi`` is expressed in frame ``b``).
+- Quaternions are ``[x, y, z, w]`` (the ROS tf order), returned with ``w >= 0``.
+- ``rpy`` is the URDF convention ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
+- Metres and radians.
+
+pinocchio provides all of this too (``pin.exp6``, ``pin.log6``, ``pin.rpy``); camtip keeps
+a numpy version so that ``camtip solve`` starts without importing pinocchio (about
+60 ms), and the tests check every function here against pinocchio.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_SMALL_ANGLE = 1e-6
+
+
+def skew(w: np.ndarray) -> np.ndarray:
+    """Cross-product matrix ``[w]x`` such that ``skew(w) @ p == cross(w, p)``.
+
+    Parameters
+    ----------
+    w : array_like, shape (..., 3)
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+    """
+    w = np.asarray(w, dtype=float)
+    out = np.zeros(w.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -w[..., 2], w[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = w[..., 2], -w[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -w[..., 1], w[..., 0]
+    return out
+
+
+def make_pose(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """Stack a rotation (..., 3, 3) and a translation (..., 3) into poses (..., 4, 4)."""
+    rotation = np.asarray(rotation, dtype=float)
+    translation = np.asarray(translation, dtype=float)
+    out = np.zeros(np.broadcast_shapes(rotation.shape[:-2], translation.shape[:-1]) + (4, 4))
+    out[..., :3, :3] = rotation
+    out[..., :3, 3] = translation
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def inverse(aMb: np.ndarray) -> np.ndarray:
+    """Inverse pose: ``inverse(aMb)`` is ``bMa``. Shape (..., 4, 4)."""
+    aMb = np.asarray(aMb, dtype=float)
+    rotation_t = np.swapaxes(aMb[..., :3, :3], -1, -2)
+    return make_pose(rotation_t, -np.einsum("...ij,...j->...i", rotation_t, aMb[..., :3, 3]))
+
+
+def transform_points(aMb: np.ndarray, p_b: np.ndarray) -> np.ndarray:
+    """Map points of frame ``b`` into frame ``a``.
+
+    Parameters
+    ----------
+    aMb : ndarray, shape (..., 4, 4)
+    p_b : ndarray, shape (..., 3)
+
+    Returns
+    -------
+    p_a : ndarray, shape (..., 3)
+    """
+    aMb = np.asarray(aMb, dtype=float)
+    return np.einsum("...ij,...j->...i", aMb[..., :3, :3], p_b) + aMb[..., :3, 3]
+
+
+def exp_so3(w: np.ndarray) -> np.ndarray:
+    """Rotation matrix of the rotation vector ``w`` (axis times angle, rad). (..., 3) -> (..., 3, 3)."""
+    w = np.asarray(w, dtype=float)
+    theta = np.linalg.norm(w, axis=-1)[..., None, None]
+    k = skew(w)
+    small = theta < _SMALL_ANGLE
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    return np.eye(3) + a * k + b * (k @ k)
+
+
+def log_so3(rotation: np.ndarray) -> np.ndarray:
+    """Rotation vector (axis times angle in [0, pi]) of rotation matrices (..., 3, 3) -> (..., 3)."""
+    rotation = np.asarray(rotation, dtype=float)
+    if rotation.shape == (3, 3):
+        return _log_so3_single(rotation)
+    q = matrix_to_quaternion(rotation)
+    vector_norm = np.linalg.norm(q[..., :3], axis=-1)
+    angle = 2.0 * np.arctan2(vector_norm, q[..., 3])
+    small = vector_norm < 1e-12
+    scale = np.where(small, 2.0, angle / np.where(small, 1.0, vector_norm))
+    return q[..., :3] * scale[..., None]
+
+
+def _log_so3_single(m: np.ndarray) -> np.ndarray:
+    """:func:`log_so3` of one matrix without the batch machinery (the solver's hot path)."""
+    axis = np.array([m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]])
+    sine2 = float(np.sqrt(axis @ axis))  # 2 sin(angle)
+    cosine = 0.5 * (m[0, 0] + m[1, 1] + m[2, 2] - 1.0)
+    if cosine > -0.99:
+        angle = np.arctan2(sine2, 2.0 * cosine)
+        return axis * (0.5 if sine2 < 1e-12 else angle / sine2)
+    return log_so3(m[None])[0]  # near pi: the quaternion form is well conditioned
+
+
+def _v_matrix(w: np.ndarray) -> np.ndarray:
+    """Left Jacobian of SO(3): the matrix ``V`` with ``exp([v, w]).t = V @ v``."""
+    theta = np.linalg.norm(w, axis=-1)[..., None, None]
+    k = skew(w)
+    small = theta < _SMALL_ANGLE
+    safe = np.where(small, 1.0, theta)
+    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    c = np.where(small, 1.0 / 6.0 - theta**2 / 120.0, (safe - np.sin(safe)) / safe**3)
+    return np.eye(3) + b * k + c * (k @ k)
+
+
+def exp_se3(xi: np.ndarray) -> np.ndarray:
+    """Pose of the twist ``xi = [v, w]`` (translation first). (..., 6) -> (..., 4, 4)."""
+    xi = np.asarray(xi, dtype=float)
+    v, w = xi[..., :3], xi[..., 3:]
+    return make_pose(exp_so3(w), np.einsum("...ij,...j->...i", _v_matrix(w), v))
+
+
+def log_se3(aMb: np.ndarray) -> np.ndarray:
+    """Twist ``[v, w]`` with ``exp_se3(log_se3(aMb)) == aMb``. (..., 4, 4) -> (..., 6)."""
+    aMb = np.asarray(aMb, dtype=float)
+    w = log_so3(aMb[..., :3, :3])
+    v = np.linalg.solve(_v_matrix(w), aMb[..., :3, 3][..., None])[..., 0]
+    return np.concatenate([v, w], axis=-1)
+
+
+def quaternion_to_matrix(q_xyzw: np.ndarray) -> np.ndarray:
+    """Rotation matrices of unit quaternions ``[x, y, z, w]``. (..., 4) -> (..., 3, 3).
+
+    The quaternion is normalised first; checking that it is close to unit length is the
+    caller's job (see :func:`check_quaternion`).
+    """
+    q = np.asarray(q_xyzw, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty(q.shape[:-1] + (3, 3))
+    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    out[..., 0, 1] = 2 * (x * y - z * w)
+    out[..., 0, 2] = 2 * (x * z + y * w)
+    out[..., 1, 0] = 2 * (x * y + z * w)
+    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    out[..., 1, 2] = 2 * (y * z - x * w)
+    out[..., 2, 0] = 2 * (x * z - y * w)
+    out[..., 2, 1] = 2 * (y * z + x * w)
+    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return out
+
+
+def matrix_to_quaternion(rotation: np.ndarray) -> np.ndarray:
+    """Unit quaternions ``[x, y, z, w]`` with ``w >= 0`` of rotation matrices (..., 3, 3)."""
+    m = np.asarray(rotation, dtype=float)
+    trace = m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]
+    # Four algebraically equal forms; each row takes the one with the largest pivot.
+    candidates = np.stack(
+        [
+            np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0],
+                      m[..., 1, 0] - m[..., 0, 1], 1 + trace], axis=-1),
+            np.stack([1 + 2 * m[..., 0, 0] - trace, m[..., 0, 1] + m[..., 1, 0],
+                      m[..., 0, 2] + m[..., 2, 0], m[..., 2, 1] - m[..., 1, 2]], axis=-1),
+            np.stack([m[..., 0, 1] + m[..., 1, 0], 1 + 2 * m[..., 1, 1] - trace,
+                      m[..., 1, 2] + m[..., 2, 1], m[..., 0, 2] - m[..., 2, 0]], axis=-1),
+            np.stack([m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1],
+                      1 + 2 * m[..., 2, 2] - trace, m[..., 1, 0] - m[..., 0, 1]], axis=-1),
+        ],
+        axis=-2,
+    )
+    pivots = np.stack([candidates[..., 0, 3], candidates[..., 1, 0],
+                       candidates[..., 2, 1], candidates[..., 3, 2]], axis=-1)
+    best = np.argmax(pivots, axis=-1)
+    q = np.take_along_axis(candidates, best[..., None, None], axis=-2)[..., 0, :]
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[..., 3:4] < 0, -q, q)
+
+
+def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
+    """Rotation ``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (URDF) of ``[roll, pitch, yaw]``. (..., 3) -> (..., 3, 3)."""
+    rpy = np.asarray(rpy, dtype=float)
+    rx = exp_so3(rpy[..., 0:1] * np.array([1.0, 0.0, 0.0]))
+    ry = exp_so3(rpy[..., 1:2] * np.array([0.0, 1.0, 0.0]))
+    rz = exp_so3(rpy[..., 2:3] * np.array([0.0, 0.0, 1.0]))
+    return rz @ ry @ rx
+
+
+def matrix_to_rpy(rotation: np.ndarray) -> np.ndarray:
+    """URDF ``[roll, pitch, yaw]`` of rotation matrices, pitch in [-pi/2, pi/2]. (..., 3, 3) -> (..., 3)."""
+    m = np.asarray(rotation, dtype=float)
+    pitch = np.arctan2(-m[..., 2, 0], np.hypot(m[..., 0, 0], m[..., 1, 0]))
+    roll = np.arctan2(m[..., 2, 1], m[..., 2, 2])
+    yaw = np.arctan2(m[..., 1, 0], m[..., 0, 0])
+    gimbal = np.hypot(m[..., 0, 0], m[..., 1, 0]) < 1e-9
+    # At gimbal lock only roll - yaw (or roll + yaw) is defined: put it all in roll.
+    roll = np.where(gimbal, np.arctan2(-m[..., 1, 2], m[..., 1, 1]), roll)
+    yaw = np.where(gimbal, 0.0, yaw)
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
+def pose_from_translation_quaternion(translation: np.ndarray, q_xyzw: np.ndarray) -> np.ndarray:
+    """Poses (..., 4, 4) from translations (..., 3) and quaternions ``[x, y, z, w]`` (..., 4)."""
+    return make_pose(quaternion_to_matrix(q_xyzw), translation)
+
+
+def rotation_angle(rotation: np.ndarray) -> np.ndarray:
+    """Angle in [0, pi] of rotation matrices (..., 3, 3)."""
+    return np.linalg.norm(log_so3(rotation), axis=-1)
+
+
+def check_quaternion(q_xyzw: np.ndarray, *, tolerance: float = 1e-3) -> np.ndarray:
+    """Validate quaternions ``[x, y, z, w]`` and return them normalised.
+
+    Raises
+    ------
+    ValueError
+        If the shape is not (..., 4), a value is not finite, or a norm differs from 1 by
+        more than ``tolerance``; the message says what was expected and what was found.
+    """
+    q = np.asarray(q_xyzw, dtype=float)
+    if q.shape[-1:] != (4,):
+        raise ValueError(f"expected a quaternion of 4 values [x, y, z, w], got shape {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f"expected finite quaternion values, got {q.tolist()}")
+    norms = np.linalg.norm(q, axis=-1)
+    worst = float(np.max(np.abs(norms - 1.0))) if norms.size else 0.0
+    if worst > tolerance:
+        raise ValueError(
+            f"expected a unit quaternion (|q| within {tolerance} of 1), got |q| = "
+            f"{float(norms.flat[np.argmax(np.abs(norms - 1.0))]):.6g}"
+        )
+    return q / norms[..., None]
+
+
+def check_pose(aMb: np.ndarray, *, tolerance: float = 1e-6) -> np.ndarray:
+    """Validate homogeneous poses (..., 4, 4): orthonormal rotation, det +1, last row 0 0 0 1.
+
+    Raises
+    ------
+    ValueError
+        Saying what was expected and what was found.
+    """
+    aMb = np.asarray(aMb, dtype=float)
+    if aMb.shape[-2:] != (4, 4):
+        raise ValueError(f"expected a 4x4 pose, got shape {aMb.shape}")
+    if not np.all(np.isfinite(aMb)):
+        raise ValueError("expected finite pose values, got NaN or infinity")
+    rotation = aMb[..., :3, :3]
+    orthogonality = np.abs(rotation @ np.swapaxes(rotation, -1, -2) - np.eye(3)).max()
+    if orthogonality > tolerance:
+        raise ValueError(f"expected an orthonormal rotation (R R^T = I), got an error of {orthogonality:.3g}")
+    if np.any(np.linalg.det(rotation) < 0):
+        raise ValueError("expected a rotation with determinant +1, got a reflection")
+    if np.abs(aMb[..., 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max() > tolerance:
+        raise ValueError("expected a last row of 0 0 0 1")
+    return aMb

@@ -1,0 +1,174 @@
+"""Simulated calibration data with ground truth: pure math, no I/O.
+
+The cell's geometry comes from FACTS.md (the UR10e pointing cell): the nominal camera
+pose of ``ref_camera_link`` in ``ur10e_d435_mount_link``, the tooltip 0.25 m along z, one
+published hole at (0.1075, 0, 1.32) m in the part frame. The procedure is the note's:
+
+- the true camera pose is drawn from the prior, ``eMc_true = eMc_nominal @ exp(xi)``,
+  ``xi ~ N(0, diag(prior_std^2))``;
+- for each measurement the hole sits at ``p_i = e_t + Delta_i`` in the end-effector
+  frame; the recorded offset is ``Delta_i`` rounded to the slider step;
+- the end effector points down at the hole, tilted by ``tilt_rad`` about a random
+  horizontal axis and turned about the tool axis; the part pose seen by the camera is
+  ``cMo_i = inverse(oMe_i @ eMc_true)``, perturbed by the localisation noise
+  (translation along the camera axes, rotation in the part frame);
+- a gross error replaces ``cMo_i`` by one whose hole is ``gross_error_m`` away, as a
+  flipped or mismatched localisation does.
+
+The truth of the tooltip is ``e_t + mean(Delta_i)`` with the unrounded offsets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import se3
+from .model import LocalizationNoise, Measurements, Setup
+
+CELL_HOLE_IN_PART = np.array([0.1075, 0.0, 1.32])
+CELL_TOOLTIP_NOMINAL = np.array([0.0, 0.0, 0.25])
+CELL_CAMERA_TRANSLATION = np.array([0.0023, 0.1175, -0.0101])
+CELL_CAMERA_RPY = np.array([-0.0128, -1.0544, -1.5579])
+CELL_LOCALIZATION_NOISE = LocalizationNoise(np.array([0.003, 0.001, 0.001]), 0.0035)
+
+LAYOUTS = ("box", "plane", "line", "same")
+
+
+def cell_setup(**overrides) -> Setup:
+    """The UR10e cell's setup (FACTS.md) with the contract's default tolerances."""
+    values = dict(
+        hole_in_part=CELL_HOLE_IN_PART.copy(),
+        tooltip_nominal=CELL_TOOLTIP_NOMINAL.copy(),
+        eMc_nominal=se3.make_pose(se3.rpy_to_matrix(CELL_CAMERA_RPY), CELL_CAMERA_TRANSLATION),
+        localization_noise=LocalizationNoise(CELL_LOCALIZATION_NOISE.translation_m.copy(),
+                                             CELL_LOCALIZATION_NOISE.rotation_rad),
+    )
+    values.update(overrides)
+    return Setup(**values)
+
+
+@dataclass
+class Scenario:
+    """How a simulated calibration is taken.
+
+    Attributes
+    ----------
+    measurements : int
+    offset_spread_m : float
+        Offsets are drawn within +-spread per axis of the end-effector frame.
+    layout : str
+        ``box`` (3D), ``plane`` (the xy plane), ``line`` (one random direction) or ``same``
+        (one offset for every measurement: the tooltip stays in the same hole).
+    tilt_rad : float
+        Tilt of each orientation away from pointing straight down.
+    gross_errors : int
+        Number of measurements whose part pose is grossly wrong.
+    gross_error_m : tuple of float
+        Range of the displacement of the hole by a gross error.
+    """
+
+    measurements: int = 12
+    offset_spread_m: float = 0.06
+    layout: str = "box"
+    tilt_rad: float = np.deg2rad(25.0)
+    gross_errors: int = 0
+    gross_error_m: tuple[float, float] = (0.02, 0.06)
+
+
+@dataclass
+class Simulation:
+    """A simulated dataset and its truth.
+
+    Attributes
+    ----------
+    measurements : Measurements
+        What the widget would have written (offsets rounded to the slider step).
+    setup : Setup
+    eMc_true : ndarray, shape (4, 4)
+    tooltip_true : ndarray, shape (3,)
+        ``e_t + mean(Delta_i)`` of the unrounded offsets, end-effector frame.
+    oMe : ndarray, shape (N, 4, 4)
+        The end-effector poses in the part frame (robot poses, for the fused estimate).
+    outliers : ndarray of int
+        Indices of the gross errors.
+    """
+
+    measurements: Measurements
+    setup: Setup
+    eMc_true: np.ndarray
+    tooltip_true: np.ndarray
+    oMe: np.ndarray
+    outliers: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+
+    @property
+    def xi_true(self) -> np.ndarray:
+        """``log(inverse(eMc_nominal) @ eMc_true)``: the truth as a twist from the nominal."""
+        return se3.log_se3(se3.inverse(self.setup.eMc_nominal) @ self.eMc_true)
+
+
+def _offsets(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
+    n, spread = scenario.measurements, scenario.offset_spread_m
+    if scenario.layout == "box":
+        return rng.uniform(-spread, spread, size=(n, 3))
+    if scenario.layout == "plane":
+        return np.column_stack([rng.uniform(-spread, spread, size=(n, 2)), np.zeros(n)])
+    if scenario.layout == "line":
+        direction = rng.normal(size=3)
+        return rng.uniform(-spread, spread, size=(n, 1)) * (direction / np.linalg.norm(direction))
+    if scenario.layout == "same":
+        return np.repeat(rng.uniform(-spread, spread, size=(1, 3)), n, axis=0)
+    raise ValueError(f"expected a layout among {LAYOUTS}, got {scenario.layout!r}")
+
+
+def _orientations(count: int, tilt_rad: float, rng: np.random.Generator) -> np.ndarray:
+    """oRe: the tool axis (z of e) pointing down, tilted and turned about itself."""
+    down = se3.exp_so3(np.array([np.pi, 0.0, 0.0]))
+    azimuth = rng.uniform(0.0, 2 * np.pi, size=count)
+    tilt_axes = np.column_stack([np.cos(azimuth), np.sin(azimuth), np.zeros(count)])
+    turn = rng.uniform(-np.pi / 4, np.pi / 4, size=count)
+    tilts = se3.exp_so3(tilt_axes * tilt_rad)
+    turns = se3.exp_so3(np.column_stack([np.zeros((count, 2)), turn]))
+    return tilts @ down @ turns
+
+
+def simulate(scenario: Scenario, rng: np.random.Generator, setup: Setup | None = None) -> Simulation:
+    """Draw one calibration dataset with its truth.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    rng : numpy.random.Generator
+    setup : Setup, optional
+        Geometry, prior and noise; the UR10e cell's (:func:`cell_setup`) by default. Its
+        ``localization_noise`` is the noise applied (none when it is ``None``).
+
+    Returns
+    -------
+    Simulation
+    """
+    setup = setup if setup is not None else cell_setup()
+    n = scenario.measurements
+    prior_std = np.array([setup.prior_std_translation_m] * 3 + [setup.prior_std_rotation_rad] * 3)
+    eMc_true = setup.eMc_nominal @ se3.exp_se3(rng.normal(size=6) * prior_std)
+    offsets_true = _offsets(scenario, rng)
+    step = setup.offset_resolution_m
+    offsets_recorded = np.round(offsets_true / step) * step if step > 0 else offsets_true.copy()
+    points_e = setup.tooltip_nominal + offsets_true
+
+    oRe = _orientations(n, scenario.tilt_rad, rng)
+    oMe = se3.make_pose(oRe, setup.hole_in_part - np.einsum("nij,nj->ni", oRe, points_e))
+    cMo = se3.inverse(oMe @ eMc_true)
+
+    noise = setup.localization_noise
+    if noise is not None:
+        cMo[:, :3, 3] += rng.normal(size=(n, 3)) * noise.translation_m
+        cMo[:, :3, :3] = cMo[:, :3, :3] @ se3.exp_so3(rng.normal(size=(n, 3)) * noise.rotation_rad)
+    outliers = np.sort(rng.choice(n, size=scenario.gross_errors, replace=False))
+    for index in outliers:
+        direction = rng.normal(size=3)
+        cMo[index, :3, 3] += direction / np.linalg.norm(direction) * rng.uniform(*scenario.gross_error_m)
+
+    measurements = Measurements(offsets_recorded, cMo, [("simulated", i + 1) for i in range(n)])
+    return Simulation(measurements, setup, eMc_true, points_e.mean(axis=0), oMe, outliers)

@@ -20,7 +20,7 @@ from .. import se3
 from .camera import CameraFit, Prior, fit_camera, point_jacobians
 from .stats import chi2_quantile
 
-DEFAULT_ALPHA = 0.01
+DEFAULT_ALPHA = 0.005
 """False-alarm probability per good measurement of the outlier test."""
 
 

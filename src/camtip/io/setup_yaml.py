@@ -63,6 +63,7 @@ class _Section:
             raise SetupError(f"{name or 'the setup'} should be a mapping", path=path, line=line,
                              expected="key: value pairs", found=type(mapping).__name__)
         self.mapping, self.name, self.path = mapping, name, path
+        self.header_line = mapping.line if line is None else line
 
     def line(self, key: str) -> int:
         return self.mapping.lines.get(key, self.mapping.line)
@@ -79,7 +80,7 @@ class _Section:
                                  line=self.line(str(key)), expected="one of " + ", ".join(sorted(allowed)),
                                  found=repr(key))
         for key in sorted(required - set(self.mapping)):
-            raise SetupError(f"missing key {self.label(key)!r}", path=self.path, line=self.mapping.line,
+            raise SetupError(f"missing key {self.label(key)!r}", path=self.path, line=self.header_line,
                              expected=f"{self.label(key)}: ...", found="no such key")
 
     def vector(self, key: str, size: int, *, positive: bool = False, scalar_ok: bool = False) -> np.ndarray:
@@ -118,7 +119,7 @@ def _camera_nominal(section: _Section) -> np.ndarray:
     translation = section.vector("translation", 3)
     if ("quaternion_xyzw" in section.mapping) == ("rpy" in section.mapping):
         raise SetupError(f"{section.name} needs exactly one orientation", path=section.path,
-                         line=section.mapping.line, expected="quaternion_xyzw: [x, y, z, w] or rpy: [r, p, y]",
+                         line=section.header_line, expected="quaternion_xyzw: [x, y, z, w] or rpy: [r, p, y]",
                          found="both" if "rpy" in section.mapping else "neither")
     if "rpy" in section.mapping:
         return se3.make_pose(se3.rpy_to_matrix(section.vector("rpy", 3)), translation)

@@ -1,0 +1,161 @@
+"""Seeded Monte Carlo of calibration accuracy against the Bayesian Cramér-Rao bound.
+
+Used by ``bench/accuracy.py`` (many trials) and by the tests (fewer trials, same seeds).
+
+Per trial the truth is drawn from the prior (:func:`camtip.simulate.simulate`), so the
+bound is Bayesian (Van Trees): ``B = (I(truth) + Lambda)^-1`` with ``I`` the Fisher
+information of the good measurements at the true camera pose and ``Lambda`` the prior
+information; the RMS bound over trials is ``sqrt(mean(trace(B_block)))``.
+
+Errors: rotation, the angle of ``R_est^T R_true``; translation, ``|t_est - t_true|`` of
+``eMc`` (m); tooltip, ``|tooltip_est - tooltip_true|`` (m). NEES is
+``xi^T C^-1 xi`` with ``xi = log(inverse(eMc_est) @ eMc_true)`` and ``C`` the reported
+covariance: 6 on average when the covariance is honest.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import se3
+from .calibrate import calibrate
+from .estimation.baselines import kabsch_fit, note_gauss_newton
+from .estimation.camera import point_jacobians
+from .noise import hole_covariances
+from .simulate import Scenario, Simulation, simulate
+
+METHODS = ("note", "kabsch", "camtip")
+
+
+def bayesian_bound(simulation: Simulation) -> np.ndarray:
+    """Van Trees bound (6, 6) on ``xi`` given the design, from the good measurements only."""
+    setup, measurements = simulation.setup, simulation.measurements
+    good = np.ones(len(measurements), dtype=bool)
+    good[simulation.outliers] = False
+    points_e = setup.tooltip_nominal + measurements.offsets[good]
+    jacobians = point_jacobians(se3.transform_points(se3.inverse(simulation.eMc_true), points_e))
+    weights = np.linalg.inv(hole_covariances(measurements.cMo[good], setup.hole_in_part,
+                                             setup.localization_noise, setup.offset_resolution_m))
+    information = np.einsum("nij,nik,nkl->jl", jacobians, weights, jacobians) + setup.prior_information
+    return np.linalg.inv(information)
+
+
+@dataclass
+class Evaluation:
+    """Squared errors per trial and method, bounds, NEES and outlier detection figures."""
+
+    scenario: Scenario
+    rotation2: dict[str, list[float]] = field(default_factory=lambda: {m: [] for m in METHODS})
+    translation2: dict[str, list[float]] = field(default_factory=lambda: {m: [] for m in METHODS})
+    tooltip2: dict[str, list[float]] = field(default_factory=lambda: {m: [] for m in METHODS})
+    bound_rotation2: list[float] = field(default_factory=list)
+    bound_translation2: list[float] = field(default_factory=list)
+    nees: list[float] = field(default_factory=list)
+    true_positives: int = 0
+    false_positives: int = 0
+    false_negatives: int = 0
+    unobservable_counts: list[int] = field(default_factory=list)
+
+    @staticmethod
+    def _rms(values) -> float:
+        return float(np.sqrt(np.mean(values)))
+
+    def rms(self, method: str, quantity: str) -> float:
+        """RMS error of ``method`` for ``quantity`` in {'rotation', 'translation', 'tooltip'} (rad, m)."""
+        return self._rms(getattr(self, quantity + "2")[method])
+
+    def bound(self, quantity: str) -> float:
+        """RMS Bayesian bound for 'rotation' (rad) or 'translation' (m)."""
+        return self._rms(getattr(self, "bound_" + quantity + "2"))
+
+    def ratio_standard_error(self, method: str, quantity: str) -> float:
+        """Standard error of ``rms / bound`` from the trial-to-trial spread of the squared errors."""
+        values = np.asarray(getattr(self, quantity + "2")[method])
+        relative = np.std(values, ddof=1) / (np.mean(values) * np.sqrt(len(values))) / 2.0
+        return float(relative * self.rms(method, quantity) / self.bound(quantity))
+
+    @property
+    def mean_nees(self) -> float:
+        return float(np.mean(self.nees))
+
+    @property
+    def recall(self) -> float:
+        found = self.true_positives + self.false_negatives
+        return float("nan") if found == 0 else self.true_positives / found
+
+    @property
+    def precision(self) -> float:
+        flagged = self.true_positives + self.false_positives
+        return float("nan") if flagged == 0 else self.true_positives / flagged
+
+    def unobservable_share(self, at_least: int) -> float:
+        """Share of trials with at least ``at_least`` unobservable directions."""
+        return float(np.mean(np.asarray(self.unobservable_counts) >= at_least))
+
+
+def _record(evaluation: Evaluation, method: str, eMc: np.ndarray, tooltip: np.ndarray, simulation: Simulation):
+    rotation = se3.rotation_angle(eMc[:3, :3].T @ simulation.eMc_true[:3, :3])
+    evaluation.rotation2[method].append(float(rotation**2))
+    evaluation.translation2[method].append(float(np.sum((eMc[:3, 3] - simulation.eMc_true[:3, 3]) ** 2)))
+    evaluation.tooltip2[method].append(float(np.sum((tooltip - simulation.tooltip_true) ** 2)))
+
+
+def evaluate(scenario: Scenario, trials: int, *, seed: int = 0, methods=METHODS) -> Evaluation:
+    """Run ``trials`` seeded calibrations of ``scenario`` with each method.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    trials : int
+    seed : int
+        Trials are drawn from ``numpy.random.default_rng(seed)``: the same seed, the same data.
+    methods : iterable of str
+        Among ``'note'`` (the note's plain Gauss-Newton), ``'kabsch'`` (closed form) and
+        ``'camtip'``.
+
+    Returns
+    -------
+    Evaluation
+    """
+    rng = np.random.default_rng(seed)
+    evaluation = Evaluation(scenario)
+    for _ in range(trials):
+        simulation = simulate(scenario, rng)
+        setup, measurements = simulation.setup, simulation.measurements
+        points_e = setup.tooltip_nominal + measurements.offsets
+        holes_c = se3.transform_points(measurements.cMo, setup.hole_in_part)
+        bound = bayesian_bound(simulation)
+        evaluation.bound_rotation2.append(float(np.trace(bound[3:, 3:])))
+        evaluation.bound_translation2.append(float(np.trace(bound[:3, :3])))
+        for method in methods:
+            if method == "camtip":
+                result = calibrate(measurements, setup)
+                xi = se3.log_se3(se3.inverse(result.eMc) @ simulation.eMc_true)
+                evaluation.nees.append(float(xi @ np.linalg.solve(result.covariance, xi)))
+                flagged, truth = set(result.outliers), set(simulation.outliers.tolist())
+                evaluation.true_positives += len(flagged & truth)
+                evaluation.false_positives += len(flagged - truth)
+                evaluation.false_negatives += len(truth - flagged)
+                evaluation.unobservable_counts.append(len(result.unobservable))
+                _record(evaluation, method, result.eMc, result.tooltip.in_end_effector, simulation)
+                continue
+            if method == "note":
+                eMc = note_gauss_newton(points_e, holes_c, setup.eMc_nominal)
+            elif method == "kabsch":
+                eMc = kabsch_fit(points_e, holes_c)
+            else:
+                raise ValueError(f"expected a method among {METHODS}, got {method!r}")
+            _record(evaluation, method, eMc, se3.transform_points(eMc, holes_c.mean(axis=0)), simulation)
+    return evaluation
+
+
+SCENARIOS = {
+    "12 offsets +-60 mm (3D)": Scenario(12, 0.06, "box"),
+    "4 offsets +-15 mm (the note)": Scenario(4, 0.015, "box"),
+    "6 offsets on a line": Scenario(6, 0.06, "line"),
+    "4 in the same hole": Scenario(4, 0.015, "same"),
+    "12 with 2 gross errors": Scenario(12, 0.06, "box", gross_errors=2),
+}
+"""The scenarios of the estimation issue, in its order."""

@@ -1,0 +1,90 @@
+"""The command line end to end: simulate, solve, exit statuses, the JSON contract."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from camtip import se3
+from camtip.cli import main
+
+CONTRACT_KEYS = {"camera_in_end_effector", "tooltip_in_end_effector", "tooltip_in_camera",
+                 "residuals_m", "outliers", "unobservable", "warnings"}
+
+
+@pytest.fixture
+def dataset(tmp_path):
+    assert main(["simulate", "--out", str(tmp_path / "sim"), "--seed", "4", "--gross-errors", "1"]) == 0
+    return tmp_path / "sim"
+
+
+def test_simulate_then_solve_writes_the_contract_json(dataset, tmp_path, capsys):
+    out = tmp_path / "result.json"
+    status = main(["solve", str(dataset / "measurements.csv"), "--setup", str(dataset / "setup.yaml"),
+                   "--json", str(out)])
+    assert status == 0
+    summary = capsys.readouterr().out
+    assert "Camera pose in the end-effector frame" in summary and "<origin xyz=" in summary
+    assert "tip_offset_x:=" in summary
+    result = json.loads(out.read_text())
+    truth = json.loads((dataset / "truth.json").read_text())
+    assert CONTRACT_KEYS <= set(result)
+    camera = result["camera_in_end_effector"]
+    assert {"translation", "quaternion_xyzw", "rpy", "covariance"} <= set(camera)
+    assert np.array(camera["covariance"]).shape == (6, 6)
+    assert np.array(result["residuals_m"]).shape == (12, 3)
+    # every gross error is found; a good measurement is flagged with probability 0.005, so two
+    # false alarms among 11 happen once in 700 datasets: at most one is allowed
+    assert set(truth["outliers"]) <= set(result["outliers"])
+    assert len(result["outliers"]) <= len(truth["outliers"]) + 1
+    # the three forms of the pose agree with each other
+    rotation = se3.quaternion_to_matrix(camera["quaternion_xyzw"])
+    np.testing.assert_allclose(se3.rpy_to_matrix(camera["rpy"]), rotation, atol=1e-12)
+    # and the estimate is within 4 sigma of the truth along each axis of xi
+    xi = se3.log_se3(se3.inverse(se3.make_pose(rotation, camera["translation"]))
+                     @ se3.make_pose(se3.quaternion_to_matrix(truth["camera_in_end_effector"]["quaternion_xyzw"]),
+                                     truth["camera_in_end_effector"]["translation"]))
+    assert np.all(np.abs(xi) < 4 * np.sqrt(np.diag(camera["covariance"])))
+
+
+def test_malformed_line_exits_2_naming_file_and_line_and_leaves_no_result(dataset, tmp_path):
+    bad = tmp_path / "bad.csv"
+    lines = (dataset / "measurements.csv").read_text().splitlines()
+    lines[5] = lines[5].replace("cMo,", "cMo,abc,", 1)
+    bad.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "result.json"
+    run = subprocess.run([sys.executable, "-m", "camtip", "solve", str(bad), "--setup",
+                          str(dataset / "setup.yaml"), "--json", str(out)], capture_output=True, text=True)
+    assert run.returncode == 2
+    assert f"{bad}, line 6:" in run.stderr and "is not a number" in run.stderr
+    assert "Traceback" not in run.stderr and len(run.stderr.strip().splitlines()) == 1
+    assert not out.exists() and list(tmp_path.glob(".result.json.*")) == []
+
+
+def test_bad_setup_exits_2(dataset, tmp_path, capsys):
+    setup = tmp_path / "setup.yaml"
+    setup.write_text((dataset / "setup.yaml").read_text().replace("hole_in_part", "hole_in_prat"))
+    assert main(["solve", str(dataset / "measurements.csv"), "--setup", str(setup)]) == 2
+    assert "did you mean 'hole_in_part'" in capsys.readouterr().err
+
+
+def test_refuses_to_write_the_result_over_an_input(dataset, capsys):
+    csv = dataset / "measurements.csv"
+    before = csv.read_text()
+    assert main(["solve", str(csv), "--setup", str(dataset / "setup.yaml"), "--json", str(csv)]) == 2
+    assert "refusing to overwrite an input" in capsys.readouterr().err
+    assert csv.read_text() == before
+
+
+def test_usage_errors_exit_2(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["solve"])
+    assert info.value.code == 2
+    assert main(["simulate", "--out", "/nonexistent-dir/x", "--measurements", "0"]) == 2
+
+
+def test_console_entry_point_is_python_dash_m(dataset):
+    run = subprocess.run([sys.executable, "-m", "camtip", "--version"], capture_output=True, text=True)
+    assert run.returncode == 0 and run.stdout.startswith("camtip ")

@@ -1,0 +1,88 @@
+"""camtip.se3 against pinocchio, the reference implementation of the same conventions."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from camtip import se3
+
+
+def random_twists(rng, count, scale=1.0):
+    return rng.normal(size=(count, 6)) * scale
+
+
+def test_exp_and_log_match_pinocchio(rng):
+    for xi in random_twists(rng, 200, 1.0):
+        aMb = se3.exp_se3(xi)
+        np.testing.assert_allclose(aMb, pin.exp6(pin.Motion(xi)).homogeneous, atol=1e-12)
+        np.testing.assert_allclose(se3.log_se3(aMb), pin.log6(pin.SE3(aMb)).vector, atol=1e-9)
+
+
+def test_small_and_near_pi_rotations_round_trip(rng):
+    for angle in [0.0, 1e-9, 1e-7, 1e-3, np.pi - 1e-6, np.pi]:
+        axis = rng.normal(size=3)
+        w = axis / np.linalg.norm(axis) * angle
+        rotation = se3.exp_so3(w)
+        np.testing.assert_allclose(rotation, pin.exp3(w), atol=1e-12)
+        np.testing.assert_allclose(se3.exp_so3(se3.log_so3(rotation)), rotation, atol=1e-9)
+
+
+def test_batched_functions_equal_single_ones(rng):
+    xis = random_twists(rng, 5)
+    poses = se3.exp_se3(xis)
+    for k in range(5):
+        np.testing.assert_allclose(poses[k], se3.exp_se3(xis[k]))
+    np.testing.assert_allclose(se3.log_se3(poses), np.array([se3.log_se3(p) for p in poses]), atol=1e-12)
+
+
+def test_quaternion_is_xyzw_like_ros_and_pinocchio(rng):
+    for xi in random_twists(rng, 200, 2.0):
+        rotation = se3.exp_so3(xi[3:])
+        q = se3.matrix_to_quaternion(rotation)
+        reference = pin.Quaternion(rotation).coeffs()  # pinocchio's coeffs() are x, y, z, w
+        reference = reference if reference[3] >= 0 else -reference
+        np.testing.assert_allclose(q, reference, atol=1e-12)
+        np.testing.assert_allclose(se3.quaternion_to_matrix(q), rotation, atol=1e-12)
+    # 90 degrees about z: (0, 0, sin 45, cos 45) in x, y, z, w order
+    np.testing.assert_allclose(se3.matrix_to_quaternion(se3.exp_so3([0, 0, np.pi / 2])),
+                               [0, 0, np.sqrt(0.5), np.sqrt(0.5)], atol=1e-12)
+
+
+def test_rpy_is_urdf_order_like_pinocchio(rng):
+    for rpy in rng.uniform(-np.pi, np.pi, size=(200, 3)) * [1, 0.5, 1]:
+        rotation = se3.rpy_to_matrix(rpy)
+        np.testing.assert_allclose(rotation, pin.rpy.rpyToMatrix(*rpy), atol=1e-12)
+        np.testing.assert_allclose(se3.matrix_to_rpy(rotation), pin.rpy.matrixToRpy(rotation), atol=1e-9)
+    roll, pitch, yaw = 0.1, 0.2, 0.3
+    expected = se3.exp_so3([0, 0, yaw]) @ se3.exp_so3([0, pitch, 0]) @ se3.exp_so3([roll, 0, 0])
+    np.testing.assert_allclose(se3.rpy_to_matrix([roll, pitch, yaw]), expected, atol=1e-12)
+
+
+def test_rpy_at_gimbal_lock_round_trips():
+    rotation = se3.rpy_to_matrix([0.3, np.pi / 2, -0.2])
+    np.testing.assert_allclose(se3.rpy_to_matrix(se3.matrix_to_rpy(rotation)), rotation, atol=1e-9)
+
+
+def test_frames_cancel_and_inverse_matches_pinocchio(rng):
+    aMb, bMc = se3.exp_se3(random_twists(rng, 2))
+    p_c = rng.normal(size=3)
+    np.testing.assert_allclose(se3.transform_points(aMb @ bMc, p_c),
+                               se3.transform_points(aMb, se3.transform_points(bMc, p_c)), atol=1e-12)
+    np.testing.assert_allclose(se3.inverse(aMb), pin.SE3(aMb).inverse().homogeneous, atol=1e-12)
+    np.testing.assert_allclose(pin.SE3(aMb).act(p_c), se3.transform_points(aMb, p_c), atol=1e-12)
+
+
+def test_check_quaternion_says_expected_and_found():
+    np.testing.assert_allclose(se3.check_quaternion([0, 0, 0, 1.0000001]), [0, 0, 0, 1])
+    with pytest.raises(ValueError, match=r"expected a unit quaternion.*got \|q\| = 2"):
+        se3.check_quaternion([0, 0, 0, 2.0])
+    with pytest.raises(ValueError, match="expected a quaternion of 4 values"):
+        se3.check_quaternion([0, 0, 1])
+
+
+def test_check_pose_rejects_reflections_and_non_rotations():
+    with pytest.raises(ValueError, match="reflection"):
+        se3.check_pose(np.diag([1.0, 1.0, -1.0, 1.0]))
+    with pytest.raises(ValueError, match="orthonormal"):
+        se3.check_pose(np.diag([2.0, 1.0, 1.0, 1.0]))
+    se3.check_pose(se3.exp_se3([0.1, 0.2, 0.3, 0.4, 0.5, 0.6]))

@@ -1,0 +1,19 @@
+import pytest
+from scipy.stats import chi2
+
+from camtip.estimation.stats import chi2_cdf, chi2_quantile
+
+
+@pytest.mark.parametrize("dof", range(1, 7))
+def test_chi2_matches_scipy(dof):
+    for probability in (0.01, 0.5, 0.9, 0.99, 0.999):
+        assert chi2_quantile(probability, dof) == pytest.approx(chi2.ppf(probability, dof), rel=1e-9)
+    for x in (0.1, 1.0, 5.0, 20.0):
+        assert chi2_cdf(x, dof) == pytest.approx(chi2.cdf(x, dof), abs=1e-12)
+
+
+def test_chi2_quantile_refuses_bad_arguments():
+    with pytest.raises(ValueError, match="probability"):
+        chi2_quantile(1.0, 3)
+    with pytest.raises(ValueError, match="degrees of freedom"):
+        chi2_quantile(0.5, 7)

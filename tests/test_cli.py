@@ -88,3 +88,12 @@ def test_usage_errors_exit_2(capsys):
 def test_console_entry_point_is_python_dash_m(dataset):
     run = subprocess.run([sys.executable, "-m", "camtip", "--version"], capture_output=True, text=True)
     assert run.returncode == 0 and run.stdout.startswith("camtip ")
+
+
+def test_a_closed_pipe_is_not_an_internal_error(dataset, tmp_path):
+    out = tmp_path / "result.json"
+    command = (f"{sys.executable} -m camtip solve {dataset / 'measurements.csv'} --setup "
+               f"{dataset / 'setup.yaml'} --json {out} | head -1")
+    run = subprocess.run(["bash", "-o", "pipefail", "-c", command], capture_output=True, text=True)
+    assert "internal error" not in run.stderr and run.returncode == 0, run.stderr
+    assert out.exists()

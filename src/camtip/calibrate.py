@@ -22,6 +22,8 @@ from .estimation.tooltip import TooltipEstimate, estimate_tooltip
 from .model import Measurements, Setup
 from .noise import hole_covariances, isotropic_covariances, slider_variance
 
+SHIFT_WARNING_SIGMAS = 4.0
+"""A camera further than this many prior sigmas from camera_nominal is warned about (p < 0.001)."""
 TOOLTIP_CHECK_PROBABILITY = 0.999
 """Above this chi-square quantile, the two tooltip estimates are said to disagree."""
 MAX_OUTLIER_SHARE = 0.3
@@ -91,6 +93,24 @@ class CalibrationResult:
     def tooltip_in_camera(self) -> np.ndarray:
         """The note's mean of the measured holes, camera frame, m."""
         return self.tooltip.in_camera
+
+
+@dataclass
+class CameraShift:
+    """How far the estimate moved from ``camera_nominal``: norms, and in prior sigmas."""
+
+    translation_m: float
+    rotation_rad: float
+    translation_sigmas: float
+    rotation_sigmas: float
+
+
+def camera_shift(eMc: np.ndarray, setup: Setup) -> CameraShift:
+    """The shift ``log(inverse(eMc_nominal) @ eMc)`` of the estimate, m and rad."""
+    xi = se3.log_se3(se3.inverse(setup.eMc_nominal) @ eMc)
+    translation, rotation = float(np.linalg.norm(xi[:3])), float(np.linalg.norm(xi[3:]))
+    return CameraShift(translation, rotation, translation / setup.prior_std_translation_m,
+                       rotation / setup.prior_std_rotation_rad)
 
 
 def _noise_covariances(measurements: Measurements, setup: Setup) -> np.ndarray:
@@ -177,6 +197,13 @@ def calibrate(measurements: Measurements, setup: Setup, *, alpha: float = DEFAUL
         gap = 1e3 * np.linalg.norm(tooltip.from_camera - tooltip.from_offsets)
         warnings.append(f"the tooltip from the camera and from the offsets disagree by {gap:.1f} mm "
                         f"(chi-square {tooltip.disagreement2:.1f}, 3 dof): check hole_in_part and tooltip_nominal")
+
+    shift = camera_shift(fit.eMc, setup)
+    if max(shift.translation_sigmas, shift.rotation_sigmas) > SHIFT_WARNING_SIGMAS:
+        warnings.append(
+            f"the camera moved {1e3 * shift.translation_m:.1f} mm and {np.rad2deg(shift.rotation_rad):.2f} deg "
+            f"from camera_nominal, {max(shift.translation_sigmas, shift.rotation_sigmas):.1f} times the "
+            "mounting tolerance (prior_std): check camera_nominal, tooltip_nominal and hole_in_part")
 
     unobservable = unobservable_directions(fit.data_information, fit.prior_information, fit.eMc,
                                            points_e[robust.inliers])

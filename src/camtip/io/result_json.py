@@ -30,6 +30,8 @@ def tip_offsets(result) -> dict[str, float]:
 
 def result_to_dict(result) -> dict:
     """The contract's JSON mapping of a :class:`camtip.CalibrationResult`, with extra keys."""
+    from ..calibrate import camera_shift
+
     camera = pose_parameters(result.eMc, result.covariance)
     tooltip = result.tooltip
     return {
@@ -45,6 +47,7 @@ def result_to_dict(result) -> dict:
             "rpy_std": camera.rpy_std.tolist(),
             "matrix": result.eMc.tolist(),
         },
+        "camera_shift_from_nominal": vars(camera_shift(result.eMc, result.setup)),
         "tooltip_in_end_effector": tooltip.in_end_effector.tolist(),
         "tooltip_in_end_effector_covariance": tooltip.covariance.tolist(),
         "tooltip_from_camera": tooltip.from_camera.tolist(),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..calibrate import camera_shift
 from ..io.result_json import tip_offsets, urdf_origin
 from ..uncertainty import pose_parameters
 
@@ -15,6 +16,7 @@ def _vector(values, stds, scale: float, unit: str, digits: int) -> str:
 def format_summary(result) -> str:
     """Multi-line text: camera pose with ±, tooltip with ±, residuals, outliers, warnings, snippets."""
     camera = pose_parameters(result.eMc, result.covariance)
+    shift = camera_shift(result.eMc, result.setup)
     tooltip = result.tooltip
     tip_std = np.sqrt(np.diag(tooltip.covariance))
     kept = int(result.inliers.sum())
@@ -26,6 +28,8 @@ def format_summary(result) -> str:
         "  xyz        " + _vector(camera.translation, camera.translation_std, 1e3, "mm", 2),
         "  rpy        " + _vector(camera.rpy, camera.rpy_std, 180 / np.pi, "deg (URDF: Rz(yaw) Ry(pitch) Rx(roll))", 3),
         "  quaternion " + "  ".join(f"{q:+.6f}" for q in camera.quaternion_xyzw) + "  (x, y, z, w)",
+        f"  moved {1e3 * shift.translation_m:.1f} mm and {np.rad2deg(shift.rotation_rad):.2f} deg from "
+        f"camera_nominal ({shift.translation_sigmas:.1f} and {shift.rotation_sigmas:.1f} x the mounting tolerance)",
         "",
         "Tooltip in the end-effector frame",
         "  xyz        " + _vector(tooltip.in_end_effector, tip_std, 1e3, "mm", 2),

@@ -47,7 +47,11 @@ def main() -> None:
           "| trials with >=1 / >=3 undetermined directions | s per trial (all methods) |")
     print("|---|---|---|---|---|---|")
     for name, ev, elapsed in summary:
-        print(f"| {name} | {ev.mean_nees:.2f} | {ev.recall:.3f} | {ev.precision:.3f} | "
+        if ev.true_positives + ev.false_negatives == 0:
+            recall, precision = "-", f"- ({ev.false_positives} false alarms in {args.trials} trials)"
+        else:
+            recall, precision = f"{ev.recall:.3f}", f"{ev.precision:.3f}"
+        print(f"| {name} | {ev.mean_nees:.2f} | {recall} | {precision} | "
               f"{ev.unobservable_share(1):.2f} / {ev.unobservable_share(3):.2f} | {elapsed / args.trials:.3f} |")
 
 

@@ -10,19 +10,30 @@ import numpy as np
 
 from . import se3
 from .calibrate import CalibrationResult, calibrate
-from .errors import SetupError
-from .io.files import atomic_write_text
+from .errors import InputError
+from .io.files import atomic_write_text, keep_copy, refuse_overwriting_inputs
 from .io.setup_yaml import read_setup, write_setup
 from .io.widget_csv import read_measurements, write_measurements
 from .model import Setup
 
 
 def load_setup(setup_path: str | Path) -> Setup:
-    """Read a setup YAML; nominal values missing from it must come from its robot model."""
+    """Read a setup YAML; nominal values missing from it come from its robot model.
+
+    With a ``robot_model`` section (keys in :mod:`camtip.robot.spec`), pinocchio's forward
+    kinematics at the neutral configuration gives ``eMc_nominal`` and ``tooltip_nominal``
+    (and an SRDF handle ``hole_in_part``); explicit values in the setup win, with a warning
+    in ``setup.warnings``; ``setup.robot`` holds the resolved model.
+
+    Raises
+    ------
+    SetupError, RobotModelError
+    """
     setup = read_setup(setup_path)
     if setup.robot_model is not None:
-        raise SetupError("robot_model is not supported by this version of camtip", path=str(setup_path),
-                         expected="hole_in_part, tooltip_nominal and camera_nominal given explicitly")
+        from .robot.model import resolve_setup  # pinocchio is loaded only for a robot model
+
+        resolve_setup(setup)
     return setup
 
 
@@ -37,6 +48,98 @@ def solve(measurement_paths: list[str | Path], setup_path: str | Path) -> Calibr
     """
     setup = load_setup(setup_path)
     return calibrate(read_measurements(measurement_paths), setup)
+
+
+def robot_outputs(result: CalibrationResult):
+    """The joint origins and snippets that put ``result`` into the setup's robot model.
+
+    Returns
+    -------
+    camtip.robot.outputs.RobotOutputs
+        ``camera_origin``/``tooltip_origin`` (new joint origins, parent link -> child link),
+        ``urdf_bytes()``, ``camera_yaml()``, ``xacro_args()``, ``tf_command()``.
+
+    Raises
+    ------
+    InputError
+        When the setup names no robot model.
+    """
+    setup = result.setup
+    if setup.robot is None:
+        raise InputError("the setup has no robot_model, so there is no model to write into", path=setup.path,
+                         expected="a robot_model section naming the URDF and its camera and tooltip joints")
+    from .robot.outputs import robot_outputs as compute
+
+    return compute(setup.robot, result.eMc, result.tooltip.in_end_effector, setup.tooltip_nominal)
+
+
+def _model_inputs(result: CalibrationResult) -> list[Path]:
+    spec = result.setup.robot.spec
+    return [p for p in (spec.urdf, spec.srdf, spec.part_urdf, result.setup.path) if p is not None]
+
+
+def write_robot_model(result: CalibrationResult, out: str | Path | None = None, *, in_place: bool = False) -> Path:
+    """Write the setup's URDF with the camera and tooltip joint origins calibrated.
+
+    Only the ``origin`` of those two joints changes (see :mod:`camtip.robot.outputs`); every
+    other byte stays. The written file is reloaded with pinocchio and checked to place the
+    camera frame and the tooltip where ``result`` says (1e-9) before it replaces anything.
+
+    Parameters
+    ----------
+    out : path, optional
+        Where to write; must not be an input unless ``in_place``.
+    in_place : bool
+        Write over the input URDF (``out`` omitted or equal to it), keeping a ``.bak`` copy.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    outputs = robot_outputs(result)
+    urdf = outputs.model.spec.urdf
+    if in_place:
+        target = urdf if out is None else Path(out)
+        if target.resolve() != urdf.resolve():
+            raise InputError("in place means over the model's URDF", path=str(target),
+                             expected=f"no output path, or {urdf}")
+    else:
+        if out is None:
+            raise InputError("no output URDF named", expected="an output path, or in place")
+        target = Path(out)
+        if target.resolve() == urdf.resolve():
+            raise InputError("refusing to overwrite the input URDF", path=str(target),
+                             expected="another output path, or --in-place (keeps a .bak)")
+        refuse_overwriting_inputs([target], _model_inputs(result))
+    data = outputs.urdf_bytes()
+    from .robot.outputs import verify_urdf
+
+    verify_urdf(outputs, data)
+    if in_place:
+        keep_copy(urdf)
+    atomic_write_text(target, data.decode("utf-8"))
+    return target
+
+
+def write_robot_snippets(result: CalibrationResult, *, camera_yaml: str | Path | None = None,
+                         xacro_args: str | Path | None = None, tf_command: str | Path | None = None) -> list[Path]:
+    """Write the camera joint origin YAML, the xacro arguments and the ROS 2 tf command.
+
+    ``camera_yaml``: ``camera: {x, y, z, roll, pitch, yaw}`` (the cell's xacro input);
+    ``xacro_args``: ``tip_offset_x:=.. tip_offset_y:=.. tip_offset_z:=..`` relative to the
+    model's nominal tooltip; ``tf_command``: one ``ros2 run tf2_ros static_transform_publisher``
+    line. Each is written atomically; returns the paths written.
+    """
+    outputs = robot_outputs(result)
+    texts = {camera_yaml: outputs.camera_yaml, xacro_args: lambda: outputs.xacro_args() + "\n",
+             tf_command: lambda: outputs.tf_command() + "\n"}
+    targets = [Path(p) for p in texts if p is not None]
+    refuse_overwriting_inputs(targets, _model_inputs(result))
+    for path, text in texts.items():
+        if path is not None:
+            atomic_write_text(path, text())
+    return targets
 
 
 @dataclass

@@ -17,7 +17,31 @@ def _add_solve(subparsers) -> None:
     parser.add_argument("measurements", nargs="+", help="the widget's CSV files, read in order")
     parser.add_argument("--setup", required=True, help="setup YAML (hole, nominal tooltip and camera, noise)")
     parser.add_argument("--json", dest="json_path", help="also write the result JSON here")
+    _add_robot_flags(parser)
     parser.set_defaults(run=_run_solve)
+
+
+def _add_robot_flags(parser) -> None:
+    group = parser.add_argument_group("robot model out (the setup needs a robot_model section)")
+    group.add_argument("--write-urdf", metavar="OUT", help="a copy of the URDF with the camera and tooltip "
+                       "joint origins calibrated (nothing else changes)")
+    group.add_argument("--in-place", action="store_true", help="write the URDF over the input, keeping a .bak")
+    group.add_argument("--write-camera-yaml", metavar="OUT", help="camera: {x, y, z, roll, pitch, yaw} of the camera joint")
+    group.add_argument("--write-xacro-args", metavar="OUT", help="tip_offset_x/y/z:=.. relative to the model's tooltip")
+    group.add_argument("--write-tf-command", metavar="OUT", help="a ROS 2 static_transform_publisher command line")
+
+
+def _write_robot_files(args, result) -> list:
+    from .api import write_robot_model, write_robot_snippets
+
+    written = []
+    if args.write_urdf or args.in_place:
+        written.append(write_robot_model(result, args.write_urdf, in_place=args.in_place))
+    snippets = dict(camera_yaml=args.write_camera_yaml, xacro_args=args.write_xacro_args,
+                    tf_command=args.write_tf_command)
+    if any(snippets.values()):
+        written += write_robot_snippets(result, **snippets)
+    return written
 
 
 def _add_simulate(subparsers) -> None:
@@ -43,11 +67,15 @@ def _run_solve(args) -> int:
     from .io.result_json import write_result_json
     from .report.summary import format_summary
 
-    refuse_overwriting_inputs([args.json_path], [*args.measurements, args.setup])
+    robot_files = [args.write_urdf, args.write_camera_yaml, args.write_xacro_args, args.write_tf_command]
+    refuse_overwriting_inputs([args.json_path, *robot_files], [*args.measurements, args.setup])
     result = solve(args.measurements, args.setup)
+    written = _write_robot_files(args, result)  # before the JSON: a bad robot option leaves no result file
     if args.json_path:  # files first: a closed pipe on stdout must not lose them
         write_result_json(args.json_path, result)
     print(format_summary(result))
+    for path in written:
+        print(f"wrote {path}")
     return 0
 
 

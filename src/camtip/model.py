@@ -95,6 +95,8 @@ class Setup:
         The file it was read from.
     robot_model : dict or None
         The ``robot_model`` section, when the setup names a URDF.
+    robot : camtip.robot.model.RobotModel or None
+        That model once resolved by :func:`camtip.api.load_setup` (pinocchio forward kinematics).
     """
 
     hole_in_part: np.ndarray
@@ -107,6 +109,7 @@ class Setup:
     path: str | None = None
     robot_model: dict | None = None
     warnings: list[str] = field(default_factory=list)
+    robot: object | None = None
 
     @property
     def prior_information(self) -> np.ndarray:

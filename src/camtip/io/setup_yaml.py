@@ -164,15 +164,16 @@ def read_setup(path: str | Path) -> Setup:
     path = str(path)
     top = _Section(load_yaml(path), "", path, 1)
     has_model = "robot_model" in top.mapping
-    top.check_keys(TOP_LEVEL_KEYS, {"hole_in_part"} | (set() if has_model else {"tooltip_nominal", "camera_nominal"}))
+    # With a robot model, the nominal values and the hole may come from the model (camtip.robot).
+    top.check_keys(TOP_LEVEL_KEYS, set() if has_model else {"hole_in_part", "tooltip_nominal", "camera_nominal"})
     setup = Setup(
-        hole_in_part=top.vector("hole_in_part", 3),
+        hole_in_part=top.vector("hole_in_part", 3) if "hole_in_part" in top.mapping else np.full(3, np.nan),
         tooltip_nominal=top.vector("tooltip_nominal", 3) if "tooltip_nominal" in top.mapping else np.full(3, np.nan),
         eMc_nominal=_camera_nominal(top.section("camera_nominal")) if "camera_nominal" in top.mapping
         else np.full((4, 4), np.nan),
         offset_resolution_m=top.positive("offset_resolution_m", DEFAULT_OFFSET_RESOLUTION_M),
         path=path,
-        robot_model=dict(top.mapping["robot_model"]) if has_model else None,
+        robot_model=top.section("robot_model").mapping if has_model else None,  # keeps .lines
     )
     if "prior_std" in top.mapping:
         prior = top.section("prior_std")

@@ -52,6 +52,8 @@ def format_summary(result) -> str:
     other = [w for w in result.warnings if w not in {d.description for d in result.unobservable}]
     if other:
         lines += ["", "Warnings:"] + [f"  - {w}" for w in other]
+    if getattr(result.setup, "robot", None) is not None:
+        return "\n".join(lines + robot_model_lines(result))
     offsets = tip_offsets(result)
     lines += [
         "",
@@ -60,3 +62,26 @@ def format_summary(result) -> str:
         "  xacro  " + " ".join(f"{k}:={v:.6f}" for k, v in offsets.items()),
     ]
     return "\n".join(lines)
+
+
+def robot_model_lines(result) -> list[str]:
+    """The calibrated joint origins and snippets for the setup's robot model (6 decimals)."""
+    from ..api import robot_outputs
+    from ..se3 import matrix_to_rpy
+
+    outputs = robot_outputs(result)
+    spec, joint = outputs.model.spec, outputs.camera_joint
+    camera = outputs.camera_origin
+    rpy = matrix_to_rpy(camera[:3, :3])
+    lines = ["", f"For the robot model {spec.urdf.name} (files written by --write-* carry full precision):",
+             f"  joint {joint.name} ({joint.child} in {joint.parent})  {urdf_origin(camera)}",
+             "  camera: {" + ", ".join(f"{k}: {v:.6f}" for k, v in zip(("x", "y", "z", "roll", "pitch", "yaw"),
+                                                                      [*camera[:3, 3], *rpy])) + "}"]
+    if outputs.tooltip_origin is not None:
+        tooltip = outputs.model.document.joints[spec.tooltip_joint]
+        lines.append(f"  joint {tooltip.name} ({tooltip.child} in {tooltip.parent})  "
+                     f"{urdf_origin(outputs.tooltip_origin)}")
+    reference = f"the model's {spec.tooltip_frame}" if spec.tooltip_frame else "tooltip_nominal"
+    lines += [f"  xacro  {outputs.xacro_args(6)}  (relative to {reference})",
+              f"  {outputs.tf_command(6)}"]
+    return lines

@@ -1,0 +1,155 @@
+"""The calibration written back into the robot model: joint origins, URDF, YAML, xacro, tf.
+
+The calibrated frame ``k`` (the camera frame, or the tooltip) may sit below the joint that
+can be edited (parent ``a``, child ``r``), with fixed model transforms around it. The
+joint's new origin is (FACTS.md)::
+
+    aMr_new = inverse(eMa) @ eMk_calibrated @ inverse(rMk)
+
+every other transform taken from the model, so that ``k`` lands where the calibration says
+and nothing else moves. For the tooltip only a position is calibrated: the joint keeps its
+rotation ``aRr`` and its translation becomes ``inverse(eMa) @ e_t - aRr @ r_t``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import se3
+from ..errors import CamtipError
+from .model import RobotModel, link_placements
+from .urdf_text import edit_joint_origins, format_number
+
+VERIFY_TOLERANCE_M = 1e-9
+"""A written URDF must place the calibrated frames this close (m, and rad for rotations)."""
+
+
+@dataclass
+class RobotOutputs:
+    """What the calibration changes in the robot model.
+
+    Attributes
+    ----------
+    model : RobotModel
+    camera_origin : ndarray, shape (4, 4)
+        New origin ``aMr`` of the camera joint (child link in parent link, m).
+    tooltip_origin : ndarray, shape (4, 4), or None
+        New origin of the tooltip joint; None when the setup names no tooltip joint.
+    eMc, tooltip : ndarray
+        The calibrated camera pose (4, 4) and tooltip (3,), end-effector frame, m.
+    tip_offsets : dict of str to float
+        xacro arguments ``tip_offset_x/y/z``: calibrated minus the model's nominal tooltip
+        (end-effector frame, m).
+    """
+
+    model: RobotModel
+    camera_origin: np.ndarray
+    tooltip_origin: np.ndarray | None
+    eMc: np.ndarray
+    tooltip: np.ndarray
+    tip_offsets: dict[str, float]
+
+    @property
+    def camera_joint(self):
+        """The camera joint of the URDF (name, parent, child, line)."""
+        return self.model.document.joints[self.model.spec.camera_joint]
+
+    def joint_origins(self) -> dict[str, np.ndarray]:
+        """Joint name -> new origin, for the joints the calibration edits."""
+        origins = {self.model.spec.camera_joint: self.camera_origin}
+        if self.tooltip_origin is not None:
+            origins[self.model.spec.tooltip_joint] = self.tooltip_origin
+        return origins
+
+    def urdf_bytes(self) -> bytes:
+        """The input URDF with only the two joints' origins changed."""
+        tooltip = () if self.tooltip_origin is None else (self.model.spec.tooltip_joint,)
+        return edit_joint_origins(self.model.document, self.joint_origins(), translation_only=tooltip)
+
+    def camera_yaml(self) -> str:
+        """``camera: {x, y, z, roll, pitch, yaw}`` of the camera joint origin (the cell's xacro input)."""
+        joint = self.camera_joint
+        xyz = self.camera_origin[:3, 3]
+        rpy = se3.matrix_to_rpy(self.camera_origin[:3, :3])
+        values = dict(zip(("x", "y", "z", "roll", "pitch", "yaw"), [*xyz, *rpy]))
+        header = (f"# camtip: origin of joint {joint.name} ({joint.child} in {joint.parent}); m, rad, "
+                  "URDF rpy R = Rz(yaw) Ry(pitch) Rx(roll)\n")
+        return header + "camera:\n" + "".join(f"  {k}: {format_number(v)}\n" for k, v in values.items())
+
+    def xacro_args(self, digits: int | None = None) -> str:
+        """``tip_offset_x:=.. tip_offset_y:=.. tip_offset_z:=..`` (m)."""
+        text = (lambda v: f"{v:.{digits}f}") if digits is not None else format_number
+        return " ".join(f"{k}:={text(v)}" for k, v in self.tip_offsets.items())
+
+    def tf_command(self, digits: int | None = None) -> str:
+        """A ROS 2 ``static_transform_publisher`` line publishing the camera joint's origin."""
+        joint = self.camera_joint
+        text = (lambda v: f"{v:.{digits}f}") if digits is not None else format_number
+        q = se3.matrix_to_quaternion(self.camera_origin[:3, :3])
+        values = [*self.camera_origin[:3, 3], *q]
+        names = ("x", "y", "z", "qx", "qy", "qz", "qw")
+        return ("ros2 run tf2_ros static_transform_publisher "
+                + " ".join(f"--{n} {text(v)}" for n, v in zip(names, values))
+                + f" --frame-id {joint.parent} --child-frame-id {joint.child}")
+
+
+def calibrated_joint_origin(model: RobotModel, joint_name: str, eMk: np.ndarray, frame: str) -> np.ndarray:
+    """``aMr_new = inverse(eMa) @ eMk @ inverse(rMk)`` for the joint ``a -> r`` above frame ``k``."""
+    joint = model.document.joints[joint_name]
+    eMa = model.pose(model.spec.end_effector_frame, joint.parent)
+    rMk = model.pose(joint.child, frame)
+    return se3.inverse(eMa) @ eMk @ se3.inverse(rMk)
+
+
+def calibrated_tooltip_origin(model: RobotModel, tooltip_e: np.ndarray) -> np.ndarray:
+    """The tooltip joint's origin, its rotation kept, so that the tooltip frame sits at ``tooltip_e``."""
+    joint = model.document.joints[model.spec.tooltip_joint]
+    eMa = model.pose(model.spec.end_effector_frame, joint.parent)
+    r_t = model.pose(joint.child, model.spec.tooltip_frame)[:3, 3]
+    aRr = joint.origin[:3, :3]  # the rotation as written, so that its rpy text can stay
+    return se3.make_pose(aRr, se3.transform_points(se3.inverse(eMa), tooltip_e) - aRr @ r_t)
+
+
+def robot_outputs(model: RobotModel, eMc: np.ndarray, tooltip_e: np.ndarray, tooltip_nominal=None) -> RobotOutputs:
+    """The joint origins and snippets that put a calibration into ``model``.
+
+    Parameters
+    ----------
+    model : RobotModel
+    eMc : ndarray, shape (4, 4)
+        Calibrated pose of the camera frame in the end-effector frame.
+    tooltip_e : ndarray, shape (3,)
+        Calibrated tooltip, end-effector frame, m.
+    tooltip_nominal : ndarray, shape (3,), optional
+        Reference of ``tip_offset_*`` when the model has no tooltip frame.
+    """
+    spec = model.spec
+    camera = calibrated_joint_origin(model, spec.camera_joint, eMc, spec.camera_frame)
+    tooltip = calibrated_tooltip_origin(model, tooltip_e) if spec.tooltip_joint is not None else None
+    reference = model.tooltip_nominal if model.tooltip_nominal is not None else tooltip_nominal
+    offsets = np.asarray(tooltip_e) - (np.zeros(3) if reference is None else reference)
+    return RobotOutputs(model, camera, tooltip, np.asarray(eMc), np.asarray(tooltip_e),
+                        {f"tip_offset_{axis}": float(v) for axis, v in zip("xyz", offsets)})
+
+
+def verify_urdf(outputs: RobotOutputs, data: bytes) -> None:
+    """Reload ``data`` with pinocchio: the calibrated frames must land where the result says.
+
+    Raises
+    ------
+    CamtipError
+        (exit status 1: a bug, not bad input) when the camera frame or the tooltip is more
+        than :data:`VERIFY_TOLERANCE_M` away from the calibration.
+    """
+    spec = outputs.model.spec
+    placements = link_placements(outputs.model.document, data)
+    e = se3.inverse(placements[spec.end_effector_frame])
+    gap = se3.inverse(outputs.eMc) @ e @ placements[spec.camera_frame]
+    errors = [np.abs(gap - np.eye(4)).max()]
+    if spec.tooltip_joint is not None:
+        errors.append(np.abs(se3.transform_points(e, placements[spec.tooltip_frame][:3, 3]) - outputs.tooltip).max())
+    if max(errors) > VERIFY_TOLERANCE_M:
+        raise CamtipError(f"internal error: the written URDF places the calibrated frames {max(errors):.3g} "
+                          "away from the result; nothing was written")

@@ -78,3 +78,26 @@ def cell_urdf(*, camera_origin: str | None = None, tooltip_origin: str | None = 
         out.append("  </joint>")
     out += [extra, "</robot>", ""] if extra else ["</robot>", ""]
     return "\n".join(out)
+
+
+PLATE_Z = 1.30
+HANDLE_XYZ = (0.1075, 0.0, 0.02)  # with PLATE_Z: the published hole (0.1075, 0, 1.32) of FACTS.md
+
+
+def part_urdf() -> str:
+    """The part: part/base_link -> part/plate_link, 1.30 m up (and turned, which must not matter)."""
+    return "\n".join([
+        '<?xml version="1.0"?>', '<robot name="part">', '  <link name="part/base_link"/>',
+        '  <link name="part/plate_link"/>', '  <joint name="part/plate_joint" type="fixed">',
+        '    <parent link="part/base_link"/>', '    <child link="part/plate_link"/>',
+        f'    <origin xyz="0 0 {PLATE_Z}" rpy="0 0 0"/>', "  </joint>", "</robot>", ""])
+
+
+def part_srdf() -> str:
+    """An HPP-style SRDF with two handles; the hole is ``part/hole``."""
+    return "\n".join([
+        '<?xml version="1.0"?>', '<robot name="part">',
+        '  <handle name="part/grasp" clearance="0.05">', '    <position xyz="0 0 0.5"/>',
+        '    <link name="part/base_link"/>', "  </handle>",
+        '  <handle name="part/hole" clearance="0.005">', f'    <position xyz="{_fmt(HANDLE_XYZ)}" rpy="0 1.2 0"/>',
+        '    <link name="part/plate_link"/>', "  </handle>", "</robot>", ""])

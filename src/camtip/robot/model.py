@@ -152,10 +152,7 @@ def _check_tree(spec: RobotModelSpec, document: UrdfDocument) -> None:
     _refuse_moving(spec, document, "camera_joint", ("end_effector_frame", "tooltip_frame"))
     if spec.tooltip_frame is not None:
         _rigid_path(spec, document, "tooltip_frame")
-    if spec.tooltip_joint is not None:
-        if spec.tooltip_joint == spec.camera_joint:
-            raise spec.error("tooltip_joint", "is the camera joint; the two corrections need two joints",
-                             expected="a joint other than robot_model.camera_joint", found=repr(spec.tooltip_joint))
+    if spec.tooltip_joint is not None:  # (the camera joint itself is refused above: it would move the tooltip)
         _check_below(spec, document, "tooltip_frame", "tooltip_joint")
         _refuse_moving(spec, document, "tooltip_joint", ("end_effector_frame", "camera_frame"))
 

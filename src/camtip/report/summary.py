@@ -79,8 +79,9 @@ def robot_model_lines(result) -> list[str]:
                                                                       [*camera[:3, 3], *rpy])) + "}"]
     if outputs.tooltip_origin is not None:
         tooltip = outputs.model.document.joints[spec.tooltip_joint]
-        lines.append(f"  joint {tooltip.name} ({tooltip.child} in {tooltip.parent})  "
-                     f"{urdf_origin(outputs.tooltip_origin)}")
+        xyz = " ".join(f"{v:.6f}" for v in outputs.tooltip_origin[:3, 3])
+        lines.append(f'  joint {tooltip.name} ({tooltip.child} in {tooltip.parent})  <origin xyz="{xyz}"/>'
+                     " (its rpy kept)")
     reference = f"the model's {spec.tooltip_frame}" if spec.tooltip_frame else "tooltip_nominal"
     lines += [f"  xacro  {outputs.xacro_args(6)}  (relative to {reference})",
               f"  {outputs.tf_command(6)}"]

@@ -1,0 +1,19 @@
+# The UR10e cell of examples/robot: the nominal camera pose, the nominal tooltip and the
+# hole all come from the robot model (pinocchio at the neutral configuration).
+# Measurements: camtip simulate --out examples/robot --seed 5 (truth in truth.json).
+robot_model:
+  urdf: cell.urdf                            # relative to this file
+  end_effector_frame: ur10e_d435_mount_link  # e: the frame of eMc and of the offsets
+  camera_frame: ref_camera_link              # c: the frame cMo is expressed in
+  camera_joint: ref_camera_joint             # fixed joint whose origin takes the camera correction
+  tooltip_frame: ur10e_tooltip_link          # the nominal tooltip
+  tooltip_joint: ur10e_tooltip_joint         # fixed joint whose origin takes the tooltip correction
+  srdf: part.srdf                            # the hole: an HPP handle of the part
+  handle: part/hole
+  part_urdf: part.urdf                       # the pose of the handle's link in the part frame
+prior_std:
+  translation_m: 0.01
+  rotation_rad: 0.035
+localization_noise:
+  translation_m: [0.003, 0.001, 0.001]
+  rotation_rad: 0.0035

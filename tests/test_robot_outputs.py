@@ -60,11 +60,13 @@ def changed_lines(before: str, after: str) -> tuple[list[str], list[str]]:
     return removed, added
 
 
+@pytest.mark.parametrize("end_effector", [E, "wrist_3_link"])  # wrist_3: the joints' parents are not e
 @pytest.mark.parametrize("variant", ["plain", "no_origin", "quirky"])
 @pytest.mark.parametrize("camera_frame", ["ref_camera_link", "camera_color_optical_frame"])
-def test_written_urdf_places_the_calibrated_frames_and_moves_nothing_else(tmp_path, camera_frame, variant):
+def test_written_urdf_places_the_calibrated_frames_and_moves_nothing_else(tmp_path, camera_frame, variant,
+                                                                           end_effector):
     text = variant_urdf(variant)
-    setup_path = write_cell(tmp_path, camera_frame=camera_frame)
+    setup_path = write_cell(tmp_path, camera_frame=camera_frame, end_effector_frame=end_effector)
     (tmp_path / "cell.urdf").write_bytes(text.encode())  # bytes: the BOM and CRLF as they are
     setup = api.load_setup(setup_path)
     model = setup.robot
@@ -73,7 +75,7 @@ def test_written_urdf_places_the_calibrated_frames_and_moves_nothing_else(tmp_pa
     written = outputs.urdf_bytes().decode("utf-8")
 
     before, after = placements(text.lstrip("\ufeff")), placements(written.lstrip("\ufeff"))
-    e = se3.inverse(after[E])
+    e = se3.inverse(after[end_effector])
     np.testing.assert_allclose(e @ after[camera_frame], eMc, atol=EXACT)
     np.testing.assert_allclose(se3.transform_points(e, after["ur10e_tooltip_link"][:3, 3]), tooltip, atol=EXACT)
     assert set(after) == set(before)
@@ -188,3 +190,18 @@ def test_a_tooltip_frame_without_joint_writes_only_the_camera_joint(tmp_path):
     removed, added = changed_lines(text, outputs.urdf_bytes().decode())
     assert len(removed) == len(added) == 1 and 'rpy="-0.0128 -1.0544 -1.5579"' in removed[0]
     np.testing.assert_allclose(list(outputs.tip_offsets.values()), tooltip - [0, 0, fx.TOOLTIP_Z], atol=1e-12)
+
+
+def test_srdf_handle_in_the_older_text_form(tmp_path):
+    from camtip.robot.srdf import read_handles
+
+    path = tmp_path / "p.srdf"
+    path.write_text('<robot name="p">\n<handle name="h">\n<position>0.1 -0.2 0.3 0 0 0 1</position>\n'
+                    '<link name="base"/></handle>\n<handle name="bad"><position xyz="1 2"/><link name="base"/>'
+                    '</handle></robot>\n')
+    with pytest.raises(Exception, match=r"p.srdf, line 5: the position of handle 'bad' is not three numbers"):
+        read_handles(path)
+    path.write_text(path.read_text().split("<handle name=\"bad\"")[0] + "</robot>\n")
+    (handle,) = read_handles(path)
+    assert (handle.name, handle.link, handle.line) == ("h", "base", 2)
+    np.testing.assert_allclose(handle.position, [0.1, -0.2, 0.3])

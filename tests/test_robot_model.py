@@ -188,3 +188,16 @@ def test_link_placements_match_pinocchio_directly():
     pin.framesForwardKinematics(model, data, q)
     frame = model.getFrameId("ur10e_tooltip_link", pin.FrameType.BODY)
     np.testing.assert_allclose(placements["ur10e_tooltip_link"], data.oMf[frame].homogeneous, atol=1e-15)
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ('<link name="ur10e_tool_link"/>', '<link name="ur10e_toolx_link"/>', "names link 'ur10e_tool_link', which is not declared"),
+    ('<parent link="world"/>', '<parent link="ur10e_tooltip_link"/>', "the joints form a loop"),
+    ('<child link="camera_link"/>', '<child link="camera_color_optical_frame"/>', "is the child of two joints"),
+    ('<link name="world"/>', '<link name="world"/><link name="island"/>', "2 roots: world, island"),
+])
+def test_a_urdf_that_is_not_one_tree_is_refused_with_its_line(tmp_path, capsys, old, new, message):
+    text = fx.cell_urdf()
+    assert old in text
+    err = _error(tmp_path, capsys, write_cell(tmp_path, text=text.replace(old, new, 1)))
+    assert "cell.urdf" in err and message in err

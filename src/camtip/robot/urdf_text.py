@@ -202,11 +202,39 @@ def read_urdf(path: str | Path) -> UrdfDocument:
     except expat.ExpatError as exc:
         raise RobotModelError(f"malformed XML ({expat.ErrorString(exc.code)})", path=str(path), line=exc.lineno,
                               expected="well-formed XML") from exc
+    _check_tree(path, links, joints)
+    return UrdfDocument(path, data, links, joints)
+
+
+def _check_tree(path: Path, links: dict[str, int], joints: dict[str, Joint]) -> None:
+    """Every joint links two declared links, every link has at most one parent, one root, no loop."""
+    parents: dict[str, Joint] = {}
     for joint in joints.values():
         if not joint.parent or not joint.child:
             raise RobotModelError(f"joint {joint.name!r} lacks a parent or child link", path=str(path),
                                   line=joint.line, expected='<parent link=".."/> and <child link=".."/>')
-    return UrdfDocument(path, data, links, joints)
+        for link in (joint.parent, joint.child):
+            if link not in links:
+                raise RobotModelError(f"joint {joint.name!r} names link {link!r}, which is not declared",
+                                      path=str(path), line=joint.line, expected=f'<link name="{link}"/>')
+        if joint.child in parents:
+            raise RobotModelError(f"link {joint.child!r} is the child of two joints, "
+                                  f"{parents[joint.child].name!r} and {joint.name!r}", path=str(path),
+                                  line=joint.line, expected="a tree: one parent joint per link")
+        parents[joint.child] = joint
+    roots = [link for link in links if link not in parents]
+    if len(roots) != 1:
+        raise RobotModelError("the links do not form one tree", path=str(path),
+                              expected="exactly one root link", found=f"{len(roots)} roots"
+                              + (f": {', '.join(roots[:5])}" if roots else " (a loop)"))
+    for link in links:  # with one parent each and one root, a link that cannot reach the root is in a loop
+        seen = set()
+        while link in parents:
+            if link in seen:
+                raise RobotModelError(f"the joints form a loop through link {link!r}", path=str(path),
+                                      line=parents[link].line, expected="a tree")
+            seen.add(link)
+            link = parents[link].parent
 
 
 def format_number(value: float) -> str:

@@ -128,6 +128,9 @@ def test_cli_round_trip_model_in_calibrate_model_out(solved, capsys):
     np.testing.assert_allclose(e @ after["ref_camera_link"], eMc, atol=EXACT)
     np.testing.assert_allclose(se3.transform_points(e, after["ur10e_tooltip_link"][:3, 3]), tooltip, atol=EXACT)
     joint_origin = se3.inverse(after[E]) @ after["ref_camera_link"]  # the joint's parent is the end effector
+    from_json = json.loads((folder / "result.json").read_text())["robot_model"]["joints"]["ref_camera_joint"]
+    np.testing.assert_allclose(se3.pose_from_translation_quaternion(
+        np.array(from_json["translation"]), np.array(from_json["quaternion_xyzw"])), joint_origin, atol=EXACT)
 
     camera = yaml.safe_load((folder / "camera.yaml").read_text())["camera"]
     from_yaml = se3.make_pose(se3.rpy_to_matrix(np.array([camera[k] for k in ("roll", "pitch", "yaw")])),

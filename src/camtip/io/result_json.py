@@ -34,7 +34,7 @@ def result_to_dict(result) -> dict:
 
     camera = pose_parameters(result.eMc, result.covariance)
     tooltip = result.tooltip
-    return {
+    document = {
         "schema_version": SCHEMA_VERSION,
         "camera_in_end_effector": {
             "description": "pose of the camera frame in the end-effector frame (eMc): "
@@ -68,6 +68,12 @@ def result_to_dict(result) -> dict:
         "camera_joint_origin": urdf_origin(result.eMc),
         "xacro_args": tip_offsets(result),
     }
+    if getattr(result.setup, "robot", None) is not None:  # the joint origins of the setup's robot model
+        from ..robot.outputs import robot_outputs
+
+        outputs = robot_outputs(result.setup.robot, result.eMc, tooltip.in_end_effector, result.setup.tooltip_nominal)
+        document.update(outputs.to_dict())
+    return document
 
 
 def write_result_json(path: str | Path, result) -> None:

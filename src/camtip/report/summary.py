@@ -66,10 +66,11 @@ def format_summary(result) -> str:
 
 def robot_model_lines(result) -> list[str]:
     """The calibrated joint origins and snippets for the setup's robot model (6 decimals)."""
-    from ..api import robot_outputs
+    from ..robot.outputs import robot_outputs
     from ..se3 import matrix_to_rpy
 
-    outputs = robot_outputs(result)
+    setup = result.setup
+    outputs = robot_outputs(setup.robot, result.eMc, result.tooltip.in_end_effector, setup.tooltip_nominal)
     spec, joint = outputs.model.spec, outputs.camera_joint
     camera = outputs.camera_origin
     rpy = matrix_to_rpy(camera[:3, :3])

@@ -78,6 +78,29 @@ class RobotOutputs:
                   "URDF rpy R = Rz(yaw) Ry(pitch) Rx(roll)\n")
         return header + "camera:\n" + "".join(f"  {k}: {format_number(v)}\n" for k, v in values.items())
 
+    def to_dict(self) -> dict:
+        """Keys of the result JSON: ``camera_joint_origin``, ``xacro_args`` and ``robot_model``."""
+        from .urdf_text import origin_attributes
+
+        spec = self.model.spec
+        joints = {}
+        for name, origin in self.joint_origins().items():
+            joint = self.model.document.joints[name]
+            joints[name] = {"parent": joint.parent, "child": joint.child, "translation": origin[:3, 3].tolist(),
+                            "quaternion_xyzw": se3.matrix_to_quaternion(origin[:3, :3]).tolist(),
+                            "rpy": se3.matrix_to_rpy(origin[:3, :3]).tolist()}
+        xyz, rpy = origin_attributes(self.camera_origin)
+        return {
+            "camera_joint_origin": f'<origin xyz="{xyz}" rpy="{rpy}"/>',
+            "xacro_args": dict(self.tip_offsets),
+            "robot_model": {
+                "description": "new origins (child link in parent link) of the joints that take the calibration",
+                "urdf": str(spec.urdf), "end_effector_frame": spec.end_effector_frame,
+                "camera_frame": spec.camera_frame, "tooltip_frame": spec.tooltip_frame,
+                "joints": joints, "static_transform_publisher": self.tf_command(),
+            },
+        }
+
     def xacro_args(self, digits: int | None = None) -> str:
         """``tip_offset_x:=.. tip_offset_y:=.. tip_offset_z:=..`` (m)."""
         text = (lambda v: f"{v:.{digits}f}") if digits is not None else format_number

@@ -201,3 +201,13 @@ def test_a_urdf_that_is_not_one_tree_is_refused_with_its_line(tmp_path, capsys, 
     assert old in text
     err = _error(tmp_path, capsys, write_cell(tmp_path, text=text.replace(old, new, 1)))
     assert "cell.urdf" in err and message in err
+
+
+def test_the_shipped_example_takes_everything_from_its_model():
+    setup = api.load_setup(Path(__file__).resolve().parents[1] / "examples" / "robot" / "setup.yaml")
+    np.testing.assert_allclose(setup.hole_in_part, [0.1075, 0.0, 1.32], atol=1e-12)  # FACTS.md's hole
+    np.testing.assert_allclose(setup.eMc_nominal, published_eMc(), atol=1e-12)
+    np.testing.assert_allclose(setup.tooltip_nominal, [0.0, 0.0, fx.TOOLTIP_Z], atol=1e-12)
+    optical = setup.robot.pose("ref_camera_link", "camera_color_optical_frame")  # the D435 chain of FACTS.md
+    np.testing.assert_allclose(optical, se3.inverse(published_eMc()) @ published_eMc(optical=True), atol=1e-12)
+    assert setup.warnings == []

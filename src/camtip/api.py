@@ -26,8 +26,15 @@ def load_setup(setup_path: str | Path) -> Setup:
     return setup
 
 
-def solve(measurement_paths: list[str | Path], setup_path: str | Path) -> CalibrationResult:
+def solve(measurement_paths: list[str | Path], setup_path: str | Path, *,
+          cross_validate: bool = False) -> CalibrationResult:
     """Read the widget's CSV files and a setup YAML, and calibrate.
+
+    Parameters
+    ----------
+    cross_validate : bool
+        Also predict each measurement by a calibration without it
+        (``result.cross_validation``, :func:`camtip.validation.cross_validate`).
 
     Returns
     -------
@@ -36,7 +43,56 @@ def solve(measurement_paths: list[str | Path], setup_path: str | Path) -> Calibr
         in ``eMc_true = eMc @ exp(xi)``.
     """
     setup = load_setup(setup_path)
-    return calibrate(read_measurements(measurement_paths), setup)
+    result = calibrate(read_measurements(measurement_paths), setup)
+    if cross_validate:
+        from .validation import cross_validate as leave_one_out
+
+        if len(result.measurements) < 2:
+            result.warnings.append("leave-one-out skipped: it needs at least 2 measurements")
+        else:
+            result.cross_validation = leave_one_out(result)
+    return result
+
+
+TOOLTIP_NOMINAL_AGREEMENT_M = 1e-6
+"""A setup whose ``tooltip_nominal`` differs from the result's by more than this is warned about."""
+
+
+def verify(check_paths: list[str | Path] | str | Path, result_path: str | Path, setup_path: str | Path, *,
+           level: float | None = None):
+    """Check lines taken after a calibration against the calibration's prediction.
+
+    Parameters
+    ----------
+    check_paths : path or list of paths
+        The widget's CSV lines taken after calibration.
+    result_path : path
+        The result JSON of ``camtip solve --json``.
+    setup_path : path
+        The setup of the calibration (hole, nominal tooltip, noise model).
+    level : float, optional
+        Chi-square quantile of the tests (:data:`camtip.estimation.verify.DEFAULT_LEVEL`).
+
+    Returns
+    -------
+    camtip.validation.Verification
+        Misses (predicted minus recorded offset) in the end-effector frame, m.
+    """
+    from .estimation.verify import DEFAULT_LEVEL
+    from .io.result_reader import read_result_json
+    from .validation import verify_measurements
+
+    setup = load_setup(setup_path)
+    stored = read_result_json(result_path)
+    checks = read_measurements(check_paths)
+    verification = verify_measurements(checks, setup, stored, level=DEFAULT_LEVEL if level is None else level)
+    if stored.tooltip_nominal is not None:
+        gap = float(np.linalg.norm(stored.tooltip_nominal - setup.tooltip_nominal))
+        if gap > TOOLTIP_NOMINAL_AGREEMENT_M:
+            verification.warnings.append(
+                f"the setup's tooltip_nominal differs by {1e3 * gap:.3f} mm from the one {result_path} was "
+                "computed with: is it the setup of that calibration?")
+    return verification
 
 
 @dataclass

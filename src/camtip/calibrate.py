@@ -69,6 +69,8 @@ class CalibrationResult:
     outlier_threshold: float = 0.0
     data_information: np.ndarray = field(default_factory=lambda: np.zeros((6, 6)))
     prior_information: np.ndarray = field(default_factory=lambda: np.zeros((6, 6)))
+    cross_validation: object | None = None
+    """:class:`camtip.validation.CrossValidation` when leave-one-out was asked for."""
 
     @property
     def std(self) -> np.ndarray:

@@ -1,7 +1,8 @@
 """The ``camtip`` command line: a thin layer over :mod:`camtip.api`.
 
 Exit status: 0 success (warnings allowed), 2 bad usage or bad input (one line naming the
-file, the line and what is wrong; no result file left behind), 1 internal error.
+file, the line and what is wrong; no result file left behind), 1 internal error;
+``camtip verify --strict`` only: 3 when the checks are not consistent with the calibration.
 """
 
 from __future__ import annotations
@@ -16,7 +17,22 @@ def _add_solve(subparsers) -> None:
     parser.add_argument("measurements", nargs="+", help="the widget's CSV files, read in order")
     parser.add_argument("--setup", required=True, help="setup YAML (hole, nominal tooltip and camera, noise)")
     parser.add_argument("--json", dest="json_path", help="also write the result JSON here")
+    parser.add_argument("--cross-validate", action="store_true",
+                        help="leave-one-out: predict each measurement by a calibration without it (RMS miss, mm)")
     parser.set_defaults(run=_run_solve)
+
+
+def _add_verify(subparsers) -> None:
+    parser = subparsers.add_parser("verify", help="check lines taken after calibration: the miss at the tooltip")
+    parser.add_argument("checks", nargs="+", help="the widget's CSV lines taken after calibration")
+    parser.add_argument("--result", required=True, help="the result JSON written by camtip solve --json")
+    parser.add_argument("--setup", required=True, help="the setup YAML of that calibration")
+    parser.add_argument("--json", dest="json_path", help="also write the verification JSON here")
+    parser.add_argument("--level", type=float, default=None,
+                        help="chi-square quantile of the per-line and overall tests (default 0.99)")
+    parser.add_argument("--strict", action="store_true",
+                        help="exit with status 3 when the checks are not consistent with the calibration")
+    parser.set_defaults(run=_run_verify)
 
 
 def _add_simulate(subparsers) -> None:
@@ -43,11 +59,32 @@ def _run_solve(args) -> int:
     from .report.summary import format_summary
 
     refuse_overwriting_inputs([args.json_path], [*args.measurements, args.setup])
-    result = solve(args.measurements, args.setup)
+    result = solve(args.measurements, args.setup, cross_validate=args.cross_validate)
     print(format_summary(result))
     if args.json_path:
         write_result_json(args.json_path, result)
     return 0
+
+
+INCONSISTENT_STATUS = 3
+"""``camtip verify --strict``: the checks ran but do not agree with the calibration."""
+
+
+def _run_verify(args) -> int:
+    from .api import verify
+    from .errors import InputError
+    from .io.files import refuse_overwriting_inputs
+    from .io.verify_json import write_verification_json
+    from .report.verification import format_verification
+
+    if args.level is not None and not 0.0 < args.level < 1.0:
+        raise InputError("bad --level", expected="a probability strictly between 0 and 1", found=str(args.level))
+    refuse_overwriting_inputs([args.json_path], [*args.checks, args.result, args.setup])
+    verification = verify(args.checks, args.result, args.setup, level=args.level)
+    print(format_verification(verification))
+    if args.json_path:
+        write_verification_json(args.json_path, verification)
+    return INCONSISTENT_STATUS if args.strict and not verification.consistent else 0
 
 
 def _run_simulate(args) -> int:
@@ -81,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"camtip {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_solve, _add_simulate):
+    for add in (_add_solve, _add_simulate, _add_verify):
         add(subparsers)
     return parser
 

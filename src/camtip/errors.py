@@ -74,3 +74,7 @@ class EstimationError(CamtipError):
     """The estimation cannot produce an answer (for example no measurement left)."""
 
     exit_status = 2
+
+
+class ResultFileError(InputError):
+    """A result JSON (written by ``camtip solve --json``) is missing, malformed or inconsistent."""

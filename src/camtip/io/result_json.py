@@ -64,7 +64,16 @@ def result_to_dict(result) -> dict:
         "measurements": [{"file": f, "line": n} for f, n in result.measurements.sources],
         "camera_joint_origin": urdf_origin(result.eMc),
         "xacro_args": tip_offsets(result),
+        **_cross_validation(result),
     }
+
+
+def _cross_validation(result) -> dict:
+    if getattr(result, "cross_validation", None) is None:
+        return {}
+    from .verify_json import cross_validation_to_dict
+
+    return {"cross_validation": cross_validation_to_dict(result.cross_validation)}
 
 
 def write_result_json(path: str | Path, result) -> None:

@@ -48,6 +48,10 @@ def format_summary(result) -> str:
     other = [w for w in result.warnings if w not in {d.description for d in result.unobservable}]
     if other:
         lines += ["", "Warnings:"] + [f"  - {w}" for w in other]
+    if getattr(result, "cross_validation", None) is not None:
+        from .verification import format_cross_validation
+
+        lines += [""] + format_cross_validation(result.cross_validation)
     offsets = tip_offsets(result)
     lines += [
         "",

@@ -133,6 +133,16 @@ def _orientations(count: int, tilt_rad: float, rng: np.random.Generator) -> np.n
     return tilts @ down @ turns
 
 
+def perturb_part_poses(cMo: np.ndarray, noise: LocalizationNoise, rng: np.random.Generator) -> np.ndarray:
+    """Part poses (N, 4, 4) with localisation noise: translation along the camera axes,
+    rotation applied on the right (in the part frame). Returns a new array."""
+    cMo = np.array(cMo, dtype=float)
+    count = len(cMo)
+    cMo[:, :3, 3] += rng.normal(size=(count, 3)) * noise.translation_m
+    cMo[:, :3, :3] = cMo[:, :3, :3] @ se3.exp_so3(rng.normal(size=(count, 3)) * noise.rotation_rad)
+    return cMo
+
+
 def simulate(scenario: Scenario, rng: np.random.Generator, setup: Setup | None = None) -> Simulation:
     """Draw one calibration dataset with its truth.
 
@@ -161,10 +171,8 @@ def simulate(scenario: Scenario, rng: np.random.Generator, setup: Setup | None =
     oMe = se3.make_pose(oRe, setup.hole_in_part - np.einsum("nij,nj->ni", oRe, points_e))
     cMo = se3.inverse(oMe @ eMc_true)
 
-    noise = setup.localization_noise
-    if noise is not None:
-        cMo[:, :3, 3] += rng.normal(size=(n, 3)) * noise.translation_m
-        cMo[:, :3, :3] = cMo[:, :3, :3] @ se3.exp_so3(rng.normal(size=(n, 3)) * noise.rotation_rad)
+    if setup.localization_noise is not None:
+        cMo = perturb_part_poses(cMo, setup.localization_noise, rng)
     outliers = np.sort(rng.choice(n, size=scenario.gross_errors, replace=False))
     for index in outliers:
         direction = rng.normal(size=3)

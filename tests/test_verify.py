@@ -17,12 +17,11 @@ from camtip.api import verify
 from camtip.calibrate import calibrate
 from camtip.cli import main
 from camtip.estimation.stats import chi2_quantile, chi2_survival
-from camtip.estimation.verify import chi_square_verdict, offset_jacobians, predicted_offsets
+from camtip.estimation.verify import chi_square_verdict, offset_jacobians
 from camtip.io.result_json import write_result_json
 from camtip.io.result_reader import read_result_json
 from camtip.io.setup_yaml import write_setup
 from camtip.io.widget_csv import read_measurements, write_measurements
-from camtip.model import Measurements
 from camtip.model import LocalizationNoise
 from camtip.simulate import Scenario, cell_setup, perturb_part_poses, simulate
 from camtip.validation import cross_validate, verify_measurements

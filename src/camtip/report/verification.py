@@ -12,17 +12,18 @@ def _mm(vector) -> str:
 def format_verification(verification) -> str:
     """One row per check line (miss, its expected 1-sigma per axis, chi-square), then the verdict."""
     verdict = verification.verdict
+    places = [f"{path}:{line}" for path, line in verification.sources]
+    width = max([len("file:line")] + [len(p) for p in places])
     lines = [
         f"camtip verify: {len(verification.sources)} check line(s); miss = predicted - recorded offset, "
         "end-effector frame",
-        f"  {'file, line':<28} {'miss x y z (mm)':>22}  {'|miss|':>7}  {'expected 1-sigma x y z (mm)':>27}"
+        f"  {'file:line':<{width}}  {'miss x, y, z (mm)':^20}  {'|miss|':>6}  {'expected 1-sigma (mm)':^20}"
         f"  {'chi2':>6}  verdict",
     ]
-    for k, (path, line) in enumerate(verification.sources):
+    for k, where in enumerate(places):
         sigma = np.sqrt(np.diag(verification.covariances[k]))
-        where = f"{path}, {line}" if len(path) < 20 else f"...{path[-17:]}, {line}"
-        lines.append(f"  {where:<28} {_mm(verification.misses[k]):>22}  {1e3 * np.linalg.norm(verification.misses[k]):5.2f}mm"
-                     f"  {' '.join(f'{1e3 * s:6.2f}' for s in sigma):>27}  {verdict.statistics[k]:6.2f}  "
+        lines.append(f"  {where:<{width}}  {_mm(verification.misses[k])}  {1e3 * np.linalg.norm(verification.misses[k]):6.2f}"
+                     f"  {' '.join(f'{1e3 * s:6.2f}' for s in sigma)}  {verdict.statistics[k]:6.2f}  "
                      + ("ok" if verdict.consistent[k] else "MISS"))
     lines += [
         "",

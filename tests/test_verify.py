@@ -151,6 +151,11 @@ def test_normalised_misses_of_held_out_checks_average_three():
     # per-line false alarms at level 0.99: 1% expected, binomial SE for 800 lines 0.35%;
     # 3% is more than 5 SE above 1%.
     assert failing / len(statistics) <= 0.03, failing
+    # and the middle of the distribution: half below the chi-square(3) median; binomial SE
+    # 0.018 for 800 independent values, 0.035 for fully correlated groups of 4: +-0.1 is
+    # 2.9 to 5.7 SE.
+    below = float(np.mean(np.array(statistics) < chi2.ppf(0.5, 3)))
+    assert 0.4 <= below <= 0.6, below
 
 
 def test_calibration_term_with_precise_check_views():
@@ -290,6 +295,17 @@ def test_cli_result_file_that_is_not_json_names_the_line(files, capsys):
     bad.write_text('{\n  "camera_in_end_effector": {\n    "matrix": [1, 2,,]\n')
     assert main(["verify", str(paths["check.csv"]), "--result", str(bad), "--setup", str(paths["setup.yaml"])]) == 2
     assert "line 3" in capsys.readouterr().err
+
+
+def test_cli_bad_check_line_or_level_exits_2(files, tmp_path, capsys):
+    paths, _ = files
+    check = tmp_path / "bad_check.csv"
+    check.write_text(paths["check.csv"].read_text() + "offsets,0.001,0.002,cMo,1,2,3,0,0,0,1,\n")
+    common = ["--result", str(paths["result.json"]), "--setup", str(paths["setup.yaml"])]
+    assert main(["verify", str(check), *common]) == 2
+    assert f"{check}, line 6" in capsys.readouterr().err
+    assert main(["verify", str(paths["check.csv"]), *common, "--level", "1.5"]) == 2
+    assert "--level" in capsys.readouterr().err
 
 
 def test_cli_no_noise_model_anywhere_exits_2(files, tmp_path, capsys):

@@ -24,7 +24,7 @@ from camtip.io.setup_yaml import write_setup
 from camtip.io.widget_csv import read_measurements, write_measurements
 from camtip.model import LocalizationNoise
 from camtip.simulate import Scenario, cell_setup, perturb_part_poses, simulate
-from camtip.validation import cross_validate, verify_measurements
+from camtip.validation import CrossValidation, cross_validate, verify_measurements
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
@@ -210,12 +210,28 @@ def test_leave_one_out_equals_explicit_refits(files):
     assert cv.rms_miss_m > result.residual_rms_m
 
 
+def test_leave_one_out_agrees_with_the_linearised_statistic_of_the_fit():
+    # For a linear-Gaussian model the leave-one-out statistic has a closed form from the full
+    # fit, r_i^T (Sigma_i -+ J_i C J_i^T)^-1 r_i, which the outlier test of the calibration
+    # computes (result.mahalanobis2). The explicit refits must agree up to the model's
+    # nonlinearity: measured at most 2.4% on three seeds; 6% allowed. Outlier included.
+    rng = np.random.default_rng(0)
+    setup = cell_setup()
+    cal, _, _ = calibration_and_checks(rng, setup, checks=0, gross_errors=1)
+    result = calibrate(cal, setup)
+    assert result.outliers
+    cv = cross_validate(result)
+    np.testing.assert_allclose(cv.normalised, result.mahalanobis2, rtol=0.06)
+
+
 def test_leave_one_out_normalised_misses_average_three():
     # 12 trials x 12 folds = 144 values; folds of one trial share 10 of their 11 measurements,
     # so take the trial means as the independent samples: each has variance <= 6 (fully
     # correlated folds), SE of their mean <= sqrt(6 / 12) = 0.71, and [2, 4.5] is 1.4 SE below
     # and 2.1 above 3 in that worst case; in practice the folds are nearly independent
-    # (SE ~ sqrt(6 / 144) = 0.2) and the band is 5 SE wide on each side.
+    # (SE ~ sqrt(6 / 144) = 0.2) and the band is 5 SE wide on each side. (Over the inliers the
+    # expected mean is 2.89, not 3: the calibration dropped the good measurements whose
+    # statistic exceeded its 0.99 quantile; see test_expected_mean_normalised_...)
     rng = np.random.default_rng(11)
     setup = cell_setup()
     values = []
@@ -223,6 +239,12 @@ def test_leave_one_out_normalised_misses_average_three():
         cal, _, _ = calibration_and_checks(rng, setup, checks=0)
         values.extend(cross_validate(calibrate(cal, setup)).normalised)
     assert 2.0 <= float(np.mean(values)) <= 4.5, np.mean(values)
+
+
+def test_expected_mean_normalised_is_the_truncated_chi_square_mean():
+    q = chi2.ppf(0.99, 3)
+    cv = CrossValidation(np.zeros((1, 3)), np.eye(3)[None], np.zeros(1), np.ones(1, bool), q)
+    assert cv.expected_mean_normalised == pytest.approx(chi2.expect(lambda x: x, args=(3,), ub=q) / 0.99, rel=1e-6)
 
 
 def test_leave_one_out_leaves_outliers_out_of_the_rms():

@@ -20,6 +20,7 @@ import numpy as np
 
 from . import se3
 from .errors import InputError
+from .estimation.stats import chi2_cdf
 from .estimation.verify import (DEFAULT_LEVEL, ChiSquareVerdict, chi_square_verdict, miss_covariances,
                                 normalised_squares, predicted_offsets)
 from .model import Measurements, Setup
@@ -90,12 +91,15 @@ class CrossValidation:
         ``miss_i^T S_i^-1 miss_i``: chi-square with 3 dof for a good measurement.
     inliers : ndarray of bool, shape (N,)
         The measurements the full calibration kept; only they enter the RMS and the mean.
+    outlier_threshold : float
+        The chi-square (3 dof) above which the calibration rejected a measurement; 0 if none.
     """
 
     misses: np.ndarray
     covariances: np.ndarray
     normalised: np.ndarray
     inliers: np.ndarray
+    outlier_threshold: float = 0.0
 
     @property
     def rms_miss_m(self) -> float:
@@ -107,6 +111,17 @@ class CrossValidation:
     def mean_normalised(self) -> float:
         """Mean of ``normalised`` over the inliers (3 expected)."""
         return float(np.mean(self.normalised[self.inliers])) if self.inliers.any() else float("nan")
+
+    @property
+    def expected_mean_normalised(self) -> float:
+        """What :attr:`mean_normalised` should be: 3, less the tail the outlier test cut off.
+
+        The calibration keeps a measurement when its leave-one-out statistic (the same one,
+        to first order) is below the threshold ``q``; the mean of a chi-square(3) truncated
+        there is ``3 F_5(q) / F_3(q)`` (about 2.89 at the 0.99 quantile).
+        """
+        q = self.outlier_threshold
+        return 3.0 * chi2_cdf(q, 5) / chi2_cdf(q, 3) if q > 0 else 3.0
 
     @property
     def expected_rms_miss_m(self) -> float:
@@ -210,4 +225,5 @@ def cross_validate(result, calibrate_function=None) -> CrossValidation:
         fold = calibrate_function(measurements.subset(np.delete(np.arange(count), index)), setup)
         check = verify_measurements(measurements.subset([index]), setup, fold)
         misses[index], covariances[index] = check.misses[0], check.covariances[0]
-    return CrossValidation(misses, covariances, normalised_squares(misses, covariances), result.inliers.copy())
+    return CrossValidation(misses, covariances, normalised_squares(misses, covariances), result.inliers.copy(),
+                           float(getattr(result, "outlier_threshold", 0.0)))

@@ -57,6 +57,7 @@ def cross_validation_to_dict(cross_validation) -> dict:
         "rms_miss_m": cross_validation.rms_miss_m,
         "expected_rms_miss_m": cross_validation.expected_rms_miss_m,
         "mean_normalised": cross_validation.mean_normalised,
+        "expected_mean_normalised": cross_validation.expected_mean_normalised,
         "misses_m": cross_validation.misses.tolist(),
         "normalised": cross_validation.normalised.tolist(),
         "inliers": cross_validation.inliers.tolist(),

@@ -54,7 +54,7 @@ def format_cross_validation(cross_validation) -> list[str]:
         f"Leave-one-out (each measurement predicted by a calibration without it, {kept} inliers)",
         f"  RMS miss at the tooltip {1e3 * cross_validation.rms_miss_m:.2f} mm "
         f"(expected {1e3 * cross_validation.expected_rms_miss_m:.2f} mm); mean normalised miss "
-        f"{cross_validation.mean_normalised:.2f} (3 expected)",
+        f"{cross_validation.mean_normalised:.2f} ({cross_validation.expected_mean_normalised:.2f} expected)",
     ]
     if len(excluded):
         lines.append("  rejected measurements not counted: "

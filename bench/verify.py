@@ -85,7 +85,8 @@ def leave_one_out(trials, rng, setup) -> None:
         misses2.extend(np.sum(cv.misses[cv.inliers] ** 2, axis=1))
         expected2.extend(np.trace(cv.covariances[cv.inliers], axis1=1, axis2=2))
         residual2.append(result.residual_rms_m**2)
-    print(f"\nleave-one-out: {trials} calibrations of 12 measurements, each measurement refitted without it")
+    print(f"\nleave-one-out: {trials} calibrations of 12 measurements, each measurement refitted without it"
+          "\n(over the inliers: 2.89 and 0% expected, the calibration's outlier test cut the tail at q0.99)")
     print(HEADER)
     print(_row("leave-one-out miss", by_trial, misses2, expected2))
     print(f"{'(in-sample residual RMS, for contrast)':<40} {'':>7} {'':>6} {'':>7} {1e3 * np.sqrt(np.mean(residual2)):7.2f}")

@@ -330,6 +330,16 @@ def test_cli_bad_check_line_or_level_exits_2(files, tmp_path, capsys):
     assert "--level" in capsys.readouterr().err
 
 
+def test_a_setup_with_another_nominal_tooltip_is_warned_about(files, tmp_path):
+    paths, _ = files
+    other = tmp_path / "other.yaml"
+    write_setup(other, cell_setup(tooltip_nominal=np.array([0.0, 0.0, 0.26])))
+    verification = verify(paths["check.csv"], paths["result.json"], other)
+    assert any("tooltip_nominal differs by 10.000 mm" in w for w in verification.warnings)
+    assert not any("tooltip_nominal" in w for w in verify(paths["check.csv"], paths["result.json"],
+                                                          paths["setup.yaml"]).warnings)
+
+
 def test_cli_no_noise_model_anywhere_exits_2(files, tmp_path, capsys):
     paths, result = files
     bare = tmp_path / "bare.yaml"

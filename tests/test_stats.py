@@ -16,4 +16,4 @@ def test_chi2_quantile_refuses_bad_arguments():
     with pytest.raises(ValueError, match="probability"):
         chi2_quantile(1.0, 3)
     with pytest.raises(ValueError, match="degrees of freedom"):
-        chi2_quantile(0.5, 7)
+        chi2_quantile(0.5, 0)

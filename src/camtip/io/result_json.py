@@ -67,6 +67,7 @@ def result_to_dict(result) -> dict:
         "measurements": [{"file": f, "line": n} for f, n in result.measurements.sources],
         "camera_joint_origin": urdf_origin(result.eMc),
         "xacro_args": tip_offsets(result),
+        **_cross_validation(result),
     }
     if getattr(result.setup, "robot", None) is not None:  # the joint origins of the setup's robot model
         from ..robot.outputs import robot_outputs
@@ -74,6 +75,14 @@ def result_to_dict(result) -> dict:
         outputs = robot_outputs(result.setup.robot, result.eMc, tooltip.in_end_effector, result.setup.tooltip_nominal)
         document.update(outputs.to_dict())
     return document
+
+
+def _cross_validation(result) -> dict:
+    if getattr(result, "cross_validation", None) is None:
+        return {}
+    from .verify_json import cross_validation_to_dict
+
+    return {"cross_validation": cross_validation_to_dict(result.cross_validation)}
 
 
 def write_result_json(path: str | Path, result) -> None:

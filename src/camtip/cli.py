@@ -16,6 +16,7 @@ def _add_solve(subparsers) -> None:
     parser.add_argument("measurements", nargs="+", help="the widget's CSV files, read in order")
     parser.add_argument("--setup", required=True, help="setup YAML (hole, nominal tooltip and camera, noise)")
     parser.add_argument("--json", dest="json_path", help="also write the result JSON here")
+    parser.add_argument("--report", metavar="DIR", help="also write figures (PNG) and report.md into DIR")
     parser.set_defaults(run=_run_solve)
 
 
@@ -47,6 +48,11 @@ def _run_solve(args) -> int:
     print(format_summary(result))
     if args.json_path:
         write_result_json(args.json_path, result)
+    if args.report:
+        from .api import write_report
+
+        files = write_report(result, args.report)
+        print(f"\nreport: {files.document}")
     return 0
 
 
@@ -72,6 +78,32 @@ def _run_simulate(args) -> int:
     return 0
 
 
+def _add_plan(subparsers) -> None:
+    parser = subparsers.add_parser("plan", help="before measuring: predict the ± of given offsets or propose "
+                                                "a D-optimal design")
+    parser.add_argument("--setup", required=True, help="setup YAML (hole, nominal tooltip and camera, noise)")
+    parser.add_argument("--measurements", type=int, help="size of the proposed design (default 4)")
+    parser.add_argument("--offsets", help="predict for these offsets instead (CSV: dx,dy,dz in m, a header "
+                                          "x_mm,y_mm,z_mm, or the widget's lines)")
+    parser.add_argument("--tilt-deg", type=float, default=25.0, help="tilt of the tool at each measurement "
+                                                                     "(default 25)")
+    parser.add_argument("--json", dest="json_path", help="write the plan JSON here")
+    parser.add_argument("--csv", dest="csv_path", help="write the operator's CSV (slider values, mm) here")
+    parser.set_defaults(run=_run_plan)
+
+
+def _run_plan(args) -> int:
+    import math
+
+    from .api import plan
+    from .report.plan import format_plan
+
+    result = plan(args.setup, measurements=args.measurements, offsets_path=args.offsets,
+                  tilt_rad=math.radians(args.tilt_deg), json_path=args.json_path, csv_path=args.csv_path)
+    print(format_plan(result))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="camtip",
@@ -81,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"camtip {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_solve, _add_simulate):
+    for add in (_add_solve, _add_simulate, _add_plan):
         add(subparsers)
     return parser
 

@@ -67,6 +67,9 @@ class Scenario:
         Number of measurements whose part pose is grossly wrong.
     gross_error_m : tuple of float
         Range of the displacement of the hole by a gross error.
+    offsets : ndarray, shape (measurements, 3), optional
+        The true offsets (end-effector frame, m) of a planned design; when given, they
+        replace ``layout`` and ``offset_spread_m``.
     """
 
     measurements: int = 12
@@ -75,6 +78,7 @@ class Scenario:
     tilt_rad: float = np.deg2rad(25.0)
     gross_errors: int = 0
     gross_error_m: tuple[float, float] = (0.02, 0.06)
+    offsets: np.ndarray | None = None
 
 
 @dataclass
@@ -110,6 +114,11 @@ class Simulation:
 
 def _offsets(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
     n, spread = scenario.measurements, scenario.offset_spread_m
+    if scenario.offsets is not None:
+        offsets = np.asarray(scenario.offsets, dtype=float)
+        if offsets.shape != (n, 3):
+            raise ValueError(f"expected offsets of shape ({n}, 3), got {offsets.shape}")
+        return offsets.copy()
     if scenario.layout == "box":
         return rng.uniform(-spread, spread, size=(n, 3))
     if scenario.layout == "plane":

@@ -1,0 +1,167 @@
+"""The calibration report: PNG figures and a ``report.md`` that names them.
+
+``report.md`` states the result with its 1-sigma, every warning, each measurement's verdict
+(used or rejected, with its chi-square), the figures with what they show, and the robot-model
+snippets of the run (URDF origin, xacro arguments, the camera YAML), ready to paste.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..io.files import atomic_write_text
+from ..io.result_json import result_to_dict, tip_offsets, urdf_origin
+
+DOCUMENT_NAME = "report.md"
+
+
+@dataclass
+class ReportFiles:
+    """What :func:`write_report` wrote.
+
+    Attributes
+    ----------
+    directory : Path
+    document : Path
+        ``report.md``.
+    figures : dict of str to Path
+        Figure name to PNG path, in the order the document shows them.
+    """
+
+    directory: Path
+    document: Path
+    figures: dict[str, Path] = field(default_factory=dict)
+
+
+# name, file, title, what to read in it
+FIGURES = (
+    ("residuals", "residuals.png", "Residuals per measurement",
+     "Each dot is one measurement's residual `inverse(eMc)·(e_t + Δ_i) − cMo_i·o_h` along a camera axis "
+     "(x is the depth axis), in mm. The shaded bands are the ±1σ and ±2σ that the noise model expects "
+     "for that measurement (they differ because the lever arm of the part's orientation noise does). "
+     "Rejected measurements are red, with their value and leave-one-out χ²; a triangle at the edge "
+     "means the value lies beyond the panel."),
+    ("outlier_test", "outlier_test.png", "Gross-error test",
+     "The leave-one-out χ² (3 degrees of freedom, log scale) of every measurement against the "
+     "rejection threshold (dashed). Red bars are the measurements the estimate did not trust; for a "
+     "good measurement the value is typically near the dotted median."),
+    ("geometry", "geometry.png", "Geometry in the end-effector frame",
+     "Three orthographic views, in mm. Circles: where the hole sat, `e_t + Δ_i`. Grey crosses: the "
+     "measured holes mapped into the end-effector frame by the nominal camera pose; blue dots: by the "
+     "calibrated one (a line joins each to its circle: the residual). The star is the calibrated "
+     "tooltip, the triangles the nominal (grey) and calibrated (green) camera origins with their "
+     "depth axis."),
+    ("uncertainty", "uncertainty.png", "Prior against posterior",
+     "The 1σ of the camera pose error ξ before (grey, the mounting tolerance) and after (blue) the "
+     "calibration, per camera axis, with the ratio. Right: the same along the directions the data "
+     "inform least; a direction in orange is not determined by these data (CONTRACT.md: the data "
+     "carry less than a quarter of the prior's information along it)."),
+)
+
+
+def _prepare(directory: str | Path) -> Path:
+    directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise InputError("the report folder is a file", path=str(directory), expected="a folder (created if needed)")
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the report folder ({exc.strerror})", path=str(directory)) from exc
+    return directory
+
+
+def _pm(values, stds, scale: float, digits: int) -> list[str]:
+    return [f"{scale * v:+.{digits}f} ± {scale * s:.{digits}f}" for v, s in zip(values, stds)]
+
+
+def _result_table(result, data: dict) -> list[str]:
+    camera = data["camera_in_end_effector"]
+    tip_std = np.sqrt(np.diag(result.tooltip.covariance))
+    rows = [("camera translation x, y, z [mm]", _pm(camera["translation"], camera["translation_std"], 1e3, 2)),
+            ("camera roll, pitch, yaw [deg] (URDF rpy)", _pm(camera["rpy"], camera["rpy_std"], 180 / np.pi, 3)),
+            ("tooltip x, y, z [mm]", _pm(result.tooltip.in_end_effector, tip_std, 1e3, 2))]
+    lines = ["| quantity (end-effector frame, ± 1σ) | x / roll | y / pitch | z / yaw |", "|---|---|---|---|"]
+    lines += [f"| {name} | " + " | ".join(values) + " |" for name, values in rows]
+    quaternion = ", ".join(f"{q:+.6f}" for q in camera["quaternion_xyzw"])
+    lines += ["", f"Camera quaternion (x, y, z, w): {quaternion}. Tooltip in the camera frame (mean of the "
+              "measured holes): " + ", ".join(f"{1e3 * v:+.2f}" for v in result.tooltip_in_camera) + " mm."]
+    return lines
+
+
+def _measurement_table(result) -> list[str]:
+    lines = ["| # | source | residual x, y, z [mm] | abs [mm] | χ² (3 dof) | verdict |", "|---|---|---|---|---|---|"]
+    for i in range(len(result.measurements)):
+        r = 1e3 * result.residuals[i]
+        d2 = result.mahalanobis2[i]
+        verdict = (f"**rejected** (χ² {d2:.1f} > {result.outlier_threshold:.2f})" if not result.inliers[i]
+                   else "used")
+        lines.append(f"| {i} | {result.measurements.describe(i)} | " + ", ".join(f"{v:+.2f}" for v in r)
+                     + f" | {np.linalg.norm(r):.2f} | {d2:.2f} | {verdict} |")
+    return lines
+
+
+def _snippets(result, data: dict) -> list[str]:
+    camera = data["camera_in_end_effector"]
+    x, y, z = camera["translation"]
+    roll, pitch, yaw = camera["rpy"]
+    xacro = " ".join(f"{k}:={v:.6f}" for k, v in tip_offsets(result).items())
+    return [
+        "Camera joint (parent: the end effector, child: the calibrated camera frame):", "",
+        "```xml", urdf_origin(result.eMc), "```", "",
+        "The camera YAML that the cell's `ref_camera_joint` reads:", "",
+        "```yaml", "camera:", f"  x: {x:.6f}", f"  y: {y:.6f}", f"  z: {z:.6f}",
+        f"  roll: {roll:.6f}", f"  pitch: {pitch:.6f}", f"  yaw: {yaw:.6f}", "```", "",
+        "Tooltip xacro arguments (calibrated tooltip minus the nominal one, m):", "",
+        "```", xacro, "```",
+    ]
+
+
+def format_document(result, figures: dict[str, Path]) -> str:
+    """The Markdown text of the report; ``figures`` maps figure names to their files."""
+    data = result_to_dict(result)
+    count, kept = len(result.measurements), int(result.inliers.sum())
+    sources = sorted({path for path, _ in result.measurements.sources})
+    lines = ["# camtip calibration report", "",
+             f"Measurements: {', '.join(f'`{s}`' for s in sources) or '(in memory)'}; setup: "
+             f"`{result.setup.path or '(in memory)'}`. {count} measurements, {kept} used, "
+             f"{count - kept} rejected; residual RMS of those used {1e3 * result.residual_rms_m:.2f} mm.", "",
+             "## Result", ""]
+    lines += _result_table(result, data)
+    lines += ["", "## Warnings", ""]
+    lines += [f"- {w}" for w in result.warnings] or ["None."]
+    lines += ["", "## Measurements", ""] + _measurement_table(result)
+    lines += ["", "## Figures", ""]
+    for number, (name, _, title, caption) in enumerate(FIGURES, start=1):
+        if name in figures:
+            file = figures[name].name
+            lines += [f"### Figure {number}: {title} (`{file}`)", "", f"![{title}]({file})", "", caption, ""]
+    lines += ["## For the robot model", ""] + _snippets(result, data)
+    return "\n".join(lines) + "\n"
+
+
+def write_report(result, directory: str | Path) -> ReportFiles:
+    """Draw the figures and write ``report.md`` into ``directory`` (created if needed), atomically.
+
+    Parameters
+    ----------
+    result : CalibrationResult
+    directory : path
+
+    Returns
+    -------
+    ReportFiles
+    """
+    from . import figures as draw
+
+    directory = _prepare(directory)
+    painters = {"residuals": draw.residuals_figure, "outlier_test": draw.outlier_test_figure,
+                "geometry": draw.geometry_figure, "uncertainty": draw.uncertainty_figure}
+    files = ReportFiles(directory, directory / DOCUMENT_NAME)
+    for name, file, _, _ in FIGURES:
+        files.figures[name] = painters[name](result, directory / file)
+    atomic_write_text(files.document, format_document(result, files.figures))
+    return files

@@ -1,0 +1,117 @@
+"""Tests of camtip.estimation.design: predicted posterior and D-optimal offsets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from camtip import se3
+from camtip.calibrate import calibrate
+from camtip.estimation.camera import normal_equations
+from camtip.estimation.design import (
+    SLIDER_RANGE_M, _jacobians, _orientation_covariances, d_optimal_design, predict, sample_orientations)
+from camtip.simulate import Scenario, cell_setup, simulate
+from camtip.uncertainty import pose_parameters
+
+
+def _rms(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(values))))
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return cell_setup()
+
+
+@pytest.fixture(scope="module")
+def design4(setup):
+    return d_optimal_design(4, setup)
+
+
+def test_information_matches_the_fit_normal_equations(setup):
+    """The planner's information for known orientations is the fit's, at the nominal pose."""
+    rng = np.random.default_rng(1)
+    offsets = rng.uniform(-0.05, 0.05, size=(5, 3))
+    oRe = sample_orientations((5,), np.deg2rad(25), rng)
+    covariances = _orientation_covariances(setup, oRe)
+    jacobians = _jacobians(offsets, setup)
+    planned = np.einsum("nji,njk,nkl->il", jacobians, np.linalg.inv(covariances), jacobians)
+
+    points_e = setup.tooltip_nominal + offsets
+    oMe = se3.make_pose(oRe, setup.hole_in_part - np.einsum("nij,nj->ni", oRe, points_e))
+    holes_c = se3.transform_points(se3.inverse(oMe @ setup.eMc_nominal), setup.hole_in_part)
+    fitted, _, _, residuals = normal_equations(setup.eMc_nominal, points_e, holes_c,
+                                               np.linalg.inv(covariances), None)
+    np.testing.assert_allclose(residuals, 0.0, atol=1e-12)  # the geometry puts the hole at e_t + Delta
+    np.testing.assert_allclose(planned, fitted, rtol=1e-10)
+
+
+def test_translation_std_is_the_pose_parameters_one(setup, design4):
+    prediction = predict(design4, setup, draws=32)
+    expected = pose_parameters(setup.eMc_nominal, prediction.covariance).translation_std
+    np.testing.assert_allclose(prediction.camera_translation_std_m, expected, rtol=1e-6)
+
+
+def test_design_is_in_the_box_on_the_slider_grid_and_deterministic(setup):
+    design = d_optimal_design(6, setup)
+    assert design.shape == (6, 3)
+    assert np.all(np.abs(design) <= SLIDER_RANGE_M + 1e-12)
+    np.testing.assert_allclose(design * 1e3, np.round(design * 1e3), atol=1e-9)  # whole millimetres
+    np.testing.assert_array_equal(design, d_optimal_design(6, setup))
+
+
+def test_d_optimal_beats_every_design_it_could_have_picked_among_corners(setup, design4):
+    """Exchange over the grid finds a design at least as good as the best 4 box corners."""
+    from itertools import combinations
+
+    corners = np.array(np.meshgrid(*[[-0.1, 0.1]] * 3)).reshape(3, -1).T
+    best_corners = max(predict(corners[list(c)], setup, draws=4).log_det for c in combinations(range(8), 4))
+    assert predict(design4, setup, draws=4).log_det >= best_corners - 1e-9
+
+
+def test_d_optimal_rotation_std_is_2_3_times_smaller_than_random_15mm(setup, design4):
+    """The issue's criterion: 4 D-optimal offsets against 4 random offsets within +-15 mm."""
+    designed = _rms(predict(design4, setup, draws=64).camera_rotation_std_rad)
+    rng = np.random.default_rng(7)
+    random = [_rms(predict(rng.uniform(-0.015, 0.015, size=(4, 3)), setup, draws=64).camera_rotation_std_rad)
+              for _ in range(20)]
+    assert np.mean(random) / designed >= 2.3
+
+
+def test_nearly_equal_offsets_leave_the_rotation_undetermined(setup, design4):
+    nearly_equal = np.array([[0.010, 0.002, -0.005], [0.011, 0.002, -0.004],
+                             [0.010, 0.003, -0.005], [0.010, 0.002, -0.006]])
+    weak = predict(nearly_equal, setup, draws=16)
+    assert len(weak.unobservable) >= 2
+    assert all(d.kind == "rotation" for d in weak.unobservable)
+    assert "nearly equal" in weak.unobservable[0].description
+    assert predict(design4, setup, draws=16).unobservable == []
+
+
+def test_prediction_matches_simulated_calibrations(setup, design4):
+    """Seeded Monte Carlo: 200 calibrations of the D-optimal design against the predicted std.
+
+    Each trial draws a true camera from the prior, one random tool orientation per
+    measurement (25 deg tilt) and the localisation noise; the operator sets the slider to
+    the design value, i.e. the true offset lies within +-0.5 mm of it (uniform).
+    Tolerance 20%: the std of 200 draws has a relative standard error of 1/sqrt(2*199), 5%,
+    so sampling alone stays within 15% (3 SE); the rest covers what the prediction leaves out
+    (linearisation, and good measurements rejected by the 1% outlier test, which widen the
+    tails): measured with this seed, the ratios are 0.90 to 1.08.
+    """
+    rng = np.random.default_rng(2024)
+    rotation, translation, tooltip = [], [], []
+    for _ in range(200):
+        true = design4 + rng.uniform(-5e-4, 5e-4, size=design4.shape)
+        simulation = simulate(Scenario(len(design4), offsets=true), rng, setup)
+        result = calibrate(simulation.measurements, setup)
+        error = se3.log_se3(se3.inverse(result.eMc) @ simulation.eMc_true)
+        rotation.append(result.eMc[:3, :3] @ error[3:])
+        translation.append(simulation.eMc_true[:3, 3] - result.eMc[:3, 3])
+        tooltip.append(result.tooltip.in_end_effector - simulation.tooltip_true)
+    prediction = predict(design4, setup)
+    for simulated, predicted in ((rotation, prediction.camera_rotation_std_rad),
+                                 (translation, prediction.camera_translation_std_m),
+                                 (tooltip, prediction.tooltip_std_m)):
+        ratio = np.std(simulated, axis=0, ddof=1) / predicted
+        assert np.all(np.abs(ratio - 1.0) <= 0.2), ratio

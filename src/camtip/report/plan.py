@@ -12,7 +12,7 @@ def _stds(values: np.ndarray, scale: float, digits: int) -> str:
 def _prediction_lines(prediction, setup) -> list[str]:
     rotation = prediction.camera_rotation_std_rad
     return [
-        f"  camera rotation     ± {_stds(rotation, 180 / np.pi, 3)} deg   (x, y, z; RMS "
+        f"  camera rotation     ± {_stds(rotation, 180 / np.pi, 3)} deg   (about x, y, z; RMS "
         f"{np.degrees(np.sqrt(np.mean(rotation ** 2))):.3f} deg; prior {np.degrees(setup.prior_std_rotation_rad):.3f})",
         f"  camera translation  ± {_stds(prediction.camera_translation_std_m, 1e3, 2)} mm    "
         f"(prior {1e3 * setup.prior_std_translation_m:.2f})",

@@ -7,6 +7,7 @@ file, the line and what is wrong; no result file left behind), 1 internal error.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
 
@@ -45,14 +46,16 @@ def _run_solve(args) -> int:
 
     refuse_overwriting_inputs([args.json_path], [*args.measurements, args.setup])
     result = solve(args.measurements, args.setup)
-    print(format_summary(result))
-    if args.json_path:
+    if args.json_path:  # files first: a closed pipe on stdout must not lose them
         write_result_json(args.json_path, result)
+    report = None
     if args.report:
         from .api import write_report
 
-        files = write_report(result, args.report)
-        print(f"\nreport: {files.document}")
+        report = write_report(result, args.report)
+    print(format_summary(result))
+    if report is not None:
+        print(f"\nreport: {report.document}")
     return 0
 
 
@@ -128,6 +131,9 @@ def main(argv: list[str] | None = None) -> int:
     except CamtipError as exc:
         print(f"camtip: error: {exc}", file=sys.stderr)
         return exc.exit_status
+    except BrokenPipeError:  # `camtip solve ... | head`: the reader left, nothing is wrong
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silences the flush at exit
+        return 0
     except KeyboardInterrupt:
         print("camtip: interrupted", file=sys.stderr)
         return 130

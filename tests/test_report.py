@@ -106,6 +106,23 @@ def test_solve_report_from_the_command_line(tmp_path, capsys):
     assert f"report: {report / 'report.md'}" in capsys.readouterr().out
 
 
+def test_solve_with_a_bad_report_folder_exits_2_and_writes_nothing(tmp_path, capsys):
+    files = simulate_to_directory(tmp_path / "data", seed=5, scenario=Scenario(measurements=6))
+    blocker = tmp_path / "taken"
+    blocker.write_text("")
+    json_path = tmp_path / "result.json"
+    status = main(["solve", str(files.measurements), "--setup", str(files.setup), "--json", str(json_path),
+                   "--report", str(blocker)])
+    assert status == 2 and not json_path.exists()
+    assert "report folder is a file" in capsys.readouterr().err
+    inputs_folder = files.measurements.parent  # a report named like an input is refused too
+    (inputs_folder / "report.md").write_text("keep me")
+    assert main(["solve", str(files.measurements), str(inputs_folder / "report.md"), "--setup", str(files.setup),
+                 "--report", str(inputs_folder)]) == 2
+    assert "refusing to overwrite an input" in capsys.readouterr().err
+    assert (inputs_folder / "report.md").read_text() == "keep me"
+
+
 def test_solve_without_report_does_not_import_matplotlib(tmp_path):
     files = simulate_to_directory(tmp_path / "data", seed=5, scenario=Scenario(measurements=6))
     code = ("import sys, camtip.cli; status = camtip.cli.main(['solve', sys.argv[1], '--setup', sys.argv[2]]); "

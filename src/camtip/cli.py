@@ -44,7 +44,13 @@ def _run_solve(args) -> int:
     from .io.result_json import write_result_json
     from .report.summary import format_summary
 
-    refuse_overwriting_inputs([args.json_path], [*args.measurements, args.setup])
+    outputs = [args.json_path]
+    if args.report:  # checked before solving: bad input must leave no result file behind
+        from .report.document import check_report_folder, report_paths
+
+        check_report_folder(args.report)
+        outputs += report_paths(args.report)
+    refuse_overwriting_inputs(outputs, [*args.measurements, args.setup])
     result = solve(args.measurements, args.setup)
     if args.json_path:  # files first: a closed pipe on stdout must not lose them
         write_result_json(args.json_path, result)

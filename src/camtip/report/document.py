@@ -63,10 +63,22 @@ FIGURES = (
 )
 
 
-def _prepare(directory: str | Path) -> Path:
+def report_paths(directory: str | Path) -> list[Path]:
+    """Every file :func:`write_report` writes into ``directory`` (to check them before solving)."""
+    directory = Path(directory)
+    return [directory / file for _, file, _, _ in FIGURES] + [directory / DOCUMENT_NAME]
+
+
+def check_report_folder(directory: str | Path) -> None:
+    """Raise InputError when ``directory`` exists and is not a folder (checked before any work)."""
     directory = Path(directory)
     if directory.exists() and not directory.is_dir():
         raise InputError("the report folder is a file", path=str(directory), expected="a folder (created if needed)")
+
+
+def _prepare(directory: str | Path) -> Path:
+    directory = Path(directory)
+    check_report_folder(directory)
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -133,7 +133,8 @@ def outlier_test_figure(result, path: str | Path) -> Path:
         ax.annotate(f"#{i}\n{d2[i]:.0f}", (i, d2[i]), textcoords="offset points", xytext=(0, 3),
                     ha="center", fontsize=9, color=OUTLIER_COLOUR)
     ax.set_yscale("log")
-    ax.set_ylim(top=max(d2.max(), result.outlier_threshold) * 4)
+    ax.set_ylim(min(0.5 * d2.min(), 0.1), max(d2.max(), result.outlier_threshold) * 4)
+    ax.set_xlim(-0.6, max(count, 6) - 0.4)
     ax.set_xlabel("measurement index (file order)")
     ax.set_ylabel("leave-one-out χ² (3 dof)")
     ax.set_xticks(np.arange(count) if count <= 30 else np.arange(0, count, max(1, count // 15)))

@@ -88,6 +88,12 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
     return files
 
 
+from typing import TYPE_CHECKING  # noqa: E402 - kept with the plan it serves
+
+if TYPE_CHECKING:  # the planner is imported inside plan(): `camtip solve` does not pay for it
+    from .estimation.design import Prediction
+
+
 @dataclass
 class Plan:
     """What :func:`plan` predicts for a set of offsets, before any measurement is taken.
@@ -107,10 +113,10 @@ class Plan:
     warnings : list of str
     """
 
-    prediction: object
+    prediction: Prediction
     setup: Setup
     source: str
-    reference: object | None
+    reference: Prediction | None
     tilt_rad: float
     warnings: list[str]
 

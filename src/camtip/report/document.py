@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import InputError
 from ..io.files import atomic_write_text
 from ..io.result_json import result_to_dict, tip_offsets, urdf_origin
+from .summary import format_summary
 
 DOCUMENT_NAME = "report.md"
 
@@ -152,6 +153,7 @@ def format_document(result, figures: dict[str, Path]) -> str:
             file = figures[name].name
             lines += [f"### Figure {number}: {title} (`{file}`)", "", f"![{title}]({file})", "", caption, ""]
     lines += ["## For the robot model", ""] + _snippets(result, data)
+    lines += ["", "## The summary `camtip solve` printed", "", "```text", format_summary(result), "```"]
     return "\n".join(lines) + "\n"
 
 

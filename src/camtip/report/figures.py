@@ -173,10 +173,10 @@ def geometry_figure(result, path: str | Path) -> Path:
                 ax.annotate(f"#{i}", (by_calibrated[i, a], by_calibrated[i, b]), textcoords="offset points",
                             xytext=(5, 5), color=OUTLIER_COLOUR, fontsize=9)
         ax.plot(tooltip[a], tooltip[b], "*", color="#ff7f0e", markersize=16, markeredgecolor="black",
-                label="calibrated tooltip")
+                label="calibrated tooltip", zorder=5)
         _draw_camera(ax, setup.eMc_nominal, a, b, NOMINAL_COLOUR, "nominal camera")
         _draw_camera(ax, result.eMc, a, b, "#2ca02c", "calibrated camera")
-        ax.plot(0, 0, "P", color="black", markersize=9, label="end-effector origin")
+        ax.plot(0, 0, "P", color="black", markersize=9, label="end-effector origin", zorder=4)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel(f"end effector {'xyz'[a]} [mm]")
         ax.set_ylabel(f"end effector {'xyz'[b]} [mm]")

@@ -6,6 +6,9 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from camtip.api import simulate_to_directory
 from camtip.cli import main
@@ -35,6 +38,16 @@ def test_widget_lines_give_their_offsets(tmp_path):
     text = "offsets,0.01,0.0,-0.02,cMo,0.3,0.0,0.1,0,0,0,1,\noffsets,0.0,0.05,0.0,cMo,0.3,0.0,0.1,0,0,0,1\n"
     offsets, _ = read_offsets(_write(tmp_path, "o.csv", text))
     np.testing.assert_allclose(offsets, [[0.01, 0.0, -0.02], [0.0, 0.05, 0.0]])
+
+
+@settings(max_examples=40, deadline=None)
+@given(arrays(float, st.tuples(st.integers(1, 12), st.just(3)), elements=st.floats(-0.1, 0.1)))
+def test_any_plan_in_the_box_reads_back_as_its_slider_values(tmp_path_factory, offsets):
+    path = tmp_path_factory.mktemp("plan") / "plan.csv"
+    path.write_text(format_operator_csv(offsets, 0.001))
+    back, warnings = read_offsets(path)
+    np.testing.assert_allclose(back, np.round(offsets / 0.001) * 0.001, atol=1e-12)
+    assert np.all(np.abs(back) <= 0.1 + 1e-12) and warnings == []
 
 
 def test_operator_csv_reads_back_rounded_to_the_step(tmp_path):

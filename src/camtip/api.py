@@ -138,6 +138,17 @@ def plan(setup_path: str | Path, *, measurements: int | None = None, offsets_pat
         Tilt of the tool at each measurement (default 25 deg, as ``camtip simulate``).
     json_path, csv_path : path, optional
         Write the plan JSON and the operator's CSV (slider values in mm) there, atomically.
+
+    Returns
+    -------
+    Plan
+        The offsets (rounded to the slider step) and their predicted per-axis std in the
+        end-effector frame.
+
+    Raises
+    ------
+    InputError
+        For a bad setup or offsets file, a bad ``measurements``, or an output that names an input.
     """
     from .estimation.design import DEFAULT_TILT_RAD, SLIDER_RANGE_M, d_optimal_design, predict
     from .errors import InputError

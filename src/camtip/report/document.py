@@ -118,6 +118,12 @@ def _measurement_table(result) -> list[str]:
 
 
 def _snippets(result, data: dict) -> list[str]:
+    if getattr(result.setup, "robot", None) is not None:
+        # A setup with a robot model: the joints to edit may sit above the calibrated frame;
+        # the summary's robot lines give their origins (FACTS.md: aMr_new).
+        from .summary import robot_model_lines
+
+        return ["```text", *[line for line in robot_model_lines(result) if line], "```"]
     camera = data["camera_in_end_effector"]
     x, y, z = camera["translation"]
     roll, pitch, yaw = camera["rpy"]

@@ -21,6 +21,7 @@ def _add_solve(subparsers) -> None:
     parser.add_argument("--cross-validate", action="store_true",
                         help="leave-one-out: predict each measurement by a calibration without it (RMS miss, mm)")
     _add_robot_flags(parser)
+    parser.add_argument("--report", metavar="DIR", help="also write figures (PNG) and report.md into DIR")
     parser.set_defaults(run=_run_solve)
 
 
@@ -83,12 +84,21 @@ def _run_solve(args) -> int:
     from .io.result_json import write_result_json
     from .report.summary import format_summary
 
-    robot_files = [args.write_urdf, args.write_camera_yaml, args.write_xacro_args, args.write_tf_command]
-    refuse_overwriting_inputs([args.json_path, *robot_files], [*args.measurements, args.setup])
+    outputs = [args.json_path, args.write_urdf, args.write_camera_yaml, args.write_xacro_args, args.write_tf_command]
+    if args.report:  # checked before solving: bad input must leave no result file behind
+        from .report.document import check_report_folder, report_paths
+
+        check_report_folder(args.report)
+        outputs += report_paths(args.report)
+    refuse_overwriting_inputs(outputs, [*args.measurements, args.setup])
     result = solve(args.measurements, args.setup, cross_validate=args.cross_validate)
     written = _write_robot_files(args, result)  # before the JSON: a bad robot option leaves no result file
     if args.json_path:  # files first: a closed pipe on stdout must not lose them
         write_result_json(args.json_path, result)
+    if args.report:
+        from .api import write_report
+
+        written.append(write_report(result, args.report).document)
     print(format_summary(result))
     for path in written:
         print(f"wrote {path}")
@@ -138,6 +148,32 @@ def _run_simulate(args) -> int:
     return 0
 
 
+def _add_plan(subparsers) -> None:
+    parser = subparsers.add_parser("plan", help="before measuring: predict the ± of given offsets or propose "
+                                                "a D-optimal design")
+    parser.add_argument("--setup", required=True, help="setup YAML (hole, nominal tooltip and camera, noise)")
+    parser.add_argument("--measurements", type=int, help="size of the proposed design (default 4)")
+    parser.add_argument("--offsets", help="predict for these offsets instead (CSV: dx,dy,dz in m, a header "
+                                          "x_mm,y_mm,z_mm, or the widget's lines)")
+    parser.add_argument("--tilt-deg", type=float, default=25.0, help="tilt of the tool at each measurement "
+                                                                     "(default 25)")
+    parser.add_argument("--json", dest="json_path", help="write the plan JSON here")
+    parser.add_argument("--csv", dest="csv_path", help="write the operator's CSV (slider values, mm) here")
+    parser.set_defaults(run=_run_plan)
+
+
+def _run_plan(args) -> int:
+    import math
+
+    from .api import plan
+    from .report.plan import format_plan
+
+    result = plan(args.setup, measurements=args.measurements, offsets_path=args.offsets,
+                  tilt_rad=math.radians(args.tilt_deg), json_path=args.json_path, csv_path=args.csv_path)
+    print(format_plan(result))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="camtip",
@@ -147,7 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"camtip {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_solve, _add_simulate, _add_verify):
+    for add in (_add_solve, _add_simulate, _add_verify, _add_plan):
         add(subparsers)
     return parser
 

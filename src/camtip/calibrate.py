@@ -19,12 +19,33 @@ from .estimation.observability import Direction, unobservable_directions
 from .estimation.robust import DEFAULT_ALPHA, RobustFit, robust_fit_camera
 from .estimation.stats import chi2_quantile
 from .estimation.tooltip import TooltipEstimate, estimate_tooltip
-from .model import Measurements, Setup
+from .model import LocalizationNoise, Measurements, Setup
 from .noise import hole_covariances, isotropic_covariances, slider_variance
 
+DEFAULT_FUSED_LOCALIZATION_NOISE = LocalizationNoise(np.array([0.003, 0.001, 0.001]), 0.0035)
+"""The fused estimate needs a noise model; without one in the setup, FACTS.md's RGB-D figures."""
 TOOLTIP_CHECK_PROBABILITY = 0.999
 """Above this chi-square quantile, the two tooltip estimates are said to disagree."""
 MAX_OUTLIER_SHARE = 0.3
+
+
+@dataclass
+class PartInBase:
+    """The part pose in the robot base found by the fused estimate.
+
+    Attributes
+    ----------
+    bMo : ndarray, shape (4, 4)
+        Pose of the part frame ``o`` in the robot base ``b`` (tf's origin), m.
+    covariance : ndarray, shape (6, 6)
+        Of ``eta = [v, w]`` in ``bMo_true = bMo @ exp(eta)`` (part frame, m, rad).
+    cross_covariance : ndarray, shape (6, 6)
+        ``E[xi eta^T]`` with the camera's ``xi``.
+    """
+
+    bMo: np.ndarray
+    covariance: np.ndarray
+    cross_covariance: np.ndarray
 
 
 @dataclass
@@ -52,6 +73,12 @@ class CalibrationResult:
         The isotropic noise estimated from the residuals when the setup gave none.
     measurements, setup : Measurements, Setup
         The inputs.
+    part_in_base : PartInBase or None
+        With robot poses (``measurements.bMe``): the part in the robot base.
+    outlier_dof : int
+        Degrees of freedom of the gross-error test (3 for holes, 9 with robot poses).
+    fused_residuals : ndarray, shape (N, 9), or None
+        With robot poses: ``[log(inverse(bMo) bMe_i eMc cMo_i), bMe_i p_i - bMo o_h]``.
     """
 
     eMc: np.ndarray
@@ -69,6 +96,9 @@ class CalibrationResult:
     outlier_threshold: float = 0.0
     data_information: np.ndarray = field(default_factory=lambda: np.zeros((6, 6)))
     prior_information: np.ndarray = field(default_factory=lambda: np.zeros((6, 6)))
+    part_in_base: PartInBase | None = None
+    outlier_dof: int = 3
+    fused_residuals: np.ndarray | None = None
 
     @property
     def std(self) -> np.ndarray:
@@ -118,6 +148,9 @@ def _estimate_isotropic_sigma(measurements, setup, points_e, holes_c, prior, war
 def calibrate(measurements: Measurements, setup: Setup, *, alpha: float = DEFAULT_ALPHA) -> CalibrationResult:
     """Calibrate the camera pose and the tooltip in the end-effector frame.
 
+    With robot poses in the measurements (``measurements.bMe``) this is the fused
+    estimate, :func:`calibrate_fused`.
+
     Parameters
     ----------
     measurements : Measurements
@@ -142,6 +175,8 @@ def calibrate(measurements: Measurements, setup: Setup, *, alpha: float = DEFAUL
     count = len(measurements)
     if count == 0:
         raise EstimationError("no measurement to calibrate from")
+    if measurements.bMe is not None:
+        return calibrate_fused(measurements, setup, alpha=alpha)
     warnings = list(setup.warnings) + list(measurements.warnings)
     points_e = setup.tooltip_nominal + measurements.offsets
     holes_c = se3.transform_points(measurements.cMo, setup.hole_in_part)
@@ -189,3 +224,71 @@ def calibrate(measurements: Measurements, setup: Setup, *, alpha: float = DEFAUL
         warnings=warnings, noise_sigma_m=sigma, measurements=measurements, setup=setup,
         iterations=fit.iterations, outlier_threshold=robust.threshold,
         data_information=fit.data_information, prior_information=fit.prior_information)
+
+
+def _gross_error_warnings(measurements, outliers, residuals, alpha, dof) -> list[str]:
+    count, warnings = len(measurements), []
+    if outliers:
+        listed = ", ".join(f"{i} ({measurements.describe(i)}: {1e3 * np.linalg.norm(residuals[i]):.1f} mm)"
+                           for i in outliers)
+        warnings.append(f"{len(outliers)} of {count} measurements rejected as gross errors "
+                        f"(leave-one-out chi-square test, {dof} dof, at {alpha:g}): {listed}")
+    if len(outliers) > MAX_OUTLIER_SHARE * count:
+        warnings.append("more than 30% of the measurements were rejected: the noise model is probably "
+                        "too optimistic or the setup (hole, nominal camera) is wrong")
+    if count < 3:
+        warnings.append(f"only {count} measurement(s): no gross error can be detected")
+    return warnings
+
+
+def calibrate_fused(measurements: Measurements, setup: Setup, *, alpha: float = DEFAULT_ALPHA) -> CalibrationResult:
+    """The fused estimate: camera pose, part pose in the base, tooltip, from the robot poses too.
+
+    Uses ``measurements.bMe`` (end effector in the robot base), the full part poses
+    ``cMo_i`` and the holes; see :mod:`camtip.estimation.fused`.
+
+    Returns
+    -------
+    CalibrationResult
+        As :func:`calibrate`, with ``part_in_base`` and ``fused_residuals``; ``residuals``
+        are still the hole residuals in the camera frame (the contract's ``residuals_m``).
+    """
+    from .estimation.fused import FusedData, FusedNoise, robust_fit_fused
+
+    warnings = list(setup.warnings) + list(measurements.warnings)
+    noise = setup.localization_noise
+    if noise is None:
+        noise = DEFAULT_FUSED_LOCALIZATION_NOISE
+        warnings.append("the setup gives no localization_noise: the fused estimate uses 3, 1, 1 mm and "
+                        "0.0035 rad (RGB-D figures); give the camera's noise for a better-founded result")
+    points_e = setup.tooltip_nominal + measurements.offsets
+    data = FusedData(measurements.bMe, measurements.cMo, points_e, setup.hole_in_part)
+    prior = Prior(setup.eMc_nominal, setup.prior_information)
+    robust = robust_fit_fused(data, FusedNoise(noise, setup.robot_pose_noise, setup.offset_resolution_m),
+                              prior, alpha=alpha)
+    fit = robust.fit
+    if not fit.converged:
+        warnings.append(f"the fused fit stopped at its iteration cap ({fit.iterations}) before converging")
+    outliers = [int(i) for i in np.flatnonzero(~robust.inliers)]
+    holes_c = se3.transform_points(measurements.cMo, setup.hole_in_part)
+    hole_residuals = se3.transform_points(se3.inverse(fit.eMc), points_e) - holes_c
+    warnings += _gross_error_warnings(measurements, outliers, hole_residuals, alpha, 9)
+
+    hole_only = hole_covariances(measurements.cMo, setup.hole_in_part, noise, setup.offset_resolution_m) \
+        - slider_variance(setup.offset_resolution_m) * np.eye(3)
+    covariance = fit.covariance
+    tooltip = estimate_tooltip(fit.eMc, covariance, holes_c, hole_only, measurements.offsets,
+                               robust.inliers, setup.tooltip_nominal, setup.offset_resolution_m)
+    data_information = fit.camera_data_information
+    unobservable = unobservable_directions(data_information, fit.prior_information, fit.eMc,
+                                           points_e[robust.inliers])
+    warnings += [d.description for d in unobservable]
+    full = fit.full_covariance
+    return CalibrationResult(
+        eMc=fit.eMc, covariance=covariance, tooltip=tooltip, residuals=hole_residuals,
+        mahalanobis2=robust.mahalanobis2, outliers=outliers, unobservable=unobservable,
+        warnings=warnings, noise_sigma_m=None, measurements=measurements, setup=setup,
+        iterations=fit.iterations, outlier_threshold=robust.threshold,
+        data_information=data_information, prior_information=fit.prior_information,
+        part_in_base=PartInBase(fit.bMo, full[6:, 6:], full[:6, 6:]), outlier_dof=9,
+        fused_residuals=robust.residuals)

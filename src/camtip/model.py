@@ -16,6 +16,12 @@ DEFAULT_PRIOR_ROTATION_RAD = 0.035
 """Default 1-sigma mounting tolerance of the camera rotation (about 2 degrees)."""
 DEFAULT_OFFSET_RESOLUTION_M = 0.001
 """The widget's slider step (FACTS.md: 1 mm)."""
+DEFAULT_ROBOT_TRANSLATION_M = 0.0005
+"""Default 1-sigma of a recorded end-effector translation: the UR10e's ISO 9283 pose
+repeatability is +-0.05 mm; absolute accuracy of an uncalibrated arm is worse, so a
+conservative 0.5 mm is the default (``robot_pose_noise.translation_m``)."""
+DEFAULT_ROBOT_ROTATION_RAD = 0.0005
+"""Default 1-sigma of a recorded end-effector orientation, rad (``robot_pose_noise.rotation_rad``)."""
 
 
 @dataclass
@@ -32,12 +38,19 @@ class Measurements:
         File and 1-based line of each measurement.
     warnings : list of str
         What the reader noticed but tolerated (normalised quaternions, suspicious units).
+    bMe : ndarray, shape (N, 4, 4), or None
+        The end-effector pose in the robot base ``b`` when each measurement was taken (the
+        CSV tag ``oMe``, whose ``o`` is the robot's origin/base, not the part), or None.
+    joints : list of ndarray, or None
+        The joint positions of each measurement (the CSV tag ``joints``), rad or m, or None.
     """
 
     offsets: np.ndarray
     cMo: np.ndarray
     sources: list[tuple[str, int]] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    bMe: np.ndarray | None = None
+    joints: list[np.ndarray] | None = None
 
     def __len__(self) -> int:
         return len(self.offsets)
@@ -46,7 +59,9 @@ class Measurements:
         """The measurements at ``indices`` (sources kept, warnings dropped)."""
         indices = np.asarray(indices, dtype=int)
         return Measurements(self.offsets[indices], self.cMo[indices],
-                            [self.sources[i] for i in indices] if self.sources else [])
+                            [self.sources[i] for i in indices] if self.sources else [],
+                            bMe=None if self.bMe is None else self.bMe[indices],
+                            joints=None if self.joints is None else [self.joints[i] for i in indices])
 
     def describe(self, index: int) -> str:
         """'file, line n' of measurement ``index``, or 'measurement index'."""
@@ -73,6 +88,22 @@ class LocalizationNoise:
 
 
 @dataclass
+class RobotPoseNoise:
+    """1-sigma noise of a recorded end-effector pose ``bMe`` (right twist, end-effector frame).
+
+    Attributes
+    ----------
+    translation_m : float
+        Isotropic translation noise, m.
+    rotation_rad : float
+        Isotropic orientation noise, rad.
+    """
+
+    translation_m: float = DEFAULT_ROBOT_TRANSLATION_M
+    rotation_rad: float = DEFAULT_ROBOT_ROTATION_RAD
+
+
+@dataclass
 class Setup:
     """What a calibration needs besides the measurements.
 
@@ -95,6 +126,8 @@ class Setup:
         The file it was read from.
     robot_model : dict or None
         The ``robot_model`` section, when the setup names a URDF.
+    robot_pose_noise : RobotPoseNoise
+        Noise of the recorded robot poses (used only when the measurements carry them).
     """
 
     hole_in_part: np.ndarray
@@ -107,6 +140,7 @@ class Setup:
     path: str | None = None
     robot_model: dict | None = None
     warnings: list[str] = field(default_factory=list)
+    robot_pose_noise: RobotPoseNoise = field(default_factory=RobotPoseNoise)
 
     @property
     def prior_information(self) -> np.ndarray:

@@ -265,3 +265,24 @@ def check_pose(aMb: np.ndarray, *, tolerance: float = 1e-6) -> np.ndarray:
     if np.abs(aMb[..., 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max() > tolerance:
         raise ValueError("expected a last row of 0 0 0 1")
     return aMb
+
+
+def adjoint(aMb: np.ndarray) -> np.ndarray:
+    """The 6x6 adjoint of a pose for twists ``[v, w]``: ``aMb @ exp(xi) == exp(adjoint(aMb) @ xi) @ aMb``.
+
+    ``[[R, [t]x R], [0, R]]`` with ``R, t`` the rotation and translation of ``aMb``.
+    """
+    aMb = np.asarray(aMb, dtype=float)
+    rotation, translation = aMb[:3, :3], aMb[:3, 3]
+    out = np.zeros((6, 6))
+    out[:3, :3] = out[3:, 3:] = rotation
+    out[:3, 3:] = skew(translation) @ rotation
+    return out
+
+
+def mean_pose(poses: np.ndarray) -> np.ndarray:
+    """Chordal mean of poses (N, 4, 4): mean translation, rotation nearest the mean matrix."""
+    poses = np.asarray(poses, dtype=float)
+    u, _, vt = np.linalg.svd(poses[:, :3, :3].mean(axis=0))
+    rotation = u @ np.diag([1.0, 1.0, np.linalg.det(u @ vt)]) @ vt
+    return make_pose(rotation, poses[:, :3, 3].mean(axis=0))

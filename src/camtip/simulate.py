@@ -16,6 +16,13 @@ published hole at (0.1075, 0, 1.32) m in the part frame. The procedure is the no
   flipped or mismatched localisation does.
 
 The truth of the tooltip is ``e_t + mean(Delta_i)`` with the unrounded offsets.
+
+Robot poses (for the fused estimate): the part sits at a random fixed pose ``bMo`` in
+the robot base ``b`` (a yaw about the vertical and a position about a metre from the base),
+the true end-effector poses are ``bMo @ oMe_i``, and the recorded ones
+``bMe_i = bMo @ oMe_i @ exp(d_i)`` with ``d_i`` the setup's ``robot_pose_noise`` (end-effector
+frame). They are drawn after everything else, so the rest of a dataset does not depend
+on them; ``Scenario.robot_poses`` puts them in the measurements.
 """
 
 from __future__ import annotations
@@ -67,6 +74,8 @@ class Scenario:
         Number of measurements whose part pose is grossly wrong.
     gross_error_m : tuple of float
         Range of the displacement of the hole by a gross error.
+    robot_poses : bool
+        Put the recorded end-effector poses ``bMe_i`` in the measurements (the CSV tag ``oMe``).
     """
 
     measurements: int = 12
@@ -75,6 +84,7 @@ class Scenario:
     tilt_rad: float = np.deg2rad(25.0)
     gross_errors: int = 0
     gross_error_m: tuple[float, float] = (0.02, 0.06)
+    robot_poses: bool = False
 
 
 @dataclass
@@ -93,6 +103,10 @@ class Simulation:
         The end-effector poses in the part frame (robot poses, for the fused estimate).
     outliers : ndarray of int
         Indices of the gross errors.
+    bMo_true : ndarray, shape (4, 4)
+        The part in the robot base.
+    bMe : ndarray, shape (N, 4, 4)
+        The end-effector poses in the robot base as the robot recorded them (with noise).
     """
 
     measurements: Measurements
@@ -101,6 +115,8 @@ class Simulation:
     tooltip_true: np.ndarray
     oMe: np.ndarray
     outliers: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    bMo_true: np.ndarray = field(default_factory=lambda: np.eye(4))
+    bMe: np.ndarray | None = None
 
     @property
     def xi_true(self) -> np.ndarray:
@@ -170,5 +186,19 @@ def simulate(scenario: Scenario, rng: np.random.Generator, setup: Setup | None =
         direction = rng.normal(size=3)
         cMo[index, :3, 3] += direction / np.linalg.norm(direction) * rng.uniform(*scenario.gross_error_m)
 
-    measurements = Measurements(offsets_recorded, cMo, [("simulated", i + 1) for i in range(n)])
-    return Simulation(measurements, setup, eMc_true, points_e.mean(axis=0), oMe, outliers)
+    bMo_true, bMe = _robot_poses(oMe, setup, rng)
+    measurements = Measurements(offsets_recorded, cMo, [("simulated", i + 1) for i in range(n)],
+                                bMe=bMe.copy() if scenario.robot_poses else None)
+    return Simulation(measurements, setup, eMc_true, points_e.mean(axis=0), oMe, outliers, bMo_true, bMe)
+
+
+def _robot_poses(oMe: np.ndarray, setup: Setup, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A random part pose in the base and the recorded end-effector poses ``bMe_i`` with robot noise."""
+    yaw = rng.uniform(-np.pi, np.pi)
+    position = np.array([rng.uniform(0.6, 1.0), rng.uniform(-0.3, 0.3), rng.uniform(-1.4, -1.2)])
+    # The hole (1.32 m up the part frame) then sits about 0.1 m above the robot's base plane.
+    bMo = se3.make_pose(se3.exp_so3(np.array([0.0, 0.0, yaw])), position)
+    noise = setup.robot_pose_noise
+    sigma = np.array([noise.translation_m] * 3 + [noise.rotation_rad] * 3)
+    bMe = bMo @ oMe @ se3.exp_se3(rng.normal(size=(len(oMe), 6)) * sigma)
+    return bMo, bMe

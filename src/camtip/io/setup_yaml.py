@@ -10,6 +10,8 @@
     prior_std: {translation_m: 0.01, rotation_rad: 0.035}
     localization_noise: {translation_m: [0.003, 0.001, 0.001], rotation_rad: 0.0035}
     offset_resolution_m: 0.001
+    robot_pose_noise: {translation_m: 0.0005, rotation_rad: 0.0005}   # optional: 1-sigma of
+                                           # a recorded end-effector pose (used with oMe/joints)
 """
 
 from __future__ import annotations
@@ -24,14 +26,15 @@ import yaml
 from .. import se3
 from ..errors import SetupError
 from ..model import (DEFAULT_OFFSET_RESOLUTION_M, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
-                     LocalizationNoise, Setup)
+                     DEFAULT_ROBOT_ROTATION_RAD, DEFAULT_ROBOT_TRANSLATION_M, LocalizationNoise,
+                     RobotPoseNoise, Setup)
 from .files import atomic_write_text, read_text
 
 QUATERNION_TOLERANCE = 1e-3
 """A setup quaternion must have a norm within this of 1 (it is typed by hand)."""
 
 TOP_LEVEL_KEYS = {"hole_in_part", "tooltip_nominal", "camera_nominal", "prior_std",
-                  "localization_noise", "offset_resolution_m", "robot_model"}
+                  "localization_noise", "offset_resolution_m", "robot_model", "robot_pose_noise"}
 
 
 class _LineDict(dict):
@@ -184,6 +187,11 @@ def read_setup(path: str | Path) -> Setup:
         rotation = noise.vector("rotation_rad", 1, positive=True, scalar_ok=True)[0]
         setup.localization_noise = LocalizationNoise(
             noise.vector("translation_m", 3, positive=True, scalar_ok=True), float(rotation))
+    if "robot_pose_noise" in top.mapping:
+        robot = top.section("robot_pose_noise")
+        robot.check_keys({"translation_m", "rotation_rad"})
+        setup.robot_pose_noise = RobotPoseNoise(robot.positive("translation_m", DEFAULT_ROBOT_TRANSLATION_M),
+                                                robot.positive("rotation_rad", DEFAULT_ROBOT_ROTATION_RAD))
     return setup
 
 
@@ -204,6 +212,8 @@ def setup_to_dict(setup: Setup) -> dict:
         document["localization_noise"] = {
             "translation_m": np.asarray(setup.localization_noise.translation_m).tolist(),
             "rotation_rad": float(setup.localization_noise.rotation_rad)}
+    document["robot_pose_noise"] = {"translation_m": float(setup.robot_pose_noise.translation_m),
+                                    "rotation_rad": float(setup.robot_pose_noise.rotation_rad)}
     return document
 
 

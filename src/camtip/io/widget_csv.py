@@ -7,6 +7,17 @@ One measurement per line::
 offsets in the end-effector frame (m), ``cMo`` the part pose in the camera frame
 (translation m, quaternion ``x, y, z, w``). A trailing comma is optional; blank lines and
 ``#`` comments are skipped; CRLF and a UTF-8 byte-order mark are accepted.
+
+Optionally the robot's pose when the measurement was taken follows the ``cMo`` fields,
+in one of two forms::
+
+    ...,cMo,<7 numbers>,oMe,<tx>,<ty>,<tz>,<qx>,<qy>,<qz>,<qw>,
+    ...,cMo,<7 numbers>,joints,<q1>,...,<qn>,
+
+``oMe`` is the end-effector pose in the robot base as tf gave it. Its ``o`` is the
+robot's *origin* (base), not the part: inside camtip it is called ``bMe``. ``joints`` are
+the joint positions (rad, or m for a prismatic joint) of the setup's robot model. All the
+measurements of one solve must carry the same kind (none, ``oMe`` or ``joints``).
 """
 
 from __future__ import annotations
@@ -31,6 +42,8 @@ POSE_RANGE_M = 5.0
 """A part further from the camera than this is probably a unit slip."""
 
 _FIELDS = "offsets,<dx>,<dy>,<dz>,cMo,<tx>,<ty>,<tz>,<qx>,<qy>,<qz>,<qw>,"
+_ROBOT_FIELDS = "oMe,<tx>,<ty>,<tz>,<qx>,<qy>,<qz>,<qw>, or joints,<q1>,...,<qn>,"
+ROBOT_TAGS = ("oMe", "joints")
 
 
 def _numbers(tokens: list[str], start: int, count: int, what: str, path: str, line: int) -> list[float]:
@@ -61,7 +74,55 @@ def _expect_tag(tokens: list[str], position: int, tag: str, path: str, line: int
 
 
 def parse_line(text: str, path: str, line: int, warnings: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """One measurement line -> (offset (3,), cMo (4, 4)); raises MeasurementError."""
+    """One measurement line -> (offset (3,), cMo (4, 4)); raises MeasurementError.
+
+    A robot pose after ``cMo`` is validated but not returned: see :func:`parse_line_tagged`.
+    """
+    offset, cMo, _ = parse_line_tagged(text, path, line, warnings)
+    return offset, cMo
+
+
+def _unit_quaternion(values: list[float], what: str, path: str, line: int, warnings: list[str]) -> np.ndarray:
+    quaternion = np.array(values)
+    norm = float(np.linalg.norm(quaternion))
+    if abs(norm - 1.0) > QUATERNION_ERROR_TOLERANCE:
+        raise MeasurementError(f"the {what} quaternion is not a rotation", path=path, line=line,
+                               expected=f"a unit quaternion (|q| within {QUATERNION_ERROR_TOLERANCE} of 1)",
+                               found=f"|q| = {norm:.6g}")
+    if abs(norm - 1.0) > QUATERNION_WARN_TOLERANCE:
+        warnings.append(f"{path}, line {line}: {what} quaternion of norm {norm:.6f} normalised")
+    return quaternion
+
+
+def _robot_pose(tokens: list[str], path: str, line: int, warnings: list[str]):
+    """The optional robot tag from field 13 on: None, ("oMe", bMe (4, 4)) or ("joints", (n,))."""
+    if len(tokens) == 12:
+        return None
+    tag = tokens[12].strip()
+    if tag == "oMe":
+        values = _numbers(tokens, 13, 7, "oMe", path, line)
+        if len(tokens) > 20:
+            raise MeasurementError("unexpected fields after the oMe quaternion", path=path, line=line,
+                                   expected=f"20 fields ({_FIELDS}{_ROBOT_FIELDS.split(' or ')[0]})",
+                                   found=f"{len(tokens)} fields")
+        quaternion = _unit_quaternion(values[3:], "oMe", path, line, warnings)
+        return "oMe", se3.pose_from_translation_quaternion(np.array(values[:3]), quaternion)
+    if tag == "joints":
+        if len(tokens) == 13:
+            raise MeasurementError("the joints tag has no value", path=path, line=line,
+                                   expected="joints,<q1>,...,<qn>,", found="none")
+        return "joints", np.array(_numbers(tokens, 13, len(tokens) - 13, "joints", path, line))
+    raise MeasurementError("unexpected fields after the cMo quaternion", path=path, line=line,
+                           expected=f"12 fields ({_FIELDS}), optionally followed by {_ROBOT_FIELDS}",
+                           found=repr(tag[:40]))
+
+
+def parse_line_tagged(text: str, path: str, line: int, warnings: list[str]):
+    """One measurement line -> (offset (3,), cMo (4, 4), robot); raises MeasurementError.
+
+    ``robot`` is None, ``("oMe", bMe)`` with ``bMe`` (4, 4) the end-effector pose in the
+    robot base, or ``("joints", q)`` with ``q`` (n,).
+    """
     tokens = text.split(",")
     if tokens and tokens[-1].strip() == "":
         tokens = tokens[:-1]
@@ -69,24 +130,27 @@ def parse_line(text: str, path: str, line: int, warnings: list[str]) -> tuple[np
     offset = np.array(_numbers(tokens, 1, 3, "offsets", path, line))
     _expect_tag(tokens, 4, "cMo", path, line)
     pose = _numbers(tokens, 5, 7, "cMo", path, line)
-    if len(tokens) > 12:
-        raise MeasurementError("unexpected fields after the cMo quaternion", path=path, line=line,
-                               expected=f"12 fields ({_FIELDS})", found=f"{len(tokens)} fields")
-    quaternion = np.array(pose[3:])
-    norm = float(np.linalg.norm(quaternion))
-    if abs(norm - 1.0) > QUATERNION_ERROR_TOLERANCE:
-        raise MeasurementError("the cMo quaternion is not a rotation", path=path, line=line,
-                               expected=f"a unit quaternion (|q| within {QUATERNION_ERROR_TOLERANCE} of 1)",
-                               found=f"|q| = {norm:.6g}")
-    if abs(norm - 1.0) > QUATERNION_WARN_TOLERANCE:
-        warnings.append(f"{path}, line {line}: cMo quaternion of norm {norm:.6f} normalised")
+    quaternion = _unit_quaternion(pose[3:], "cMo", path, line, warnings)
+    robot = _robot_pose(tokens, path, line, warnings)
     if np.max(np.abs(offset)) > OFFSET_RANGE_M:
         warnings.append(f"{path}, line {line}: offset {offset.tolist()} outside the widget's +-0.1 m: "
                         "millimetres instead of metres?")
     if np.linalg.norm(pose[:3]) > POSE_RANGE_M:
         warnings.append(f"{path}, line {line}: part {np.linalg.norm(pose[:3]):.1f} m from the camera: "
                         "millimetres instead of metres?")
-    return offset, se3.pose_from_translation_quaternion(np.array(pose[:3]), quaternion)
+    return offset, se3.pose_from_translation_quaternion(np.array(pose[:3]), quaternion), robot
+
+
+def _check_same_robot_kind(kind, first_kind, first_source, path, number):
+    """Refuse a solve whose lines differ in their robot tag (none, oMe, joints, joint count)."""
+    if kind == first_kind:
+        return
+    describe = lambda k: "no robot pose" if k is None else (  # noqa: E731
+        "an oMe robot pose" if k == "oMe" else f"{k[1]} joint values")
+    raise MeasurementError(
+        "measurements with and without the same robot data cannot be mixed in one solve", path=path,
+        line=number, expected=f"{describe(first_kind)} like the first measurement ({first_source[0]}, "
+                              f"line {first_source[1]})", found=describe(kind))
 
 
 def read_measurements(paths: list[str | Path] | str | Path) -> Measurements:
@@ -99,16 +163,20 @@ def read_measurements(paths: list[str | Path] | str | Path) -> Measurements:
     Returns
     -------
     Measurements
-        Offsets (N, 3) in the end-effector frame (m) and part poses ``cMo`` (N, 4, 4).
+        Offsets (N, 3) in the end-effector frame (m) and part poses ``cMo`` (N, 4, 4);
+        ``bMe`` (N, 4, 4) when the lines carry ``oMe`` (the end effector in the robot
+        base), ``joints`` when they carry ``joints``.
 
     Raises
     ------
     MeasurementError
-        Naming the file, the line, what was expected and what was found.
+        Naming the file, the line, what was expected and what was found; also when the
+        lines of one solve differ in their robot data (the first line that differs).
     """
     if isinstance(paths, (str, Path)):
         paths = [paths]
-    offsets, poses, sources, warnings = [], [], [], []
+    offsets, poses, sources, warnings, robots = [], [], [], [], []
+    first_kind = None
     for path in paths:
         path = str(path)
         read_before = len(offsets)
@@ -116,26 +184,47 @@ def read_measurements(paths: list[str | Path] | str | Path) -> Measurements:
             text = raw.strip()
             if not text or text.startswith("#"):
                 continue
-            offset, pose = parse_line(text, path, number, warnings)
+            offset, pose, robot = parse_line_tagged(text, path, number, warnings)
+            kind = None if robot is None else (robot[0] if robot[0] == "oMe" else ("joints", len(robot[1])))
+            if sources:
+                _check_same_robot_kind(kind, first_kind, sources[0], path, number)
+            else:
+                first_kind = kind
             offsets.append(offset)
             poses.append(pose)
             sources.append((path, number))
+            if robot is not None:
+                robots.append(robot[1])
         if len(offsets) == read_before:
             raise MeasurementError("no measurement in the file", path=path,
                                    expected=f"lines like {_FIELDS}", found="none")
     return Measurements(np.array(offsets).reshape(-1, 3), np.array(poses).reshape(-1, 4, 4),
-                        sources, warnings)
+                        sources, warnings,
+                        bMe=np.array(robots) if first_kind == "oMe" else None,
+                        joints=robots if isinstance(first_kind, tuple) else None)
 
 
-def format_line(offset: np.ndarray, cMo: np.ndarray) -> str:
-    """The widget's line for one measurement (17 significant digits: lossless)."""
+def format_line(offset: np.ndarray, cMo: np.ndarray, *, bMe: np.ndarray | None = None,
+                joints: np.ndarray | None = None) -> str:
+    """The widget's line for one measurement (17 significant digits: lossless).
+
+    ``bMe`` (the end effector in the robot base) is written under the tag ``oMe``;
+    ``joints`` under ``joints``.
+    """
     quaternion = se3.matrix_to_quaternion(cMo[:3, :3])
     numbers = lambda values: ",".join(repr(float(v)) for v in values)  # noqa: E731
-    return f"offsets,{numbers(np.round(offset, 12))},cMo,{numbers(cMo[:3, 3])},{numbers(quaternion)},"
+    text = f"offsets,{numbers(np.round(offset, 12))},cMo,{numbers(cMo[:3, 3])},{numbers(quaternion)},"
+    if bMe is not None:
+        text += f"oMe,{numbers(bMe[:3, 3])},{numbers(se3.matrix_to_quaternion(bMe[:3, :3]))},"
+    if joints is not None:
+        text += f"joints,{numbers(joints)},"
+    return text
 
 
 def write_measurements(path: str | Path, measurements: Measurements, *, header: str | None = None) -> None:
     """Write measurements in the widget's format, atomically (temporary file renamed)."""
     lines = [f"# {row}" for row in header.splitlines()] if header else []
-    lines += [format_line(o, m) for o, m in zip(measurements.offsets, measurements.cMo)]
+    for i, (offset, cMo) in enumerate(zip(measurements.offsets, measurements.cMo)):
+        lines.append(format_line(offset, cMo, bMe=None if measurements.bMe is None else measurements.bMe[i],
+                                 joints=None if measurements.joints is None else measurements.joints[i]))
     atomic_write_text(path, "\n".join(lines) + "\n")

@@ -63,6 +63,11 @@ def truth_to_dict(simulation) -> dict:
         "tooltip_in_camera": se3.transform_points(cMe, simulation.tooltip_true).tolist(),
         "outliers": simulation.outliers.tolist(),
         "end_effector_in_part": [m.tolist() for m in simulation.oMe],
+        "part_in_base": {
+            "translation": simulation.bMo_true[:3, 3].tolist(),
+            "quaternion_xyzw": se3.matrix_to_quaternion(simulation.bMo_true[:3, :3]).tolist(),
+            "rpy": se3.matrix_to_rpy(simulation.bMo_true[:3, :3]).tolist(),
+        },
     }
 
 

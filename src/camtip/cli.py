@@ -33,6 +33,8 @@ def _add_simulate(subparsers) -> None:
                         default=[0.003, 0.001, 0.001], help="1-sigma localisation noise along the camera axes, m")
     parser.add_argument("--noise-rotation", type=float, default=0.0035, help="1-sigma localisation rotation noise, rad")
     parser.add_argument("--resolution", type=float, default=0.001, help="slider step, m (default 0.001)")
+    parser.add_argument("--robot-poses", action="store_true",
+                        help="also write the end-effector pose in the robot base (tag oMe) on every line")
     parser.set_defaults(run=_run_simulate)
 
 
@@ -65,6 +67,7 @@ def _run_simulate(args) -> int:
         raise InputError("bad simulation parameters", expected="--resolution > 0 and --spread >= 0",
                          found=f"{args.resolution} and {args.spread}")
     scenario = Scenario(args.measurements, args.spread, args.layout, np.deg2rad(args.tilt_deg), args.gross_errors)
+    scenario.robot_poses = args.robot_poses
     setup = cell_setup(localization_noise=LocalizationNoise(np.array(args.noise_translation), args.noise_rotation),
                        offset_resolution_m=args.resolution)
     files = simulate_to_directory(args.out, seed=args.seed, scenario=scenario, setup=setup)

@@ -35,8 +35,15 @@ def format_summary(result) -> str:
         "Tooltip in the camera frame (mean of the measured holes)",
         "  xyz        " + "  ".join(f"{1e3 * v:+.2f}" for v in tooltip.in_camera) + "  mm",
     ]
+    part = getattr(result, "part_in_base", None)
+    if part is not None:
+        pose = pose_parameters(part.bMo, part.covariance)
+        lines += ["", "Part pose in the robot base (bMo, fused with the recorded robot poses)",
+                  "  xyz        " + _vector(pose.translation, pose.translation_std, 1e3, "mm", 2),
+                  "  rpy        " + _vector(pose.rpy, pose.rpy_std, 180 / np.pi, "deg", 3)]
     if result.outliers:
-        lines += ["", f"Rejected measurements (leave-one-out chi-square > {result.outlier_threshold:.2f}, 3 dof):"]
+        dof = getattr(result, "outlier_dof", 3)
+        lines += ["", f"Rejected measurements (leave-one-out chi-square > {result.outlier_threshold:.2f}, {dof} dof):"]
         for index in result.outliers:
             r = result.residuals[index]
             lines.append(f"  #{index} {result.measurements.describe(index)}: residual "

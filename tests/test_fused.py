@@ -86,13 +86,6 @@ def test_residual_covariance_matches_sampled_noise():
     rng = np.random.default_rng(3)
     sim = simulate(DONE_WHEN, rng)
     setup = sim.setup
-    model = residual_covariances(sim.eMc_true, _data(sim), _noise(setup))[0]
-    samples = []
-    for _ in range(3000):
-        s = simulate(DONE_WHEN, np.random.default_rng(3), setup)  # same geometry and truth
-        noisy = _data(s)
-        samples.append(residuals(sim.eMc_true, sim.bMo_true, noisy)[0])
-        break
     # Draw the noise directly (the simulator's model), through the exact residual function.
     truth = FusedData(sim.bMo_true @ sim.oMe[:1], se3.inverse(sim.oMe[:1] @ sim.eMc_true),
                       se3.transform_points(se3.inverse(sim.oMe[:1]), setup.hole_in_part), setup.hole_in_part)

@@ -91,3 +91,33 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
     write_setup(files.setup, simulation.setup, header=header)
     atomic_write_text(files.truth, json.dumps(truth_to_dict(simulation), indent=2) + "\n")
     return files
+
+
+@dataclass
+class HandEyeResult:
+    """What :func:`handeye` found: the fit and the files it came from."""
+
+    fit: "HandEyeFit"  # noqa: F821 - camtip.estimation.handeye.HandEyeFit
+    data: "HandEyeData"  # noqa: F821 - camtip.io.visp_yaml.HandEyeData
+    folder: str
+
+
+def handeye(folder: str | Path) -> HandEyeResult:
+    """Eye-in-hand calibration from a folder of ViSP pose files (chessboard data).
+
+    Reads ``pose_fPe_%d.yaml`` (or ``pose_rPe_%d.yaml``) with ``pose_cPo_%d.yaml``.
+
+    Returns
+    -------
+    HandEyeResult
+        ``fit.eMc`` the camera in the end-effector frame, ``fit.bMo`` the target in the
+        robot base, ``fit.spread`` the per-pose spread.
+    """
+    from .estimation.handeye import MIN_POSES, calibrate_hand_eye
+    from .io.visp_yaml import HandEyeFileError, read_handeye_folder
+
+    data = read_handeye_folder(folder)
+    if len(data.indices) < MIN_POSES:
+        raise HandEyeFileError("too few poses", path=str(folder),
+                               expected=f"at least {MIN_POSES} pose pairs", found=str(len(data.indices)))
+    return HandEyeResult(calibrate_hand_eye(data.bMe, data.cMo), data, str(folder))

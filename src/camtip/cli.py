@@ -38,6 +38,32 @@ def _add_simulate(subparsers) -> None:
     parser.set_defaults(run=_run_simulate)
 
 
+def _add_handeye(subparsers) -> None:
+    parser = subparsers.add_parser("handeye", help="camera in the end effector from ViSP chessboard pose files")
+    parser.add_argument("folder", help="folder of pose_fPe_%%d.yaml (or pose_rPe_%%d.yaml) and pose_cPo_%%d.yaml")
+    parser.add_argument("--json", dest="json_path", help="also write the result JSON here")
+    parser.set_defaults(run=_run_handeye)
+
+
+def _run_handeye(args) -> int:
+    from pathlib import Path
+
+    from .api import handeye
+    from .errors import InputError
+    from .io.handeye_json import write_handeye_json
+    from .report.handeye import format_handeye
+
+    if args.json_path and Path(args.json_path).resolve().parent == Path(args.folder).resolve() \
+            and Path(args.json_path).name.startswith("pose_"):
+        raise InputError("refusing to write the result over a pose file", path=args.json_path,
+                         expected="an output path that is not an input")
+    result = handeye(args.folder)
+    print(format_handeye(result))
+    if args.json_path:
+        write_handeye_json(args.json_path, result)
+    return 0
+
+
 def _run_solve(args) -> int:
     from .api import solve
     from .io.files import refuse_overwriting_inputs
@@ -84,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"camtip {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_solve, _add_simulate):
+    for add in (_add_solve, _add_simulate, _add_handeye):
         add(subparsers)
     return parser
 

@@ -202,3 +202,67 @@ def _robot_poses(oMe: np.ndarray, setup: Setup, rng: np.random.Generator) -> tup
     sigma = np.array([noise.translation_m] * 3 + [noise.rotation_rad] * 3)
     bMe = bMo @ oMe @ se3.exp_se3(rng.normal(size=(len(oMe), 6)) * sigma)
     return bMo, bMe
+
+
+@dataclass
+class HandEyeSimulation:
+    """Simulated chessboard hand-eye data (eye in hand) with its truth.
+
+    Attributes
+    ----------
+    bMe : ndarray, shape (N, 4, 4)
+        End effector in the robot base, as recorded (robot noise).
+    cMo : ndarray, shape (N, 4, 4)
+        Target in the camera frame, as detected (detection noise).
+    eMc_true, bMo_true : ndarray, shape (4, 4)
+    """
+
+    bMe: np.ndarray
+    cMo: np.ndarray
+    eMc_true: np.ndarray
+    bMo_true: np.ndarray
+
+
+CHESSBOARD_NOISE = LocalizationNoise(np.array([0.001, 0.0003, 0.0003]), 0.002)
+"""1-sigma chessboard pose noise: ~1 mm in depth (x of ref_camera_link), 0.3 mm across, 2 mrad."""
+
+
+def simulate_hand_eye(count: int, rng: np.random.Generator, *, tilt_rad: float = np.deg2rad(30.0),
+                      noise: LocalizationNoise = CHESSBOARD_NOISE, robot_noise=None,
+                      eMc_true: np.ndarray | None = None) -> HandEyeSimulation:
+    """Eye-in-hand views of a chessboard from ``count`` viewpoints around it.
+
+    The camera (UR10e cell's nominal pose, perturbed by the mounting tolerance unless
+    ``eMc_true`` is given) looks at the target from 0.4 to 0.7 m, its depth axis (x of
+    ``ref_camera_link``) through the target's origin, from directions up to ``tilt_rad``
+    off the target's normal and turned at random about the depth axis. ``cMo`` gets
+    ``noise`` (translation along the camera axes, rotation), ``bMe`` the robot noise
+    (``RobotPoseNoise()`` by default) as right twists.
+    """
+    from .model import RobotPoseNoise
+
+    setup = cell_setup()
+    if eMc_true is None:
+        prior_std = np.array([setup.prior_std_translation_m] * 3 + [setup.prior_std_rotation_rad] * 3)
+        eMc_true = setup.eMc_nominal @ se3.exp_se3(rng.normal(size=6) * prior_std)
+    bMo = se3.make_pose(se3.exp_so3(np.array([0.0, 0.0, rng.uniform(-np.pi, np.pi)])),
+                        np.array([rng.uniform(0.5, 0.8), rng.uniform(-0.3, 0.3), 0.0]))
+    oMc = np.empty((count, 4, 4))
+    for k in range(count):
+        azimuth, tilt = rng.uniform(0, 2 * np.pi), rng.uniform(0.3, 1.0) * tilt_rad
+        view = se3.exp_so3(np.array([np.cos(azimuth), np.sin(azimuth), 0.0]) * tilt) @ np.array([0.0, 0.0, 1.0])
+        depth = -view  # the camera's x axis points from the camera to the target
+        helper = np.array([1.0, 0.0, 0.0]) if abs(depth[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        y = np.cross(depth, helper)
+        y /= np.linalg.norm(y)
+        rotation = np.column_stack([depth, y, np.cross(depth, y)])
+        rotation = rotation @ se3.exp_so3(np.array([rng.uniform(-np.pi, np.pi), 0.0, 0.0]))
+        oMc[k] = se3.make_pose(rotation, view * rng.uniform(0.4, 0.7) + rng.normal(size=3) * 0.02)
+    bMe_true = bMo @ oMc @ se3.inverse(eMc_true)
+    cMo = se3.inverse(oMc)
+    cMo[:, :3, 3] += rng.normal(size=(count, 3)) * noise.translation_m
+    cMo[:, :3, :3] = cMo[:, :3, :3] @ se3.exp_so3(rng.normal(size=(count, 3)) * noise.rotation_rad)
+    robot_noise = robot_noise if robot_noise is not None else RobotPoseNoise()
+    sigma = np.array([robot_noise.translation_m] * 3 + [robot_noise.rotation_rad] * 3)
+    bMe = bMe_true @ se3.exp_se3(rng.normal(size=(count, 6)) * sigma)
+    return HandEyeSimulation(bMe, cMo, eMc_true, bMo)

@@ -1,0 +1,175 @@
+"""ViSP's hand-eye pose files, read and written.
+
+ViSP's hand-eye tutorials save one ``vpPoseVector`` per file with ``vpArray2D::saveYAML``:
+a 6x1 vector, translation (m) then theta-u (the rotation vector: axis times angle, rad)::
+
+    rows: 6
+    cols: 1
+    data:
+      - [0.1]
+      - [-0.2]
+      - [0.5]
+      - [0.01]
+      - [2.9]
+      - [-0.03]
+
+optionally after header lines. Files come in pairs per pose index ``k``:
+``pose_fPe_k.yaml`` (or ``pose_rPe_k.yaml``): the end effector in the robot's base
+(``f`` fixed frame, ``r`` reference; camtip's ``bMe``), and ``pose_cPo_k.yaml``: the
+target (chessboard, ``o``) in the camera frame (``cMo``).
+
+The reader is tolerant: ``data`` may be nested (``- [x]``) or flat (``[x, ...]``), 6x1 or
+1x6; an OpenCV-style ``%YAML:1.0`` directive and ``!!opencv-matrix`` tag are accepted; a
+bare list of six numbers is accepted too.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import se3
+from ..errors import InputError
+from .files import atomic_write_text, read_text
+
+
+class HandEyeFileError(InputError):
+    """A ViSP hand-eye pose file or folder cannot be used."""
+
+
+ROBOT_PATTERNS = ("pose_fPe_", "pose_rPe_")
+CAMERA_PATTERN = "pose_cPo_"
+_NAME = re.compile(r"^(pose_(?:fPe|rPe|cPo))_(\d+)\.ya?ml$")
+
+
+def _flatten(value) -> list:
+    if isinstance(value, list):
+        return [x for item in value for x in _flatten(item)]
+    return [value]
+
+
+def _find_data(document):
+    """The ``data`` list of a ViSP/OpenCV matrix mapping, or a bare list, or None."""
+    if isinstance(document, list):
+        return document, None, None
+    if isinstance(document, dict):
+        if "data" in document:
+            return document["data"], document.get("rows"), document.get("cols")
+        for value in document.values():  # OpenCV: name: !!opencv-matrix {rows, cols, data}
+            if isinstance(value, dict) and "data" in value:
+                return value["data"], value.get("rows"), value.get("cols")
+    return None, None, None
+
+
+def read_pose_vector(path: str | Path) -> np.ndarray:
+    """Read one ViSP ``vpPoseVector`` YAML file as a pose (4, 4).
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        ``make_pose(exp(theta_u), t)``: the pose the vector describes (m, rad).
+
+    Raises
+    ------
+    HandEyeFileError
+        Naming the file, what was expected and what was found.
+    """
+    import yaml
+
+    path = str(path)
+    text = read_text(path, HandEyeFileError)
+    text = "\n".join(line for line in text.splitlines() if not line.lstrip().startswith("%YAML"))
+    text = text.replace("!!opencv-matrix", "")
+    try:
+        document = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise HandEyeFileError("YAML syntax error", path=path, line=None if mark is None else mark.line + 1,
+                               expected="a ViSP pose vector (rows: 6, cols: 1, data: [...])") from exc
+    data, rows, cols = _find_data(document)
+    expected = "a ViSP pose vector: rows: 6, cols: 1, data: [tx, ty, tz, tux, tuy, tuz]"
+    if data is None:
+        raise HandEyeFileError("no pose vector in the file", path=path, expected=expected,
+                               found=type(document).__name__)
+    if rows is not None and cols is not None and sorted((rows, cols)) != [1, 6]:
+        raise HandEyeFileError("the pose vector has the wrong size", path=path, expected=expected,
+                               found=f"rows: {rows}, cols: {cols}")
+    values = _flatten(data)
+    if len(values) != 6 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        raise HandEyeFileError("the pose vector has the wrong size or type", path=path, expected=expected,
+                               found=repr(values)[:80])
+    vector = np.array(values, dtype=float)
+    if not np.all(np.isfinite(vector)):
+        raise HandEyeFileError("the pose vector is not finite", path=path, expected="finite numbers",
+                               found=repr(values)[:80])
+    return se3.make_pose(se3.exp_so3(vector[3:]), vector[:3])
+
+
+def write_pose_vector(path: str | Path, aMb: np.ndarray, *, header: str = "") -> None:
+    """Write a pose (4, 4) as ViSP writes a ``vpPoseVector`` (translation, theta-u), atomically."""
+    vector = np.concatenate([aMb[:3, 3], se3.log_so3(aMb[:3, :3])])
+    lines = [f"# {row}" for row in header.splitlines()] + ["rows: 6", "cols: 1", "data:"]
+    lines += [f"  - [{float(v)!r}]" for v in vector]
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+@dataclass
+class HandEyeData:
+    """The pose pairs of a ViSP hand-eye folder.
+
+    Attributes
+    ----------
+    bMe : ndarray, shape (N, 4, 4)
+        End effector in the robot base (``fPe`` / ``rPe``).
+    cMo : ndarray, shape (N, 4, 4)
+        Target in the camera frame (``cPo``).
+    indices : list of int
+        The pose numbers ``k`` of the file names, ascending.
+    robot_files, camera_files : list of str
+    """
+
+    bMe: np.ndarray
+    cMo: np.ndarray
+    indices: list[int]
+    robot_files: list[str]
+    camera_files: list[str]
+
+
+def read_handeye_folder(folder: str | Path) -> HandEyeData:
+    """Read every ``pose_fPe_k``/``pose_rPe_k`` + ``pose_cPo_k`` pair of a folder.
+
+    Raises
+    ------
+    HandEyeFileError
+        When the folder is missing, holds both ``fPe`` and ``rPe`` files, a pose lacks
+        its partner, or a file is malformed.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise HandEyeFileError("no such folder", path=str(folder), expected="a folder of ViSP pose files")
+    found: dict[str, dict[int, Path]] = {"pose_fPe": {}, "pose_rPe": {}, "pose_cPo": {}}
+    for entry in sorted(folder.iterdir()):
+        match = _NAME.match(entry.name)
+        if match:
+            found[match.group(1)][int(match.group(2))] = entry
+    if found["pose_fPe"] and found["pose_rPe"]:
+        raise HandEyeFileError("both pose_fPe_*.yaml and pose_rPe_*.yaml files: which robot frame?",
+                               path=str(folder), expected="one of the two", found="both")
+    robot = found["pose_fPe"] or found["pose_rPe"]
+    camera = found["pose_cPo"]
+    if not robot or not camera:
+        raise HandEyeFileError("no hand-eye pose files in the folder", path=str(folder),
+                               expected="pose_fPe_%d.yaml (or pose_rPe_%d.yaml) and pose_cPo_%d.yaml",
+                               found=f"{len(robot)} robot and {len(camera)} camera files")
+    for index in sorted(set(robot) ^ set(camera)):
+        lonely = robot.get(index) or camera.get(index)
+        partner = "pose_cPo" if index in robot else ("pose_fPe" if found["pose_fPe"] else "pose_rPe")
+        raise HandEyeFileError("the pose has no partner file", path=str(lonely),
+                               expected=f"{partner}_{index}.yaml in the same folder", found="none")
+    indices = sorted(robot)
+    return HandEyeData(np.array([read_pose_vector(robot[k]) for k in indices]),
+                       np.array([read_pose_vector(camera[k]) for k in indices]), indices,
+                       [str(robot[k]) for k in indices], [str(camera[k]) for k in indices])

@@ -154,28 +154,43 @@ def residuals(eMc: np.ndarray, bMo: np.ndarray, data: FusedData) -> np.ndarray:
     return np.concatenate([r_pose, r_hole], axis=1)
 
 
+def _adjoints(aMb: np.ndarray) -> np.ndarray:
+    """Batched :func:`camtip.se3.adjoint`: (N, 4, 4) -> (N, 6, 6)."""
+    rotation = aMb[:, :3, :3]
+    out = np.zeros((len(aMb), 6, 6))
+    out[:, :3, :3] = out[:, 3:, 3:] = rotation
+    out[:, :3, 3:] = se3.skew(aMb[:, :3, 3]) @ rotation
+    return out
+
+
+def _right_jacobians_inverse(xi: np.ndarray) -> np.ndarray:
+    """Batched :func:`camtip.estimation.camera.right_jacobian_inverse`: (N, 6) -> (N, 6, 6)."""
+    ad = np.zeros((len(xi), 6, 6))
+    ad[:, :3, :3] = ad[:, 3:, 3:] = se3.skew(xi[:, 3:])
+    ad[:, :3, 3:] = se3.skew(xi[:, :3])
+    ad2 = ad @ ad
+    return np.eye(6) + 0.5 * ad + ad2 / 12.0 - ad2 @ ad2 / 720.0
+
+
 def jacobians(eMc: np.ndarray, bMo: np.ndarray, data: FusedData, r: np.ndarray | None = None) -> np.ndarray:
     """Jacobians (N, 9, 12) of :func:`residuals` w.r.t. ``[xi, eta]`` at ``xi = eta = 0``."""
     r = residuals(eMc, bMo, data) if r is None else r
     out = np.zeros((len(data), RESIDUAL_SIZE, 12))
-    hole_block = -bMo[:3, :3] @ np.hstack([np.eye(3), -se3.skew(data.hole_in_part)])
-    for i in range(len(data)):
-        out[i, :6, :6] = right_jacobian_inverse(r[i, :6]) @ se3.adjoint(se3.inverse(data.cMo[i]))
-        out[i, :6, 6:] = -right_jacobian_inverse(-r[i, :6])
-        out[i, 6:, 6:] = hole_block
+    out[:, :6, :6] = _right_jacobians_inverse(r[:, :6]) @ _adjoints(se3.inverse(data.cMo))
+    out[:, :6, 6:] = -_right_jacobians_inverse(-r[:, :6])
+    out[:, 6:, 6:] = -bMo[:3, :3] @ np.hstack([np.eye(3), -se3.skew(data.hole_in_part)])
     return out
 
 
 def noise_jacobians(eMc: np.ndarray, data: FusedData) -> np.ndarray:
     """Jacobians (N, 9, 15) of the residuals w.r.t. the noise ``[d_e (6), d_o (6), n (3)]`` at ``r = 0``."""
     out = np.zeros((len(data), RESIDUAL_SIZE, 15))
-    for i in range(len(data)):
-        bRe = data.bMe[i, :3, :3]
-        out[i, :6, :6] = se3.adjoint(se3.inverse(eMc @ data.cMo[i]))
-        out[i, 6:, :3] = bRe
-        out[i, 6:, 3:6] = -bRe @ se3.skew(data.points_e[i])
-        out[i, :6, 6:12] = np.eye(6)
-        out[i, 6:, 12:] = bRe
+    bRe = data.bMe[:, :3, :3]
+    out[:, :6, :6] = _adjoints(se3.inverse(eMc @ data.cMo))
+    out[:, 6:, :3] = bRe
+    out[:, 6:, 3:6] = -bRe @ se3.skew(data.points_e)
+    out[:, :6, 6:12] = np.eye(6)
+    out[:, 6:, 12:] = bRe
     return out
 
 

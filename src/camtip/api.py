@@ -36,7 +36,12 @@ def solve(measurement_paths: list[str | Path], setup_path: str | Path) -> Calibr
         in ``eMc_true = eMc @ exp(xi)``.
     """
     setup = load_setup(setup_path)
-    return calibrate(read_measurements(measurement_paths), setup)
+    measurements = read_measurements(measurement_paths)
+    if measurements.joints is not None:  # joints,<q>... lines: bMe by forward kinematics
+        from .robot.kinematics import with_robot_poses
+
+        measurements = with_robot_poses(measurements, setup)
+    return calibrate(measurements, setup)
 
 
 @dataclass

@@ -22,11 +22,12 @@ from .estimation.tooltip import TooltipEstimate, estimate_tooltip
 from .model import LocalizationNoise, Measurements, Setup
 from .noise import hole_covariances, isotropic_covariances, slider_variance
 
-DEFAULT_FUSED_LOCALIZATION_NOISE = LocalizationNoise(np.array([0.003, 0.001, 0.001]), 0.0035)
-"""The fused estimate needs a noise model; without one in the setup, FACTS.md's RGB-D figures."""
 TOOLTIP_CHECK_PROBABILITY = 0.999
 """Above this chi-square quantile, the two tooltip estimates are said to disagree."""
 MAX_OUTLIER_SHARE = 0.3
+
+DEFAULT_FUSED_LOCALIZATION_NOISE = LocalizationNoise(np.array([0.003, 0.001, 0.001]), 0.0035)
+"""The fused estimate needs a noise model; without one in the setup, FACTS.md's RGB-D figures."""
 
 
 @dataclass

@@ -122,12 +122,12 @@ class Setup:
         ``None``: one isotropic sigma is estimated from the residuals.
     offset_resolution_m : float
         The slider step; its error is uniform, of standard deviation step / sqrt(12).
+    robot_pose_noise : RobotPoseNoise
+        Noise of the recorded robot poses (used only when the measurements carry them).
     path : str or None
         The file it was read from.
     robot_model : dict or None
         The ``robot_model`` section, when the setup names a URDF.
-    robot_pose_noise : RobotPoseNoise
-        Noise of the recorded robot poses (used only when the measurements carry them).
     """
 
     hole_in_part: np.ndarray
@@ -137,10 +137,10 @@ class Setup:
     prior_std_rotation_rad: float = DEFAULT_PRIOR_ROTATION_RAD
     localization_noise: LocalizationNoise | None = None
     offset_resolution_m: float = DEFAULT_OFFSET_RESOLUTION_M
+    robot_pose_noise: RobotPoseNoise = field(default_factory=RobotPoseNoise)
     path: str | None = None
     robot_model: dict | None = None
     warnings: list[str] = field(default_factory=list)
-    robot_pose_noise: RobotPoseNoise = field(default_factory=RobotPoseNoise)
 
     @property
     def prior_information(self) -> np.ndarray:

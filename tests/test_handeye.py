@@ -10,7 +10,8 @@ import pytest
 
 from camtip import se3
 from camtip.cli import main
-from camtip.estimation.handeye import calibrate_hand_eye, closed_form, spread
+from camtip.estimation.handeye import (calibrate_hand_eye, closed_form, disagreement, disagreement_jacobians,
+                                      spread)
 from camtip.io.visp_yaml import HandEyeFileError, read_handeye_folder, read_pose_vector, write_pose_vector
 from camtip.model import LocalizationNoise, RobotPoseNoise
 from camtip.simulate import simulate_hand_eye
@@ -78,6 +79,22 @@ def test_folder_reading_and_its_errors(tmp_path):
     assert "pose_rPe_2.yaml" in info.value.path and "pose_cPo_2.yaml" in str(info.value)
     with pytest.raises(HandEyeFileError, match="no such folder"):
         read_handeye_folder(tmp_path / "missing")
+
+
+def test_disagreement_jacobians_match_finite_differences():
+    rng = np.random.default_rng(8)
+    sim = simulate_hand_eye(6, rng)
+    # Off the solution, so that the Jr^-1 terms matter.
+    eMc = sim.eMc_true @ se3.exp_se3(np.concatenate([rng.normal(size=3) * 0.01, rng.normal(size=3) * 0.2]))
+    bMo = sim.bMo_true @ se3.exp_se3(np.concatenate([rng.normal(size=3) * 0.01, rng.normal(size=3) * 0.2]))
+    analytic = disagreement_jacobians(sim.bMe, sim.cMo, eMc, bMo)
+    step = 1e-6
+    for k in range(12):
+        d = np.zeros(12)
+        d[k] = step
+        plus = disagreement(sim.bMe, sim.cMo, eMc @ se3.exp_se3(d[:6]), bMo @ se3.exp_se3(d[6:]))
+        minus = disagreement(sim.bMe, sim.cMo, eMc @ se3.exp_se3(-d[:6]), bMo @ se3.exp_se3(-d[6:]))
+        assert np.abs((plus - minus) / (2 * step) - analytic[:, :, k]).max() < 1e-7, k
 
 
 def test_noise_free_data_give_the_truth():

@@ -9,12 +9,20 @@ the target in the base ``bMo``, with ``bMe_i @ X @ cMo_i == bMo`` for every pose
    ``log(R_A) = R_X log(R_B)`` (Park and Martin's observation): ``R_X`` is the rotation
    that best maps the ``log(R_B)`` onto the ``log(R_A)`` (an SVD, as in Kabsch), and the
    translation solves ``(R_A - I) t_X = R_X t_B - t_A`` in least squares.
-2. Refinement: Gauss-Newton on ``X`` and ``bMo`` of
-   ``sum_i r_i^T W r_i``, ``r_i = log(inverse(bMo) @ bMe_i @ X @ cMo_i)`` (the target-pose
-   disagreement, a twist in the target frame), with ``W = diag(I / s_t^2, I / s_r^2)``;
-   the two variances are estimated from the residuals (3 refits), so that metres and
-   radians are weighed by what the data show. The covariance is the inverse information
-   scaled by those variances.
+2. Refinement: Gauss-Newton on ``X`` and ``bMo`` of the target-pose disagreement, the
+   very quantities of the spread: with ``T_i = bMe_i @ X @ cMo_i``,
+
+       r_i = [t(T_i) - t(bMo),  log(R(bMo)^T R(T_i))]     (m in the base, rad)
+
+   minimising ``sum |r_t|^2 / s_t^2 + |r_w|^2 / s_r^2``; the two variances are estimated
+   from the residuals (3 refits), so that metres and radians are weighed by what the data
+   show. Jacobians, for ``X @ exp(xi)`` and ``bMo @ exp(eta)`` (``xi, eta = [v, w]``):
+
+       d r_t / d xi  = R_be R_X [I, -[t_co]x]        d r_t / d eta = [-R_o, 0]
+       d r_w / d xi  = [0, Jr^-1(r_w) R_co^T]        d r_w / d eta = [0, -Jr^-1(-r_w)]
+
+   (``Jr^-1`` the inverse right Jacobian of SO(3)). The covariance is the inverse
+   information scaled by the estimated variances.
 3. The spread (what ViSP prints): per pose, the translation (m, base frame) and rotation
    angle (rad) of ``bMe_i @ X @ cMo_i`` away from ``bMo``, and their RMS.
 """
@@ -26,7 +34,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import se3
-from .fused import FusedData, jacobians, residuals
 
 MIN_POSES = 3
 MIN_MOTION_RAD = np.deg2rad(5.0)
@@ -134,17 +141,44 @@ def spread(bMe: np.ndarray, eMc: np.ndarray, cMo: np.ndarray, bMo: np.ndarray | 
                   se3.rotation_angle(np.swapaxes(poses[:, :3, :3], 1, 2) @ bMo[:3, :3]))
 
 
-def _pose_terms(eMc, bMo, data):
-    r = residuals(eMc, bMo, data)[:, :6]
-    return r, jacobians(eMc, bMo, data)[:, :6, :]
+def _so3_right_jacobian_inverse(phi: np.ndarray) -> np.ndarray:
+    """Batched inverse right Jacobian of SO(3): ``log(exp(phi) exp(d)) = phi + Jr^-1(phi) d + O(d^2)``."""
+    theta = np.linalg.norm(phi, axis=-1)[..., None, None]
+    k = se3.skew(phi)
+    small = theta < 1e-4
+    safe = np.where(small, 1.0, theta)
+    c = np.where(small, 1.0 / 12.0 + theta**2 / 720.0,
+                 1.0 / safe**2 - (1.0 + np.cos(safe)) / (2.0 * safe * np.sin(safe)))
+    return np.eye(3) + 0.5 * k + c * (k @ k)
 
 
-def _refine(data: FusedData, eMc, bMo, weight: np.ndarray, max_iterations: int = 50):
+def disagreement(bMe: np.ndarray, cMo: np.ndarray, eMc: np.ndarray, bMo: np.ndarray) -> np.ndarray:
+    """``[t(T_i) - t(bMo), log(R(bMo)^T R(T_i))]`` (N, 6) with ``T_i = bMe_i @ eMc @ cMo_i``."""
+    poses = target_poses(bMe, eMc, cMo)
+    return np.concatenate([poses[:, :3, 3] - bMo[:3, 3],
+                           se3.log_so3(bMo[:3, :3].T @ poses[:, :3, :3])], axis=1)
+
+
+def disagreement_jacobians(bMe, cMo, eMc, bMo, r=None) -> np.ndarray:
+    """Jacobians (N, 6, 12) of :func:`disagreement` w.r.t. ``[xi, eta]`` (see the module docstring)."""
+    r = disagreement(bMe, cMo, eMc, bMo) if r is None else r
+    out = np.zeros((len(bMe), 6, 12))
+    rotation = bMe[:, :3, :3] @ eMc[:3, :3]
+    out[:, :3, :3] = rotation
+    out[:, :3, 3:6] = -rotation @ se3.skew(cMo[:, :3, 3])
+    out[:, :3, 6:9] = -bMo[:3, :3]
+    out[:, 3:, 3:6] = _so3_right_jacobian_inverse(r[:, 3:]) @ np.swapaxes(cMo[:, :3, :3], 1, 2)
+    out[:, 3:, 9:] = -_so3_right_jacobian_inverse(-r[:, 3:])
+    return out
+
+
+def _refine(bMe, cMo, eMc, bMo, weight: np.ndarray, max_iterations: int = 50):
     """Damped Gauss-Newton on ``sum r_i^T diag(weight) r_i``; returns eMc, bMo, information, iterations."""
-    cost = lambda e, o: float(np.sum(residuals(e, o, data)[:, :6] ** 2 * weight))  # noqa: E731
+    cost = lambda e, o: float(np.sum(disagreement(bMe, cMo, e, o) ** 2 * weight))  # noqa: E731
     current, damping, iteration = cost(eMc, bMo), 0.0, 0
     for iteration in range(1, max_iterations + 1):
-        r, jac = _pose_terms(eMc, bMo, data)
+        r = disagreement(bMe, cMo, eMc, bMo)
+        jac = disagreement_jacobians(bMe, cMo, eMc, bMo, r)
         hessian = np.einsum("nji,j,njk->ik", jac, weight, jac)
         gradient = np.einsum("nji,j,nj->i", jac, weight, r)
         while True:
@@ -159,7 +193,7 @@ def _refine(data: FusedData, eMc, bMo, weight: np.ndarray, max_iterations: int =
         damping *= 0.1
         if np.linalg.norm(step) < 1e-12:
             break
-    _, jac = _pose_terms(eMc, bMo, data)
+    jac = disagreement_jacobians(bMe, cMo, eMc, bMo)
     return eMc, bMo, np.einsum("nji,j,njk->ik", jac, weight, jac), iteration
 
 
@@ -186,21 +220,21 @@ def calibrate_hand_eye(bMe: np.ndarray, cMo: np.ndarray) -> HandEyeFit:
     if count < MIN_POSES:
         raise ValueError(f"expected at least {MIN_POSES} poses (two motions about different axes), got {count}")
     warnings = []
+    bMe, cMo = np.asarray(bMe, dtype=float), np.asarray(cMo, dtype=float)
     start = closed_form(bMe, cMo)
-    data = FusedData(np.asarray(bMe, float), np.asarray(cMo, float), np.zeros((count, 3)), np.zeros(3))
     bMo = se3.mean_pose(target_poses(bMe, start, cMo))
     sigma_t, sigma_r = 1e-3, 1e-3
     eMc = start
     for _ in range(3):
         weight = np.array([sigma_t**-2] * 3 + [sigma_r**-2] * 3)
-        eMc, bMo, information, iterations = _refine(data, eMc, bMo, weight)
-        r = residuals(eMc, bMo, data)[:, :6]
+        eMc, bMo, information, iterations = _refine(bMe, cMo, eMc, bMo, weight)
+        r = disagreement(bMe, cMo, eMc, bMo)
         # 6N residuals, 12 unknowns: share the lost degrees of freedom between the two groups.
         dof = max(3 * count - 6, 1)
         sigma_t = max(float(np.sqrt(np.sum(r[:, :3] ** 2) / dof)), 1e-9)
         sigma_r = max(float(np.sqrt(np.sum(r[:, 3:] ** 2) / dof)), 1e-9)
     weight = np.array([sigma_t**-2] * 3 + [sigma_r**-2] * 3)
-    _, jac = _pose_terms(eMc, bMo, data)
+    jac = disagreement_jacobians(bMe, cMo, eMc, bMo)
     information = np.einsum("nji,j,njk->ik", jac, weight, jac)
     covariance = np.linalg.pinv(information, rcond=1e-15, hermitian=True)
     i, j = _pairs(count)

@@ -93,13 +93,13 @@ class CalibrationResult:
     noise_sigma_m: float | None
     measurements: Measurements
     setup: Setup
+    part_in_base: PartInBase | None = None
+    outlier_dof: int = 3
+    fused_residuals: np.ndarray | None = None
     iterations: int = 0
     outlier_threshold: float = 0.0
     data_information: np.ndarray = field(default_factory=lambda: np.zeros((6, 6)))
     prior_information: np.ndarray = field(default_factory=lambda: np.zeros((6, 6)))
-    part_in_base: PartInBase | None = None
-    outlier_dof: int = 3
-    fused_residuals: np.ndarray | None = None
 
     @property
     def std(self) -> np.ndarray:

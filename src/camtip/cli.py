@@ -110,8 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"camtip {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_solve, _add_simulate, _add_handeye):
+    for add in (_add_solve, _add_simulate):
         add(subparsers)
+    _add_handeye(subparsers)
     return parser
 
 

@@ -288,6 +288,16 @@ def start_part_pose(data: FusedData, eMc: np.ndarray) -> np.ndarray:
     return se3.mean_pose(data.bMe @ eMc @ data.cMo)
 
 
+def _chi2_quantile(probability: float, dof: int) -> float:
+    """camtip's own quantile when it covers ``dof``; scipy's otherwise (only with robot poses)."""
+    try:
+        return chi2_quantile(probability, dof)
+    except ValueError:
+        from scipy.stats import chi2
+
+        return float(chi2.ppf(probability, dof))
+
+
 @dataclass
 class RobustFusedFit:
     """The fused fit on the measurements kept, and the test of every measurement.
@@ -367,7 +377,7 @@ def robust_fit_fused(
     RobustFusedFit
     """
     count = len(data)
-    threshold = chi2_quantile(1.0 - alpha, RESIDUAL_SIZE)
+    threshold = _chi2_quantile(1.0 - alpha, RESIDUAL_SIZE)
     covariances = residual_covariances(prior.eMc_mean, data, noise)
     weights = np.linalg.inv(covariances)
     best = fit_fused(data, weights, prior.eMc_mean, start_part_pose(data, prior.eMc_mean), prior)

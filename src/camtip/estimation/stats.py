@@ -1,4 +1,4 @@
-"""Chi-square quantiles for 1 to 12 degrees of freedom, without importing scipy.
+"""Chi-square quantiles for 1 to 6 degrees of freedom, without importing scipy.
 
 ``camtip solve`` must start fast; scipy.stats alone costs more than numpy. The CDF of a
 chi-square with an integer number of degrees of freedom has a closed form in ``erf`` and
@@ -12,7 +12,7 @@ import math
 
 
 def chi2_cdf(x: float, dof: int) -> float:
-    """CDF of the chi-square distribution with ``dof`` (1 to 12) degrees of freedom at ``x``."""
+    """CDF of the chi-square distribution with ``dof`` (1 to 6) degrees of freedom at ``x``."""
     if x <= 0.0:
         return 0.0
     half = x / 2.0
@@ -34,8 +34,8 @@ def chi2_quantile(probability: float, dof: int) -> float:
     """The ``x`` with ``chi2_cdf(x, dof) == probability`` (to 1e-12 relative)."""
     if not 0.0 < probability < 1.0:
         raise ValueError(f"expected a probability in (0, 1), got {probability}")
-    if not 1 <= dof <= 12:
-        raise ValueError(f"expected 1 to 12 degrees of freedom, got {dof}")
+    if not 1 <= dof <= 6:
+        raise ValueError(f"expected 1 to 6 degrees of freedom, got {dof}")
     low, high = 0.0, 1.0
     while chi2_cdf(high, dof) < probability:
         high *= 2.0

@@ -28,6 +28,29 @@ def tip_offsets(result) -> dict[str, float]:
     return {f"tip_offset_{axis}": float(v) for axis, v in zip("xyz", offset)}
 
 
+def _part_in_base(result) -> dict:
+    """``part_in_base`` (bMo, the part in the robot base) when the fused estimate ran, else nothing."""
+    part = getattr(result, "part_in_base", None)
+    if part is None:
+        return {}
+    pose = pose_parameters(part.bMo, part.covariance)
+    return {
+        "part_in_base": {
+            "description": "pose of the part frame in the robot base (bMo): p_base = bMo * p_part; "
+                           "covariance of eta in bMo_true = bMo * exp(eta), [v, w], part frame",
+            "translation": pose.translation.tolist(),
+            "quaternion_xyzw": pose.quaternion_xyzw.tolist(),
+            "rpy": pose.rpy.tolist(),
+            "covariance": part.covariance.tolist(),
+            "translation_std": pose.translation_std.tolist(),
+            "rpy_std": pose.rpy_std.tolist(),
+            "matrix": part.bMo.tolist(),
+        },
+        "fused_residuals": None if result.fused_residuals is None else result.fused_residuals.tolist(),
+        "outlier_test_dof": result.outlier_dof,
+    }
+
+
 def result_to_dict(result) -> dict:
     """The contract's JSON mapping of a :class:`camtip.CalibrationResult`, with extra keys."""
     camera = pose_parameters(result.eMc, result.covariance)
@@ -53,6 +76,7 @@ def result_to_dict(result) -> dict:
         "tooltip_from_offsets_covariance": tooltip.from_offsets_covariance.tolist(),
         "tooltip_check_chi2": tooltip.disagreement2,
         "tooltip_in_camera": tooltip.in_camera.tolist(),
+        **_part_in_base(result),
         "residuals_m": result.residuals.tolist(),
         "residual_mahalanobis2": result.mahalanobis2.tolist(),
         "outlier_threshold_chi2": result.outlier_threshold,
@@ -64,30 +88,6 @@ def result_to_dict(result) -> dict:
         "measurements": [{"file": f, "line": n} for f, n in result.measurements.sources],
         "camera_joint_origin": urdf_origin(result.eMc),
         "xacro_args": tip_offsets(result),
-        **_part_in_base(result),
-    }
-
-
-def _part_in_base(result) -> dict:
-    """``part_in_base`` (bMo, the part in the robot base) when the fused estimate ran, else nothing."""
-    part = getattr(result, "part_in_base", None)
-    if part is None:
-        return {}
-    pose = pose_parameters(part.bMo, part.covariance)
-    return {
-        "part_in_base": {
-            "description": "pose of the part frame in the robot base (bMo): p_base = bMo * p_part; "
-                           "covariance of eta in bMo_true = bMo * exp(eta), [v, w], part frame",
-            "translation": pose.translation.tolist(),
-            "quaternion_xyzw": pose.quaternion_xyzw.tolist(),
-            "rpy": pose.rpy.tolist(),
-            "covariance": part.covariance.tolist(),
-            "translation_std": pose.translation_std.tolist(),
-            "rpy_std": pose.rpy_std.tolist(),
-            "matrix": part.bMo.tolist(),
-        },
-        "fused_residuals": None if result.fused_residuals is None else result.fused_residuals.tolist(),
-        "outlier_test_dof": result.outlier_dof,
     }
 
 

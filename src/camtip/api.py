@@ -76,28 +76,6 @@ def truth_to_dict(simulation) -> dict:
     }
 
 
-def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setup: Setup | None = None) -> SimulatedFiles:
-    """Simulate a calibration (UR10e cell of FACTS.md by default) and write its files.
-
-    Writes ``measurements.csv`` (the widget's format), ``setup.yaml`` and ``truth.json``
-    into ``out`` (created if needed), each atomically.
-    """
-    from .simulate import Scenario, simulate
-
-    scenario = scenario if scenario is not None else Scenario()
-    simulation = simulate(scenario, np.random.default_rng(seed), setup)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    files = SimulatedFiles(out / "measurements.csv", out / "setup.yaml", out / "truth.json")
-    header = (f"camtip simulate --seed {seed}: {scenario.measurements} measurements, "
-              f"layout {scenario.layout}, spread +-{scenario.offset_spread_m} m, "
-              f"{scenario.gross_errors} gross errors")
-    write_measurements(files.measurements, simulation.measurements, header=header)
-    write_setup(files.setup, simulation.setup, header=header)
-    atomic_write_text(files.truth, json.dumps(truth_to_dict(simulation), indent=2) + "\n")
-    return files
-
-
 @dataclass
 class HandEyeResult:
     """What :func:`handeye` found: the fit and the files it came from."""
@@ -126,3 +104,26 @@ def handeye(folder: str | Path) -> HandEyeResult:
         raise HandEyeFileError("too few poses", path=str(folder),
                                expected=f"at least {MIN_POSES} pose pairs", found=str(len(data.indices)))
     return HandEyeResult(calibrate_hand_eye(data.bMe, data.cMo), data, str(folder))
+
+
+def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setup: Setup | None = None) -> SimulatedFiles:
+    """Simulate a calibration (UR10e cell of FACTS.md by default) and write its files.
+
+    Writes ``measurements.csv`` (the widget's format), ``setup.yaml`` and ``truth.json``
+    into ``out`` (created if needed), each atomically.
+    """
+    from .simulate import Scenario, simulate
+
+    scenario = scenario if scenario is not None else Scenario()
+    simulation = simulate(scenario, np.random.default_rng(seed), setup)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    files = SimulatedFiles(out / "measurements.csv", out / "setup.yaml", out / "truth.json")
+    header = (f"camtip simulate --seed {seed}: {scenario.measurements} measurements, "
+              f"layout {scenario.layout}, spread +-{scenario.offset_spread_m} m, "
+              f"{scenario.gross_errors} gross errors")
+    write_measurements(files.measurements, simulation.measurements, header=header)
+    write_setup(files.setup, simulation.setup, header=header)
+    atomic_write_text(files.truth, json.dumps(truth_to_dict(simulation), indent=2) + "\n")
+    return files
+

@@ -72,10 +72,10 @@ class Scenario:
         Tilt of each orientation away from pointing straight down.
     gross_errors : int
         Number of measurements whose part pose is grossly wrong.
-    gross_error_m : tuple of float
-        Range of the displacement of the hole by a gross error.
     robot_poses : bool
         Put the recorded end-effector poses ``bMe_i`` in the measurements (the CSV tag ``oMe``).
+    gross_error_m : tuple of float
+        Range of the displacement of the hole by a gross error.
     """
 
     measurements: int = 12
@@ -83,8 +83,8 @@ class Scenario:
     layout: str = "box"
     tilt_rad: float = np.deg2rad(25.0)
     gross_errors: int = 0
-    gross_error_m: tuple[float, float] = (0.02, 0.06)
     robot_poses: bool = False
+    gross_error_m: tuple[float, float] = (0.02, 0.06)
 
 
 @dataclass

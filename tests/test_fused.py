@@ -224,3 +224,11 @@ def test_robust_fit_converges_from_the_nominal():
     # refit with the weights at the solution moves it by far less than its uncertainty.
     step = se3.log_se3(se3.inverse(robust.fit.eMc) @ again.eMc)
     assert step @ np.linalg.solve(robust.fit.covariance, step) < 1e-4
+
+
+def test_robot_poses_that_do_not_fit_are_warned_about():
+    sim = simulate(DONE_WHEN, np.random.default_rng(21))
+    m = sim.measurements
+    wrong = Measurements(m.offsets, m.cMo, m.sources, bMe=se3.inverse(m.bMe))  # eMb instead of bMe
+    assert any("disagree with the noise model" in w for w in calibrate(wrong, sim.setup).warnings)
+    assert not any("disagree with the noise model" in w for w in calibrate(m, sim.setup).warnings)

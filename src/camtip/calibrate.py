@@ -274,6 +274,12 @@ def calibrate_fused(measurements: Measurements, setup: Setup, *, alpha: float = 
     holes_c = se3.transform_points(measurements.cMo, setup.hole_in_part)
     hole_residuals = se3.transform_points(se3.inverse(fit.eMc), points_e) - holes_c
     warnings += _gross_error_warnings(measurements, outliers, hole_residuals, alpha, 9)
+    median = float(np.median(robust.mahalanobis2))
+    if median > robust.threshold:
+        warnings.append(
+            f"most measurements disagree with the noise model (median chi-square {median:.0f}, 9 dof, test "
+            f"at {robust.threshold:.1f}): are the robot poses the end effector in the robot base (oMe), "
+            "in the model's joint order? Check also hole_in_part, camera_nominal and the noise")
 
     hole_only = hole_covariances(measurements.cMo, setup.hole_in_part, noise, setup.offset_resolution_m) \
         - slider_variance(setup.offset_resolution_m) * np.eye(3)

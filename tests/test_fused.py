@@ -203,6 +203,7 @@ def test_fit_with_a_single_measurement_leaves_the_prior_in_charge():
     # One pose fixes bMo; then the hole gives 3 constraints on eMc (eMc cMo o_h = p):
     # 3 of the 6 directions stay with the prior.
     assert len(result.unobservable) == 3
+    assert all("orientations" in d.description for d in result.unobservable)
     # ... and the three it fixes are those that bring the measured hole onto the tooltip.
     assert np.linalg.norm(result.residuals[0]) < 1e-3
 

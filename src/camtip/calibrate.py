@@ -242,6 +242,20 @@ def _gross_error_warnings(measurements, outliers, residuals, alpha, dof) -> list
     return warnings
 
 
+def _fused_description(direction, used: int) -> str:
+    """What a technician reads about a direction the fused data leave to the prior."""
+    fmt = lambda a: "(" + ", ".join(f"{x:+.4f}" for x in a) + ")"  # noqa: E731
+    if direction.kind == "translation":
+        what = f"translation of the camera along {fmt(direction.axis_direction_e)}"
+    else:
+        what = (f"rotation of the camera about the axis through {fmt(direction.axis_point_e)} m "
+                f"along {fmt(direction.axis_direction_e)}")
+    return (f"{what} in the end-effector frame is not determined (the data carry "
+            f"{direction.information_ratio:.0%} of the prior's information along it): with robot poses "
+            f"each orientation fixes the part pose and the camera together; {used} measurement(s) are not "
+            "enough along it — take at least 3 orientations tilted about different axes")
+
+
 def calibrate_fused(measurements: Measurements, setup: Setup, *, alpha: float = DEFAULT_ALPHA) -> CalibrationResult:
     """The fused estimate: camera pose, part pose in the base, tooltip, from the robot poses too.
 
@@ -289,6 +303,8 @@ def calibrate_fused(measurements: Measurements, setup: Setup, *, alpha: float = 
     data_information = fit.camera_data_information
     unobservable = unobservable_directions(data_information, fit.prior_information, fit.eMc,
                                            points_e[robust.inliers])
+    for direction in unobservable:
+        direction.description = _fused_description(direction, int(robust.inliers.sum()))
     warnings += [d.description for d in unobservable]
     full = fit.full_covariance
     return CalibrationResult(

@@ -47,7 +47,7 @@ import numpy as np
 from .. import se3
 from ..model import LocalizationNoise, RobotPoseNoise
 from .camera import Prior, right_jacobian_inverse
-from .stats import chi2_quantile
+from .stats import chi2_cdf, chi2_quantile
 
 RESIDUAL_SIZE = 9
 """6 (part pose) + 3 (hole) per measurement."""
@@ -289,13 +289,21 @@ def start_part_pose(data: FusedData, eMc: np.ndarray) -> np.ndarray:
 
 
 def _chi2_quantile(probability: float, dof: int) -> float:
-    """camtip's own quantile when it covers ``dof``; scipy's otherwise (only with robot poses)."""
+    """Chi-square quantile for any integer ``dof``: camtip's own where it covers ``dof``, else
+    bisection on :func:`camtip.estimation.stats.chi2_cdf` (whose closed form holds for any
+    integer ``dof``), so that the fused path does not import scipy either."""
     try:
         return chi2_quantile(probability, dof)
     except ValueError:
-        from scipy.stats import chi2
-
-        return float(chi2.ppf(probability, dof))
+        low, high = 0.0, float(dof)
+        while chi2_cdf(high, dof) < probability:
+            high *= 2.0
+        for _ in range(200):
+            middle = 0.5 * (low + high)
+            low, high = (middle, high) if chi2_cdf(middle, dof) < probability else (low, middle)
+            if high - low < 1e-12 * high:
+                break
+        return 0.5 * (low + high)
 
 
 @dataclass

@@ -43,7 +43,6 @@ POSE_RANGE_M = 5.0
 
 _FIELDS = "offsets,<dx>,<dy>,<dz>,cMo,<tx>,<ty>,<tz>,<qx>,<qy>,<qz>,<qw>,"
 _ROBOT_FIELDS = "oMe,<tx>,<ty>,<tz>,<qx>,<qy>,<qz>,<qw>, or joints,<q1>,...,<qn>,"
-ROBOT_TAGS = ("oMe", "joints")
 
 
 def _numbers(tokens: list[str], start: int, count: int, what: str, path: str, line: int) -> list[float]:

@@ -54,7 +54,12 @@ def solve(measurement_paths: list[str | Path], setup_path: str | Path, *,
         in ``eMc_true = eMc @ exp(xi)``.
     """
     setup = load_setup(setup_path)
-    result = calibrate(read_measurements(measurement_paths), setup)
+    measurements = read_measurements(measurement_paths)
+    if measurements.joints is not None:  # joints,<q>... lines: bMe by forward kinematics
+        from .robot.kinematics import with_robot_poses
+
+        measurements = with_robot_poses(measurements, setup)
+    result = calibrate(measurements, setup)
     if cross_validate:
         from .validation import cross_validate as leave_one_out
 
@@ -222,7 +227,42 @@ def truth_to_dict(simulation) -> dict:
         "tooltip_in_camera": se3.transform_points(cMe, simulation.tooltip_true).tolist(),
         "outliers": simulation.outliers.tolist(),
         "end_effector_in_part": [m.tolist() for m in simulation.oMe],
+        "part_in_base": {
+            "translation": simulation.bMo_true[:3, 3].tolist(),
+            "quaternion_xyzw": se3.matrix_to_quaternion(simulation.bMo_true[:3, :3]).tolist(),
+            "rpy": se3.matrix_to_rpy(simulation.bMo_true[:3, :3]).tolist(),
+        },
     }
+
+
+@dataclass
+class HandEyeResult:
+    """What :func:`handeye` found: the fit and the files it came from."""
+
+    fit: "HandEyeFit"  # noqa: F821 - camtip.estimation.handeye.HandEyeFit
+    data: "HandEyeData"  # noqa: F821 - camtip.io.visp_yaml.HandEyeData
+    folder: str
+
+
+def handeye(folder: str | Path) -> HandEyeResult:
+    """Eye-in-hand calibration from a folder of ViSP pose files (chessboard data).
+
+    Reads ``pose_fPe_%d.yaml`` (or ``pose_rPe_%d.yaml``) with ``pose_cPo_%d.yaml``.
+
+    Returns
+    -------
+    HandEyeResult
+        ``fit.eMc`` the camera in the end-effector frame, ``fit.bMo`` the target in the
+        robot base, ``fit.spread`` the per-pose spread.
+    """
+    from .estimation.handeye import MIN_POSES, calibrate_hand_eye
+    from .io.visp_yaml import HandEyeFileError, read_handeye_folder
+
+    data = read_handeye_folder(folder)
+    if len(data.indices) < MIN_POSES:
+        raise HandEyeFileError("too few poses", path=str(folder),
+                               expected=f"at least {MIN_POSES} pose pairs", found=str(len(data.indices)))
+    return HandEyeResult(calibrate_hand_eye(data.bMe, data.cMo), data, str(folder))
 
 
 def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setup: Setup | None = None) -> SimulatedFiles:
@@ -363,3 +403,5 @@ def write_report(result: CalibrationResult, directory: str | Path):
     from .report.document import write_report as write
 
     return write(result, directory)
+
+

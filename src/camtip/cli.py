@@ -75,7 +75,35 @@ def _add_simulate(subparsers) -> None:
                         default=[0.003, 0.001, 0.001], help="1-sigma localisation noise along the camera axes, m")
     parser.add_argument("--noise-rotation", type=float, default=0.0035, help="1-sigma localisation rotation noise, rad")
     parser.add_argument("--resolution", type=float, default=0.001, help="slider step, m (default 0.001)")
+    parser.add_argument("--robot-poses", action="store_true",
+                        help="also write the end-effector pose in the robot base (tag oMe) on every line")
     parser.set_defaults(run=_run_simulate)
+
+
+def _add_handeye(subparsers) -> None:
+    parser = subparsers.add_parser("handeye", help="camera in the end effector from ViSP chessboard pose files")
+    parser.add_argument("folder", help="folder of pose_fPe_%%d.yaml (or pose_rPe_%%d.yaml) and pose_cPo_%%d.yaml")
+    parser.add_argument("--json", dest="json_path", help="also write the result JSON here")
+    parser.set_defaults(run=_run_handeye)
+
+
+def _run_handeye(args) -> int:
+    from pathlib import Path
+
+    from .api import handeye
+    from .errors import InputError
+    from .io.handeye_json import write_handeye_json
+    from .report.handeye import format_handeye
+
+    if args.json_path and Path(args.json_path).resolve().parent == Path(args.folder).resolve() \
+            and Path(args.json_path).name.startswith("pose_"):
+        raise InputError("refusing to write the result over a pose file", path=args.json_path,
+                         expected="an output path that is not an input")
+    result = handeye(args.folder)
+    print(format_handeye(result))
+    if args.json_path:
+        write_handeye_json(args.json_path, result)
+    return 0
 
 
 def _run_solve(args) -> int:
@@ -141,6 +169,7 @@ def _run_simulate(args) -> int:
         raise InputError("bad simulation parameters", expected="--resolution > 0 and --spread >= 0",
                          found=f"{args.resolution} and {args.spread}")
     scenario = Scenario(args.measurements, args.spread, args.layout, np.deg2rad(args.tilt_deg), args.gross_errors)
+    scenario.robot_poses = args.robot_poses
     setup = cell_setup(localization_noise=LocalizationNoise(np.array(args.noise_translation), args.noise_rotation),
                        offset_resolution_m=args.resolution)
     files = simulate_to_directory(args.out, seed=args.seed, scenario=scenario, setup=setup)
@@ -185,6 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", required=True)
     for add in (_add_solve, _add_simulate, _add_verify, _add_plan):
         add(subparsers)
+    _add_handeye(subparsers)
     return parser
 
 

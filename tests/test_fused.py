@@ -30,15 +30,6 @@ def _random_twist(rng, scale=(0.02, 0.1)):
     return np.concatenate([rng.normal(size=3) * scale[0], rng.normal(size=3) * scale[1]])
 
 
-def test_chi2_quantile_for_nine_dof_matches_scipy():
-    from scipy.stats import chi2
-
-    from camtip.estimation.fused import _chi2_quantile
-
-    for probability in (0.9, 0.99, 0.999):
-        assert abs(_chi2_quantile(probability, 9) - chi2.ppf(probability, 9)) < 1e-9
-
-
 def test_adjoint_matches_pinocchio():
     rng = np.random.default_rng(0)
     pose = se3.exp_se3(_random_twist(rng, (0.5, 1.0)))

@@ -47,7 +47,8 @@ import numpy as np
 from .. import se3
 from ..model import LocalizationNoise, RobotPoseNoise
 from .camera import Prior, right_jacobian_inverse
-from .stats import chi2_cdf, chi2_quantile
+from .robust import DEFAULT_ALPHA
+from .stats import chi2_quantile
 
 RESIDUAL_SIZE = 9
 """6 (part pose) + 3 (hole) per measurement."""
@@ -288,24 +289,6 @@ def start_part_pose(data: FusedData, eMc: np.ndarray) -> np.ndarray:
     return se3.mean_pose(data.bMe @ eMc @ data.cMo)
 
 
-def _chi2_quantile(probability: float, dof: int) -> float:
-    """Chi-square quantile for any integer ``dof``: camtip's own where it covers ``dof``, else
-    bisection on :func:`camtip.estimation.stats.chi2_cdf` (whose closed form holds for any
-    integer ``dof``), so that the fused path does not import scipy either."""
-    try:
-        return chi2_quantile(probability, dof)
-    except ValueError:
-        low, high = 0.0, float(dof)
-        while chi2_cdf(high, dof) < probability:
-            high *= 2.0
-        for _ in range(200):
-            middle = 0.5 * (low + high)
-            low, high = (middle, high) if chi2_cdf(middle, dof) < probability else (low, middle)
-            if high - low < 1e-12 * high:
-                break
-        return 0.5 * (low + high)
-
-
 @dataclass
 class RobustFusedFit:
     """The fused fit on the measurements kept, and the test of every measurement.
@@ -359,7 +342,7 @@ def robust_fit_fused(
     noise: FusedNoise,
     prior: Prior,
     *,
-    alpha: float = 0.01,
+    alpha: float = DEFAULT_ALPHA,
     hypotheses: int = 24,
     max_rounds: int = 20,
     seed: int = 0,
@@ -385,7 +368,7 @@ def robust_fit_fused(
     RobustFusedFit
     """
     count = len(data)
-    threshold = _chi2_quantile(1.0 - alpha, RESIDUAL_SIZE)
+    threshold = chi2_quantile(1.0 - alpha, RESIDUAL_SIZE)
     covariances = residual_covariances(prior.eMc_mean, data, noise)
     weights = np.linalg.inv(covariances)
     best = fit_fused(data, weights, prior.eMc_mean, start_part_pose(data, prior.eMc_mean), prior)

@@ -148,14 +148,20 @@ def calibrate(measurements: Measurements, setup: Setup, *, alpha: float = DEFAUL
     prior = Prior(setup.eMc_nominal, setup.prior_information)
 
     sigma = None
-    if setup.localization_noise is None:
-        sigma, robust = _estimate_isotropic_sigma(measurements, setup, points_e, holes_c, prior, warnings)
-        covariances = isotropic_covariances(count, sigma)
-    else:
-        covariances = _noise_covariances(measurements, setup)
-        robust = robust_fit_camera(points_e, holes_c, covariances, setup.eMc_nominal, prior=prior, alpha=alpha)
-
+    try:
+        if setup.localization_noise is None:
+            sigma, robust = _estimate_isotropic_sigma(measurements, setup, points_e, holes_c, prior, warnings)
+            covariances = isotropic_covariances(count, sigma)
+        else:
+            covariances = _noise_covariances(measurements, setup)
+            robust = robust_fit_camera(points_e, holes_c, covariances, setup.eMc_nominal, prior=prior, alpha=alpha)
+    except np.linalg.LinAlgError as exc:
+        raise EstimationError(f"the camera fit failed numerically ({exc}): check the units and magnitudes "
+                              "of the measurements and the setup") from exc
     fit = robust.fit
+    if not (np.all(np.isfinite(fit.eMc)) and np.all(np.isfinite(fit.covariance))):
+        raise EstimationError("the camera fit did not give a finite answer: check the units and magnitudes "
+                              "of the measurements and the setup")
     if not fit.converged:
         warnings.append(f"the camera fit stopped at its iteration cap ({fit.iterations}) before converging")
     outliers = [int(i) for i in np.flatnonzero(~robust.inliers)]

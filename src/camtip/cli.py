@@ -7,6 +7,7 @@ file, the line and what is wrong; no result file left behind), 1 internal error.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
 
@@ -44,9 +45,9 @@ def _run_solve(args) -> int:
 
     refuse_overwriting_inputs([args.json_path], [*args.measurements, args.setup])
     result = solve(args.measurements, args.setup)
-    print(format_summary(result))
-    if args.json_path:
+    if args.json_path:  # first: a closed standard output must not lose the result
         write_result_json(args.json_path, result)
+    print(format_summary(result))
     return 0
 
 
@@ -99,6 +100,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("camtip: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # standard output closed early (`| head`): no trace for that
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        print("camtip: standard output closed before the summary was printed", file=sys.stderr)
+        return 1
     except Exception:  # noqa: BLE001 - the one place that turns a bug into exit status 1
         print("camtip: internal error (please report it with this trace):", file=sys.stderr)
         traceback.print_exc()

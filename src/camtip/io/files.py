@@ -27,8 +27,10 @@ def read_text(path: str | Path, error: type[InputError] = InputError) -> str:
         data = path.read_bytes()
     except OSError as exc:
         raise error(f"cannot be read ({exc.strerror})", path=str(path)) from exc
-    if b"\x00" in data:
-        raise error("is not a text file", path=str(path), expected="UTF-8 text", found="binary data")
+    zero = data.find(b"\x00")
+    if zero >= 0:
+        raise error("is not a text file", path=str(path), line=data[:zero].count(b"\n") + 1,
+                    expected="UTF-8 text", found="binary data (a NUL byte)")
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -41,20 +43,48 @@ def read_text(path: str | Path, error: type[InputError] = InputError) -> str:
 def atomic_write_text(path: str | Path, text: str) -> None:
     """Write ``text`` to a temporary file in the same folder, then rename it onto ``path``.
 
-    A reader never sees a half-written file, and a failure leaves no result behind.
+    A reader never sees a half-written file, and a failure leaves no result behind: the
+    temporary file is flushed to disk (``fsync``) before the rename and removed on any
+    error. The new file gets the mode of the file it replaces, or the umask's default.
+
+    Raises
+    ------
+    InputError
+        When the folder does not exist, ``path`` is a directory, or the system refuses the
+        write (permissions, full disk); nothing is left behind.
     """
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise InputError("cannot write: the folder does not exist", path=str(path))
-    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    if path.is_dir():
+        raise InputError("cannot write: is a directory", path=str(path), expected="a file path")
     try:
+        handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise InputError(f"cannot write ({exc.strerror})", path=str(path)) from exc
+    try:
+        os.fchmod(handle, _mode_for(path))
         with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as stream:
             stream.write(text)
+            stream.flush()
+            os.fsync(stream.fileno())
         os.replace(temporary, path)
-    except BaseException:
+    except BaseException as exc:
         Path(temporary).unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise InputError(f"cannot write ({exc.strerror or exc})", path=str(path)) from exc
         raise
+
+
+def _mode_for(path: Path) -> int:
+    """Permission bits for a new ``path``: those of the file it replaces, else 0o666 minus the umask."""
+    try:
+        return path.stat().st_mode & 0o7777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
 
 
 def keep_copy(path: str | Path) -> Path:
@@ -73,6 +103,17 @@ def refuse_overwriting_inputs(outputs: list[str | Path | None], inputs: list[str
     """Raise InputError when an output path names one of the input files."""
     resolved = {Path(p).resolve() for p in inputs}
     for output in outputs:
-        if output is not None and Path(output).resolve() in resolved:
+        if output is not None and (Path(output).resolve() in resolved or _same_file(output, inputs)):
             raise InputError("refusing to overwrite an input file with a result", path=str(output),
                              expected="an output path that is not an input")
+
+
+def _same_file(output: str | Path, inputs: list[str | Path]) -> bool:
+    """True when ``output`` exists and is the same file as an input (hard links included)."""
+    for candidate in inputs:
+        try:
+            if os.path.samefile(output, candidate):
+                return True
+        except OSError:
+            continue
+    return False

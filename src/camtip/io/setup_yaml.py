@@ -15,6 +15,8 @@
 from __future__ import annotations
 
 import difflib
+import re
+import reprlib
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +31,12 @@ from .files import atomic_write_text, read_text
 
 QUATERNION_TOLERANCE = 1e-3
 """A setup quaternion must have a norm within this of 1 (it is typed by hand)."""
+
+MAX_ABS_VALUE = 1e6
+"""No number in a setup may exceed this in magnitude (metres or radians): it is garbage."""
+
+MIN_POSITIVE = 1e-12
+"""A standard deviation or step below this (a picometre) would overflow its inverse square."""
 
 TOP_LEVEL_KEYS = {"hole_in_part", "tooltip_nominal", "camera_nominal", "prior_std",
                   "localization_noise", "offset_resolution_m", "robot_model"}
@@ -45,7 +53,38 @@ class _Loader(yaml.SafeLoader):
     pass
 
 
+# YAML 1.1 (PyYAML) reads `1e-3` as a string: it wants a dot and a signed exponent. People
+# write 1e-3 for a millimetre; read it as the number it is (YAML 1.2 does).
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float",
+                              re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
+                              list("-+0123456789."))
+
+
+class _ShortRepr(reprlib.Repr):
+    """``repr`` bounded in depth and length, also for the loader's mappings (aliases can nest deep)."""
+
+    def repr__LineDict(self, x, level):  # noqa: N802 - reprlib's naming scheme
+        return self.repr_dict(x, level)
+
+
+_short_repr = _ShortRepr()
+_short_repr.maxlevel, _short_repr.maxstring, _short_repr.maxother = 3, 50, 50
+
+
+def _found(value: Any) -> str:
+    """What was found, for an error message: short whatever the value."""
+    return _short_repr.repr(value)[:60]
+
+
 def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> _LineDict:
+    keys = {}
+    for key_node, _ in node.value:
+        if isinstance(key_node, yaml.ScalarNode) and key_node.value in keys:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key_node.value!r} (first on line {keys[key_node.value]})",
+                key_node.start_mark)
+        if isinstance(key_node, yaml.ScalarNode):
+            keys[key_node.value] = key_node.start_mark.line + 1
     mapping = _LineDict(loader.construct_mapping(node, deep=True))
     mapping.lines = {str(k.value): k.start_mark.line + 1 for k, _ in node.value}
     mapping.line = node.start_mark.line + 1
@@ -77,7 +116,7 @@ class _Section:
                 hint = f" (did you mean {close[0]!r}?)" if close else ""
                 raise SetupError(f"unknown key {self.label(str(key))!r}{hint}", path=self.path,
                                  line=self.line(str(key)), expected="one of " + ", ".join(sorted(allowed)),
-                                 found=repr(key))
+                                 found=_found(key))
         for key in sorted(required - set(self.mapping)):
             raise SetupError(f"missing key {self.label(key)!r}", path=self.path, line=self.mapping.line,
                              expected=f"{self.label(key)}: ...", found="no such key")
@@ -90,24 +129,40 @@ class _Section:
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
             shape = f"a list of {size} numbers" + (" or one number" if scalar_ok else "")
             raise SetupError(f"{self.label(key)} has the wrong shape", path=self.path, line=self.line(key),
-                             expected=shape, found=repr(value)[:60])
-        array = np.array(value, dtype=float)
-        if not np.all(np.isfinite(array)):
-            raise SetupError(f"{self.label(key)} is not finite", path=self.path, line=self.line(key),
-                             expected="finite numbers", found=repr(value)[:60])
+                             expected=shape, found=_found(value))
+        array = np.array([self._finite(key, v, value) for v in value], dtype=float)
         if positive and np.any(array < 0):
             raise SetupError(f"{self.label(key)} is negative", path=self.path, line=self.line(key),
-                             expected="values >= 0", found=repr(value)[:60])
+                             expected="values >= 0", found=_found(value))
         return array
+
+    def _finite(self, key: str, number: int | float, shown: Any) -> float:
+        """``float(number)``, refusing NaN, infinity and magnitudes beyond :data:`MAX_ABS_VALUE`."""
+        try:
+            value = float(number)
+        except OverflowError:  # an integer of hundreds of digits
+            value = 10.0 * MAX_ABS_VALUE
+        if not np.isfinite(value):
+            raise SetupError(f"{self.label(key)} is not finite", path=self.path, line=self.line(key),
+                             expected="finite numbers", found=_found(shown))
+        if abs(value) > MAX_ABS_VALUE:
+            raise SetupError(f"{self.label(key)} is out of any plausible range", path=self.path,
+                             line=self.line(key), expected=f"|value| <= {MAX_ABS_VALUE:g} (metres, radians)",
+                             found=_found(shown))
+        return value
 
     def positive(self, key: str, default: float) -> float:
         if key not in self.mapping:
             return default
         value = self.mapping[key]
-        if not isinstance(value, (int, float)) or isinstance(value, bool) or not np.isfinite(value) or value <= 0:
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not value > 0:
             raise SetupError(f"{self.label(key)} should be a positive number", path=self.path,
-                             line=self.line(key), expected="a number > 0", found=repr(value)[:60])
-        return float(value)
+                             line=self.line(key), expected="a number > 0", found=_found(value))
+        value = self._finite(key, value, value)
+        if value < MIN_POSITIVE:
+            raise SetupError(f"{self.label(key)} is too small to be a tolerance", path=self.path,
+                             line=self.line(key), expected=f"a number >= {MIN_POSITIVE:g}", found=_found(value))
+        return value
 
     def section(self, key: str) -> "_Section":
         return _Section(self.mapping[key], self.label(key), self.path, self.line(key))
@@ -136,9 +191,13 @@ def load_yaml(path: str | Path) -> _LineDict:
     text = read_text(path, SetupError)
     try:
         document = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    except RecursionError as exc:
+        raise SetupError("the YAML nests too deeply", path=str(path), expected="a setup mapping",
+                         found="deeply nested brackets") from exc
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
-        raise SetupError(f"YAML syntax error: {getattr(exc, 'problem', None) or exc}", path=str(path),
+        kind = "YAML syntax error" if isinstance(exc, (yaml.scanner.ScannerError, yaml.parser.ParserError)) else "YAML error"
+        raise SetupError(f"{kind}: {getattr(exc, 'problem', None) or exc}", path=str(path),
                          line=None if mark is None else mark.line + 1, expected="valid YAML") from exc
     if document is None:
         raise SetupError("the setup file is empty", path=str(path), expected="a YAML mapping",
@@ -171,7 +230,7 @@ def read_setup(path: str | Path) -> Setup:
         else np.full((4, 4), np.nan),
         offset_resolution_m=top.positive("offset_resolution_m", DEFAULT_OFFSET_RESOLUTION_M),
         path=path,
-        robot_model=dict(top.mapping["robot_model"]) if has_model else None,
+        robot_model=dict(top.section("robot_model").mapping) if has_model else None,
     )
     if "prior_std" in top.mapping:
         prior = top.section("prior_std")

@@ -12,6 +12,7 @@ offsets in the end-effector frame (m), ``cMo`` the part pose in the camera frame
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,15 @@ OFFSET_RANGE_M = 0.1
 """The widget's sliders span +-0.1 m; beyond it the value is probably in millimetres."""
 POSE_RANGE_M = 5.0
 """A part further from the camera than this is probably a unit slip."""
+MAX_ABS_VALUE = 1e6
+"""No field may exceed this in magnitude: 1000 km is not a distance slip, it is garbage."""
+
+_NUMBER = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+_NUMBER_RE = re.compile(_NUMBER, re.ASCII)
+"""A plain decimal number: no underscores, no non-ASCII digits, no hexadecimal, no NaN words."""
+_PLAIN_LINE_RE = re.compile(f"offsets,{_NUMBER},{_NUMBER},{_NUMBER},cMo," + ",".join([_NUMBER] * 7) + ",?",
+                            re.ASCII)
+"""The widget's own line exactly (no spaces): such lines take the vectorised fast path."""
 
 _FIELDS = "offsets,<dx>,<dy>,<dz>,cMo,<tx>,<ty>,<tz>,<qx>,<qy>,<qz>,<qw>,"
 
@@ -41,14 +51,17 @@ def _numbers(tokens: list[str], start: int, count: int, what: str, path: str, li
                                    expected=f"{count} numbers for {what} ({_FIELDS})",
                                    found=f"{len(tokens)} fields")
         text = tokens[position].strip()
-        try:
-            value = float(text)
-        except ValueError:
+        if _NUMBER_RE.fullmatch(text) is None and text.lower().lstrip("+-") not in {"nan", "inf", "infinity"}:
             raise MeasurementError(f"field {position + 1} ({what}) is not a number", path=path, line=line,
-                                   expected="a decimal number", found=repr(text[:40])) from None
+                                   expected="a decimal number", found=repr(text[:40]))
+        value = float(text)
         if not math.isfinite(value):
             raise MeasurementError(f"field {position + 1} ({what}) is not finite", path=path, line=line,
                                    expected="a finite number", found=repr(text[:40]))
+        if abs(value) > MAX_ABS_VALUE:
+            raise MeasurementError(f"field {position + 1} ({what}) is out of any plausible range", path=path,
+                                   line=line, expected=f"|value| <= {MAX_ABS_VALUE:g} (metres)",
+                                   found=repr(text[:40]))
         values.append(value)
     return values
 
@@ -110,21 +123,69 @@ def read_measurements(paths: list[str | Path] | str | Path) -> Measurements:
         paths = [paths]
     offsets, poses, sources, warnings = [], [], [], []
     for path in paths:
-        path = str(path)
-        read_before = len(offsets)
-        for number, raw in enumerate(read_text(path, MeasurementError).splitlines(), start=1):
-            text = raw.strip()
-            if not text or text.startswith("#"):
-                continue
-            offset, pose = parse_line(text, path, number, warnings)
-            offsets.append(offset)
-            poses.append(pose)
-            sources.append((path, number))
-        if len(offsets) == read_before:
-            raise MeasurementError("no measurement in the file", path=path,
-                                   expected=f"lines like {_FIELDS}", found="none")
-    return Measurements(np.array(offsets).reshape(-1, 3), np.array(poses).reshape(-1, 4, 4),
+        file_offsets, file_poses, file_sources = _read_file(str(path), warnings)
+        offsets.append(file_offsets)
+        poses.append(file_poses)
+        sources += file_sources
+    return Measurements(np.concatenate(offsets).reshape(-1, 3), np.concatenate(poses).reshape(-1, 4, 4),
                         sources, warnings)
+
+
+def _read_file(path: str, warnings: list[str]) -> tuple[np.ndarray, np.ndarray, list[tuple[str, int]]]:
+    """Offsets (n, 3), poses (n, 4, 4) and sources of one file.
+
+    Lines written exactly as the widget writes them are parsed together with numpy; every
+    other line, and every line that a vectorised check flags (not finite, out of range, a
+    quaternion off unit length, a suspicious unit), goes through :func:`parse_line`, in
+    file order, so that errors and warnings are exactly those of the line-by-line reader.
+    """
+    # Lines are counted by "\n" as editors count them (str.splitlines also splits at
+    # \x0b, \x1c, U+2028, ...); a CR before it (CRLF) is stripped with the blanks.
+    lines = [raw.strip() for raw in read_text(path, MeasurementError).split("\n")]
+    numbers = [n for n, text in enumerate(lines, start=1) if text and text[0] != "#"]
+    if not numbers:
+        raise MeasurementError("no measurement in the file", path=path, line=1,
+                               expected=f"lines like {_FIELDS}",
+                               found="an empty file" if not any(lines) else "only blank and comment lines")
+    plain = np.array([_PLAIN_LINE_RE.fullmatch(lines[n - 1]) is not None for n in numbers], dtype=bool)
+    count = len(numbers)
+    offsets, poses = np.zeros((count, 3)), np.zeros((count, 4, 4))
+    slow = ~plain
+    if plain.any():
+        fast = np.flatnonzero(plain)
+        values = _plain_values([lines[numbers[i] - 1] for i in fast])
+        flagged = _flag(values)
+        good = fast[~flagged]
+        offsets[good] = values[~flagged, :3]
+        poses[good] = se3.pose_from_translation_quaternion(values[~flagged, 3:6], values[~flagged, 6:])
+        slow[fast[flagged]] = True
+    for index in np.flatnonzero(slow):
+        offsets[index], poses[index] = parse_line(lines[numbers[index] - 1], path, numbers[index], warnings)
+    return offsets, poses, [(path, n) for n in numbers]
+
+
+def _plain_values(lines: list[str]) -> np.ndarray:
+    """The 10 numbers (offset, translation, quaternion) of lines that match the widget's form."""
+    text = "\n".join(lines).replace("offsets,", "").replace(",cMo,", ",").replace(",\n", "\n")
+    values = np.fromstring(text.replace("\n", ",").rstrip(","), sep=",")  # C parser, correctly rounded
+    return values.reshape(len(lines), 10)
+
+
+def _flag(values: np.ndarray) -> np.ndarray:
+    """Rows (n,) that need the line-by-line reader: an error or a warning may be due.
+
+    The thresholds are tightened by a margin so that rounding never lets through a row
+    that :func:`parse_line` would refuse or warn about; a row flagged needlessly only
+    costs the slow path.
+    """
+    margin = 0.99
+    with np.errstate(invalid="ignore", over="ignore"):
+        norms = np.sqrt(np.sum(values[:, 6:] ** 2, axis=1))
+        return (~np.all(np.isfinite(values), axis=1)
+                | ~np.all(np.abs(values) <= margin * MAX_ABS_VALUE, axis=1)
+                | ~(np.abs(norms - 1.0) <= margin * QUATERNION_WARN_TOLERANCE)
+                | ~(np.max(np.abs(values[:, :3]), axis=1) <= margin * OFFSET_RANGE_M)
+                | ~(np.sqrt(np.sum(values[:, 3:6] ** 2, axis=1)) <= margin * POSE_RANGE_M))
 
 
 def format_line(offset: np.ndarray, cMo: np.ndarray) -> str:

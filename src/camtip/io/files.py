@@ -87,6 +87,17 @@ def _mode_for(path: Path) -> int:
         return 0o666 & ~umask
 
 
+def comment_rows(header: str | None) -> list[str]:
+    """The rows of a header comment, made safe for any text reader.
+
+    Characters that are not printable (a NUL would make the file binary, YAML refuses
+    control characters) become ``?``; each row of ``header`` is one row of the result.
+    """
+    if not header:
+        return []
+    return ["".join(c if c.isprintable() or c == "\t" else "?" for c in row) for row in header.splitlines()]
+
+
 def keep_copy(path: str | Path) -> Path:
     """Copy ``path`` to ``path.bak`` (``.bak.1``, ... when taken) before it is overwritten."""
     path = Path(path)

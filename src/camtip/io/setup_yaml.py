@@ -27,7 +27,7 @@ from .. import se3
 from ..errors import SetupError
 from ..model import (DEFAULT_OFFSET_RESOLUTION_M, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
                      LocalizationNoise, Setup)
-from .files import atomic_write_text, read_text
+from .files import atomic_write_text, comment_rows, read_text
 
 QUATERNION_TOLERANCE = 1e-3
 """A setup quaternion must have a norm within this of 1 (it is typed by hand)."""
@@ -268,5 +268,5 @@ def setup_to_dict(setup: Setup) -> dict:
 
 def write_setup(path: str | Path, setup: Setup, *, header: str = "") -> None:
     """Write a setup YAML atomically; :func:`read_setup` reads it back to the same values."""
-    comment = "".join(f"# {row}\n" for row in header.splitlines())
+    comment = "".join(f"# {row}\n" for row in comment_rows(header))
     atomic_write_text(path, comment + yaml.safe_dump(setup_to_dict(setup), sort_keys=False))

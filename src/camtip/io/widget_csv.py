@@ -20,7 +20,7 @@ import numpy as np
 from .. import se3
 from ..errors import MeasurementError
 from ..model import Measurements
-from .files import atomic_write_text, read_text
+from .files import atomic_write_text, comment_rows, read_text
 
 QUATERNION_WARN_TOLERANCE = 1e-4
 """A quaternion whose norm differs from 1 by more than this is normalised with a warning."""
@@ -197,6 +197,6 @@ def format_line(offset: np.ndarray, cMo: np.ndarray) -> str:
 
 def write_measurements(path: str | Path, measurements: Measurements, *, header: str | None = None) -> None:
     """Write measurements in the widget's format, atomically (temporary file renamed)."""
-    lines = [f"# {row}" for row in header.splitlines()] if header else []
+    lines = [f"# {row}" for row in comment_rows(header)]
     lines += [format_line(o, m) for o, m in zip(measurements.offsets, measurements.cMo)]
     atomic_write_text(path, "\n".join(lines) + "\n")

@@ -19,6 +19,8 @@ a numpy version so that ``camtip solve`` starts without importing pinocchio (abo
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 _SMALL_ANGLE = 1e-6
@@ -36,6 +38,9 @@ def skew(w: np.ndarray) -> np.ndarray:
     ndarray, shape (..., 3, 3)
     """
     w = np.asarray(w, dtype=float)
+    if w.shape == (3,):
+        x, y, z = w.tolist()
+        return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
     out = np.zeros(w.shape[:-1] + (3, 3))
     out[..., 0, 1], out[..., 0, 2] = -w[..., 2], w[..., 1]
     out[..., 1, 0], out[..., 1, 2] = w[..., 2], -w[..., 0]
@@ -57,6 +62,13 @@ def make_pose(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
 def inverse(aMb: np.ndarray) -> np.ndarray:
     """Inverse pose: ``inverse(aMb)`` is ``bMa``. Shape (..., 4, 4)."""
     aMb = np.asarray(aMb, dtype=float)
+    if aMb.shape == (4, 4):  # the solver's hot path: no batch machinery
+        out = np.zeros((4, 4))
+        rotation_t = aMb[:3, :3].T
+        out[:3, :3] = rotation_t
+        out[:3, 3] = -(rotation_t @ aMb[:3, 3])
+        out[3, 3] = 1.0
+        return out
     rotation_t = np.swapaxes(aMb[..., :3, :3], -1, -2)
     return make_pose(rotation_t, -np.einsum("...ij,...j->...i", rotation_t, aMb[..., :3, 3]))
 
@@ -85,7 +97,7 @@ def exp_so3(w: np.ndarray) -> np.ndarray:
     small = theta < _SMALL_ANGLE
     safe = np.where(small, 1.0, theta)
     a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    b = np.where(small, 0.5 - theta**2 / 24.0, 2.0 * np.sin(0.5 * safe) ** 2 / safe**2)  # 1 - cos cancels
     return np.eye(3) + a * k + b * (k @ k)
 
 
@@ -119,24 +131,87 @@ def _v_matrix(w: np.ndarray) -> np.ndarray:
     k = skew(w)
     small = theta < _SMALL_ANGLE
     safe = np.where(small, 1.0, theta)
-    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
-    c = np.where(small, 1.0 / 6.0 - theta**2 / 120.0, (safe - np.sin(safe)) / safe**3)
+    b = np.where(small, 0.5 - theta**2 / 24.0, 2.0 * np.sin(0.5 * safe) ** 2 / safe**2)
+    t2 = theta**2
+    series = 1.0 / 6.0 - t2 / 120.0 + t2**2 / 5040.0 - t2**3 / 362880.0
+    c = np.where(t2 < _SERIES_THETA2, series, (safe - np.sin(safe)) / safe**3)
     return np.eye(3) + b * k + c * (k @ k)
 
 
 def exp_se3(xi: np.ndarray) -> np.ndarray:
     """Pose of the twist ``xi = [v, w]`` (translation first). (..., 6) -> (..., 4, 4)."""
     xi = np.asarray(xi, dtype=float)
+    if xi.shape == (6,):
+        return _exp_se3_single(xi)
     v, w = xi[..., :3], xi[..., 3:]
     return make_pose(exp_so3(w), np.einsum("...ij,...j->...i", _v_matrix(w), v))
+
+
+_SERIES_THETA2 = 1e-2
+"""Below this squared angle, ``(t - sin t) / t^3`` and the ``V^-1`` coefficient use their
+series (to 1e-16); above it their cancellation costs at most ~1e-14."""
+
+
+def _so3_coefficients(theta2: float) -> tuple[float, float, float]:
+    """``sin(t)/t``, ``(1-cos(t))/t^2``, ``(t-sin(t))/t^3`` at ``t = sqrt(theta2)``, without cancellation."""
+    if theta2 < _SMALL_ANGLE**2:
+        return 1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0, 1.0 / 6.0 - theta2 / 120.0
+    theta = math.sqrt(theta2)
+    sine, half_sine = math.sin(theta), math.sin(0.5 * theta)
+    if theta2 < _SERIES_THETA2:
+        c = 1.0 / 6.0 - theta2 / 120.0 + theta2**2 / 5040.0 - theta2**3 / 362880.0
+    else:
+        c = (theta - sine) / (theta2 * theta)
+    return sine / theta, 2.0 * half_sine * half_sine / theta2, c
+
+
+def _exp_se3_single(xi: np.ndarray) -> np.ndarray:
+    """:func:`exp_se3` of one twist in scalar arithmetic (the solver calls it every step).
+
+    With ``K = [w]x``, ``K^2 = w w^T - |w|^2 I``: ``R = I + a K + b K^2`` and
+    ``t = (I + b K + c K^2) v``.
+    """
+    v0, v1, v2, x, y, z = (float(value) for value in xi)
+    theta2 = x * x + y * y + z * z
+    a, b, c = _so3_coefficients(theta2)
+    # K^2 entries
+    xx, yy, zz = x * x - theta2, y * y - theta2, z * z - theta2
+    xy, xz, yz = x * y, x * z, y * z
+    rotation = [[1.0 + b * xx, -a * z + b * xy, a * y + b * xz],
+                [a * z + b * xy, 1.0 + b * yy, -a * x + b * yz],
+                [-a * y + b * xz, a * x + b * yz, 1.0 + b * zz]]
+    v_matrix = [[1.0 + c * xx, -b * z + c * xy, b * y + c * xz],
+                [b * z + c * xy, 1.0 + c * yy, -b * x + c * yz],
+                [-b * y + c * xz, b * x + c * yz, 1.0 + c * zz]]
+    translation = [row[0] * v0 + row[1] * v1 + row[2] * v2 for row in v_matrix]
+    return np.array([rotation[0] + [translation[0]], rotation[1] + [translation[1]],
+                     rotation[2] + [translation[2]], [0.0, 0.0, 0.0, 1.0]])
 
 
 def log_se3(aMb: np.ndarray) -> np.ndarray:
     """Twist ``[v, w]`` with ``exp_se3(log_se3(aMb)) == aMb``. (..., 4, 4) -> (..., 6)."""
     aMb = np.asarray(aMb, dtype=float)
     w = log_so3(aMb[..., :3, :3])
+    if aMb.shape == (4, 4):
+        return np.concatenate([_v_inverse_single(w) @ aMb[:3, 3], w])
     v = np.linalg.solve(_v_matrix(w), aMb[..., :3, 3][..., None])[..., 0]
     return np.concatenate([v, w], axis=-1)
+
+
+def _v_inverse_single(w: np.ndarray) -> np.ndarray:
+    """Inverse of the left Jacobian ``V`` of one rotation vector of angle <= pi (closed form).
+
+    ``V^-1 = I - K/2 + d K^2`` with ``d = (1 - a / (2 b)) / theta^2`` (``a``, ``b`` of
+    :func:`_so3_coefficients`), ``1/12 + theta^2/720`` for small angles.
+    """
+    theta2 = float(w @ w)
+    if theta2 < _SERIES_THETA2:
+        d = 1.0 / 12.0 + theta2 / 720.0 + theta2**2 / 30240.0 + theta2**3 / 1209600.0
+    else:
+        a, b, _ = _so3_coefficients(theta2)
+        d = (1.0 - a / (2.0 * b)) / theta2
+    k = skew(w)
+    return np.eye(3) - 0.5 * k + d * (k @ k)
 
 
 def quaternion_to_matrix(q_xyzw: np.ndarray) -> np.ndarray:

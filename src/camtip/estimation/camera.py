@@ -97,19 +97,24 @@ def right_jacobian_inverse(xi: np.ndarray) -> np.ndarray:
     return np.eye(6) + 0.5 * ad + ad2 / 12.0 - ad2 @ ad2 / 720.0
 
 
+def _prior_error(eMc: np.ndarray, prior: Prior) -> np.ndarray:
+    """Prior residual ``log(inverse(eMc_mean) @ eMc)`` (6,)."""
+    return se3.log_se3(se3.inverse(prior.eMc_mean) @ eMc)
+
+
 def _prior_terms(eMc: np.ndarray, prior: Prior | None) -> tuple[np.ndarray, np.ndarray]:
     """Prior residual (6,) and its Jacobian (6, 6) at ``eMc``."""
     if prior is None:
         return np.zeros(6), np.zeros((6, 6))
-    error = se3.log_se3(se3.inverse(prior.eMc_mean) @ eMc)
+    error = _prior_error(eMc, prior)
     return error, right_jacobian_inverse(error)
 
 
 def _cost(eMc, points_e, holes_c, weights, prior) -> float:
     residuals = se3.transform_points(se3.inverse(eMc), points_e) - holes_c
-    cost = float(np.einsum("ni,nij,nj->", residuals, weights, residuals))
+    cost = float(np.einsum("ni,ni->", residuals, (weights @ residuals[:, :, None])[:, :, 0]))
     if prior is not None:
-        error, _ = _prior_terms(eMc, prior)
+        error = _prior_error(eMc, prior)
         cost += float(error @ prior.information @ error)
     return cost
 
@@ -119,8 +124,10 @@ def normal_equations(eMc, points_e, holes_c, weights, prior):
     points_c = se3.transform_points(se3.inverse(eMc), points_e)
     residuals = points_c - holes_c
     jacobians = point_jacobians(points_c)
-    weighted = np.einsum("nij,njk->nik", weights, jacobians)
-    data_information = np.einsum("nij,nik->jk", jacobians, weighted)
+    weighted = weights @ jacobians  # (N, 3, 6)
+    # sum_i J_i^T W_i J_i as one (6 x 3N) @ (3N x 6) product
+    data_information = jacobians.reshape(-1, 6).T @ weighted.reshape(-1, 6)
+    data_information = 0.5 * (data_information + data_information.T)
     gradient = np.einsum("nij,ni->j", weighted, residuals)
     error, prior_jacobian = _prior_terms(eMc, prior)
     prior_information = np.zeros((6, 6))
@@ -128,6 +135,19 @@ def normal_equations(eMc, points_e, holes_c, weights, prior):
         prior_information = prior_jacobian.T @ prior.information @ prior_jacobian
         gradient = gradient + prior_jacobian.T @ prior.information @ error
     return data_information, prior_information, gradient, residuals
+
+
+def _pinv_solve(matrix: np.ndarray, vector: np.ndarray, rcond: float = 1e-12) -> np.ndarray:
+    """``pinv(matrix) @ vector`` for a symmetric ``matrix`` (6x6), by one eigendecomposition.
+
+    The same as ``np.linalg.pinv(matrix, rcond, hermitian=True) @ vector`` (eigenvalues
+    below ``rcond`` times the largest in magnitude are dropped) without its SVD wrapper.
+    """
+    values, vectors = np.linalg.eigh(matrix)
+    magnitudes = np.abs(values)
+    keep = magnitudes > rcond * magnitudes.max()
+    inverse = np.divide(1.0, values, out=np.zeros_like(values), where=keep)
+    return vectors @ (inverse * (vectors.T @ vector))
 
 
 def fit_camera(
@@ -173,8 +193,8 @@ def fit_camera(
         data_info, prior_info, gradient, _ = normal_equations(eMc, points_e, holes_c, weights, prior)
         hessian = data_info + prior_info
         while True:
-            damped = hessian + damping * np.diag(np.diag(hessian))
-            step = -np.linalg.pinv(damped, rcond=1e-12, hermitian=True) @ gradient
+            damped = hessian + damping * np.diag(np.diag(hessian)) if damping else hessian
+            step = -_pinv_solve(damped, gradient)
             candidate = eMc @ se3.exp_se3(step)
             candidate_cost = _cost(candidate, points_e, holes_c, weights, prior)
             if candidate_cost <= cost * (1 + 1e-12) + 1e-300 or np.linalg.norm(step) < step_tolerance:

@@ -63,19 +63,57 @@ def leave_one_out_mahalanobis2(
     points_c = se3.transform_points(se3.inverse(fit_eMc), points_e)
     residuals = points_c - holes_c
     jacobians = point_jacobians(points_c)
-    spread = np.einsum("nij,jk,nlk->nil", jacobians, covariance_xi, jacobians)
+    spread = (jacobians @ covariance_xi) @ np.swapaxes(jacobians, 1, 2)
     sign = np.where(in_fit, -1.0, 1.0)[:, None, None]
     innovation = covariances + sign * spread
-    # A measurement that alone fixes a direction has a (near) singular S_i: that
-    # direction carries no test, and pinv drops it.
-    inverse = np.linalg.pinv(innovation, rcond=1e-9, hermitian=True)
-    return residuals, np.einsum("ni,nij,nj->n", residuals, inverse, residuals)
+    return residuals, _symmetric_quadratic_inverse(innovation, residuals)
 
 
-def _capped_score(eMc, points_e, holes_c, weights, threshold) -> float:
+_WELL_CONDITIONED = 1e-4
+"""``det(S) / trace(S)^3`` above this (with S positive definite) bounds the condition number
+of S by 1e4: the closed-form inverse is then exact to ~1e-12 and ``pinv`` would drop nothing."""
+
+
+def _symmetric_quadratic_inverse(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """``r_i^T pinv(S_i) r_i`` (N,) for symmetric 3x3 ``S_i``, in closed form where it is safe.
+
+    A measurement that alone fixes a direction has a (near) singular S_i: that direction
+    carries no test, and ``pinv`` (``rcond=1e-9``) drops it; such rows, and any row that
+    is not clearly positive definite, take the batched ``pinv``.
+    """
+    s00, s11, s22 = matrices[:, 0, 0], matrices[:, 1, 1], matrices[:, 2, 2]
+    s01, s02, s12 = matrices[:, 0, 1], matrices[:, 0, 2], matrices[:, 1, 2]
+    c00, c11, c22 = s11 * s22 - s12 * s12, s00 * s22 - s02 * s02, s00 * s11 - s01 * s01
+    c01, c02, c12 = s02 * s12 - s01 * s22, s01 * s12 - s02 * s11, s01 * s02 - s00 * s12
+    det = s00 * c00 + s01 * c01 + s02 * c02
+    r0, r1, r2 = vectors[:, 0], vectors[:, 1], vectors[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        trace = s00 + s11 + s22
+        safe = (s00 > 0) & (c22 > 0) & (det > 0) & (det > _WELL_CONDITIONED * trace**3)
+        form = (c00 * r0 * r0 + c11 * r1 * r1 + c22 * r2 * r2
+                + 2.0 * (c01 * r0 * r1 + c02 * r0 * r2 + c12 * r1 * r2)) / det
+    if not safe.all():
+        rest = ~safe
+        inverse = np.linalg.pinv(matrices[rest], rcond=1e-9, hermitian=True)
+        form[rest] = np.einsum("ni,nij,nj->n", vectors[rest], inverse, vectors[rest])
+    return form
+
+
+def _weight_components(weights: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The six distinct entries (N,) each of symmetric weights (N, 3, 3), contiguous."""
+    return tuple(np.ascontiguousarray(weights[:, i, j]) for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)))
+
+
+def _mahalanobis2(residuals: np.ndarray, components: tuple[np.ndarray, ...]) -> np.ndarray:
+    """``r_i^T W_i r_i`` (N,) from :func:`_weight_components`: elementwise, no batched products."""
+    r0, r1, r2 = (np.ascontiguousarray(column) for column in residuals.T)
+    w00, w11, w22, w01, w02, w12 = components
+    return w00 * r0 * r0 + w11 * r1 * r1 + w22 * r2 * r2 + 2.0 * (w01 * r0 * r1 + w02 * r0 * r2 + w12 * r1 * r2)
+
+
+def _capped_score(eMc, points_e, holes_c, components, threshold) -> float:
     residuals = se3.transform_points(se3.inverse(eMc), points_e) - holes_c
-    d2 = np.einsum("ni,nij,nj->n", residuals, weights, residuals)
-    return float(np.minimum(d2, threshold).sum())
+    return float(np.minimum(_mahalanobis2(residuals, components), threshold).sum())
 
 
 def _subsets(count: int, size: int, number: int, rng: np.random.Generator) -> list[np.ndarray]:
@@ -125,22 +163,23 @@ def robust_fit_camera(
     """
     count = len(points_e)
     weights = np.linalg.inv(covariances)
+    components = _weight_components(weights)
     threshold = chi2_quantile(1.0 - alpha, 3)
     best = fit_camera(points_e, holes_c, weights, eMc_start, prior=prior)
     if count > subset_size + 1:
-        best_score = _capped_score(best.eMc, points_e, holes_c, weights, threshold)
+        best_score = _capped_score(best.eMc, points_e, holes_c, components, threshold)
         rng = np.random.default_rng(seed)
         for subset in _subsets(count, subset_size, hypotheses, rng):
             trial = fit_camera(points_e[subset], holes_c[subset], weights[subset], eMc_start,
                                prior=prior, max_iterations=3)
-            score = _capped_score(trial.eMc, points_e, holes_c, weights, threshold)
+            score = _capped_score(trial.eMc, points_e, holes_c, components, threshold)
             if score < best_score:
                 best, best_score = trial, score
     inliers = np.ones(count, dtype=bool)
     fit, rounds = best, 0
     if count > 1:
         residuals = se3.transform_points(se3.inverse(best.eMc), points_e) - holes_c
-        inliers = np.einsum("ni,nij,nj->n", residuals, weights, residuals) < threshold
+        inliers = _mahalanobis2(residuals, components) < threshold
         if not inliers.any():
             inliers[:] = True
     seen: list[bytes] = []

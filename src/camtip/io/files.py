@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
-import tempfile
 from pathlib import Path
 
 from ..errors import InputError
@@ -59,6 +57,8 @@ def atomic_write_text(path: str | Path, text: str) -> None:
         raise InputError("cannot write: the folder does not exist", path=str(path))
     if path.is_dir():
         raise InputError("cannot write: is a directory", path=str(path), expected="a file path")
+    import tempfile  # here, not at the top: `camtip solve` without --json never needs it
+
     try:
         handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as exc:
@@ -100,6 +100,8 @@ def comment_rows(header: str | None) -> list[str]:
 
 def keep_copy(path: str | Path) -> Path:
     """Copy ``path`` to ``path.bak`` (``.bak.1``, ... when taken) before it is overwritten."""
+    import shutil
+
     path = Path(path)
     backup = path.with_name(path.name + ".bak")
     number = 0

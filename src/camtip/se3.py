@@ -193,25 +193,30 @@ def log_se3(aMb: np.ndarray) -> np.ndarray:
     aMb = np.asarray(aMb, dtype=float)
     w = log_so3(aMb[..., :3, :3])
     if aMb.shape == (4, 4):
-        return np.concatenate([_v_inverse_single(w) @ aMb[:3, 3], w])
+        return np.concatenate([_v_inverse_apply_single(w, aMb[:3, 3]), w])
     v = np.linalg.solve(_v_matrix(w), aMb[..., :3, 3][..., None])[..., 0]
     return np.concatenate([v, w], axis=-1)
 
 
-def _v_inverse_single(w: np.ndarray) -> np.ndarray:
-    """Inverse of the left Jacobian ``V`` of one rotation vector of angle <= pi (closed form).
+def _v_inverse_apply_single(w: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``V(w)^-1 @ t`` for one rotation vector ``w`` of angle <= pi, in closed form.
 
     ``V^-1 = I - K/2 + d K^2`` with ``d = (1 - a / (2 b)) / theta^2`` (``a``, ``b`` of
-    :func:`_so3_coefficients`), ``1/12 + theta^2/720`` for small angles.
+    :func:`_so3_coefficients`; its series below ``_SERIES_THETA2``), and
+    ``K^2 t = w (w . t) - theta^2 t``.
     """
-    theta2 = float(w @ w)
+    x, y, z = w.tolist()
+    t0, t1, t2 = t.tolist()
+    theta2 = x * x + y * y + z * z
     if theta2 < _SERIES_THETA2:
         d = 1.0 / 12.0 + theta2 / 720.0 + theta2**2 / 30240.0 + theta2**3 / 1209600.0
     else:
         a, b, _ = _so3_coefficients(theta2)
         d = (1.0 - a / (2.0 * b)) / theta2
-    k = skew(w)
-    return np.eye(3) - 0.5 * k + d * (k @ k)
+    dot = x * t0 + y * t1 + z * t2
+    return np.array([t0 - 0.5 * (y * t2 - z * t1) + d * (x * dot - theta2 * t0),
+                     t1 - 0.5 * (z * t0 - x * t2) + d * (y * dot - theta2 * t1),
+                     t2 - 0.5 * (x * t1 - y * t0) + d * (z * dot - theta2 * t2)])
 
 
 def quaternion_to_matrix(q_xyzw: np.ndarray) -> np.ndarray:

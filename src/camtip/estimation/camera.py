@@ -22,6 +22,7 @@ and each step solves the normal equations with a pseudo-inverse, damped
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -34,6 +35,11 @@ class Prior:
 
     eMc_mean: np.ndarray
     information: np.ndarray
+
+    @cached_property
+    def cMe_mean(self) -> np.ndarray:
+        """``inverse(eMc_mean)``, computed once: every prior residual needs it."""
+        return se3.inverse(self.eMc_mean)
 
 
 @dataclass
@@ -99,42 +105,45 @@ def right_jacobian_inverse(xi: np.ndarray) -> np.ndarray:
 
 def _prior_error(eMc: np.ndarray, prior: Prior) -> np.ndarray:
     """Prior residual ``log(inverse(eMc_mean) @ eMc)`` (6,)."""
-    return se3.log_se3(se3.inverse(prior.eMc_mean) @ eMc)
+    return se3.log_se3(prior.cMe_mean @ eMc)
 
 
-def _prior_terms(eMc: np.ndarray, prior: Prior | None) -> tuple[np.ndarray, np.ndarray]:
-    """Prior residual (6,) and its Jacobian (6, 6) at ``eMc``."""
-    if prior is None:
-        return np.zeros(6), np.zeros((6, 6))
-    error = _prior_error(eMc, prior)
-    return error, right_jacobian_inverse(error)
-
-
-def _cost(eMc, points_e, holes_c, weights, prior) -> float:
-    residuals = se3.transform_points(se3.inverse(eMc), points_e) - holes_c
+def _evaluate(eMc, points_e, holes_c, weights, prior):
+    """Cost at ``eMc`` and what the normal equations reuse: ``(cost, points_c, residuals, prior error)``."""
+    points_c = se3.transform_points(se3.inverse(eMc), points_e)
+    residuals = points_c - holes_c
     cost = float(np.einsum("ni,ni->", residuals, (weights @ residuals[:, :, None])[:, :, 0]))
+    error = None
     if prior is not None:
         error = _prior_error(eMc, prior)
         cost += float(error @ prior.information @ error)
-    return cost
+    return cost, points_c, residuals, error
 
 
-def normal_equations(eMc, points_e, holes_c, weights, prior):
-    """Gauss-Newton system at ``eMc``: data and prior information, gradient, residuals."""
-    points_c = se3.transform_points(se3.inverse(eMc), points_e)
-    residuals = points_c - holes_c
+def _cost(eMc, points_e, holes_c, weights, prior) -> float:
+    return _evaluate(eMc, points_e, holes_c, weights, prior)[0]
+
+
+def _system(points_c, residuals, error, weights, prior):
+    """Data information, prior information and gradient from an :func:`_evaluate`."""
     jacobians = point_jacobians(points_c)
     weighted = weights @ jacobians  # (N, 3, 6)
     # sum_i J_i^T W_i J_i as one (6 x 3N) @ (3N x 6) product
     data_information = jacobians.reshape(-1, 6).T @ weighted.reshape(-1, 6)
     data_information = 0.5 * (data_information + data_information.T)
     gradient = np.einsum("nij,ni->j", weighted, residuals)
-    error, prior_jacobian = _prior_terms(eMc, prior)
     prior_information = np.zeros((6, 6))
     if prior is not None:
+        prior_jacobian = right_jacobian_inverse(error)
         prior_information = prior_jacobian.T @ prior.information @ prior_jacobian
         gradient = gradient + prior_jacobian.T @ prior.information @ error
-    return data_information, prior_information, gradient, residuals
+    return data_information, prior_information, gradient
+
+
+def normal_equations(eMc, points_e, holes_c, weights, prior):
+    """Gauss-Newton system at ``eMc``: data and prior information, gradient, residuals."""
+    _, points_c, residuals, error = _evaluate(eMc, points_e, holes_c, weights, prior)
+    return (*_system(points_c, residuals, error, weights, prior), residuals)
 
 
 def _pinv_solve(matrix: np.ndarray, vector: np.ndarray, rcond: float = 1e-12) -> np.ndarray:
@@ -185,27 +194,29 @@ def fit_camera(
     CameraFit
     """
     eMc = np.asarray(eMc_start, dtype=float).copy()
-    cost = _cost(eMc, points_e, holes_c, weights, prior)
+    state = _evaluate(eMc, points_e, holes_c, weights, prior)
     damping = 0.0
     converged = False
     iteration = 0
     for iteration in range(1, max_iterations + 1):
-        data_info, prior_info, gradient, _ = normal_equations(eMc, points_e, holes_c, weights, prior)
+        cost, points_c, residuals, error = state
+        data_info, prior_info, gradient = _system(points_c, residuals, error, weights, prior)
         hessian = data_info + prior_info
         while True:
             damped = hessian + damping * np.diag(np.diag(hessian)) if damping else hessian
             step = -_pinv_solve(damped, gradient)
             candidate = eMc @ se3.exp_se3(step)
-            candidate_cost = _cost(candidate, points_e, holes_c, weights, prior)
-            if candidate_cost <= cost * (1 + 1e-12) + 1e-300 or np.linalg.norm(step) < step_tolerance:
+            candidate_state = _evaluate(candidate, points_e, holes_c, weights, prior)
+            if candidate_state[0] <= cost * (1 + 1e-12) + 1e-300 or np.linalg.norm(step) < step_tolerance:
                 break
             damping = max(10.0 * damping, 1e-4)
             if damping > 1e12:
                 break
-        eMc, cost = candidate, candidate_cost
+        eMc, state = candidate, candidate_state
         damping *= 0.1
         if np.linalg.norm(step) < step_tolerance:
             converged = True
             break
-    data_info, prior_info, _, residuals = normal_equations(eMc, points_e, holes_c, weights, prior)
+    cost, points_c, residuals, error = state
+    data_info, prior_info, _ = _system(points_c, residuals, error, weights, prior)
     return CameraFit(eMc, data_info, prior_info, residuals, iteration, converged, cost)

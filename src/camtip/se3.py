@@ -86,6 +86,8 @@ def transform_points(aMb: np.ndarray, p_b: np.ndarray) -> np.ndarray:
     p_a : ndarray, shape (..., 3)
     """
     aMb = np.asarray(aMb, dtype=float)
+    if aMb.shape == (4, 4) and np.ndim(p_b) == 2:  # one pose, many points: one BLAS product
+        return np.asarray(p_b, dtype=float) @ np.ascontiguousarray(aMb[:3, :3].T) + aMb[:3, 3]
     return np.einsum("...ij,...j->...i", aMb[..., :3, :3], p_b) + aMb[..., :3, 3]
 
 

@@ -177,6 +177,25 @@ def test_unit_slip_is_warned_about(capsys, tmp_path):
     assert "m from the camera: millimetres instead of metres?" in out
 
 
+def test_a_device_is_not_read(capsys, tmp_path):
+    """/dev/zero would be read until memory runs out."""
+    status, out, err = run(capsys, Path("/dev/zero"), GOOD_SETUP, tmp_path / "result.json")
+    check_refused(status, out, err, Path("/dev/zero"), None, "is a device", tmp_path / "result.json")
+
+
+@pytest.mark.parametrize("old, new, line", [
+    ("  rotation_rad: 0.035", "  rotation_rad: 4.0", 22),
+    ("  rotation_rad: 0.0035", "  rotation_rad: 7.0", 29),
+])
+def test_angles_beyond_pi_are_refused(capsys, tmp_path, old, new, line):
+    bad = tmp_path / "setup.yaml"
+    text = GOOD_SETUP.read_text()
+    assert old + "\n" in text
+    bad.write_text(text.replace(old + "\n", new + "\n"))
+    status, out, err = run(capsys, GOOD_CSV, bad, tmp_path / "result.json")
+    assert status == 2 and f"{bad}, line {line}: " in err and "larger than pi" in err
+
+
 def test_refuses_to_write_the_result_over_an_input(capsys, tmp_path):
     measurements = tmp_path / "m.csv"
     measurements.write_bytes(GOOD_CSV.read_bytes())

@@ -118,6 +118,20 @@ def _estimate_isotropic_sigma(measurements, setup, points_e, holes_c, prior, war
 def calibrate(measurements: Measurements, setup: Setup, *, alpha: float = DEFAULT_ALPHA) -> CalibrationResult:
     """Calibrate the camera pose and the tooltip in the end-effector frame.
 
+    See :func:`_calibrate`; a numerical breakdown (absurd magnitudes that the readers let
+    through, or a setup built in code) is reported as an :class:`EstimationError`.
+    """
+    try:
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return _calibrate(measurements, setup, alpha=alpha)
+    except np.linalg.LinAlgError as exc:
+        raise EstimationError(f"the estimation failed numerically ({exc}): check the units and magnitudes "
+                              "of the measurements and of the setup's noise and tolerances") from exc
+
+
+def _calibrate(measurements: Measurements, setup: Setup, *, alpha: float = DEFAULT_ALPHA) -> CalibrationResult:
+    """Calibrate the camera pose and the tooltip in the end-effector frame.
+
     Parameters
     ----------
     measurements : Measurements
@@ -148,16 +162,13 @@ def calibrate(measurements: Measurements, setup: Setup, *, alpha: float = DEFAUL
     prior = Prior(setup.eMc_nominal, setup.prior_information)
 
     sigma = None
-    try:
-        if setup.localization_noise is None:
-            sigma, robust = _estimate_isotropic_sigma(measurements, setup, points_e, holes_c, prior, warnings)
-            covariances = isotropic_covariances(count, sigma)
-        else:
-            covariances = _noise_covariances(measurements, setup)
-            robust = robust_fit_camera(points_e, holes_c, covariances, setup.eMc_nominal, prior=prior, alpha=alpha)
-    except np.linalg.LinAlgError as exc:
-        raise EstimationError(f"the camera fit failed numerically ({exc}): check the units and magnitudes "
-                              "of the measurements and the setup") from exc
+    if setup.localization_noise is None:
+        sigma, robust = _estimate_isotropic_sigma(measurements, setup, points_e, holes_c, prior, warnings)
+        covariances = isotropic_covariances(count, sigma)
+    else:
+        covariances = _noise_covariances(measurements, setup)
+        robust = robust_fit_camera(points_e, holes_c, covariances, setup.eMc_nominal, prior=prior, alpha=alpha)
+
     fit = robust.fit
     if not (np.all(np.isfinite(fit.eMc)) and np.all(np.isfinite(fit.covariance))):
         raise EstimationError("the camera fit did not give a finite answer: check the units and magnitudes "

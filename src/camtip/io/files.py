@@ -21,6 +21,9 @@ def read_text(path: str | Path, error: type[InputError] = InputError) -> str:
         raise error("no such file", path=str(path))
     if path.is_dir():
         raise error("is a directory", path=str(path), expected="a file")
+    if path.is_char_device() or path.is_block_device() or path.is_socket():
+        # /dev/zero or /dev/urandom would be read until memory runs out; a pipe (<(...)) is fine
+        raise error("is a device, not a file", path=str(path), expected="a file")
     try:
         data = path.read_bytes()
     except OSError as exc:

@@ -151,6 +151,14 @@ class _Section:
                              found=_found(shown))
         return value
 
+    def angle(self, key: str, default: float) -> float:
+        """:meth:`positive`, at most pi: a standard deviation of an angle beyond it means nothing."""
+        value = self.positive(key, default)
+        if value > np.pi:
+            raise SetupError(f"{self.label(key)} is larger than pi", path=self.path, line=self.line(key),
+                             expected="a standard deviation in radians, 0 < value <= pi", found=_found(value))
+        return value
+
     def positive(self, key: str, default: float) -> float:
         if key not in self.mapping:
             return default
@@ -236,11 +244,15 @@ def read_setup(path: str | Path) -> Setup:
         prior = top.section("prior_std")
         prior.check_keys({"translation_m", "rotation_rad"})
         setup.prior_std_translation_m = prior.positive("translation_m", DEFAULT_PRIOR_TRANSLATION_M)
-        setup.prior_std_rotation_rad = prior.positive("rotation_rad", DEFAULT_PRIOR_ROTATION_RAD)
+        setup.prior_std_rotation_rad = prior.angle("rotation_rad", DEFAULT_PRIOR_ROTATION_RAD)
     if "localization_noise" in top.mapping:
         noise = top.section("localization_noise")
         noise.check_keys({"translation_m", "rotation_rad"}, {"translation_m", "rotation_rad"})
         rotation = noise.vector("rotation_rad", 1, positive=True, scalar_ok=True)[0]
+        if rotation > np.pi:
+            raise SetupError("localization_noise.rotation_rad is larger than pi", path=path,
+                             line=noise.line("rotation_rad"), expected="a standard deviation in radians, <= pi",
+                             found=_found(float(rotation)))
         setup.localization_noise = LocalizationNoise(
             noise.vector("translation_m", 3, positive=True, scalar_ok=True), float(rotation))
     return setup

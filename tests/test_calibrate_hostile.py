@@ -1,0 +1,65 @@
+"""calibrate() on whatever the readers accept never crashes: a finite answer or EstimationError.
+
+The readers accept any finite number up to 1e6 in magnitude and any positive tolerance;
+the data drawn here span that (unit slips, identical measurements, one measurement,
+tolerances from 1e-12 to 1e6, extreme noise ratios).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from camtip import se3
+from camtip.calibrate import calibrate
+from camtip.errors import EstimationError
+from camtip.io.result_json import result_to_dict
+from camtip.model import LocalizationNoise, Measurements
+from camtip.report.summary import format_summary
+from camtip.simulate import cell_setup
+
+
+def hostile_case(seed: int):
+    rng = np.random.default_rng(seed)
+    count = int(rng.integers(1, 15))
+    magnitude = 10.0 ** rng.uniform(-6, 6)
+    quaternions = rng.normal(size=(count, 4))
+    if rng.random() < 0.3:
+        quaternions[:] = quaternions[0]
+    translations = rng.uniform(-1, 1, size=(count, 3)) * (magnitude if rng.random() < 0.5 else 1.0)
+    offsets = rng.uniform(-1, 1, size=(count, 3)) * (magnitude if rng.random() < 0.5 else 0.1)
+    if rng.random() < 0.2:
+        offsets[:] = offsets[0]
+    measurements = Measurements(offsets, se3.pose_from_translation_quaternion(translations, quaternions))
+
+    def tolerance() -> float:
+        return float(10.0 ** rng.uniform(-12, 6))
+
+    noise = cell_setup().localization_noise
+    if rng.random() < 0.5:
+        noise = None if rng.random() < 0.3 else LocalizationNoise(
+            np.array([tolerance(), tolerance(), tolerance()]), min(tolerance(), np.pi))
+    setup = cell_setup(
+        prior_std_translation_m=tolerance() if rng.random() < 0.5 else 0.01,
+        prior_std_rotation_rad=min(tolerance(), np.pi) if rng.random() < 0.5 else 0.035,
+        offset_resolution_m=tolerance() if rng.random() < 0.5 else 0.001,
+        hole_in_part=rng.uniform(-1, 1, 3) * (magnitude if rng.random() < 0.3 else 1.0),
+        localization_noise=noise)
+    return measurements, setup
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_calibrate_gives_a_finite_answer_or_an_estimation_error(seed):
+    measurements, setup = hostile_case(seed)
+    try:
+        result = calibrate(measurements, setup)
+    except EstimationError:
+        return
+    for array in (result.eMc, result.covariance, result.tooltip.in_end_effector, result.tooltip.covariance,
+                  result.residuals):
+        assert np.all(np.isfinite(array))
+    se3.check_pose(result.eMc, tolerance=1e-6)
+    result_to_dict(result)
+    format_summary(result)

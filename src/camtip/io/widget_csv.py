@@ -139,9 +139,12 @@ def _read_file(path: str, warnings: list[str]) -> tuple[np.ndarray, np.ndarray, 
     quaternion off unit length, a suspicious unit), goes through :func:`parse_line`, in
     file order, so that errors and warnings are exactly those of the line-by-line reader.
     """
-    # Lines are counted by "\n" as editors count them (str.splitlines also splits at
-    # \x0b, \x1c, U+2028, ...); a CR before it (CRLF) is stripped with the blanks.
-    lines = [raw.strip() for raw in read_text(path, MeasurementError).split("\n")]
+    # Lines end at LF, CRLF or a lone CR, as editors count them (str.splitlines would also
+    # split at \x0b, \x1c, U+2028, ... and shift the line numbers of the messages).
+    text = read_text(path, MeasurementError)
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    lines = [raw.strip() for raw in text.split("\n")]
     numbers = [n for n, text in enumerate(lines, start=1) if text and text[0] != "#"]
     if not numbers:
         raise MeasurementError("no measurement in the file", path=path, line=1,

@@ -60,6 +60,7 @@ def main() -> None:
     write("bad_short_line.csv", with_line(6, ",".join(lines[5].split(",")[:9])))
     write("bad_extra_number.csv", with_line(5, lines[4] + "0.5,"))
     write("bad_not_a_number.csv", with_line(7, replace_field(lines[6], 2, "0.0x1")))
+    write("ok_unicode_whitespace.csv", with_line(9, lines[8].replace(",", ",\u2028", 3)))
     write("bad_empty_field.csv", with_line(2, replace_field(lines[1], 1, "")))
     write("bad_nan.csv", with_line(8, replace_field(lines[7], 6, "NaN")))
     write("bad_inf.csv", with_line(9, replace_field(lines[8], 3, "-inf")))
@@ -82,6 +83,8 @@ def main() -> None:
     # --- measurement files that must be read normally
     write("ok_crlf.csv", csv.replace("\n", "\r\n"))
     write("ok_bom.csv", "\ufeff" + csv)
+    write("ok_cr_only.csv", csv.replace("\n", "\r"))
+    write("ok_odd_separators.csv", csv.replace("# camtip", "# \u2028 \x0c camtip", 1))
     write("ok_comments_blanks.csv", "# widget session\n\n" + "\n".join(
         ("  " + line + "  " if i % 3 == 0 else line) + ("\n# a comment\n" if i == 5 else "")
         for i, line in enumerate(lines)) + "\n\n")

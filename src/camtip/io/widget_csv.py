@@ -36,6 +36,8 @@ MAX_ABS_VALUE = 1e6
 _NUMBER = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
 _NUMBER_RE = re.compile(_NUMBER, re.ASCII)
 """A plain decimal number: no underscores, no non-ASCII digits, no hexadecimal, no NaN words."""
+_NOT_FINITE_RE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.ASCII | re.IGNORECASE)
+"""What ``float`` reads as NaN or infinity: refused as "not finite" rather than "not a number"."""
 _PLAIN_LINE_RE = re.compile(f"offsets,{_NUMBER},{_NUMBER},{_NUMBER},cMo," + ",".join([_NUMBER] * 7) + ",?",
                             re.ASCII)
 """The widget's own line exactly (no spaces): such lines take the vectorised fast path."""
@@ -51,7 +53,7 @@ def _numbers(tokens: list[str], start: int, count: int, what: str, path: str, li
                                    expected=f"{count} numbers for {what} ({_FIELDS})",
                                    found=f"{len(tokens)} fields")
         text = tokens[position].strip()
-        if _NUMBER_RE.fullmatch(text) is None and text.lower().lstrip("+-") not in {"nan", "inf", "infinity"}:
+        if _NUMBER_RE.fullmatch(text) is None and _NOT_FINITE_RE.fullmatch(text) is None:
             raise MeasurementError(f"field {position + 1} ({what}) is not a number", path=path, line=line,
                                    expected="a decimal number", found=repr(text[:40]))
         value = float(text)
@@ -145,7 +147,7 @@ def _read_file(path: str, warnings: list[str]) -> tuple[np.ndarray, np.ndarray, 
     if "\r" in text:
         text = text.replace("\r\n", "\n").replace("\r", "\n")
     lines = [raw.strip() for raw in text.split("\n")]
-    numbers = [n for n, text in enumerate(lines, start=1) if text and text[0] != "#"]
+    numbers = [n for n, line in enumerate(lines, start=1) if line and line[0] != "#"]
     if not numbers:
         raise MeasurementError("no measurement in the file", path=path, line=1,
                                expected=f"lines like {_FIELDS}",
@@ -170,7 +172,10 @@ def _read_file(path: str, warnings: list[str]) -> tuple[np.ndarray, np.ndarray, 
 def _plain_values(lines: list[str]) -> np.ndarray:
     """The 10 numbers (offset, translation, quaternion) of lines that match the widget's form."""
     text = "\n".join(lines).replace("offsets,", "").replace(",cMo,", ",").replace(",\n", "\n")
-    values = np.fromstring(text.replace("\n", ",").rstrip(","), sep=",")  # C parser, correctly rounded
+    text = text.replace("\n", ",").rstrip(",")
+    values = np.fromstring(text, sep=",")  # C parser, correctly rounded like float()
+    if values.size != 10 * len(lines):  # cannot happen for lines the regex accepted; be safe
+        values = np.array([float(token) for token in text.split(",")])
     return values.reshape(len(lines), 10)
 
 

@@ -72,7 +72,8 @@ BAD_SETUPS = [
     ("setup_bad_robot_model_scalar.yaml", 30, "should be a mapping"),
     ("setup_bad_missing.yaml", None, "no such file"),
 ]
-OK_MEASUREMENTS = ["ok_crlf.csv", "ok_cr_only.csv", "ok_odd_separators.csv", "ok_unicode_whitespace.csv", "ok_bom.csv", "ok_comments_blanks.csv", "ok_no_trailing_comma.csv",
+OK_MEASUREMENTS = ["ok_crlf.csv", "ok_cr_only.csv", "ok_odd_separators.csv", "ok_unicode_whitespace.csv",
+                   "ok_bom.csv", "ok_comments_blanks.csv", "ok_no_trailing_comma.csv",
                    "ok_spaces.csv", "ok_near_unit_quaternion.csv"]
 OK_SETUPS = ["setup_ok_bom_crlf.yaml", "setup_ok_exponent.yaml"]
 

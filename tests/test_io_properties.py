@@ -86,7 +86,8 @@ NUMBER_TEXT = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
     st.floats(allow_nan=True, allow_infinity=True).map(str),
     st.integers(min_value=-10**30, max_value=10**30).map(str),
-    st.sampled_from(["", " ", "nan", "-inf", "+-nan", "--1", "Infinity", "1e999", "1_0", "0x1p3", "1e", ".", "+.5", "5.", "1,5", "١"]),
+    st.sampled_from(["", " ", "nan", "-inf", "+-nan", "--1", "Infinity", "1e999", "1_0", "0x1p3", "1e", ".",
+                     "+.5", "5.", "1,5", "\u0661"]),
     st.text(alphabet="0123456789.eE+- _", max_size=12),
 )
 

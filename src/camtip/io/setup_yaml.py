@@ -204,7 +204,8 @@ def load_yaml(path: str | Path) -> _LineDict:
                          found="deeply nested brackets") from exc
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
-        kind = "YAML syntax error" if isinstance(exc, (yaml.scanner.ScannerError, yaml.parser.ParserError)) else "YAML error"
+        syntax = isinstance(exc, (yaml.scanner.ScannerError, yaml.parser.ParserError))
+        kind = "YAML syntax error" if syntax else "YAML error"  # e.g. a duplicate key
         raise SetupError(f"{kind}: {getattr(exc, 'problem', None) or exc}", path=str(path),
                          line=None if mark is None else mark.line + 1, expected="valid YAML") from exc
     if document is None:

@@ -229,11 +229,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"camtip: error: {exc}", file=sys.stderr)
         return exc.exit_status
     except BrokenPipeError:  # `camtip solve ... | head`: the reader left, nothing is wrong
-        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silences the flush at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # silences the flush at exit
         return 0
     except KeyboardInterrupt:
         print("camtip: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # standard output closed early (`| head`): no trace for that
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        print("camtip: standard output closed before the summary was printed", file=sys.stderr)
+        return 1
     except Exception:  # noqa: BLE001 - the one place that turns a bug into exit status 1
         print("camtip: internal error (please report it with this trace):", file=sys.stderr)
         traceback.print_exc()

@@ -23,6 +23,7 @@ measurements of one solve must carry the same kind (none, ``oMe`` or ``joints``)
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +31,7 @@ import numpy as np
 from .. import se3
 from ..errors import MeasurementError
 from ..model import Measurements
-from .files import atomic_write_text, read_text
+from .files import atomic_write_text, comment_rows, read_text
 
 QUATERNION_WARN_TOLERANCE = 1e-4
 """A quaternion whose norm differs from 1 by more than this is normalised with a warning."""
@@ -40,6 +41,17 @@ OFFSET_RANGE_M = 0.1
 """The widget's sliders span +-0.1 m; beyond it the value is probably in millimetres."""
 POSE_RANGE_M = 5.0
 """A part further from the camera than this is probably a unit slip."""
+MAX_ABS_VALUE = 1e6
+"""No field may exceed this in magnitude: 1000 km is not a distance slip, it is garbage."""
+
+_NUMBER = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+_NUMBER_RE = re.compile(_NUMBER, re.ASCII)
+"""A plain decimal number: no underscores, no non-ASCII digits, no hexadecimal, no NaN words."""
+_NOT_FINITE_RE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.ASCII | re.IGNORECASE)
+"""What ``float`` reads as NaN or infinity: refused as "not finite" rather than "not a number"."""
+_PLAIN_LINE_RE = re.compile(f"offsets,{_NUMBER},{_NUMBER},{_NUMBER},cMo," + ",".join([_NUMBER] * 7) + ",?",
+                            re.ASCII)
+"""The widget's own line exactly (no spaces): such lines take the vectorised fast path."""
 
 _FIELDS = "offsets,<dx>,<dy>,<dz>,cMo,<tx>,<ty>,<tz>,<qx>,<qy>,<qz>,<qw>,"
 _ROBOT_FIELDS = "oMe,<tx>,<ty>,<tz>,<qx>,<qy>,<qz>,<qw>, or joints,<q1>,...,<qn>,"
@@ -53,14 +65,17 @@ def _numbers(tokens: list[str], start: int, count: int, what: str, path: str, li
                                    expected=f"{count} numbers for {what} ({_FIELDS})",
                                    found=f"{len(tokens)} fields")
         text = tokens[position].strip()
-        try:
-            value = float(text)
-        except ValueError:
+        if _NUMBER_RE.fullmatch(text) is None and _NOT_FINITE_RE.fullmatch(text) is None:
             raise MeasurementError(f"field {position + 1} ({what}) is not a number", path=path, line=line,
-                                   expected="a decimal number", found=repr(text[:40])) from None
+                                   expected="a decimal number", found=repr(text[:40]))
+        value = float(text)
         if not math.isfinite(value):
             raise MeasurementError(f"field {position + 1} ({what}) is not finite", path=path, line=line,
                                    expected="a finite number", found=repr(text[:40]))
+        if abs(value) > MAX_ABS_VALUE:
+            raise MeasurementError(f"field {position + 1} ({what}) is out of any plausible range", path=path,
+                                   line=line, expected=f"|value| <= {MAX_ABS_VALUE:g} (metres)",
+                                   found=repr(text[:40]))
         values.append(value)
     return values
 
@@ -177,30 +192,86 @@ def read_measurements(paths: list[str | Path] | str | Path) -> Measurements:
     offsets, poses, sources, warnings, robots = [], [], [], [], []
     first_kind = None
     for path in paths:
-        path = str(path)
-        read_before = len(offsets)
-        for number, raw in enumerate(read_text(path, MeasurementError).splitlines(), start=1):
-            text = raw.strip()
-            if not text or text.startswith("#"):
-                continue
-            offset, pose, robot = parse_line_tagged(text, path, number, warnings)
-            kind = None if robot is None else (robot[0] if robot[0] == "oMe" else ("joints", len(robot[1])))
-            if sources:
-                _check_same_robot_kind(kind, first_kind, sources[0], path, number)
-            else:
-                first_kind = kind
-            offsets.append(offset)
-            poses.append(pose)
-            sources.append((path, number))
-            if robot is not None:
-                robots.append(robot[1])
-        if len(offsets) == read_before:
-            raise MeasurementError("no measurement in the file", path=path,
-                                   expected=f"lines like {_FIELDS}", found="none")
-    return Measurements(np.array(offsets).reshape(-1, 3), np.array(poses).reshape(-1, 4, 4),
+        file_offsets, file_poses, file_sources, file_robots = _read_file(str(path), warnings)
+        offsets.append(file_offsets)
+        poses.append(file_poses)
+        sources += file_sources
+        robots += file_robots
+    kinds = [None if r is None else (r[0] if r[0] == "oMe" else ("joints", len(r[1]))) for r in robots]
+    first_kind = kinds[0]
+    for kind, (path, number) in zip(kinds, sources):
+        _check_same_robot_kind(kind, first_kind, sources[0], path, number)
+    values = [r[1] for r in robots] if first_kind is not None else []
+    return Measurements(np.concatenate(offsets).reshape(-1, 3), np.concatenate(poses).reshape(-1, 4, 4),
                         sources, warnings,
-                        bMe=np.array(robots) if first_kind == "oMe" else None,
-                        joints=robots if isinstance(first_kind, tuple) else None)
+                        bMe=np.array(values) if first_kind == "oMe" else None,
+                        joints=values if isinstance(first_kind, tuple) else None)
+
+
+def _read_file(path: str, warnings: list[str]) -> tuple[np.ndarray, np.ndarray, list[tuple[str, int]], list]:
+    """Offsets (n, 3), poses (n, 4, 4), sources and robot tags (see :func:`parse_line_tagged`) of one file.
+
+    Lines written exactly as the widget writes them are parsed together with numpy; every
+    other line (robot tags included), and every line that a vectorised check flags (not finite,
+    out of range, a quaternion off unit length, a suspicious unit), goes through
+    :func:`parse_line_tagged`, in
+    file order, so that errors and warnings are exactly those of the line-by-line reader.
+    """
+    # Lines end at LF, CRLF or a lone CR, as editors count them (str.splitlines would also
+    # split at \x0b, \x1c, U+2028, ... and shift the line numbers of the messages).
+    text = read_text(path, MeasurementError)
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    lines = [raw.strip() for raw in text.split("\n")]
+    numbers = [n for n, line in enumerate(lines, start=1) if line and line[0] != "#"]
+    if not numbers:
+        raise MeasurementError("no measurement in the file", path=path, line=1,
+                               expected=f"lines like {_FIELDS}",
+                               found="an empty file" if not any(lines) else "only blank and comment lines")
+    plain = np.array([_PLAIN_LINE_RE.fullmatch(lines[n - 1]) is not None for n in numbers], dtype=bool)
+    count = len(numbers)
+    offsets, poses = np.zeros((count, 3)), np.zeros((count, 4, 4))
+    slow = ~plain
+    if plain.any():
+        fast = np.flatnonzero(plain)
+        values = _plain_values([lines[numbers[i] - 1] for i in fast])
+        flagged = _flag(values)
+        good = fast[~flagged]
+        offsets[good] = values[~flagged, :3]
+        poses[good] = se3.pose_from_translation_quaternion(values[~flagged, 3:6], values[~flagged, 6:])
+        slow[fast[flagged]] = True
+    robots: list = [None] * count
+    for index in np.flatnonzero(slow):
+        offsets[index], poses[index], robots[index] = parse_line_tagged(
+            lines[numbers[index] - 1], path, numbers[index], warnings)
+    return offsets, poses, [(path, n) for n in numbers], robots
+
+
+def _plain_values(lines: list[str]) -> np.ndarray:
+    """The 10 numbers (offset, translation, quaternion) of lines that match the widget's form."""
+    text = "\n".join(lines).replace("offsets,", "").replace(",cMo,", ",").replace(",\n", "\n")
+    text = text.replace("\n", ",").rstrip(",")
+    values = np.fromstring(text, sep=",")  # C parser, correctly rounded like float()
+    if values.size != 10 * len(lines):  # cannot happen for lines the regex accepted; be safe
+        values = np.array([float(token) for token in text.split(",")])
+    return values.reshape(len(lines), 10)
+
+
+def _flag(values: np.ndarray) -> np.ndarray:
+    """Rows (n,) that need the line-by-line reader: an error or a warning may be due.
+
+    The thresholds are tightened by a margin so that rounding never lets through a row
+    that :func:`parse_line` would refuse or warn about; a row flagged needlessly only
+    costs the slow path.
+    """
+    margin = 0.99
+    with np.errstate(invalid="ignore", over="ignore"):
+        norms = np.sqrt(np.sum(values[:, 6:] ** 2, axis=1))
+        return (~np.all(np.isfinite(values), axis=1)
+                | ~np.all(np.abs(values) <= margin * MAX_ABS_VALUE, axis=1)
+                | ~(np.abs(norms - 1.0) <= margin * QUATERNION_WARN_TOLERANCE)
+                | ~(np.max(np.abs(values[:, :3]), axis=1) <= margin * OFFSET_RANGE_M)
+                | ~(np.sqrt(np.sum(values[:, 3:6] ** 2, axis=1)) <= margin * POSE_RANGE_M))
 
 
 def format_line(offset: np.ndarray, cMo: np.ndarray, *, bMe: np.ndarray | None = None,
@@ -222,7 +293,7 @@ def format_line(offset: np.ndarray, cMo: np.ndarray, *, bMe: np.ndarray | None =
 
 def write_measurements(path: str | Path, measurements: Measurements, *, header: str | None = None) -> None:
     """Write measurements in the widget's format, atomically (temporary file renamed)."""
-    lines = [f"# {row}" for row in header.splitlines()] if header else []
+    lines = [f"# {row}" for row in comment_rows(header)]
     for i, (offset, cMo) in enumerate(zip(measurements.offsets, measurements.cMo)):
         lines.append(format_line(offset, cMo, bMe=None if measurements.bMe is None else measurements.bMe[i],
                                  joints=None if measurements.joints is None else measurements.joints[i]))

@@ -6,14 +6,13 @@ writes it atomically (temporary file in the same folder, then renamed).
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from .. import se3
 from ..estimation.observability import UNOBSERVABLE_RATIO, information_ratios
+from ..io.files import atomic_write_bytes
 from ..noise import hole_covariances, isotropic_covariances
 
 DPI = 100
@@ -34,20 +33,13 @@ def _figure(width_in: float, height_in: float):
 
 
 def save_png(figure, path: str | Path) -> Path:
-    """Write ``figure`` as PNG at ``path`` atomically: temporary file in the folder, renamed."""
-    path = Path(path)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            figure.savefig(stream, format="png", dpi=DPI)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary, 0o666 & ~umask)  # mkstemp makes 0600; a report is meant to be shared
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
+    """Write ``figure`` as PNG at ``path`` atomically (rendered in memory, then renamed into place)."""
+    import io
+
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=DPI)
+    atomic_write_bytes(path, buffer.getvalue())
+    return Path(path)
 
 
 def residual_covariances(result) -> np.ndarray:

@@ -234,16 +234,7 @@ def _calibrate(measurements: Measurements, setup: Setup, *, alpha: float = DEFAU
     if not fit.converged:
         warnings.append(f"the camera fit stopped at its iteration cap ({fit.iterations}) before converging")
     outliers = [int(i) for i in np.flatnonzero(~robust.inliers)]
-    if outliers:
-        listed = ", ".join(f"{i} ({measurements.describe(i)}: {1e3 * np.linalg.norm(robust.residuals[i]):.1f} mm)"
-                           for i in outliers)
-        warnings.append(f"{len(outliers)} of {count} measurements rejected as gross errors "
-                        f"(leave-one-out chi-square test at {alpha:g}): {listed}")
-    if len(outliers) > MAX_OUTLIER_SHARE * count:
-        warnings.append("more than 30% of the measurements were rejected: the noise model is probably "
-                        "too optimistic or the setup (hole, nominal camera) is wrong")
-    if count < 3:
-        warnings.append(f"only {count} measurement(s): no gross error can be detected")
+    warnings += _gross_error_warnings(measurements, outliers, robust.residuals, alpha, 3)
 
     hole_only = covariances - slider_variance(setup.offset_resolution_m) * np.eye(3) if sigma is None else covariances
     tooltip = estimate_tooltip(fit.eMc, fit.covariance, holes_c, hole_only, measurements.offsets,

@@ -1,0 +1,1 @@
+"""Pure estimation math on numpy arrays: no file is read here."""

@@ -20,7 +20,7 @@ import argparse
 import numpy as np
 
 from camtip import se3
-from camtip.calibrate import calibrate
+from camtip.calibration import calibrate
 from camtip.estimation.baselines import note_gauss_newton
 from camtip.estimation.camera import Prior
 from camtip.estimation.fused import FusedData, FusedNoise, fit_fused, jacobians, residual_covariances

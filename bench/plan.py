@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from camtip import se3
-from camtip.calibrate import calibrate
+from camtip.calibration import calibrate
 from camtip.estimation.design import d_optimal_design, predict
 from camtip.simulate import Scenario, cell_setup, simulate
 

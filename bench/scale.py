@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from camtip.api import solve
-from camtip.calibrate import calibrate
+from camtip.calibration import calibrate
 from camtip.io.setup_yaml import write_setup
 from camtip.io.widget_csv import read_measurements, write_measurements
 from camtip.simulate import Scenario, simulate

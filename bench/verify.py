@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from camtip import se3
-from camtip.calibrate import calibrate
+from camtip.calibration import calibrate
 from camtip.estimation.stats import chi2_quantile
 from camtip.estimation.verify import miss_covariances, normalised_squares, offset_jacobians
 from camtip.model import LocalizationNoise

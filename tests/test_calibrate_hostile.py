@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from camtip import se3
-from camtip.calibrate import calibrate
+from camtip.calibration import calibrate
 from camtip.errors import EstimationError
 from camtip.io.result_json import result_to_dict
 from camtip.model import LocalizationNoise, Measurements

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from camtip import se3
-from camtip.calibrate import calibrate
+from camtip.calibration import calibrate
 from camtip.estimation.camera import normal_equations
 from camtip.estimation.design import (
     SLIDER_RANGE_M, _jacobians, _orientation_covariances, d_optimal_design, predict, sample_orientations)

@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from camtip import se3
-from camtip.calibrate import calibrate
+from camtip.calibration import calibrate
 from camtip.estimation.camera import Prior
 from camtip.estimation.fused import (FusedData, FusedNoise, fit_fused, jacobians, noise_jacobians,
                                      residual_covariances, residuals, robust_fit_fused)

@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from camtip import se3
-from camtip.calibrate import calibrate
+from camtip.calibration import calibrate
 from camtip.errors import CamtipError, MeasurementError, SetupError
 from camtip.io.result_json import result_to_dict, write_result_json
 from camtip.io.setup_yaml import read_setup, write_setup

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from camtip import se3
-from camtip.calibrate import calibrate
+from camtip.calibration import calibrate
 from camtip.errors import MeasurementError, RobotModelError, SetupError
 from camtip.model import Measurements
 from camtip.robot.kinematics import end_effector_poses, with_robot_poses

@@ -14,7 +14,7 @@ from scipy.stats import chi2
 
 from camtip import se3
 from camtip.api import verify
-from camtip.calibrate import calibrate
+from camtip.calibration import calibrate
 from camtip.cli import main
 from camtip.estimation.stats import chi2_quantile, chi2_survival
 from camtip.estimation.verify import chi_square_verdict, offset_jacobians

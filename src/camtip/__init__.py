@@ -5,7 +5,7 @@ Conventions (docs/conventions.md): ``aMb`` is the pose of frame ``b`` in frame `
 a pose error is the twist ``xi = [v, w]`` applied on the right, ``aMb_true = aMb @ exp(xi)``.
 """
 
-from .calibrate import CalibrationResult, calibrate
+from .calibration import CalibrationResult, calibrate
 from .errors import CamtipError, EstimationError, InputError, MeasurementError, RobotModelError, SetupError
 from .model import LocalizationNoise, Measurements, Setup
 

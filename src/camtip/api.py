@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from . import se3
-from .calibrate import CalibrationResult, calibrate
+from .calibration import CalibrationResult, calibrate
 from .errors import InputError
 from .io.files import atomic_write_text, keep_copy, refuse_overwriting_inputs
 from .io.setup_yaml import read_setup, write_setup

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import se3
-from .calibrate import calibrate
+from .calibration import calibrate
 from .estimation.baselines import kabsch_fit, note_gauss_newton
 from .estimation.camera import point_jacobians
 from .noise import hole_covariances

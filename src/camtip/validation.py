@@ -1,12 +1,12 @@
 """Accuracy at the tooltip, in millimetres: held-out check lines and leave-one-out.
 
-Library layer above :mod:`camtip.calibrate` (no file access):
+Library layer above :mod:`camtip.calibration` (no file access):
 
 - :func:`verify_measurements`: lines of the widget taken after a calibration, each
   predicted from the camera's view of the hole and compared with the offset the operator
   recorded (the touch test, made a number), with the miss the calibration expected;
 - :func:`cross_validate`: each measurement of a calibration predicted by a calibration
-  without it (an explicit refit with :func:`camtip.calibrate.calibrate`, gross-error
+  without it (an explicit refit with :func:`camtip.calibration.calibrate`, gross-error
   rejection included), the honest accuracy figure without extra data.
 
 The math and the treatment of the slider resolution are in :mod:`camtip.estimation.verify`.
@@ -198,7 +198,7 @@ def cross_validate(result, calibrate_function=None) -> CrossValidation:
         The calibration on every measurement (its ``measurements``, ``setup`` and
         ``outliers`` are used).
     calibrate_function : callable, optional
-        ``f(measurements, setup) -> CalibrationResult``; :func:`camtip.calibrate.calibrate`
+        ``f(measurements, setup) -> CalibrationResult``; :func:`camtip.calibration.calibrate`
         by default.
 
     Returns
@@ -215,7 +215,7 @@ def cross_validate(result, calibrate_function=None) -> CrossValidation:
         With fewer than 2 measurements.
     """
     if calibrate_function is None:
-        from .calibrate import calibrate as calibrate_function
+        from .calibration import calibrate as calibrate_function
     measurements, setup = result.measurements, result.setup
     count = len(measurements)
     if count < 2:

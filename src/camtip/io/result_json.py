@@ -53,7 +53,7 @@ def _part_in_base(result) -> dict:
 
 def result_to_dict(result) -> dict:
     """The contract's JSON mapping of a :class:`camtip.CalibrationResult`, with extra keys."""
-    from ..calibrate import camera_shift
+    from ..calibration import camera_shift
 
     camera = pose_parameters(result.eMc, result.covariance)
     tooltip = result.tooltip

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..calibrate import camera_shift
+from ..calibration import camera_shift
 from ..io.result_json import tip_offsets, urdf_origin
 from ..uncertainty import pose_parameters
 

@@ -100,9 +100,9 @@ def _run_handeye(args) -> int:
         raise InputError("refusing to write the result over a pose file", path=args.json_path,
                          expected="an output path that is not an input")
     result = handeye(args.folder)
-    print(format_handeye(result))
-    if args.json_path:
+    if args.json_path:  # files first, as for solve
         write_handeye_json(args.json_path, result)
+    print(format_handeye(result))
     return 0
 
 
@@ -148,9 +148,9 @@ def _run_verify(args) -> int:
         raise InputError("bad --level", expected="a probability strictly between 0 and 1", found=str(args.level))
     refuse_overwriting_inputs([args.json_path], [*args.checks, args.result, args.setup])
     verification = verify(args.checks, args.result, args.setup, level=args.level)
-    print(format_verification(verification))
-    if args.json_path:
+    if args.json_path:  # files first, as for solve
         write_verification_json(args.json_path, verification)
+    print(format_verification(verification))
     return INCONSISTENT_STATUS if args.strict and not verification.consistent else 0
 
 

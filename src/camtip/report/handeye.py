@@ -5,11 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..io.result_json import urdf_origin
+from .summary import CAMERA_HEADING, pose_lines
 from ..uncertainty import pose_parameters
-
-
-def _row(values, stds, scale, unit, digits) -> str:
-    return "  ".join(f"{scale * v:+.{digits}f} ± {scale * s:.{digits}f}" for v, s in zip(values, stds)) + f"  {unit}"
 
 
 def format_handeye(result) -> str:
@@ -20,14 +17,11 @@ def format_handeye(result) -> str:
     lines = [
         f"camtip handeye: {len(data.indices)} poses from {result.folder}",
         "",
-        "Camera pose in the end-effector frame (eMc: where the camera frame sits, seen from the end effector)",
-        "  xyz        " + _row(camera.translation, camera.translation_std, 1e3, "mm", 2),
-        "  rpy        " + _row(camera.rpy, camera.rpy_std, 180 / np.pi, "deg (URDF: Rz(yaw) Ry(pitch) Rx(roll))", 3),
-        "  quaternion " + "  ".join(f"{q:+.6f}" for q in camera.quaternion_xyzw) + "  (x, y, z, w)",
+        CAMERA_HEADING,
+        *pose_lines(camera),
         "",
         "Target in the robot base (bMo)",
-        "  xyz        " + _row(target.translation, target.translation_std, 1e3, "mm", 2),
-        "  rpy        " + _row(target.rpy, target.rpy_std, 180 / np.pi, "deg", 3),
+        *pose_lines(target),
         "",
         "Spread of the target over the poses (bMe_i eMc cMo_i away from bMo)",
     ]

@@ -13,6 +13,19 @@ def _vector(values, stds, scale: float, unit: str, digits: int) -> str:
     return "  ".join(f"{scale * v:+.{digits}f} ± {scale * s:.{digits}f}" for v, s in zip(values, stds)) + f"  {unit}"
 
 
+CAMERA_HEADING = "Camera pose in the end-effector frame (eMc: where the camera frame sits, seen from the end effector)"
+
+
+def pose_lines(parameters) -> list[str]:
+    """xyz (mm), URDF rpy (deg) with their ± and the quaternion of a :class:`PoseParameters`."""
+    return [
+        "  xyz        " + _vector(parameters.translation, parameters.translation_std, 1e3, "mm", 2),
+        "  rpy        " + _vector(parameters.rpy, parameters.rpy_std, 180 / np.pi,
+                                  "deg (URDF: Rz(yaw) Ry(pitch) Rx(roll))", 3),
+        "  quaternion " + "  ".join(f"{q:+.6f}" for q in parameters.quaternion_xyzw) + "  (x, y, z, w)",
+    ]
+
+
 def format_summary(result) -> str:
     """Multi-line text: camera pose with ±, tooltip with ±, residuals, outliers, warnings, snippets."""
     camera = pose_parameters(result.eMc, result.covariance)
@@ -24,10 +37,8 @@ def format_summary(result) -> str:
         f"camtip: {len(result.measurements)} measurements, {kept} used, "
         f"residual RMS {1e3 * result.residual_rms_m:.2f} mm",
         "",
-        "Camera pose in the end-effector frame (eMc: where the camera frame sits, seen from the end effector)",
-        "  xyz        " + _vector(camera.translation, camera.translation_std, 1e3, "mm", 2),
-        "  rpy        " + _vector(camera.rpy, camera.rpy_std, 180 / np.pi, "deg (URDF: Rz(yaw) Ry(pitch) Rx(roll))", 3),
-        "  quaternion " + "  ".join(f"{q:+.6f}" for q in camera.quaternion_xyzw) + "  (x, y, z, w)",
+        CAMERA_HEADING,
+        *pose_lines(camera),
         f"  moved {1e3 * shift.translation_m:.1f} mm and {np.rad2deg(shift.rotation_rad):.2f} deg from "
         f"camera_nominal ({shift.translation_sigmas:.1f} and {shift.rotation_sigmas:.1f} x the mounting tolerance)",
         "",

@@ -96,3 +96,11 @@ def test_writer_round_trips(tmp_path, rng):
     np.testing.assert_allclose(back.offsets, offsets, atol=1e-15)
     np.testing.assert_allclose(back.cMo, cMo, atol=1e-14)
     assert path.read_text().splitlines()[1].startswith("offsets,") and path.read_text().endswith(",\n")
+
+
+def test_a_file_in_millimetres_warns_a_few_times_then_counts(tmp_path):
+    line = LINE.replace("0.001,-0.002,0.003", "1.0,-2.0,3.0")
+    m = read_measurements(write(tmp_path, (line + "\n") * 50))
+    unit = [w for w in m.warnings if "outside the widget's" in w]
+    assert len(unit) == 4 and unit[-1].startswith("... and 47 more lines")
+    assert "line 1:" in unit[0] and "line 3:" in unit[2]

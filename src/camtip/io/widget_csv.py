@@ -203,7 +203,7 @@ def read_measurements(paths: list[str | Path] | str | Path) -> Measurements:
         _check_same_robot_kind(kind, first_kind, sources[0], path, number)
     values = [r[1] for r in robots] if first_kind is not None else []
     return Measurements(np.concatenate(offsets).reshape(-1, 3), np.concatenate(poses).reshape(-1, 4, 4),
-                        sources, warnings,
+                        sources, grouped_warnings(warnings),
                         bMe=np.array(values) if first_kind == "oMe" else None,
                         joints=values if isinstance(first_kind, tuple) else None)
 
@@ -272,6 +272,29 @@ def _flag(values: np.ndarray) -> np.ndarray:
                 | ~(np.abs(norms - 1.0) <= margin * QUATERNION_WARN_TOLERANCE)
                 | ~(np.max(np.abs(values[:, :3]), axis=1) <= margin * OFFSET_RANGE_M)
                 | ~(np.sqrt(np.sum(values[:, 3:6] ** 2, axis=1)) <= margin * POSE_RANGE_M))
+
+
+WARNINGS_PER_KIND = 3
+"""Line warnings of one kind beyond this many are counted in one line, not repeated."""
+
+_WARNING_KINDS = ("quaternion of norm", "outside the widget's", "m from the camera")
+
+
+def grouped_warnings(warnings: list[str]) -> list[str]:
+    """The first few line warnings of each kind, then one line counting the rest of that kind.
+
+    A file written in millimetres warns on every line; 1e5 copies of it help nobody.
+    """
+    kept, extra = [], {}
+    for warning in warnings:
+        kind = next((k for k in _WARNING_KINDS if k in warning), warning)
+        extra[kind] = extra.get(kind, 0) + 1
+        if extra[kind] <= WARNINGS_PER_KIND:
+            kept.append(warning)
+    for kind, count in extra.items():
+        if count > WARNINGS_PER_KIND:
+            kept.append(f"... and {count - WARNINGS_PER_KIND} more lines with the same warning ({kind!r})")
+    return kept
 
 
 def format_line(offset: np.ndarray, cMo: np.ndarray, *, bMe: np.ndarray | None = None,

@@ -66,3 +66,14 @@ def test_same_input_same_answer(rng):
     first, second = calibrate(sim.measurements, sim.setup), calibrate(sim.measurements, sim.setup)
     np.testing.assert_array_equal(first.eMc, second.eMc)
     assert first.outliers == second.outliers
+
+
+def test_spread_offsets_warn_that_the_tooltip_is_an_average(rng):
+    spread = calibrate(*_data(simulate(Scenario(12, 0.06, "box"), rng)))
+    one_hole = calibrate(*_data(simulate(Scenario(4, 0.015, "same"), rng)))
+    assert any("where the hole sat on average" in w for w in spread.warnings)
+    assert not any("where the hole sat on average" in w for w in one_hole.warnings)
+
+
+def _data(sim):
+    return sim.measurements, sim.setup

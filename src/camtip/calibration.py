@@ -24,6 +24,8 @@ from .noise import hole_covariances, isotropic_covariances, slider_variance
 
 SHIFT_WARNING_SIGMAS = 4.0
 """A camera further than this many prior sigmas from camera_nominal is warned about (p < 0.001)."""
+TOOLTIP_SPREAD_WARNING_M = 0.005
+"""Offsets spread more than this (RMS) average several points: the tooltip is then warned about."""
 TOOLTIP_CHECK_PROBABILITY = 0.999
 """Above this chi-square quantile, the two tooltip estimates are said to disagree."""
 MAX_OUTLIER_SHARE = 0.3
@@ -239,10 +241,7 @@ def _calibrate(measurements: Measurements, setup: Setup, *, alpha: float = DEFAU
     hole_only = covariances - slider_variance(setup.offset_resolution_m) * np.eye(3) if sigma is None else covariances
     tooltip = estimate_tooltip(fit.eMc, fit.covariance, holes_c, hole_only, measurements.offsets,
                                robust.inliers, setup.tooltip_nominal, setup.offset_resolution_m)
-    if tooltip.disagreement2 > chi2_quantile(TOOLTIP_CHECK_PROBABILITY, 3):
-        gap = 1e3 * np.linalg.norm(tooltip.from_camera - tooltip.from_offsets)
-        warnings.append(f"the tooltip from the camera and from the offsets disagree by {gap:.1f} mm "
-                        f"(chi-square {tooltip.disagreement2:.1f}, 3 dof): check hole_in_part and tooltip_nominal")
+    warnings += _tooltip_warnings(tooltip, measurements.offsets)
 
     shift = camera_shift(fit.eMc, setup)
     if max(shift.translation_sigmas, shift.rotation_sigmas) > SHIFT_WARNING_SIGMAS:
@@ -262,6 +261,22 @@ def _calibrate(measurements: Measurements, setup: Setup, *, alpha: float = DEFAU
         warnings=warnings, noise_sigma_m=sigma, measurements=measurements, setup=setup,
         iterations=fit.iterations, outlier_threshold=robust.threshold,
         data_information=fit.data_information, prior_information=fit.prior_information)
+
+
+def _tooltip_warnings(tooltip: TooltipEstimate, offsets: np.ndarray) -> list[str]:
+    """The two tooltip estimates disagree, or the offsets are too spread for a tooltip."""
+    warnings = []
+    if tooltip.disagreement2 > chi2_quantile(TOOLTIP_CHECK_PROBABILITY, 3):
+        gap = 1e3 * np.linalg.norm(tooltip.from_camera - tooltip.from_offsets)
+        warnings.append(f"the tooltip from the camera and from the offsets disagree by {gap:.1f} mm "
+                        f"(chi-square {tooltip.disagreement2:.1f}, 3 dof): check hole_in_part and tooltip_nominal")
+    spread = float(np.sqrt(np.mean(np.sum((offsets - offsets.mean(axis=0)) ** 2, axis=1))))
+    if spread > TOOLTIP_SPREAD_WARNING_M:
+        warnings.append(
+            f"the offsets spread over {1e3 * spread:.1f} mm RMS: tooltip_in_end_effector is where the hole sat "
+            "on average, the tooltip itself only if the tooltip was in the hole at that average; calibrate "
+            "the tooltip from measurements in one hole (nearly equal offsets) before writing it into a model")
+    return warnings
 
 
 def _gross_error_warnings(measurements, outliers, residuals, alpha, dof) -> list[str]:
@@ -337,6 +352,7 @@ def calibrate_fused(measurements: Measurements, setup: Setup, *, alpha: float = 
     covariance = fit.covariance
     tooltip = estimate_tooltip(fit.eMc, covariance, holes_c, hole_only, measurements.offsets,
                                robust.inliers, setup.tooltip_nominal, setup.offset_resolution_m)
+    warnings += _tooltip_warnings(tooltip, measurements.offsets)
     data_information = fit.camera_data_information
     unobservable = unobservable_directions(data_information, fit.prior_information, fit.eMc,
                                            points_e[robust.inliers])

@@ -29,6 +29,7 @@ TOOLTIP_SPREAD_WARNING_M = 0.005
 TOOLTIP_CHECK_PROBABILITY = 0.999
 """Above this chi-square quantile, the two tooltip estimates are said to disagree."""
 MAX_OUTLIER_SHARE = 0.3
+"""Rejecting more than this share of the measurements points at the noise model or the setup."""
 
 DEFAULT_FUSED_LOCALIZATION_NOISE = LocalizationNoise(np.array([0.003, 0.001, 0.001]), 0.0035)
 """The fused estimate needs a noise model; without one in the setup, FACTS.md's RGB-D figures."""

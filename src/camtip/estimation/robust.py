@@ -21,7 +21,12 @@ from .camera import CameraFit, Prior, fit_camera, point_jacobians
 from .stats import chi2_quantile
 
 DEFAULT_ALPHA = 0.005
-"""False-alarm probability per good measurement of the outlier test."""
+"""False-alarm probability per good measurement of the outlier test.
+
+Chosen on bench/accuracy.py's seeded cell: at 0.01 about one clean dataset of 12 in nine
+lost a good measurement (precision 0.965 with 2 gross errors); at 0.001 more of the
+smaller gross errors (2 cm) went unnoticed.
+"""
 
 
 @dataclass

@@ -15,27 +15,13 @@ import time
 
 import numpy as np
 
-from camtip import se3
-from camtip.calibration import calibrate
 from camtip.estimation.design import d_optimal_design, predict
-from camtip.simulate import Scenario, cell_setup, simulate
+from camtip.evaluation import design_spread
+from camtip.simulate import cell_setup
 
 
 def rms(values) -> float:
     return float(np.sqrt(np.mean(np.square(values))))
-
-
-def monte_carlo(design: np.ndarray, setup, trials: int, rng: np.random.Generator):
-    rotation, translation, tooltip = [], [], []
-    for _ in range(trials):
-        true = design + rng.uniform(-5e-4, 5e-4, size=design.shape)
-        simulation = simulate(Scenario(len(design), offsets=true), rng, setup)
-        result = calibrate(simulation.measurements, setup)
-        error = se3.log_se3(se3.inverse(result.eMc) @ simulation.eMc_true)
-        rotation.append(result.eMc[:3, :3] @ error[3:])
-        translation.append(simulation.eMc_true[:3, 3] - result.eMc[:3, 3])
-        tooltip.append(result.tooltip.in_end_effector - simulation.tooltip_true)
-    return [np.std(v, axis=0, ddof=1) for v in (rotation, translation, tooltip)]
 
 
 def designs(setup, rng):
@@ -67,7 +53,7 @@ def main() -> None:
     for name, design in designs(setup, rng):
         start = time.perf_counter()
         prediction = predict(design, setup)
-        rotation, translation, tooltip = monte_carlo(design, setup, args.trials, rng)
+        rotation, translation, tooltip = design_spread(design, setup, args.trials, rng)
         pairs = [(np.degrees(rms(prediction.camera_rotation_std_rad)), np.degrees(rms(rotation))),
                  (1e3 * rms(prediction.camera_translation_std_m), 1e3 * rms(translation)),
                  (1e3 * rms(prediction.tooltip_std_m), 1e3 * rms(tooltip))]

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from camtip import se3
-from camtip.calibration import calibrate
 from camtip.estimation.camera import normal_equations
 from camtip.estimation.design import (
     SLIDER_RANGE_M, _jacobians, _orientation_covariances, d_optimal_design, predict, sample_orientations)
-from camtip.simulate import Scenario, cell_setup, simulate
+from camtip.evaluation import design_spread
+from camtip.simulate import cell_setup
 from camtip.uncertainty import pose_parameters
 
 
@@ -96,22 +96,13 @@ def test_prediction_matches_simulated_calibrations(setup, design4):
     the design value, i.e. the true offset lies within +-0.5 mm of it (uniform).
     Tolerance 20%: the std of 200 draws has a relative standard error of 1/sqrt(2*199), 5%,
     so sampling alone stays within 15% (3 SE); the rest covers what the prediction leaves out
-    (linearisation, and good measurements rejected by the 1% outlier test, which widen the
+    (linearisation, and good measurements rejected by the 0.5% outlier test, which widen the
     tails): measured with this seed, the ratios are 0.90 to 1.08.
     """
-    rng = np.random.default_rng(2024)
-    rotation, translation, tooltip = [], [], []
-    for _ in range(200):
-        true = design4 + rng.uniform(-5e-4, 5e-4, size=design4.shape)
-        simulation = simulate(Scenario(len(design4), offsets=true), rng, setup)
-        result = calibrate(simulation.measurements, setup)
-        error = se3.log_se3(se3.inverse(result.eMc) @ simulation.eMc_true)
-        rotation.append(result.eMc[:3, :3] @ error[3:])
-        translation.append(simulation.eMc_true[:3, 3] - result.eMc[:3, 3])
-        tooltip.append(result.tooltip.in_end_effector - simulation.tooltip_true)
+    simulated_std = design_spread(design4, setup, 200, np.random.default_rng(2024))
     prediction = predict(design4, setup)
-    for simulated, predicted in ((rotation, prediction.camera_rotation_std_rad),
-                                 (translation, prediction.camera_translation_std_m),
-                                 (tooltip, prediction.tooltip_std_m)):
-        ratio = np.std(simulated, axis=0, ddof=1) / predicted
+    predicted_std = (prediction.camera_rotation_std_rad, prediction.camera_translation_std_m,
+                     prediction.tooltip_std_m)
+    for simulated, predicted in zip(simulated_std, predicted_std):
+        ratio = simulated / predicted
         assert np.all(np.abs(ratio - 1.0) <= 0.2), ratio

@@ -151,6 +151,29 @@ def evaluate(scenario: Scenario, trials: int, *, seed: int = 0, methods=METHODS)
     return evaluation
 
 
+def design_spread(design: np.ndarray, setup, trials: int, rng: np.random.Generator):
+    """Per-axis std of simulated calibrations of an offset design, end-effector frame.
+
+    Each trial draws a true camera from the prior, one tool orientation per measurement and
+    the localisation noise; the true offset lies within +-0.5 mm of the design value (the
+    operator sets the 1 mm slider to it).
+
+    Returns
+    -------
+    rotation_rad, translation_m, tooltip_m : ndarray, shape (3,)
+    """
+    rotation, translation, tooltip = [], [], []
+    for _ in range(trials):
+        true = design + rng.uniform(-5e-4, 5e-4, size=design.shape)
+        simulation = simulate(Scenario(len(design), offsets=true), rng, setup)
+        result = calibrate(simulation.measurements, setup)
+        error = se3.log_se3(se3.inverse(result.eMc) @ simulation.eMc_true)
+        rotation.append(result.eMc[:3, :3] @ error[3:])
+        translation.append(simulation.eMc_true[:3, 3] - result.eMc[:3, 3])
+        tooltip.append(result.tooltip.in_end_effector - simulation.tooltip_true)
+    return [np.std(v, axis=0, ddof=1) for v in (rotation, translation, tooltip)]
+
+
 SCENARIOS = {
     "12 offsets +-60 mm (3D)": Scenario(12, 0.06, "box"),
     "4 offsets +-15 mm (the note)": Scenario(4, 0.015, "box"),

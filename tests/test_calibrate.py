@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from camtip import calibrate, se3
+from camtip import calibrate
 from camtip.model import LocalizationNoise
 from camtip.simulate import Scenario, cell_setup, simulate
 

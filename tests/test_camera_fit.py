@@ -4,7 +4,7 @@ import numpy as np
 
 from camtip import calibrate, se3
 from camtip.estimation.camera import Prior, fit_camera, point_jacobians, right_jacobian_inverse
-from camtip.simulate import Scenario, cell_setup, simulate
+from camtip.simulate import cell_setup
 
 
 def residual(eMc, points_e, holes_c):

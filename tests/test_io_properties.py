@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 
 from camtip import se3
 from camtip.calibration import calibrate
-from camtip.errors import CamtipError, MeasurementError, SetupError
+from camtip.errors import MeasurementError, SetupError
 from camtip.io.result_json import result_to_dict, write_result_json
 from camtip.io.setup_yaml import read_setup, write_setup
 from camtip.io.widget_csv import format_line, read_measurements, write_measurements

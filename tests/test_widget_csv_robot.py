@@ -8,7 +8,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from camtip import se3
 from camtip.cli import main
 from camtip.errors import MeasurementError, SetupError
 from camtip.io.setup_yaml import read_setup

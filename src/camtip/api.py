@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,6 +16,10 @@ from .io.files import atomic_write_text, keep_copy, refuse_overwriting_inputs
 from .io.setup_yaml import read_setup, write_setup
 from .io.widget_csv import read_measurements, write_measurements
 from .model import Setup
+
+if TYPE_CHECKING:  # imported lazily by handeye(): annotations only
+    from .estimation.handeye import HandEyeFit
+    from .io.visp_yaml import HandEyeData
 
 
 def load_setup(setup_path: str | Path) -> Setup:
@@ -239,8 +244,8 @@ def truth_to_dict(simulation) -> dict:
 class HandEyeResult:
     """What :func:`handeye` found: the fit and the files it came from."""
 
-    fit: "HandEyeFit"  # noqa: F821 - camtip.estimation.handeye.HandEyeFit
-    data: "HandEyeData"  # noqa: F821 - camtip.io.visp_yaml.HandEyeData
+    fit: HandEyeFit
+    data: HandEyeData
     folder: str
 
 

@@ -61,7 +61,7 @@ def _numbers(tokens: list[str], start: int, count: int, what: str, path: str, li
     values = []
     for position in range(start, start + count):
         if position >= len(tokens):
-            raise MeasurementError(f"the line ends early", path=path, line=line,
+            raise MeasurementError("the line ends early", path=path, line=line,
                                    expected=f"{count} numbers for {what} ({_FIELDS})",
                                    found=f"{len(tokens)} fields")
         text = tokens[position].strip()

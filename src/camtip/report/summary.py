@@ -45,7 +45,7 @@ def format_summary(result) -> str:
         "Tooltip in the end-effector frame",
         "  xyz        " + _vector(tooltip.in_end_effector, tip_std, 1e3, "mm", 2),
         "  from the camera  " + "  ".join(f"{1e3 * v:+.2f}" for v in tooltip.from_camera)
-        + f" mm; from the offsets " + "  ".join(f"{1e3 * v:+.2f}" for v in tooltip.from_offsets)
+        + " mm; from the offsets " + "  ".join(f"{1e3 * v:+.2f}" for v in tooltip.from_offsets)
         + f" mm (agreement chi-square {tooltip.disagreement2:.2f}, 3 dof)",
         "Tooltip in the camera frame (mean of the measured holes)",
         "  xyz        " + "  ".join(f"{1e3 * v:+.2f}" for v in tooltip.in_camera) + "  mm",

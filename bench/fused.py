@@ -22,8 +22,8 @@ import numpy as np
 from camtip import se3
 from camtip.calibration import calibrate
 from camtip.estimation.baselines import note_gauss_newton
-from camtip.estimation.camera import Prior
-from camtip.estimation.fused import FusedData, FusedNoise, fit_fused, jacobians, residual_covariances
+from camtip.estimation.fused import FusedData, FusedNoise, RobotPoseModel, jacobians, residual_covariances
+from camtip.estimation.solver import Prior, gauss_newton
 from camtip.model import Measurements
 from camtip.simulate import Scenario, simulate
 
@@ -56,7 +56,8 @@ def run(scenario: Scenario, trials: int, seed: int) -> dict[str, np.ndarray]:
         noise = FusedNoise(setup.localization_noise, setup.robot_pose_noise, setup.offset_resolution_m)
         weights = np.linalg.inv(residual_covariances(sim.eMc_true, data, noise))
         prior = Prior(setup.eMc_nominal, setup.prior_information)
-        out["MAP"].append(_errors(fit_fused(data, weights, sim.eMc_true, sim.bMo_true, prior).eMc, sim.eMc_true))
+        out["MAP"].append(_errors(gauss_newton(RobotPoseModel(data, None), weights, [sim.eMc_true, sim.bMo_true], prior).eMc,
+                                     sim.eMc_true))
         jac = jacobians(sim.eMc_true, sim.bMo_true, data)
         information = np.einsum("nji,njk,nkl->il", jac, weights, jac)
         information[:6, :6] += setup.prior_information

@@ -3,7 +3,9 @@
 import numpy as np
 
 from camtip import calibrate, se3
-from camtip.estimation.camera import Prior, fit_camera, point_jacobians, right_jacobian_inverse
+from camtip.estimation.points import fit_camera, point_jacobians
+from camtip.estimation.solver import Prior
+from camtip.se3 import right_jacobian_inverse
 from camtip.simulate import cell_setup
 
 

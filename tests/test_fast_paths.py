@@ -16,8 +16,7 @@ import pinocchio as pin
 import pytest
 
 from camtip import se3
-from camtip.estimation.camera import _pinv_solve
-from camtip.estimation.robust import _mahalanobis2, _symmetric_quadratic_inverse, _weight_components
+from camtip.estimation.solver import mahalanobis2, pinv_solve as _pinv_solve, quadratic_inverse as _symmetric_quadratic_inverse
 from camtip.io import widget_csv
 from camtip.simulate import Scenario, simulate
 
@@ -91,7 +90,7 @@ def test_elementwise_mahalanobis_matches_einsum():
     rng = np.random.default_rng(6)
     weights = np.linalg.inv(random_symmetric(rng, 100, 50.0))
     residuals = rng.normal(size=(100, 3)) * 1e-3
-    np.testing.assert_allclose(_mahalanobis2(residuals, _weight_components(weights)),
+    np.testing.assert_allclose(mahalanobis2(residuals, weights),
                                np.einsum("ni,nij,nj->n", residuals, weights, residuals), rtol=1e-12)
 
 

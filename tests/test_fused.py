@@ -1,4 +1,4 @@
-"""The fused estimate (camtip.estimation.fused and calibrate.calibrate_fused)."""
+"""The fused estimate (camtip.estimation.fused through camtip.calibrate)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,17 @@ import pinocchio as pin
 
 from camtip import se3
 from camtip.calibration import calibrate
-from camtip.estimation.camera import Prior
-from camtip.estimation.fused import (FusedData, FusedNoise, fit_fused, jacobians, noise_jacobians,
-                                     residual_covariances, residuals, robust_fit_fused)
+from camtip.estimation.fused import (FusedData, FusedNoise, RobotPoseModel, jacobians, noise_jacobians,
+                                     residual_covariances, residuals)
+from camtip.estimation.solver import Prior, gauss_newton, robust_solve
+
+
+def fit_fused(data, weights, eMc_start, bMo_start, prior):
+    return gauss_newton(RobotPoseModel(data, None), weights, [eMc_start, bMo_start], prior)
+
+
+def robust_fit_fused(data, noise, prior):
+    return robust_solve(RobotPoseModel(data, noise), prior.eMc_mean, prior)
 from camtip.model import Measurements
 from camtip.simulate import Scenario, simulate
 
@@ -219,7 +227,7 @@ def test_robust_fit_converges_from_the_nominal():
     robust = robust_fit_fused(_data(sim), _noise(sim.setup), prior)
     assert robust.fit.converged and robust.inliers.all()
     weights = np.linalg.inv(residual_covariances(robust.fit.eMc, _data(sim), _noise(sim.setup)))
-    again = fit_fused(_data(sim), weights, robust.fit.eMc, robust.fit.bMo, prior)
+    again = fit_fused(_data(sim), weights, robust.fit.eMc, robust.fit.poses[1], prior)
     # The weights depend (weakly) on eMc through the adjoint of the robot noise, so the
     # refit with the weights at the solution moves it by far less than its uncertainty.
     step = se3.log_se3(se3.inverse(robust.fit.eMc) @ again.eMc)

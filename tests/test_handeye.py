@@ -10,13 +10,19 @@ import pytest
 
 from camtip import se3
 from camtip.cli import main
-from camtip.estimation.handeye import (calibrate_hand_eye, closed_form, disagreement, disagreement_jacobians,
-                                      spread)
+from camtip import calibrate
+from camtip.estimation.fused import FusedData, jacobians, residuals
+from camtip.estimation.handeye import closed_form, spread
 from camtip.io.visp_yaml import HandEyeFileError, read_handeye_folder, read_pose_vector, write_pose_vector
-from camtip.model import LocalizationNoise, RobotPoseNoise
+from camtip.model import LocalizationNoise, Measurements, RobotPoseNoise
 from camtip.simulate import simulate_hand_eye
 
 VECTOR = [0.1, -0.2, 0.5, 0.3, -0.2, 1.1]
+
+
+def calibrate_hand_eye(bMe, cMo, setup=None):
+    """Hand-eye through the one calibration entry, as ``camtip handeye`` calls it."""
+    return calibrate(Measurements(None, cMo, bMe=bMe, numbers=list(range(len(bMe)))), setup)
 
 
 def _expected(vector):
@@ -81,19 +87,20 @@ def test_folder_reading_and_its_errors(tmp_path):
         read_handeye_folder(tmp_path / "missing")
 
 
-def test_disagreement_jacobians_match_finite_differences():
+def test_pose_block_jacobians_match_finite_differences():
     rng = np.random.default_rng(8)
     sim = simulate_hand_eye(6, rng)
     # Off the solution, so that the Jr^-1 terms matter.
     eMc = sim.eMc_true @ se3.exp_se3(np.concatenate([rng.normal(size=3) * 0.01, rng.normal(size=3) * 0.2]))
     bMo = sim.bMo_true @ se3.exp_se3(np.concatenate([rng.normal(size=3) * 0.01, rng.normal(size=3) * 0.2]))
-    analytic = disagreement_jacobians(sim.bMe, sim.cMo, eMc, bMo)
+    data = FusedData(sim.bMe, sim.cMo)
+    analytic = jacobians(eMc, bMo, data)
     step = 1e-6
     for k in range(12):
         d = np.zeros(12)
         d[k] = step
-        plus = disagreement(sim.bMe, sim.cMo, eMc @ se3.exp_se3(d[:6]), bMo @ se3.exp_se3(d[6:]))
-        minus = disagreement(sim.bMe, sim.cMo, eMc @ se3.exp_se3(-d[:6]), bMo @ se3.exp_se3(-d[6:]))
+        plus = residuals(eMc @ se3.exp_se3(d[:6]), bMo @ se3.exp_se3(d[6:]), data)
+        minus = residuals(eMc @ se3.exp_se3(-d[:6]), bMo @ se3.exp_se3(-d[6:]), data)
         assert np.abs((plus - minus) / (2 * step) - analytic[:, :, k]).max() < 1e-7, k
 
 
@@ -102,7 +109,7 @@ def test_noise_free_data_give_the_truth():
     sim = simulate_hand_eye(6, np.random.default_rng(1), noise=none, robot_noise=RobotPoseNoise(0.0, 0.0))
     assert np.allclose(closed_form(sim.bMe, sim.cMo), sim.eMc_true, atol=1e-9)
     fit = calibrate_hand_eye(sim.bMe, sim.cMo)
-    assert np.allclose(fit.eMc, sim.eMc_true, atol=1e-9) and np.allclose(fit.bMo, sim.bMo_true, atol=1e-9)
+    assert np.allclose(fit.eMc, sim.eMc_true, atol=1e-9) and np.allclose(fit.target.bMo, sim.bMo_true, atol=1e-9)
     assert fit.spread.translation_rms_m < 1e-9
 
 
@@ -122,10 +129,10 @@ def test_refinement_beats_the_closed_form_and_reports_an_honest_covariance():
     for _ in range(60):
         sim = simulate_hand_eye(10, rng)
         fit = calibrate_hand_eye(sim.bMe, sim.cMo)
-        for target, eMc in ((refined, fit.eMc), (start, fit.eMc_closed_form)):
+        for target, eMc in ((refined, fit.eMc), (start, fit.start_eMc)):
             error = se3.log_se3(se3.inverse(eMc) @ sim.eMc_true)
             target.append([error[:3] @ error[:3], error[3:] @ error[3:]])
-        predicted.append([np.trace(fit.camera_covariance[:3, :3]), np.trace(fit.camera_covariance[3:, 3:])])
+        predicted.append([np.trace(fit.covariance[:3, :3]), np.trace(fit.covariance[3:, 3:])])
     refined, start, predicted = (np.sqrt(np.mean(x, axis=0)) for x in (refined, start, predicted))
     assert np.all(refined <= 1.05 * start), (refined, start)
     assert np.all((predicted / 1.5 < refined) & (refined < 1.5 * predicted)), (refined, predicted)
@@ -135,10 +142,10 @@ def test_spread_is_distance_and_angle_from_the_target():
     sim = simulate_hand_eye(5, np.random.default_rng(4))
     fit = calibrate_hand_eye(sim.bMe, sim.cMo)
     poses = sim.bMe @ fit.eMc @ sim.cMo
-    s = spread(sim.bMe, fit.eMc, sim.cMo, fit.bMo)
+    s = spread(sim.bMe, fit.eMc, sim.cMo, fit.target.bMo)
     k = 2
-    assert np.isclose(s.translation_m[k], np.linalg.norm(poses[k, :3, 3] - fit.bMo[:3, 3]))
-    assert np.isclose(s.rotation_rad[k], np.linalg.norm(pin.log3(fit.bMo[:3, :3].T @ poses[k, :3, :3])))
+    assert np.isclose(s.translation_m[k], np.linalg.norm(poses[k, :3, 3] - fit.target.bMo[:3, 3]))
+    assert np.isclose(s.rotation_rad[k], np.linalg.norm(pin.log3(fit.target.bMo[:3, :3].T @ poses[k, :3, :3])))
     assert np.isclose(s.rotation_rms_rad, np.sqrt(np.mean(s.rotation_rad**2)))
 
 

@@ -15,11 +15,7 @@ from .errors import InputError
 from .io.files import atomic_write_text, keep_copy, refuse_overwriting_inputs
 from .io.setup_yaml import read_setup, write_setup
 from .io.widget_csv import read_measurements, write_measurements
-from .model import Setup
-
-if TYPE_CHECKING:  # imported lazily by handeye(): annotations only
-    from .estimation.handeye import HandEyeFit
-    from .io.visp_yaml import HandEyeData
+from .model import Measurements, Setup
 
 
 def load_setup(setup_path: str | Path) -> Setup:
@@ -219,55 +215,64 @@ class SimulatedFiles:
 
 def truth_to_dict(simulation) -> dict:
     """The ground truth of a simulation as JSON: camera pose, tooltip, outliers."""
-    eMc = simulation.eMc_true
-    cMe = se3.inverse(eMc)
+    from .io.result_json import pose_to_dict
+
+    cMe = se3.inverse(simulation.eMc_true)
     return {
-        "camera_in_end_effector": {
-            "translation": eMc[:3, 3].tolist(),
-            "quaternion_xyzw": se3.matrix_to_quaternion(eMc[:3, :3]).tolist(),
-            "rpy": se3.matrix_to_rpy(eMc[:3, :3]).tolist(),
-        },
+        "camera_in_end_effector": pose_to_dict(simulation.eMc_true),
         "xi_from_nominal": simulation.xi_true.tolist(),
         "tooltip_in_end_effector": simulation.tooltip_true.tolist(),
         "tooltip_in_camera": se3.transform_points(cMe, simulation.tooltip_true).tolist(),
         "outliers": simulation.outliers.tolist(),
         "end_effector_in_part": [m.tolist() for m in simulation.oMe],
-        "part_in_base": {
-            "translation": simulation.bMo_true[:3, 3].tolist(),
-            "quaternion_xyzw": se3.matrix_to_quaternion(simulation.bMo_true[:3, :3]).tolist(),
-            "rpy": se3.matrix_to_rpy(simulation.bMo_true[:3, :3]).tolist(),
-        },
+        "part_in_base": pose_to_dict(simulation.bMo_true),
     }
 
 
-@dataclass
-class HandEyeResult:
-    """What :func:`handeye` found: the fit and the files it came from."""
+def load_handeye_setup(setup_path: str | Path | None) -> Setup | None:
+    """The optional setup of ``camtip handeye``: noise model and camera prior, every key optional."""
+    if setup_path is None:
+        return None
+    setup = read_setup(setup_path, purpose="handeye")
+    if setup.robot_model is not None:
+        from .robot.model import resolve_setup
 
-    fit: HandEyeFit
-    data: HandEyeData
-    folder: str
+        resolve_setup(setup)
+    return setup
 
 
-def handeye(folder: str | Path) -> HandEyeResult:
+def handeye(folder: str | Path, *, setup_path: str | Path | None = None) -> CalibrationResult:
     """Eye-in-hand calibration from a folder of ViSP pose files (chessboard data).
 
-    Reads ``pose_fPe_%d.yaml`` (or ``pose_rPe_%d.yaml``) with ``pose_cPo_%d.yaml``.
+    Reads ``pose_fPe_%d.yaml`` (or ``pose_rPe_%d.yaml``) with ``pose_cPo_%d.yaml``, paired
+    by number, and calibrates them through :func:`camtip.calibrate` (hand-eye: the robot-pose
+    model without hole rows).
+
+    Parameters
+    ----------
+    folder : path
+    setup_path : path, optional
+        A setup YAML with the noise model (``localization_noise``, ``robot_pose_noise``) and
+        the camera prior (``camera_nominal`` + ``prior_std``, or ``robot_model``); without
+        it, no prior and the noise estimated from the data.
 
     Returns
     -------
-    HandEyeResult
-        ``fit.eMc`` the camera in the end-effector frame, ``fit.bMo`` the target in the
-        robot base, ``fit.spread`` the per-pose spread.
+    CalibrationResult
+        ``eMc`` the camera in the end-effector frame, ``target.bMo`` the target in the robot
+        base, ``spread`` the per-pose spread; ``measurements.numbers`` the file numbers.
     """
-    from .estimation.handeye import MIN_POSES, calibrate_hand_eye
+    from .estimation.handeye import MIN_POSES
     from .io.visp_yaml import HandEyeFileError, read_handeye_folder
 
+    setup = load_handeye_setup(setup_path)
     data = read_handeye_folder(folder)
     if len(data.indices) < MIN_POSES:
         raise HandEyeFileError("too few poses", path=str(folder),
                                expected=f"at least {MIN_POSES} pose pairs", found=str(len(data.indices)))
-    return HandEyeResult(calibrate_hand_eye(data.bMe, data.cMo), data, str(folder))
+    measurements = Measurements(None, data.cMo, [(f, k) for f, k in zip(data.camera_files, data.indices)],
+                                bMe=data.bMe, numbers=list(data.indices))
+    return calibrate(measurements, setup)
 
 
 def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setup: Setup | None = None) -> SimulatedFiles:
@@ -358,7 +363,7 @@ def plan(setup_path: str | Path, *, measurements: int | None = None, offsets_pat
     from .errors import InputError
     from .io.files import refuse_overwriting_inputs
     from .io.plan_files import read_offsets, slider_values, write_operator_csv, write_plan_json
-    from .simulate import CELL_LOCALIZATION_NOISE
+    from .model import DEFAULT_LOCALIZATION_NOISE
 
     inputs = [setup_path] + ([offsets_path] if offsets_path is not None else [])
     refuse_overwriting_inputs([json_path, csv_path], inputs)
@@ -366,7 +371,7 @@ def plan(setup_path: str | Path, *, measurements: int | None = None, offsets_pat
     setup = load_setup(setup_path)
     warnings = list(setup.warnings)
     if setup.localization_noise is None:
-        setup.localization_noise = CELL_LOCALIZATION_NOISE
+        setup.localization_noise = DEFAULT_LOCALIZATION_NOISE
         warnings.append("the setup gives no localization_noise: the UR10e cell's (3, 1, 1 mm along the camera "
                         "axes, 0.0035 rad) is assumed for the prediction")
     if measurements is not None and not 1 <= measurements <= 1000:

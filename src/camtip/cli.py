@@ -81,8 +81,10 @@ def _add_simulate(subparsers) -> None:
 
 
 def _add_handeye(subparsers) -> None:
-    parser = subparsers.add_parser("handeye", help="camera in the end effector from ViSP chessboard pose files")
+    parser = subparsers.add_parser("handeye", help="camera in the end effector from chessboard poses (ViSP files)")
     parser.add_argument("folder", help="folder of pose_fPe_%%d.yaml (or pose_rPe_%%d.yaml) and pose_cPo_%%d.yaml")
+    parser.add_argument("--setup", help="optional setup YAML: localization_noise, robot_pose_noise, camera_nominal "
+                                        "+ prior_std or robot_model (without: no prior, noise estimated)")
     parser.add_argument("--json", dest="json_path", help="also write the result JSON here")
     parser.set_defaults(run=_run_handeye)
 
@@ -92,17 +94,17 @@ def _run_handeye(args) -> int:
 
     from .api import handeye
     from .errors import InputError
-    from .io.handeye_json import write_handeye_json
-    from .report.handeye import format_handeye
+    from .io.result_json import write_result_json
+    from .report.summary import format_summary
 
     if args.json_path and Path(args.json_path).resolve().parent == Path(args.folder).resolve() \
             and Path(args.json_path).name.startswith("pose_"):
         raise InputError("refusing to write the result over a pose file", path=args.json_path,
                          expected="an output path that is not an input")
-    result = handeye(args.folder)
+    result = handeye(args.folder, setup_path=args.setup)
     if args.json_path:  # files first, as for solve
-        write_handeye_json(args.json_path, result)
-    print(format_handeye(result))
+        write_result_json(args.json_path, result)
+    print(format_summary(result))
     return 0
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from . import se3
 from .calibration import calibrate
 from .estimation.baselines import kabsch_fit, note_gauss_newton
-from .estimation.camera import point_jacobians
+from .estimation.points import point_jacobians
 from .noise import hole_covariances
 from .simulate import Scenario, Simulation, simulate
 

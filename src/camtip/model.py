@@ -30,10 +30,11 @@ class Measurements:
 
     Attributes
     ----------
-    offsets : ndarray, shape (N, 3)
-        ``Delta_i``, the offset that aligned the tooltip with the hole, end-effector frame, m.
+    offsets : ndarray, shape (N, 3), or None
+        ``Delta_i``, the offset that aligned the tooltip with the hole, end-effector frame, m;
+        None for hand-eye data (robot and target poses only).
     cMo : ndarray, shape (N, 4, 4)
-        Pose of the part in the camera frame as localised.
+        Pose of the part (or chessboard target) in the camera frame as localised.
     sources : list of (str, int)
         File and 1-based line of each measurement.
     warnings : list of str
@@ -43,28 +44,42 @@ class Measurements:
         CSV tag ``oMe``, whose ``o`` is the robot's origin/base, not the part), or None.
     joints : list of ndarray, or None
         The joint positions of each measurement (the CSV tag ``joints``), rad or m, or None.
+    cMo_covariance : ndarray, shape (N, 6, 6), or None
+        Covariance of each ``cMo`` (right twist ``[v, w]``, target frame, m and rad), e.g. of
+        a chessboard pose from its corners; None to use the setup's noise model.
+    numbers : list of int, or None
+        Hand-eye data: the pose file number ``k`` of each measurement (``pose_cPo_k.yaml``,
+        ``image-k.png``); ``sources`` then hold the robot pose file.
     """
 
-    offsets: np.ndarray
+    offsets: np.ndarray | None
     cMo: np.ndarray
     sources: list[tuple[str, int]] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     bMe: np.ndarray | None = None
     joints: list[np.ndarray] | None = None
+    cMo_covariance: np.ndarray | None = None
+    numbers: list[int] | None = None
 
     def __len__(self) -> int:
-        return len(self.offsets)
+        return len(self.cMo)
 
     def subset(self, indices: np.ndarray) -> "Measurements":
         """The measurements at ``indices`` (sources kept, warnings dropped)."""
         indices = np.asarray(indices, dtype=int)
-        return Measurements(self.offsets[indices], self.cMo[indices],
+        pick = lambda values: None if values is None else values[indices]  # noqa: E731
+        return Measurements(pick(self.offsets), self.cMo[indices],
                             [self.sources[i] for i in indices] if self.sources else [],
-                            bMe=None if self.bMe is None else self.bMe[indices],
-                            joints=None if self.joints is None else [self.joints[i] for i in indices])
+                            bMe=pick(self.bMe),
+                            joints=None if self.joints is None else [self.joints[i] for i in indices],
+                            cMo_covariance=pick(self.cMo_covariance),
+                            numbers=None if self.numbers is None else [self.numbers[i] for i in indices])
 
     def describe(self, index: int) -> str:
-        """'file, line n' of measurement ``index``, or 'measurement index'."""
+        """'file, line n' (or 'pose k, file') of measurement ``index``, or 'measurement index'."""
+        if self.numbers is not None:
+            where = f", {self.sources[index][0]}" if self.sources else ""
+            return f"pose {self.numbers[index]}{where}"
         if self.sources:
             path, line = self.sources[index]
             return f"{path}, line {line}"
@@ -85,6 +100,16 @@ class LocalizationNoise:
 
     translation_m: np.ndarray
     rotation_rad: float
+
+
+DEFAULT_LOCALIZATION_NOISE = LocalizationNoise(np.array([0.003, 0.001, 0.001]), 0.0035)
+"""RGB-D part localisation from one view (1 sigma): about 1 mm across the image, 3 mm in depth
+(x of the camera frame ``ref_camera_link``), a few tenths of a degree in orientation; the
+simulated cell's noise, and what the fused estimate and ``camtip plan`` assume when the
+setup gives no ``localization_noise``."""
+DEFAULT_TARGET_NOISE = LocalizationNoise(np.array([0.001, 0.0003, 0.0003]), 0.002)
+"""A chessboard pose's noise (1 sigma): ~1 mm in depth, 0.3 mm across, 2 mrad; the simulated
+hand-eye data's, and the start of its estimation when hand-eye is given no noise model."""
 
 
 @dataclass
@@ -124,6 +149,8 @@ class Setup:
         The slider step; its error is uniform, of standard deviation step / sqrt(12).
     robot_pose_noise : RobotPoseNoise
         Noise of the recorded robot poses (used only when the measurements carry them).
+    robot_pose_noise_given : bool
+        True when the setup file gave ``robot_pose_noise`` (hand-eye estimates it otherwise).
     path : str or None
         The file it was read from.
     robot_model : dict or None
@@ -140,6 +167,7 @@ class Setup:
     localization_noise: LocalizationNoise | None = None
     offset_resolution_m: float = DEFAULT_OFFSET_RESOLUTION_M
     robot_pose_noise: RobotPoseNoise = field(default_factory=RobotPoseNoise)
+    robot_pose_noise_given: bool = False
     path: str | None = None
     robot_model: dict | None = None
     warnings: list[str] = field(default_factory=list)

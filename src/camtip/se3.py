@@ -350,21 +350,50 @@ def check_pose(aMb: np.ndarray, *, tolerance: float = 1e-6) -> np.ndarray:
 
 
 def adjoint(aMb: np.ndarray) -> np.ndarray:
-    """The 6x6 adjoint of a pose for twists ``[v, w]``: ``aMb @ exp(xi) == exp(adjoint(aMb) @ xi) @ aMb``.
+    """Adjoints (..., 6, 6) of poses (..., 4, 4) for twists ``[v, w]``.
 
-    ``[[R, [t]x R], [0, R]]`` with ``R, t`` the rotation and translation of ``aMb``.
+    ``aMb @ exp(xi) == exp(adjoint(aMb) @ xi) @ aMb``: a twist in frame ``b`` seen in frame
+    ``a``. The matrix is ``[[R, [t]x R], [0, R]]`` with ``R, t`` the rotation and
+    translation of ``aMb`` (pinocchio's ``SE3.action``).
     """
     aMb = np.asarray(aMb, dtype=float)
-    rotation, translation = aMb[:3, :3], aMb[:3, 3]
-    out = np.zeros((6, 6))
-    out[:3, :3] = out[3:, 3:] = rotation
-    out[:3, 3:] = skew(translation) @ rotation
+    rotation, translation = aMb[..., :3, :3], aMb[..., :3, 3]
+    out = np.zeros(aMb.shape[:-2] + (6, 6))
+    out[..., :3, :3] = out[..., 3:, 3:] = rotation
+    out[..., :3, 3:] = skew(translation) @ rotation
     return out
+
+
+def right_jacobian_inverse(xi: np.ndarray) -> np.ndarray:
+    """Inverse right Jacobians (..., 6, 6) of SE(3) at twists ``[v, w]`` (..., 6).
+
+    ``log(exp(xi) @ exp(d)) = xi + Jr^-1(xi) d + O(|d|^2)``. The series
+    ``I + ad/2 + ad^2/12 - ad^4/720`` (``ad`` the adjoint of the twist) is exact to
+    ``|xi|^5 / 720``, ample for the small residuals and prior errors it serves; see
+    Barfoot, *State Estimation for Robotics* (2017), section 7.1.5, or Sola, Deray and
+    Atchuthan, *A micro Lie theory for state estimation in robotics* (2018), appendix D.
+    """
+    xi = np.asarray(xi, dtype=float)
+    ad = np.zeros(xi.shape[:-1] + (6, 6))
+    ad[..., :3, :3] = ad[..., 3:, 3:] = skew(xi[..., 3:])
+    ad[..., :3, 3:] = skew(xi[..., :3])
+    ad2 = ad @ ad
+    return np.eye(6) + 0.5 * ad + ad2 / 12.0 - ad2 @ ad2 / 720.0
+
+
+def nearest_rotation(matrix: np.ndarray) -> np.ndarray:
+    """The rotation (3, 3) nearest a 3x3 matrix in the Frobenius norm (SVD, det +1).
+
+    Serves the chordal mean of rotations, Kabsch/Umeyama point registration (pass the
+    cross-covariance ``sum_i a_i b_i^T``: the result maps the ``b`` onto the ``a``) and the
+    rotation of Park and Martin's hand-eye closed form.
+    """
+    u, _, vt = np.linalg.svd(np.asarray(matrix, dtype=float))
+    sign = np.sign(np.linalg.det(u @ vt)) or 1.0
+    return u @ np.diag([1.0, 1.0, sign]) @ vt
 
 
 def mean_pose(poses: np.ndarray) -> np.ndarray:
     """Chordal mean of poses (N, 4, 4): mean translation, rotation nearest the mean matrix."""
     poses = np.asarray(poses, dtype=float)
-    u, _, vt = np.linalg.svd(poses[:, :3, :3].mean(axis=0))
-    rotation = u @ np.diag([1.0, 1.0, np.linalg.det(u @ vt)]) @ vt
-    return make_pose(rotation, poses[:, :3, 3].mean(axis=0))
+    return make_pose(nearest_rotation(poses[:, :3, :3].mean(axis=0)), poses[:, :3, 3].mean(axis=0))

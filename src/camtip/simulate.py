@@ -32,13 +32,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import se3
-from .model import LocalizationNoise, Measurements, Setup
+from .model import DEFAULT_LOCALIZATION_NOISE, DEFAULT_TARGET_NOISE, LocalizationNoise, Measurements, Setup
 
 CELL_HOLE_IN_PART = np.array([0.1075, 0.0, 1.32])
 CELL_TOOLTIP_NOMINAL = np.array([0.0, 0.0, 0.25])
 CELL_CAMERA_TRANSLATION = np.array([0.0023, 0.1175, -0.0101])
 CELL_CAMERA_RPY = np.array([-0.0128, -1.0544, -1.5579])
-CELL_LOCALIZATION_NOISE = LocalizationNoise(np.array([0.003, 0.001, 0.001]), 0.0035)
+CELL_LOCALIZATION_NOISE = DEFAULT_LOCALIZATION_NOISE
 
 LAYOUTS = ("box", "plane", "line", "same")
 
@@ -240,8 +240,7 @@ class HandEyeSimulation:
     bMo_true: np.ndarray
 
 
-CHESSBOARD_NOISE = LocalizationNoise(np.array([0.001, 0.0003, 0.0003]), 0.002)
-"""1-sigma chessboard pose noise: ~1 mm in depth (x of ref_camera_link), 0.3 mm across, 2 mrad."""
+CHESSBOARD_NOISE = DEFAULT_TARGET_NOISE
 
 
 def simulate_hand_eye(count: int, rng: np.random.Generator, *, tilt_rad: float = np.deg2rad(30.0),

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import se3
-from .camera import point_jacobians
+from .points import point_jacobians
 
 
 def note_gauss_newton(points_e, holes_c, eMc_start, *, max_iterations: int = 50,

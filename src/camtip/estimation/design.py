@@ -34,7 +34,7 @@ import numpy as np
 from .. import se3
 from ..model import Setup
 from ..noise import hole_covariances, slider_variance
-from .camera import point_jacobians
+from .points import point_jacobians
 from .observability import Direction, unobservable_directions
 from .tooltip import estimate_tooltip
 

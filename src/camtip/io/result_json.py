@@ -28,48 +28,96 @@ def tip_offsets(result) -> dict[str, float]:
     return {f"tip_offset_{axis}": float(v) for axis, v in zip("xyz", offset)}
 
 
-def _part_in_base(result) -> dict:
-    """``part_in_base`` (bMo, the part in the robot base) when the fused estimate ran, else nothing."""
-    part = getattr(result, "part_in_base", None)
-    if part is None:
-        return {}
-    pose = pose_parameters(part.bMo, part.covariance)
+def pose_to_dict(aMb: np.ndarray, covariance: np.ndarray | None = None, description: str | None = None) -> dict:
+    """A pose as JSON: translation (m), quaternion ``[x, y, z, w]``, URDF rpy and matrix; with its
+    covariance (of the right twist ``[v, w]``, m and rad) and the 1-sigma of each parameter."""
+    out = {} if description is None else {"description": description}
+    if covariance is None:
+        from ..se3 import matrix_to_quaternion, matrix_to_rpy
+
+        return {**out, "translation": aMb[:3, 3].tolist(),
+                "quaternion_xyzw": matrix_to_quaternion(aMb[:3, :3]).tolist(),
+                "rpy": matrix_to_rpy(aMb[:3, :3]).tolist()}
+    pose = pose_parameters(aMb, covariance)
+    return {**out, "translation": pose.translation.tolist(), "quaternion_xyzw": pose.quaternion_xyzw.tolist(),
+            "rpy": pose.rpy.tolist(), "covariance": covariance.tolist(),
+            "translation_std": pose.translation_std.tolist(), "rpy_std": pose.rpy_std.tolist(),
+            "matrix": aMb.tolist()}
+
+
+CAMERA_DESCRIPTION = ("pose of the camera frame in the end-effector frame (eMc): p_end_effector = eMc * p_camera; "
+                      "covariance of xi in eMc_true = eMc * exp(xi), [v, w], camera frame")
+TARGET_DESCRIPTION = ("pose of the {what} in the robot base (bMo): p_base = bMo * p_{short}; covariance of eta in "
+                      "bMo_true = bMo * exp(eta), [v, w], {short} frame")
+
+
+def _target(result, what: str, short: str) -> dict:
+    part = result.target
+    return pose_to_dict(part.bMo, part.covariance, TARGET_DESCRIPTION.format(what=what, short=short))
+
+
+def _common(result) -> dict:
+    """The keys every calibration writes: the camera, outliers, undetermined directions, warnings."""
+    diagnostics = result.diagnostics
     return {
-        "part_in_base": {
-            "description": "pose of the part frame in the robot base (bMo): p_base = bMo * p_part; "
-                           "covariance of eta in bMo_true = bMo * exp(eta), [v, w], part frame",
-            "translation": pose.translation.tolist(),
-            "quaternion_xyzw": pose.quaternion_xyzw.tolist(),
-            "rpy": pose.rpy.tolist(),
-            "covariance": part.covariance.tolist(),
-            "translation_std": pose.translation_std.tolist(),
-            "rpy_std": pose.rpy_std.tolist(),
-            "matrix": part.bMo.tolist(),
-        },
-        "fused_residuals": None if result.fused_residuals is None else result.fused_residuals.tolist(),
-        "outlier_test_dof": result.outlier_dof,
+        "schema_version": SCHEMA_VERSION,
+        "kind": result.kind,
+        "camera_in_end_effector": pose_to_dict(result.eMc, result.covariance, CAMERA_DESCRIPTION),
+        "unobservable": [{"twist": d.twist.tolist(), "description": d.description,
+                          "information_ratio": d.information_ratio} for d in result.unobservable],
+        "determined": result.determined,
+        "warnings": [str(w) for w in result.warnings],
+        "warning_codes": [w.code for w in result.warnings],
+        "residual_mahalanobis2": diagnostics.mahalanobis2.tolist(),
+        "outlier_threshold_chi2": diagnostics.outlier_threshold,
+        "outlier_test_dof": diagnostics.outlier_dof,
+        "noise": diagnostics.noise,
     }
+
+
+def _spread(result) -> dict:
+    spread, measurements = result.spread, result.measurements
+    numbers = measurements.numbers if measurements.numbers is not None else list(range(len(measurements)))
+    files = [f for f, _ in measurements.sources] if measurements.sources else [None] * len(numbers)
+    return {
+        "description": "per pose, the target bMe_i * eMc * cMo_i away from target_in_base: "
+                       "distance (m, base frame) and rotation angle (rad)",
+        "poses": [{"index": k, "file": f, "translation_m": float(t), "rotation_rad": float(r)}
+                  for k, f, t, r in zip(numbers, files, spread.translation_m, spread.rotation_rad)],
+        "translation_rms_m": spread.translation_rms_m,
+        "rotation_rms_rad": spread.rotation_rms_rad,
+    }
+
+
+def handeye_to_dict(result) -> dict:
+    """The JSON of ``camtip handeye``: outliers are pose file numbers."""
+    numbers = result.measurements.numbers
+    document = {
+        **_common(result),
+        "target_in_base": _target(result, "target (chessboard)", "target"),
+        "spread": _spread(result),
+        "outliers": [numbers[i] for i in result.outliers],
+        "outlier_indices": list(result.outliers),
+        "residuals": result.diagnostics.residuals["target_pose"].tolist(),
+        "closed_form_camera_in_end_effector": pose_to_dict(result.start_eMc),
+    }
+    if result.determined:
+        document["camera_joint_origin"] = urdf_origin(result.eMc)
+    images = getattr(result, "images", None)
+    if images is not None:
+        document["images"] = [dict(record) for record in images]
+    return document
 
 
 def result_to_dict(result) -> dict:
     """The contract's JSON mapping of a :class:`camtip.CalibrationResult`, with extra keys."""
+    if result.kind == "handeye":
+        return handeye_to_dict(result)
     from ..calibration import camera_shift
 
-    camera = pose_parameters(result.eMc, result.covariance)
     tooltip = result.tooltip
     document = {
-        "schema_version": SCHEMA_VERSION,
-        "camera_in_end_effector": {
-            "description": "pose of the camera frame in the end-effector frame (eMc): "
-                           "p_end_effector = eMc * p_camera",
-            "translation": camera.translation.tolist(),
-            "quaternion_xyzw": camera.quaternion_xyzw.tolist(),
-            "rpy": camera.rpy.tolist(),
-            "covariance": result.covariance.tolist(),
-            "translation_std": camera.translation_std.tolist(),
-            "rpy_std": camera.rpy_std.tolist(),
-            "matrix": result.eMc.tolist(),
-        },
+        **_common(result),
         "camera_shift_from_nominal": vars(camera_shift(result.eMc, result.setup)),
         "tooltip_in_end_effector": tooltip.in_end_effector.tolist(),
         "tooltip_in_end_effector_covariance": tooltip.covariance.tolist(),
@@ -79,20 +127,18 @@ def result_to_dict(result) -> dict:
         "tooltip_from_offsets_covariance": tooltip.from_offsets_covariance.tolist(),
         "tooltip_check_chi2": tooltip.disagreement2,
         "tooltip_in_camera": tooltip.in_camera.tolist(),
-        **_part_in_base(result),
         "residuals_m": result.residuals.tolist(),
-        "residual_mahalanobis2": result.mahalanobis2.tolist(),
-        "outlier_threshold_chi2": result.outlier_threshold,
         "outliers": list(result.outliers),
-        "unobservable": [{"twist": d.twist.tolist(), "description": d.description,
-                          "information_ratio": d.information_ratio} for d in result.unobservable],
-        "warnings": list(result.warnings),
         "noise_sigma_m": result.noise_sigma_m,
         "measurements": [{"file": f, "line": n} for f, n in result.measurements.sources],
         "camera_joint_origin": urdf_origin(result.eMc),
         "xacro_args": tip_offsets(result),
         **_cross_validation(result),
     }
+    if result.target is not None:
+        document["part_in_base"] = _target(result, "part frame", "part")
+        document["fused_residuals"] = result.fused_residuals.tolist()
+        document["spread"] = _spread(result)
     if getattr(result.setup, "robot", None) is not None:  # the joint origins of the setup's robot model
         from ..robot.outputs import robot_outputs
 

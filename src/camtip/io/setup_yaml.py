@@ -218,8 +218,16 @@ def load_yaml(path: str | Path) -> _LineDict:
     return document
 
 
-def read_setup(path: str | Path) -> Setup:
+def read_setup(path: str | Path, *, purpose: str = "solve") -> Setup:
     """Read and validate a setup YAML file.
+
+    Parameters
+    ----------
+    path : path
+    purpose : str
+        ``"solve"``: ``hole_in_part``, ``tooltip_nominal`` and ``camera_nominal`` are required
+        (unless a robot model gives them); ``"handeye"``: every key is optional (the noise
+        model and the camera prior are what hand-eye uses).
 
     Returns
     -------
@@ -236,7 +244,8 @@ def read_setup(path: str | Path) -> Setup:
     top = _Section(load_yaml(path), "", path, None)
     has_model = "robot_model" in top.mapping
     # With a robot model, the nominal values and the hole may come from the model (camtip.robot).
-    top.check_keys(TOP_LEVEL_KEYS, set() if has_model else {"hole_in_part", "tooltip_nominal", "camera_nominal"})
+    required = set() if has_model or purpose == "handeye" else {"hole_in_part", "tooltip_nominal", "camera_nominal"}
+    top.check_keys(TOP_LEVEL_KEYS, required)
     setup = Setup(
         hole_in_part=top.vector("hole_in_part", 3) if "hole_in_part" in top.mapping else np.full(3, np.nan),
         tooltip_nominal=top.vector("tooltip_nominal", 3) if "tooltip_nominal" in top.mapping else np.full(3, np.nan),
@@ -266,6 +275,7 @@ def read_setup(path: str | Path) -> Setup:
         robot.check_keys({"translation_m", "rotation_rad"})
         setup.robot_pose_noise = RobotPoseNoise(robot.positive("translation_m", DEFAULT_ROBOT_TRANSLATION_M),
                                                 robot.positive("rotation_rad", DEFAULT_ROBOT_ROTATION_RAD))
+        setup.robot_pose_noise_given = True
     return setup
 
 

@@ -1,4 +1,4 @@
-"""The human summary that ``camtip solve`` prints."""
+"""The human summary that ``camtip solve`` and ``camtip handeye`` print."""
 
 from __future__ import annotations
 
@@ -28,6 +28,8 @@ def pose_lines(parameters) -> list[str]:
 
 def format_summary(result) -> str:
     """Multi-line text: camera pose with ±, tooltip with ±, residuals, outliers, warnings, snippets."""
+    if result.kind == "handeye":
+        return format_handeye(result)
     camera = pose_parameters(result.eMc, result.covariance)
     shift = camera_shift(result.eMc, result.setup)
     tooltip = result.tooltip
@@ -64,12 +66,7 @@ def format_summary(result) -> str:
             lines.append(f"  #{index} {result.measurements.describe(index)}: residual "
                          + " ".join(f"{1e3 * v:+.1f}" for v in r)
                          + f" mm (|r| {1e3 * np.linalg.norm(r):.1f} mm, chi-square {result.mahalanobis2[index]:.1f})")
-    if result.unobservable:
-        lines += ["", f"Not determined by these data ({len(result.unobservable)} direction(s)):"]
-        lines += [f"  - {d.description}" for d in result.unobservable]
-    other = [w for w in result.warnings if w not in {d.description for d in result.unobservable}]
-    if other:
-        lines += ["", "Warnings:"] + [f"  - {w}" for w in other]
+    lines += _warning_lines(result)
     if getattr(result, "cross_validation", None) is not None:
         from .verification import format_cross_validation
 
@@ -109,3 +106,51 @@ def robot_model_lines(result) -> list[str]:
     lines += [f"  xacro  {outputs.xacro_args(6)}  (relative to {reference})",
               f"  {outputs.tf_command(6)}"]
     return lines
+
+
+def _warning_lines(result) -> list[str]:
+    lines = []
+    if result.unobservable:
+        lines += ["", f"Not determined by these data ({len(result.unobservable)} direction(s)):"]
+        lines += [f"  - {d.description}" for d in result.unobservable]
+    other = [w for w in result.warnings if w.code != "unobservable"]
+    if other:
+        lines += ["", "Warnings:"] + [f"  - {w}" for w in other]
+    return lines
+
+
+def format_handeye(result) -> str:
+    """Camera pose with ±, target pose, per-pose spread with RMS, outliers, warnings, URDF snippet."""
+    measurements, spread = result.measurements, result.spread
+    numbers = measurements.numbers
+    camera = pose_parameters(result.eMc, result.covariance)
+    target = pose_parameters(result.target.bMo, result.target.covariance)
+    kept = int(result.inliers.sum())
+    folder = getattr(result, "folder", None)
+    lines = [f"camtip handeye: {len(measurements)} poses{f' from {folder}' if folder else ''}, {kept} used", ""]
+    if result.determined:
+        lines += [CAMERA_HEADING, *pose_lines(camera)]
+    else:
+        lines += [CAMERA_HEADING + " -- NOT DETERMINED by these data, do not use it:",
+                  "  xyz        " + "  ".join(f"{1e3 * v:+.2f}" for v in camera.translation) + "  mm (undetermined)"]
+    lines += ["", "Target in the robot base (bMo)", *pose_lines(target), "",
+              "Spread of the target over the poses (bMe_i eMc cMo_i away from bMo)"]
+    outliers = set(result.outliers)
+    for i, (t, r) in enumerate(zip(spread.translation_m, spread.rotation_rad)):
+        mark = "  rejected" if i in outliers else ""
+        lines.append(f"  pose {numbers[i]:3d}: {1e3 * t:7.3f} mm  {np.degrees(r):7.4f} deg{mark}")
+    lines.append(f"  RMS     : {1e3 * spread.translation_rms_m:7.3f} mm  {np.degrees(spread.rotation_rms_rad):7.4f} deg")
+    if result.outliers:
+        lines += ["", f"Rejected poses (leave-one-out chi-square > {result.outlier_threshold:.2f}, "
+                      f"{result.outlier_dof} dof): " + ", ".join(str(numbers[i]) for i in result.outliers)]
+    noise = result.diagnostics.noise
+    if noise.get("estimated"):
+        lines += ["", "Noise estimated from the data: robot "
+                  f"{1e3 * noise['robot_translation_m']:.2f} mm, {1e3 * noise['robot_rotation_rad']:.2f} mrad"]
+    lines += _warning_lines(result)
+    if result.determined:
+        lines += ["", "For the robot model:",
+                  f"  camera joint (parent: end effector, child: camera frame)  {urdf_origin(result.eMc)}"]
+    else:
+        lines += ["", "No joint origin for the robot model: the data do not determine the camera pose."]
+    return "\n".join(lines)

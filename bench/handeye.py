@@ -1,14 +1,23 @@
-"""camtip handeye against OpenCV's calibrateHandEye on simulated chessboard data (a table).
+"""camtip handeye against OpenCV's calibrateHandEye and a MAP estimate on simulated chessboard data.
 
 Eye in hand (the UR10e cell's camera, camtip.simulate.simulate_hand_eye): per trial the
 camera looks at a chessboard from N viewpoints; detection noise ~1 mm in depth, 0.3 mm
-across, 2 mrad; robot noise 0.5 mm / 0.5 mrad. Columns: RMS over trials of the camera
-rotation (deg) and translation (mm) error against the truth, and the RMS target spread
-(bMe_i eMc cMo_i away from its chordal mean: mm, deg), the figure ViSP prints.
+across, 2 mrad (anisotropic, along the camera axes); robot noise 0.5 mm / 0.5 mrad.
 
-OpenCV (opencv-python-headless) is a bench-only dependency; camtip never imports it.
+Tables (RMS over trials of the camera rotation (deg) and translation (mm) error against
+the truth; NEES = mean of xi^T C^-1 xi, 6 for an honest covariance):
 
-Run:   PYTHONPATH=src /tmp/venv/bin/python bench/handeye.py [--trials 200]
+1. accuracy: camtip without a noise model (estimated from the data), camtip with the true
+   noise model in its setup, the MAP estimate knowing the true noise (all poses trusted,
+   started at the truth), camtip's closed-form start, OpenCV's five methods;
+2. one misdetected board among 20 poses (5 cm / 5 deg off): how often camtip names it, and
+   the camera error against the same data without that pose;
+3. degenerate motions: rotations about one axis only, identical poses: the number of
+   undetermined directions camtip reports.
+
+OpenCV (opencv-python-headless, the ``images`` extra) is needed for the comparison only.
+
+Run:   PYTHONPATH=src python bench/handeye.py [--trials 200] [--poses 5 10 20]
 Write one dataset in ViSP's format:  ... bench/handeye.py --write DIR [--poses 12] [--seed 0]
 """
 
@@ -19,9 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
-from camtip import se3
-from camtip.estimation.handeye import calibrate_hand_eye, spread
-from camtip.simulate import simulate_hand_eye
+from camtip import calibrate, se3
+from camtip.estimation.fused import FusedData, FusedNoise, RobotPoseModel, residual_covariances
+from camtip.estimation.solver import gauss_newton
+from camtip.model import Measurements, RobotPoseNoise, Setup
+from camtip.simulate import CHESSBOARD_NOISE, simulate_hand_eye
 
 
 def _opencv_methods():
@@ -32,7 +43,8 @@ def _opencv_methods():
             "OpenCV Daniilidis": cv2.CALIB_HAND_EYE_DANIILIDIS}
 
 
-def _opencv(bMe, cMo, method) -> np.ndarray:
+def opencv_hand_eye(bMe, cMo, method) -> np.ndarray:
+    """``eMc`` (4, 4) by ``cv2.calibrateHandEye`` (gripper in base, target in camera)."""
     import cv2
 
     rotation, translation = cv2.calibrateHandEye(list(bMe[:, :3, :3]), list(bMe[:, :3, 3]),
@@ -40,25 +52,92 @@ def _opencv(bMe, cMo, method) -> np.ndarray:
     return se3.make_pose(np.asarray(rotation), np.asarray(translation).reshape(3))
 
 
-def run(poses: int, trials: int, seed: int) -> dict[str, np.ndarray]:
+def _measurements(bMe, cMo) -> Measurements:
+    return Measurements(None, cMo, bMe=bMe, numbers=list(range(1, len(bMe) + 1)))
+
+
+def true_noise_setup() -> Setup:
+    """A hand-eye setup holding the simulation's noise model and nothing else."""
+    setup = Setup(np.full(3, np.nan), np.full(3, np.nan), np.full((4, 4), np.nan),
+                  localization_noise=CHESSBOARD_NOISE, robot_pose_noise=RobotPoseNoise())
+    setup.robot_pose_noise_given = True
+    return setup
+
+
+def map_estimate(sim) -> np.ndarray:
+    """The optimum of the true-noise likelihood, every pose trusted, started at the truth."""
+    data = FusedData(sim.bMe, sim.cMo)
+    noise = FusedNoise(CHESSBOARD_NOISE, RobotPoseNoise())
+    weights = np.linalg.inv(residual_covariances(sim.eMc_true, data, noise))
+    return gauss_newton(RobotPoseModel(data, noise), weights, [sim.eMc_true, sim.bMo_true], None).eMc
+
+
+def _error(eMc, truth) -> np.ndarray:
+    return se3.log_se3(se3.inverse(eMc) @ truth)
+
+
+def accuracy(poses: int, trials: int, seed: int) -> tuple[dict, dict]:
     rng = np.random.default_rng(seed)
     methods = _opencv_methods()
-    rows: dict[str, list] = {"camtip closed form": [], "camtip refined": [], **{m: [] for m in methods}}
+    names = ["camtip, noise estimated", "camtip, noise in setup", "MAP (true noise)", "camtip closed form",
+             *methods]
+    errors: dict[str, list] = {name: [] for name in names}
+    nees: dict[str, list] = {"camtip, noise estimated": [], "camtip, noise in setup": []}
+    setup = true_noise_setup()
     for _ in range(trials):
         sim = simulate_hand_eye(poses, rng)
-        fit = calibrate_hand_eye(sim.bMe, sim.cMo)
-        estimates = {"camtip closed form": fit.eMc_closed_form, "camtip refined": fit.eMc}
+        blind = calibrate(_measurements(sim.bMe, sim.cMo), None)
+        informed = calibrate(_measurements(sim.bMe, sim.cMo), setup)
+        estimates = {names[0]: blind.eMc, names[1]: informed.eMc, names[2]: map_estimate(sim),
+                     names[3]: blind.start_eMc}
         for name, method in methods.items():
-            estimates[name] = _opencv(sim.bMe, sim.cMo, method)
+            estimates[name] = opencv_hand_eye(sim.bMe, sim.cMo, method)
         for name, eMc in estimates.items():
-            if not np.all(np.isfinite(eMc)):
-                rows[name].append([np.pi, 1.0, 1.0, np.pi])
-                continue
-            error = se3.log_se3(se3.inverse(eMc) @ sim.eMc_true)
-            s = spread(sim.bMe, eMc, sim.cMo)
-            rows[name].append([np.linalg.norm(error[3:]), np.linalg.norm(error[:3]),
-                               s.translation_rms_m, s.rotation_rms_rad])
-    return {name: np.sqrt(np.mean(np.square(values), axis=0)) for name, values in rows.items()}
+            xi = _error(eMc, sim.eMc_true) if np.all(np.isfinite(eMc)) else np.full(6, np.pi)
+            errors[name].append([np.linalg.norm(xi[3:]), np.linalg.norm(xi[:3])])
+        for name, result in ((names[0], blind), (names[1], informed)):
+            xi = _error(result.eMc, sim.eMc_true)
+            nees[name].append(float(xi @ np.linalg.solve(result.covariance, xi)))
+    rms = {name: np.sqrt(np.mean(np.square(values), axis=0)) for name, values in errors.items()}
+    return rms, {name: float(np.mean(values)) for name, values in nees.items()}
+
+
+def misdetection(trials: int, seed: int, *, poses: int = 20) -> dict:
+    """One board pose 5 cm / 5 deg off among ``poses``: recall, and the error ratio to the clean data."""
+    rng = np.random.default_rng(seed)
+    named, with_bad, without = 0, [], []
+    for _ in range(trials):
+        sim = simulate_hand_eye(poses, rng)
+        bad = int(rng.integers(poses))
+        direction = rng.normal(size=3)
+        kick = np.concatenate([0.05 * direction / np.linalg.norm(direction),
+                               np.deg2rad(5.0) * se3.exp_so3(rng.normal(size=3)) @ [1.0, 0.0, 0.0]])
+        cMo = sim.cMo.copy()
+        cMo[bad] = cMo[bad] @ se3.exp_se3(kick)
+        result = calibrate(_measurements(sim.bMe, cMo), None)
+        named += bad in result.outliers
+        keep = np.delete(np.arange(poses), bad)
+        clean = calibrate(_measurements(sim.bMe[keep], sim.cMo[keep]), None)
+        for target, eMc in ((with_bad, result.eMc), (without, clean.eMc)):
+            xi = _error(eMc, sim.eMc_true)
+            target.append([xi[3:] @ xi[3:], xi[:3] @ xi[:3]])
+    ratio = np.sqrt(np.mean(with_bad, axis=0) / np.mean(without, axis=0))
+    return {"recall": named / trials, "rotation_ratio": float(ratio[0]), "translation_ratio": float(ratio[1])}
+
+
+def degenerate(trials: int, seed: int) -> dict:
+    """Undetermined directions named on one-axis and identical motions (minimum over trials)."""
+    rng = np.random.default_rng(seed)
+    counts: dict[str, list] = {"one axis": [], "identical": []}
+    for _ in range(trials):
+        sim = simulate_hand_eye(8, rng)
+        axis = se3.exp_so3(rng.normal(size=3)) @ [0.0, 0.0, 1.0]
+        turns = se3.make_pose(se3.exp_so3(np.outer(np.linspace(0.0, 1.2, 8), axis)), np.zeros((8, 3)))
+        for name, bMe in (("one axis", sim.bMe[0] @ turns), ("identical", np.repeat(sim.bMe[:1], 8, axis=0))):
+            cMo = se3.inverse(bMe @ sim.eMc_true) @ sim.bMo_true
+            cMo[:, :3, 3] += rng.normal(size=(8, 3)) * 3e-4
+            counts[name].append(len(calibrate(_measurements(bMe, cMo), None).unobservable))
+    return {name: (min(values), max(values)) for name, values in counts.items()}
 
 
 def write_dataset(folder: Path, poses: int, seed: int) -> None:
@@ -87,13 +166,27 @@ def main() -> None:
         write_dataset(args.write, args.poses[0], args.seed)
         return
     for poses in args.poses:
-        table = run(poses, args.trials, args.seed)
-        print(f"\n{poses} poses, {args.trials} trials (RMS over trials)")
-        print("| method             | rotation error (deg) | translation error (mm) | spread (mm) | spread (deg) |")
-        print("|--------------------|----------------------|------------------------|-------------|--------------|")
-        for name, (rotation, translation, spread_t, spread_r) in table.items():
-            print(f"| {name:18s} | {np.degrees(rotation):20.4f} | {1e3 * translation:22.3f} | "
-                  f"{1e3 * spread_t:11.3f} | {np.degrees(spread_r):12.4f} |")
+        table, nees = accuracy(poses, args.trials, args.seed)
+        print(f"\n{poses} poses, {args.trials} trials, seed {args.seed} (RMS over trials)")
+        print("| method                  | rotation error (deg) | translation error (mm) | mean NEES |")
+        print("|-------------------------|----------------------|------------------------|-----------|")
+        for name, (rotation, translation) in table.items():
+            shown = f"{nees[name]:9.2f}" if name in nees else "        -"
+            print(f"| {name:23s} | {np.degrees(rotation):20.4f} | {1e3 * translation:22.3f} | {shown} |")
+        informed, best = table["camtip, noise in setup"], table["MAP (true noise)"]
+        blind = table["camtip, noise estimated"]
+        opencv = min((v for k, v in table.items() if k.startswith("OpenCV")), key=lambda v: v[0])
+        print(f"camtip (noise in setup) / MAP: rotation {informed[0] / best[0]:.3f}, translation "
+              f"{informed[1] / best[1]:.3f}; camtip (estimated) / best OpenCV (by rotation): rotation "
+              f"{blind[0] / opencv[0]:.3f}, translation {blind[1] / opencv[1]:.3f}")
+    trials = max(args.trials // 2, 20)
+    bad = misdetection(trials, args.seed)
+    print(f"\nOne misdetected board (5 cm / 5 deg) among 20 poses, {trials} trials: named in outliers in "
+          f"{100 * bad['recall']:.1f}% of trials; camera error / without that pose: rotation "
+          f"{bad['rotation_ratio']:.3f}, translation {bad['translation_ratio']:.3f}")
+    counts = degenerate(trials, args.seed)
+    print("Undetermined directions named (min, max over trials): "
+          + "; ".join(f"{name}: {low}..{high}" for name, (low, high) in counts.items()))
 
 
 if __name__ == "__main__":

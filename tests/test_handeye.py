@@ -182,3 +182,123 @@ def test_command_bad_input_exits_2_with_one_line(tmp_path, capsys):
     error = capsys.readouterr().err
     assert len(error.strip().splitlines()) == 1 and "pose_" in error
     assert not (tmp_path / "x.json").exists()
+
+
+def _kicked(sim, index, rng, metres=0.05, degrees=5.0):
+    """The data with the board of pose ``index`` misdetected by ``metres`` and ``degrees``."""
+    direction = rng.normal(size=3)
+    axis = rng.normal(size=3)
+    kick = np.concatenate([metres * direction / np.linalg.norm(direction),
+                           np.deg2rad(degrees) * axis / np.linalg.norm(axis)])
+    cMo = sim.cMo.copy()
+    cMo[index] = cMo[index] @ se3.exp_se3(kick)
+    return cMo
+
+
+def test_noise_estimated_from_the_data_gives_an_honest_covariance():
+    """40 seeded trials of 12 poses, anisotropic board noise and robot noise, no noise model given.
+
+    The mean NEES of the camera's xi is 6 for an honest covariance; over 40 trials its
+    standard error is about sqrt(2 * 6 / 40) = 0.55 (chi-square, 6 dof), so [4.5, 8] is
+    about -2.7 / +3.6 standard errors (measured: 6.2).
+    """
+    rng = np.random.default_rng(31)
+    nees = []
+    for _ in range(40):
+        sim = simulate_hand_eye(12, rng)
+        result = calibrate_hand_eye(sim.bMe, sim.cMo)
+        xi = se3.log_se3(se3.inverse(result.eMc) @ sim.eMc_true)
+        nees.append(xi @ np.linalg.solve(result.covariance, xi))
+        assert result.diagnostics.noise["estimated"] and result.unobservable == []
+    assert 4.5 <= np.mean(nees) <= 8.0, np.mean(nees)
+
+
+def test_a_misdetected_board_is_named_and_does_not_drag_the_camera():
+    """8 trials of 20 poses with one board 5 cm / 5 deg off: named each time; camera error RMS
+    within 1.25x of the same data without that pose (measured 1.00)."""
+    rng = np.random.default_rng(32)
+    with_bad, without = [], []
+    for _ in range(8):
+        sim = simulate_hand_eye(20, rng)
+        bad = int(rng.integers(20))
+        result = calibrate_hand_eye(sim.bMe, _kicked(sim, bad, rng))
+        assert result.outliers == [bad]
+        assert any(w.code == "gross_errors" and f"pose {bad}" in w for w in result.warnings)
+        keep = np.delete(np.arange(20), bad)
+        clean = calibrate_hand_eye(sim.bMe[keep], sim.cMo[keep])
+        for target, eMc in ((with_bad, result.eMc), (without, clean.eMc)):
+            xi = se3.log_se3(se3.inverse(eMc) @ sim.eMc_true)
+            target.append(xi @ xi)
+    assert np.sqrt(np.mean(with_bad) / np.mean(without)) <= 1.25
+
+
+def _one_axis_data(rng, count=8):
+    sim = simulate_hand_eye(count, rng)
+    axis = se3.exp_so3(rng.normal(size=3)) @ [0.0, 0.0, 1.0]
+    turns = se3.make_pose(se3.exp_so3(np.outer(np.linspace(0.0, 1.2, count), axis)), np.zeros((count, 3)))
+    bMe = sim.bMe[0] @ turns
+    cMo = se3.inverse(bMe @ sim.eMc_true) @ sim.bMo_true
+    cMo[:, :3, 3] += rng.normal(size=(count, 3)) * 3e-4
+    return sim, bMe, cMo, axis
+
+
+def test_rotations_about_one_axis_leave_the_translation_along_it_undetermined():
+    rng = np.random.default_rng(33)
+    sim, bMe, cMo, axis = _one_axis_data(rng)
+    result = calibrate_hand_eye(bMe, cMo)
+    assert len(result.unobservable) >= 1 and not result.determined
+    translations = [d for d in result.unobservable if d.kind == "translation"]
+    assert translations, [d.description for d in result.unobservable]
+    # the axis of the turns, seen from the end effector (the turns act on the right of bMe_0)
+    assert abs(translations[0].axis_direction_e @ axis) > 0.99
+    assert "all rotations about one axis" in translations[0].description
+    assert "add poses rotated about another axis" in translations[0].description
+
+
+def test_identical_poses_determine_nothing():
+    rng = np.random.default_rng(34)
+    sim = simulate_hand_eye(6, rng)
+    bMe = np.repeat(sim.bMe[:1], 6, axis=0)
+    cMo = se3.inverse(bMe @ sim.eMc_true) @ sim.bMo_true
+    cMo[:, :3, 3] += rng.normal(size=(6, 3)) * 3e-4
+    result = calibrate_hand_eye(bMe, cMo)
+    assert len(result.unobservable) >= 3
+    assert "identical" in result.unobservable[0].description
+
+
+def test_command_on_undetermined_data_gives_no_joint_origin(tmp_path, capsys):
+    rng = np.random.default_rng(35)
+    sim, bMe, cMo, _ = _one_axis_data(rng)
+    folder = tmp_path / "axis"
+    folder.mkdir()
+    for k in range(len(bMe)):
+        write_pose_vector(folder / f"pose_fPe_{k + 3}.yaml", bMe[k])
+        write_pose_vector(folder / f"pose_cPo_{k + 3}.yaml", cMo[k])
+    out = tmp_path / "he.json"
+    assert main(["handeye", str(folder), "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "NOT DETERMINED" in printed and "<origin" not in printed
+    document = json.loads(out.read_text())
+    assert document["determined"] is False and "camera_joint_origin" not in document
+    assert document["unobservable"] and set(document["unobservable"][0]) >= {"twist", "description"}
+
+
+def test_command_names_outliers_by_file_number_and_reads_a_noise_only_setup(tmp_path, capsys):
+    rng = np.random.default_rng(36)
+    sim = simulate_hand_eye(12, rng)
+    cMo = _kicked(sim, 4, rng)
+    folder = tmp_path / "d"
+    folder.mkdir()
+    for k in range(12):  # files numbered from 10: outliers are file numbers, not list indices
+        write_pose_vector(folder / f"pose_fPe_{k + 10}.yaml", sim.bMe[k])
+        write_pose_vector(folder / f"pose_cPo_{k + 10}.yaml", cMo[k])
+    setup = tmp_path / "noise.yaml"
+    setup.write_text("localization_noise: {translation_m: [0.001, 0.0003, 0.0003], rotation_rad: 0.002}\n"
+                     "robot_pose_noise: {translation_m: 0.0005, rotation_rad: 0.0005}\n")
+    out = tmp_path / "he.json"
+    assert main(["handeye", str(folder), "--setup", str(setup), "--json", str(out)]) == 0
+    document = json.loads(out.read_text())
+    assert document["outliers"] == [14]
+    assert document["noise"]["estimated"] is False
+    assert "Rejected poses" in capsys.readouterr().out
+    assert document["determined"] is True and "<origin" in document["camera_joint_origin"]

@@ -25,7 +25,7 @@ from .errors import EstimationError
 from .estimation.fused import FusedData, FusedNoise, RobotPoseModel
 from .estimation.observability import unobservable_directions
 from .estimation.points import HoleInCamera
-from .estimation.solver import DEFAULT_ALPHA, Prior, RobustFit, estimate_noise_scales, robust_solve
+from .estimation.solver import DEFAULT_ALPHA, Prior, RobustFit, estimate_noise_scales, pinv_solve, robust_solve
 from .estimation.stats import chi2_quantile
 from .estimation.tooltip import TooltipEstimate, estimate_tooltip
 from .model import (DEFAULT_LOCALIZATION_NOISE, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
@@ -43,8 +43,13 @@ TOOLTIP_CHECK_PROBABILITY = 0.999
 """Above this chi-square quantile, the two tooltip estimates are said to disagree."""
 MAX_OUTLIER_SHARE = 0.3
 """Rejecting more than this share of the measurements points at the noise model or the setup."""
-NOISE_ROUNDS = 12
-"""Cap on the estimate-the-noise, refit rounds (they usually settle in 3 to 5)."""
+NOISE_ROUNDS = 10
+"""Cap on the estimate-the-noise, refit rounds."""
+NOISE_SCALE_TOLERANCE = 0.1
+"""The rounds stop when no variance changes by more than this (log) and the camera moves by less
+than 0.03 sigma: the fixed-point iteration converges linearly, and the estimate settles first."""
+NOISE_SCALE_RANGE = (1e-6, 1e6)
+"""Bounds of an estimated noise variance relative to its starting value."""
 CAMERA_UNCERTAIN_DEG = 1.0
 """A hand-eye camera rotation more uncertain than this (1 sigma, worst axis) is warned about."""
 
@@ -367,12 +372,19 @@ def _solve_with_noise(model: RobotPoseModel, estimated: list[str], eMc_start, pr
     robust = robust_solve(model, eMc_start, prior, alpha=alpha)
     if not estimated:
         return model, robust
+    start, total = model.noise, dict.fromkeys(estimated, 1.0)
     for _ in range(NOISE_ROUNDS):
         groups = model.group_covariances(robust.fit.poses)
         scales = estimate_noise_scales(model, robust, {g: groups[g] for g in estimated}, dict.fromkeys(estimated, 1.0))
-        model = RobotPoseModel(model.data, model.noise.scaled(scales))
+        # a group the data cannot see (no redundancy along it) must not vanish: that would make
+        # the covariances singular; 1e-6 in variance is 1e-3 of the starting sigma
+        total = {g: float(np.clip(total[g] * scales[g], NOISE_SCALE_RANGE[0], NOISE_SCALE_RANGE[1])) for g in total}
+        model = RobotPoseModel(model.data, start.scaled(total))
+        previous = robust.fit
         robust = robust_solve(model, robust.fit.eMc, prior, alpha=alpha, warm_start=robust.fit.poses)
-        if all(abs(np.log(s)) < 0.01 for s in scales.values()):
+        step = se3.log_se3(se3.inverse(previous.eMc) @ robust.fit.eMc)
+        moved2 = float(step @ pinv_solve(robust.fit.covariance, step))
+        if max(abs(np.log(s)) for s in scales.values()) < NOISE_SCALE_TOLERANCE and moved2 < 1e-3:
             break
     return model, robust
 

@@ -28,6 +28,9 @@ from .. import se3
 MIN_POSES = 3
 MIN_MOTION_RAD = np.deg2rad(5.0)
 """Relative rotations below this carry little axis information (they are still used)."""
+MIN_SINGULAR_VALUE = 1e-3
+"""Of the stacked ``R_A - I`` (about the relative rotation angles, rad): below it a direction of
+the translation is not determined by the closed form and is left at zero."""
 
 
 @dataclass
@@ -73,7 +76,11 @@ def closed_form(bMe: np.ndarray, cMo: np.ndarray) -> np.ndarray:
     rotation = se3.nearest_rotation(alpha.T @ beta)
     lhs = (a[:, :3, :3] - np.eye(3)).reshape(-1, 3)
     rhs = (np.einsum("ij,nj->ni", rotation, b[:, :3, 3]) - a[:, :3, 3]).reshape(-1)
-    translation = np.linalg.lstsq(lhs, rhs, rcond=None)[0]
+    # Directions that no relative rotation moves (singular values of R_A - I about the
+    # rotation angle) are left at zero instead of being amplified from noise.
+    u, values, vt = np.linalg.svd(lhs, full_matrices=False)
+    inverse = np.divide(1.0, values, out=np.zeros_like(values), where=values > MIN_SINGULAR_VALUE)
+    translation = vt.T @ (inverse * (u.T @ rhs))
     return se3.make_pose(rotation, translation)
 
 

@@ -276,5 +276,5 @@ class CalibrationResult:
 
     @property
     def tooltip_in_camera(self) -> np.ndarray:
-        """The note's mean of the measured holes, camera frame, m."""
+        """The mean of the measured holes (the published procedure's tooltip), camera frame, m."""
         return self.tooltip.in_camera

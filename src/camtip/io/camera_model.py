@@ -1,0 +1,410 @@
+"""Camera intrinsics files: ViSP's camera XML, ROS ``camera_info`` YAML, OpenCV calibration files.
+
+Every format converts to one :class:`CameraIntrinsics`: the pinhole matrix ``K`` and
+OpenCV's distortion vector, which is what :mod:`camtip.vision` uses. All use the same
+pixel convention (OpenCV's, ViSP's, ROS's): the centre of pixel ``(0, 0)`` is at
+``u = v = 0``.
+
+**ViSP** (``vpXmlParserCamera``)::
+
+    <root><camera>
+      <name>Camera</name> <image_width>640</image_width> <image_height>480</image_height>
+      <model> <type>perspectiveProjWithoutDistortion</type>
+              <px>606.6</px> <py>605.5</py> <u0>320.6</u0> <v0>243.5</v0> </model>
+      <model> <type>perspectiveProjWithDistortion</type>
+              <px>..</px> <py>..</py> <u0>..</u0> <v0>..</v0> <kud>..</kud> <kdu>..</kdu> </model>
+    </camera></root>
+
+A file may hold both models: they are two calibrations of the same camera (their ``px``
+... differ). The model without distortion is used when present (``visp_model`` chooses
+otherwise), else the one with distortion. ViSP's distortion model is one radial
+coefficient each way: ``kud`` maps undistorted to distorted,
+``u = u0 + px x (1 + kud r^2)`` with ``r^2 = x^2 + y^2`` in normalised coordinates
+(``vpMeterPixelConversion``), which is exactly OpenCV's model with
+``k1 = kud`` and every other coefficient zero; that is what is used. ``kdu`` maps back,
+``x = (u - u0) (1 + kdu r_d^2) / px`` with ``r_d`` the distorted radius
+(``vpPixelMeterConversion``): a one-term polynomial that is only approximately the
+inverse of the ``kud`` model. camtip ignores ``kdu`` and inverts the ``kud`` model
+exactly (OpenCV iterates), so where ViSP itself undistorts detected points with ``kdu``
+its poses differ slightly from camtip's: the difference is of order
+``|kud + kdu| r^3 + kud^2 r^5`` in normalised units, pixels only in the image corners of
+a strongly distorted lens. Kannala-Brandt (fisheye) models are refused.
+
+**ROS** ``camera_info`` (``camera_calibration``'s YAML)::
+
+    image_width: 640
+    image_height: 480
+    camera_matrix: {rows: 3, cols: 3, data: [fx, 0, cx, 0, fy, cy, 0, 0, 1]}
+    distortion_model: plumb_bob
+    distortion_coefficients: {rows: 1, cols: 5, data: [k1, k2, p1, p2, k3]}
+
+or a ``sensor_msgs/CameraInfo`` as ``rostopic echo`` / ``ros2 topic echo`` print it
+(``width``, ``height``, ``K``/``k`` 9 values, ``D``/``d``, ``distortion_model``).
+``plumb_bob`` and ``rational_polynomial`` are OpenCV's models; ``equidistant`` (fisheye)
+is refused.
+
+**OpenCV** (``cv2.FileStorage``, YAML with its ``%YAML:1.0`` header or XML): the
+matrices ``camera_matrix`` (or ``K``, ``cameraMatrix``) and ``distortion_coefficients``
+(or ``D``, ``dist_coeffs``, ``distCoeffs``) as ``opencv-matrix`` nodes, and
+``image_width``/``image_height`` when present.
+
+Distortion vectors have OpenCV's order and length 0, 4, 5, 8, 12 or 14:
+``k1 k2 p1 p2 [k3 [k4 k5 k6 [s1 s2 s3 s4 [tx ty]]]]``; the tilt ``tx ty`` must be zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+
+from ..errors import InputError
+from .files import atomic_write_text, read_text
+
+
+class CameraModelError(InputError):
+    """A camera intrinsics file cannot be used."""
+
+
+DISTORTION_LENGTHS = (0, 4, 5, 8, 12, 14)
+VISP_WITHOUT = "perspectiveProjWithoutDistortion"
+VISP_WITH = "perspectiveProjWithDistortion"
+_EXPECTED = ("camera intrinsics: ViSP's camera XML, a ROS camera_info YAML (camera_matrix, "
+             "distortion_coefficients) or an OpenCV calibration file (camera_matrix, distortion_coefficients)")
+
+
+@dataclass(frozen=True, eq=False)
+class CameraIntrinsics:
+    """A pinhole camera with OpenCV's distortion model.
+
+    Attributes
+    ----------
+    K : ndarray, shape (3, 3)
+        ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``, pixels.
+    distortion : ndarray, shape (k,)
+        OpenCV's coefficients ``k1 k2 p1 p2 [k3 ...]``; ``k = 0`` for none.
+    width, height : int or None
+        The image size the calibration is for, pixels (None when the file does not say).
+    source : str or None
+        The file it was read from.
+    model : str
+        What the file described, e.g. ``ViSP perspectiveProjWithoutDistortion``.
+    """
+
+    K: np.ndarray
+    distortion: np.ndarray
+    width: int | None = None
+    height: int | None = None
+    source: str | None = None
+    model: str = "pinhole"
+
+    def __post_init__(self) -> None:
+        K = np.array(self.K, dtype=float)
+        distortion = np.array(self.distortion, dtype=float).reshape(-1)
+        check_intrinsics(K, distortion, path=self.source)
+        object.__setattr__(self, "K", K)
+        object.__setattr__(self, "distortion", distortion)
+
+    @classmethod
+    def from_values(cls, fx: float, fy: float, cx: float, cy: float, distortion=(), *, width: int | None = None,
+                    height: int | None = None, source: str | None = None, model: str = "pinhole") -> CameraIntrinsics:
+        """From focal lengths and principal point (pixels)."""
+        K = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+        return cls(K, np.asarray(distortion, dtype=float), width, height, source, model)
+
+    @property
+    def has_distortion(self) -> bool:
+        """True when a distortion coefficient is not zero."""
+        return bool(np.any(self.distortion != 0.0))
+
+    def describe(self) -> str:
+        """One line for a summary."""
+        size = f"{self.width}x{self.height}, " if self.width and self.height else ""
+        distortion = "distortion " + " ".join(f"{d:.4g}" for d in self.distortion) if self.has_distortion \
+            else "no distortion"
+        return (f"{size}fx {self.K[0, 0]:.1f} fy {self.K[1, 1]:.1f} cx {self.K[0, 2]:.1f} cy {self.K[1, 2]:.1f} px, "
+                f"{distortion} ({self.model})")
+
+
+def check_intrinsics(K: np.ndarray, distortion: np.ndarray, *, path: str | None = None) -> None:
+    """Validate a camera matrix and a distortion vector.
+
+    Raises
+    ------
+    CameraModelError
+        For a matrix that is not ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` with positive
+        finite focal lengths, or a distortion vector of a length OpenCV does not know, a
+        value that is not finite, or a tilt (coefficients 13 and 14) that is not zero.
+    """
+    expected_k = "a camera matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0"
+    if K.shape != (3, 3) or not np.all(np.isfinite(K)):
+        raise CameraModelError("bad camera matrix", path=path, expected=expected_k, found=_short(K))
+    if K[0, 0] <= 0 or K[1, 1] <= 0 or np.any(K[2] != [0.0, 0.0, 1.0]) or K[1, 0] != 0 \
+            or abs(K[0, 1]) > 1e-9 * K[0, 0]:
+        raise CameraModelError("bad camera matrix", path=path, expected=expected_k, found=_short(K))
+    if distortion.size not in DISTORTION_LENGTHS or not np.all(np.isfinite(distortion)):
+        raise CameraModelError("bad distortion coefficients", path=path,
+                               expected=f"{', '.join(map(str, DISTORTION_LENGTHS))} finite values "
+                                        "(OpenCV's k1 k2 p1 p2 [k3 ...])", found=_short(distortion))
+    if distortion.size == 14 and np.any(distortion[12:] != 0.0):
+        raise CameraModelError("a tilted sensor model is not supported", path=path,
+                               expected="tilt coefficients tx, ty of zero", found=_short(distortion[12:]))
+
+
+def _short(values) -> str:
+    return repr(np.asarray(values).tolist())[:100]
+
+
+def default_intrinsics_path(folder: str | Path) -> Path:
+    """The intrinsics file of an image folder: ``camera.xml``, else ``camera_info.yaml``.
+
+    Raises
+    ------
+    CameraModelError
+        When the folder holds neither.
+    """
+    folder = Path(folder)
+    for name in ("camera.xml", "camera_info.yaml"):
+        if (folder / name).is_file():
+            return folder / name
+    raise CameraModelError("no camera intrinsics in the folder", path=str(folder),
+                           expected="camera.xml (ViSP) or camera_info.yaml (ROS), or a file given with --camera",
+                           found="neither")
+
+
+def read_intrinsics(path: str | Path, *, camera_name: str | None = None,
+                    visp_model: str | None = None) -> CameraIntrinsics:
+    """Read camera intrinsics from ViSP's XML, a ROS camera_info YAML or an OpenCV file.
+
+    Parameters
+    ----------
+    path : str or Path
+    camera_name : str, optional
+        ViSP: which ``<camera>`` when the file holds several (by ``<name>``).
+    visp_model : str, optional
+        ViSP: ``perspectiveProjWithoutDistortion`` or ``perspectiveProjWithDistortion``;
+        by default the first when present, else the second.
+
+    Returns
+    -------
+    CameraIntrinsics
+
+    Raises
+    ------
+    CameraModelError
+        Naming the file (and the line where there is one), what was expected and what
+        was found.
+    """
+    text = read_text(path, CameraModelError)
+    path = str(path)
+    stripped = text.lstrip()
+    if stripped.startswith("<"):
+        root = _parse_xml(text, path)
+        if root.tag == "opencv_storage":
+            return _from_mapping(_opencv_xml_mapping(root, path), path, "OpenCV XML")
+        if root.find("camera") is not None:
+            return _from_visp(root, path, camera_name, visp_model)
+        raise CameraModelError("unknown XML camera file", path=path, expected=_EXPECTED,
+                               found=f"an XML file with root <{root.tag}>")
+    document = _parse_yaml(text, path)
+    kind = "OpenCV YAML" if stripped.startswith("%YAML") else "YAML"
+    return _from_mapping(document, path, kind)
+
+
+# --- ViSP XML ---------------------------------------------------------------------------
+
+def _parse_xml(text: str, path: str) -> ElementTree.Element:
+    try:
+        return ElementTree.fromstring(text)
+    except ElementTree.ParseError as exc:
+        raise CameraModelError("XML syntax error", path=path, line=exc.position[0], expected=_EXPECTED,
+                               found=str(exc)) from exc
+
+
+def _from_visp(root: ElementTree.Element, path: str, camera_name: str | None,
+               visp_model: str | None) -> CameraIntrinsics:
+    cameras = root.findall("camera")
+    names = [(c.findtext("name") or "").strip() for c in cameras]
+    if camera_name is not None:
+        cameras = [c for c, n in zip(cameras, names) if n == camera_name]
+        if not cameras:
+            raise CameraModelError("no camera of that name", path=path, expected=f"<name>{camera_name}</name>",
+                                   found=", ".join(repr(n) for n in names))
+    elif len(cameras) > 1:
+        raise CameraModelError("several cameras in the file: which one?", path=path,
+                               expected="one <camera>, or a camera name", found=", ".join(repr(n) for n in names))
+    camera = cameras[0]
+    models = {(m.findtext("type") or "").strip(): m for m in camera.findall("model")}
+    wanted = visp_model or (VISP_WITHOUT if VISP_WITHOUT in models else VISP_WITH)
+    if wanted not in (VISP_WITHOUT, VISP_WITH):
+        raise CameraModelError("unknown ViSP model requested", expected=f"{VISP_WITHOUT} or {VISP_WITH}",
+                               found=repr(visp_model))
+    if wanted not in models:
+        raise CameraModelError(f"no {wanted} model in the ViSP camera file", path=path,
+                               expected=f"<model><type>{VISP_WITHOUT}</type>...</model> or {VISP_WITH}",
+                               found="models: " + (", ".join(repr(t) for t in models) or "none"))
+    model = models[wanted]
+    px, py, u0, v0 = (_visp_number(model, tag, path) for tag in ("px", "py", "u0", "v0"))
+    distortion = [_visp_number(model, "kud", path), 0.0, 0.0, 0.0, 0.0] if wanted == VISP_WITH else []
+    width, height = (_visp_size(camera, tag, path) for tag in ("image_width", "image_height"))
+    return CameraIntrinsics.from_values(px, py, u0, v0, distortion, width=width, height=height, source=path,
+                                        model=f"ViSP {wanted}")
+
+
+def _visp_number(node: ElementTree.Element, tag: str, path: str) -> float:
+    text = node.findtext(tag)
+    if text is None:
+        raise CameraModelError(f"the ViSP model has no <{tag}>", path=path,
+                               expected="<px>, <py>, <u0>, <v0> (and <kud> with distortion)", found="none")
+    try:
+        return float(text)
+    except ValueError as exc:
+        raise CameraModelError(f"bad <{tag}> in the ViSP model", path=path, expected="a number",
+                               found=repr(text.strip())[:40]) from exc
+
+
+def _visp_size(camera: ElementTree.Element, tag: str, path: str) -> int | None:
+    text = camera.findtext(tag)
+    if text is None or not text.strip():
+        return None
+    return _size(text.strip(), tag, path)
+
+
+def _size(value, tag: str, path: str) -> int | None:
+    try:
+        number = int(str(value).strip())
+    except ValueError as exc:
+        raise CameraModelError(f"bad {tag}", path=path, expected="a whole number of pixels",
+                               found=repr(value)[:40]) from exc
+    if number < 0:
+        raise CameraModelError(f"bad {tag}", path=path, expected="a whole number of pixels >= 0", found=str(number))
+    return number or None  # ROS writes 0 for "unknown"
+
+
+# --- YAML (ROS, OpenCV) and OpenCV XML -------------------------------------------------
+
+def _parse_yaml(text: str, path: str):
+    import yaml
+
+    lines = [line for line in text.splitlines() if not line.lstrip().startswith("%YAML")]
+    text = "\n".join(lines).replace("!!opencv-matrix", "")
+    try:
+        documents = [d for d in yaml.safe_load_all(text) if d is not None]
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise CameraModelError("YAML syntax error", path=path, line=None if mark is None else mark.line + 1,
+                               expected=_EXPECTED) from exc
+    if not documents or not isinstance(documents[0], dict):
+        raise CameraModelError("not a camera file", path=path, expected=_EXPECTED,
+                               found=type(documents[0]).__name__ if documents else "an empty file")
+    return documents[0]
+
+
+def _opencv_xml_mapping(root: ElementTree.Element, path: str) -> dict:
+    """``cv2.FileStorage`` XML as a mapping: matrices become ``{rows, cols, data}``, scalars text."""
+    mapping: dict = {}
+    for node in root:
+        if node.find("data") is not None:
+            mapping[node.tag] = {"rows": node.findtext("rows"), "cols": node.findtext("cols"),
+                                 "data": (node.findtext("data") or "").split()}
+        else:
+            mapping[node.tag] = (node.text or "").strip()
+    return mapping
+
+
+_MATRIX_KEYS = ("camera_matrix", "cameraMatrix", "K", "k")
+_DISTORTION_KEYS = ("distortion_coefficients", "dist_coeffs", "distCoeffs", "D", "d")
+
+
+def _from_mapping(document: dict, path: str, kind: str) -> CameraIntrinsics:
+    matrix_key = next((key for key in _MATRIX_KEYS if key in document), None)
+    if matrix_key is None:
+        raise CameraModelError("no camera matrix in the file", path=path, expected=_EXPECTED,
+                               found="keys " + ", ".join(map(str, list(document)[:8])))
+    K = _matrix(document[matrix_key], matrix_key, path, (3, 3))
+    distortion_key = next((key for key in _DISTORTION_KEYS if key in document), None)
+    distortion = np.zeros(0) if distortion_key is None else _matrix(document[distortion_key], distortion_key,
+                                                                    path, None).reshape(-1)
+    model = str(document.get("distortion_model", "") or "").strip()
+    if model and model not in ("plumb_bob", "rational_polynomial"):
+        raise CameraModelError("unsupported distortion model", path=path,
+                               expected="plumb_bob or rational_polynomial (OpenCV's pinhole models)",
+                               found=repr(model))
+    width = _size(document["image_width"], "image_width", path) if "image_width" in document else \
+        _size(document["width"], "width", path) if "width" in document else None
+    height = _size(document["image_height"], "image_height", path) if "image_height" in document else \
+        _size(document["height"], "height", path) if "height" in document else None
+    description = f"{kind} {matrix_key}" + (f", {model}" if model else "")
+    return CameraIntrinsics(K, distortion, width, height, path, description)
+
+
+def _matrix(node, key: str, path: str, shape: tuple[int, int] | None) -> np.ndarray:
+    """A matrix node ``{rows, cols, data}``, a flat list or a nested list, as an array."""
+    rows = cols = None
+    data = node
+    if isinstance(node, dict):
+        if "data" not in node:
+            raise CameraModelError(f"{key} has no data", path=path, expected=f"{key}: {{rows, cols, data: [...]}}",
+                                   found="keys " + ", ".join(map(str, node)))
+        rows, cols, data = node.get("rows"), node.get("cols"), node["data"]
+    if not isinstance(data, list):
+        raise CameraModelError(f"bad {key}", path=path, expected="a list of numbers", found=repr(data)[:60])
+    flat = [x for row in data for x in (row if isinstance(row, list) else [row])]
+    try:
+        values = np.array([float(x) for x in flat if not isinstance(x, bool)], dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise CameraModelError(f"bad {key}", path=path, expected="numbers", found=repr(flat)[:80]) from exc
+    if len(values) != len(flat):
+        raise CameraModelError(f"bad {key}", path=path, expected="numbers", found=repr(flat)[:80])
+    if rows is not None and cols is not None:
+        try:
+            declared = int(rows) * int(cols)
+        except (TypeError, ValueError):
+            declared = -1
+        if declared != values.size:
+            raise CameraModelError(f"{key} does not have the size it declares", path=path,
+                                   expected=f"rows x cols = {rows} x {cols} values", found=f"{values.size} values")
+    if shape is not None:
+        if values.size != shape[0] * shape[1]:
+            raise CameraModelError(f"bad {key}", path=path, expected=f"{shape[0] * shape[1]} values (3x3)",
+                                   found=f"{values.size} values")
+        return values.reshape(shape)
+    return values
+
+
+# --- writing ----------------------------------------------------------------------------
+
+def write_visp_camera_xml(path: str | Path, intrinsics: CameraIntrinsics, *, name: str = "Camera") -> None:
+    """Write intrinsics as ViSP's camera XML (``vpXmlParserCamera``), atomically.
+
+    Without distortion the file holds a ``perspectiveProjWithoutDistortion`` model. With a
+    radial ``k1`` only, a ``perspectiveProjWithDistortion`` model with ``kud = k1`` (exact)
+    and ``kdu = -k1`` (the first-order inverse; camtip does not read it back).
+
+    Raises
+    ------
+    CameraModelError
+        When the distortion has terms ViSP's model cannot hold (anything but ``k1``).
+    """
+    d = intrinsics.distortion
+    if d.size and np.any(d[1:] != 0.0):
+        raise CameraModelError("ViSP's camera model has one radial coefficient only", path=str(path),
+                               expected="distortion k1 only (or none)", found=_short(d))
+    fx, fy, cx, cy = intrinsics.K[0, 0], intrinsics.K[1, 1], intrinsics.K[0, 2], intrinsics.K[1, 2]
+    lines = ['<?xml version="1.0"?>', "<root>", "  <camera>", f"    <name>{_xml_text(name)}</name>"]
+    if intrinsics.width and intrinsics.height:
+        lines += [f"    <image_width>{int(intrinsics.width)}</image_width>",
+                  f"    <image_height>{int(intrinsics.height)}</image_height>"]
+    model = VISP_WITH if intrinsics.has_distortion else VISP_WITHOUT
+    lines += ["    <model>", f"      <type>{model}</type>", f"      <px>{fx!r}</px>", f"      <py>{fy!r}</py>",
+              f"      <u0>{cx!r}</u0>", f"      <v0>{cy!r}</v0>"]
+    if intrinsics.has_distortion:
+        lines += [f"      <kud>{float(d[0])!r}</kud>", f"      <kdu>{-float(d[0])!r}</kdu>"]
+    lines += ["    </model>", "  </camera>", "</root>"]
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def _xml_text(text: str) -> str:
+    return "".join(c for c in str(text) if c.isprintable()).replace("&", "&amp;").replace("<", "&lt;")

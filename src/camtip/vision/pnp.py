@@ -1,0 +1,179 @@
+"""The board's pose ``cMo`` from its corners, with the covariance the corner noise gives it.
+
+Pose: ``cv2.solvePnP`` with ``SOLVEPNP_SQPNP`` (a global minimum of the algebraic error,
+no start point needed), refined by Levenberg-Marquardt (``cv2.solvePnPRefineLM``) on the
+reprojection error.
+
+Covariance: the corners are taken as independent, isotropic Gaussian in the image, with
+one standard deviation ``sigma`` (pixels) per coordinate. A small pose error is the
+right twist ``d = [v, w]`` in the board frame, ``cMo_true = cMo @ exp(d)`` (camtip's
+convention, ``docs/conventions.md``). With ``J`` (2M x 6) the Jacobian of the predicted
+corners ``pi(cMo @ exp(d) @ p_o)`` at ``d = 0``, first-order propagation through the
+least-squares fit gives
+
+    Cov(d) = sigma^2 (J^T J)^-1,
+
+with ``sigma^2 = sum(r^2) / (2M - 6)`` from the residuals ``r`` when not given. ``J`` is
+analytic: ``d p_c / d d = R [I, -[p_o]x]``, then the pinhole and OpenCV's distortion
+model (:func:`projection_jacobian`). A board seen face-on is far less certain along the
+optical axis (its distance rests on the board's apparent size) than across it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .. import se3
+from .detect import Detection
+
+
+@dataclass(frozen=True, eq=False)
+class BoardPose:
+    """A board's pose in the camera and its uncertainty.
+
+    Attributes
+    ----------
+    cMo : ndarray, shape (4, 4)
+        The board frame ``o`` in the camera's optical frame (``z`` along the optical
+        axis, ``x`` along the image rows, ``y`` down), m.
+    covariance : ndarray, shape (6, 6)
+        Of the right twist ``d = [v, w]`` (board frame, m and rad):
+        ``cMo_true = cMo @ exp(d)``.
+    reprojection_rms_px : float
+        ``sqrt(mean |r_k|^2)`` over the M corners: the RMS distance between detected and
+        predicted corners, pixels.
+    residuals_px : ndarray, shape (M, 2)
+        Detected minus predicted corners, pixels.
+    pixel_sigma : float
+        The corner noise (pixels, per coordinate) the covariance assumes.
+    information : ndarray, shape (6, 6)
+        ``J^T J`` (px^2 per unit twist): ``covariance = pixel_sigma^2 * inv(information)``.
+    """
+
+    cMo: np.ndarray
+    covariance: np.ndarray
+    reprojection_rms_px: float
+    residuals_px: np.ndarray
+    pixel_sigma: float
+    information: np.ndarray
+
+    @property
+    def degrees_of_freedom(self) -> int:
+        """``2M - 6``: what the residuals leave to estimate the noise."""
+        return 2 * len(self.residuals_px) - 6
+
+    def with_pixel_sigma(self, pixel_sigma: float) -> BoardPose:
+        """The same pose with the covariance of another corner noise (pixels)."""
+        sigma = float(pixel_sigma)
+        return replace(self, covariance=sigma**2 * np.linalg.inv(self.information), pixel_sigma=sigma)
+
+
+def _distort(normalised: np.ndarray, distortion: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """OpenCV's distortion of normalised points (M, 2): distorted points and their 2x2 Jacobians (M, 2, 2)."""
+    d = np.zeros(12)
+    d[:min(distortion.size, 12)] = distortion[:12]
+    k1, k2, p1, p2, k3, k4, k5, k6, s1, s2, s3, s4 = d
+    x, y = normalised[:, 0], normalised[:, 1]
+    r2 = x * x + y * y
+    numerator = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    denominator = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
+    radial = numerator / denominator
+    d_radial = ((k1 + r2 * (2 * k2 + 3 * k3 * r2)) * denominator
+                - numerator * (k4 + r2 * (2 * k5 + 3 * k6 * r2))) / denominator**2  # d radial / d r2
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x) + s1 * r2 + s2 * r2 * r2
+    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y + s3 * r2 + s4 * r2 * r2
+    prism_x, prism_y = s1 + 2 * s2 * r2, s3 + 2 * s4 * r2
+    jacobian = np.empty((len(x), 2, 2))
+    jacobian[:, 0, 0] = radial + 2 * x * x * d_radial + 2 * p1 * y + 6 * p2 * x + 2 * x * prism_x
+    jacobian[:, 0, 1] = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y + 2 * y * prism_x
+    jacobian[:, 1, 0] = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y + 2 * x * prism_y
+    jacobian[:, 1, 1] = radial + 2 * y * y * d_radial + 6 * p1 * y + 2 * p2 * x + 2 * y * prism_y
+    return np.column_stack([xd, yd]), jacobian
+
+
+def project_points(cMo: np.ndarray, object_points: np.ndarray, intrinsics) -> np.ndarray:
+    """Pixel positions (M, 2) of board points (M, 3) (frame ``o``, m) seen at ``cMo``.
+
+    The same model as ``cv2.projectPoints`` (pinhole, OpenCV's distortion up to 12
+    coefficients).
+    """
+    return _project(cMo, object_points, intrinsics)[0]
+
+
+def _project(cMo, object_points, intrinsics):
+    p_c = se3.transform_points(np.asarray(cMo, dtype=float), np.asarray(object_points, dtype=float))
+    z = p_c[:, 2]
+    normalised = p_c[:, :2] / z[:, None]
+    distorted, d_distort = _distort(normalised, intrinsics.distortion)
+    K = intrinsics.K
+    pixels = distorted * np.array([K[0, 0], K[1, 1]]) + np.array([K[0, 2], K[1, 2]])
+    return pixels, p_c, normalised, d_distort
+
+
+def projection_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) -> np.ndarray:
+    """Jacobian (2M, 6) of :func:`project_points` w.r.t. the right twist ``d`` of ``cMo @ exp(d)``.
+
+    Rows ``2k, 2k+1`` are ``u_k, v_k``; columns ``[v, w]`` (board frame, m and rad).
+    """
+    object_points = np.asarray(object_points, dtype=float)
+    _, p_c, normalised, d_distort = _project(cMo, object_points, intrinsics)
+    rotation = np.asarray(cMo, dtype=float)[:3, :3]
+    count = len(object_points)
+    d_point = np.empty((count, 3, 6))  # d p_c / d d = R [I, -[p_o]x]
+    d_point[:, :, :3] = rotation
+    d_point[:, :, 3:] = -rotation @ se3.skew(object_points)
+    z = p_c[:, 2]
+    d_normalised = np.zeros((count, 2, 3))
+    d_normalised[:, 0, 0] = d_normalised[:, 1, 1] = 1.0 / z
+    d_normalised[:, :, 2] = -normalised / z[:, None]
+    focal = np.array([intrinsics.K[0, 0], intrinsics.K[1, 1]])[None, :, None]
+    return (focal * d_distort @ d_normalised @ d_point).reshape(2 * count, 6)
+
+
+def board_pose(detection: Detection, intrinsics, *, pixel_sigma: float | None = None) -> BoardPose:
+    """The pose ``cMo`` of a detected board and its covariance (module notes).
+
+    Parameters
+    ----------
+    detection : Detection
+        Found, with at least 4 corners.
+    intrinsics : camtip.io.camera_model.CameraIntrinsics
+    pixel_sigma : float, optional
+        Corner noise, pixels per coordinate; by default ``sqrt(sum r^2 / (2M - 6))``.
+
+    Returns
+    -------
+    BoardPose
+
+    Raises
+    ------
+    ValueError
+        When the detection is not found, has fewer than 4 corners, or OpenCV finds no pose
+        with the board in front of the camera.
+    """
+    import cv2
+
+    if not detection.found or len(detection.image_points) < 4:
+        raise ValueError("board_pose needs a found board with at least 4 corners")
+    object_points = np.ascontiguousarray(detection.object_points, dtype=np.float64)
+    image_points = np.ascontiguousarray(detection.image_points, dtype=np.float64)
+    K, distortion = intrinsics.K, intrinsics.distortion
+    ok, rvec, tvec = cv2.solvePnP(object_points, image_points, K, distortion, flags=cv2.SOLVEPNP_SQPNP)
+    if not ok:
+        raise ValueError("OpenCV found no pose for the corners")
+    criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-12)
+    rvec, tvec = cv2.solvePnPRefineLM(object_points, image_points, K, distortion, rvec, tvec, criteria=criteria)
+    cMo = se3.make_pose(se3.exp_so3(rvec.reshape(3)), tvec.reshape(3))
+    if np.any(se3.transform_points(cMo, object_points)[:, 2] <= 0):
+        raise ValueError("the pose OpenCV found puts the board behind the camera")
+    residuals = image_points - project_points(cMo, object_points, intrinsics)
+    jacobian = projection_jacobian(cMo, object_points, intrinsics)
+    information = jacobian.T @ jacobian
+    freedom = 2 * len(image_points) - 6
+    if pixel_sigma is None:
+        pixel_sigma = float(np.sqrt(np.sum(residuals**2) / freedom)) if freedom > 0 else float("nan")
+    rms = float(np.sqrt(np.mean(np.sum(residuals**2, axis=1))))
+    sigma = float(pixel_sigma)
+    return BoardPose(cMo, sigma**2 * np.linalg.inv(information), rms, residuals, sigma, information)

@@ -398,8 +398,8 @@ def write_visp_camera_xml(path: str | Path, intrinsics: CameraIntrinsics, *, nam
         lines += [f"    <image_width>{int(intrinsics.width)}</image_width>",
                   f"    <image_height>{int(intrinsics.height)}</image_height>"]
     model = VISP_WITH if intrinsics.has_distortion else VISP_WITHOUT
-    lines += ["    <model>", f"      <type>{model}</type>", f"      <px>{fx!r}</px>", f"      <py>{fy!r}</py>",
-              f"      <u0>{cx!r}</u0>", f"      <v0>{cy!r}</v0>"]
+    lines += ["    <model>", f"      <type>{model}</type>", f"      <px>{float(fx)!r}</px>", f"      <py>{float(fy)!r}</py>",
+              f"      <u0>{float(cx)!r}</u0>", f"      <v0>{float(cy)!r}</v0>"]
     if intrinsics.has_distortion:
         lines += [f"      <kud>{float(d[0])!r}</kud>", f"      <kdu>{-float(d[0])!r}</kdu>"]
     lines += ["    </model>", "  </camera>", "</root>"]

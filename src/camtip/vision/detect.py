@@ -124,6 +124,9 @@ def _detect_chessboard(gray: np.ndarray, board: BoardSpec, method: str) -> Detec
     grid = corners.reshape(board.rows, board.columns, 2).astype(np.float64)
     if refine:
         grid = _refine_classic(gray, grid)
+    misfit = _worst_misfit(grid)
+    if misfit is not None:
+        return Detection.not_found(misfit)
     grid = _canonical_order(gray, grid, board)
     points = grid.reshape(-1, 2)
     ids = np.arange(board.corner_count)
@@ -145,6 +148,67 @@ def _refine_classic(gray: np.ndarray, grid: np.ndarray) -> np.ndarray:
     criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 50, 1e-4)
     refined = cv2.cornerSubPix(gray, grid.reshape(-1, 1, 2).astype(np.float32), (half, half), (-1, -1), criteria)
     return refined.reshape(grid.shape).astype(np.float64)
+
+
+def _local_spacing(grid: np.ndarray) -> np.ndarray:
+    """Per corner (rows, columns): the shortest distance to a grid neighbour, pixels."""
+    along_x = np.linalg.norm(np.diff(grid, axis=1), axis=-1)
+    along_y = np.linalg.norm(np.diff(grid, axis=0), axis=-1)
+    spacing = np.full(grid.shape[:2], np.inf)
+    spacing[:, :-1] = np.minimum(spacing[:, :-1], along_x)
+    spacing[:, 1:] = np.minimum(spacing[:, 1:], along_x)
+    spacing[:-1] = np.minimum(spacing[:-1], along_y)
+    spacing[1:] = np.minimum(spacing[1:], along_y)
+    return spacing
+
+
+def misfit_tolerance_px(spacing: np.ndarray) -> np.ndarray:
+    """How far a corner may sit from where its neighbours put it: 10% of the spacing, 1.5 to 3 px."""
+    return np.clip(0.1 * spacing, 1.5, 3.0)
+
+
+def _worst_misfit(grid: np.ndarray) -> str | None:
+    """Why the grid is not a board's, or None: each corner must be where its 8 neighbours put it.
+
+    OpenCV's detectors may complete a grid whose corner is hidden by inventing it on the
+    edge of what hides it. Each corner is predicted by the homography (fitted by DLT) of
+    the 3x3 block of grid points around it (shifted inwards at the grid's edges) without
+    itself: a plane seen through a lens is locally a homography, so a genuine corner
+    misses by the detection noise only (hundredths to tenths of a pixel), an invented one
+    by pixels.
+    """
+    rows, columns = grid.shape[:2]
+    j, i = (index.ravel() for index in np.indices((rows, columns)))
+    top, left = np.clip(j - 1, 0, rows - 3), np.clip(i - 1, 0, columns - 3)
+    block_j, block_i = (index.ravel() for index in np.indices((3, 3)))
+    source_j, source_i = top[:, None] + block_j, left[:, None] + block_i  # (corners, 9)
+    keep = (source_j != j[:, None]) | (source_i != i[:, None])
+    source_j = source_j[keep].reshape(-1, 8)
+    source_i = source_i[keep].reshape(-1, 8)
+    target = grid[source_j, source_i]  # (corners, 8, 2)
+    scale = np.linalg.norm(target - target.mean(axis=1, keepdims=True), axis=-1).mean(axis=1)[:, None, None]
+    centre = target.mean(axis=1, keepdims=True)
+    homographies = _dlt((source_i - i[:, None]).astype(float), (source_j - j[:, None]).astype(float),
+                        (target - centre) / scale)
+    predicted = homographies[:, :2, 2] / homographies[:, 2:, 2]  # the corner sits at (0, 0) in its block
+    miss = np.linalg.norm(predicted * scale[:, 0] + centre[:, 0] - grid[j, i], axis=1)
+    tolerance = misfit_tolerance_px(_local_spacing(grid)).ravel()
+    worst = int(np.argmax(miss - tolerance))
+    if not np.all(np.isfinite(miss)) or miss[worst] > tolerance[worst]:
+        u, v = grid[j[worst], i[worst]]
+        return (f"the corner at ({u:.0f}, {v:.0f}) px is {miss[worst]:.1f} px from where its neighbours put it "
+                f"(more than {tolerance[worst]:.1f}): the board is partly hidden or a corner is misdetected")
+    return None
+
+
+def _dlt(x: np.ndarray, y: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Homographies (n, 3, 3) mapping points ``(x, y)`` (n, k) to ``target`` (n, k, 2), least squares (DLT)."""
+    u, v = target[..., 0], target[..., 1]
+    one, zero = np.ones_like(x), np.zeros_like(x)
+    rows_u = np.stack([x, y, one, zero, zero, zero, -u * x, -u * y, -u], axis=-1)
+    rows_v = np.stack([zero, zero, zero, x, y, one, -v * x, -v * y, -v], axis=-1)
+    system = np.concatenate([rows_u, rows_v], axis=1)  # (n, 2k, 9)
+    return np.linalg.svd(system)[2][:, -1].reshape(-1, 3, 3)
 
 
 def _canonical_order(gray: np.ndarray, grid: np.ndarray, board: BoardSpec) -> np.ndarray:

@@ -8,7 +8,7 @@ pose, then the D435 optical frame 11/33/13 mm from it, quaternion (-0.5, 0.5, -0
 ``bMo`` the board on the table. Each of the ``--poses`` viewpoints looks at the board's
 centre from up to 30 degrees off its normal, turned about the optical axis by up to
 +-60 degrees, so that the rotations between poses are about different axes. Images get
-a Gaussian blur (1 px) and noise (8 grey levels), which give corners about 0.1 px
+a Gaussian blur (1 px) and noise (8 grey levels), which give corners about 0.06 px
 RMS; the robot poses written get the robot noise (right twist, 0.5 mm / 0.5 mrad by
 default). With much cleaner images (``--noise 3 --blur 0.8``, 0.02 px) the detector's own
 systematic error (up to ~0.05 px on oblique views) shows: the NEES of a few images then

@@ -110,7 +110,7 @@ def _detect_chessboard(gray: np.ndarray, board: BoardSpec, method: str) -> Detec
     pattern = (board.columns, board.rows)
     found, corners = False, None
     if method in ("auto", "classic"):
-        flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+        flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK
         found, corners = cv2.findChessboardCorners(gray, pattern, flags=flags)
         refine = found
     if not found and method in ("auto", "sb"):

@@ -115,8 +115,8 @@ def test_jacobian_against_central_differences(rng):
             plus = project_points(cMo @ se3.exp_se3(d), points, camera)
             minus = project_points(cMo @ se3.exp_se3(-d), points, camera)
             numeric[:, k] = ((plus - minus) / (2 * step)).reshape(-1)
-        # central differences err by ~step^2 * third derivative + rounding 1e-13 / step: 1e-6 px per unit
-        assert np.allclose(analytic, numeric, rtol=1e-6, atol=1e-4 * np.abs(analytic).max() * 1e-3)
+        # central differences err by ~step^2 x third derivative and rounding ~1e-13 / step: far below 1e-6 relative
+        assert np.allclose(analytic, numeric, rtol=1e-6, atol=1e-7 * np.abs(analytic).max())
 
 
 # --- rendered images: detection and pose ----------------------------------------------

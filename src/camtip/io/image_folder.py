@@ -28,12 +28,16 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InputError
 from .camera_model import CameraIntrinsics, default_intrinsics_path, read_intrinsics
 from .visp_yaml import read_pose_vector
+
+if TYPE_CHECKING:  # annotations only
+    from ..vision.boards import BoardSpec
 
 
 class ImageFolderError(InputError):
@@ -149,7 +153,7 @@ class ImageFolder:
     """
 
     folder: str
-    board: object
+    board: BoardSpec
     intrinsics: CameraIntrinsics
     views: list[BoardView]
     records: list[ImageRecord]
@@ -160,6 +164,7 @@ class ImageFolder:
 
     @property
     def indices(self) -> list[int]:
+        """The file numbers of the usable images, ascending."""
         return [view.index for view in self.views]
 
     @property
@@ -201,7 +206,7 @@ def _list_files(folder: Path) -> tuple[dict[int, Path], dict[int, Path], str, li
     return images, robot[frame], frame, warnings
 
 
-def read_image_folder(folder: str | Path, board, *, intrinsics: CameraIntrinsics | str | Path | None = None,
+def read_image_folder(folder: str | Path, board: BoardSpec, *, intrinsics: CameraIntrinsics | str | Path | None = None,
                       pixel_sigma: float | str = "pooled", method: str = "auto") -> ImageFolder:
     """Detect the board in every image of a hand-eye folder and compute each ``cMo``.
 

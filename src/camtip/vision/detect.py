@@ -57,6 +57,7 @@ class Detection:
 
     @classmethod
     def not_found(cls, reason: str) -> Detection:
+        """A detection without corners, saying why."""
         return cls(False, reason=reason)
 
 

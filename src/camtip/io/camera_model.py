@@ -27,7 +27,7 @@ coefficient each way: ``kud`` maps undistorted to distorted,
 inverse of the ``kud`` model. camtip ignores ``kdu`` and inverts the ``kud`` model
 exactly (OpenCV iterates), so where ViSP itself undistorts detected points with ``kdu``
 its poses differ slightly from camtip's: the difference is of order
-``|kud + kdu| r^3 + kud^2 r^5`` in normalised units, pixels only in the image corners of
+``|kud + kdu| r^3 + 3 kud^2 r^5`` in normalised units, pixels only in the image corners of
 a strongly distorted lens. Kannala-Brandt (fisheye) models are refused.
 
 **ROS** ``camera_info`` (``camera_calibration``'s YAML)::

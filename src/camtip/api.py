@@ -241,12 +241,16 @@ def load_handeye_setup(setup_path: str | Path | None) -> Setup | None:
     return setup
 
 
-def handeye(folder: str | Path, *, setup_path: str | Path | None = None) -> CalibrationResult:
-    """Eye-in-hand calibration from a folder of ViSP pose files (chessboard data).
+def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=None,
+            camera_path: str | Path | None = None) -> CalibrationResult:
+    """Eye-in-hand calibration from a folder of chessboard data: ViSP pose files or the images.
 
-    Reads ``pose_fPe_%d.yaml`` (or ``pose_rPe_%d.yaml``) with ``pose_cPo_%d.yaml``, paired
-    by number, and calibrates them through :func:`camtip.calibrate` (hand-eye: the robot-pose
-    model without hole rows).
+    Without ``board``: reads ``pose_fPe_%d.yaml`` (or ``pose_rPe_%d.yaml``) with
+    ``pose_cPo_%d.yaml``, paired by number. With ``board``: detects it in every
+    ``image-%d.png`` (or ``.jpg``), paired by number with the robot pose files, and takes
+    each board pose with its covariance from the corner noise (:mod:`camtip.io.image_folder`);
+    ``pose_cPo`` files are then ignored. Either way the pairs are calibrated through
+    :func:`camtip.calibrate` (hand-eye: the robot-pose model without hole rows).
 
     Parameters
     ----------
@@ -255,24 +259,53 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None) -> Cali
         A setup YAML with the noise model (``localization_noise``, ``robot_pose_noise``) and
         the camera prior (``camera_nominal`` + ``prior_std``, or ``robot_model``); without
         it, no prior and the noise estimated from the data.
+    board : camtip.vision.boards.BoardSpec, optional
+        The calibration board in the images (:func:`camtip.vision.boards.make_board`).
+    camera_path : path, optional
+        The intrinsics (ViSP camera XML, ROS camera_info YAML, OpenCV YAML); default
+        ``folder/camera.xml``, else ``folder/camera_info.yaml``.
 
     Returns
     -------
     CalibrationResult
-        ``eMc`` the camera in the end-effector frame, ``target.bMo`` the target in the robot
-        base, ``spread`` the per-pose spread; ``measurements.numbers`` the file numbers.
+        ``eMc`` the camera in the end-effector frame (with images: the camera's optical
+        frame), ``target.bMo`` the target in the robot base, ``spread`` the per-pose spread;
+        ``measurements.numbers`` the file numbers; with images, ``images`` the image folder
+        (per image file: found, used, reprojection RMS).
+
+    Raises
+    ------
+    InputError
+        For unreadable files, or fewer than 3 usable poses.
     """
     from .estimation.handeye import MIN_POSES
-    from .io.visp_yaml import HandEyeFileError, read_handeye_folder
+    from .io.visp_yaml import HandEyeFileError
 
     setup = load_handeye_setup(setup_path)
-    data = read_handeye_folder(folder)
-    if len(data.indices) < MIN_POSES:
-        raise HandEyeFileError("too few poses", path=str(folder),
-                               expected=f"at least {MIN_POSES} pose pairs", found=str(len(data.indices)))
-    measurements = Measurements(None, data.cMo, [(f, k) for f, k in zip(data.camera_files, data.indices)],
-                                bMe=data.bMe, numbers=list(data.indices))
-    return calibrate(measurements, setup)
+    measurements, images = _handeye_measurements(folder, board, camera_path)
+    if len(measurements) < MIN_POSES:
+        raise HandEyeFileError("too few usable poses", path=str(folder),
+                               expected=f"at least {MIN_POSES} pose pairs (robot pose and board pose)",
+                               found=str(len(measurements)))
+    result = calibrate(measurements, setup)
+    result.images = images
+    return result
+
+
+def _handeye_measurements(folder, board, camera_path):
+    """The pose pairs of a hand-eye folder as measurements (no offsets), and the image folder if any."""
+    if board is None:
+        from .io.visp_yaml import read_handeye_folder
+
+        data = read_handeye_folder(folder)
+        return Measurements(None, data.cMo, [(f, k) for f, k in zip(data.camera_files, data.indices)],
+                            bMe=data.bMe, numbers=list(data.indices)), None
+    from .io.image_folder import read_image_folder
+
+    images = read_image_folder(folder, board, intrinsics=camera_path)
+    views = images.views
+    return Measurements(None, images.cMo, [(v.image_file, v.index) for v in views], list(images.warnings),
+                        bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices), images
 
 
 def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setup: Setup | None = None) -> SimulatedFiles:

@@ -86,7 +86,38 @@ def _add_handeye(subparsers) -> None:
     parser.add_argument("--setup", help="optional setup YAML: localization_noise, robot_pose_noise, camera_nominal "
                                         "+ prior_std or robot_model (without: no prior, noise estimated)")
     parser.add_argument("--json", dest="json_path", help="also write the result JSON here")
+    images = parser.add_argument_group("from the images (image-%%d.png paired with the robot pose files; "
+                                       "pose_cPo files are then ignored)")
+    images.add_argument("--board", choices=["chessboard", "charuco"], help="detect this board in the images")
+    images.add_argument("--board-size", metavar="CxR", help="inner corners (chessboard) or squares (charuco), "
+                                                             "e.g. 9x6")
+    images.add_argument("--square", type=float, metavar="M", help="square side, m (e.g. 0.027)")
+    images.add_argument("--marker", type=float, metavar="M", help="charuco: marker side, m")
+    images.add_argument("--dictionary", help="charuco: OpenCV's dictionary name, e.g. DICT_5X5_100")
+    images.add_argument("--camera", dest="camera_path", metavar="FILE",
+                        help="intrinsics: ViSP camera XML, ROS camera_info YAML or OpenCV YAML "
+                             "(default FOLDER/camera.xml, else FOLDER/camera_info.yaml)")
     parser.set_defaults(run=_run_handeye)
+
+
+def _board_from_args(args):
+    """The board of ``--board``, or None; options given without it are refused."""
+    from .errors import InputError
+
+    board_options = {"--board-size": args.board_size, "--square": args.square, "--marker": args.marker,
+                     "--dictionary": args.dictionary, "--camera": args.camera_path}
+    if args.board is None:
+        given = [name for name, value in board_options.items() if value is not None]
+        if given:
+            raise InputError(f"{', '.join(given)} without --board", expected="--board chessboard or charuco",
+                             found="no --board")
+        return None
+    if args.board_size is None or args.square is None:
+        raise InputError("--board needs the board's geometry", expected="--board-size CxR and --square M",
+                         found=f"--board-size {args.board_size}, --square {args.square}")
+    from .vision.boards import make_board
+
+    return make_board(args.board, args.board_size, args.square, marker_m=args.marker, dictionary=args.dictionary)
 
 
 def _run_handeye(args) -> int:
@@ -101,7 +132,7 @@ def _run_handeye(args) -> int:
             and Path(args.json_path).name.startswith("pose_"):
         raise InputError("refusing to write the result over a pose file", path=args.json_path,
                          expected="an output path that is not an input")
-    result = handeye(args.folder, setup_path=args.setup)
+    result = handeye(args.folder, setup_path=args.setup, board=_board_from_args(args), camera_path=args.camera_path)
     if args.json_path:  # files first, as for solve
         write_result_json(args.json_path, result)
     print(format_summary(result))

@@ -160,6 +160,8 @@ class CalibrationResult:
         The closed-form start of a hand-eye calibration.
     cross_validation : camtip.validation.CrossValidation or None
         When leave-one-out was asked for.
+    images : camtip.io.image_folder.ImageFolder or None
+        Hand-eye from images: every image file's record and the usable views.
     """
 
     kind: str
@@ -172,6 +174,7 @@ class CalibrationResult:
     spread: object | None = None
     start_eMc: np.ndarray | None = None
     cross_validation: object | None = None
+    images: object | None = None
 
     # The estimate and the diagnostics under the names of camtip 0.1.
     @property

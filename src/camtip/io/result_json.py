@@ -103,9 +103,9 @@ def handeye_to_dict(result) -> dict:
     }
     if result.determined:
         document["camera_joint_origin"] = urdf_origin(result.eMc)
-    images = getattr(result, "images", None)
-    if images is not None:
-        document["images"] = [dict(record) for record in images]
+    if result.images is not None:
+        document["images"] = [record.as_dict() for record in result.images.records]
+        document["pixel_sigma_px"] = result.images.pixel_sigma
     return document
 
 

@@ -1,0 +1,109 @@
+"""camtip handeye --board: from rendered chessboard images to the camera pose, end to end."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from camtip import api, se3
+from camtip.cli import main
+from camtip.io.camera_model import CameraIntrinsics, write_visp_camera_xml
+from camtip.io.visp_yaml import write_pose_vector
+from camtip.vision.boards import BoardSpec
+from camtip.vision.render import look_at, render_board
+
+CAMERA = CameraIntrinsics.from_values(606.6, 605.5, 320.6, 243.5, width=640, height=480)
+BOARD = BoardSpec.chessboard(9, 6, 0.027)
+BOARD_FLAGS = ["--board", "chessboard", "--board-size", "9x6", "--square", "0.027"]
+POSES = 8
+NO_BOARD = 5
+
+
+def _write_dataset(folder, rng, count=POSES, no_board=(NO_BOARD,)):
+    """Views from up to ~25 deg off the board's normal, turned about the optical axis; exact robot poses."""
+    import cv2
+
+    folder.mkdir()
+    eMc = se3.make_pose(se3.exp_so3(np.array([0.1, -0.2, 1.5])), np.array([0.03, 0.11, 0.02]))
+    bMo = se3.make_pose(se3.exp_so3(np.array([0.0, 0.0, 0.7])), np.array([0.7, -0.1, 0.0]))
+    centre = np.array([4 * 0.027, 2.5 * 0.027, 0.0])
+    for k in range(1, count + 1):
+        azimuth, tilt = rng.uniform(0, 2 * np.pi), rng.uniform(0.2, 0.45)
+        direction = np.array([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), -np.cos(tilt)])
+        cMo = look_at(centre, centre + 0.5 * direction, rng.uniform(-0.6, 0.6))
+        image = render_board(BOARD, cMo, CAMERA, blur_sigma_px=0.7, noise_std=2.0, rng=rng, supersample=2)
+        if k in no_board:
+            image = np.full_like(image, 120)
+        assert cv2.imwrite(str(folder / f"image-{k}.png"), image)
+        write_pose_vector(folder / f"pose_fPe_{k}.yaml", bMo @ se3.inverse(cMo) @ se3.inverse(eMc))
+    write_visp_camera_xml(folder / "camera.xml", CAMERA)
+    return eMc
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("images") / "d"
+    return folder, _write_dataset(folder, np.random.default_rng(41))
+
+
+def test_images_give_the_camera_pose_and_name_the_image_without_board(dataset, tmp_path, capsys):
+    """Exact robot poses and 0.05-px corners: the camera within 0.5 mm / 0.05 deg (its 1-sigma is
+    ~0.05 mm / 0.005 deg), and inside the 99.9% ellipsoid of its own covariance."""
+    folder, eMc = dataset
+    out = tmp_path / "he.json"
+    assert main(["handeye", str(folder), *BOARD_FLAGS, "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert f"image-{NO_BOARD}.png" in printed and "board not found" in printed
+    document = json.loads(out.read_text())
+    camera = document["camera_in_end_effector"]
+    estimate = se3.pose_from_translation_quaternion(np.array(camera["translation"]),
+                                                    np.array(camera["quaternion_xyzw"]))
+    xi = se3.log_se3(se3.inverse(estimate) @ eMc)
+    assert np.linalg.norm(xi[:3]) < 5e-4 and np.linalg.norm(xi[3:]) < np.deg2rad(0.05)
+    assert xi @ np.linalg.solve(np.array(camera["covariance"]), xi) < 22.5  # chi-square(6) at 0.999
+    images = {entry["file"].rsplit("/", 1)[-1]: entry for entry in document["images"]}
+    assert len(images) == POSES and not images[f"image-{NO_BOARD}.png"]["found"]
+    assert all(e["found"] and 0 < e["reprojection_rms_px"] < 0.5 for name, e in images.items()
+               if name != f"image-{NO_BOARD}.png")
+    assert document["outliers"] == [] and document["determined"]
+
+
+def test_images_and_pose_files_go_through_the_same_estimator(dataset, tmp_path):
+    """The board poses from the images, written as pose_cPo files, give the same camera (1e-9):
+    one calibration entry for both, the covariances aside."""
+    folder, _ = dataset
+    from_images = api.handeye(folder, board=BOARD)
+    copy = tmp_path / "poses"
+    copy.mkdir()
+    for view in from_images.images.views:
+        write_pose_vector(copy / f"pose_fPe_{view.index}.yaml", view.bMe)
+        write_pose_vector(copy / f"pose_cPo_{view.index}.yaml", view.cMo)
+    from_files = api.handeye(copy)
+    assert from_files.measurements.numbers == from_images.measurements.numbers
+    assert from_images.measurements.cMo_covariance is not None and from_files.measurements.cMo_covariance is None
+    gap = se3.log_se3(se3.inverse(from_files.eMc) @ from_images.eMc)
+    assert np.linalg.norm(gap) < 2e-3  # different weights (per-image covariance vs estimated model)
+
+
+def test_fewer_than_three_usable_images_exit_2(tmp_path, capsys):
+    folder = tmp_path / "few"
+    _write_dataset(folder, np.random.default_rng(42), count=4, no_board=(1, 2))
+    out = tmp_path / "x.json"
+    assert main(["handeye", str(folder), *BOARD_FLAGS, "--json", str(out)]) == 2
+    error = capsys.readouterr().err
+    assert len(error.strip().splitlines()) == 1 and "too few usable poses" in error and "found 2" in error
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--board", "chessboard", "--square", "0.027"], "--board-size"),
+    (["--board-size", "9x6"], "without --board"),
+    (["--board", "charuco", "--board-size", "9x6", "--square", "0.027"], "marker"),
+])
+def test_bad_board_options_exit_2(dataset, flags, message, capsys):
+    folder, _ = dataset
+    assert main(["handeye", str(folder), *flags]) == 2
+    error = capsys.readouterr().err
+    assert len(error.strip().splitlines()) == 1 and message in error

@@ -85,6 +85,19 @@ def test_usage_errors_exit_2(capsys):
     assert main(["simulate", "--out", "/nonexistent-dir/x", "--measurements", "0"]) == 2
 
 
+def test_simulate_and_solve_with_exact_offsets(tmp_path, capsys):
+    """--resolution 0: the offsets are recorded unrounded, the setup says 0 and solve accepts it."""
+    out = tmp_path / "exact"
+    assert main(["simulate", "--out", str(out), "--seed", "5", "--resolution", "0"]) == 0
+    assert "offset_resolution_m: 0.0" in (out / "setup.yaml").read_text()
+    offsets = np.array([line.split(",")[1:4] for line in (out / "measurements.csv").read_text().splitlines()
+                        if line.startswith("offsets")], dtype=float)
+    assert not np.allclose(offsets, np.round(offsets, 3))  # not on a millimetre grid
+    assert main(["solve", str(out / "measurements.csv"), "--setup", str(out / "setup.yaml")]) == 0
+    assert main(["simulate", "--out", str(tmp_path / "bad"), "--resolution", "-0.001"]) == 2
+    assert "--resolution >= 0" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+
+
 def test_console_entry_point_is_python_dash_m(dataset):
     run = subprocess.run([sys.executable, "-m", "camtip", "--version"], capture_output=True, text=True)
     assert run.returncode == 0 and run.stdout.startswith("camtip ")

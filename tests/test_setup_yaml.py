@@ -48,7 +48,11 @@ def test_quaternion_form_equals_rpy_form(tmp_path):
     (GOOD + "prior_std: {translation_m: -1}\n", 6, r"prior_std.translation_m should be a positive number"),
     (GOOD + "localization_noise: {translation_m: [1, 2], rotation_rad: 0.1}\n", 6,
      r"localization_noise.translation_m has the wrong shape"),
-    (GOOD + "offset_resolution_m: 0\n", 6, r"offset_resolution_m should be a positive number"),
+    (GOOD + "offset_resolution_m: -0.001\n", 6,
+     r"offset_resolution_m should be a number >= 0; expected a number >= 0, found -0.001"),
+    (GOOD + "offset_resolution_m: .nan\n", 6, r"offset_resolution_m should be a number >= 0"),
+    (GOOD + "offset_resolution_m: 0\nlocalization_noise: {translation_m: [0.003, 0, 0.001], rotation_rad: 0.01}\n",
+     7, r"localization_noise.translation_m is 0 on an axis while offset_resolution_m is 0"),
     (GOOD + "camera_nominal: [\n", 7, r"YAML syntax error"),
     ("", None, r"the setup file is empty"),
 ])
@@ -56,6 +60,15 @@ def test_errors_name_the_line_and_what_was_expected(tmp_path, text, line, messag
     with pytest.raises(SetupError, match=message) as info:
         read_setup(write(tmp_path, text))
     assert info.value.line == line and info.value.path == str(tmp_path / "setup.yaml")
+
+
+def test_a_zero_step_means_exact_offsets(tmp_path):
+    """offset_resolution_m: 0 (offsets set by the robot, known exactly) is read as 0 and round-trips."""
+    setup = read_setup(write(tmp_path, GOOD + "offset_resolution_m: 0\n"))
+    assert setup.offset_resolution_m == 0.0
+    path = tmp_path / "written.yaml"
+    write_setup(path, setup)
+    assert read_setup(path).offset_resolution_m == 0.0
 
 
 def test_writer_round_trips(tmp_path):

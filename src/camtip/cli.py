@@ -74,7 +74,7 @@ def _add_simulate(subparsers) -> None:
     parser.add_argument("--noise-translation", type=float, nargs=3, metavar=("X", "Y", "Z"),
                         default=[0.003, 0.001, 0.001], help="1-sigma localisation noise along the camera axes, m")
     parser.add_argument("--noise-rotation", type=float, default=0.0035, help="1-sigma localisation rotation noise, rad")
-    parser.add_argument("--resolution", type=float, default=0.001, help="slider step, m (default 0.001)")
+    parser.add_argument("--resolution", type=float, default=0.001, help="slider step, m (default 0.001; 0: exact offsets)")
     parser.add_argument("--robot-poses", action="store_true",
                         help="also write the end-effector pose in the robot base (tag oMe) on every line")
     parser.set_defaults(run=_run_simulate)
@@ -165,8 +165,8 @@ def _run_simulate(args) -> int:
     if args.measurements < 1 or not 0 <= args.gross_errors <= args.measurements:
         raise InputError("bad simulation size", expected="--measurements >= 1 and 0 <= --gross-errors <= it",
                          found=f"{args.measurements} and {args.gross_errors}")
-    if args.resolution <= 0 or args.spread < 0:
-        raise InputError("bad simulation parameters", expected="--resolution > 0 and --spread >= 0",
+    if not (args.resolution >= 0 and args.spread >= 0):  # also refuses nan
+        raise InputError("bad simulation parameters", expected="--resolution >= 0 and --spread >= 0",
                          found=f"{args.resolution} and {args.spread}")
     scenario = Scenario(args.measurements, args.spread, args.layout, np.deg2rad(args.tilt_deg), args.gross_errors)
     scenario.robot_poses = args.robot_poses

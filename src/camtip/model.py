@@ -121,7 +121,8 @@ class Setup:
     localization_noise : LocalizationNoise or None
         ``None``: one isotropic sigma is estimated from the residuals.
     offset_resolution_m : float
-        The slider step; its error is uniform, of standard deviation step / sqrt(12).
+        The slider step, m; its error is uniform, of standard deviation step / sqrt(12).
+        0: the offsets are known exactly (no quantisation).
     robot_pose_noise : RobotPoseNoise
         Noise of the recorded robot poses (used only when the measurements carry them).
     path : str or None

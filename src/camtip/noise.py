@@ -16,7 +16,10 @@ from .model import LocalizationNoise
 
 
 def slider_variance(step_m: float) -> float:
-    """Variance (m^2) per axis of a value rounded to ``step_m``: uniform over one step."""
+    """Variance (m^2) per axis of a value rounded to ``step_m``: uniform over one step.
+
+    A step of 0 (values known exactly) gives 0.
+    """
     return step_m**2 / 12.0
 
 
@@ -37,7 +40,7 @@ def hole_covariances(
     noise : LocalizationNoise
         1-sigma translation per camera axis (m) and rotation (rad) of ``cMo``.
     offset_resolution_m : float
-        Slider step, m.
+        Slider step, m (0: exact offsets, no slider term).
 
     Returns
     -------

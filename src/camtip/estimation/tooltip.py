@@ -7,7 +7,7 @@ measurement:
   difference between the mean offset of all measurements and of those kept (zero when
   none was dropped) so that both estimates refer to the same average;
 - the offsets': ``e_t + mean(Delta_i)`` over all measurements (the offsets do not suffer
-  from localisation errors), limited only by the slider resolution.
+  from localisation errors), limited only by the slider resolution (exact when it is 0).
 
 They are combined weighted by their inverse covariances; their disagreement, a
 chi-square with 3 degrees of freedom, is the check.
@@ -80,6 +80,7 @@ def estimate_tooltip(
     tooltip_nominal : ndarray, shape (3,)
         ``e_t``, m.
     offset_resolution_m : float
+        Slider step, m; 0 for exact offsets.
 
     Returns
     -------
@@ -96,10 +97,14 @@ def estimate_tooltip(
     camera_cov = jacobian @ covariance_xi @ jacobian.T + eRc @ in_camera_cov @ eRc.T
     from_offsets = np.asarray(tooltip_nominal, dtype=float) + offsets.mean(axis=0)
     offsets_cov = slider_variance(offset_resolution_m) / len(offsets) * np.eye(3)
-    camera_info, offsets_info = np.linalg.inv(camera_cov), np.linalg.inv(offsets_cov)
-    covariance = np.linalg.inv(camera_info + offsets_info)
-    combined = covariance @ (camera_info @ from_camera + offsets_info @ from_offsets)
+    # The inverse-covariance weighting in its gain form, exact also for exact offsets
+    # (offsets_cov = 0 with a zero step: the combination is then the offsets' estimate).
     difference = from_camera - from_offsets
-    disagreement2 = float(difference @ np.linalg.solve(camera_cov + offsets_cov, difference))
+    total = camera_cov + offsets_cov
+    gain = np.linalg.solve(total, offsets_cov).T  # offsets_cov @ inv(total), both symmetric
+    combined = from_offsets + gain @ difference
+    covariance = offsets_cov - gain @ offsets_cov
+    covariance = 0.5 * (covariance + covariance.T)
+    disagreement2 = float(difference @ np.linalg.solve(total, difference))
     return TooltipEstimate(combined, covariance, from_camera, camera_cov, from_offsets,
                            offsets_cov, in_camera, disagreement2)

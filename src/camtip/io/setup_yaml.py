@@ -9,7 +9,7 @@
       quaternion_xyzw: [qx, qy, qz, qw]    # or   rpy: [roll, pitch, yaw]  (URDF order)
     prior_std: {translation_m: 0.01, rotation_rad: 0.035}
     localization_noise: {translation_m: [0.003, 0.001, 0.001], rotation_rad: 0.0035}
-    offset_resolution_m: 0.001
+    offset_resolution_m: 0.001           # the slider step; 0: the offsets are known exactly
     robot_pose_noise: {translation_m: 0.0005, rotation_rad: 0.0005}   # optional: 1-sigma of
                                            # a recorded end-effector pose (used with oMe/joints)
 """
@@ -176,6 +176,16 @@ class _Section:
                              line=self.line(key), expected=f"a number >= {MIN_POSITIVE:g}", found=_found(value))
         return value
 
+    def non_negative(self, key: str, default: float) -> float:
+        """A finite number >= 0 (0 allowed: a step of zero means exact values)."""
+        if key not in self.mapping:
+            return default
+        value = self.mapping[key]
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not value >= 0:
+            raise SetupError(f"{self.label(key)} should be a number >= 0", path=self.path,
+                             line=self.line(key), expected="a number >= 0", found=_found(value))
+        return self._finite(key, value, value)
+
     def section(self, key: str) -> "_Section":
         return _Section(self.mapping[key], self.label(key), self.path, self.line(key))
 
@@ -242,7 +252,7 @@ def read_setup(path: str | Path) -> Setup:
         tooltip_nominal=top.vector("tooltip_nominal", 3) if "tooltip_nominal" in top.mapping else np.full(3, np.nan),
         eMc_nominal=_camera_nominal(top.section("camera_nominal")) if "camera_nominal" in top.mapping
         else np.full((4, 4), np.nan),
-        offset_resolution_m=top.positive("offset_resolution_m", DEFAULT_OFFSET_RESOLUTION_M),
+        offset_resolution_m=top.non_negative("offset_resolution_m", DEFAULT_OFFSET_RESOLUTION_M),
         path=path,
         robot_model=top.section("robot_model").mapping if has_model else None,  # keeps .lines
     )
@@ -259,8 +269,14 @@ def read_setup(path: str | Path) -> Setup:
             raise SetupError("localization_noise.rotation_rad is larger than pi", path=path,
                              line=noise.line("rotation_rad"), expected="a standard deviation in radians, <= pi",
                              found=_found(float(rotation)))
-        setup.localization_noise = LocalizationNoise(
-            noise.vector("translation_m", 3, positive=True, scalar_ok=True), float(rotation))
+        translation = noise.vector("translation_m", 3, positive=True, scalar_ok=True)
+        if setup.offset_resolution_m == 0 and np.any(translation == 0):
+            raise SetupError("localization_noise.translation_m is 0 on an axis while offset_resolution_m is 0",
+                             path=path, line=noise.line("translation_m"),
+                             expected="a standard deviation > 0 on every axis when the offsets are exact "
+                                      "(else a measured hole would be claimed exact along that axis)",
+                             found=_found(translation.tolist()))
+        setup.localization_noise = LocalizationNoise(translation, float(rotation))
     if "robot_pose_noise" in top.mapping:
         robot = top.section("robot_pose_noise")
         robot.check_keys({"translation_m", "rotation_rad"})

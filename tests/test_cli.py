@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -110,3 +111,72 @@ def test_a_closed_pipe_is_not_an_internal_error(dataset, tmp_path):
     run = subprocess.run(["bash", "-o", "pipefail", "-c", command], capture_output=True, text=True)
     assert "internal error" not in run.stderr and run.returncode == 0, run.stderr
     assert out.exists()
+
+
+@pytest.fixture
+def inputs(tmp_path):
+    """Every command's inputs under tmp_path/in: a dataset, its result JSON, a hand-eye folder."""
+    from camtip.io.visp_yaml import write_pose_vector
+    from camtip.simulate import simulate_hand_eye
+
+    folder = tmp_path / "in"
+    assert main(["simulate", "--out", str(folder), "--seed", "4", "--measurements", "6"]) == 0
+    assert main(["solve", str(folder / "measurements.csv"), "--setup", str(folder / "setup.yaml"),
+                 "--json", str(folder / "result.json")]) == 0
+    sim = simulate_hand_eye(4, np.random.default_rng(6))
+    (folder / "poses").mkdir()
+    for k in range(4):
+        write_pose_vector(folder / "poses" / f"pose_fPe_{k}.yaml", sim.bMe[k])
+        write_pose_vector(folder / "poses" / f"pose_cPo_{k}.yaml", sim.cMo[k])
+    return folder
+
+
+def _commands(data, bad, good):
+    """(arguments, the unwritable path) per command and output option; ``good`` is a writable folder."""
+    solve = ["solve", str(data / "measurements.csv"), "--setup", str(data / "setup.yaml")]
+    plan = ["plan", "--setup", str(data / "setup.yaml")]
+    verify = ["verify", str(data / "measurements.csv"), "--result", str(data / "result.json"),
+              "--setup", str(data / "setup.yaml")]
+    return [
+        (["simulate", "--out", str(bad / "sim")], bad / "sim"),
+        (solve + ["--json", str(bad / "r.json")], bad / "r.json"),
+        (solve + ["--json", str(good / "r.json"), "--report", str(bad / "report")], bad / "report"),
+        (solve + ["--json", str(good / "r.json"), "--write-camera-yaml", str(bad / "c.yaml")], bad / "c.yaml"),
+        (verify + ["--json", str(bad / "v.json")], bad / "v.json"),
+        (plan + ["--csv", str(good / "p.csv"), "--json", str(bad / "p.json")], bad / "p.json"),
+        (plan + ["--csv", str(bad / "p.csv")], bad / "p.csv"),
+        (["handeye", str(data / "poses"), "--json", str(bad / "h.json")], bad / "h.json"),
+    ]
+
+
+@pytest.mark.parametrize("case", range(8))
+@pytest.mark.parametrize("kind", ["file where a folder is expected", "folder the system refuses"])
+def test_an_unwritable_output_exits_2_naming_it_and_writes_nothing(inputs, tmp_path, capsys, case, kind):
+    """chmod does not stop root (the sandbox runs as root): a file in the way, and /proc, do."""
+    if kind == "file where a folder is expected":
+        bad = tmp_path / "blocker"
+        bad.write_text("")
+    else:
+        if not Path("/proc/self").exists():
+            pytest.skip("needs Linux /proc")
+        bad = Path("/proc/camtip-no-such-folder")
+    good = tmp_path / "out"
+    good.mkdir()
+    before = sorted(tmp_path.rglob("*"))
+    capsys.readouterr()
+    arguments, unwritable = _commands(inputs, bad, good)[case]
+    assert main(arguments) == 2
+    error = capsys.readouterr().err
+    assert error.startswith(f"camtip: error: {unwritable}:") and len(error.strip().splitlines()) == 1
+    assert "Traceback" not in error and "internal error" not in error
+    assert sorted(tmp_path.rglob("*")) == before  # nothing written, not even the good outputs
+
+
+def test_an_unwritable_simulate_folder_from_the_shell(tmp_path):
+    """The case found by hand: a traceback and exit 1 before; now one line and exit 2."""
+    (tmp_path / "blocker").write_text("")
+    run = subprocess.run([sys.executable, "-m", "camtip", "simulate", "--out", str(tmp_path / "blocker" / "sub")],
+                         capture_output=True, text=True)
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert run.stderr == f"camtip: error: {tmp_path / 'blocker' / 'sub'}: cannot create the output folder: " \
+                         f"{tmp_path / 'blocker'} is a file; expected a folder path (created if needed)\n"

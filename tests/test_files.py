@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from camtip.errors import InputError
+from camtip.errors import InputError, OutputError
 from camtip.io import files
 from camtip.io.files import atomic_write_text, comment_rows, keep_copy, read_text, refuse_overwriting_inputs
 
@@ -167,3 +167,60 @@ def test_every_writer_goes_through_atomic_write_text():
 def test_the_scan_finds_direct_writes():
     tree = ast.parse("open(p, 'w').write(x)\nPath(p).write_text(x)\njson.dump(d, f)\nopen(p)\n")
     assert _writes_outside_atomic(tree) == [1, 2, 3]
+
+
+def _tree(folder: Path) -> list[str]:
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
+UNCREATABLE = Path("/proc/camtip-no-such-folder")
+"""A folder no one can create, not even root (chmod does not stop root): /proc refuses new entries."""
+
+
+def test_a_file_where_a_folder_is_expected_is_an_output_error(tmp_path):
+    blocker = tmp_path / "blocker"
+    blocker.write_text("")
+    with pytest.raises(OutputError, match=r"blocker is a file, not a folder") as info:
+        atomic_write_text(blocker / "out.txt", "text")
+    assert info.value.path == str(blocker / "out.txt")
+    with pytest.raises(OutputError, match=r"cannot create the output folder: .*blocker is a file"):
+        files.prepare_output_folder(blocker / "sub" / "deeper")
+    with pytest.raises(OutputError, match=r"the output folder is a file"):
+        files.check_output_folder(blocker)
+    with pytest.raises(OutputError, match=r"is a directory"):
+        files.check_output_file(tmp_path)
+    assert _tree(tmp_path) == ["blocker"]
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs Linux /proc")
+def test_a_folder_the_system_refuses_names_the_path_and_the_reason(tmp_path):
+    with pytest.raises(OutputError, match=r"cannot create the report folder in /proc \(No such file") as info:
+        files.prepare_output_folder(UNCREATABLE / "sub", "the report folder")
+    assert info.value.path == str(UNCREATABLE / "sub")
+    with pytest.raises(OutputError, match=r"cannot write \(No such file"):
+        files.check_output_file("/proc/camtip-result.json")
+    with pytest.raises(OutputError, match=r"cannot write \(No such file"):
+        atomic_write_text("/proc/camtip-result.json", "text")
+
+
+def test_output_checks_create_nothing(tmp_path):
+    files.check_output_folder(tmp_path / "a" / "b")
+    files.check_output_files(tmp_path / "r.json", None)
+    assert _tree(tmp_path) == []
+    assert files.prepare_output_folder(tmp_path / "a" / "b") == tmp_path / "a" / "b"
+    assert _tree(tmp_path) == ["a", "a/b"]  # no probe file left
+
+
+def test_a_refused_folder_is_removed_again(tmp_path, monkeypatch):
+    """mkdir succeeds but the folder refuses files (a full disk, say): the folders made are removed."""
+    real = files._probe
+
+    def refuse_inside(folder, path, message="cannot write"):
+        if Path(folder) == tmp_path / "a" / "b":
+            raise OutputError(f"{message} (No space left on device)", path=str(path))
+        real(folder, path, message)
+
+    monkeypatch.setattr(files, "_probe", refuse_inside)
+    with pytest.raises(OutputError, match="No space left"):
+        files.prepare_output_folder(tmp_path / "a" / "b")
+    assert _tree(tmp_path) == []

@@ -12,7 +12,7 @@ import numpy as np
 from . import se3
 from .calibration import CalibrationResult, calibrate
 from .errors import InputError
-from .io.files import atomic_write_text, keep_copy, refuse_overwriting_inputs
+from .io.files import atomic_write_text, keep_copy, prepare_output_folder, refuse_overwriting_inputs
 from .io.setup_yaml import read_setup, write_setup
 from .io.widget_csv import read_measurements, write_measurements
 from .model import Setup
@@ -275,13 +275,17 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
 
     Writes ``measurements.csv`` (the widget's format), ``setup.yaml`` and ``truth.json``
     into ``out`` (created if needed), each atomically.
+
+    Raises
+    ------
+    camtip.errors.OutputError
+        When ``out`` cannot be created or written into; checked before any file is written.
     """
     from .simulate import Scenario, simulate
 
     scenario = scenario if scenario is not None else Scenario()
     simulation = simulate(scenario, np.random.default_rng(seed), setup)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = prepare_output_folder(out)
     files = SimulatedFiles(out / "measurements.csv", out / "setup.yaml", out / "truth.json")
     header = (f"camtip simulate --seed {seed}: {scenario.measurements} measurements, "
               f"layout {scenario.layout}, spread +-{scenario.offset_spread_m} m, "
@@ -352,16 +356,18 @@ def plan(setup_path: str | Path, *, measurements: int | None = None, offsets_pat
     Raises
     ------
     InputError
-        For a bad setup or offsets file, a bad ``measurements``, or an output that names an input.
+        For a bad setup or offsets file, a bad ``measurements``, or an output that names an input
+        (:class:`camtip.errors.OutputError` for an output that cannot be written).
     """
     from .estimation.design import DEFAULT_TILT_RAD, SLIDER_RANGE_M, d_optimal_design, predict
     from .errors import InputError
-    from .io.files import refuse_overwriting_inputs
+    from .io.files import check_output_files, refuse_overwriting_inputs
     from .io.plan_files import read_offsets, slider_values, write_operator_csv, write_plan_json
     from .simulate import CELL_LOCALIZATION_NOISE
 
     inputs = [setup_path] + ([offsets_path] if offsets_path is not None else [])
     refuse_overwriting_inputs([json_path, csv_path], inputs)
+    check_output_files(csv_path, json_path)  # both writable before either is written
     tilt_rad = DEFAULT_TILT_RAD if tilt_rad is None else float(tilt_rad)
     setup = load_setup(setup_path)
     warnings = list(setup.warnings)

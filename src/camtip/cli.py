@@ -92,6 +92,7 @@ def _run_handeye(args) -> int:
 
     from .api import handeye
     from .errors import InputError
+    from .io.files import check_output_files
     from .io.handeye_json import write_handeye_json
     from .report.handeye import format_handeye
 
@@ -99,6 +100,7 @@ def _run_handeye(args) -> int:
             and Path(args.json_path).name.startswith("pose_"):
         raise InputError("refusing to write the result over a pose file", path=args.json_path,
                          expected="an output path that is not an input")
+    check_output_files(args.json_path)
     result = handeye(args.folder)
     if args.json_path:  # files first, as for solve
         write_handeye_json(args.json_path, result)
@@ -108,18 +110,24 @@ def _run_handeye(args) -> int:
 
 def _run_solve(args) -> int:
     from .api import solve
-    from .io.files import refuse_overwriting_inputs
+    from .io.files import check_output_files, refuse_overwriting_inputs
     from .io.result_json import write_result_json
     from .report.summary import format_summary
 
-    outputs = [args.json_path, args.write_urdf, args.write_camera_yaml, args.write_xacro_args, args.write_tf_command]
+    files = [args.json_path, args.write_urdf, args.write_camera_yaml, args.write_xacro_args, args.write_tf_command]
+    outputs = list(files)
     if args.report:  # checked before solving: bad input must leave no result file behind
         from .report.document import check_report_folder, report_paths
 
         check_report_folder(args.report)
         outputs += report_paths(args.report)
     refuse_overwriting_inputs(outputs, [*args.measurements, args.setup])
+    check_output_files(*files)
     result = solve(args.measurements, args.setup, cross_validate=args.cross_validate)
+    if args.report:  # created before any file is written: a folder refused now leaves nothing
+        from .report.document import prepare_report_folder
+
+        prepare_report_folder(args.report)
     written = _write_robot_files(args, result)  # before the JSON: a bad robot option leaves no result file
     if args.json_path:  # files first: a closed pipe on stdout must not lose them
         write_result_json(args.json_path, result)
@@ -140,13 +148,14 @@ INCONSISTENT_STATUS = 3
 def _run_verify(args) -> int:
     from .api import verify
     from .errors import InputError
-    from .io.files import refuse_overwriting_inputs
+    from .io.files import check_output_files, refuse_overwriting_inputs
     from .io.verify_json import write_verification_json
     from .report.verification import format_verification
 
     if args.level is not None and not 0.0 < args.level < 1.0:
         raise InputError("bad --level", expected="a probability strictly between 0 and 1", found=str(args.level))
     refuse_overwriting_inputs([args.json_path], [*args.checks, args.result, args.setup])
+    check_output_files(args.json_path)
     verification = verify(args.checks, args.result, args.setup, level=args.level)
     if args.json_path:  # files first, as for solve
         write_verification_json(args.json_path, verification)
@@ -234,10 +243,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("camtip: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # standard output closed early (`| head`): no trace for that
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        print("camtip: standard output closed before the summary was printed", file=sys.stderr)
-        return 1
     except Exception:  # noqa: BLE001 - the one place that turns a bug into exit status 1
         print("camtip: internal error (please report it with this trace):", file=sys.stderr)
         traceback.print_exc()

@@ -70,6 +70,10 @@ class RobotModelError(InputError):
     """A URDF/SRDF robot model does not provide what the setup asks for."""
 
 
+class OutputError(InputError):
+    """An output (file or folder) cannot be written: names the path and the system's reason."""
+
+
 class EstimationError(CamtipError):
     """The estimation cannot produce an answer (for example no measurement left)."""
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, OutputError
 
 
 def read_text(path: str | Path, error: type[InputError] = InputError) -> str:
@@ -55,22 +55,18 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
 
     Raises
     ------
-    InputError
+    OutputError
         When the folder does not exist, ``path`` is a directory, or the system refuses the
-        write (permissions, full disk); nothing is left behind.
+        write (permissions, full disk, read-only file system); nothing is left behind.
     """
     path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError("cannot write: the folder does not exist", path=str(path))
-    if path.is_dir():
-        raise InputError("cannot write: is a directory", path=str(path), expected="a file path")
+    _check_file_target(path)
     import tempfile  # here, not at the top: `camtip solve` without --json never needs it
 
     try:
-        handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+        handle, temporary = tempfile.mkstemp(dir=_folder(path), prefix=f".{path.name}.", suffix=".tmp")
     except OSError as exc:
-        raise InputError(f"cannot write ({exc.strerror})", path=str(path)) from exc
+        raise OutputError(f"cannot write ({_reason(exc)})", path=str(path)) from exc
     try:
         os.fchmod(handle, _mode_for(path))
         with os.fdopen(handle, "wb") as stream:
@@ -81,8 +77,122 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     except BaseException as exc:
         Path(temporary).unlink(missing_ok=True)
         if isinstance(exc, OSError):
-            raise InputError(f"cannot write ({exc.strerror or exc})", path=str(path)) from exc
+            raise OutputError(f"cannot write ({_reason(exc)})", path=str(path)) from exc
         raise
+
+
+def check_output_file(path: str | Path) -> None:
+    """Check, before any work, that a file can be written at ``path``; nothing is left behind.
+
+    Its folder must exist and accept a new file (a temporary probe, removed at once), and
+    ``path`` must not be a directory.
+
+    Raises
+    ------
+    OutputError
+        Naming ``path`` and why it cannot be written.
+    """
+    path = Path(path)
+    _check_file_target(path)
+    _probe(_folder(path), path)
+
+
+def check_output_files(*paths: str | Path | None) -> None:
+    """:func:`check_output_file` for each path given (``None`` skipped), before any work."""
+    for path in paths:
+        if path is not None:
+            check_output_file(path)
+
+
+def check_output_folder(path: str | Path, what: str = "the output folder") -> None:
+    """Check, before any work, that ``path`` is or can become a folder that accepts files.
+
+    Nothing is created: the nearest existing ancestor must be a folder that accepts new
+    entries (a temporary probe, removed at once).
+
+    Raises
+    ------
+    OutputError
+        Naming ``path`` and why it cannot be used (``what`` says which folder it is).
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{what} is a file", path=str(path), expected="a folder (created if needed)")
+    ancestor = path
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise OutputError(f"cannot create {what}: {ancestor} is a file", path=str(path),
+                          expected="a folder path (created if needed)")
+    _probe(ancestor, path, f"cannot write into {what}" if ancestor == path else f"cannot create {what} in {ancestor}")
+
+
+def prepare_output_folder(path: str | Path, what: str = "the output folder") -> Path:
+    """Create the folder ``path`` if needed (with its parents) and check it accepts files.
+
+    Returns
+    -------
+    Path
+        The folder, ready to be written into.
+
+    Raises
+    ------
+    OutputError
+        Naming ``path`` and the system's reason; a folder created here is removed again.
+    """
+    path = Path(path)
+    check_output_folder(path, what)
+    created = [p for p in [path, *path.parents] if not p.exists()]
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create {what} ({_reason(exc)})", path=str(path)) from exc
+    try:
+        _probe(path, path, f"cannot write into {what}")
+    except OutputError:
+        for folder in created:  # innermost first
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+        raise
+    return path
+
+
+def _folder(path: Path) -> Path:
+    return path.parent if str(path.parent) else Path(".")
+
+
+def _check_file_target(path: Path) -> None:
+    folder = _folder(path)
+    if not folder.is_dir():
+        ancestor = folder
+        while not ancestor.exists() and ancestor != ancestor.parent:
+            ancestor = ancestor.parent
+        if ancestor.exists() and not ancestor.is_dir():
+            raise OutputError(f"cannot write: {ancestor} is a file, not a folder", path=str(path),
+                              expected="a path in an existing folder")
+        raise OutputError("cannot write: the folder does not exist", path=str(path),
+                          expected="a path in an existing folder")
+    if path.is_dir():
+        raise OutputError("cannot write: is a directory", path=str(path), expected="a file path")
+
+
+def _probe(folder: Path, path: Path, message: str = "cannot write") -> None:
+    """Create and remove a temporary file in ``folder``: OutputError naming ``path`` if refused."""
+    import tempfile
+
+    try:
+        handle, probe = tempfile.mkstemp(dir=folder, prefix=".camtip-probe-", suffix=".tmp")
+    except OSError as exc:
+        raise OutputError(f"{message} ({_reason(exc)})", path=str(path)) from exc
+    os.close(handle)
+    Path(probe).unlink(missing_ok=True)
+
+
+def _reason(exc: OSError) -> str:
+    """The system's reason for an OSError, in words (``strerror``, else the message)."""
+    return exc.strerror or str(exc)
 
 
 def _mode_for(path: Path) -> int:

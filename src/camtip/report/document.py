@@ -12,8 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from ..io.files import atomic_write_text
+from ..io.files import atomic_write_text, check_output_folder, prepare_output_folder
 from ..io.result_json import result_to_dict, tip_offsets, urdf_origin
 from .summary import format_summary
 
@@ -70,21 +69,21 @@ def report_paths(directory: str | Path) -> list[Path]:
     return [directory / file for _, file, _, _ in FIGURES] + [directory / DOCUMENT_NAME]
 
 
+REPORT_FOLDER = "the report folder"
+"""How errors name the folder of :func:`write_report`."""
+
+
 def check_report_folder(directory: str | Path) -> None:
-    """Raise InputError when ``directory`` exists and is not a folder (checked before any work)."""
-    directory = Path(directory)
-    if directory.exists() and not directory.is_dir():
-        raise InputError("the report folder is a file", path=str(directory), expected="a folder (created if needed)")
+    """Raise OutputError when ``directory`` cannot be (or become) a folder accepting files.
+
+    Checked before any work; nothing is created (see :func:`camtip.io.files.check_output_folder`).
+    """
+    check_output_folder(directory, REPORT_FOLDER)
 
 
-def _prepare(directory: str | Path) -> Path:
-    directory = Path(directory)
-    check_report_folder(directory)
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot create the report folder ({exc.strerror})", path=str(directory)) from exc
-    return directory
+def prepare_report_folder(directory: str | Path) -> Path:
+    """Create ``directory`` if needed and check it accepts files, before any report file is written."""
+    return prepare_output_folder(directory, REPORT_FOLDER)
 
 
 def _pm(values, stds, scale: float, digits: int) -> list[str]:
@@ -177,7 +176,7 @@ def write_report(result, directory: str | Path) -> ReportFiles:
     """
     from . import figures as draw
 
-    directory = _prepare(directory)
+    directory = prepare_report_folder(directory)
     painters = {"residuals": draw.residuals_figure, "outlier_test": draw.outlier_test_figure,
                 "geometry": draw.geometry_figure, "uncertainty": draw.uncertainty_figure}
     files = ReportFiles(directory, directory / DOCUMENT_NAME)

@@ -1,14 +1,19 @@
-"""Start-up latency of ``camtip solve`` on a 12-line file against ``python -c "import numpy"``.
+"""Start-up latency of ``camtip solve`` on the shipped example against ``python -c "import numpy"``.
 
-    cd <repo> && PYTHONPATH=src python bench/latency.py [--runs 15]
+    cd <repo> && PYTHONPATH=src python bench/latency.py [--runs 21]
 
-Both commands run with the same interpreter in the same run, interleaved, and the median
-of ``--runs`` wall-clock times is printed with their ratio (issue 7: aim 2x, at worst 3x).
+Start to answer, wall clock, of the whole process. Both commands run with the same
+interpreter and environment, in pairs (the order inside a pair alternates, so that neither
+side always runs on a warm or a cold machine): the ratio is taken pair by pair, so a machine
+whose speed drifts during the run still gives a fair figure. The table prints each side's
+median and the median (and spread) of the paired ratios; the target is a median ratio of
+at most 1.6 (docs/accuracy.md).
 """
 
 from __future__ import annotations
 
 import argparse
+import compileall
 import os
 import statistics
 import subprocess
@@ -17,41 +22,54 @@ import tempfile
 import time
 from pathlib import Path
 
-SRC = Path(__file__).resolve().parents[1] / "src"
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "ur10e"
+TARGET_RATIO = 1.6
 
 
 def wall_time(command: list[str], env: dict[str, str]) -> float:
+    """Seconds from start to exit of ``command`` (its output discarded)."""
     start = time.perf_counter()
     subprocess.run(command, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return time.perf_counter() - start
 
 
+def paired(command: list[str], baseline: list[str], runs: int, env: dict[str, str]) -> tuple[list, list, list]:
+    """``runs`` pairs (order alternating): the command's times, the baseline's, and their ratios."""
+    wall_time(command, env)  # warm the file cache
+    wall_time(baseline, env)
+    times, bases = [], []
+    for run in range(runs):
+        if run % 2:
+            bases.append(wall_time(baseline, env))
+            times.append(wall_time(command, env))
+        else:
+            times.append(wall_time(command, env))
+            bases.append(wall_time(baseline, env))
+    return times, bases, [t / b for t, b in zip(times, bases)]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=15)
+    parser.add_argument("--runs", type=int, default=21, help="pairs per command (default 21)")
     args = parser.parse_args()
-    env = dict(os.environ, PYTHONPATH=str(SRC))
+    # As installed: the bytecode cached (pip compiles it; a checkout run under
+    # PYTHONDONTWRITEBYTECODE would otherwise recompile every module on every start).
+    compileall.compile_dir(ROOT / "src", quiet=1)
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    baseline = [sys.executable, "-c", "import numpy"]
+    solve = [sys.executable, "-m", "camtip", "solve", str(EXAMPLE / "measurements.csv"),
+             "--setup", str(EXAMPLE / "setup.yaml")]
     with tempfile.TemporaryDirectory() as folder:
-        subprocess.run([sys.executable, "-m", "camtip", "simulate", "--out", folder, "--seed", "1"],
-                       check=True, env=env, stdout=subprocess.DEVNULL)
-        commands = {
-            'python -c "import numpy"': [sys.executable, "-c", "import numpy"],
-            "camtip solve (12 lines)": [sys.executable, "-m", "camtip", "solve", f"{folder}/measurements.csv",
-                                        "--setup", f"{folder}/setup.yaml"],
-            "camtip solve --json": [sys.executable, "-m", "camtip", "solve", f"{folder}/measurements.csv",
-                                    "--setup", f"{folder}/setup.yaml", "--json", f"{folder}/result.json"],
-        }
-        times: dict[str, list[float]] = {name: [] for name in commands}
-        for name, command in commands.items():  # warm the file cache
-            wall_time(command, env)
-        for _ in range(args.runs):
-            for name, command in commands.items():
-                times[name].append(wall_time(command, env))
-    base = statistics.median(times['python -c "import numpy"'])
-    print(f"{'command':28s} {'median ms':>10s} {'min ms':>8s} {'ratio':>6s}   ({args.runs} runs, {sys.executable})")
-    for name, values in times.items():
-        median = statistics.median(values)
-        print(f"{name:28s} {1e3 * median:10.1f} {1e3 * min(values):8.1f} {median / base:6.2f}")
+        commands = {"camtip solve (example)": solve,
+                    "camtip solve --json": solve + ["--json", f"{folder}/result.json"]}
+        print(f"{args.runs} pairs each, {sys.executable}; baseline: python -c \"import numpy\"")
+        print(f"{'command':24s} {'median ms':>9s} {'numpy ms':>9s} {'ratio: median':>14s} {'min':>6s} {'max':>6s}")
+        for name, command in commands.items():
+            times, bases, ratios = paired(command, baseline, args.runs, env)
+            print(f"{name:24s} {1e3 * statistics.median(times):9.1f} {1e3 * statistics.median(bases):9.1f} "
+                  f"{statistics.median(ratios):14.2f} {min(ratios):6.2f} {max(ratios):6.2f}")
+    print(f"target: median ratio <= {TARGET_RATIO}")
 
 
 if __name__ == "__main__":

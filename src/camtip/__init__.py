@@ -3,15 +3,42 @@
 Conventions (docs/conventions.md): ``aMb`` is the pose of frame ``b`` in frame ``a``
 (4x4, metres); quaternions ``[x, y, z, w]``; ``rpy`` is URDF's ``Rz(yaw) Ry(pitch) Rx(roll)``;
 a pose error is the twist ``xi = [v, w]`` applied on the right, ``aMb_true = aMb @ exp(xi)``.
+
+The names below are loaded on first use (PEP 562): ``import camtip.cli`` does not import
+numpy, so that the command line can choose numpy's threads before numpy starts them
+(:func:`camtip.cli.main`).
 """
 
-from .calibration import CalibrationResult, calibrate
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING
+
 from .errors import CamtipError, EstimationError, InputError, MeasurementError, RobotModelError, SetupError
-from .model import LocalizationNoise, Measurements, Setup
 
 __version__ = "0.1.0"
+
+_LAZY = {"CalibrationResult": ".calibration", "calibrate": ".calibration",
+         "LocalizationNoise": ".model", "Measurements": ".model", "Setup": ".model"}
 
 __all__ = [
     "CalibrationResult", "calibrate", "CamtipError", "EstimationError", "InputError",
     "MeasurementError", "RobotModelError", "SetupError", "LocalizationNoise", "Measurements", "Setup",
 ]
+
+if TYPE_CHECKING:
+    from .calibration import CalibrationResult, calibrate
+    from .model import LocalizationNoise, Measurements, Setup
+
+
+def __getattr__(name: str):
+    """Import a public name of :data:`_LAZY` on first use; submodules are left to the import system."""
+    if name in _LAZY:
+        value = getattr(import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -292,6 +291,8 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
               f"{scenario.gross_errors} gross errors")
     write_measurements(files.measurements, simulation.measurements, header=header)
     write_setup(files.setup, simulation.setup, header=header)
+    import json
+
     atomic_write_text(files.truth, json.dumps(truth_to_dict(simulation), indent=2) + "\n")
     return files
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import traceback
 
 
 def _add_solve(subparsers) -> None:
@@ -227,8 +226,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+"""What OpenBLAS (numpy's BLAS in its wheels) reads, in this order, for its number of threads."""
+
+
+def use_one_blas_thread() -> None:
+    """Ask OpenBLAS for one thread, before numpy loads it, unless the user chose a number.
+
+    camtip's matrices are 3x3 to 15x15: a pool of BLAS threads never pays off for them, and
+    starting one (at ``import numpy``, one thread per core) is a large share of the start-up
+    of ``camtip solve`` (docs/accuracy.md). No effect once numpy is loaded.
+    """
+    if "numpy" not in sys.modules and not any(name in os.environ for name in BLAS_THREAD_VARIABLES):
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
+    use_one_blas_thread()
     from .errors import CamtipError
 
     args = build_parser().parse_args(argv)
@@ -244,6 +259,8 @@ def main(argv: list[str] | None = None) -> int:
         print("camtip: interrupted", file=sys.stderr)
         return 130
     except Exception:  # noqa: BLE001 - the one place that turns a bug into exit status 1
+        import traceback  # here: a run that goes well never needs it
+
         print("camtip: internal error (please report it with this trace):", file=sys.stderr)
         traceback.print_exc()
         return 1

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -121,6 +120,8 @@ def dumps(value, level: int = 0) -> str:
     one compact row per line. ``json.dumps(indent=2)`` gives the same document but runs
     the pure-Python encoder, 3x slower on 1e5 residual rows.
     """
+    import json  # here: `camtip solve` without --json never needs it
+
     pad, inner = "  " * level, "  " * (level + 1)
     if isinstance(value, dict) and value:
         items = [f"{inner}{json.dumps(str(key))}: {dumps(item, level + 1)}" for key, item in value.items()]

@@ -16,7 +16,6 @@
 
 from __future__ import annotations
 
-import difflib
 import re
 import reprlib
 from pathlib import Path
@@ -116,6 +115,8 @@ class _Section:
     def check_keys(self, allowed: set[str], required: set[str] = frozenset()) -> None:
         for key in self.mapping:
             if key not in allowed:
+                import difflib  # here: only a misspelt key needs it
+
                 close = difflib.get_close_matches(str(key), sorted(allowed), n=1)
                 hint = f" (did you mean {close[0]!r}?)" if close else ""
                 raise SetupError(f"unknown key {self.label(str(key))!r}{hint}", path=self.path,

@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import traceback
 
 
 def _add_solve(subparsers) -> None:
@@ -74,7 +73,7 @@ def _add_simulate(subparsers) -> None:
     parser.add_argument("--noise-translation", type=float, nargs=3, metavar=("X", "Y", "Z"),
                         default=[0.003, 0.001, 0.001], help="1-sigma localisation noise along the camera axes, m")
     parser.add_argument("--noise-rotation", type=float, default=0.0035, help="1-sigma localisation rotation noise, rad")
-    parser.add_argument("--resolution", type=float, default=0.001, help="slider step, m (default 0.001)")
+    parser.add_argument("--resolution", type=float, default=0.001, help="slider step, m (default 0.001; 0: exact offsets)")
     parser.add_argument("--robot-poses", action="store_true",
                         help="also write the end-effector pose in the robot base (tag oMe) on every line")
     parser.set_defaults(run=_run_simulate)
@@ -125,6 +124,7 @@ def _run_handeye(args) -> int:
 
     from .api import handeye
     from .errors import InputError
+    from .io.files import check_output_files
     from .io.result_json import write_result_json
     from .report.summary import format_summary
 
@@ -132,6 +132,7 @@ def _run_handeye(args) -> int:
             and Path(args.json_path).name.startswith("pose_"):
         raise InputError("refusing to write the result over a pose file", path=args.json_path,
                          expected="an output path that is not an input")
+    check_output_files(args.json_path)
     result = handeye(args.folder, setup_path=args.setup, board=_board_from_args(args), camera_path=args.camera_path)
     if args.json_path:  # files first, as for solve
         write_result_json(args.json_path, result)
@@ -141,18 +142,24 @@ def _run_handeye(args) -> int:
 
 def _run_solve(args) -> int:
     from .api import solve
-    from .io.files import refuse_overwriting_inputs
+    from .io.files import check_output_files, refuse_overwriting_inputs
     from .io.result_json import write_result_json
     from .report.summary import format_summary
 
-    outputs = [args.json_path, args.write_urdf, args.write_camera_yaml, args.write_xacro_args, args.write_tf_command]
+    files = [args.json_path, args.write_urdf, args.write_camera_yaml, args.write_xacro_args, args.write_tf_command]
+    outputs = list(files)
     if args.report:  # checked before solving: bad input must leave no result file behind
         from .report.document import check_report_folder, report_paths
 
         check_report_folder(args.report)
         outputs += report_paths(args.report)
     refuse_overwriting_inputs(outputs, [*args.measurements, args.setup])
+    check_output_files(*files)
     result = solve(args.measurements, args.setup, cross_validate=args.cross_validate)
+    if args.report:  # created before any file is written: a folder refused now leaves nothing
+        from .report.document import prepare_report_folder
+
+        prepare_report_folder(args.report)
     written = _write_robot_files(args, result)  # before the JSON: a bad robot option leaves no result file
     if args.json_path:  # files first: a closed pipe on stdout must not lose them
         write_result_json(args.json_path, result)
@@ -173,13 +180,14 @@ INCONSISTENT_STATUS = 3
 def _run_verify(args) -> int:
     from .api import verify
     from .errors import InputError
-    from .io.files import refuse_overwriting_inputs
+    from .io.files import check_output_files, refuse_overwriting_inputs
     from .io.verify_json import write_verification_json
     from .report.verification import format_verification
 
     if args.level is not None and not 0.0 < args.level < 1.0:
         raise InputError("bad --level", expected="a probability strictly between 0 and 1", found=str(args.level))
     refuse_overwriting_inputs([args.json_path], [*args.checks, args.result, args.setup])
+    check_output_files(args.json_path)
     verification = verify(args.checks, args.result, args.setup, level=args.level)
     if args.json_path:  # files first, as for solve
         write_verification_json(args.json_path, verification)
@@ -198,8 +206,8 @@ def _run_simulate(args) -> int:
     if args.measurements < 1 or not 0 <= args.gross_errors <= args.measurements:
         raise InputError("bad simulation size", expected="--measurements >= 1 and 0 <= --gross-errors <= it",
                          found=f"{args.measurements} and {args.gross_errors}")
-    if args.resolution <= 0 or args.spread < 0:
-        raise InputError("bad simulation parameters", expected="--resolution > 0 and --spread >= 0",
+    if not (args.resolution >= 0 and args.spread >= 0):  # also refuses nan
+        raise InputError("bad simulation parameters", expected="--resolution >= 0 and --spread >= 0",
                          found=f"{args.resolution} and {args.spread}")
     scenario = Scenario(args.measurements, args.spread, args.layout, np.deg2rad(args.tilt_deg), args.gross_errors)
     scenario.robot_poses = args.robot_poses
@@ -251,8 +259,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+"""What OpenBLAS (numpy's BLAS in its wheels) reads, in this order, for its number of threads."""
+
+
+def use_one_blas_thread() -> None:
+    """Ask OpenBLAS for one thread, before numpy loads it, unless the user chose a number.
+
+    camtip's matrices are 3x3 to 15x15: a pool of BLAS threads never pays off for them, and
+    starting one (at ``import numpy``, one thread per core) is a large share of the start-up
+    of ``camtip solve`` (docs/accuracy.md). No effect once numpy is loaded.
+    """
+    if "numpy" not in sys.modules and not any(name in os.environ for name in BLAS_THREAD_VARIABLES):
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
+    use_one_blas_thread()
     from .errors import CamtipError
 
     args = build_parser().parse_args(argv)
@@ -267,11 +291,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("camtip: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # standard output closed early (`| head`): no trace for that
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        print("camtip: standard output closed before the summary was printed", file=sys.stderr)
-        return 1
     except Exception:  # noqa: BLE001 - the one place that turns a bug into exit status 1
+        import traceback  # here: a run that goes well never needs it
+
         print("camtip: internal error (please report it with this trace):", file=sys.stderr)
         traceback.print_exc()
         return 1

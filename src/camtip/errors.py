@@ -78,3 +78,7 @@ class EstimationError(CamtipError):
 
 class ResultFileError(InputError):
     """A result JSON (written by ``camtip solve --json``) is missing, malformed or inconsistent."""
+
+
+class RecordingError(InputError):
+    """A recording (a ROS 1 or ROS 2 bag) cannot be read or does not hold what was asked for."""

@@ -203,6 +203,53 @@ def _run_plan(args) -> int:
     return 0
 
 
+def _add_extract(subparsers) -> None:
+    from .recording import StopCriteria
+
+    default = StopCriteria()
+    parser = subparsers.add_parser(
+        "extract", help="hand-eye pose pairs, robot poses and images from a ROS 1 or ROS 2 bag: one per stop")
+    parser.add_argument("bag", help="a ROS 1 .bag file, or a ROS 2 bag folder (sqlite3 or mcap)")
+    parser.add_argument("--base", required=True, help="tf frame of the robot base")
+    parser.add_argument("--end-effector", required=True, help="tf frame of the end effector")
+    parser.add_argument("--pose-topic", help="the target in the camera (cMo): geometry_msgs PoseStamped, "
+                                             "PoseWithCovarianceStamped or TransformStamped")
+    parser.add_argument("--image-topic", help="sensor_msgs Image or CompressedImage: the sharpest still frame "
+                                              "of each stop is written as image-k.png")
+    parser.add_argument("--camera-info-topic", help="sensor_msgs CameraInfo (default: <image namespace>/camera_info)")
+    parser.add_argument("--out", required=True, help="folder for the files (created; must hold no extracted files)")
+    group = parser.add_argument_group("stops (the end effector still)")
+    group.add_argument("--max-speed", type=float, default=default.max_speed,
+                       help=f"m/s between tf samples (default {default.max_speed:g})")
+    group.add_argument("--max-angular-speed", type=float, default=default.max_angular_speed,
+                       help=f"rad/s between tf samples (default {default.max_angular_speed:g})")
+    group.add_argument("--min-stop", type=float, default=default.min_duration,
+                       help=f"shortest stop, s (default {default.min_duration:g})")
+    group.add_argument("--margin", type=float, default=default.margin,
+                       help=f"s not used at each end of a stop (default {default.margin:g})")
+    group.add_argument("--max-gap", type=float, default=default.max_gap,
+                       help=f"tf samples farther apart than this, s, are not still (default {default.max_gap:g})")
+    group.add_argument("--max-drift", type=float, default=default.max_drift,
+                       help=f"m a robot pose of a stop may lie from their mean (default {default.max_drift:g})")
+    group.add_argument("--max-drift-angle", type=float, default=default.max_drift_angle,
+                       help=f"rad a robot pose of a stop may turn from their mean (default {default.max_drift_angle:g})")
+    parser.set_defaults(run=_run_extract)
+
+
+def _run_extract(args) -> int:
+    from .api import extract
+    from .recording import StopCriteria
+    from .report.extract import format_extract
+
+    criteria = StopCriteria(args.max_speed, args.max_angular_speed, args.min_stop, args.margin, args.max_gap,
+                            args.max_drift, args.max_drift_angle)
+    result = extract(args.bag, base=args.base, end_effector=args.end_effector, pose_topic=args.pose_topic,
+                     image_topic=args.image_topic, camera_info_topic=args.camera_info_topic, out=args.out,
+                     criteria=criteria)
+    print(format_extract(result))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="camtip",
@@ -212,7 +259,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"camtip {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_solve, _add_simulate, _add_verify, _add_plan):
+    for add in (_add_solve, _add_simulate, _add_verify, _add_plan, _add_extract):
         add(subparsers)
     _add_handeye(subparsers)
     return parser

@@ -82,3 +82,9 @@ class ResultFileError(InputError):
 
 class RecordingError(InputError):
     """A recording (a ROS 1 or ROS 2 bag) cannot be read or does not hold what was asked for."""
+
+
+class MissingDependencyError(CamtipError):
+    """An optional dependency is not installed; the message says which extra installs it."""
+
+    exit_status = 2

@@ -32,6 +32,7 @@ IMAGE_SIZE = (48, 64)  # rows, columns
 INTRINSICS = np.array([[60.66, 0.0, 32.06], [0.0, 60.55, 24.35], [0.0, 0.0, 1.0]])
 POSE_TOPIC = "/localiser/pose"
 IMAGE_TOPIC = "/camera/color/image_raw"
+COMPRESSED_TOPIC = "/camera/color/image_raw/compressed"
 INFO_TOPIC = "/camera/color/camera_info"
 CAMERA_FRAME = "camera_color_optical_frame"
 
@@ -66,7 +67,7 @@ class Truth:
     eMc: np.ndarray
     bMo: np.ndarray
     duration: float
-    sharp_images: list[np.ndarray] = field(default_factory=list)  # the frame to be picked in each stop
+    sharp_images: list[np.ndarray] = field(default_factory=list)  # grey: the frame to pick in each stop (see colour)
 
     def edge_at(self, which: int, t: float) -> np.ndarray:
         """link0 -> link1 (``which`` 0) or link1 -> tool0 (1) at time ``t``."""
@@ -173,6 +174,14 @@ class _Messages:
             encoding=encoding, is_bigendian=0, step=pixels.shape[1] * channels,
             data=np.ascontiguousarray(pixels).reshape(-1))
 
+    def compressed(self, stamp_ns, pixels: np.ndarray):
+        import cv2
+
+        bgr = pixels if pixels.ndim == 2 else pixels[:, :, ::-1]
+        data = np.frombuffer(cv2.imencode(".png", bgr)[1].tobytes(), dtype=np.uint8)
+        return self._t("sensor_msgs/msg/CompressedImage")(header=self.header(stamp_ns, CAMERA_FRAME), format="png",
+                                                         data=data)
+
     def camera_info(self, stamp_ns):
         projection = np.hstack([INTRINSICS, np.zeros((3, 1))])
         names = ("D", "K", "R", "P") if self.ros1 else ("d", "k", "r", "p")
@@ -185,8 +194,11 @@ class _Messages:
 
 
 def _events(truth: Truth, rng: np.random.Generator, msgs: _Messages, pose_type: str, colour: bool, slash: str,
-            images: bool):
-    """``(stamp_ns, topic, message)`` of the whole recording, unsorted."""
+            images: bool, compressed: bool = False, blind: frozenset = frozenset()):
+    """``(stamp_ns, topic, message)`` of the whole recording, unsorted.
+
+    The localiser publishes nothing during the stops in ``blind`` (it lost the target).
+    """
     events = []
     qs = se3.matrix_to_quaternion
     static = [msgs.transform(ORIGIN_NS, f"{slash}base_link", "link0", truth.static[:3, 3], qs(truth.static[:3, :3])),
@@ -203,6 +215,8 @@ def _events(truth: Truth, rng: np.random.Generator, msgs: _Messages, pose_type: 
             events.append((ns, "/tf", msgs.tf(transforms)))
     for j, t in enumerate(np.arange(POSE_PHASE_S, truth.duration, POSE_PERIOD_S)):
         k = truth.still(t)
+        if k in blind:
+            continue
         if k is not None:
             translation, q = truth.cMo[k][:3, 3], qs(truth.cMo[k][:3, :3])
         elif j % 7 == 0:  # a failed detection while moving: not a pose at all
@@ -213,11 +227,16 @@ def _events(truth: Truth, rng: np.random.Generator, msgs: _Messages, pose_type: 
         ns = ORIGIN_NS + int(round(t * 1e9))
         events.append((ns, POSE_TOPIC, msgs.pose_message(pose_type, ns, "camera_link", translation, q)))
     if images:
-        events += _image_events(truth, rng, msgs, colour)
+        events += _image_events(truth, rng, msgs, colour, compressed)
     return events
 
 
-def _image_events(truth: Truth, rng: np.random.Generator, msgs: _Messages, colour: bool):
+def colour_of(grey: np.ndarray) -> np.ndarray:
+    """The rgb8 frame the colour recordings hold for a grey one: three different channels."""
+    return np.stack([grey, grey[::-1], 255 - grey], axis=-1)
+
+
+def _image_events(truth: Truth, rng: np.random.Generator, msgs: _Messages, colour: bool, compressed: bool):
     events = []
     stamps = np.arange(IMAGE_PHASE_S, truth.duration, IMAGE_PERIOD_S)
     stop_of = [truth.still(t) for t in stamps]
@@ -234,21 +253,26 @@ def _image_events(truth: Truth, rng: np.random.Generator, msgs: _Messages, colou
         else:
             texture = _texture(np.random.default_rng(1000 + k))
             grey = texture if sharp_at[k] == i else _blur(texture)
-        pixels = np.stack([grey, grey[::-1], 255 - grey], axis=-1) if colour else grey
+        pixels = colour_of(grey) if colour else grey
         if k is not None and sharp_at[k] == i:
-            truth.sharp_images[k] = pixels
+            truth.sharp_images[k] = grey
         ns = ORIGIN_NS + int(round(t * 1e9))
-        events.append((ns, IMAGE_TOPIC, msgs.image(ns, pixels)))
+        if compressed:
+            events.append((ns, COMPRESSED_TOPIC, msgs.compressed(ns, pixels)))
+        else:
+            events.append((ns, IMAGE_TOPIC, msgs.image(ns, pixels)))
         events.append((ns, INFO_TOPIC, msgs.camera_info(ns)))
     return events
 
 
 TYPES = {"/tf": "tf2_msgs/msg/TFMessage", "/tf_static": "tf2_msgs/msg/TFMessage",
-         IMAGE_TOPIC: "sensor_msgs/msg/Image", INFO_TOPIC: "sensor_msgs/msg/CameraInfo"}
+         IMAGE_TOPIC: "sensor_msgs/msg/Image", COMPRESSED_TOPIC: "sensor_msgs/msg/CompressedImage",
+         INFO_TOPIC: "sensor_msgs/msg/CameraInfo"}
 
 
 def write_ros2_bag(path: Path, truth: Truth, rng: np.random.Generator, *, storage: str = "sqlite3",
-                   pose_type: str = "geometry_msgs/msg/PoseStamped", images: bool = True) -> Path:
+                   pose_type: str = "geometry_msgs/msg/PoseStamped", images: bool = True, compressed: bool = False,
+                   blind: frozenset = frozenset()) -> Path:
     """A ROS 2 bag folder (``storage`` sqlite3 or mcap) of ``truth``; bag times lag stamps by 5 ms."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
@@ -256,7 +280,7 @@ def write_ros2_bag(path: Path, truth: Truth, rng: np.random.Generator, *, storag
     store = get_typestore(Stores.ROS2_HUMBLE)
     msgs = _Messages(store, ros1=False)
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-    events = sorted(_events(truth, rng, msgs, pose_type, True, "", images), key=lambda e: e[0])
+    events = sorted(_events(truth, rng, msgs, pose_type, True, "", images, compressed, blind), key=lambda e: e[0])
     types = dict(TYPES, **{POSE_TOPIC: pose_type})
     with Writer(path, version=9, storage_plugin=plugin) as writer:
         connections = {}

@@ -194,10 +194,11 @@ class _Messages:
 
 
 def _events(truth: Truth, rng: np.random.Generator, msgs: _Messages, pose_type: str, colour: bool, slash: str,
-            images: bool, compressed: bool = False, blind: frozenset = frozenset()):
+            images: bool, compressed: bool = False, blind: frozenset = frozenset(), zero_pose_stamps: bool = False):
     """``(stamp_ns, topic, message)`` of the whole recording, unsorted.
 
-    The localiser publishes nothing during the stops in ``blind`` (it lost the target).
+    The localiser publishes nothing during the stops in ``blind`` (it lost the target);
+    with ``zero_pose_stamps`` its header stamps are left unset (0).
     """
     events = []
     qs = se3.matrix_to_quaternion
@@ -225,7 +226,8 @@ def _events(truth: Truth, rng: np.random.Generator, msgs: _Messages, pose_type: 
             wild = random_pose(rng, 2.0, 3.0)
             translation, q = wild[:3, 3], qs(wild[:3, :3])
         ns = ORIGIN_NS + int(round(t * 1e9))
-        events.append((ns, POSE_TOPIC, msgs.pose_message(pose_type, ns, "camera_link", translation, q)))
+        header_ns = 0 if zero_pose_stamps else ns
+        events.append((ns, POSE_TOPIC, msgs.pose_message(pose_type, header_ns, "camera_link", translation, q)))
     if images:
         events += _image_events(truth, rng, msgs, colour, compressed)
     return events
@@ -265,6 +267,18 @@ def _image_events(truth: Truth, rng: np.random.Generator, msgs: _Messages, colou
     return events
 
 
+BAG_TIME_LAG_NS = {POSE_TOPIC: 300_000_000}
+"""The bag records a message this long after its stamp (5 ms for the others): the localiser
+takes 0.3 s per image, so using the bag's time instead of the stamp would pull motion
+messages into the stops."""
+
+
+def _lag(topic: str, zero_pose_stamps: bool) -> int:
+    if topic == POSE_TOPIC and zero_pose_stamps:
+        return 0  # the bag's time is then the only time, and the true one
+    return BAG_TIME_LAG_NS.get(topic, 5_000_000)
+
+
 TYPES = {"/tf": "tf2_msgs/msg/TFMessage", "/tf_static": "tf2_msgs/msg/TFMessage",
          IMAGE_TOPIC: "sensor_msgs/msg/Image", COMPRESSED_TOPIC: "sensor_msgs/msg/CompressedImage",
          INFO_TOPIC: "sensor_msgs/msg/CameraInfo"}
@@ -272,22 +286,24 @@ TYPES = {"/tf": "tf2_msgs/msg/TFMessage", "/tf_static": "tf2_msgs/msg/TFMessage"
 
 def write_ros2_bag(path: Path, truth: Truth, rng: np.random.Generator, *, storage: str = "sqlite3",
                    pose_type: str = "geometry_msgs/msg/PoseStamped", images: bool = True, compressed: bool = False,
-                   blind: frozenset = frozenset()) -> Path:
-    """A ROS 2 bag folder (``storage`` sqlite3 or mcap) of ``truth``; bag times lag stamps by 5 ms."""
+                   blind: frozenset = frozenset(), zero_pose_stamps: bool = False) -> Path:
+    """A ROS 2 bag folder (``storage`` sqlite3 or mcap) of ``truth`` (bag times: see BAG_TIME_LAG_NS)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_HUMBLE)
     msgs = _Messages(store, ros1=False)
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-    events = sorted(_events(truth, rng, msgs, pose_type, True, "", images, compressed, blind), key=lambda e: e[0])
+    events = sorted(_events(truth, rng, msgs, pose_type, True, "", images, compressed, blind, zero_pose_stamps),
+                    key=lambda e: e[0] + _lag(e[1], zero_pose_stamps))
     types = dict(TYPES, **{POSE_TOPIC: pose_type})
     with Writer(path, version=9, storage_plugin=plugin) as writer:
         connections = {}
         for stamp, topic, message in events:
             if topic not in connections:
                 connections[topic] = writer.add_connection(topic, types[topic], typestore=store)
-            writer.write(connections[topic], stamp + 5_000_000, store.serialize_cdr(message, types[topic]))
+            writer.write(connections[topic], stamp + _lag(topic, zero_pose_stamps),
+                         store.serialize_cdr(message, types[topic]))
     return path
 
 
@@ -300,12 +316,12 @@ def write_ros1_bag(path: Path, truth: Truth, rng: np.random.Generator, *,
     store = get_typestore(Stores.ROS1_NOETIC)
     store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage"))
     msgs = _Messages(store, ros1=True)
-    events = sorted(_events(truth, rng, msgs, pose_type, False, "/", images), key=lambda e: e[0])
+    events = sorted(_events(truth, rng, msgs, pose_type, False, "/", images), key=lambda e: e[0] + _lag(e[1], False))
     types = dict(TYPES, **{POSE_TOPIC: pose_type})
     with Writer(path) as writer:
         connections = {}
         for stamp, topic, message in events:
             if topic not in connections:
                 connections[topic] = writer.add_connection(topic, types[topic], typestore=store)
-            writer.write(connections[topic], stamp + 5_000_000, store.serialize_ros1(message, types[topic]))
+            writer.write(connections[topic], stamp + _lag(topic, False), store.serialize_ros1(message, types[topic]))
     return path

@@ -149,6 +149,15 @@ def test_images_alone_give_robot_poses_and_images_but_no_target_poses(recordings
     assert all(stop.cMo is None for stop in result.stops)
 
 
+def test_a_message_without_a_stamp_is_placed_at_the_time_the_bag_recorded_it(tmp_path, truth):
+    bag = bags.write_ros2_bag(tmp_path / "unstamped", truth, np.random.default_rng(5), images=False,
+                              zero_pose_stamps=True)
+    result = extract(bag, base="base_link", end_effector="tool0", pose_topic=bags.POSE_TOPIC)
+    assert [stop.messages for stop in result.stops] == bags.expected_messages(truth, MARGIN)
+    for stop, cMo in zip(result.stops, truth.cMo):
+        _assert_pose(stop.cMo, cMo)
+
+
 def test_the_command_prints_the_stops_the_chain_and_the_files(recordings, tmp_path):
     out = tmp_path / "out"
     process = _run("extract", recordings["ros1-PoseWithCovarianceStamped"], "--base", "base_link",

@@ -510,13 +510,15 @@ def extract(bag: str | Path, *, base: str, end_effector: str, pose_topic: str | 
     """
     from .errors import RecordingError
     from .io.extract_files import check_output_folder, extraction_writers, write_files
-    from .io.rosbag import read_recording, read_sharpest_images
+    from .io.rosbag import import_cv2, read_recording, read_sharpest_images
     from .recording import StopCriteria, find_stops, sharpness
 
     criteria = criteria or StopCriteria()
     criteria.check()
     if pose_topic is None and image_topic is None:
         raise InputError("nothing to extract", expected="a pose topic, an image topic, or both")
+    if image_topic is not None:
+        import_cv2()  # before reading anything
     if out is not None:
         check_output_folder(out, [bag])
     recording = read_recording(bag, pose_topic=pose_topic, image_topic=image_topic,

@@ -41,9 +41,15 @@ def normalise_frame(name: str) -> str:
     return str(name).lstrip("/")
 
 
+def rank_closest(name: str, names: list[str]) -> list[str]:
+    """The distinct ``names``, the most similar to ``name`` first (difflib's ratio)."""
+    unique = sorted(set(names))
+    return difflib.get_close_matches(name, unique, n=len(unique) or 1, cutoff=0.0)
+
+
 def closest_first(name: str, names: list[str], limit: int = FRAMES_LISTED) -> str:
-    """``names`` as one comma-separated string, the most similar to ``name`` first (difflib)."""
-    ranked = difflib.get_close_matches(name, sorted(set(names)), n=len(names) or 1, cutoff=0.0)
+    """:func:`rank_closest` as one comma-separated string of at most ``limit`` names."""
+    ranked = rank_closest(name, names)
     shown = ", ".join(ranked[:limit])
     return shown + (f", ... ({len(ranked) - limit} more)" if len(ranked) > limit else "")
 

@@ -101,8 +101,9 @@ def camera_info_yaml(info) -> str:
 
 def png_bytes(image: np.ndarray) -> bytes:
     """PNG of an image (H, W) or (H, W, 3) BGR, uint8 or uint16 (lossless)."""
-    import cv2
+    from .rosbag import import_cv2
 
+    cv2 = import_cv2()
     ok, encoded = cv2.imencode(".png", image)
     if not ok:
         raise InputError("an image cannot be encoded as PNG", expected="uint8 or uint16 pixels",

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MissingDependencyError, RecordingError
-from ..recording import PoseSamples, TfTree, closest_first
+from ..recording import FRAMES_LISTED, PoseSamples, TfTree, rank_closest
 
 TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/PoseWithCovarianceStamped",
@@ -153,6 +153,15 @@ def _import_rosbags():
     return AnyReader, Stores, get_typestore
 
 
+def import_cv2():
+    """OpenCV, or a MissingDependencyError saying how to install it (images need it)."""
+    try:
+        import cv2
+    except ImportError as exc:
+        raise MissingDependencyError("images need OpenCV: pip install 'camtip[bags]'") from exc
+    return cv2
+
+
 @contextmanager
 def open_bag(path: str | Path):
     """An open ``rosbags`` ``AnyReader`` on a bag; any failure to open it is a RecordingError.
@@ -231,10 +240,13 @@ def find_topic(reader, name: str, types: tuple[str, ...], what: str, path: str) 
     usable = {topic: kind for topic, kind in topics.items() if kind in types}
     short = " or ".join(kind.rsplit("/", 1)[-1] for kind in types)
     if not matches:
-        found = (f"{what} topics (closest first): " + ", ".join(
-            f"{topic} ({usable[topic]})" for topic in closest_first(name, list(usable)).split(", ")
-            if topic in usable)) if usable else ("no topic of such a type; the bag's topics: "
-                                                 + (", ".join(sorted(topics)) or "none"))
+        if usable:
+            ranked = rank_closest(name, list(usable))
+            found = f"{what} topics (closest first): " + ", ".join(
+                f"{topic} ({usable[topic]})" for topic in ranked[:FRAMES_LISTED])
+            found += f", ... ({len(ranked) - FRAMES_LISTED} more)" if len(ranked) > FRAMES_LISTED else ""
+        else:
+            found = "no topic of such a type; the bag's topics: " + (", ".join(sorted(topics)) or "none")
         raise RecordingError(f"no {what} topic '{name}' in the bag", path=path,
                              expected=f"a topic of type {short}", found=found)
     topic = matches[0]
@@ -426,8 +438,7 @@ def image_array(message, msgtype: str) -> np.ndarray:
         For an encoding not supported, or data shorter than the size the message states.
     """
     if msgtype.endswith("CompressedImage"):
-        import cv2
-
+        cv2 = import_cv2()
         image = cv2.imdecode(np.frombuffer(bytes(message.data), dtype=np.uint8), cv2.IMREAD_UNCHANGED)
         if image is None:
             raise RecordingError("a compressed image cannot be decoded", expected="PNG or JPEG data",

@@ -166,7 +166,7 @@ def test_the_command_prints_the_stops_the_chain_and_the_files(recordings, tmp_pa
     text = process.stdout
     assert "10 stops" in text and "(ROS 1)" in text
     assert "base_link -> link0 (static) -> link1 -> tool0" in text
-    assert "Skipped: 0" in text and f"camtip handeye {out}" in text
+    assert "Skipped still intervals: 0" in text and f"camtip handeye {out}" in text
     assert len([line for line in text.splitlines() if re.match(r"^ +\d+ +\d+\.\d{3} ", line)]) == 10
 
 
@@ -177,7 +177,7 @@ def test_stops_without_a_pose_message_are_skipped_and_the_rest_numbered_in_order
     status, text, err = _cli(capsys, "extract", bag, "--base", "base_link", "--end-effector", "tool0",
                              "--pose-topic", bags.POSE_TOPIC, "--out", out)
     assert status == 0, err
-    assert text.count("no pose message") == 2 and "Skipped: 2" in text
+    assert text.count("no pose message") == 2 and "Skipped still intervals: 2" in text
     data = read_handeye_folder(out)
     kept = [k for k in range(10) if k not in (2, 5)]
     assert data.indices == list(range(1, 9))

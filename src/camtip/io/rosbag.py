@@ -238,7 +238,8 @@ def find_topic(reader, name: str, types: tuple[str, ...], what: str, path: str) 
     topics = topic_types(reader)
     matches = [topic for topic in topics if normalise_topic(topic) == normalise_topic(name)]
     usable = {topic: kind for topic, kind in topics.items() if kind in types}
-    short = " or ".join(kind.rsplit("/", 1)[-1] for kind in types)
+    names = [kind.rsplit("/", 1)[-1] for kind in types]
+    short = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
     if not matches:
         if usable:
             ranked = rank_closest(name, list(usable))

@@ -42,7 +42,7 @@ def format_extract(result) -> str:
         if result.image_topic:
             row += f"  {stop.image_stamp:10.3f}"
         lines.append(row)
-    lines += ["", f"Skipped: {len(result.skipped)}" + (" still intervals" if result.skipped else "")]
+    lines += ["", f"Skipped still intervals: {len(result.skipped)}"]
     for item in result.skipped[:SKIPPED_LISTED]:
         lines.append(f"  at {item.start:9.3f} s for {item.duration:6.3f} s: {item.reason}")
     if len(result.skipped) > SKIPPED_LISTED:

@@ -355,3 +355,25 @@ def test_sharpness_is_the_variance_of_opencvs_laplacian(rng):
     assert sharpness(blurred) < sharpness(image)
     colour = np.stack([image, image, image], axis=-1)
     assert sharpness(colour) == pytest.approx(sharpness(image), rel=1e-12)
+
+
+def test_edges_published_apart_do_not_turn_tf_noise_into_speed(rng):
+    """Two nodes publish the two edges 0.2 ms apart, each with 2 um of noise, the robot still.
+
+    Over 0.2 ms steps that noise reads as ~10 mm/s; over the 20 ms steps kept it is ~0.1
+    mm/s, well under the 1 mm/s limit.
+    """
+    times = np.arange(0.0, 3.0, PERIOD)
+    still_a, still_b = random_pose(rng), random_pose(rng)
+    noise = lambda: se3.exp_se3(np.concatenate([rng.normal(0, 2e-6, 3), np.zeros(3)]))  # noqa: E731
+    tree = _tree([("base", "link", False, times, [still_a @ noise() for _ in times]),
+                  ("link", "ee", False, times + 0.0002, [still_b @ noise() for _ in times])])
+    search = find_stops(tree.chain("base", "ee"), StopCriteria())
+    assert len(search.stops) == 1 and search.stops[0].duration > 2.9
+
+
+def test_edges_never_known_at_the_same_time_are_an_error(rng):
+    tree = _tree([("a", "b", False, [0.0, 1.0], [random_pose(rng)] * 2),
+                  ("b", "c", False, [2.0, 3.0], [random_pose(rng)] * 2)])
+    with pytest.raises(RecordingError, match="never known at the same time"):
+        find_stops(tree.chain("a", "c"))

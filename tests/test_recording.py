@@ -357,11 +357,11 @@ def test_sharpness_is_the_variance_of_opencvs_laplacian(rng):
     assert sharpness(colour) == pytest.approx(sharpness(image), rel=1e-12)
 
 
-def test_edges_published_apart_do_not_turn_tf_noise_into_speed(rng):
+def test_edges_published_apart_keep_the_robot_still_despite_tf_noise(rng):
     """Two nodes publish the two edges 0.2 ms apart, each with 2 um of noise, the robot still.
 
-    Over 0.2 ms steps that noise reads as ~10 mm/s; over the 20 ms steps kept it is ~0.1
-    mm/s, well under the 1 mm/s limit.
+    The chain is interpolated between samples, so the 0.2 ms steps move at the slope of
+    the interpolation (noise / 20 ms, ~0.3 mm/s), under the 1 mm/s limit.
     """
     times = np.arange(0.0, 3.0, PERIOD)
     still_a, still_b = random_pose(rng), random_pose(rng)

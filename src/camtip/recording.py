@@ -32,9 +32,6 @@ QUATERNION_NORM2_TOLERANCE = 0.01
 """A quaternion with ``|q|^2`` farther than this from 1 is refused, as tf2's ``BufferCore``
 refuses it (``TF_DENORMALIZED_QUATERNION``); closer ones are normalised."""
 
-MIN_STEP_S = 0.005
-"""Stop detection measures speeds over steps of at least this, s (see :meth:`Chain.stamps`)."""
-
 FRAMES_LISTED = 12
 """At most this many frame or topic names in an error message, closest first."""
 
@@ -188,28 +185,18 @@ class Chain:
         spans = [edge.span for edge in self.dynamic]
         return max((s[0] for s in spans), default=-np.inf), min((s[1] for s in spans), default=np.inf)
 
-    def stamps(self, min_step: float = 0.0) -> np.ndarray:
-        """The stamps of the dynamic edges within :attr:`span`, sorted, shape (G,).
+    def stamps(self) -> np.ndarray:
+        """Every stamp of a dynamic edge within :attr:`span`, sorted and unique, shape (G,).
 
-        Parameters
-        ----------
-        min_step : float
-            s: a stamp closer than this to the previous one kept is dropped (edges published
-            by different nodes a fraction of a millisecond apart would otherwise make steps
-            over which the tf's noise looks like speed).
+        Edges published apart (by different nodes) interleave their stamps; the chain
+        between them is interpolated, so a short step between two of them moves at the
+        slope of the interpolation, not by the tf's noise over a tiny time.
         """
         start, end = self.span
         if not self.dynamic or start > end:
             return np.zeros(0)
         every = np.unique(np.concatenate([edge.stamps for edge in self.dynamic]))
-        every = every[(every >= start) & (every <= end)]
-        if min_step <= 0 or every.size < 2 or np.diff(every).min() >= min_step:
-            return every
-        kept = [every[0]]
-        for stamp in every[1:]:
-            if stamp - kept[-1] >= min_step:
-                kept.append(stamp)
-        return np.array(kept)
+        return every[(every >= start) & (every <= end)]
 
     def poses(self, times: np.ndarray) -> np.ndarray:
         """``baseMend`` at ``times`` (T,), shape (T, 4, 4), m; NaN outside :attr:`span`."""
@@ -582,7 +569,7 @@ def find_stops(chain: Chain, criteria: StopCriteria | None = None, poses: PoseSa
         spans = ", ".join(f"{e.parent} -> {e.child} {e.span[0]:.3f} to {e.span[1]:.3f} s" for e in chain.dynamic)
         raise RecordingError(f"the /tf edges of the chain {chain.describe()} are never known at the same time",
                              expected="overlapping stamps", found=spans)
-    times = chain.stamps(MIN_STEP_S)
+    times = chain.stamps()
     track = chain.poses(times)
     search = StopSearch()
     for start, end in still_intervals(times, track, criteria):

@@ -53,6 +53,17 @@ def recordings(tmp_path_factory, truth):
     return written
 
 
+@pytest.fixture(scope="module")
+def extractions(recordings, tmp_path_factory):
+    """Each recording extracted once with its pose and image topics: name -> (result, folder)."""
+    done = {}
+    for name, bag in recordings.items():
+        out = tmp_path_factory.mktemp("extracted") / name
+        done[name] = (extract(bag, base="/base_link", end_effector="tool0", pose_topic=bags.POSE_TOPIC,
+                              image_topic=_image_topic(name), out=out), out)
+    return done
+
+
 def _image_topic(name: str) -> str:
     return bags.COMPRESSED_TOPIC if "mcap" in name else bags.IMAGE_TOPIC
 
@@ -74,10 +85,8 @@ def _assert_pose(actual: np.ndarray, expected: np.ndarray) -> None:
 
 
 @pytest.mark.parametrize("name", list(RECORDINGS))
-def test_ten_stops_give_ten_pairs_equal_to_the_still_poses(recordings, truth, tmp_path, name):
-    out = tmp_path / "out"
-    result = extract(recordings[name], base="base_link", end_effector="tool0", pose_topic=bags.POSE_TOPIC,
-                     image_topic=_image_topic(name), out=out)
+def test_ten_stops_give_ten_pairs_equal_to_the_still_poses(extractions, truth, name):
+    result, out = extractions[name]
     assert [stop.number for stop in result.stops] == list(range(1, 11))
     assert result.skipped == []
     assert result.chain.frames == ["base_link", "link0", "link1", "tool0"]
@@ -98,10 +107,9 @@ def test_ten_stops_give_ten_pairs_equal_to_the_still_poses(recordings, truth, tm
 
 
 @pytest.mark.parametrize("name", list(RECORDINGS))
-def test_handeye_on_the_extraction_equals_handeye_on_the_poses_written_directly(recordings, truth, tmp_path, name,
+def test_handeye_on_the_extraction_equals_handeye_on_the_poses_written_directly(extractions, truth, tmp_path, name,
                                                                                  capsys):
-    extracted, direct = tmp_path / "extracted", tmp_path / "direct"
-    extract(recordings[name], base="/base_link", end_effector="tool0", pose_topic=bags.POSE_TOPIC, out=extracted)
+    extracted, direct = extractions[name][1], tmp_path / "direct"
     direct.mkdir()
     for k in range(10):
         write_pose_vector(direct / f"pose_fPe_{k + 1}.yaml", truth.bMe[k])
@@ -116,12 +124,10 @@ def test_handeye_on_the_extraction_equals_handeye_on_the_poses_written_directly(
 
 
 @pytest.mark.parametrize("name", list(RECORDINGS))
-def test_the_sharpest_still_frame_and_the_intrinsics_are_written(recordings, truth, tmp_path, name):
+def test_the_sharpest_still_frame_and_the_intrinsics_are_written(extractions, truth, name):
     import cv2
 
-    out = tmp_path / "out"
-    result = extract(recordings[name], base="base_link", end_effector="tool0", pose_topic=bags.POSE_TOPIC,
-                     image_topic=_image_topic(name), out=out)
+    result, out = extractions[name]
     assert result.camera_info_topic == bags.INFO_TOPIC  # image_transport's namespace, compressed or not
     for k, grey in enumerate(truth.sharp_images, start=1):
         written = cv2.imread(str(out / f"image-{k}.png"), cv2.IMREAD_UNCHANGED)
@@ -313,3 +319,71 @@ def test_a_bag_file_copied_under_another_name_of_its_storage_is_read(recordings,
     shutil.copy(storage, alone)
     result = extract(alone, base="base_link", end_effector="tool0", pose_topic=bags.POSE_TOPIC)
     assert len(result.stops) == 10 and result.ros_version == 2
+
+
+def _image_message(encoding: str, pixels: np.ndarray, *, big_endian: bool = False, pad: int = 0):
+    from types import SimpleNamespace
+
+    height, width = pixels.shape[:2]
+    rows = pixels.astype(pixels.dtype.newbyteorder(">" if big_endian else "<")).reshape(height, -1).view(np.uint8)
+    rows = np.hstack([rows, np.zeros((height, pad), np.uint8)])
+    return SimpleNamespace(encoding=encoding, height=height, width=width, step=rows.shape[1],
+                           is_bigendian=int(big_endian), data=rows.reshape(-1))
+
+
+@pytest.mark.parametrize("encoding, channels, order", [
+    ("rgb8", 3, [2, 1, 0]), ("bgr8", 3, [0, 1, 2]), ("rgba8", 4, [2, 1, 0]), ("bgra8", 4, [0, 1, 2]),
+    ("mono8", 1, None), ("8UC3", 3, [0, 1, 2]),
+])
+def test_image_encodings_become_opencv_pixels(rng, encoding, channels, order):
+    from camtip.io.rosbag import image_array
+
+    pixels = rng.integers(0, 256, (5, 7, channels)).astype(np.uint8)
+    got = image_array(_image_message(encoding, pixels if channels > 1 else pixels[:, :, 0], pad=3),
+                      "sensor_msgs/msg/Image")
+    assert np.array_equal(got, pixels[:, :, 0] if order is None else pixels[:, :, order])
+
+
+@pytest.mark.parametrize("big_endian", [False, True])
+def test_sixteen_bit_images_keep_their_values_in_either_byte_order(rng, big_endian):
+    from camtip.io.rosbag import image_array
+
+    pixels = rng.integers(0, 65536, (4, 6)).astype(np.uint16)
+    got = image_array(_image_message("mono16", pixels, big_endian=big_endian), "sensor_msgs/msg/Image")
+    assert got.dtype == np.uint16 and np.array_equal(got, pixels)
+
+
+def test_images_that_cannot_be_read_are_refused(rng):
+    from camtip.io.rosbag import image_array
+
+    message = _image_message("mono8", rng.integers(0, 256, (4, 6)).astype(np.uint8))
+    message.data = message.data[:-1]
+    with pytest.raises(RecordingError, match="fewer bytes"):
+        image_array(message, "sensor_msgs/msg/Image")
+    message.encoding = "bayer_rggb8"
+    with pytest.raises(RecordingError, match="'bayer_rggb8' is not supported.*mono8"):
+        image_array(message, "sensor_msgs/msg/Image")
+
+
+@pytest.mark.parametrize("topic, kind, expected", [
+    ("/camera/color/image_raw", "sensor_msgs/msg/Image", "/camera/color/camera_info"),
+    ("camera/color/image_raw/compressed", "sensor_msgs/msg/CompressedImage", "/camera/color/camera_info"),
+    ("/image", "sensor_msgs/msg/Image", "/camera_info"),
+])
+def test_the_camera_info_topic_is_image_transports(topic, kind, expected):
+    from camtip.io.rosbag import default_camera_info_topic
+
+    assert default_camera_info_topic(topic, kind) == expected
+
+
+def test_camera_info_without_distortion_is_written_as_plumb_bob_zeros():
+    from camtip.api import _camera_info_to_write
+    from camtip.io.extract_files import camera_info_yaml
+    from camtip.io.rosbag import CameraInfo
+
+    info = CameraInfo(640, 480, "camera", "", bags.INTRINSICS, np.zeros(0), np.eye(3), np.zeros((3, 4)))
+    warnings: list[str] = []
+    written = yaml.safe_load(camera_info_yaml(_camera_info_to_write(info, [], warnings)))
+    assert written["distortion_model"] == "plumb_bob"
+    assert written["distortion_coefficients"] == {"rows": 1, "cols": 5, "data": [0.0] * 5}
+    assert len(warnings) == 1 and "no distortion" in warnings[0]

@@ -181,7 +181,10 @@ class Chain:
 
     @property
     def span(self) -> tuple[float, float]:
-        """The times at which every dynamic edge is known, s (start > end when there are none)."""
+        """The times at which every dynamic edge is known, s.
+
+        ``(-inf, inf)`` for an all-static chain; start > end when the edges never overlap.
+        """
         spans = [edge.span for edge in self.dynamic]
         return max((s[0] for s in spans), default=-np.inf), min((s[1] for s in spans), default=np.inf)
 

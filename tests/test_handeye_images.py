@@ -107,3 +107,30 @@ def test_bad_board_options_exit_2(dataset, flags, message, capsys):
     assert main(["handeye", str(folder), *flags]) == 2
     error = capsys.readouterr().err
     assert len(error.strip().splitlines()) == 1 and message in error
+
+
+def test_report_has_the_figures_and_the_pose_table(dataset, tmp_path, capsys):
+    folder, _ = dataset
+    report = tmp_path / "report"
+    assert main(["handeye", str(folder), *BOARD_FLAGS, "--report", str(report)]) == 0
+    capsys.readouterr()
+    pngs = sorted(p.name for p in report.glob("*.png"))
+    assert pngs == ["reprojection.png", "spread.png", "worst_image.png"]
+    assert all((report / name).read_bytes().startswith(b"\x89PNG") for name in pngs)
+    text = (report / "report.md").read_text()
+    assert "# camtip hand-eye report" in text and text.count("| used |") == POSES - 1
+    assert all(f"]({name})" in text for name in pngs) and "<origin" in text
+
+
+def test_worst_prediction_is_the_image_the_calibration_misses_most(dataset):
+    """Moving one robot pose by 3 mm makes its image the worst predicted, by pixels."""
+    from camtip.report.document import worst_prediction
+
+    folder, _ = dataset
+    result = api.handeye(folder, board=BOARD)
+    view, _, rms = worst_prediction(result)
+    assert rms < 1.0  # exact robot poses: a fraction of a pixel
+    shifted = result.images.views[2]
+    shifted.bMe = shifted.bMe @ se3.exp_se3(np.array([0.003, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    view, _, rms = worst_prediction(result)
+    assert view is shifted and rms > 2.0  # 3 mm at 0.5 m is about 3.6 px

@@ -85,6 +85,7 @@ def _add_handeye(subparsers) -> None:
     parser.add_argument("--setup", help="optional setup YAML: localization_noise, robot_pose_noise, camera_nominal "
                                         "+ prior_std or robot_model (without: no prior, noise estimated)")
     parser.add_argument("--json", dest="json_path", help="also write the result JSON here")
+    parser.add_argument("--report", metavar="DIR", help="also write figures (PNG) and report.md into DIR")
     images = parser.add_argument_group("from the images (image-%%d.png paired with the robot pose files; "
                                        "pose_cPo files are then ignored)")
     images.add_argument("--board", choices=["chessboard", "charuco"], help="detect this board in the images")
@@ -133,10 +134,21 @@ def _run_handeye(args) -> int:
         raise InputError("refusing to write the result over a pose file", path=args.json_path,
                          expected="an output path that is not an input")
     check_output_files(args.json_path)
+    if args.report:
+        from .report.document import check_report_folder
+
+        check_report_folder(args.report)
     result = handeye(args.folder, setup_path=args.setup, board=_board_from_args(args), camera_path=args.camera_path)
     if args.json_path:  # files first, as for solve
         write_result_json(args.json_path, result)
+    written = []
+    if args.report:
+        from .api import write_report
+
+        written.append(write_report(result, args.report).document)
     print(format_summary(result))
+    for path in written:
+        print(f"wrote {path}")
     return 0
 
 

@@ -63,10 +63,28 @@ FIGURES = (
 )
 
 
-def report_paths(directory: str | Path) -> list[Path]:
-    """Every file :func:`write_report` writes into ``directory`` (to check them before solving)."""
+HANDEYE_FIGURES = (
+    ("spread", "spread.png", "Spread of the target over the poses",
+     "For each pose (file number), how far the target `bMe_i·eMc·cMo_i` lies from the estimated target in "
+     "the robot base `bMo`: distance (mm, top) and angle (deg, bottom). The dashed line is the RMS; "
+     "rejected poses are red."),
+    ("reprojection", "reprojection.png", "Corner reprojection per image",
+     "The RMS of each image's detected corners against the board pose fitted to that image alone (px). "
+     "Grey: the image was skipped (board not found, or no robot pose); red: the calibration rejected "
+     "the pose."),
+    ("worst_image", "worst_image.png", "The worst image, predicted through the robot",
+     "The image whose corners the calibration predicts worst: detected corners (green crosses) against "
+     "the corners predicted through the robot pose, `inverse(bMe_i·eMc)·bMo` (red circles); the error "
+     "vectors are magnified as the legend says. A few pixels is the robot's accuracy; tens of pixels "
+     "mean a wrong pose pairing or a misdetected board."),
+)
+
+
+def report_paths(directory: str | Path, kind: str = "points") -> list[Path]:
+    """Every file :func:`write_report` may write into ``directory`` (to check them before solving)."""
     directory = Path(directory)
-    return [directory / file for _, file, _, _ in FIGURES] + [directory / DOCUMENT_NAME]
+    figures = HANDEYE_FIGURES if kind == "handeye" else FIGURES
+    return [directory / file for _, file, _, _ in figures] + [directory / DOCUMENT_NAME]
 
 
 REPORT_FOLDER = "the report folder"
@@ -176,6 +194,8 @@ def write_report(result, directory: str | Path) -> ReportFiles:
     """
     from . import figures as draw
 
+    if result.kind == "handeye":
+        return _write_handeye_report(result, directory)
     directory = prepare_report_folder(directory)
     painters = {"residuals": draw.residuals_figure, "outlier_test": draw.outlier_test_figure,
                 "geometry": draw.geometry_figure, "uncertainty": draw.uncertainty_figure}
@@ -183,4 +203,96 @@ def write_report(result, directory: str | Path) -> ReportFiles:
     for name, file, _, _ in FIGURES:
         files.figures[name] = painters[name](result, directory / file)
     atomic_write_text(files.document, format_document(result, files.figures))
+    return files
+
+
+def worst_prediction(result):
+    """The image whose corners the calibration predicts worst through the robot pose.
+
+    Returns
+    -------
+    (view, predicted_px, rms_px), or None without images.
+    """
+    if result.images is None or not result.images.views:
+        return None
+    from .. import se3
+    from ..vision.pnp import project_points
+
+    worst = None
+    for view in result.images.views:
+        cMo = se3.inverse(view.bMe @ result.eMc) @ result.target.bMo
+        predicted = project_points(cMo, view.object_points, result.images.intrinsics)
+        rms = float(np.sqrt(np.mean(np.sum((predicted - view.image_points) ** 2, axis=1))))
+        if worst is None or rms > worst[2]:
+            worst = (view, predicted, rms)
+    return worst
+
+
+def _handeye_figures(result, directory: Path) -> dict[str, Path]:
+    from . import figures as draw
+
+    files = {"spread": draw.spread_figure(result, directory / "spread.png")}
+    if result.images is None:
+        return files
+    from .images import reprojection_rms_figure, worst_image_figure
+
+    records = result.images.records
+    numbers = result.measurements.numbers
+    rejected = [str(numbers[i]) for i in result.outliers]
+    files["reprojection"] = reprojection_rms_figure(
+        [str(r.index) for r in records], [r.reprojection_rms_px if r.used else None for r in records],
+        outliers=rejected, path=directory / "reprojection.png")
+    worst = worst_prediction(result)
+    if worst is not None:
+        view, predicted, _ = worst
+        files["worst_image"] = worst_image_figure(view.image_file, view.image_points, predicted,
+                                                  path=directory / "worst_image.png")
+    return files
+
+
+def _pose_table(result) -> list[str]:
+    numbers, spread = result.measurements.numbers, result.spread
+    rms = {r.index: r.reprojection_rms_px for r in result.images.records} if result.images is not None else {}
+    lines = [f"| pose | file | distance [mm] | angle [deg] | χ² ({result.outlier_dof} dof) | corner RMS [px] | verdict |",
+             "|---|---|---|---|---|---|---|"]
+    for i, k in enumerate(numbers):
+        verdict = "used" if result.inliers[i] else f"**rejected** (χ² > {result.outlier_threshold:.2f})"
+        corner = f"{rms[k]:.3f}" if rms.get(k) is not None else "-"
+        lines.append(f"| {k} | {result.measurements.describe(i)} | {1e3 * spread.translation_m[i]:.3f} | "
+                     f"{np.degrees(spread.rotation_rad[i]):.4f} | {result.mahalanobis2[i]:.2f} | {corner} | {verdict} |")
+    return lines
+
+
+def format_handeye_document(result, figures: dict[str, Path]) -> str:
+    """The Markdown text of a hand-eye report."""
+    data = result_to_dict(result)
+    camera, target = data["camera_in_end_effector"], data["target_in_base"]
+    count, kept = len(result.measurements), int(result.inliers.sum())
+    lines = ["# camtip hand-eye report", "", f"{count} poses, {kept} used, {count - kept} rejected.", "",
+             "## Result", "", "| pose (± 1σ) | x / roll | y / pitch | z / yaw |", "|---|---|---|---|"]
+    for name, pose in (("camera in the end effector", camera), ("target in the robot base", target)):
+        lines.append(f"| {name}, translation [mm] | " + " | ".join(_pm(pose["translation"], pose["translation_std"],
+                                                                        1e3, 2)) + " |")
+        lines.append(f"| {name}, URDF rpy [deg] | " + " | ".join(_pm(pose["rpy"], pose["rpy_std"], 180 / np.pi, 3))
+                     + " |")
+    if not result.determined:
+        lines += ["", "**The data do not determine the camera pose: do not use these numbers.** See the "
+                      "undetermined directions in the warnings."]
+    lines += ["", "## Warnings", ""] + ([f"- {w}" for w in result.warnings] or ["None."])
+    lines += ["", "## Poses", ""] + _pose_table(result) + ["", "## Figures", ""]
+    for number, (name, _, title, caption) in enumerate(HANDEYE_FIGURES, start=1):
+        if name in figures:
+            file = figures[name].name
+            lines += [f"### Figure {number}: {title} (`{file}`)", "", f"![{title}]({file})", "", caption, ""]
+    if result.determined:
+        lines += ["## For the robot model", "", "Camera joint (parent: the end effector, child: the camera frame):",
+                  "", "```xml", data["camera_joint_origin"], "```", ""]
+    lines += ["## The summary `camtip handeye` printed", "", "```text", format_summary(result), "```"]
+    return "\n".join(lines) + "\n"
+
+
+def _write_handeye_report(result, directory: str | Path) -> ReportFiles:
+    directory = prepare_report_folder(directory)
+    files = ReportFiles(directory, directory / DOCUMENT_NAME, _handeye_figures(result, directory))
+    atomic_write_text(files.document, format_handeye_document(result, files.figures))
     return files

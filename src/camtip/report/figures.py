@@ -255,3 +255,23 @@ def uncertainty_figure(result, path: str | Path) -> Path:
     ax.grid(True, axis="x", alpha=0.3)
     figure.suptitle("Camera pose: prior against posterior 1-sigma of ξ (eMc_true = eMc·exp(ξ))", fontsize=12)
     return save_png(figure, path)
+
+
+def spread_figure(result, path: str | Path) -> Path:
+    """Hand-eye: per pose, the target ``bMe_i eMc cMo_i`` away from ``bMo`` (mm and deg), rejected in red."""
+    spread, numbers = result.spread, result.measurements.numbers
+    colours = [INLIER_COLOUR if kept else OUTLIER_COLOUR for kept in result.inliers]
+    figure = _figure(max(6.0, 0.35 * len(numbers) + 2.0), 5.0)
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    positions = np.arange(len(numbers))
+    top.bar(positions, 1e3 * spread.translation_m, color=colours, width=0.7)
+    top.axhline(1e3 * spread.translation_rms_m, color=NOMINAL_COLOUR, linestyle="--", linewidth=1, label="RMS")
+    top.set_ylabel("distance [mm]")
+    top.legend(loc="upper right", fontsize=9)
+    bottom.bar(positions, np.degrees(spread.rotation_rad), color=colours, width=0.7)
+    bottom.axhline(np.degrees(spread.rotation_rms_rad), color=NOMINAL_COLOUR, linestyle="--", linewidth=1)
+    bottom.set_ylabel("angle [deg]")
+    bottom.set_xticks(positions, [str(k) for k in numbers], fontsize=8)
+    bottom.set_xlabel("pose (file number); red: rejected")
+    top.set_title("Target seen from each pose, away from the estimated target in the base", fontsize=11)
+    return save_png(figure, path)

@@ -13,11 +13,15 @@ the truth; NEES = mean of xi^T C^-1 xi, 6 for an honest covariance):
 2. one misdetected board among 20 poses (5 cm / 5 deg off): how often camtip names it, and
    the camera error against the same data without that pose;
 3. degenerate motions: rotations about one axis only, identical poses: the number of
-   undetermined directions camtip reports.
+   undetermined directions camtip reports;
+4. from rendered images (bench/handeye_images.py's UR10e-like dataset, 20 poses): camtip
+   from the images (board poses with their corner covariances) against OpenCV's methods on
+   the same PnP poses: camera error, and the leave-one-image-out corner reprojection (each
+   image's corners predicted through its robot pose by a calibration without it).
 
 OpenCV (opencv-python-headless, the ``images`` extra) is needed for the comparison only.
 
-Run:   PYTHONPATH=src python bench/handeye.py [--trials 200] [--poses 5 10 20]
+Run:   PYTHONPATH=src python bench/handeye.py [--trials 200] [--poses 5 10 20] [--image-sets 4]
 Write one dataset in ViSP's format:  ... bench/handeye.py --write DIR [--poses 12] [--seed 0]
 """
 
@@ -140,6 +144,52 @@ def degenerate(trials: int, seed: int) -> dict:
     return {name: (min(values), max(values)) for name, values in counts.items()}
 
 
+def _predicted_corner_rms(view, eMc, bMo, intrinsics) -> float:
+    from camtip.vision.pnp import project_points
+
+    predicted = project_points(se3.inverse(view.bMe @ eMc) @ bMo, view.object_points, intrinsics)
+    return float(np.sqrt(np.mean(np.sum((predicted - view.image_points) ** 2, axis=1))))
+
+
+def images(sets: int, seed: int) -> dict:
+    """Rendered image datasets: camera error and leave-one-image-out corner RMS per method."""
+    import sys
+    import tempfile
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from handeye_images import BOARD, write_dataset as render_dataset
+
+    from camtip import api
+
+    errors: dict[str, list] = {}
+    held_out: dict[str, list] = {}
+    for k in range(sets):
+        with tempfile.TemporaryDirectory() as scratch:
+            folder = Path(scratch)
+            truth = np.array(render_dataset(folder, 20, seed + k)["eMc"])
+            full = api.handeye(folder, board=BOARD)
+            views, intrinsics = full.images.views, full.images.intrinsics
+            bMe, cMo = full.images.bMe, full.images.cMo
+            estimates = {"camtip (images)": full.eMc}
+            for name, method in _opencv_methods().items():
+                estimates[name] = opencv_hand_eye(bMe, cMo, method)
+            for name, eMc in estimates.items():
+                errors.setdefault(name, []).append(_error(eMc, truth))
+            for i, view in enumerate(views):
+                keep = np.delete(np.arange(len(views)), i)
+                part = calibrate(Measurements(None, cMo[keep], bMe=bMe[keep], cMo_covariance=full.images.covariances[keep],
+                                              numbers=[views[j].index for j in keep]), None)
+                held_out.setdefault("camtip (images)", []).append(
+                    _predicted_corner_rms(view, part.eMc, part.target.bMo, intrinsics))
+                for name, method in _opencv_methods().items():
+                    eMc = opencv_hand_eye(bMe[keep], cMo[keep], method)
+                    bMo = se3.mean_pose(bMe[keep] @ eMc @ cMo[keep])
+                    held_out.setdefault(name, []).append(_predicted_corner_rms(view, eMc, bMo, intrinsics))
+    return {name: (np.sqrt(np.mean([x[3:] @ x[3:] for x in errors[name]])),
+                   np.sqrt(np.mean([x[:3] @ x[:3] for x in errors[name]])),
+                   np.sqrt(np.mean(np.square(held_out[name])))) for name in errors}
+
+
 def write_dataset(folder: Path, poses: int, seed: int) -> None:
     """One simulated dataset as ViSP writes it, with truth.txt."""
     from camtip.io.visp_yaml import write_pose_vector
@@ -160,6 +210,7 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=200)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--poses", type=int, nargs="+", default=[5, 10, 20])
+    parser.add_argument("--image-sets", type=int, default=4, help="rendered image datasets of 20 poses")
     parser.add_argument("--write", type=Path, help="write one dataset in ViSP's format and stop")
     args = parser.parse_args()
     if args.write:
@@ -187,6 +238,14 @@ def main() -> None:
     counts = degenerate(trials, args.seed)
     print("Undetermined directions named (min, max over trials): "
           + "; ".join(f"{name}: {low}..{high}" for name, (low, high) in counts.items()))
+    if args.image_sets:
+        table = images(args.image_sets, args.seed)
+        print(f"\nFrom rendered images, {args.image_sets} datasets of 20 poses (robot noise 0.5 mm / 0.5 mrad), "
+              "RMS over datasets")
+        print("| method            | rotation error (deg) | translation error (mm) | leave-one-image-out corner RMS (px) |")
+        print("|-------------------|----------------------|------------------------|-------------------------------------|")
+        for name, (rotation, translation, corners) in table.items():
+            print(f"| {name:17s} | {np.degrees(rotation):20.4f} | {1e3 * translation:22.3f} | {corners:35.3f} |")
 
 
 if __name__ == "__main__":

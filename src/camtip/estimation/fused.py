@@ -238,6 +238,15 @@ class RobotPoseModel:
                 eMc = candidate
         return [eMc, start_part_pose(self.data, eMc)]
 
+    def closed_form_starts(self) -> list[list[np.ndarray]]:
+        """The fused estimate also starts from the hand-eye closed form of its poses (not the nominal)."""
+        if self.closed_form_start or len(self.data) < 3:
+            return []
+        from .handeye import closed_form
+
+        eMc = closed_form(self.data.bMe, self.data.cMo)
+        return [[eMc, start_part_pose(self.data, eMc)]] if np.all(np.isfinite(eMc)) else []
+
     def residuals(self, poses: list[np.ndarray]) -> np.ndarray:
         return residuals(poses[0], poses[1], self.data)
 

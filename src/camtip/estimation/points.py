@@ -58,6 +58,10 @@ class HoleInCamera:
     def start(self, eMc: np.ndarray) -> list[np.ndarray]:
         return [eMc]
 
+    def closed_form_starts(self) -> list[list[np.ndarray]]:
+        """None: a closed-form registration is arbitrary where the offsets coincide; the prior decides."""
+        return []
+
     def residuals(self, poses: list[np.ndarray]) -> np.ndarray:
         """``inverse(eMc) @ p_i - h_i`` (N, 3), camera frame, m."""
         return se3.transform_points(se3.inverse(poses[0]), self.points_e) - self.holes_c

@@ -79,6 +79,7 @@ class MeasurementModel(Protocol):
     def __len__(self) -> int: ...
     def subset(self, indices: np.ndarray) -> "MeasurementModel": ...
     def start(self, eMc: np.ndarray) -> list[np.ndarray]: ...
+    def closed_form_starts(self) -> list[list[np.ndarray]]: ...
     def residuals(self, poses: list[np.ndarray]) -> np.ndarray: ...
     def jacobians(self, poses: list[np.ndarray], residuals: np.ndarray) -> np.ndarray: ...
     def covariances(self, poses: list[np.ndarray]) -> np.ndarray: ...
@@ -339,11 +340,14 @@ def _capped_score(model, poses, weights, threshold) -> float:
 
 
 def _msac_start(model, weights, eMc_start, prior, threshold, hypotheses, seed) -> Fit:
-    """The best of the fit on all measurements and the fits on random minimal subsets."""
-    best = gauss_newton(model, weights, model.start(eMc_start), prior)
+    """The best of the fits on all measurements (from the start and the model's closed forms)
+    and the fits on random minimal subsets, by capped Mahalanobis score."""
+    fits = [gauss_newton(model, weights, start, prior)
+            for start in [model.start(eMc_start), *model.closed_form_starts()]]
+    scores = [_capped_score(model, fit.poses, weights, threshold) for fit in fits]
+    best, best_score = fits[int(np.argmin(scores))], min(scores)
     if len(model) <= model.minimal_subset + 1:
         return best
-    best_score = _capped_score(model, best.poses, weights, threshold)
     for subset in _subsets(len(model), model.minimal_subset, hypotheses, np.random.default_rng(seed)):
         part = model.subset(subset)
         trial = gauss_newton(part, weights[subset], part.start(eMc_start), prior,
@@ -404,7 +408,7 @@ def robust_solve(
         if not inliers.any():
             inliers[:] = True
     seen: list[bytes] = []
-    rounds = 0
+    rounds, settled = 0, False
     for rounds in range(1, max_rounds + 1):
         if model.state_dependent_noise:
             covariances = model.covariances(fit.poses)
@@ -412,11 +416,17 @@ def robust_solve(
         kept = np.flatnonzero(inliers)
         fit = gauss_newton(model.subset(kept), weights[kept], fit.poses, prior)
         residuals, d2 = leave_one_out_mahalanobis2(model, fit, covariances, inliers)
+        if settled:
+            break
         new_inliers = d2 < threshold
         if not new_inliers.any() or np.array_equal(new_inliers, inliers):
             break
-        if new_inliers.tobytes() in seen:  # a cycle between two sets: stop at the current one
-            break
+        if new_inliers.tobytes() in seen:
+            # A cycle (a fit on few measurements accepts those a fit on more rejects): keep the
+            # larger set, refit once on it, and stop.
+            if new_inliers.sum() <= inliers.sum():
+                break
+            settled = True
         seen.append(inliers.tobytes())
         inliers = new_inliers
     return RobustFit(fit, inliers, residuals, d2, threshold, rounds, covariances)

@@ -17,3 +17,10 @@ prior_std:
 localization_noise:
   translation_m: [0.003, 0.001, 0.001]
   rotation_rad: 0.0035
+plan_poses:                                  # camtip plan --poses N: where the part is, how to enter the hole
+  part_in_base:                              # nominal part pose in the URDF root (world), m
+    translation_m: [0.7, 0.1, -0.4]
+    quaternion_xyzw: [0.0, 0.0, 0.149438, 0.988771]   # 0.3 rad about z
+  approach_in_part: [0, 0, -1]               # the tooltip enters the hole down the part's z
+  max_tilt_deg: 25                           # largest angle between the tooltip axis and the approach
+  start_configuration: [3.14159, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]   # first start of the IK

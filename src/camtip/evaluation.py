@@ -174,6 +174,85 @@ def design_spread(design: np.ndarray, setup, trials: int, rng: np.random.Generat
     return [np.std(v, axis=0, ddof=1) for v in (rotation, translation, tooltip)]
 
 
+@dataclass
+class PoseSpread:
+    """Errors of simulated fused calibrations along robot poses (:func:`robot_pose_spread`).
+
+    Attributes
+    ----------
+    rotation_rad, translation_m, tooltip_m : ndarray, shape (T, 3)
+        Per trial: the camera rotation error (rotation vector, end-effector frame), the
+        camera translation error and the tooltip error (end-effector frame), estimate minus truth.
+    rejected : ndarray of bool, shape (T,)
+        Trials in which the calibration rejected at least one (good) measurement.
+    """
+
+    rotation_rad: np.ndarray
+    translation_m: np.ndarray
+    tooltip_m: np.ndarray
+    rejected: np.ndarray
+
+    def rms(self, quantity: str, *, kept_all: bool = False) -> float:
+        """RMS norm of the errors of ``quantity`` ('rotation', 'translation', 'tooltip').
+
+        ``kept_all``: only over the trials in which every measurement was kept.
+        """
+        errors = {"rotation": self.rotation_rad, "translation": self.translation_m, "tooltip": self.tooltip_m}[quantity]
+        if kept_all:
+            errors = errors[~self.rejected]
+        return float(np.sqrt(np.mean(np.sum(errors**2, axis=1))))
+
+    def rms_relative_standard_error(self, quantity: str, *, kept_all: bool = False) -> float:
+        """Standard error of :meth:`rms`, relative to it (from the spread of the squared errors)."""
+        errors = {"rotation": self.rotation_rad, "translation": self.translation_m, "tooltip": self.tooltip_m}[quantity]
+        if kept_all:
+            errors = errors[~self.rejected]
+        squared = np.sum(errors**2, axis=1)
+        return float(np.std(squared, ddof=1) / (np.mean(squared) * np.sqrt(len(squared))) / 2.0)
+
+
+def robot_pose_spread(poses, setup, bMo, trials: int, rng: np.random.Generator, *,
+                      part_std: tuple[float, float] = (0.0, 0.0)) -> PoseSpread:
+    """Seeded Monte Carlo of fused calibrations (:func:`camtip.calibrate` with ``bMe``) along robot poses.
+
+    Parameters
+    ----------
+    poses : ndarray, shape (N, 4, 4), or callable
+        The end-effector poses in the base, the same every trial (a plan), or a function
+        ``rng -> (N, 4, 4)`` drawing new ones each trial (random orientations).
+    setup : Setup
+        Nominal geometry, prior and noise (localisation, robot, slider).
+    bMo : ndarray, shape (4, 4)
+        The nominal part in the base.
+    trials : int
+    rng : numpy.random.Generator
+    part_std : (float, float)
+        1-sigma translation (m) and rotation (rad) of the true part around ``bMo`` (a right
+        twist, drawn each trial): the part is never exactly where the plan assumed, so the
+        offsets that align the tooltip are not exactly zero and their rounding to the slider
+        step is a real error.
+
+    Returns
+    -------
+    PoseSpread
+    """
+    from .simulate import simulate_at_poses
+
+    rotation, translation, tooltip, rejected = [], [], [], []
+    for _ in range(trials):
+        bMe = poses(rng) if callable(poses) else poses
+        sigma = np.array([part_std[0]] * 3 + [part_std[1]] * 3)
+        bMo_true = bMo @ se3.exp_se3(rng.normal(size=6) * sigma) if np.any(sigma > 0) else bMo
+        simulation = simulate_at_poses(bMe, setup, bMo_true, rng)
+        result = calibrate(simulation.measurements, setup)
+        error = se3.log_se3(se3.inverse(simulation.eMc_true) @ result.eMc)
+        rotation.append(simulation.eMc_true[:3, :3] @ error[3:])
+        translation.append(result.eMc[:3, 3] - simulation.eMc_true[:3, 3])
+        tooltip.append(result.tooltip.in_end_effector - simulation.tooltip_true)
+        rejected.append(bool(result.outliers))
+    return PoseSpread(np.array(rotation), np.array(translation), np.array(tooltip), np.array(rejected))
+
+
 SCENARIOS = {
     "12 offsets +-60 mm (3D)": Scenario(12, 0.06, "box"),
     "4 offsets +-15 mm (the note)": Scenario(4, 0.015, "box"),

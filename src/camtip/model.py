@@ -104,6 +104,32 @@ class RobotPoseNoise:
 
 
 @dataclass
+class PlanPoses:
+    """The setup's ``plan_poses`` section: where the planner of robot poses puts the tool.
+
+    Attributes
+    ----------
+    bMo : ndarray, shape (4, 4)
+        Nominal pose of the part in the robot base (the URDF root frame), m.
+    approach_in_part : ndarray, shape (3,)
+        Unit direction in which the tooltip enters the hole, part frame.
+    max_tilt_rad : float
+        Largest angle between the tooltip axis and the approach.
+    start_configuration : ndarray, shape (nv,), or None
+        Joint values (rad, m; the model's joint order) the inverse kinematics starts from
+        first, e.g. the robot's usual working configuration.
+    line : int or None
+        Line of the section in the setup file (for messages).
+    """
+
+    bMo: np.ndarray
+    approach_in_part: np.ndarray
+    max_tilt_rad: float
+    start_configuration: np.ndarray | None = None
+    line: int | None = None
+
+
+@dataclass
 class Setup:
     """What a calibration needs besides the measurements.
 
@@ -130,6 +156,8 @@ class Setup:
         The ``robot_model`` section, when the setup names a URDF.
     robot : camtip.robot.model.RobotModel or None
         That model once resolved by :func:`camtip.api.load_setup` (pinocchio forward kinematics).
+    plan_poses : PlanPoses or None
+        The ``plan_poses`` section (``camtip plan --poses``), when the setup has one.
     """
 
     hole_in_part: np.ndarray
@@ -144,6 +172,7 @@ class Setup:
     robot_model: dict | None = None
     warnings: list[str] = field(default_factory=list)
     robot: object | None = None
+    plan_poses: PlanPoses | None = None
 
     @property
     def prior_information(self) -> np.ndarray:

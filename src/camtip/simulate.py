@@ -221,6 +221,42 @@ def _robot_poses(oMe: np.ndarray, setup: Setup, rng: np.random.Generator) -> tup
     return bMo, bMe
 
 
+def simulate_at_poses(bMe_true: np.ndarray, setup: Setup, bMo_true: np.ndarray,
+                      rng: np.random.Generator) -> Simulation:
+    """A fused calibration taken at given end-effector poses (a robot-pose plan), with its truth.
+
+    The robot stands at ``bMe_true`` (N, 4, 4, in the base) for every measurement; the part
+    is at ``bMo_true``. The hole then sits at ``p_i = inverse(bMe_i) @ bMo @ o_h`` in the
+    end-effector frame, so the offset that aligns the tooltip with it is ``p_i - e_t``
+    (recorded rounded to the slider step). The true camera is drawn from the prior, the
+    part poses seen get the localisation noise and the recorded robot poses the robot
+    noise, in that order, as :func:`simulate` does.
+
+    Returns
+    -------
+    Simulation
+        ``measurements.bMe`` holds the recorded (noisy) robot poses; ``tooltip_true`` is
+        ``mean(p_i)``.
+    """
+    bMe_true = np.asarray(bMe_true, dtype=float).reshape(-1, 4, 4)
+    count = len(bMe_true)
+    prior_std = np.array([setup.prior_std_translation_m] * 3 + [setup.prior_std_rotation_rad] * 3)
+    eMc_true = setup.eMc_nominal @ se3.exp_se3(rng.normal(size=6) * prior_std)
+    points_e = se3.transform_points(se3.inverse(bMe_true), se3.transform_points(bMo_true, setup.hole_in_part))
+    step = setup.offset_resolution_m
+    offsets_true = points_e - setup.tooltip_nominal
+    offsets_recorded = np.round(offsets_true / step) * step if step > 0 else offsets_true.copy()
+    cMo = se3.inverse(bMe_true @ eMc_true) @ bMo_true
+    if setup.localization_noise is not None:
+        cMo = perturb_part_poses(cMo, setup.localization_noise, rng)
+    noise = setup.robot_pose_noise
+    sigma = np.array([noise.translation_m] * 3 + [noise.rotation_rad] * 3)
+    bMe = bMe_true @ se3.exp_se3(rng.normal(size=(count, 6)) * sigma)
+    measurements = Measurements(offsets_recorded, cMo, [("simulated", i + 1) for i in range(count)], bMe=bMe.copy())
+    return Simulation(measurements, setup, eMc_true, points_e.mean(axis=0), se3.inverse(bMo_true) @ bMe_true,
+                      bMo_true=np.array(bMo_true, dtype=float), bMe=bMe)
+
+
 @dataclass
 class HandEyeSimulation:
     """Simulated chessboard hand-eye data (eye in hand) with its truth.

@@ -12,6 +12,11 @@
     offset_resolution_m: 0.001
     robot_pose_noise: {translation_m: 0.0005, rotation_rad: 0.0005}   # optional: 1-sigma of
                                            # a recorded end-effector pose (used with oMe/joints)
+    plan_poses:                            # optional, needs robot_model: camtip plan --poses
+      part_in_base: {translation_m: [x, y, z], quaternion_xyzw: [qx, qy, qz, qw]}  # or rpy
+      approach_in_part: [0, 0, -1]         # optional (this default): the tooltip enters along it
+      max_tilt_deg: 25                     # optional (this default): tooltip axis vs approach
+      start_configuration: [q1, ..., qn]   # optional: the inverse kinematics' first start
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ from .. import se3
 from ..errors import SetupError
 from ..model import (DEFAULT_OFFSET_RESOLUTION_M, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
                      DEFAULT_ROBOT_ROTATION_RAD, DEFAULT_ROBOT_TRANSLATION_M, LocalizationNoise,
-                     RobotPoseNoise, Setup)
+                     PlanPoses, RobotPoseNoise, Setup)
 from .files import atomic_write_text, comment_rows, read_text
 
 QUATERNION_TOLERANCE = 1e-3
@@ -42,7 +47,12 @@ MIN_POSITIVE = 1e-12
 """A standard deviation or step below this (a picometre) would overflow its inverse square."""
 
 TOP_LEVEL_KEYS = {"hole_in_part", "tooltip_nominal", "camera_nominal", "prior_std",
-                  "localization_noise", "offset_resolution_m", "robot_model", "robot_pose_noise"}
+                  "localization_noise", "offset_resolution_m", "robot_model", "robot_pose_noise", "plan_poses"}
+
+DEFAULT_APPROACH_IN_PART = (0.0, 0.0, -1.0)
+"""``plan_poses.approach_in_part`` by default: the tooltip enters the hole down the part's z axis."""
+DEFAULT_MAX_TILT_DEG = 25.0
+"""``plan_poses.max_tilt_deg`` by default (the tilt ``camtip simulate`` uses)."""
 
 
 class _LineDict(dict):
@@ -198,6 +208,58 @@ def _camera_nominal(section: _Section) -> np.ndarray:
     return se3.pose_from_translation_quaternion(translation, quaternion)
 
 
+def _pose(section: _Section) -> np.ndarray:
+    """A pose ``{translation_m, quaternion_xyzw | rpy}`` (4, 4)."""
+    section.check_keys({"translation_m", "quaternion_xyzw", "rpy"}, {"translation_m"})
+    translation = section.vector("translation_m", 3)
+    if ("quaternion_xyzw" in section.mapping) == ("rpy" in section.mapping):
+        raise SetupError(f"{section.name} needs exactly one orientation", path=section.path,
+                         line=section.header_line, expected="quaternion_xyzw: [x, y, z, w] or rpy: [r, p, y]",
+                         found="both" if "rpy" in section.mapping else "neither")
+    if "rpy" in section.mapping:
+        return se3.make_pose(se3.rpy_to_matrix(section.vector("rpy", 3)), translation)
+    try:
+        quaternion = se3.check_quaternion(section.vector("quaternion_xyzw", 4), tolerance=QUATERNION_TOLERANCE)
+    except ValueError as exc:
+        raise SetupError(f"{section.label('quaternion_xyzw')}: {exc}", path=section.path,
+                         line=section.line("quaternion_xyzw")) from exc
+    return se3.pose_from_translation_quaternion(translation, quaternion)
+
+
+def _plan_poses(top: _Section) -> PlanPoses:
+    """The ``plan_poses`` section (``camtip plan --poses``); it needs a ``robot_model``."""
+    section = top.section("plan_poses")
+    if "robot_model" not in top.mapping:
+        raise SetupError("plan_poses needs a robot_model (the poses are reached by the URDF's joints)",
+                         path=top.path, line=top.line("plan_poses"),
+                         expected="a robot_model section naming the URDF and its end-effector frame",
+                         found="no robot_model")
+    section.check_keys({"part_in_base", "approach_in_part", "max_tilt_deg", "start_configuration"},
+                       {"part_in_base"})
+    bMo = _pose(section.section("part_in_base"))
+    approach = np.array(DEFAULT_APPROACH_IN_PART)
+    if "approach_in_part" in section.mapping:
+        approach = section.vector("approach_in_part", 3)
+        if np.linalg.norm(approach) < 1e-9:
+            raise SetupError("plan_poses.approach_in_part has no direction", path=top.path,
+                             line=section.line("approach_in_part"), expected="a non-zero vector, e.g. [0, 0, -1]",
+                             found=_found(approach.tolist()))
+    tilt = section.positive("max_tilt_deg", DEFAULT_MAX_TILT_DEG)
+    if tilt >= 90.0:
+        raise SetupError("plan_poses.max_tilt_deg is 90 or more", path=top.path, line=section.line("max_tilt_deg"),
+                         expected="0 < max_tilt_deg < 90 (degrees)", found=_found(tilt))
+    start = None
+    if "start_configuration" in section.mapping:
+        value = section.mapping["start_configuration"]
+        if not isinstance(value, list) or not value:
+            raise SetupError("plan_poses.start_configuration has the wrong shape", path=top.path,
+                             line=section.line("start_configuration"),
+                             expected="a list of joint values (rad, m), the model's joint order", found=_found(value))
+        start = section.vector("start_configuration", len(value))
+    return PlanPoses(bMo, approach / np.linalg.norm(approach), float(np.deg2rad(tilt)), start,
+                     top.line("plan_poses"))
+
+
 def load_yaml(path: str | Path) -> _LineDict:
     """Parse a YAML file into mappings that remember their lines; SetupError on bad syntax."""
     text = read_text(path, SetupError)
@@ -266,6 +328,8 @@ def read_setup(path: str | Path) -> Setup:
         robot.check_keys({"translation_m", "rotation_rad"})
         setup.robot_pose_noise = RobotPoseNoise(robot.positive("translation_m", DEFAULT_ROBOT_TRANSLATION_M),
                                                 robot.positive("rotation_rad", DEFAULT_ROBOT_ROTATION_RAD))
+    if "plan_poses" in top.mapping:
+        setup.plan_poses = _plan_poses(top)
     return setup
 
 

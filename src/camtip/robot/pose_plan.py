@@ -1,0 +1,301 @@
+"""Plan the robot poses of a calibration: orientations in front of the hole, reached within the joint limits.
+
+The pose design is :mod:`camtip.estimation.pose_design` (pure math: candidates, predicted
+fused uncertainty, exchange); the inverse kinematics is
+:mod:`camtip.robot.inverse_kinematics`. This module joins them:
+
+1. candidate orientations (tilts about two axes, turns about the tooltip axis) with the
+   nominal tooltip at the nominal hole, and their information;
+2. the best N candidates by the design criterion, among those not yet found unreachable;
+3. the chosen poses put in a short sequence (each the nearest orientation to the one
+   before, from the start configuration's orientation) and solved by inverse kinematics,
+   each starting from the previous pose's configuration first;
+4. a pose that no start reaches within the joint limits is recorded as unreachable, its
+   candidate removed, and step 2 runs again (from the design so far), until every chosen
+   pose is reached.
+
+The poses reported are the forward kinematics of the configurations found (not the
+targets): what the robot will do. No collision is checked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import se3
+from ..errors import SetupError
+from ..estimation import pose_design as design
+from ..model import Setup
+from .inverse_kinematics import Chain, IkSolution, default_starts, load_chain, solve
+from .kinematics import urdf_path_of
+
+RANDOM_DRAWS = 25
+"""Seeded draws of random orientations for the comparison; their median is reported."""
+SIMULATE_TURN_RAD = np.pi / 4
+"""Turns of the second comparison, as ``camtip simulate`` draws them (+-45 deg)."""
+HOLE_TOLERANCE_M = 1e-6
+"""A reached pose must put the nominal tooltip (plus offset) this close to the hole."""
+
+
+@dataclass
+class Unreachable:
+    """A candidate pose no start of the inverse kinematics reached within the joint limits."""
+
+    tilt_rad: float
+    azimuth_rad: float
+    turn_rad: float
+    error: float
+    """Smallest ``|log6|`` reached (m and rad mixed)."""
+    attempts: int
+
+    def describe(self) -> str:
+        return (f"tilt {np.degrees(self.tilt_rad):.1f} deg about azimuth {np.degrees(self.azimuth_rad):.0f} deg, "
+                f"turn {np.degrees(self.turn_rad):+.0f} deg (best of {self.attempts} starts missed by "
+                f"{self.error:.3g})")
+
+
+@dataclass
+class RandomComparison:
+    """The predicted std of random orientations of the same count.
+
+    Attributes
+    ----------
+    predicted : camtip.estimation.pose_design.PredictedStd
+        That of the draw of median camera-rotation uncertainty.
+    rotation_totals_rad : ndarray, shape (draws,)
+        ``sqrt(trace)`` of the camera-rotation covariance of every draw.
+    turn_range_rad : float
+        Random turns within +-this (0: tilts about random axes only).
+    seed : int
+    description : str
+    """
+
+    predicted: design.PredictedStd
+    rotation_totals_rad: np.ndarray
+    turn_range_rad: float
+    seed: int
+    description: str
+
+    @property
+    def draws(self) -> int:
+        return len(self.rotation_totals_rad)
+
+
+@dataclass
+class PosePlan:
+    """What :func:`plan_robot_poses` proposes.
+
+    Attributes
+    ----------
+    joint_names : list of str
+        The model's joint order (pinocchio's; the URDF's for a serial arm).
+    configurations : ndarray, shape (N, nv)
+        Joint values within the limits, rad (m for a prismatic joint).
+    bMe : ndarray, shape (N, 4, 4)
+        Forward kinematics of the configurations: the end effector in the URDF root, m.
+    offsets : ndarray, shape (N, 3)
+        The offsets the plan puts the tooltip at the hole with (zero), end-effector frame, m.
+    tilt_rad, azimuth_rad, turn_rad : ndarray, shape (N,)
+        The orientation of each pose (see :mod:`camtip.estimation.pose_design`).
+    starts : list of str
+        The start of the inverse kinematics that reached each pose.
+    predicted : camtip.estimation.pose_design.PredictedStd
+    random : RandomComparison
+        Tilts about random axes (no turn).
+    random_turned : RandomComparison
+        Tilts about random axes with turns within +-45 deg (as ``camtip simulate``).
+    unreachable : list of Unreachable
+        Candidates chosen at some point but not reached (others were chosen instead).
+    candidates : int
+    geometry : camtip.estimation.pose_design.Geometry
+    setup : Setup
+    warnings : list of str
+    """
+
+    joint_names: list[str]
+    configurations: np.ndarray
+    bMe: np.ndarray
+    offsets: np.ndarray
+    tilt_rad: np.ndarray
+    azimuth_rad: np.ndarray
+    turn_rad: np.ndarray
+    starts: list[str]
+    predicted: design.PredictedStd
+    random: RandomComparison
+    random_turned: RandomComparison
+    unreachable: list[Unreachable]
+    candidates: int
+    geometry: design.Geometry
+    setup: Setup
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def improvement(self) -> float:
+        """Random (median) over planned camera-rotation uncertainty (sqrt of the traces)."""
+        return self.random.predicted.rotation_total_rad / self.predicted.rotation_total_rad
+
+
+def geometry_of(setup: Setup) -> design.Geometry:
+    """The planner's view of a setup with a ``plan_poses`` section."""
+    plan = setup.plan_poses
+    return design.Geometry(plan.bMo, np.asarray(setup.hole_in_part, dtype=float),
+                           np.asarray(setup.tooltip_nominal, dtype=float), setup.eMc_nominal,
+                           plan.approach_in_part, plan.max_tilt_rad)
+
+
+def noise_of(setup: Setup) -> design.Noise:
+    """The noise the prediction assumes (the setup must have a localisation noise)."""
+    return design.Noise(setup.localization_noise, setup.robot_pose_noise, setup.offset_resolution_m,
+                        setup.prior_information)
+
+
+def _start_configuration(setup: Setup, chain: Chain) -> np.ndarray | None:
+    start = setup.plan_poses.start_configuration
+    if start is None:
+        return None
+    where = dict(path=setup.path, line=setup.plan_poses.line)
+    if len(start) != chain.nv:
+        raise SetupError("plan_poses.start_configuration does not match the robot model", **where,
+                         expected=f"{chain.nv} joint values ({', '.join(chain.joint_names)})",
+                         found=f"{len(start)} values")
+    if not chain.within_limits(start):
+        outside = [n for n, v, lo, hi in zip(chain.joint_names, start, chain.lower, chain.upper) if not lo <= v <= hi]
+        raise SetupError("plan_poses.start_configuration is outside the joint limits", **where,
+                         expected="values within the URDF's limits", found=", ".join(outside))
+    return np.asarray(start, dtype=float)
+
+
+def _sequence(bRe: np.ndarray, home: np.ndarray) -> np.ndarray:
+    """An order of the orientations (N, 3, 3): each the nearest to the one before, from ``home``."""
+    left, order, current = list(range(len(bRe))), [], home
+    while left:
+        angles = [se3.rotation_angle(current.T @ bRe[k]) for k in left]
+        k = left.pop(int(np.argmin(angles)))
+        order.append(k)
+        current = bRe[k]
+    return np.array(order, dtype=int)
+
+
+def _solve_sequence(chain: Chain, targets: np.ndarray, start: np.ndarray | None,
+                    rng: np.random.Generator) -> list[IkSolution]:
+    solutions, previous = [], start
+    for target in targets:
+        solution = solve(chain, target, default_starts(chain, rng, previous),
+                         reference=np.zeros(chain.nv) if previous is None else previous)
+        solutions.append(solution)
+        if solution.reached:
+            previous = solution.joints
+    return solutions
+
+
+def _reached_well(geometry: design.Geometry, chain: Chain, solution: IkSolution) -> bool:
+    """The configuration's forward kinematics keeps the tooltip at the hole and within the tilt."""
+    if not solution.reached:
+        return False
+    bMe = chain.forward(solution.joints)
+    miss = np.linalg.norm(se3.transform_points(bMe, geometry.tooltip_nominal) - geometry.hole_in_base)
+    return bool(miss <= HOLE_TOLERANCE_M and design.tilt_angles(geometry, bMe[None])[0] <= geometry.max_tilt_rad)
+
+
+def _random_comparison(geometry, noise, count, seed, turn_range_rad, home) -> RandomComparison:
+    rng = np.random.default_rng(seed)
+    predictions = []
+    for _ in range(RANDOM_DRAWS):
+        drawn = design.random_orientations(geometry, count, rng, turn_range_rad=turn_range_rad, bRe_home=home)
+        predictions.append(design.predict(geometry, design.poses_at_hole(geometry, drawn.bRe), noise))
+    totals = np.array([p.rotation_total_rad for p in predictions])
+    median = predictions[int(np.argsort(totals)[len(totals) // 2])]
+    tilt = np.degrees(geometry.max_tilt_rad)
+    description = (f"{count} orientations tilted {tilt:g} deg about random axes"
+                   + (f", turned within +-{np.degrees(turn_range_rad):.0f} deg about the tooltip axis"
+                      if turn_range_rad > 0 else ", not turned")
+                   + f"; the draw of median camera-rotation uncertainty among {RANDOM_DRAWS} (seed {seed})")
+    return RandomComparison(median, totals, turn_range_rad, seed, description)
+
+
+def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
+    """Propose ``count`` end-effector poses and their joint configurations for a fused calibration.
+
+    Parameters
+    ----------
+    setup : Setup
+        Resolved (:func:`camtip.api.load_setup`), with ``plan_poses``, a robot model and a
+        ``localization_noise``.
+    count : int
+        Number of poses, >= 1.
+    seed : int
+        Seeds the random starts of the design and of the inverse kinematics and the random
+        comparison: the same inputs give the same plan.
+
+    Returns
+    -------
+    PosePlan
+
+    Raises
+    ------
+    SetupError
+        When no candidate pose can be reached within the joint limits, or the start
+        configuration does not fit the model.
+    RobotModelError
+        When the URDF or its end-effector frame cannot be used.
+    """
+    geometry, noise = geometry_of(setup), noise_of(setup)
+    try:
+        geometry.tooltip_axis
+    except ValueError as exc:
+        raise SetupError(str(exc), path=setup.path, expected="a tooltip_nominal away from the end-effector origin",
+                         found=str(setup.tooltip_nominal.tolist())) from exc
+    if setup.robot is not None:
+        chain = load_chain(setup.robot.spec.urdf, setup.robot.spec.end_effector_frame)
+    else:  # a setup built in code: robot_model with urdf and end_effector_frame only
+        chain = load_chain(*urdf_path_of(setup))
+    start = _start_configuration(setup, chain)
+    home = chain.forward(np.zeros(chain.nv) if start is None else start)[:3, :3]
+    candidates = design.candidate_orientations(geometry, home)
+    targets = design.poses_at_hole(geometry, candidates.bRe)
+    infos = design.pose_informations(geometry, targets, noise)
+    allowed = np.ones(len(candidates), dtype=bool)
+    unreachable: list[Unreachable] = []
+    rng = np.random.default_rng(seed)
+    choice = None
+    while True:
+        if not allowed.any():
+            raise SetupError(
+                f"no candidate pose can be reached within the joint limits ({len(unreachable)} tried): is the "
+                f"hole at {np.round(geometry.hole_in_base, 3).tolist()} m in the robot base within the arm's reach?",
+                path=setup.path, line=setup.plan_poses.line,
+                expected="plan_poses.part_in_base placing the hole within reach of the tooltip",
+                found="every candidate out of reach")
+        choice = design.choose_poses(infos, count, noise.prior_information, allowed=allowed, start=choice, seed=seed)
+        choice = choice[_sequence(candidates.bRe[choice], home)]
+        solutions = _solve_sequence(chain, targets[choice], start, rng)
+        failed = [i for i, s in enumerate(solutions) if not _reached_well(geometry, chain, s)]
+        if not failed:
+            break
+        for i in failed:
+            k = choice[i]
+            if allowed[k]:
+                allowed[k] = False
+                unreachable.append(Unreachable(float(candidates.tilt_rad[k]), float(candidates.azimuth_rad[k]),
+                                               float(candidates.turn_rad[k]), solutions[i].error,
+                                               solutions[i].attempts))
+    configurations = np.array([s.joints for s in solutions])
+    bMe = np.array([chain.forward(q) for q in configurations])
+    warnings = list(setup.warnings)
+    if unreachable:
+        warnings.append(f"{len(unreachable)} candidate pose(s) could not be reached within the joint limits "
+                        "(tried: the previous pose's configuration, the neutral one, the middle of the limits and "
+                        f"random starts); other candidates were chosen: "
+                        + "; ".join(u.describe() for u in unreachable[:5])
+                        + (f"; and {len(unreachable) - 5} more" if len(unreachable) > 5 else ""))
+    chosen = candidates.subset(choice)
+    return PosePlan(
+        joint_names=list(chain.joint_names), configurations=configurations, bMe=bMe,
+        offsets=np.zeros((count, 3)), tilt_rad=design.tilt_angles(geometry, bMe), azimuth_rad=chosen.azimuth_rad,
+        turn_rad=chosen.turn_rad, starts=[s.start for s in solutions],
+        predicted=design.predict(geometry, bMe, noise),
+        random=_random_comparison(geometry, noise, count, seed + 1, 0.0, home),
+        random_turned=_random_comparison(geometry, noise, count, seed + 2, SIMULATE_TURN_RAD, home),
+        unreachable=unreachable, candidates=len(candidates), geometry=geometry, setup=setup, warnings=warnings)

@@ -43,7 +43,7 @@ def load_setup(setup_path: str | Path) -> Setup:
 
 
 def solve(measurement_paths: list[str | Path], setup_path: str | Path, *,
-          cross_validate: bool = False) -> CalibrationResult:
+          cross_validate: bool = False, robot_poses_path: str | Path | None = None) -> CalibrationResult:
     """Read the widget's CSV files and a setup YAML, and calibrate.
 
     Parameters
@@ -51,6 +51,10 @@ def solve(measurement_paths: list[str | Path], setup_path: str | Path, *,
     cross_validate : bool
         Also predict each measurement by a calibration without it
         (``result.cross_validation``, :func:`camtip.validation.cross_validate`).
+    robot_poses_path : path, optional
+        The robot pose of each measurement, in order (:mod:`camtip.io.robot_poses`: a plan
+        JSON, its configurations CSV or an end-effector pose CSV); refused when the lines
+        carry robot tags too, or when the counts differ.
 
     Returns
     -------
@@ -60,6 +64,11 @@ def solve(measurement_paths: list[str | Path], setup_path: str | Path, *,
     """
     setup = load_setup(setup_path)
     measurements = read_measurements(measurement_paths)
+    if robot_poses_path is not None:  # poses beside the lines: line i was taken at pose i
+        from .io.robot_poses import read_robot_poses
+        from .robot.robot_poses import attach_robot_poses
+
+        measurements = attach_robot_poses(measurements, read_robot_poses(robot_poses_path), setup)
     if measurements.joints is not None:  # joints,<q>... lines: bMe by forward kinematics
         from .robot.kinematics import with_robot_poses
 
@@ -394,6 +403,74 @@ def plan(setup_path: str | Path, *, measurements: int | None = None, offsets_pat
         write_operator_csv(csv_path, rounded, setup.offset_resolution_m, header)
     if json_path is not None:
         write_plan_json(json_path, result)
+    return result
+
+
+MAX_PLANNED_POSES = 200
+"""``camtip plan --poses N`` accepts 1 <= N <= this."""
+
+
+def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | None = None,
+               out_path: str | Path | None = None, seed: int = 0):
+    """Plan the robot poses of a fused calibration: ``poses`` orientations in front of the hole.
+
+    See :mod:`camtip.robot.pose_plan` and ``docs/plan-poses.md``.
+
+    Parameters
+    ----------
+    setup_path : path
+        Setup YAML with ``robot_model`` and ``plan_poses``; without ``localization_noise``
+        the cell's noise of FACTS.md is assumed (with a warning).
+    poses : int
+        Number of poses, 1 <= poses <= :data:`MAX_PLANNED_POSES`.
+    json_path : path, optional
+        Write the plan JSON (:mod:`camtip.io.pose_plan_files`) there, atomically.
+    out_path : path, optional
+        Write the configurations CSV (header: joint names; one row per pose, rad) there.
+    seed : int
+        The same inputs and seed give the same plan.
+
+    Returns
+    -------
+    camtip.robot.pose_plan.PosePlan
+
+    Raises
+    ------
+    InputError
+        A bad count, a setup without ``plan_poses``, an output that names an input, or no
+        reachable pose.
+    """
+    from .io.pose_plan_files import write_pose_plan_json
+    from .io.robot_poses import write_configurations_csv
+    from .robot.pose_plan import plan_robot_poses
+    from .simulate import CELL_LOCALIZATION_NOISE
+
+    if not 1 <= poses <= MAX_PLANNED_POSES:
+        raise InputError("bad number of poses", expected=f"1 <= --poses <= {MAX_PLANNED_POSES}", found=str(poses))
+    setup = load_setup(setup_path)
+    if setup.plan_poses is None:
+        raise InputError("the setup has no plan_poses section", path=str(setup_path),
+                         expected="plan_poses: {part_in_base: {translation_m: [x, y, z], quaternion_xyzw: "
+                                  "[qx, qy, qz, qw]}, approach_in_part: [0, 0, -1], max_tilt_deg: 25}",
+                         found="no such key")
+    inputs = [setup_path] + [p for p in (setup.robot.spec.urdf, setup.robot.spec.srdf, setup.robot.spec.part_urdf)
+                             if p is not None]
+    refuse_overwriting_inputs([json_path, out_path], inputs)
+    if json_path is not None and out_path is not None and Path(json_path).resolve() == Path(out_path).resolve():
+        raise InputError("--json and --out name the same file", path=str(out_path),
+                         expected="two different output files")
+    if setup.localization_noise is None:
+        setup.localization_noise = CELL_LOCALIZATION_NOISE
+        setup.warnings.append("the setup gives no localization_noise: the UR10e cell's (3, 1, 1 mm along the "
+                              "camera axes, 0.0035 rad) is assumed for the prediction")
+    result = plan_robot_poses(setup, poses, seed=seed)
+    if out_path is not None:
+        header = (f"camtip plan --poses {poses}: joint values (rad; m for a prismatic joint), one row per pose, "
+                  f"in order\nrun each, align the tooltip with the hole, save one widget line per pose\n"
+                  f"then: camtip solve LINES.csv --setup {Path(setup_path).name} --robot-poses THIS_FILE")
+        write_configurations_csv(out_path, result.joint_names, result.configurations, header)
+    if json_path is not None:
+        write_pose_plan_json(json_path, result)
     return result
 
 

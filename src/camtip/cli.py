@@ -20,6 +20,9 @@ def _add_solve(subparsers) -> None:
     parser.add_argument("--json", dest="json_path", help="also write the result JSON here")
     parser.add_argument("--cross-validate", action="store_true",
                         help="leave-one-out: predict each measurement by a calibration without it (RMS miss, mm)")
+    parser.add_argument("--robot-poses", metavar="FILE", dest="robot_poses",
+                        help="the robot pose of each line, in order: a plan JSON (camtip plan --poses --json), "
+                             "its configurations CSV, or an end-effector pose CSV (tx,ty,tz,qx,qy,qz,qw)")
     _add_robot_flags(parser)
     parser.add_argument("--report", metavar="DIR", help="also write figures (PNG) and report.md into DIR")
     parser.set_defaults(run=_run_solve)
@@ -118,8 +121,9 @@ def _run_solve(args) -> int:
 
         check_report_folder(args.report)
         outputs += report_paths(args.report)
-    refuse_overwriting_inputs(outputs, [*args.measurements, args.setup])
-    result = solve(args.measurements, args.setup, cross_validate=args.cross_validate)
+    refuse_overwriting_inputs(outputs, [*args.measurements, args.setup, *([args.robot_poses] if args.robot_poses else [])])
+    result = solve(args.measurements, args.setup, cross_validate=args.cross_validate,
+                   robot_poses_path=args.robot_poses)
     written = _write_robot_files(args, result)  # before the JSON: a bad robot option leaves no result file
     if args.json_path:  # files first: a closed pipe on stdout must not lose them
         write_result_json(args.json_path, result)
@@ -177,28 +181,77 @@ def _run_simulate(args) -> int:
     return 0
 
 
+PLAN_PROCEDURE = """\
+robot poses (--poses N; the setup needs robot_model and plan_poses):
+  1. camtip plan --setup SETUP --poses 4 --json plan.json --out configurations.csv
+     N end-effector poses with the nominal tooltip at the hole, tilted within
+     plan_poses.max_tilt_deg and turned about the tooltip axis, chosen for the
+     smallest predicted camera uncertainty; each reached by joint values within
+     the URDF's limits (configurations.csv: joint names, then one row per pose, rad).
+  2. Run the configurations on the robot, in order (no collision was checked).
+  3. At each, align the tooltip with the hole with the widget and save one line.
+  4. camtip solve LINES.csv --setup SETUP --robot-poses plan.json
+     (or --robot-poses configurations.csv): line i was taken at pose i.
+  If aligning moved the robot away from the configuration, record the pose at
+  each save and give that instead (a CSV tx,ty,tz,qx,qy,qz,qw, end effector in
+  the robot base). See docs/plan-poses.md.
+
+offsets (without --poses): a D-optimal design of the widget's offsets, or the
+predicted ± of given offsets (--offsets)."""
+
+
 def _add_plan(subparsers) -> None:
-    parser = subparsers.add_parser("plan", help="before measuring: predict the ± of given offsets or propose "
-                                                "a D-optimal design")
+    parser = subparsers.add_parser("plan", help="before measuring: plan the robot poses (--poses), or predict the "
+                                                "± of given offsets or propose a D-optimal design",
+                                   epilog=PLAN_PROCEDURE, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--setup", required=True, help="setup YAML (hole, nominal tooltip and camera, noise)")
+    parser.add_argument("--poses", type=int, metavar="N", help="plan N robot poses (needs robot_model and "
+                                                               "plan_poses in the setup)")
+    parser.add_argument("--out", dest="out_path", metavar="FILE",
+                        help="with --poses: write the configurations CSV (joint names, one row per pose, rad)")
     parser.add_argument("--measurements", type=int, help="size of the proposed design (default 4)")
     parser.add_argument("--offsets", help="predict for these offsets instead (CSV: dx,dy,dz in m, a header "
                                           "x_mm,y_mm,z_mm, or the widget's lines)")
-    parser.add_argument("--tilt-deg", type=float, default=25.0, help="tilt of the tool at each measurement "
+    parser.add_argument("--tilt-deg", type=float, default=None, help="tilt of the tool at each measurement "
                                                                      "(default 25)")
     parser.add_argument("--json", dest="json_path", help="write the plan JSON here")
     parser.add_argument("--csv", dest="csv_path", help="write the operator's CSV (slider values, mm) here")
+    parser.add_argument("--seed", type=int, default=0, help="with --poses: seed of the random starts and of the "
+                                                            "random comparison (default 0)")
     parser.set_defaults(run=_run_plan)
 
 
 def _run_plan(args) -> int:
     import math
 
+    from .errors import InputError
+
+    if args.poses is not None:
+        offset_options = [name for name, value in (("--measurements", args.measurements), ("--offsets", args.offsets),
+                                                   ("--csv", args.csv_path), ("--tilt-deg", args.tilt_deg))
+                          if value is not None]
+        if offset_options:
+            raise InputError("--poses plans robot poses; " + ", ".join(offset_options) + " belong to the offset "
+                             "design", expected="--poses with --json/--out/--seed only (the tilt limit is the "
+                             "setup's plan_poses.max_tilt_deg)", found=" ".join(offset_options))
+        from .api import plan_poses
+        from .report.pose_plan import format_pose_plan
+
+        result = plan_poses(args.setup, args.poses, json_path=args.json_path, out_path=args.out_path, seed=args.seed)
+        print(format_pose_plan(result, json_path=args.json_path, out_path=args.out_path))
+        for path in (args.json_path, args.out_path):
+            if path:
+                print(f"wrote {path}")
+        return 0
+    if args.out_path is not None:
+        raise InputError("--out writes the configurations of a pose plan", expected="--poses N with --out",
+                         found="--out without --poses")
     from .api import plan
     from .report.plan import format_plan
 
     result = plan(args.setup, measurements=args.measurements, offsets_path=args.offsets,
-                  tilt_rad=math.radians(args.tilt_deg), json_path=args.json_path, csv_path=args.csv_path)
+                  tilt_rad=None if args.tilt_deg is None else math.radians(args.tilt_deg), json_path=args.json_path,
+                  csv_path=args.csv_path)
     print(format_plan(result))
     return 0
 

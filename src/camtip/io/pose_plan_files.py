@@ -1,0 +1,76 @@
+"""The JSON of ``camtip plan --poses N --json`` (the configurations CSV is in :mod:`camtip.io.robot_poses`).
+
+Keys: ``configurations`` (N joint vectors, rad/m, the order of ``joint_names``),
+``joint_names``, ``end_effector_in_base`` (N ``{translation, quaternion_xyzw}``: the forward
+kinematics of the configurations, URDF root frame, m), ``offsets`` (N x 3, m, end-effector
+frame), ``predicted_std`` (``camera_rotation_rad``, ``camera_translation_m``, ``tooltip_m``:
+per axis of the end-effector frame), ``random_orientations`` and
+``random_turned_orientations`` (the same prediction for random orientations, with how they
+were drawn), and the details: orientations, inverse-kinematics starts, unreachable
+candidates, the geometry assumed, the camera covariance, warnings.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .. import se3
+from .files import atomic_write_text
+
+
+def _std(predicted) -> dict:
+    return {"camera_rotation_rad": predicted.camera_rotation_rad.tolist(),
+            "camera_translation_m": predicted.camera_translation_m.tolist(),
+            "tooltip_m": predicted.tooltip_m.tolist()}
+
+
+def _pose(aMb: np.ndarray) -> dict:
+    return {"translation": aMb[:3, 3].tolist(), "quaternion_xyzw": se3.matrix_to_quaternion(aMb[:3, :3]).tolist()}
+
+
+def _comparison(random) -> dict:
+    return {"predicted_std": _std(random.predicted), "description": random.description, "draws": random.draws,
+            "seed": random.seed, "turn_range_rad": random.turn_range_rad,
+            "camera_rotation_total_rad": {"median": float(np.median(random.rotation_totals_rad)),
+                                          "min": float(np.min(random.rotation_totals_rad)),
+                                          "max": float(np.max(random.rotation_totals_rad))}}
+
+
+def pose_plan_to_dict(plan) -> dict:
+    """The plan JSON of a :class:`camtip.robot.pose_plan.PosePlan`."""
+    geometry = plan.geometry
+    return {
+        "configurations": plan.configurations.tolist(),
+        "joint_names": list(plan.joint_names),
+        "end_effector_in_base": [_pose(m) for m in plan.bMe],
+        "offsets": plan.offsets.tolist(),
+        "predicted_std": _std(plan.predicted),
+        "random_orientations": _comparison(plan.random),
+        "random_turned_orientations": _comparison(plan.random_turned),
+        "improvement_over_random": plan.improvement,
+        "frame": "predicted_std per axis of the end-effector frame (rad, m); poses: end effector in the URDF "
+                 "root frame; configurations in the order of joint_names (rad, m for a prismatic joint)",
+        "orientations": [{"tilt_deg": float(np.degrees(t)), "azimuth_deg": float(np.degrees(a)),
+                          "turn_deg": float(np.degrees(u))}
+                         for t, a, u in zip(plan.tilt_rad, plan.azimuth_rad, plan.turn_rad)],
+        "ik_starts": list(plan.starts),
+        "unreachable": [{"tilt_deg": float(np.degrees(u.tilt_rad)), "azimuth_deg": float(np.degrees(u.azimuth_rad)),
+                         "turn_deg": float(np.degrees(u.turn_rad)), "error": u.error, "attempts": u.attempts}
+                        for u in plan.unreachable],
+        "candidates": plan.candidates,
+        "part_in_base": _pose(geometry.bMo),
+        "hole_in_base": geometry.hole_in_base.tolist(),
+        "approach_in_base": geometry.approach_in_base.tolist(),
+        "tooltip_axis_in_end_effector": geometry.tooltip_axis.tolist(),
+        "max_tilt_deg": float(np.degrees(geometry.max_tilt_rad)),
+        "covariance_xi": plan.predicted.covariance.tolist(),
+        "warnings": list(plan.warnings),
+    }
+
+
+def write_pose_plan_json(path: str | Path, plan) -> None:
+    """Write :func:`pose_plan_to_dict` atomically."""
+    atomic_write_text(path, json.dumps(pose_plan_to_dict(plan), indent=2) + "\n")

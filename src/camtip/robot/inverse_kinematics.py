@@ -149,6 +149,29 @@ def load_chain(urdf_path: str | Path, end_effector_frame: str) -> Chain:
                  np.array(revolute, dtype=bool), active)
 
 
+def reach(chain: Chain) -> tuple[np.ndarray, float]:
+    """A sphere no pose of the end-effector origin leaves: centre (3,) in the base and radius (m).
+
+    The centre is the origin of the first joint that moves the end effector (it does not
+    move itself); the radius sums the distances between the successive joint origins down
+    to the end-effector origin at the neutral configuration, plus the stroke of every
+    prismatic joint. Rotations do not change those distances, so the bound holds for any
+    joint values: a target outside it is unreachable without trying.
+    """
+    import pinocchio as pin
+
+    data = chain.model.createData()
+    pin.framesForwardKinematics(chain.model, data, pin.neutral(chain.model))
+    joints = [i for i in chain.model.supports[chain.model.frames[chain.frame_id].parentJoint] if i > 0]
+    points = [data.oMi[i].translation.copy() for i in joints] + [data.oMf[chain.frame_id].translation.copy()]
+    radius = float(sum(np.linalg.norm(b - a) for a, b in zip(points, points[1:])))
+    for i in joints:
+        v = chain.model.joints[i].idx_v
+        if not chain.revolute[v]:
+            radius += float(max(abs(chain.lower[v]), abs(chain.upper[v])))
+    return points[0], radius
+
+
 @dataclass
 class IkSolution:
     """The outcome of :func:`solve` for one target pose.
@@ -234,8 +257,10 @@ def default_starts(chain: Chain, rng: np.random.Generator, previous: np.ndarray 
 
 def _random_range(chain: Chain) -> tuple[np.ndarray, np.ndarray]:
     span = np.where(chain.revolute, UNBOUNDED_RANGE_RAD, PRISMATIC_RANGE_M)
-    wide = ~(np.isfinite(chain.lower) & np.isfinite(chain.upper)) | (chain.upper - chain.lower > 2 * span)
-    centre = np.where(np.isfinite(chain.lower) & np.isfinite(chain.upper), 0.5 * (chain.lower + chain.upper), 0.0)
+    finite = np.isfinite(chain.lower) & np.isfinite(chain.upper)
+    lower, upper = np.where(finite, chain.lower, 0.0), np.where(finite, chain.upper, 0.0)
+    wide = ~finite | (upper - lower > 2 * span)
+    centre = 0.5 * (lower + upper)
     centre = np.where(wide & (chain.lower <= 0) & (chain.upper >= 0), 0.0, centre)
     low = np.where(wide, np.maximum(chain.lower, centre - span), chain.lower)
     high = np.where(wide, np.minimum(chain.upper, centre + span), chain.upper)

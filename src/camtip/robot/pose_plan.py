@@ -28,7 +28,7 @@ from .. import se3
 from ..errors import SetupError
 from ..estimation import pose_design as design
 from ..model import Setup
-from .inverse_kinematics import Chain, IkSolution, default_starts, load_chain, solve
+from .inverse_kinematics import Chain, IkSolution, default_starts, load_chain, reach, solve
 from .kinematics import urdf_path_of
 
 RANDOM_DRAWS = 25
@@ -47,13 +47,15 @@ class Unreachable:
     azimuth_rad: float
     turn_rad: float
     error: float
-    """Smallest ``|log6|`` reached (m and rad mixed)."""
+    """Smallest ``|log6|`` reached (m and rad mixed); infinite when beyond the arm's length."""
     attempts: int
+    """Starts tried (0: beyond the arm's length, :func:`camtip.robot.inverse_kinematics.reach`)."""
 
     def describe(self) -> str:
+        why = (f"best of {self.attempts} starts missed by {self.error:.3g}" if self.attempts
+               else "beyond the arm's length")
         return (f"tilt {np.degrees(self.tilt_rad):.1f} deg about azimuth {np.degrees(self.azimuth_rad):.0f} deg, "
-                f"turn {np.degrees(self.turn_rad):+.0f} deg (best of {self.attempts} starts missed by "
-                f"{self.error:.3g})")
+                f"turn {np.degrees(self.turn_rad):+.0f} deg ({why})")
 
 
 @dataclass
@@ -256,8 +258,10 @@ def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
     candidates = design.candidate_orientations(geometry, home)
     targets = design.poses_at_hole(geometry, candidates.bRe)
     infos = design.pose_informations(geometry, targets, noise)
-    allowed = np.ones(len(candidates), dtype=bool)
-    unreachable: list[Unreachable] = []
+    centre, radius = reach(chain)
+    allowed = np.linalg.norm(targets[:, :3, 3] - centre, axis=1) <= radius  # the others cannot be reached
+    unreachable = [Unreachable(float(candidates.tilt_rad[k]), float(candidates.azimuth_rad[k]),
+                               float(candidates.turn_rad[k]), float("inf"), 0) for k in np.flatnonzero(~allowed)]
     rng = np.random.default_rng(seed)
     choice = None
     while True:
@@ -286,8 +290,8 @@ def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
     warnings = list(setup.warnings)
     if unreachable:
         warnings.append(f"{len(unreachable)} candidate pose(s) could not be reached within the joint limits "
-                        "(tried: the previous pose's configuration, the neutral one, the middle of the limits and "
-                        f"random starts); other candidates were chosen: "
+                        "(inverse kinematics from the previous pose's configuration, the neutral one, the middle "
+                        "of the limits and random ones within them); other candidates were chosen: "
                         + "; ".join(u.describe() for u in unreachable[:5])
                         + (f"; and {len(unreachable) - 5} more" if len(unreachable) > 5 else ""))
     chosen = candidates.subset(choice)

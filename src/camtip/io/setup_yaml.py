@@ -218,12 +218,13 @@ def _pose(section: _Section) -> np.ndarray:
                          found="both" if "rpy" in section.mapping else "neither")
     if "rpy" in section.mapping:
         return se3.make_pose(se3.rpy_to_matrix(section.vector("rpy", 3)), translation)
-    try:
-        quaternion = se3.check_quaternion(section.vector("quaternion_xyzw", 4), tolerance=QUATERNION_TOLERANCE)
-    except ValueError as exc:
-        raise SetupError(f"{section.label('quaternion_xyzw')}: {exc}", path=section.path,
-                         line=section.line("quaternion_xyzw")) from exc
-    return se3.pose_from_translation_quaternion(translation, quaternion)
+    quaternion = section.vector("quaternion_xyzw", 4)
+    norm = float(np.linalg.norm(quaternion))
+    if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+        raise SetupError(f"{section.label('quaternion_xyzw')} is not a unit quaternion", path=section.path,
+                         line=section.line("quaternion_xyzw"),
+                         expected=f"[x, y, z, w] of norm 1 (within {QUATERNION_TOLERANCE})", found=f"norm {norm:.6g}")
+    return se3.pose_from_translation_quaternion(translation, quaternion / norm)
 
 
 def _plan_poses(top: _Section) -> PlanPoses:

@@ -180,3 +180,23 @@ def test_a_slightly_unnormalised_quaternion_is_warned_about(tmp_path):
     path.write_text("tx,ty,tz,qx,qy,qz,qw,\n0.1,0.2,0.3,0,0,0,1.001,\n")
     poses = read_robot_poses(path)
     assert np.allclose(poses.bMe[0][:3, :3], np.eye(3)) and "normalised" in poses.warnings[0]
+
+
+def test_the_example_of_the_docs(tmp_path):
+    """docs/plan-poses.md: plan the example cell, and solve its simulated lines with its plan; the
+    camera found agrees with the simulation's truth (squared Mahalanobis distance below the
+    chi-square 6-dof quantile at 0.9999, 27.9)."""
+    example = ROOT / "examples" / "robot"
+    docs = (ROOT / "docs" / "plan-poses.md").read_text()
+    assert docs.startswith("# camtip plan --poses\n")
+    assert "--robot-poses examples/robot/plan.json" in docs
+    process = subprocess.run([sys.executable, "-m", "camtip", "plan", "--setup", str(SETUP), "--poses", "4",
+                              "--json", str(tmp_path / "plan.json"), "--out", str(tmp_path / "c.csv")],
+                             capture_output=True, text=True, timeout=120)
+    assert process.returncode == 0, process.stderr
+    result = solve([example / "plan_lines.csv"], SETUP, robot_poses_path=example / "plan.json")
+    truth = json.loads((example / "plan_truth.json").read_text())["camera_in_end_effector"]
+    eMc = se3.pose_from_translation_quaternion(np.array(truth["translation"]), np.array(truth["quaternion_xyzw"]))
+    xi = se3.log_se3(se3.inverse(result.eMc) @ eMc)
+    assert xi @ np.linalg.solve(result.covariance, xi) < 27.9
+    assert not result.outliers and not any("from the plan's" in w for w in result.warnings)

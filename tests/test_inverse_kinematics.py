@@ -118,7 +118,8 @@ def test_continuous_and_prismatic_joints(tmp_path, rng):
     """A continuous joint has no limit (and a cos/sin configuration); a prismatic one its stroke."""
     urdf = """<?xml version="1.0"?>
 <robot name="arm"><link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="tool"/>
-<joint name="c" type="continuous"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.2"/><axis xyz="0 0 1"/></joint>
+<joint name="c" type="continuous"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.2"/>
+  <axis xyz="0 0 1"/></joint>
 <joint name="r" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
   <limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
 <joint name="p" type="prismatic"><parent link="l2"/><child link="l3"/><origin xyz="0.2 0 0"/><axis xyz="1 0 0"/>
@@ -135,4 +136,5 @@ def test_continuous_and_prismatic_joints(tmp_path, rng):
     position_only = ik.solve(chain, target, ik.default_starts(chain, rng))
     assert position_only.reached and chain.within_limits(position_only.joints)
     assert np.abs(chain.forward(position_only.joints) - target).max() < 1e-9
-    assert np.allclose(chain.forward(position_only.joints), end_effector_poses(path, "tool", position_only.joints[None])[0])
+    fk = end_effector_poses(path, "tool", position_only.joints[None])[0]
+    assert np.allclose(chain.forward(position_only.joints), fk)

@@ -39,7 +39,8 @@ def test_candidates_tilt_turn_and_put_the_tooltip_at_the_hole(rng):
     assert np.all(pd.tilt_angles(geometry, bMe) <= geometry.max_tilt_rad)
     assert np.allclose(se3.transform_points(bMe, geometry.tooltip_nominal), geometry.hole_in_base, atol=1e-12)
     axes = np.einsum("kij,j->ki", candidates.bRe, geometry.tooltip_axis)
-    same_tilt = (candidates.tilt_rad == candidates.tilt_rad[-1]) & (candidates.azimuth_rad == candidates.azimuth_rad[-1])
+    same_tilt = ((candidates.tilt_rad == candidates.tilt_rad[-1])
+                 & (candidates.azimuth_rad == candidates.azimuth_rad[-1]))
     assert same_tilt.sum() == pd.TURNS  # one tilt, every turn: the same tooltip axis
     assert np.allclose(axes[same_tilt], axes[same_tilt][0], atol=1e-12)
     turns = candidates.turn_rad[same_tilt]

@@ -114,9 +114,9 @@ def test_plan_is_deterministic_and_starts_from_the_start_configuration(plan4):
     assert np.array_equal(plan4.configurations, again.configurations)
     start = plan4.setup.plan_poses.start_configuration
     assert plan4.starts[0] == "the previous pose's configuration"  # the start configuration came first
-    # the sequence is short: no joint moves more than a turn between poses
+    # whole turns are taken out: no joint moves more than half a turn from one pose to the next
     steps = np.abs(np.diff(np.vstack([start, plan4.configurations]), axis=0))
-    assert steps.max() < np.pi + 1e-9 or steps.max() < 2 * np.pi
+    assert steps.max() <= np.pi + 1e-9
 
 
 def test_monte_carlo_along_the_plan(plan4):
@@ -150,7 +150,9 @@ def test_monte_carlo_along_the_plan(plan4):
         setup, geometry.bMo, 20, rng, part_std=(0.003, 0.003))
     # one-sided binomial bound on the trials with a false rejection (p = 1 - (1 - alpha)^N)
     p, trials = 1 - (1 - DEFAULT_ALPHA) ** 4, len(planned.rejected)
-    tail = lambda k: sum(math.comb(trials, j) * p**j * (1 - p) ** (trials - j) for j in range(k, trials + 1))  # noqa: E731
+    def tail(k):
+        return sum(math.comb(trials, j) * p**j * (1 - p) ** (trials - j) for j in range(k, trials + 1))
+
     bound = next(k for k in range(trials + 1) if tail(k + 1) < 1e-4)
     assert planned.rejected.sum() <= bound and random.rejected.sum() <= bound
 
@@ -210,7 +212,7 @@ def test_bad_start_configuration(tmp_path):
     setup.write_text(setup.read_text().replace("max_tilt_deg: 25", "max_tilt_deg: 25\n  start_configuration: [0, 0]"))
     with pytest.raises(SetupError, match="start_configuration does not match the robot model"):
         plan_poses(setup, 4)
-    setup.write_text(setup.read_text().replace("start_configuration: [0, 0]", "start_configuration: [0, 0, 9, 0, 0, 0]"))
+    setup.write_text(setup.read_text().replace("[0, 0]", "[0, 0, 9, 0, 0, 0]"))
     with pytest.raises(SetupError, match="outside the joint limits.*elbow_joint"):
         plan_poses(setup, 4)
 

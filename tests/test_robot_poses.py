@@ -40,7 +40,8 @@ def dataset(tmp_path_factory):
     write_measurements(folder / "joints.csv", Measurements(m.offsets, m.cMo, joints=list(plan.configurations)))
     write_measurements(folder / "ome.csv", Measurements(m.offsets, m.cMo, bMe=m.bMe))
     rows = [",".join(repr(float(v)) for v in [*b[:3, 3], *se3.matrix_to_quaternion(b[:3, :3])]) for b in m.bMe]
-    (folder / "poses.csv").write_text("# end effector in the robot base\ntx,ty,tz,qx,qy,qz,qw\n" + "\n".join(rows) + "\n")
+    header = "# end effector in the robot base\ntx,ty,tz,qx,qy,qz,qw\n"
+    (folder / "poses.csv").write_text(header + "\n".join(rows) + "\n")
     order = [3, 0, 5, 1, 4, 2]  # the columns in another order: read by name
     names = [plan.joint_names[i] for i in order]
     (folder / "shuffled.csv").write_text(format_configurations_csv(names, plan.configurations[:, order]))

@@ -121,7 +121,8 @@ def _run_solve(args) -> int:
 
         check_report_folder(args.report)
         outputs += report_paths(args.report)
-    refuse_overwriting_inputs(outputs, [*args.measurements, args.setup, *([args.robot_poses] if args.robot_poses else [])])
+    inputs = [*args.measurements, args.setup] + ([args.robot_poses] if args.robot_poses else [])
+    refuse_overwriting_inputs(outputs, inputs)
     result = solve(args.measurements, args.setup, cross_validate=args.cross_validate,
                    robot_poses_path=args.robot_poses)
     written = _write_robot_files(args, result)  # before the JSON: a bad robot option leaves no result file

@@ -23,7 +23,8 @@ def format_pose_plan(plan, *, json_path=None, out_path=None) -> str:
     count, geometry = len(plan.configurations), plan.geometry
     tilt = np.degrees(geometry.max_tilt_rad)
     lines = [f"camtip plan --poses: {count} robot poses, tooltip at the hole "
-             f"{np.round(1e3 * geometry.hole_in_base, 1).tolist()} mm (robot base), within {tilt:g} deg of the approach",
+             f"{np.round(1e3 * geometry.hole_in_base, 1).tolist()} mm (robot base), within {tilt:g} deg "
+             "of the approach",
              "", "Poses (orientation, then joint values in rad: " + ", ".join(plan.joint_names) + "):"]
     for i, (q, t, a, u) in enumerate(zip(plan.configurations, plan.tilt_rad, plan.azimuth_rad, plan.turn_rad), 1):
         lines.append(f"  {i:3d}  tilt {np.degrees(t):5.1f} deg about {np.degrees(a):5.0f} deg, turn "

@@ -206,7 +206,8 @@ def _log_error(chain: Chain, x: np.ndarray, target) -> tuple[np.ndarray, object]
     return pin.log6(iMd).vector, iMd
 
 
-def _descend(chain: Chain, x0: np.ndarray, target, *, tolerance: float, max_iterations: int) -> tuple[np.ndarray, float]:
+def _descend(chain: Chain, x0: np.ndarray, target, *, tolerance: float,
+             max_iterations: int) -> tuple[np.ndarray, float]:
     """Projected Levenberg-Marquardt from ``x0``; returns the last joint values and error norm."""
     import pinocchio as pin
 

@@ -162,3 +162,17 @@ def test_the_design_beats_random_orientations_in_prediction(rng):
         draws = [pd.predict(geometry, pd.poses_at_hole(geometry, pd.random_orientations(
             geometry, 4, rng, turn_range_rad=turn).bRe), noise).rotation_total_rad for _ in range(50)]
         assert planned < min(draws)
+
+
+def test_one_pose_leaves_the_camera_rotation_to_the_prior(rng):
+    """One orientation: the part pose absorbs the camera rotation (3 directions at ~0% of the
+    prior's information); the designed 4 leave nothing undetermined."""
+    setup, geometry = _geometry(rng)
+    noise = _noise(setup)
+    candidates = pd.candidate_orientations(geometry)
+    targets = pd.poses_at_hole(geometry, candidates.bRe)
+    one = pd.predict(geometry, targets[:1], noise)
+    assert [d.kind for d in one.unobservable] == ["rotation"] * 3
+    assert all(d.information_ratio < 0.01 and "plan more poses" in d.description for d in one.unobservable)
+    chosen = pd.choose_poses(pd.pose_informations(geometry, targets, noise), 4, setup.prior_information)
+    assert pd.predict(geometry, targets[chosen], noise).unobservable == []

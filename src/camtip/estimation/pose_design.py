@@ -51,7 +51,7 @@ covariance and the localisation noise of the holes propagated through
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -59,6 +59,7 @@ from .. import se3
 from ..model import LocalizationNoise, RobotPoseNoise
 from ..noise import hole_covariances, slider_variance
 from .fused import FusedData, FusedNoise, jacobians, residual_covariances
+from .observability import Direction, unobservable_directions
 from .tooltip import estimate_tooltip
 
 TRANSLATION_WEIGHT = 1e-2
@@ -168,6 +169,9 @@ class PredictedStd:
         Of the camera's ``xi = [v, w]`` (camera frame, m, rad).
     tooltip_covariance : ndarray, shape (3, 3)
         End-effector frame, m^2.
+    unobservable : list of Direction
+        Directions of ``xi`` the poses would leave to the prior (CONTRACT.md's 1/4 rule, on
+        the camera's information with the part unknown).
     """
 
     camera_rotation_rad: np.ndarray
@@ -175,6 +179,7 @@ class PredictedStd:
     tooltip_m: np.ndarray
     covariance: np.ndarray
     tooltip_covariance: np.ndarray
+    unobservable: list[Direction] = field(default_factory=list)
 
     @property
     def rotation_total_rad(self) -> float:
@@ -416,6 +421,7 @@ def predict(geometry: Geometry, bMe: np.ndarray, noise: Noise, offsets: np.ndarr
     deltas = np.zeros((count, 3)) if offsets is None else np.broadcast_to(np.asarray(offsets, float), (count, 3))
     information = pose_informations(geometry, bMe, noise, deltas).sum(axis=0)
     covariance = np.linalg.inv(_with_prior(information, noise.prior_information))[:6, :6]
+    unobservable = _unobservable(information, noise.prior_information, geometry, deltas)
     eRc = geometry.eMc[:3, :3]
     # eMc exp(xi): the camera moves by eRc v and turns by eRc w in the end-effector frame
     translation = eRc @ covariance[:3, :3] @ eRc.T
@@ -427,7 +433,23 @@ def predict(geometry: Geometry, bMe: np.ndarray, noise: Noise, offsets: np.ndarr
     tooltip = estimate_tooltip(geometry.eMc, covariance, holes_c, hole_only, deltas, np.ones(count, dtype=bool),
                                geometry.tooltip_nominal, noise.offset_resolution_m)
     return PredictedStd(np.sqrt(np.diag(rotation)), np.sqrt(np.diag(translation)),
-                        np.sqrt(np.diag(tooltip.covariance)), covariance, tooltip.covariance)
+                        np.sqrt(np.diag(tooltip.covariance)), covariance, tooltip.covariance, unobservable)
+
+
+def _unobservable(information: np.ndarray, prior_information: np.ndarray, geometry: Geometry,
+                  offsets: np.ndarray) -> list[Direction]:
+    """The camera directions the poses leave to the prior, described for a robot-pose plan."""
+    h = information
+    camera = h[:6, :6] - h[:6, 6:] @ np.linalg.pinv(h[6:, 6:], rcond=1e-12, hermitian=True) @ h[6:, :6]
+    directions = unobservable_directions(camera, prior_information, geometry.eMc, geometry.tooltip_nominal + offsets)
+    fmt = lambda a: "(" + ", ".join(f"{x:+.4f}" for x in a) + ")"  # noqa: E731
+    for d in directions:
+        what = (f"translation of the camera along {fmt(d.axis_direction_e)}" if d.kind == "translation" else
+                f"rotation of the camera about the axis through {fmt(d.axis_point_e)} m along "
+                f"{fmt(d.axis_direction_e)}")
+        d.description = (f"{what} in the end-effector frame would not be determined (the poses carry "
+                         f"{d.information_ratio:.0%} of the prior's information along it): plan more poses")
+    return directions
 
 
 def tilt_angles(geometry: Geometry, bMe: np.ndarray) -> np.ndarray:

@@ -31,6 +31,9 @@ def format_pose_plan(plan, *, json_path=None, out_path=None) -> str:
                      f"{np.degrees(u):+5.0f} deg:  " + " ".join(f"{v:+.4f}" for v in q))
     lines += ["", "Predicted 1-sigma of the fused calibration (end-effector frame, per axis):"]
     lines += _prediction_lines(plan.predicted)
+    if plan.predicted.unobservable:
+        lines += [f"  Would stay undetermined ({len(plan.predicted.unobservable)} direction(s)):"]
+        lines += [f"  - {d.description}" for d in plan.predicted.unobservable]
     for random in (plan.random, plan.random_turned):
         ratio = random.predicted.rotation_total_rad / plan.predicted.rotation_total_rad
         lines += ["", f"Random orientations ({random.description}):"]

@@ -125,6 +125,7 @@ def test_joint_names_must_be_the_models(dataset, tmp_path):
     with pytest.raises(MeasurementError, match="do not match the joints of cell.urdf") as info:
         solve([folder / "plain.csv"], SETUP, robot_poses_path=wrong)
     assert "missing elbow_joint" in str(info.value) and "unknown elbow" in str(info.value)
+    assert info.value.path == str(wrong) and info.value.line == 1
 
 
 def test_offsets_far_from_the_plan_are_warned_about(dataset, tmp_path):

@@ -52,6 +52,8 @@ class RobotPoses:
         End effector in the robot base, m.
     lines : list of int or None
         1-based line of each pose (CSV forms).
+    header_line : int or None
+        1-based line of the CSV header.
     planned_offsets : ndarray, shape (N, 3), or None
         The offsets a plan JSON expects at each pose, end-effector frame, m.
     warnings : list of str
@@ -63,6 +65,7 @@ class RobotPoses:
     joint_names: list[str] | None = None
     bMe: np.ndarray | None = None
     lines: list[int] | None = None
+    header_line: int | None = None
     planned_offsets: np.ndarray | None = None
     warnings: list[str] = field(default_factory=list)
 
@@ -135,12 +138,13 @@ def _read_csv(path: str, text: str) -> RobotPoses:
     if tuple(h.lower() for h in header) == POSE_HEADER:
         warnings: list[str] = []
         bMe = np.array([_pose_row(v, path, n, warnings) for v, n in zip(values, lines)])
-        return RobotPoses(path, "end_effector", bMe=bMe, lines=lines, warnings=warnings)
+        return RobotPoses(path, "end_effector", bMe=bMe, lines=lines, header_line=header_line, warnings=warnings)
     if set(h.lower() for h in header) & set(POSE_HEADER):
         raise MeasurementError("the header mixes pose and joint columns", path=path, line=header_line,
                                expected=",".join(POSE_HEADER) + " exactly, or joint names only",
                                found=",".join(header)[:60])
-    return RobotPoses(path, "configurations", joints=np.array(values), joint_names=list(header), lines=lines)
+    return RobotPoses(path, "configurations", joints=np.array(values), joint_names=list(header), lines=lines,
+                      header_line=header_line)
 
 
 def _json_list(document: dict, key: str, path: str) -> list:

@@ -48,7 +48,7 @@ def joints_in_model_order(poses: RobotPoses, setup: Setup) -> np.ndarray:
         found = "; ".join(part for part in (("missing " + ", ".join(missing)) if missing else "",
                                             ("unknown " + ", ".join(extra)) if extra else "") if part)
         raise MeasurementError(f"the joint names do not match the joints of {urdf.name}", path=poses.path,
-                               line=poses.lines[0] - 1 if poses.lines else None,
+                               line=poses.header_line,
                                expected="the model's joints: " + ", ".join(model_names), found=found[:200])
     columns = [poses.joint_names.index(n) for n in model_names]
     return poses.joints[:, columns]

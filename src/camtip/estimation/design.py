@@ -1,6 +1,6 @@
 """Plan the offsets before measuring: predicted posterior and a D-optimal design. Pure math.
 
-The measurement model is the one :mod:`camtip.estimation.camera` fits: for offset ``Delta_i``
+The measurement model is the one :mod:`camtip.estimation.points` defines: for offset ``Delta_i``
 
     r_i = inverse(eMc) @ (e_t + Delta_i) - cMo_i @ o_h,    J_i = [-I, [q_i]x],
     q_i = cMe @ (e_t + Delta_i)                             (camera frame)

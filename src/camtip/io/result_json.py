@@ -75,14 +75,17 @@ def _common(result) -> dict:
 
 
 def _spread(result) -> dict:
+    """Per pose the target away from ``bMo``; hand-eye poses by file number and file, measurements by index."""
     spread, measurements = result.spread, result.measurements
-    numbers = measurements.numbers if measurements.numbers is not None else list(range(len(measurements)))
-    files = [f for f, _ in measurements.sources] if measurements.sources else [None] * len(numbers)
+    poses = [{"index": i, "translation_m": float(t), "rotation_rad": float(r)}
+             for i, (t, r) in enumerate(zip(spread.translation_m, spread.rotation_rad))]
+    if measurements.numbers is not None:
+        for pose, number, (file, _) in zip(poses, measurements.numbers, measurements.sources):
+            pose.update(index=number, file=file)
     return {
         "description": "per pose, the target bMe_i * eMc * cMo_i away from target_in_base: "
                        "distance (m, base frame) and rotation angle (rad)",
-        "poses": [{"index": k, "file": f, "translation_m": float(t), "rotation_rad": float(r)}
-                  for k, f, t, r in zip(numbers, files, spread.translation_m, spread.rotation_rad)],
+        "poses": poses,
         "translation_rms_m": spread.translation_rms_m,
         "rotation_rms_rad": spread.rotation_rms_rad,
     }

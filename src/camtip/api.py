@@ -16,6 +16,9 @@ from .io.setup_yaml import read_setup, write_setup
 from .io.widget_csv import read_measurements, write_measurements
 from .model import Measurements, Setup
 
+if TYPE_CHECKING:  # the planner is imported inside plan(): `camtip solve` does not pay for it
+    from .estimation.design import Prediction
+
 
 def load_setup(setup_path: str | Path) -> Setup:
     """Read a setup YAML; nominal values missing from it come from its robot model.
@@ -344,10 +347,6 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
     return files
 
 
-from typing import TYPE_CHECKING  # noqa: E402 - kept with the plan it serves
-
-if TYPE_CHECKING:  # the planner is imported inside plan(): `camtip solve` does not pay for it
-    from .estimation.design import Prediction
 
 
 @dataclass

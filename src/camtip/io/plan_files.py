@@ -40,7 +40,8 @@ def _float(token: str, path: str, line: int) -> float:
     return value
 
 
-def _is_number(token: str) -> bool:
+def is_number(token: str) -> bool:
+    """True when ``float`` reads the token."""
     try:
         float(token)
     except ValueError:
@@ -83,7 +84,7 @@ def read_offsets(path: str | Path) -> tuple[np.ndarray, list[str]]:
                 raise MeasurementError("the line ends early", path=path, line=number,
                                        expected="offsets,<dx>,<dy>,<dz>,...", found=text)
             rows.append([_float(t, path, number) for t in tokens[1:4]])
-        elif columns is None and not rows and not all(_is_number(t) for t in tokens):
+        elif columns is None and not rows and not all(is_number(t) for t in tokens):
             columns, scale = _header_columns(tokens, path, number)
             continue
         elif columns is not None:

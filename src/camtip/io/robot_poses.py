@@ -27,6 +27,7 @@ import numpy as np
 from .. import se3
 from ..errors import MeasurementError
 from .files import atomic_write_text, comment_rows, read_text
+from .plan_files import is_number
 from .widget_csv import MAX_ABS_VALUE, QUATERNION_ERROR_TOLERANCE, QUATERNION_WARN_TOLERANCE
 
 POSE_HEADER = ("tx", "ty", "tz", "qx", "qy", "qz", "qw")
@@ -99,14 +100,6 @@ def _pose_row(values: list[float], path: str, line: int, warnings: list[str]) ->
     return se3.pose_from_translation_quaternion(np.array(values[:3]), quaternion)
 
 
-def _is_number(token: str) -> bool:
-    try:
-        float(token)
-    except ValueError:
-        return False
-    return True
-
-
 def _read_csv(path: str, text: str) -> RobotPoses:
     rows: list[tuple[int, list[str]]] = []
     for number, raw in enumerate(text.replace("\r\n", "\n").replace("\r", "\n").split("\n"), start=1):
@@ -117,7 +110,7 @@ def _read_csv(path: str, text: str) -> RobotPoses:
     if not rows:
         raise MeasurementError("no robot pose in the file", path=path, expected=_FORMS, found="no line")
     header_line, header = rows[0]
-    if any(_is_number(t) or not t for t in header):
+    if any(is_number(t) or not t for t in header):
         raise MeasurementError("the file has no header", path=path, line=header_line,
                                expected="joint names, or " + ",".join(POSE_HEADER), found=",".join(header)[:60])
     if len(set(header)) != len(header):

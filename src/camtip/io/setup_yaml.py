@@ -201,28 +201,10 @@ class _Section:
         return _Section(self.mapping[key], self.label(key), self.path, self.line(key))
 
 
-def _camera_nominal(section: _Section) -> np.ndarray:
-    section.check_keys({"translation", "quaternion_xyzw", "rpy"}, {"translation"})
-    translation = section.vector("translation", 3)
-    if ("quaternion_xyzw" in section.mapping) == ("rpy" in section.mapping):
-        raise SetupError(f"{section.name} needs exactly one orientation", path=section.path,
-                         line=section.header_line, expected="quaternion_xyzw: [x, y, z, w] or rpy: [r, p, y]",
-                         found="both" if "rpy" in section.mapping else "neither")
-    if "rpy" in section.mapping:
-        return se3.make_pose(se3.rpy_to_matrix(section.vector("rpy", 3)), translation)
-    quaternion = section.vector("quaternion_xyzw", 4)
-    try:
-        quaternion = se3.check_quaternion(quaternion, tolerance=QUATERNION_TOLERANCE)
-    except ValueError as exc:
-        raise SetupError(f"{section.label('quaternion_xyzw')}: {exc}", path=section.path,
-                         line=section.line("quaternion_xyzw")) from exc
-    return se3.pose_from_translation_quaternion(translation, quaternion)
-
-
-def _pose(section: _Section) -> np.ndarray:
-    """A pose ``{translation_m, quaternion_xyzw | rpy}`` (4, 4)."""
-    section.check_keys({"translation_m", "quaternion_xyzw", "rpy"}, {"translation_m"})
-    translation = section.vector("translation_m", 3)
+def _pose_section(section: _Section, translation_key: str) -> np.ndarray:
+    """A pose ``{<translation_key>, quaternion_xyzw | rpy}`` (4, 4)."""
+    section.check_keys({translation_key, "quaternion_xyzw", "rpy"}, {translation_key})
+    translation = section.vector(translation_key, 3)
     if ("quaternion_xyzw" in section.mapping) == ("rpy" in section.mapping):
         raise SetupError(f"{section.name} needs exactly one orientation", path=section.path,
                          line=section.header_line, expected="quaternion_xyzw: [x, y, z, w] or rpy: [r, p, y]",
@@ -232,8 +214,8 @@ def _pose(section: _Section) -> np.ndarray:
     quaternion = section.vector("quaternion_xyzw", 4)
     norm = float(np.linalg.norm(quaternion))
     if abs(norm - 1.0) > QUATERNION_TOLERANCE:
-        raise SetupError(f"{section.label('quaternion_xyzw')} is not a unit quaternion", path=section.path,
-                         line=section.line("quaternion_xyzw"),
+        raise SetupError(f"{section.label('quaternion_xyzw')}: expected a unit quaternion, got |q| = {norm:.6g}",
+                         path=section.path, line=section.line("quaternion_xyzw"),
                          expected=f"[x, y, z, w] of norm 1 (within {QUATERNION_TOLERANCE})", found=f"norm {norm:.6g}")
     return se3.pose_from_translation_quaternion(translation, quaternion / norm)
 
@@ -248,7 +230,7 @@ def _plan_poses(top: _Section) -> PlanPoses:
                          found="no robot_model")
     section.check_keys({"part_in_base", "approach_in_part", "max_tilt_deg", "start_configuration"},
                        {"part_in_base"})
-    bMo = _pose(section.section("part_in_base"))
+    bMo = _pose_section(section.section("part_in_base"), "translation_m")
     approach = np.array(DEFAULT_APPROACH_IN_PART)
     if "approach_in_part" in section.mapping:
         approach = section.vector("approach_in_part", 3)
@@ -323,7 +305,7 @@ def read_setup(path: str | Path, *, purpose: str = "solve") -> Setup:
     setup = Setup(
         hole_in_part=top.vector("hole_in_part", 3) if "hole_in_part" in top.mapping else np.full(3, np.nan),
         tooltip_nominal=top.vector("tooltip_nominal", 3) if "tooltip_nominal" in top.mapping else np.full(3, np.nan),
-        eMc_nominal=_camera_nominal(top.section("camera_nominal")) if "camera_nominal" in top.mapping
+        eMc_nominal=_pose_section(top.section("camera_nominal"), "translation") if "camera_nominal" in top.mapping
         else np.full((4, 4), np.nan),
         offset_resolution_m=top.non_negative("offset_resolution_m", DEFAULT_OFFSET_RESOLUTION_M),
         path=path,

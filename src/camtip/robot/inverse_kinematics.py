@@ -32,7 +32,6 @@ zero) that stays within its limits: the same pose, a shorter motion.
 
 from __future__ import annotations
 
-import difflib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -109,20 +108,9 @@ def load_chain(urdf_path: str | Path, end_effector_frame: str) -> Chain:
     """
     import pinocchio as pin
 
-    urdf_path = Path(urdf_path)
-    if not urdf_path.is_file():
-        raise RobotModelError("no such URDF file", path=str(urdf_path))
-    try:
-        model = pin.buildModelFromUrdf(str(urdf_path))
-    except (RuntimeError, ValueError) as exc:
-        raise RobotModelError(f"the URDF cannot be read ({str(exc).splitlines()[0][:120]})",
-                              path=str(urdf_path)) from exc
-    if not model.existFrame(end_effector_frame):
-        close = difflib.get_close_matches(end_effector_frame, [f.name for f in model.frames], n=1)
-        raise RobotModelError(f"no frame {end_effector_frame!r} in the URDF"
-                              + (f" (did you mean {close[0]!r}?)" if close else ""), path=str(urdf_path),
-                              expected="robot_model.end_effector_frame naming a link of the URDF",
-                              found=end_effector_frame)
+    from .kinematics import load_model
+
+    model = load_model(urdf_path, end_effector_frame)
     frame_id = model.getFrameId(end_effector_frame)
     names, lower, upper, revolute = [], [], [], []
     neutral = pin.neutral(model)

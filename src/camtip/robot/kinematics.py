@@ -34,6 +34,33 @@ def urdf_path_of(setup: Setup) -> tuple[Path, str]:
     return base / urdf, frame
 
 
+def load_model(urdf_path: str | Path, end_effector_frame: str):
+    """The pinocchio model of a URDF that has ``end_effector_frame``.
+
+    Raises
+    ------
+    RobotModelError
+        When the URDF cannot be read or has no such frame (the closest name suggested).
+    """
+    import pinocchio as pin
+
+    urdf_path = Path(urdf_path)
+    if not urdf_path.is_file():
+        raise RobotModelError("no such URDF file", path=str(urdf_path))
+    try:
+        model = pin.buildModelFromUrdf(str(urdf_path))
+    except (RuntimeError, ValueError) as exc:
+        raise RobotModelError(f"the URDF cannot be read ({str(exc).splitlines()[0][:120]})",
+                              path=str(urdf_path)) from exc
+    if not model.existFrame(end_effector_frame):
+        close = difflib.get_close_matches(end_effector_frame, [frame.name for frame in model.frames], n=1)
+        raise RobotModelError(f"no frame {end_effector_frame!r} in the URDF"
+                              + (f" (did you mean {close[0]!r}?)" if close else ""), path=str(urdf_path),
+                              expected="robot_model.end_effector_frame naming a link of the URDF",
+                              found=end_effector_frame)
+    return model
+
+
 def end_effector_poses(urdf_path: str | Path, end_effector_frame: str, joints: np.ndarray) -> np.ndarray:
     """``bMe`` (N, 4, 4) of joint positions (N, nv) by forward kinematics.
 
@@ -60,21 +87,7 @@ def end_effector_poses(urdf_path: str | Path, end_effector_frame: str, joints: n
     """
     import pinocchio as pin
 
-    urdf_path = Path(urdf_path)
-    if not urdf_path.is_file():
-        raise RobotModelError("no such URDF file", path=str(urdf_path))
-    try:
-        model = pin.buildModelFromUrdf(str(urdf_path))
-    except (RuntimeError, ValueError) as exc:
-        raise RobotModelError(f"the URDF cannot be read ({str(exc).splitlines()[0][:120]})",
-                              path=str(urdf_path)) from exc
-    if not model.existFrame(end_effector_frame):
-        names = [frame.name for frame in model.frames]
-        close = difflib.get_close_matches(end_effector_frame, names, n=1)
-        raise RobotModelError(f"no frame {end_effector_frame!r} in the URDF"
-                              + (f" (did you mean {close[0]!r}?)" if close else ""), path=str(urdf_path),
-                              expected="robot_model.end_effector_frame naming a link of the URDF",
-                              found=end_effector_frame)
+    model = load_model(urdf_path, end_effector_frame)
     frame_id = model.getFrameId(end_effector_frame)
     joints = np.asarray(joints, dtype=float)
     if joints.ndim != 2 or joints.shape[1] != model.nv:

@@ -1,7 +1,7 @@
-"""Accuracy of camtip against the note's Gauss-Newton, a closed-form fit and the bound.
+"""Accuracy of camtip against plain Gauss-Newton, a closed-form fit and the bound.
 
 Seeded Monte Carlo over the scenarios of the estimation issue (camtip.evaluation.SCENARIOS),
-noise as in FACTS.md. Prints, per scenario and method, the RMS rotation (deg), translation
+noise of the UR10e cell (docs/simulate.md). Prints, per scenario and method, the RMS rotation (deg), translation
 (mm) and tooltip (mm) errors, the Bayesian Cramér-Rao bound (camtip.evaluation.bayesian_bound),
 camtip's ratio to it, mean NEES, outlier recall/precision and how often directions were
 reported undetermined.

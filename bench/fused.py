@@ -3,7 +3,7 @@
 For each scenario, seeded trials of the simulated UR10e cell (camtip.simulate). Columns:
 RMS camera rotation / translation error against the truth for
 
-- note: the note's plain Gauss-Newton on the points (baselines.note_gauss_newton);
+- plain_gn: unweighted Gauss-Newton on the points, no prior (baselines.plain_gauss_newton);
 - points: camtip on the tooltip/hole pairs alone (calibrate without bMe);
 - fused: camtip with the robot poses (calibrate with bMe);
 - MAP: the optimum of the fused posterior on the same data (all measurements trusted,
@@ -21,7 +21,7 @@ import numpy as np
 
 from camtip import se3
 from camtip.calibration import calibrate
-from camtip.estimation.baselines import note_gauss_newton
+from camtip.estimation.baselines import plain_gauss_newton
 from camtip.estimation.camera import Prior
 from camtip.estimation.fused import FusedData, FusedNoise, fit_fused, jacobians, residual_covariances
 from camtip.model import Measurements
@@ -42,14 +42,14 @@ def _errors(eMc, truth):
 
 def run(scenario: Scenario, trials: int, seed: int) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(seed)
-    out = {k: [] for k in ("note", "points", "fused", "MAP")}
+    out = {k: [] for k in ("plain_gn", "points", "fused", "MAP")}
     bound = []
     for _ in range(trials):
         sim = simulate(scenario, rng)
         m, setup = sim.measurements, sim.setup
         points_e = setup.tooltip_nominal + m.offsets
         holes_c = se3.transform_points(m.cMo, setup.hole_in_part)
-        out["note"].append(_errors(note_gauss_newton(points_e, holes_c, setup.eMc_nominal), sim.eMc_true))
+        out["plain_gn"].append(_errors(plain_gauss_newton(points_e, holes_c, setup.eMc_nominal), sim.eMc_true))
         out["points"].append(_errors(calibrate(Measurements(m.offsets, m.cMo, m.sources), setup).eMc, sim.eMc_true))
         out["fused"].append(_errors(calibrate(m, setup).eMc, sim.eMc_true))
         data = FusedData(m.bMe, m.cMo, points_e, setup.hole_in_part)
@@ -72,7 +72,7 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=300)
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
-    columns = ("note", "points", "fused", "MAP", "bound")
+    columns = ("plain_gn", "points", "fused", "MAP", "bound")
     print(f"camera rotation RMS, deg (translation RMS, mm); {args.trials} trials per row, seed {args.seed}")
     print(f"| {'scenario':34s} | " + " | ".join(f"{c:>15s}" for c in columns) + " | fused/MAP | fused/bound |")
     print("|" + "-" * 36 + "|" + "|".join("-" * 17 for _ in columns) + "|-----------|-------------|")

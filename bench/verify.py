@@ -1,6 +1,6 @@
 """Monte Carlo of camtip verify and leave-one-out: are the predicted misses honest?
 
-Each trial: one truth (the UR10e cell of FACTS.md, camera drawn from the prior), 12
+Each trial: one truth (the UR10e cell of docs/simulate.md, camera drawn from the prior), 12
 calibration measurements and 4 check lines; calibrate on the 12, predict the 4. The table
 gives the mean of ``d2 = miss^T S^-1 miss`` (3 expected for a correct covariance), its
 standard error (from the per-trial means, which are independent), the share of lines beyond
@@ -103,7 +103,7 @@ def main() -> None:
     cell = cell_setup()
     noise = cell.localization_noise
     fine = LocalizationNoise(noise.translation_m / 10, noise.rotation_rad / 10)
-    held_out(args.trials, rng, "cell noise (FACTS.md) on every line", cell, noise, noise)
+    held_out(args.trials, rng, "cell noise (the simulated one) on every line", cell, noise, noise)
     held_out(args.trials // 2, rng, "check views localised 10x better (the calibration term dominates)",
              cell, noise, fine, cell_setup(localization_noise=fine))
     held_out(args.trials // 2, rng, "setup without localization_noise (isotropic sigma from solve)",

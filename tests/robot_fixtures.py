@@ -1,4 +1,4 @@
-"""URDF/SRDF text of a small cell like the UR10e pointing cell (FACTS.md), for the robot-model tests.
+"""URDF/SRDF text of a small cell like the public UR10e pointing demo's cell, for the robot-model tests.
 
 Tree: world -> base_link -> shoulder ... wrist_3_link (revolute, UR10e constants) ->
 ur10e_d435_mount_link (rotated pi about z) -> ref_camera_joint -> ref_camera_link ->
@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import math
 
-# FACTS.md: the published camera joint origin and the D435 colour optical frame.
+# The demo's published camera joint origin and the D435 colour optical frame.
 CAMERA_XYZ = (0.0023, 0.1175, -0.0101)
 CAMERA_RPY = (-0.0128, -1.0544, -1.5579)
 OPTICAL_XYZ = (0.011, 0.033, 0.013)
 OPTICAL_RPY = (-math.pi / 2, 0.0, -math.pi / 2)  # quaternion (x,y,z,w) = (-0.5, 0.5, -0.5, 0.5)
 TOOLTIP_Z = 0.25
 
-_UR10E = [  # (joint, parent, child, xyz, rpy): UR10e constants of FACTS.md, zero pose
+_UR10E = [  # (joint, parent, child, xyz, rpy): the public UR10e kinematic constants, zero pose
     ("shoulder_pan_joint", "base_link", "shoulder_link", "0 0 0.1807", "0 0 0"),
     ("shoulder_lift_joint", "shoulder_link", "upper_arm_link", "0 0 0", "1.570796327 0 0"),
     ("elbow_joint", "upper_arm_link", "forearm_link", "-0.6127 0 0", "0 0 0"),
@@ -81,7 +81,7 @@ def cell_urdf(*, camera_origin: str | None = None, tooltip_origin: str | None = 
 
 
 PLATE_Z = 1.30
-HANDLE_XYZ = (0.1075, 0.0, 0.02)  # with PLATE_Z: the published hole (0.1075, 0, 1.32) of FACTS.md
+HANDLE_XYZ = (0.1075, 0.0, 0.02)  # with PLATE_Z: the demo's published hole (0.1075, 0, 1.32)
 
 
 def part_urdf() -> str:

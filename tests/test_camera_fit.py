@@ -25,7 +25,7 @@ def test_jacobian_matches_finite_differences(rng):
 
 
 def test_jacobian_is_the_facts_block_for_a_perturbation_of_cMe(rng):
-    """FACTS.md: J_i = [cRe, -cRe [p_i]x] for cMe @ exp(nu); ours is for eMc @ exp(xi)."""
+    """docs/how-it-works.md: J_i = [cRe, -cRe [p_i]x] for cMe @ exp(nu); ours is for eMc @ exp(xi)."""
     cMe = se3.exp_se3(rng.normal(size=6))
     p_e = rng.normal(size=3)
     facts = np.hstack([cMe[:3, :3], -cMe[:3, :3] @ se3.skew(p_e)])

@@ -1,4 +1,4 @@
-"""The command line end to end: simulate, solve, exit statuses, the JSON contract."""
+"""The command line end to end: simulate, solve, exit statuses, the result JSON's required keys."""
 
 import json
 import subprocess
@@ -11,7 +11,7 @@ import pytest
 from camtip import se3
 from camtip.cli import main
 
-CONTRACT_KEYS = {"camera_in_end_effector", "tooltip_in_end_effector", "tooltip_in_camera",
+REQUIRED_KEYS = {"camera_in_end_effector", "tooltip_in_end_effector", "tooltip_in_camera",
                  "residuals_m", "outliers", "unobservable", "warnings"}
 
 
@@ -21,7 +21,7 @@ def dataset(tmp_path):
     return tmp_path / "sim"
 
 
-def test_simulate_then_solve_writes_the_contract_json(dataset, tmp_path, capsys):
+def test_simulate_then_solve_writes_the_result_json(dataset, tmp_path, capsys):
     out = tmp_path / "result.json"
     status = main(["solve", str(dataset / "measurements.csv"), "--setup", str(dataset / "setup.yaml"),
                    "--json", str(out)])
@@ -31,7 +31,7 @@ def test_simulate_then_solve_writes_the_contract_json(dataset, tmp_path, capsys)
     assert "tip_offset_x:=" in summary
     result = json.loads(out.read_text())
     truth = json.loads((dataset / "truth.json").read_text())
-    assert CONTRACT_KEYS <= set(result)
+    assert REQUIRED_KEYS <= set(result)
     camera = result["camera_in_end_effector"]
     assert {"translation", "quaternion_xyzw", "rpy", "covariance"} <= set(camera)
     assert np.array(camera["covariance"]).shape == (6, 6)

@@ -11,8 +11,8 @@ import pytest
 
 from camtip.evaluation import SCENARIOS, evaluate
 
-CLEAN = ["12 offsets +-60 mm (3D)", "4 offsets +-15 mm (the note)", "6 offsets on a line", "4 in the same hole"]
-TRIALS = {"12 offsets +-60 mm (3D)": 100, "4 offsets +-15 mm (the note)": 200,
+CLEAN = ["12 offsets +-60 mm (3D)", "4 offsets +-15 mm (original procedure)", "6 offsets on a line", "4 in the same hole"]
+TRIALS = {"12 offsets +-60 mm (3D)": 100, "4 offsets +-15 mm (original procedure)": 200,
           "6 offsets on a line": 100, "4 in the same hole": 200, "12 with 2 gross errors": 100}
 
 
@@ -60,9 +60,9 @@ def test_undetermined_directions_are_reported(evaluations):
     assert evaluations["4 in the same hole"].unobservable_share(3) == 1.0
 
 
-def test_note_and_closed_form_fail_where_camtip_does_not():
-    """The baselines really are as bad as the issue says on the note's 4-offset procedure."""
-    ev = evaluate(SCENARIOS["4 offsets +-15 mm (the note)"], 40, seed=3)
+def test_plain_gn_and_closed_form_fail_where_camtip_does_not():
+    """The baselines really are as bad as the issue says on the original 4-offset procedure."""
+    ev = evaluate(SCENARIOS["4 offsets +-15 mm (original procedure)"], 40, seed=3)
     bound = ev.bound("rotation")
-    assert ev.rms("note", "rotation") > 3 * bound and ev.rms("kabsch", "rotation") > 3 * bound
+    assert ev.rms("plain_gn", "rotation") > 3 * bound and ev.rms("kabsch", "rotation") > 3 * bound
     assert ev.rms("camtip", "rotation") < 1.3 * bound

@@ -153,7 +153,7 @@ def test_one_rotation_axis_is_warned_about():
     assert any("one axis" in w for w in calibrate_hand_eye(bMe, cMo).warnings)
 
 
-def test_command_writes_the_contract_json(tmp_path, capsys):
+def test_command_writes_the_documented_json(tmp_path, capsys):
     sim = simulate_hand_eye(8, np.random.default_rng(6))
     _write_folder(tmp_path / "d", sim)
     out = tmp_path / "he.json"

@@ -33,7 +33,7 @@ def write_cell(folder: Path, *, text: str | None = None, extra: str = "", hole: 
 
 
 def published_eMc(optical: bool = False) -> np.ndarray:
-    """FACTS.md: the published ref_camera_joint origin, then the D435 optical frame's offset."""
+    """The demo's published ref_camera_joint origin, then the D435 optical frame's offset."""
     eMc = se3.make_pose(se3.rpy_to_matrix(np.array(fx.CAMERA_RPY)), np.array(fx.CAMERA_XYZ))
     if optical:  # camera_link at the reference link, optical frame at (0.011, 0.033, 0.013), q (-.5, .5, -.5, .5)
         eMc = eMc @ se3.pose_from_translation_quaternion(np.array(fx.OPTICAL_XYZ), np.array([-0.5, 0.5, -0.5, 0.5]))
@@ -68,7 +68,7 @@ def test_hole_from_an_srdf_handle_and_the_part_urdf(tmp_path):
                                       part_urdf="part.urdf"))
     expected = np.array(fx.HANDLE_XYZ) + [0.0, 0.0, fx.PLATE_Z]
     np.testing.assert_allclose(setup.hole_in_part, expected, atol=1e-12)
-    np.testing.assert_allclose(expected, [0.1075, 0.0, 1.32], atol=1e-12)  # FACTS.md's published hole
+    np.testing.assert_allclose(expected, [0.1075, 0.0, 1.32], atol=1e-12)  # the demo's published hole
 
 
 def test_srdf_with_several_handles_needs_a_name(tmp_path):
@@ -205,9 +205,9 @@ def test_a_urdf_that_is_not_one_tree_is_refused_with_its_line(tmp_path, capsys, 
 
 def test_the_shipped_example_takes_everything_from_its_model():
     setup = api.load_setup(Path(__file__).resolve().parents[1] / "examples" / "robot" / "setup.yaml")
-    np.testing.assert_allclose(setup.hole_in_part, [0.1075, 0.0, 1.32], atol=1e-12)  # FACTS.md's hole
+    np.testing.assert_allclose(setup.hole_in_part, [0.1075, 0.0, 1.32], atol=1e-12)  # the demo's published hole
     np.testing.assert_allclose(setup.eMc_nominal, published_eMc(), atol=1e-12)
     np.testing.assert_allclose(setup.tooltip_nominal, [0.0, 0.0, fx.TOOLTIP_Z], atol=1e-12)
-    optical = setup.robot.pose("ref_camera_link", "camera_color_optical_frame")  # the D435 chain of FACTS.md
+    optical = setup.robot.pose("ref_camera_link", "camera_color_optical_frame")  # the D435 chain of the demo's model
     np.testing.assert_allclose(optical, se3.inverse(published_eMc()) @ published_eMc(optical=True), atol=1e-12)
     assert setup.warnings == []

@@ -147,7 +147,7 @@ def test_cli_round_trip_model_in_calibrate_model_out(solved, capsys):
 
     args = dict(item.split(":=") for item in (folder / "xacro.txt").read_text().split())
     tip = [float(args[f"tip_offset_{a}"]) for a in "xyz"]
-    # FACTS.md: the cell's xacro puts the tooltip at (tip_offset_x, tip_offset_y, 0.25 + tip_offset_z)
+    # The cell's xacro (docs/formats.md) puts the tooltip at (tip_offset_x, tip_offset_y, 0.25 + tip_offset_z)
     np.testing.assert_allclose([tip[0], tip[1], fx.TOOLTIP_Z + tip[2]], tooltip, atol=EXACT)
 
 

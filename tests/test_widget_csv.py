@@ -1,4 +1,4 @@
-"""The widget's CSV reader: the contract's format, its tolerated variants, its errors."""
+"""The widget's CSV reader: the documented format, its tolerated variants, its errors."""
 
 import numpy as np
 import pytest
@@ -20,7 +20,7 @@ def write(tmp_path, text, name="m.csv", mode="w"):
     return path
 
 
-def test_reads_the_contract_line(tmp_path):
+def test_reads_the_widgets_line(tmp_path):
     m = read_measurements(write(tmp_path, LINE + "\n"))
     np.testing.assert_allclose(m.offsets, [[0.001, -0.002, 0.003]])
     np.testing.assert_allclose(m.cMo[0], se3.make_pose(np.eye(3), [0.5, 0.1, 1.2]))

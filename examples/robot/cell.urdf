@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<!-- A UR10e pointing cell like the demo's (FACTS.md), as `xacro` expands it: the arm, the
+<!-- A UR10e pointing cell like the public UR10e pointing demo's, as `xacro` expands it: the arm, the
      camera mount on wrist_3_link, a RealSense D435 below ref_camera_link and the tooltip.
      camtip edits only the <origin> of ref_camera_joint and of ur10e_tooltip_joint. -->
 <robot name="ur10e_pointing_cell">

@@ -270,7 +270,7 @@ def handeye(folder: str | Path) -> HandEyeResult:
 
 
 def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setup: Setup | None = None) -> SimulatedFiles:
-    """Simulate a calibration (UR10e cell of FACTS.md by default) and write its files.
+    """Simulate a calibration (the UR10e cell of docs/simulate.md by default) and write its files.
 
     Writes ``measurements.csv`` (the widget's format), ``setup.yaml`` and ``truth.json``
     into ``out`` (created if needed), each atomically.
@@ -338,7 +338,7 @@ def plan(setup_path: str | Path, *, measurements: int | None = None, offsets_pat
     Parameters
     ----------
     setup_path : path
-        Setup YAML; without ``localization_noise`` the cell's noise of FACTS.md is assumed.
+        Setup YAML; without ``localization_noise`` the UR10e cell's noise (docs/plan.md) is assumed.
     measurements : int, optional
         Size of the proposed design (default 4); must match the offsets file when both are given.
     offsets_path : path, optional

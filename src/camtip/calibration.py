@@ -32,7 +32,7 @@ MAX_OUTLIER_SHARE = 0.3
 """Rejecting more than this share of the measurements points at the noise model or the setup."""
 
 DEFAULT_FUSED_LOCALIZATION_NOISE = LocalizationNoise(np.array([0.003, 0.001, 0.001]), 0.0035)
-"""The fused estimate needs a noise model; without one in the setup, FACTS.md's RGB-D figures."""
+"""The fused estimate needs a noise model; without one in the setup, the UR10e cell's RGB-D figures."""
 
 
 @dataclass
@@ -127,7 +127,7 @@ class CalibrationResult:
 
     @property
     def tooltip_in_camera(self) -> np.ndarray:
-        """The note's mean of the measured holes, camera frame, m."""
+        """The mean of the measured holes, camera frame, m."""
         return self.tooltip.in_camera
 
 
@@ -319,7 +319,7 @@ def calibrate_fused(measurements: Measurements, setup: Setup, *, alpha: float = 
     -------
     CalibrationResult
         As :func:`calibrate`, with ``part_in_base`` and ``fused_residuals``; ``residuals``
-        are still the hole residuals in the camera frame (the contract's ``residuals_m``).
+        are still the hole residuals in the camera frame (the result JSON's ``residuals_m``, docs/formats.md).
     """
     from .estimation.fused import FusedData, FusedNoise, robust_fit_fused
 

@@ -21,12 +21,12 @@ import numpy as np
 
 from . import se3
 from .calibration import calibrate
-from .estimation.baselines import kabsch_fit, note_gauss_newton
+from .estimation.baselines import kabsch_fit, plain_gauss_newton
 from .estimation.camera import point_jacobians
 from .noise import hole_covariances
 from .simulate import Scenario, Simulation, simulate
 
-METHODS = ("note", "kabsch", "camtip")
+METHODS = ("plain_gn", "kabsch", "camtip")
 
 
 def bayesian_bound(simulation: Simulation) -> np.ndarray:
@@ -112,7 +112,7 @@ def evaluate(scenario: Scenario, trials: int, *, seed: int = 0, methods=METHODS)
     seed : int
         Trials are drawn from ``numpy.random.default_rng(seed)``: the same seed, the same data.
     methods : iterable of str
-        Among ``'note'`` (the note's plain Gauss-Newton), ``'kabsch'`` (closed form) and
+        Among ``'plain_gn'`` (unweighted Gauss-Newton, no prior), ``'kabsch'`` (closed form) and
         ``'camtip'``.
 
     Returns
@@ -141,8 +141,8 @@ def evaluate(scenario: Scenario, trials: int, *, seed: int = 0, methods=METHODS)
                 evaluation.unobservable_counts.append(len(result.unobservable))
                 _record(evaluation, method, result.eMc, result.tooltip.in_end_effector, simulation)
                 continue
-            if method == "note":
-                eMc = note_gauss_newton(points_e, holes_c, setup.eMc_nominal)
+            if method == "plain_gn":
+                eMc = plain_gauss_newton(points_e, holes_c, setup.eMc_nominal)
             elif method == "kabsch":
                 eMc = kabsch_fit(points_e, holes_c)
             else:
@@ -176,7 +176,7 @@ def design_spread(design: np.ndarray, setup, trials: int, rng: np.random.Generat
 
 SCENARIOS = {
     "12 offsets +-60 mm (3D)": Scenario(12, 0.06, "box"),
-    "4 offsets +-15 mm (the note)": Scenario(4, 0.015, "box"),
+    "4 offsets +-15 mm (original procedure)": Scenario(4, 0.015, "box"),
     "6 offsets on a line": Scenario(6, 0.06, "line"),
     "4 in the same hole": Scenario(4, 0.015, "same"),
     "12 with 2 gross errors": Scenario(12, 0.06, "box", gross_errors=2),

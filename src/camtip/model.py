@@ -11,11 +11,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 DEFAULT_PRIOR_TRANSLATION_M = 0.01
-"""Default 1-sigma mounting tolerance of the camera translation (the contract's example)."""
+"""Default 1-sigma mounting tolerance of the camera translation (a typical mounting tolerance)."""
 DEFAULT_PRIOR_ROTATION_RAD = 0.035
 """Default 1-sigma mounting tolerance of the camera rotation (about 2 degrees)."""
 DEFAULT_OFFSET_RESOLUTION_M = 0.001
-"""The widget's slider step (FACTS.md: 1 mm)."""
+"""The widget's slider step (the calibration widget's: 1 mm)."""
 DEFAULT_ROBOT_TRANSLATION_M = 0.0005
 """Default 1-sigma of a recorded end-effector translation: the UR10e's ISO 9283 pose
 repeatability is +-0.05 mm; absolute accuracy of an uncalibrated arm is worse, so a

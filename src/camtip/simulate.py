@@ -1,8 +1,8 @@
 """Simulated calibration data with ground truth: pure math, no I/O.
 
-The cell's geometry comes from FACTS.md (the UR10e pointing cell): the nominal camera
+The cell's geometry is that of the public UR10e pointing demo (docs/simulate.md): the nominal camera
 pose of ``ref_camera_link`` in ``ur10e_d435_mount_link``, the tooltip 0.25 m along z, one
-published hole at (0.1075, 0, 1.32) m in the part frame. The procedure is the note's:
+published hole at (0.1075, 0, 1.32) m in the part frame. The procedure:
 
 - the true camera pose is drawn from the prior, ``eMc_true = eMc_nominal @ exp(xi)``,
   ``xi ~ N(0, diag(prior_std^2))``;
@@ -44,7 +44,7 @@ LAYOUTS = ("box", "plane", "line", "same")
 
 
 def cell_setup(**overrides) -> Setup:
-    """The UR10e cell's setup (FACTS.md) with the contract's default tolerances."""
+    """The UR10e cell's setup (docs/simulate.md) with the default tolerances."""
     values = dict(
         hole_in_part=CELL_HOLE_IN_PART.copy(),
         tooltip_nominal=CELL_TOOLTIP_NOMINAL.copy(),

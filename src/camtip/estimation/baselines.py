@@ -1,6 +1,6 @@
 """The methods camtip is measured against (bench/accuracy.py): pure math.
 
-- :func:`note_gauss_newton`: the note's algorithm as published: unweighted Gauss-Newton
+- :func:`plain_gauss_newton`: the original procedure: unweighted Gauss-Newton
   from the robot model's value, Moore-Penrose pseudo-inverse steps, no prior, no damping.
 - :func:`kabsch_fit`: the closed-form rigid registration of the points ``p_i`` onto the
   holes ``h_i`` (Kabsch/Umeyama without scale), unweighted, no prior.
@@ -14,9 +14,9 @@ from .. import se3
 from .camera import point_jacobians
 
 
-def note_gauss_newton(points_e, holes_c, eMc_start, *, max_iterations: int = 50,
+def plain_gauss_newton(points_e, holes_c, eMc_start, *, max_iterations: int = 50,
                       step_tolerance: float = 1e-10) -> np.ndarray:
-    """The note's plain Gauss-Newton; returns ``eMc`` (4, 4), possibly diverged."""
+    """Plain Gauss-Newton (unweighted, no prior); returns ``eMc`` (4, 4), possibly diverged."""
     eMc = np.asarray(eMc_start, dtype=float).copy()
     for _ in range(max_iterations):
         points_c = se3.transform_points(se3.inverse(eMc), points_e)

@@ -1,13 +1,13 @@
 """Step 1: the camera pose in the end-effector frame, by damped Gauss-Newton on SE(3).
 
-Model (the note's equation): for each measurement ``i``
+Model: for each measurement ``i``
 
     r_i(eMc) = inverse(eMc) @ p_i - h_i,    p_i = e_t + Delta_i   (end-effector frame)
                                            h_i = cMo_i @ o_h      (camera frame)
 
 and the unknown is perturbed on the right, ``eMc = eMc_k @ exp(xi)`` with ``xi = [v, w]``
-in the camera frame (CONTRACT.md). Then ``cMe = exp(-xi) @ cMe_k`` and, with
-``q_i = cMe_k @ p_i``, the 3x6 Jacobian block is ``J_i = [-I, [q_i]x]``. (The FACTS.md form
+in the camera frame (docs/conventions.md). Then ``cMe = exp(-xi) @ cMe_k`` and, with
+``q_i = cMe_k @ p_i``, the 3x6 Jacobian block is ``J_i = [-I, [q_i]x]``. (The form
 ``[cRe, -cRe [p_i]x]`` is the same block for a perturbation ``cMe @ exp(nu)``.)
 
 The prior is Gaussian on ``log(inverse(eMc_prior) @ eMc)`` with information ``Lambda``;
@@ -180,7 +180,7 @@ def fit_camera(
     weights : ndarray, shape (N, 3, 3)
         Inverse covariance of each residual, camera frame, 1/m^2.
     eMc_start : ndarray, shape (4, 4)
-        Start point (the robot model's value in the note).
+        Start point (the robot model's value).
     prior : Prior, optional
         Gaussian prior on ``eMc``; without it the data alone decide (pseudo-inverse steps
         leave undetermined directions at their start value).

@@ -39,7 +39,7 @@ from .observability import Direction, unobservable_directions
 from .tooltip import estimate_tooltip
 
 SLIDER_RANGE_M = 0.1
-"""The widget's sliders span +-0.1 m per axis (FACTS.md)."""
+"""The widget's sliders span +-0.1 m per axis (the calibration widget's)."""
 DEFAULT_TILT_RAD = np.deg2rad(25.0)
 """Tilt of the tool away from pointing straight down, as in :class:`camtip.simulate.Scenario`."""
 
@@ -62,7 +62,7 @@ class Prediction:
     tooltip_std_m : ndarray, shape (3,)
         Per-axis 1-sigma of the tooltip, end-effector frame.
     unobservable : list of Direction
-        Directions the data would leave undetermined (CONTRACT.md's 1/4 rule).
+        Directions the data would leave undetermined (the 1/4 rule of docs/how-it-works.md).
     log_det : float
         ``log det(data + prior)``, the D-criterion (information in m^-2 and rad^-2).
     """

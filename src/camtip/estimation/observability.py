@@ -1,6 +1,6 @@
 """What the data do not determine: directions of ``xi`` the measurements barely inform.
 
-CONTRACT.md: a direction is *unobservable* when the measurements carry less than a quarter
+A direction is *unobservable* (docs/formats.md, ``unobservable``) when the measurements carry less than a quarter
 of the information the prior carries along it. With ``H`` the data information and
 ``Lambda`` the prior information (both 6x6 on ``xi``), the generalised eigenproblem
 ``H u = lambda Lambda u`` gives the ratio ``lambda`` per direction; ``lambda < 1/4`` means
@@ -123,7 +123,7 @@ def unobservable_directions(
     points_e : ndarray, shape (N, 3)
         ``e_t + Delta_i`` of the measurements used, to say how the offsets are laid out.
     ratio : float
-        The contract's threshold, 1/4.
+        The documented threshold, 1/4.
 
     Returns
     -------

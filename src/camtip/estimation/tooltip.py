@@ -3,7 +3,7 @@
 Two estimates of the same point, ``t = e_t + mean_i(Delta_i)`` averaged over every
 measurement:
 
-- the note's: ``eMc @ mean(h_i)`` over the measurements kept by step 1, shifted by the
+- the camera's: ``eMc @ mean(h_i)`` over the measurements kept by step 1, shifted by the
   difference between the mean offset of all measurements and of those kept (zero when
   none was dropped) so that both estimates refer to the same average;
 - the offsets': ``e_t + mean(Delta_i)`` over all measurements (the offsets do not suffer
@@ -32,11 +32,11 @@ class TooltipEstimate:
     in_end_effector, covariance : ndarray, shapes (3,), (3, 3)
         The combined estimate and its covariance (m, m^2).
     from_camera, from_camera_covariance : ndarray
-        The note's ``eMc @ mean(h_i)``.
+        The camera's ``eMc @ mean(h_i)``.
     from_offsets, from_offsets_covariance : ndarray
         ``e_t + mean(Delta_i)``.
     in_camera : ndarray, shape (3,)
-        ``mean(h_i)`` over the measurements kept (the note's formula), camera frame.
+        ``mean(h_i)`` over the measurements kept, camera frame.
     disagreement2 : float
         ``d^T (C1 + C2)^-1 d`` with ``d = from_camera - from_offsets``; chi-square, 3 dof.
     """

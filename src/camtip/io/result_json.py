@@ -1,4 +1,4 @@
-"""The result JSON (CONTRACT.md) and the robot-model snippets printed with it."""
+"""The result JSON (docs/formats.md) and the robot-model snippets printed with it."""
 
 from __future__ import annotations
 
@@ -51,7 +51,7 @@ def _part_in_base(result) -> dict:
 
 
 def result_to_dict(result) -> dict:
-    """The contract's JSON mapping of a :class:`camtip.CalibrationResult`, with extra keys."""
+    """The JSON mapping (docs/formats.md) of a :class:`camtip.CalibrationResult`, with extra keys."""
     from ..calibration import camera_shift
 
     camera = pose_parameters(result.eMc, result.covariance)

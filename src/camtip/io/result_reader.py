@@ -1,4 +1,4 @@
-"""Read back the result JSON that ``camtip solve --json`` wrote (CONTRACT.md), validated.
+"""Read back the result JSON that ``camtip solve --json`` wrote (docs/formats.md), validated.
 
 Every error names the file and the key (``camera_in_end_effector.covariance``), what was
 expected and what was found; a JSON syntax error also names the line.

@@ -1,4 +1,4 @@
-"""The setup YAML (CONTRACT.md), validated key by key with line numbers.
+"""The setup YAML (docs/formats.md), validated key by key with line numbers.
 
 ::
 

@@ -1,4 +1,4 @@
-"""The calibration widget's measurement CSV (CONTRACT.md), read and written.
+"""The calibration widget's measurement CSV (docs/formats.md), read and written.
 
 One measurement per line::
 

@@ -58,7 +58,7 @@ FIGURES = (
     ("uncertainty", "uncertainty.png", "Prior against posterior",
      "The 1σ of the camera pose error ξ before (grey, the mounting tolerance) and after (blue) the "
      "calibration, per camera axis, with the ratio. Right: the same along the directions the data "
-     "inform least; a direction in orange is not determined by these data (CONTRACT.md: the data "
+     "inform least; a direction in orange is not determined by these data (the data "
      "carry less than a quarter of the prior's information along it)."),
 )
 
@@ -119,7 +119,7 @@ def _measurement_table(result) -> list[str]:
 def _snippets(result, data: dict) -> list[str]:
     if getattr(result.setup, "robot", None) is not None:
         # A setup with a robot model: the joints to edit may sit above the calibrated frame;
-        # the summary's robot lines give their origins (FACTS.md: aMr_new).
+        # the summary's robot lines give their origins (aMr_new, docs/solve.md).
         from .summary import robot_model_lines
 
         return ["```text", *[line for line in robot_model_lines(result) if line], "```"]

@@ -2,7 +2,7 @@
 
 The calibrated frame ``k`` (the camera frame, or the tooltip) may sit below the joint that
 can be edited (parent ``a``, child ``r``), with fixed model transforms around it. The
-joint's new origin is (FACTS.md)::
+joint's new origin is (docs/solve.md)::
 
     aMr_new = inverse(eMa) @ eMk_calibrated @ inverse(rMk)
 

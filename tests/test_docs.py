@@ -1,0 +1,167 @@
+"""The manual: every relative link of README.md and docs/*.md resolves, README is a landing page,
+each command has its page, and nothing cites a file that is not in the repository."""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+PAGES = [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]
+
+COMMANDS = ("solve", "plan", "verify", "handeye", "simulate", "extract")
+README_MAX_LINES = 200
+
+AWAITED = {"docs/extract.md", "docs/plan-poses.md", "docs/handeye-images.md"}
+"""Pages written in other branches at the same time as this one. While such a page is
+missing, a link to it (without an anchor) is accepted; once it exists it is checked like
+any other page, anchors included, so nothing is skipped after the merge."""
+
+# Files outside the repository must not be cited; the names are assembled so that this
+# file does not cite them itself.
+OUTSIDE = re.compile("|".join(re.escape(name) for name in ("FACTS" + ".md", "CONTRACT" + ".md", "seed" + "/")),
+                     re.IGNORECASE)
+NOT_SCANNED = {".git", ".venv", "build", "dist", "__pycache__", ".pytest_cache", ".hypothesis"}
+
+_FENCE = re.compile(r"^\s*(```|~~~)")
+_LINK = re.compile(r"!?\[(?:[^\]\\]|\\.)*\]\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)")
+_REFERENCE = re.compile(r"^\s*\[[^\]]+\]:\s*<?(\S+?)>?(?:\s+.*)?$")
+_CODE_SPAN = re.compile(r"(`+).*?\1")
+_HEADING = re.compile(r"^ {0,3}(#{1,6})\s+(.*?)\s*#*\s*$")
+
+
+def prose_lines(text: str, *, keep_code_spans: bool = False) -> list[tuple[int, str]]:
+    """(line number, line) outside fenced code blocks; inline code spans blanked unless kept."""
+    lines, fenced = [], False
+    for number, line in enumerate(text.splitlines(), start=1):
+        if _FENCE.match(line):
+            fenced = not fenced
+            continue
+        if not fenced:
+            lines.append((number, line if keep_code_spans else _CODE_SPAN.sub("", line)))
+    return lines
+
+
+def slug(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation dropped, spaces to hyphens."""
+    text = re.sub(r"\[([^\]]*)\]\([^)]*\)", r"\1", heading)  # a link keeps its text
+    text = re.sub(r"[^\w\- ]", "", text.strip().lower())
+    return text.replace(" ", "-")
+
+
+def anchors(path: Path) -> set[str]:
+    """Every heading anchor of a Markdown file, duplicates numbered as GitHub does."""
+    seen: dict[str, int] = {}
+    result = set()
+    for _, line in prose_lines(path.read_text(encoding="utf-8"), keep_code_spans=True):
+        match = _HEADING.match(line)
+        if match:
+            base = slug(match.group(2))
+            count = seen.get(base, 0)
+            seen[base] = count + 1
+            result.add(base if count == 0 else f"{base}-{count}")
+    return result
+
+
+def links(path: Path) -> list[tuple[int, str]]:
+    """(line, target) of every link and image of a Markdown file, outside code."""
+    found = []
+    for number, line in prose_lines(path.read_text(encoding="utf-8")):
+        found += [(number, target) for target in _LINK.findall(line)]
+        reference = _REFERENCE.match(line)
+        if reference:
+            found.append((number, reference.group(1)))
+    return found
+
+
+def _is_external(target: str) -> bool:
+    return re.match(r"^[a-zA-Z][a-zA-Z0-9+.-]*:", target) is not None  # https:, mailto:, ...
+
+
+def broken_links(page: Path) -> list[str]:
+    """What is wrong with the relative links of ``page`` (empty when every one resolves)."""
+    problems = []
+    for number, target in links(page):
+        if _is_external(target):
+            continue
+        location, _, anchor = target.partition("#")
+        file = (page.parent / location).resolve() if location else page
+        where = f"{page.relative_to(ROOT)}:{number}: {target}"
+        try:
+            relative = file.relative_to(ROOT).as_posix()
+        except ValueError:
+            problems.append(f"{where}: points outside the repository")
+            continue
+        if not file.exists():
+            if relative in AWAITED and not anchor:
+                continue
+            problems.append(f"{where}: no such file")
+        elif anchor and (file.suffix != ".md" or anchor not in anchors(file)):
+            problems.append(f"{where}: no heading with the anchor #{anchor}")
+    return problems
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_relative_link_resolves(page):
+    assert broken_links(page) == []
+
+
+def test_the_link_check_can_fail(tmp_path, monkeypatch):
+    """A missing file, a missing anchor and a link out of the repository are each reported;
+    links inside code are not links."""
+    monkeypatch.setattr(f"{__name__}.ROOT", tmp_path)
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "a.md").write_text("# Title: `the` one\n\n## Twice\n\n## Twice\n")
+    page = tmp_path / "README.md"
+    page.write_text("[ok](docs/a.md#title-the-one) [ok](docs/a.md#twice-1) [ok](#top)\n# Top\n"
+                    "[gone](docs/b.md) [no anchor](docs/a.md#nope) [out](../x.md)\n"
+                    "`[code](docs/c.md)`\n```\n[fenced](docs/d.md)\n# not a heading\n```\n"
+                    "[web](https://example.org/x.md) [awaited](docs/extract.md)\n")
+    problems = broken_links(page)
+    assert [p.split(": ")[1] for p in problems] == ["docs/b.md", "docs/a.md#nope", "../x.md"]
+
+
+def test_readme_is_a_landing_page():
+    lines = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+    assert len(lines) <= README_MAX_LINES
+    targets = {target.partition("#")[0] for _, target in links(ROOT / "README.md")}
+    assert {f"docs/{name}.md" for name in ("solve", "plan", "verify", "handeye", "simulate")} <= targets
+
+
+def test_readme_keeps_the_ci_test_command():
+    """.ci/run calls exactly the README's test command."""
+    command = "python3 -m venv .venv && .venv/bin/pip install -q '.[test]' && .venv/bin/python -m pytest -q"
+    assert command in (ROOT / "README.md").read_text(encoding="utf-8")
+    assert command in (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_each_command_has_a_heading_in_docs(command):
+    headings = {slug(match.group(2)) for page in DOCS.glob("*.md")
+                for _, line in prose_lines(page.read_text(encoding="utf-8"), keep_code_spans=True)
+                if (match := _HEADING.match(line))}
+    pattern = re.compile(rf"(^|-)camtip-{command}($|-)")
+    if command == "extract" and "docs/extract.md" in AWAITED and not (DOCS / "extract.md").exists():
+        return  # its page comes with its own branch (see AWAITED)
+    assert any(pattern.search(heading) for heading in headings), f"no heading for camtip {command} in docs/"
+
+
+def _repository_files():
+    for folder, subfolders, files in os.walk(ROOT):
+        subfolders[:] = [s for s in subfolders if s not in NOT_SCANNED and not s.endswith(".egg-info")]
+        for name in files:
+            yield Path(folder) / name
+
+
+def test_nothing_cites_files_outside_the_repository():
+    offenders = []
+    for path in _repository_files():
+        text = path.read_bytes()[:1_000_000].decode("utf-8", errors="replace")
+        for number, line in enumerate(text.splitlines(), start=1):
+            if OUTSIDE.search(line):
+                offenders.append(f"{path.relative_to(ROOT)}:{number}: {line.strip()[:80]}")
+    assert offenders == []

@@ -64,12 +64,15 @@ def main() -> None:
         commands = {"camtip solve (example)": solve,
                     "camtip solve --json": solve + ["--json", f"{folder}/result.json"]}
         print(f"{args.runs} pairs each, {sys.executable}; baseline: python -c \"import numpy\"")
-        print(f"{'command':24s} {'median ms':>9s} {'numpy ms':>9s} {'ratio: median':>14s} {'min':>6s} {'max':>6s}")
+        print(f"{'':24s} {'camtip ms':>17s} {'numpy ms':>17s} {'paired ratio':>20s}")
+        print(f"{'command':24s} {'median':>8s} {'min':>8s} {'median':>8s} {'min':>8s} "
+              f"{'median':>6s} {'min':>6s} {'max':>6s}")
         for name, command in commands.items():
             times, bases, ratios = paired(command, baseline, args.runs, env)
-            print(f"{name:24s} {1e3 * statistics.median(times):9.1f} {1e3 * statistics.median(bases):9.1f} "
-                  f"{statistics.median(ratios):14.2f} {min(ratios):6.2f} {max(ratios):6.2f}")
-    print(f"target: median ratio <= {TARGET_RATIO}")
+            print(f"{name:24s} {1e3 * statistics.median(times):8.1f} {1e3 * min(times):8.1f} "
+                  f"{1e3 * statistics.median(bases):8.1f} {1e3 * min(bases):8.1f} "
+                  f"{statistics.median(ratios):6.2f} {min(ratios):6.2f} {max(ratios):6.2f}")
+    print(f"target: median paired ratio <= {TARGET_RATIO} (the minima show a quiet machine)")
 
 
 if __name__ == "__main__":

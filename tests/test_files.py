@@ -224,3 +224,17 @@ def test_a_refused_folder_is_removed_again(tmp_path, monkeypatch):
     with pytest.raises(OutputError, match="No space left"):
         files.prepare_output_folder(tmp_path / "a" / "b")
     assert _tree(tmp_path) == []
+
+
+def test_a_copy_that_cannot_be_kept_is_an_output_error(tmp_path, monkeypatch):
+    path = tmp_path / "robot.urdf"
+    path.write_text("model")
+
+    def full_disk(source, target):
+        Path(target).write_text("mo")  # a partial copy, then the failure
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr("shutil.copy2", full_disk)
+    with pytest.raises(OutputError, match=r"robot.urdf.bak: cannot keep a copy \(No space left on device\)"):
+        keep_copy(path)
+    assert _tree(tmp_path) == ["robot.urdf"]

@@ -217,7 +217,13 @@ def comment_rows(header: str | None) -> list[str]:
 
 
 def keep_copy(path: str | Path) -> Path:
-    """Copy ``path`` to ``path.bak`` (``.bak.1``, ... when taken) before it is overwritten."""
+    """Copy ``path`` to ``path.bak`` (``.bak.1``, ... when taken) before it is overwritten.
+
+    Raises
+    ------
+    OutputError
+        When the copy cannot be written (nothing is left of it).
+    """
     import shutil
 
     path = Path(path)
@@ -226,7 +232,11 @@ def keep_copy(path: str | Path) -> Path:
     while backup.exists():
         number += 1
         backup = path.with_name(f"{path.name}.bak.{number}")
-    shutil.copy2(path, backup)
+    try:
+        shutil.copy2(path, backup)
+    except OSError as exc:
+        backup.unlink(missing_ok=True)  # a partial copy is no backup
+        raise OutputError(f"cannot keep a copy ({_reason(exc)})", path=str(backup)) from exc
     return backup
 
 

@@ -11,7 +11,8 @@ import pytest
 
 from camtip.evaluation import SCENARIOS, evaluate
 
-CLEAN = ["12 offsets +-60 mm (3D)", "4 offsets +-15 mm (original procedure)", "6 offsets on a line", "4 in the same hole"]
+CLEAN = ["12 offsets +-60 mm (3D)", "4 offsets +-15 mm (original procedure)", "6 offsets on a line",
+         "4 in the same hole"]
 TRIALS = {"12 offsets +-60 mm (3D)": 100, "4 offsets +-15 mm (original procedure)": 200,
           "6 offsets on a line": 100, "4 in the same hole": 200, "12 with 2 gross errors": 100}
 

@@ -73,7 +73,8 @@ def _add_simulate(subparsers) -> None:
     parser.add_argument("--noise-translation", type=float, nargs=3, metavar=("X", "Y", "Z"),
                         default=[0.003, 0.001, 0.001], help="1-sigma localisation noise along the camera axes, m")
     parser.add_argument("--noise-rotation", type=float, default=0.0035, help="1-sigma localisation rotation noise, rad")
-    parser.add_argument("--resolution", type=float, default=0.001, help="slider step, m (default 0.001; 0: exact offsets)")
+    parser.add_argument("--resolution", type=float, default=0.001,
+                        help="slider step, m (default 0.001; 0: exact offsets)")
     parser.add_argument("--robot-poses", action="store_true",
                         help="also write the end-effector pose in the robot base (tag oMe) on every line")
     parser.set_defaults(run=_run_simulate)

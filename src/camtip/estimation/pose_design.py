@@ -170,7 +170,7 @@ class PredictedStd:
     tooltip_covariance : ndarray, shape (3, 3)
         End-effector frame, m^2.
     unobservable : list of Direction
-        Directions of ``xi`` the poses would leave to the prior (CONTRACT.md's 1/4 rule, on
+        Directions of ``xi`` the poses would leave to the prior (the 1/4 rule of docs/formats.md, on
         the camera's information with the part unknown).
     """
 

@@ -1,4 +1,4 @@
-"""The result JSON (CONTRACT.md) and the robot-model snippets printed with it."""
+"""The result JSON (docs/formats.md) and the robot-model snippets printed with it."""
 
 from __future__ import annotations
 
@@ -112,7 +112,7 @@ def handeye_to_dict(result) -> dict:
 
 
 def result_to_dict(result) -> dict:
-    """The contract's JSON mapping of a :class:`camtip.CalibrationResult`, with extra keys."""
+    """The JSON mapping (docs/formats.md) of a :class:`camtip.CalibrationResult`, with extra keys."""
     if result.kind == "handeye":
         return handeye_to_dict(result)
     from ..calibration import camera_shift

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from ..calibration import camera_shift
@@ -126,8 +128,8 @@ def format_handeye(result) -> str:
     camera = pose_parameters(result.eMc, result.covariance)
     target = pose_parameters(result.target.bMo, result.target.covariance)
     kept = int(result.inliers.sum())
-    folder = getattr(result, "folder", None)
-    lines = [f"camtip handeye: {len(measurements)} poses{f' from {folder}' if folder else ''}, {kept} used", ""]
+    folder = f" from {Path(measurements.sources[0][0]).parent}" if measurements.sources else ""
+    lines = [f"camtip handeye: {len(measurements)} poses{folder}, {kept} used", ""]
     if result.determined:
         lines += [CAMERA_HEADING, *pose_lines(camera)]
     else:

@@ -17,12 +17,12 @@ one robust solver of :mod:`camtip.estimation.solver`:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import se3
 from .errors import EstimationError
-from .estimation.fused import FusedData, FusedNoise, RobotPoseModel
 from .estimation.observability import unobservable_directions
 from .estimation.points import HoleInCamera
 from .estimation.solver import DEFAULT_ALPHA, Prior, RobustFit, estimate_noise_scales, pinv_solve, robust_solve
@@ -32,6 +32,9 @@ from .model import (DEFAULT_LOCALIZATION_NOISE, DEFAULT_PRIOR_ROTATION_RAD, DEFA
                     DEFAULT_TARGET_NOISE, Measurements, RobotPoseNoise, Setup)
 from .noise import hole_covariances, isotropic_covariances, slider_variance
 from .result import CalibrationResult, CalibrationWarning, Diagnostics, PartInBase, PoseEstimate, as_warnings
+
+if TYPE_CHECKING:  # the robot-pose blocks are imported where they are used: not on the points path
+    from .estimation.fused import FusedNoise, RobotPoseModel
 
 __all__ = ["calibrate", "CalibrationResult", "camera_shift", "CameraShift"]
 
@@ -276,6 +279,8 @@ def _noise_model_warning(robust: RobustFit, hint: str) -> list[CalibrationWarnin
 
 
 def _calibrate_fused(measurements: Measurements, setup: Setup, alpha: float) -> CalibrationResult:
+    from .estimation.fused import FusedData, FusedNoise, RobotPoseModel
+
     warnings = _input_warnings(measurements, setup)
     localization = setup.localization_noise
     if localization is None:
@@ -335,6 +340,8 @@ def _noise_dict(noise: FusedNoise) -> dict:
 
 def _hand_eye_noise(measurements: Measurements, setup: Setup | None) -> tuple[FusedNoise, list[str]]:
     """The noise model of a hand-eye calibration and the groups whose scale is to be estimated."""
+    from .estimation.fused import FusedNoise
+
     estimated = []
     if measurements.cMo_covariance is not None:
         localization, target = None, measurements.cMo_covariance
@@ -369,6 +376,8 @@ def _hand_eye_prior(setup: Setup | None) -> tuple[Prior | None, np.ndarray]:
 
 def _solve_with_noise(model: RobotPoseModel, estimated: list[str], eMc_start, prior, alpha):
     """Robust fit; with unknown noise groups, alternate it with variance-component estimation."""
+    from .estimation.fused import RobotPoseModel
+
     robust = robust_solve(model, eMc_start, prior, alpha=alpha)
     if not estimated:
         return model, robust
@@ -390,6 +399,7 @@ def _solve_with_noise(model: RobotPoseModel, estimated: list[str], eMc_start, pr
 
 
 def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: float) -> CalibrationResult:
+    from .estimation.fused import FusedData, RobotPoseModel
     from .estimation.handeye import MIN_POSES, closed_form, describe_motion, spread
 
     count = len(measurements)

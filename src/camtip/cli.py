@@ -312,7 +312,7 @@ def _run_plan(args) -> int:
 
 
 def _add_extract(subparsers) -> None:
-    from .recording import StopCriteria
+    from .model import StopCriteria
 
     default = StopCriteria()
     parser = subparsers.add_parser(
@@ -346,7 +346,7 @@ def _add_extract(subparsers) -> None:
 
 def _run_extract(args) -> int:
     from .api import extract
-    from .recording import StopCriteria
+    from .model import StopCriteria
     from .report.extract import format_extract
 
     criteria = StopCriteria(args.max_speed, args.max_angular_speed, args.min_stop, args.margin, args.max_gap,

@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import InputError
+
 DEFAULT_PRIOR_TRANSLATION_M = 0.01
 """Default 1-sigma mounting tolerance of the camera translation (a typical mounting tolerance)."""
 DEFAULT_PRIOR_ROTATION_RAD = 0.035
@@ -207,3 +209,48 @@ class Setup:
     def prior_information(self) -> np.ndarray:
         """Inverse prior covariance of ``xi`` (6x6, ``[v, w]`` order)."""
         return np.diag([self.prior_std_translation_m**-2] * 3 + [self.prior_std_rotation_rad**-2] * 3)
+
+
+@dataclass(frozen=True)
+class StopCriteria:
+    """When the end effector counts as still, and which part of a stop is used.
+
+    Attributes
+    ----------
+    max_speed : float
+        m/s: the end-effector origin moves slower than this between two tf samples.
+    max_angular_speed : float
+        rad/s: and turns slower than this.
+    min_duration : float
+        s: a still interval shorter than this is skipped.
+    margin : float
+        s: the first and last ``margin`` seconds of a still interval are not used (a
+        message stamped there may have been taken while the robot still moved).
+    max_gap : float
+        s: two tf samples farther apart than this leave the motion unknown: not still.
+    max_drift : float
+        m: in the part used, no robot pose may lie farther than this from their mean (a
+        slow creep below the speed limits is motion).
+    max_drift_angle : float
+        rad: nor turned farther than this from it.
+    """
+
+    max_speed: float = 0.001
+    max_angular_speed: float = 0.005
+    min_duration: float = 0.5
+    margin: float = 0.1
+    max_gap: float = 1.0
+    max_drift: float = 0.001
+    max_drift_angle: float = 0.0035
+
+    def check(self) -> None:
+        """Raise InputError when a value is not finite, not positive, or the margins eat the stop."""
+        values = {"max_speed": self.max_speed, "max_angular_speed": self.max_angular_speed,
+                  "min_duration": self.min_duration, "max_gap": self.max_gap, "max_drift": self.max_drift,
+                  "max_drift_angle": self.max_drift_angle}
+        for name, value in values.items():
+            if not (np.isfinite(value) and value > 0):
+                raise InputError(f"bad stop criterion {name}", expected="a finite positive number", found=str(value))
+        if not (np.isfinite(self.margin) and 0 <= 2 * self.margin < self.min_duration):
+            raise InputError("bad stop margin", expected=f"0 <= 2 x margin < the minimum duration ({self.min_duration:g} s)",
+                             found=f"{self.margin:g} s")

@@ -26,7 +26,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import se3
-from .errors import InputError, RecordingError
+from .errors import RecordingError
+from .model import StopCriteria
 
 QUATERNION_NORM2_TOLERANCE = 0.01
 """A quaternion with ``|q|^2`` farther than this from 1 is refused, as tf2's ``BufferCore``
@@ -341,51 +342,6 @@ def _edge(parent: str, child: str, static: bool, rows: np.ndarray, stamps: np.nd
 def _path(frames_up: list[str]) -> str:
     """``root -> ... -> frame`` of a frame's ancestry list ``[frame, parent, ..., root]``."""
     return " -> ".join(reversed(frames_up))
-
-
-@dataclass(frozen=True)
-class StopCriteria:
-    """When the end effector counts as still, and which part of a stop is used.
-
-    Attributes
-    ----------
-    max_speed : float
-        m/s: the end-effector origin moves slower than this between two tf samples.
-    max_angular_speed : float
-        rad/s: and turns slower than this.
-    min_duration : float
-        s: a still interval shorter than this is skipped.
-    margin : float
-        s: the first and last ``margin`` seconds of a still interval are not used (a
-        message stamped there may have been taken while the robot still moved).
-    max_gap : float
-        s: two tf samples farther apart than this leave the motion unknown: not still.
-    max_drift : float
-        m: in the part used, no robot pose may lie farther than this from their mean (a
-        slow creep below the speed limits is motion).
-    max_drift_angle : float
-        rad: nor turned farther than this from it.
-    """
-
-    max_speed: float = 0.001
-    max_angular_speed: float = 0.005
-    min_duration: float = 0.5
-    margin: float = 0.1
-    max_gap: float = 1.0
-    max_drift: float = 0.001
-    max_drift_angle: float = 0.0035
-
-    def check(self) -> None:
-        """Raise InputError when a value is not finite, not positive, or the margins eat the stop."""
-        values = {"max_speed": self.max_speed, "max_angular_speed": self.max_angular_speed,
-                  "min_duration": self.min_duration, "max_gap": self.max_gap, "max_drift": self.max_drift,
-                  "max_drift_angle": self.max_drift_angle}
-        for name, value in values.items():
-            if not (np.isfinite(value) and value > 0):
-                raise InputError(f"bad stop criterion {name}", expected="a finite positive number", found=str(value))
-        if not (np.isfinite(self.margin) and 0 <= 2 * self.margin < self.min_duration):
-            raise InputError("bad stop margin", expected=f"0 <= 2 x margin < the minimum duration ({self.min_duration:g} s)",
-                             found=f"{self.margin:g} s")
 
 
 @dataclass

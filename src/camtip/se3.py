@@ -374,9 +374,14 @@ def right_jacobian_inverse(xi: np.ndarray) -> np.ndarray:
     Atchuthan, *A micro Lie theory for state estimation in robotics* (2018), appendix D.
     """
     xi = np.asarray(xi, dtype=float)
-    ad = np.zeros(xi.shape[:-1] + (6, 6))
-    ad[..., :3, :3] = ad[..., 3:, 3:] = skew(xi[..., 3:])
-    ad[..., :3, 3:] = skew(xi[..., :3])
+    if xi.shape == (6,):  # one twist (the prior's, every solver step): the matrix in one literal
+        a, b, c, x, y, z = xi.tolist()
+        ad = np.array([[0.0, -z, y, 0.0, -c, b], [z, 0.0, -x, c, 0.0, -a], [-y, x, 0.0, -b, a, 0.0],
+                       [0.0, 0.0, 0.0, 0.0, -z, y], [0.0, 0.0, 0.0, z, 0.0, -x], [0.0, 0.0, 0.0, -y, x, 0.0]])
+    else:
+        ad = np.zeros(xi.shape[:-1] + (6, 6))
+        ad[..., :3, :3] = ad[..., 3:, 3:] = skew(xi[..., 3:])
+        ad[..., :3, 3:] = skew(xi[..., :3])
     ad2 = ad @ ad
     return np.eye(6) + 0.5 * ad + ad2 / 12.0 - ad2 @ ad2 / 720.0
 

@@ -329,10 +329,34 @@ def leave_one_out_mahalanobis2(model, fit: Fit, covariances: np.ndarray,
     return residuals, quadratic_inverse(covariances + sign * spread, residuals)
 
 
-def _subsets(count: int, size: int, number: int, rng: np.random.Generator) -> list[np.ndarray]:
+def _splitmix64(state: int):
+    """SplitMix64 (Steele, Lea and Flood, 2014): a seeded stream of 64-bit integers.
+
+    The MSAC subsets need only a reproducible spread of indices; this keeps
+    ``numpy.random`` (a tenth of ``camtip solve``'s start-up) off the solve path.
+    """
+    mask = (1 << 64) - 1
+    while True:
+        state = (state + 0x9E3779B97F4A7C15) & mask
+        z = state
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
+        yield z ^ (z >> 31)
+
+
+def _subsets(count: int, size: int, number: int, seed: int) -> list[np.ndarray]:
+    """``number`` distinct-index subsets of ``range(count)`` (all of them when there are few)."""
     if math.comb(count, size) <= number:
         return [np.array(c) for c in combinations(range(count), size)]
-    return [rng.choice(count, size=size, replace=False) for _ in range(number)]
+    stream, subsets = _splitmix64(seed), []
+    for _ in range(number):
+        chosen: list[int] = []
+        while len(chosen) < size:
+            index = next(stream) % count
+            if index not in chosen:
+                chosen.append(index)
+        subsets.append(np.array(chosen))
+    return subsets
 
 
 def _capped_score(model, poses, weights, threshold) -> float:
@@ -348,7 +372,7 @@ def _msac_start(model, weights, eMc_start, prior, threshold, hypotheses, seed) -
     best, best_score = fits[int(np.argmin(scores))], min(scores)
     if len(model) <= model.minimal_subset + 1:
         return best
-    for subset in _subsets(len(model), model.minimal_subset, hypotheses, np.random.default_rng(seed)):
+    for subset in _subsets(len(model), model.minimal_subset, hypotheses, seed):
         part = model.subset(subset)
         trial = gauss_newton(part, weights[subset], part.start(eMc_start), prior,
                              max_iterations=model.subset_iterations)

@@ -51,6 +51,10 @@ NOISE_ROUNDS = 10
 NOISE_SCALE_TOLERANCE = 0.1
 """The rounds stop when no variance changes by more than this (log) and the camera moves by less
 than 0.03 sigma: the fixed-point iteration converges linearly, and the estimate settles first."""
+REDUNDANCY_PER_NOISE_GROUP = 10
+"""Fewer redundant residual rows than this per unknown noise group (6 N - 12 in all): one
+common scale is estimated instead (bench/handeye.py: with 5 poses, 4 separate groups gave a
+mean NEES of 9.7 and a worse camera)."""
 NOISE_SCALE_RANGE = (1e-6, 1e6)
 """Bounds of an estimated noise variance relative to its starting value."""
 CAMERA_UNCERTAIN_DEG = 1.0
@@ -384,7 +388,14 @@ def _solve_with_noise(model: RobotPoseModel, estimated: list[str], eMc_start, pr
     start, total = model.noise, dict.fromkeys(estimated, 1.0)
     for _ in range(NOISE_ROUNDS):
         groups = model.group_covariances(robust.fit.poses)
-        scales = estimate_noise_scales(model, robust, {g: groups[g] for g in estimated}, dict.fromkeys(estimated, 1.0))
+        redundancy = model.residual_size * int(robust.inliers.sum()) - 12
+        if redundancy < REDUNDANCY_PER_NOISE_GROUP * len(estimated):
+            # too few poses to tell the groups apart: one common scale, the shape kept
+            common = estimate_noise_scales(model, robust, {"all": sum(groups[g] for g in estimated)}, {"all": 1.0})
+            scales = dict.fromkeys(estimated, common["all"])
+        else:
+            scales = estimate_noise_scales(model, robust, {g: groups[g] for g in estimated},
+                                           dict.fromkeys(estimated, 1.0))
         # a group the data cannot see (no redundancy along it) must not vanish: that would make
         # the covariances singular; 1e-6 in variance is 1e-3 of the starting sigma
         total = {g: float(np.clip(total[g] * scales[g], NOISE_SCALE_RANGE[0], NOISE_SCALE_RANGE[1])) for g in total}

@@ -343,7 +343,14 @@ def _noise_dict(noise: FusedNoise) -> dict:
 
 
 def _hand_eye_noise(measurements: Measurements, setup: Setup | None) -> tuple[FusedNoise, list[str]]:
-    """The noise model of a hand-eye calibration and the groups whose scale is to be estimated."""
+    """The noise model of a hand-eye calibration and the groups whose scale is to be estimated.
+
+    Board poses from images carry their own covariance (from the corner noise): its scale is
+    estimated unless the setup gives ``localization_noise`` (then it is taken as it is).
+    Pose files take the setup's ``localization_noise``, or :data:`DEFAULT_TARGET_NOISE`'s
+    shape with both its scales estimated. The robot's noise is the setup's
+    ``robot_pose_noise`` when given, else estimated from the default's shape.
+    """
     from .estimation.fused import FusedNoise
 
     estimated = []

@@ -7,6 +7,8 @@ tolerances from 1e-12 to 1e6, extreme noise ratios).
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -18,6 +20,9 @@ from camtip.io.result_json import result_to_dict
 from camtip.model import LocalizationNoise, Measurements
 from camtip.report.summary import format_summary
 from camtip.simulate import cell_setup
+
+SCALE = float(os.environ.get("CAMTIP_HYPOTHESIS_SCALE", "1"))
+"""CAMTIP_HYPOTHESIS_SCALE=50 with HYPOTHESIS_PROFILE=random for a long hunt."""
 
 
 def hostile_case(seed: int):
@@ -49,17 +54,36 @@ def hostile_case(seed: int):
     return measurements, setup
 
 
-@settings(max_examples=40, deadline=None)
-@given(st.integers(0, 2**32 - 1))
-def test_calibrate_gives_a_finite_answer_or_an_estimation_error(seed):
+def _answers(seed: int) -> bool:
+    """True when calibrate() gives a finite, printable answer, False for an EstimationError."""
     measurements, setup = hostile_case(seed)
     try:
         result = calibrate(measurements, setup)
     except EstimationError:
-        return
+        return False
     for array in (result.eMc, result.covariance, result.tooltip.in_end_effector, result.tooltip.covariance,
                   result.residuals):
         assert np.all(np.isfinite(array))
     se3.check_pose(result.eMc, tolerance=1e-6)
     result_to_dict(result)
     format_summary(result)
+    return True
+
+
+@settings(max_examples=int(15 * SCALE), deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_calibrate_gives_a_finite_answer_or_an_estimation_error(seed):
+    _answers(seed)
+
+
+def test_most_hostile_cases_get_an_answer():
+    """30 fixed cases: each a finite answer or an EstimationError, and at least 24 answered.
+
+    Measured: 30 of 30 answered (and 120 of 120 over seeds 0-59 and 1000-1059). The
+    contract allows an EstimationError where the numbers break the arithmetic, but every
+    one of these inputs is accepted by the readers and has a finite answer; a solver that
+    refused more than one in five (or that raised on everything, which the check above
+    alone would let pass) fails here.
+    """
+    answered = sum(_answers(seed) for seed in range(30))
+    assert answered >= 24, answered

@@ -121,3 +121,41 @@ def test_an_undetermined_twist_is_in_the_camera_frame(rng):
     axis_point_e = result.eMc[:3, :3] @ (np.cross(w, v) / (w @ w)) + result.eMc[:3, 3]
     gap = points_e.mean(axis=0) - axis_point_e
     assert np.linalg.norm(gap - (gap @ line) * line) < 1e-3
+
+
+def test_measurements_are_numbered_across_files_in_the_order_read(solved, tmp_path):
+    """CONTRACT: several files may be given; measurements are numbered from 0 in the order
+    read. The same lines split into two files (the gross error in the second) give the same
+    indices."""
+    files, document, _, _ = solved
+    lines = [line for line in files.measurements.read_text().splitlines() if line and not line.startswith("#")]
+    split = document["outliers"][0]  # the second file starts with the gross error
+    assert 0 < split < len(lines)
+    first, second = tmp_path / "first.csv", tmp_path / "second.csv"
+    first.write_text("\n".join(lines[:split]) + "\n")
+    second.write_text("# the rest\n" + "\n".join(lines[split:]) + "\n")
+    result = solve([first, second], files.setup)
+    assert result.outliers == document["outliers"]
+    np.testing.assert_allclose(result.residuals, document["residuals_m"], atol=EXACT)
+
+
+@pytest.mark.xfail(strict=True, reason="camtip handeye --json lacks the contract's outliers and unobservable "
+                                       "(expected from the hand-eye estimate going through calibrate)")
+def test_handeye_json_has_the_contract_keys(tmp_path):
+    from camtip.io.visp_yaml import write_pose_vector
+    from camtip.simulate import simulate_hand_eye
+
+    sim = simulate_hand_eye(6, np.random.default_rng(71))
+    folder = tmp_path / "poses"
+    folder.mkdir()
+    for k in range(len(sim.bMe)):
+        write_pose_vector(folder / f"pose_fPe_{k}.yaml", sim.bMe[k])
+        write_pose_vector(folder / f"pose_cPo_{k}.yaml", sim.cMo[k])
+    out = tmp_path / "handeye.json"
+    run = subprocess.run([sys.executable, "-m", "camtip", "handeye", str(folder), "--json", str(out)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    document = json.loads(out.read_text())
+    assert {"camera_in_end_effector", "target_in_base", "spread", "outliers", "unobservable",
+            "warnings"} <= set(document), sorted(document)
+    assert {"translation", "quaternion_xyzw", "rpy", "covariance"} <= set(document["camera_in_end_effector"])

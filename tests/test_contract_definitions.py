@@ -19,17 +19,21 @@ frame) is checked statistically in tests/test_estimation_statistics.py (NEES).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+from scipy import stats
 from scipy.spatial.transform import Rotation
 
 from camtip import calibrate, se3
 from camtip.api import load_setup, simulate_to_directory, solve
 from camtip.io.widget_csv import read_measurements
+from camtip.model import LocalizationNoise
+from camtip.report.summary import format_summary
 from camtip.simulate import Scenario, simulate
 
 EXACT = 1e-12
@@ -159,3 +163,20 @@ def test_handeye_json_has_the_contract_keys(tmp_path):
     assert {"camera_in_end_effector", "target_in_base", "spread", "outliers", "unobservable",
             "warnings"} <= set(document), sorted(document)
     assert {"translation", "quaternion_xyzw", "rpy", "covariance"} <= set(document["camera_in_end_effector"])
+
+
+def test_the_summary_states_the_outlier_test_it_ran(solved):
+    """README's summary: 'Rejected measurements (leave-one-out chi-square > 12.84, 3 dof)'."""
+    _, _, result, _ = solved
+    expected = f"leave-one-out chi-square > {stats.chi2.isf(0.005, 3):.2f}, 3 dof"
+    assert expected in format_summary(result)
+
+
+def test_the_fused_estimate_without_a_noise_model_uses_the_stated_rgbd_figures(rng):
+    """Its warning says 3, 1, 1 mm and 0.0035 rad: the same answer as with those in the setup."""
+    sim = simulate(Scenario(6, 0.03, "box", robot_poses=True), rng)
+    stated = dataclasses.replace(sim.setup, localization_noise=LocalizationNoise(np.array([0.003, 0.001, 0.001]),
+                                                                                0.0035))
+    without = calibrate(sim.measurements, dataclasses.replace(sim.setup, localization_noise=None))
+    assert any("3, 1, 1 mm and 0.0035 rad" in str(w) for w in without.warnings)
+    np.testing.assert_allclose(without.eMc, calibrate(sim.measurements, stated).eMc, atol=1e-12)

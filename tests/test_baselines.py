@@ -50,12 +50,12 @@ def test_both_baselines_recover_noise_free_data_exactly(rng, count):
 def test_both_minimise_the_unweighted_sum_of_squares_without_prior(rng):
     """On noisy data the two baselines solve the same problem (unweighted least squares, no
     prior), so they agree with each other, and the unweighted gradient vanishes there."""
-    from camtip.estimation.camera import point_jacobians
-
     nominal, truth, points_e, holes_c = _noise_free(rng, 12)
     holes_c = holes_c + rng.normal(size=holes_c.shape) * np.array([0.003, 0.001, 0.001])
     note, kabsch = note_gauss_newton(points_e, holes_c, nominal), kabsch_fit(points_e, holes_c)
     assert _pose_error(note, kabsch) < EXACT
     points_c = se3.transform_points(se3.inverse(note), points_e)
-    gradient = point_jacobians(points_c).reshape(-1, 6).T @ (points_c - holes_c).reshape(-1)
+    jacobians = np.zeros((len(points_c), 3, 6))  # of inverse(eMc exp(xi)) p_i at xi = 0: [-I, [q_i]x]
+    jacobians[:, :, :3], jacobians[:, :, 3:] = -np.eye(3), se3.skew(points_c)
+    gradient = jacobians.reshape(-1, 6).T @ (points_c - holes_c).reshape(-1)
     assert np.abs(gradient).max() < 1e-12  # m^2 (residuals ~3e-3 m, lever arms ~0.3 m)

@@ -90,6 +90,7 @@ class Mutant:
     node: int
     option: int
     line: int
+    column: int
     change: str
 
 
@@ -168,7 +169,8 @@ def mutants_of(path: Path) -> list[Mutant]:
         if id(node) in protected:
             continue
         for option, (change, _) in enumerate(_options(node, id(node) in subscripts)):
-            found.append(Mutant(str(path.relative_to(ROOT)), index, option, getattr(node, "lineno", 0), change))
+            found.append(Mutant(str(path.relative_to(ROOT)), index, option, getattr(node, "lineno", 0),
+                                getattr(node, "col_offset", 0), change))
     return found
 
 
@@ -250,8 +252,11 @@ def _table(outcomes: list[Outcome]) -> str:
 
 
 def _source_line(mutant: Mutant) -> str:
-    lines = (ROOT / mutant.path).read_text().splitlines()
-    return lines[mutant.line - 1].strip() if 0 < mutant.line <= len(lines) else ""
+    """The mutated statement as ``ast.unparse`` writes it (the line the change is on)."""
+    original = ast.unparse(ast.parse((ROOT / mutant.path).read_text())).splitlines()
+    changed = [line for line in mutated_source(mutant).splitlines()]
+    differing = [new.strip() for old, new in zip(original, changed) if old != new]
+    return differing[0] if differing else "(no textual change)"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -272,7 +277,7 @@ def main(argv: list[str] | None = None) -> int:
         mutants = sorted(random.Random(args.seed).sample(mutants, args.max), key=lambda m: (m.path, m.line, m.node))
     if args.list:
         for m in mutants:
-            print(f"{m.path}:{m.line}: {m.change}    | {_source_line(m)}")
+            print(f"{m.path}:{m.line}:{m.column}: {m.change}    | {_source_line(m)}")
         print(f"{len(mutants)} mutants")
         return 0
 
@@ -296,7 +301,8 @@ def main(argv: list[str] | None = None) -> int:
                 outcome = run_mutant(mutant, root, args.tests, timeout)
             finally:
                 roots.put(root)
-            print(f"  {outcome.status:<8} {outcome.seconds:5.1f} s  {mutant.path}:{mutant.line}: {mutant.change}",
+            print(f"  {outcome.status:<8} {outcome.seconds:5.1f} s  {mutant.path}:{mutant.line}:{mutant.column}: "
+                  f"{mutant.change}",
                   flush=True)
             return outcome
 
@@ -314,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
     if survivors:
         print("\nsurvivors:")
         for m in survivors:
-            print(f"  {m.path}:{m.line}: {m.change}    | {_source_line(m)}")
+            print(f"  {m.path}:{m.line}:{m.column}: {m.change}    | {_source_line(m)}")
     return 0
 
 

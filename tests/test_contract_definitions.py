@@ -180,3 +180,22 @@ def test_the_fused_estimate_without_a_noise_model_uses_the_stated_rgbd_figures(r
     without = calibrate(sim.measurements, dataclasses.replace(sim.setup, localization_noise=None))
     assert any("3, 1, 1 mm and 0.0035 rad" in str(w) for w in without.warnings)
     np.testing.assert_allclose(without.eMc, calibrate(sim.measurements, stated).eMc, atol=1e-12)
+
+
+@pytest.mark.parametrize("scenario", [Scenario(6, 0.06, "line"), Scenario(2, 0.06, "box", robot_poses=True)])
+def test_the_covariance_is_a_posterior_within_the_prior(rng, scenario):
+    """The covariance of a MAP estimate with the mounting tolerance as prior is positive
+    definite and not larger than the prior's (Loewner order), also along a direction the
+    data leave undetermined (offsets on a line; two robot poses), where the two nearly meet.
+
+    Not larger up to the prior's own linearisation at the estimate: its information is
+    ``Jr^-1(e)^T Lambda Jr^-1(e)`` with ``e`` the estimate's shift from nominal, which
+    differs from ``Lambda`` by about ``|e| / 2`` per direction (a 3-sigma rotation, 0.1
+    rad, allows 1.1 in prior units).
+    """
+    sim = simulate(scenario, rng)
+    result = calibrate(sim.measurements, sim.setup)
+    scale = np.sqrt(np.diag(np.linalg.inv(sim.setup.prior_information)))
+    relative = np.linalg.eigvalsh(result.covariance / np.outer(scale, scale))  # the prior is 1
+    assert relative.min() > 0 and relative.max() < 1.1, relative
+    assert relative.max() > 0.5, relative  # the weak direction is there to be tested

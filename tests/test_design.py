@@ -106,3 +106,25 @@ def test_prediction_matches_simulated_calibrations(setup, design4):
     for simulated, predicted in zip(simulated_std, predicted_std):
         ratio = simulated / predicted
         assert np.all(np.abs(ratio - 1.0) <= 0.2), ratio
+
+
+def test_planning_orientations_are_the_simulated_tilts_and_turns():
+    """The grid the planner averages over: the tool axis (z of e) tilted by exactly
+    ``tilt_rad`` from straight down, about horizontal axes at 12 equally spaced azimuths,
+    and turned about the tool axis by 5 values evenly within +-pi/4 (as simulate draws)."""
+    from camtip.estimation.design import planning_orientations
+
+    tilt = np.deg2rad(25.0)
+    oRe = planning_orientations(tilt)
+    down = np.array([0.0, 0.0, -1.0])
+    tool_axes = oRe[:, :, 2]
+    np.testing.assert_allclose(np.arccos(tool_axes @ down), tilt, atol=1e-12)
+    azimuths = np.sort(np.unique(np.round(np.arctan2(tool_axes[:, 1], tool_axes[:, 0]), 9)))
+    np.testing.assert_allclose(np.diff(azimuths), 2 * np.pi / 12, atol=1e-9)
+    axes = np.cross(down, tool_axes)
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    untilted = np.swapaxes(se3.exp_so3(axes * tilt), 1, 2) @ oRe  # the tilt undone: down @ Rz(turn)
+    flipped = se3.exp_so3(np.array([np.pi, 0.0, 0.0])).T @ untilted
+    np.testing.assert_allclose(flipped[:, 2], [[0.0, 0.0, 1.0]] * len(oRe), atol=1e-12)
+    turns = np.unique(np.round(np.arctan2(flipped[:, 1, 0], flipped[:, 0, 0]), 9))
+    np.testing.assert_allclose(turns, (np.arange(5) + 0.5) / 5 * (np.pi / 2) - np.pi / 4, atol=1e-9)

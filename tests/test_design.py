@@ -120,6 +120,7 @@ def test_planning_orientations_are_the_simulated_tilts_and_turns():
     tool_axes = oRe[:, :, 2]
     np.testing.assert_allclose(np.arccos(tool_axes @ down), tilt, atol=1e-12)
     azimuths = np.sort(np.unique(np.round(np.arctan2(tool_axes[:, 1], tool_axes[:, 0]), 9)))
+    assert len(azimuths) == 12
     np.testing.assert_allclose(np.diff(azimuths), 2 * np.pi / 12, atol=1e-9)
     axes = np.cross(down, tool_axes)
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
@@ -127,4 +128,5 @@ def test_planning_orientations_are_the_simulated_tilts_and_turns():
     flipped = se3.exp_so3(np.array([np.pi, 0.0, 0.0])).T @ untilted
     np.testing.assert_allclose(flipped[:, 2], [[0.0, 0.0, 1.0]] * len(oRe), atol=1e-12)
     turns = np.unique(np.round(np.arctan2(flipped[:, 1, 0], flipped[:, 0, 0]), 9))
+    assert len(oRe) == 60
     np.testing.assert_allclose(turns, (np.arange(5) + 0.5) / 5 * (np.pi / 2) - np.pi / 4, atol=1e-9)

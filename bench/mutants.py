@@ -11,7 +11,7 @@ timed out, and the kill rate ``(killed + timeouts) / run``; the survivors are li
 
     /work/venv/bin/python bench/mutants.py [--max 80] [--seed 0] [--files 'src/camtip/noise.py']
                                            [--tests tests/test_calibrate.py ...] [--timeout 120]
-                                           [--jobs 1] [--list]
+                                           [--jobs 1] [--only FILE:LINE[:COLUMN] ...] [--list]
 
 Targets (globbed at run time): ``src/camtip/estimation/*.py``, ``src/camtip/noise.py``,
 ``src/camtip/calibration.py``, ``src/camtip/validation.py``. Docstrings, f-strings (the
@@ -43,7 +43,7 @@ TARGETS = ("src/camtip/estimation/*.py", "src/camtip/noise.py", "src/camtip/cali
            "src/camtip/validation.py")
 DEFAULT_TESTS = (
     "tests/test_baselines.py", "tests/test_camera_fit.py", "tests/test_calibrate.py",
-    "tests/test_calibration_thresholds.py", "tests/test_tooltip_check.py", "tests/test_observability.py",
+    "tests/test_calibration_thresholds.py", "tests/test_gross_errors.py", "tests/test_tooltip_check.py", "tests/test_observability.py",
     "tests/test_contract_definitions.py", "tests/test_weighting.py", "tests/test_stats.py",
     "tests/test_handeye.py", "tests/test_handeye_refinement.py", "tests/test_design.py",
     "tests/test_verify.py", "tests/test_fused.py", "tests/test_estimation_statistics.py",
@@ -269,10 +269,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--timeout", type=float, default=None,
                         help="seconds per mutant (default: 3 times the unmutated run, at least 30)")
     parser.add_argument("--jobs", type=int, default=1, help="mutants run in parallel (default 1)")
+    parser.add_argument("--only", nargs="+", default=None, metavar="FILE:LINE[:COLUMN]",
+                        help="only the mutants at these places (as the listing names them)")
     parser.add_argument("--list", action="store_true", help="list the mutants and exit")
     args = parser.parse_args(argv)
 
     mutants = [m for path in _targets(args.files) for m in mutants_of(path)]
+    if args.only:
+        places = {tuple(place.split(":")) for place in args.only}
+        mutants = [m for m in mutants if (m.path, str(m.line)) in places or (m.path, str(m.line), str(m.column)) in places]
     if args.max is not None and args.max < len(mutants):
         mutants = sorted(random.Random(args.seed).sample(mutants, args.max), key=lambda m: (m.path, m.line, m.node))
     if args.list:

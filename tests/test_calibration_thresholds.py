@@ -21,9 +21,8 @@ import scipy.linalg
 from scipy import stats
 
 from camtip import calibrate, se3
-from camtip.calibration import (MAX_OUTLIER_SHARE, SHIFT_WARNING_SIGMAS, TOOLTIP_CHECK_PROBABILITY,
+from camtip.calibration import (DEFAULT_ALPHA, MAX_OUTLIER_SHARE, SHIFT_WARNING_SIGMAS, TOOLTIP_CHECK_PROBABILITY,
                                 TOOLTIP_SPREAD_WARNING_M)
-from camtip.estimation.robust import DEFAULT_ALPHA
 from camtip.model import LocalizationNoise, Measurements
 from camtip.noise import hole_covariances
 from camtip.simulate import Scenario, cell_setup, simulate

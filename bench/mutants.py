@@ -9,9 +9,9 @@ run past ``--timeout``. The table gives, per file, the mutants run, killed, surv
 timed out, and the kill rate ``(killed + timeouts) / run``; the survivors are listed as
 ``file:line: change`` for a person to judge (equivalent, harmless, or a missing test).
 
-    /work/venv/bin/python bench/mutants.py [--max 80] [--seed 0] [--files 'src/camtip/noise.py']
-                                           [--tests tests/test_calibrate.py ...] [--timeout 120]
-                                           [--jobs 1] [--only FILE:LINE[:COLUMN] ...] [--list]
+    python bench/mutants.py [--max 80] [--seed 0] [--files 'src/camtip/noise.py']
+                            [--tests tests/test_calibrate.py ...] [--timeout 120]
+                            [--jobs 1] [--only FILE:LINE[:COLUMN] ...] [--list]
 
 Targets (globbed at run time): ``src/camtip/estimation/*.py``, ``src/camtip/noise.py``,
 ``src/camtip/calibration.py``, ``src/camtip/validation.py``. Docstrings, f-strings (the

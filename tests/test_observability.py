@@ -53,3 +53,19 @@ def test_spread_offsets_determine_everything(rng):
     assert ratios.min() > 0.25
     assert unobservable_directions(result.data_information, result.prior_information, result.eMc,
                                    sim.setup.tooltip_nominal + sim.measurements.offsets) == []
+
+
+def test_a_translation_and_a_rotation_are_described_as_what_they_are():
+    """Data with no information along one translation of xi (camera x), then along one
+    rotation (about camera z): each is reported as that kind, with its direction in the
+    end-effector frame, and described in those words."""
+    eMc = se3.make_pose(se3.exp_so3(np.array([0.3, -1.0, 0.2])), np.array([0.01, 0.1, -0.02]))
+    prior = np.diag([1e4] * 3 + [1e3] * 3)
+    points = np.random.default_rng(3).uniform(-0.06, 0.06, size=(12, 3))
+    for index, kind, words in ((0, "translation", "translation of the camera along"),
+                               (5, "rotation", "rotation of the camera about the axis through")):
+        data = 100.0 * prior
+        data[index, :], data[:, index] = 0.0, 0.0
+        (direction,) = unobservable_directions(data, prior, eMc, points)
+        assert direction.kind == kind and direction.description.startswith(words), direction.description
+        np.testing.assert_allclose(np.abs(direction.axis_direction_e), np.abs(eMc[:3, :3][:, index % 3]), atol=1e-12)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from camtip import se3
-from camtip.estimation.baselines import kabsch_fit, note_gauss_newton
+from camtip.estimation.baselines import kabsch_fit, plain_gauss_newton
 from camtip.simulate import cell_setup
 
 EXACT = 1e-9
@@ -43,7 +43,7 @@ def test_both_baselines_recover_noise_free_data_exactly(rng, count):
     for _ in range(5):
         nominal, truth, points_e, holes_c = _noise_free(rng, count)
         assert _pose_error(nominal, truth) > 1e-3  # the start is not the answer
-        assert _pose_error(note_gauss_newton(points_e, holes_c, nominal), truth) < EXACT
+        assert _pose_error(plain_gauss_newton(points_e, holes_c, nominal), truth) < EXACT
         assert _pose_error(kabsch_fit(points_e, holes_c), truth) < EXACT
 
 
@@ -52,7 +52,7 @@ def test_both_minimise_the_unweighted_sum_of_squares_without_prior(rng):
     prior), so they agree with each other, and the unweighted gradient vanishes there."""
     nominal, truth, points_e, holes_c = _noise_free(rng, 12)
     holes_c = holes_c + rng.normal(size=holes_c.shape) * np.array([0.003, 0.001, 0.001])
-    note, kabsch = note_gauss_newton(points_e, holes_c, nominal), kabsch_fit(points_e, holes_c)
+    note, kabsch = plain_gauss_newton(points_e, holes_c, nominal), kabsch_fit(points_e, holes_c)
     assert _pose_error(note, kabsch) < EXACT
     points_c = se3.transform_points(se3.inverse(note), points_e)
     jacobians = np.zeros((len(points_c), 3, 6))  # of inverse(eMc exp(xi)) p_i at xi = 0: [-I, [q_i]x]

@@ -143,8 +143,6 @@ def test_measurements_are_numbered_across_files_in_the_order_read(solved, tmp_pa
     np.testing.assert_allclose(result.residuals, document["residuals_m"], atol=EXACT)
 
 
-@pytest.mark.xfail(strict=True, reason="camtip handeye --json lacks the contract's outliers and unobservable "
-                                       "(expected from the hand-eye estimate going through calibrate)")
 def test_handeye_json_has_the_contract_keys(tmp_path):
     from camtip.io.visp_yaml import write_pose_vector
     from camtip.simulate import simulate_hand_eye

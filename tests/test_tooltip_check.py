@@ -89,6 +89,10 @@ def test_a_wrong_setup_value_is_caught_by_the_tooltip_check(key, scenario, direc
         assert 0.015 < np.linalg.norm(error) < 0.06  # the sizes the docstring states
         result = calibrate(sim.measurements, dataclasses.replace(sim.setup, **{key: getattr(sim.setup, key) + error}))
         assert _disagrees(result), (key, error, result.tooltip.disagreement2)
+        # the warning states the gap in mm and the statistic it tested
+        gap_mm = 1e3 * np.linalg.norm(result.tooltip.from_camera - result.tooltip.from_offsets)
+        message = next(w for w in result.warnings if w.code == "tooltip_disagreement")
+        assert f"disagree by {gap_mm:.1f} mm (chi-square {result.tooltip.disagreement2:.1f}, 3 dof)" in message
         # and with the right value the same data raise no alarm
         assert not _disagrees(calibrate(sim.measurements, sim.setup))
 

@@ -147,6 +147,7 @@ def test_spread_is_distance_and_angle_from_the_target():
     assert np.isclose(s.translation_m[k], np.linalg.norm(poses[k, :3, 3] - fit.target.bMo[:3, 3]))
     assert np.isclose(s.rotation_rad[k], np.linalg.norm(pin.log3(fit.target.bMo[:3, :3].T @ poses[k, :3, :3])))
     assert np.isclose(s.rotation_rms_rad, np.sqrt(np.mean(s.rotation_rad**2)))
+    assert np.isclose(s.translation_rms_m, np.sqrt(np.mean(s.translation_m**2)))
 
 
 def test_one_rotation_axis_is_warned_about():

@@ -364,6 +364,9 @@ def adjoint(aMb: np.ndarray) -> np.ndarray:
     return out
 
 
+_EYE6 = np.eye(6)
+
+
 def right_jacobian_inverse(xi: np.ndarray) -> np.ndarray:
     """Inverse right Jacobians (..., 6, 6) of SE(3) at twists ``[v, w]`` (..., 6).
 
@@ -383,7 +386,7 @@ def right_jacobian_inverse(xi: np.ndarray) -> np.ndarray:
         ad[..., :3, :3] = ad[..., 3:, 3:] = skew(xi[..., 3:])
         ad[..., :3, 3:] = skew(xi[..., :3])
     ad2 = ad @ ad
-    return np.eye(6) + 0.5 * ad + ad2 / 12.0 - ad2 @ ad2 / 720.0
+    return _EYE6 + 0.5 * ad + ad2 / 12.0 - ad2 @ ad2 / 720.0
 
 
 def nearest_rotation(matrix: np.ndarray) -> np.ndarray:

@@ -20,10 +20,13 @@ from .. import se3
 from .solver import Fit, Prior, gauss_newton
 
 
+_MINUS_EYE3 = -np.eye(3)
+
+
 def point_jacobians(points_c: np.ndarray) -> np.ndarray:
     """Jacobians (N, 3, 6) of ``inverse(eMc @ exp(xi)) @ p_i`` at ``xi = 0``, given ``q_i = cMe @ p_i``."""
     jacobians = np.empty((len(points_c), 3, 6))
-    jacobians[:, :, :3] = -np.eye(3)
+    jacobians[:, :, :3] = _MINUS_EYE3
     jacobians[:, :, 3:] = se3.skew(points_c)
     return jacobians
 

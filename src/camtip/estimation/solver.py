@@ -156,6 +156,19 @@ def pinv_solve(matrix: np.ndarray, vector: np.ndarray, rcond: float = 1e-12) -> 
     return vectors @ (inverse * (vectors.T @ vector))
 
 
+def _solve_step(hessian: np.ndarray, gradient: np.ndarray, prior: Prior | None) -> np.ndarray:
+    """The Gauss-Newton step: a plain solve when a prior makes the system positive definite
+    and well conditioned, the pseudo-inverse otherwise (directions nothing fixes stay put)."""
+    if prior is not None and len(hessian) == 6:
+        try:
+            step = np.linalg.solve(hessian, gradient)
+        except np.linalg.LinAlgError:
+            return pinv_solve(hessian, gradient)
+        if np.all(np.isfinite(step)):
+            return step
+    return pinv_solve(hessian, gradient)
+
+
 def mahalanobis2(residuals: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """``r_i^T W_i r_i`` (N,) of residuals (N, d) and weights (N, d, d)."""
     return np.einsum("ni,nij,nj->n", residuals, weights, residuals)
@@ -233,7 +246,7 @@ def gauss_newton(
         hessian[:6, :6] += prior_info
         while True:
             damped = hessian + damping * np.diag(np.diag(hessian)) if damping else hessian
-            step = -pinv_solve(damped, gradient)
+            step = -_solve_step(damped, gradient, prior)
             candidate = _retract(poses, step)
             candidate_state = _evaluate(model, candidate, weights, prior)
             if candidate_state[0] <= cost * (1 + 1e-12) + 1e-300 or np.linalg.norm(step) < step_tolerance:

@@ -218,7 +218,7 @@ class RobotPoseModel:
 
     def __init__(self, data: FusedData, noise: FusedNoise, *, closed_form_start: bool | None = None):
         self.data, self.noise = data, noise
-        self.closed_form_start = (not data.has_holes) if closed_form_start is None else closed_form_start
+        self.starts_from_closed_form = (not data.has_holes) if closed_form_start is None else closed_form_start
         self.residual_size = data.residual_size
         self.minimal_subset = 2 if data.has_holes else 3
 
@@ -227,10 +227,10 @@ class RobotPoseModel:
 
     def subset(self, indices) -> "RobotPoseModel":
         return RobotPoseModel(self.data.subset(indices), self.noise.subset(indices),
-                              closed_form_start=self.closed_form_start)
+                              closed_form_start=self.starts_from_closed_form)
 
     def start(self, eMc: np.ndarray) -> list[np.ndarray]:
-        if self.closed_form_start:
+        if self.starts_from_closed_form:
             from .handeye import closed_form
 
             candidate = closed_form(self.data.bMe, self.data.cMo)
@@ -240,7 +240,7 @@ class RobotPoseModel:
 
     def closed_form_starts(self) -> list[list[np.ndarray]]:
         """The fused estimate also starts from the hand-eye closed form of its poses (not the nominal)."""
-        if self.closed_form_start or len(self.data) < 3:
+        if self.starts_from_closed_form or len(self.data) < 3:
             return []
         from .handeye import closed_form
 

@@ -303,3 +303,16 @@ def test_command_names_outliers_by_file_number_and_reads_a_noise_only_setup(tmp_
     assert document["noise"]["estimated"] is False
     assert "Rejected poses" in capsys.readouterr().out
     assert document["determined"] is True and "<origin" in document["camera_joint_origin"]
+
+
+def test_motion_axes_with_two_relative_rotations_above_the_floor():
+    """Three poses, the last two 3 deg apart: only two relative rotations count (above 5 deg),
+    both nearly about x: one axis."""
+    from camtip.estimation.handeye import motion_axes
+
+    turn = lambda w: se3.make_pose(se3.exp_so3(np.array(w, dtype=float)), np.zeros(3))  # noqa: E731
+    bMe = np.array([turn([0, 0, 0]), turn([0.52, 0, 0]), turn([0.52, 0, 0]) @ turn([0, 0, 0.05])])
+    count, axis = motion_axes(bMe)
+    assert count == 1 and abs(axis[0]) > 0.99
+    count, _ = motion_axes(np.array([turn([0, 0, 0]), turn([0.52, 0, 0]), turn([0, 0.52, 0])]))
+    assert count == 2

@@ -305,3 +305,21 @@ def test_default_intrinsics_path(tmp_path):
     assert default_intrinsics_path(tmp_path) == tmp_path / "camera_info.yaml"
     (tmp_path / "camera.xml").write_text(VISP_WITHOUT)
     assert default_intrinsics_path(tmp_path) == tmp_path / "camera.xml"
+
+
+def test_the_extractors_camera_info_is_read_back(tmp_path):
+    """camtip extract writes camera_info.yaml; camtip handeye --board finds and reads it."""
+    from camtip.io.extract_files import CAMERA_INFO_NAME, camera_info_yaml
+    from camtip.io.rosbag import CameraInfo
+
+    K = np.array([[606.6, 0.0, 320.6], [0.0, 605.5, 243.5], [0.0, 0.0, 1.0]])
+    D = np.array([0.1, -0.05, 0.001, 0.002, 0.0])
+    P = np.hstack([K, np.zeros((3, 1))])
+    info = CameraInfo(640, 480, "camera_color_optical_frame", "plumb_bob", K, D, np.eye(3), P)
+    (tmp_path / CAMERA_INFO_NAME).write_text(camera_info_yaml(info))
+    path = default_intrinsics_path(tmp_path)
+    assert path.name == CAMERA_INFO_NAME
+    camera = read_intrinsics(path)
+    np.testing.assert_allclose(camera.K, K, atol=1e-12)
+    np.testing.assert_allclose(camera.distortion[:5], D, atol=1e-12)
+    assert (camera.width, camera.height) == (640, 480)

@@ -432,8 +432,7 @@ def robust_solve(
     """
     count = len(model)
     threshold = chi2_quantile(1.0 - alpha, model.residual_size)
-    start_poses = model.start(eMc_start)
-    covariances = model.covariances(start_poses)
+    covariances = model.covariances(model.start(eMc_start) if warm_start is None else warm_start)
     weights = np.linalg.inv(covariances)
     if warm_start is None:
         fit = _msac_start(model, weights, eMc_start, prior, threshold, hypotheses, seed)

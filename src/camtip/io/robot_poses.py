@@ -28,7 +28,7 @@ from .. import se3
 from ..errors import MeasurementError
 from .files import atomic_write_text, comment_rows, read_text
 from .plan_files import is_number
-from .widget_csv import MAX_ABS_VALUE, QUATERNION_ERROR_TOLERANCE, QUATERNION_WARN_TOLERANCE
+from .widget_csv import MAX_ABS_VALUE, unit_quaternion
 
 POSE_HEADER = ("tx", "ty", "tz", "qx", "qy", "qz", "qw")
 """Header of an end-effector pose CSV."""
@@ -89,14 +89,7 @@ def _number(token: str, path: str, line: int | None, what: str) -> float:
 
 def _pose_row(values: list[float], path: str, line: int, warnings: list[str]) -> np.ndarray:
     """``bMe`` (4, 4) of ``tx,ty,tz,qx,qy,qz,qw``, with the widget reader's quaternion checks."""
-    quaternion = np.array(values[3:])
-    norm = float(np.linalg.norm(quaternion))
-    if abs(norm - 1.0) > QUATERNION_ERROR_TOLERANCE:
-        raise MeasurementError("the quaternion is not a rotation", path=path, line=line,
-                               expected=f"a unit quaternion (|q| within {QUATERNION_ERROR_TOLERANCE} of 1)",
-                               found=f"|q| = {norm:.6g}")
-    if abs(norm - 1.0) > QUATERNION_WARN_TOLERANCE:
-        warnings.append(f"{path}, line {line}: quaternion of norm {norm:.6f} normalised")
+    quaternion = unit_quaternion(values[3:], "bMe", path, line, warnings)
     return se3.pose_from_translation_quaternion(np.array(values[:3]), quaternion)
 
 

@@ -96,7 +96,8 @@ def parse_line(text: str, path: str, line: int, warnings: list[str]) -> tuple[np
     return offset, cMo
 
 
-def _unit_quaternion(values: list[float], what: str, path: str, line: int, warnings: list[str]) -> np.ndarray:
+def unit_quaternion(values: list[float], what: str, path: str, line: int, warnings: list[str]) -> np.ndarray:
+    """``[x, y, z, w]`` checked: refused beyond 1e-2 of unit norm, a warning beyond 1e-4 (normalised later)."""
     quaternion = np.array(values)
     norm = float(np.linalg.norm(quaternion))
     if abs(norm - 1.0) > QUATERNION_ERROR_TOLERANCE:
@@ -119,7 +120,7 @@ def _robot_pose(tokens: list[str], path: str, line: int, warnings: list[str]):
             raise MeasurementError("unexpected fields after the oMe quaternion", path=path, line=line,
                                    expected=f"20 fields ({_FIELDS}{_ROBOT_FIELDS.split(' or ')[0]})",
                                    found=f"{len(tokens)} fields")
-        quaternion = _unit_quaternion(values[3:], "oMe", path, line, warnings)
+        quaternion = unit_quaternion(values[3:], "oMe", path, line, warnings)
         return "oMe", se3.pose_from_translation_quaternion(np.array(values[:3]), quaternion)
     if tag == "joints":
         if len(tokens) == 13:
@@ -144,7 +145,7 @@ def parse_line_tagged(text: str, path: str, line: int, warnings: list[str]):
     offset = np.array(_numbers(tokens, 1, 3, "offsets", path, line))
     _expect_tag(tokens, 4, "cMo", path, line)
     pose = _numbers(tokens, 5, 7, "cMo", path, line)
-    quaternion = _unit_quaternion(pose[3:], "cMo", path, line, warnings)
+    quaternion = unit_quaternion(pose[3:], "cMo", path, line, warnings)
     robot = _robot_pose(tokens, path, line, warnings)
     if np.max(np.abs(offset)) > OFFSET_RANGE_M:
         warnings.append(f"{path}, line {line}: offset {offset.tolist()} outside the widget's +-0.1 m: "

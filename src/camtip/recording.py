@@ -483,8 +483,7 @@ def still_intervals(times: np.ndarray, poses: np.ndarray, criteria: StopCriteria
 
 def deviation(poses: np.ndarray, mean: np.ndarray) -> tuple[float, float]:
     """Largest distance (m) and angle (rad) of poses (N, 4, 4) from a pose (4, 4)."""
-    distance = np.linalg.norm(poses[:, :3, 3] - mean[:3, 3], axis=1)
-    angle = se3.rotation_angle(mean[:3, :3].T @ poses[:, :3, :3])
+    distance, angle = se3.pose_distances(poses, mean)
     return float(distance.max()), float(angle.max())
 
 

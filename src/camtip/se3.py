@@ -401,6 +401,13 @@ def nearest_rotation(matrix: np.ndarray) -> np.ndarray:
     return u @ np.diag([1.0, 1.0, sign]) @ vt
 
 
+def pose_distances(poses: np.ndarray, reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distance (m) and rotation angle (rad) of each pose (N, 4, 4) away from a pose (4, 4)."""
+    poses = np.asarray(poses, dtype=float)
+    distance = np.linalg.norm(poses[:, :3, 3] - reference[:3, 3], axis=1)
+    return distance, rotation_angle(reference[:3, :3].T @ poses[:, :3, :3])
+
+
 def mean_pose(poses: np.ndarray) -> np.ndarray:
     """Chordal mean of poses (N, 4, 4): mean translation, rotation nearest the mean matrix."""
     poses = np.asarray(poses, dtype=float)

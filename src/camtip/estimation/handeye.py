@@ -87,9 +87,7 @@ def closed_form(bMe: np.ndarray, cMo: np.ndarray) -> np.ndarray:
 def spread(bMe: np.ndarray, eMc: np.ndarray, cMo: np.ndarray, bMo: np.ndarray | None = None) -> Spread:
     """Per-pose distance and angle of the target away from ``bMo`` (their chordal mean by default)."""
     poses = bMe @ eMc @ cMo
-    bMo = se3.mean_pose(poses) if bMo is None else bMo
-    return Spread(np.linalg.norm(poses[:, :3, 3] - bMo[:3, 3], axis=1),
-                  se3.rotation_angle(np.swapaxes(poses[:, :3, :3], 1, 2) @ bMo[:3, :3]))
+    return Spread(*se3.pose_distances(poses, se3.mean_pose(poses) if bMo is None else bMo))
 
 
 def motion_axes(bMe: np.ndarray) -> tuple[int, np.ndarray]:

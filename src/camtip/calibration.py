@@ -256,12 +256,17 @@ def _shift_warnings(eMc: np.ndarray, setup: Setup) -> list[CalibrationWarning]:
 # --- robot poses: the fused estimate ---------------------------------------------------
 
 
-def _fused_description(direction, used: int) -> str:
-    """What a technician reads about a direction the fused data leave to the prior."""
+def _undetermined(direction, reference: str, hint: str) -> str:
+    """What a technician reads about a direction the data leave to the prior (or the reference)."""
     return (f"{_direction_text(direction)} is not determined (the data carry "
-            f"{direction.information_ratio:.0%} of the prior's information along it): with robot poses "
-            f"each orientation fixes the part pose and the camera together; {used} measurement(s) are not "
-            "enough along it — take at least 3 orientations tilted about different axes")
+            f"{direction.information_ratio:.0%} of the {reference} information along it): {hint}")
+
+
+def _fused_description(direction, used: int) -> str:
+    """A direction the fused data leave to the prior, and what to do about it."""
+    return _undetermined(direction, "prior's", f"with robot poses each orientation fixes the part pose and the "
+                                               f"camera together; {used} measurement(s) are not enough along it — "
+                                               "take at least 3 orientations tilted about different axes")
 
 
 def _direction_text(direction) -> str:
@@ -444,8 +449,7 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     unobservable = unobservable_directions(data_information, reference, fit.eMc, np.zeros((1, 3)))
     hint = describe_motion(data.bMe[robust.inliers])
     for direction in unobservable:
-        direction.description = (f"{_direction_text(direction)} is not determined (the data carry "
-                                 f"{direction.information_ratio:.0%} of the reference information along it): {hint}")
+        direction.description = _undetermined(direction, "reference", hint)
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
     rotation_std = np.degrees(np.sqrt(np.max(np.linalg.eigvalsh(fit.covariance[3:, 3:]))))
     if not unobservable and rotation_std > CAMERA_UNCERTAIN_DEG:

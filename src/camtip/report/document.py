@@ -156,6 +156,16 @@ def _snippets(result, data: dict) -> list[str]:
     ]
 
 
+def _figure_lines(table, figures: dict[str, Path]) -> list[str]:
+    """A section per figure written: numbered heading, the image, what to read in it."""
+    lines = []
+    for number, (name, _, title, caption) in enumerate(table, start=1):
+        if name in figures:
+            file = figures[name].name
+            lines += [f"### Figure {number}: {title} (`{file}`)", "", f"![{title}]({file})", "", caption, ""]
+    return lines
+
+
 def format_document(result, figures: dict[str, Path]) -> str:
     """The Markdown text of the report; ``figures`` maps figure names to their files."""
     data = result_to_dict(result)
@@ -171,10 +181,7 @@ def format_document(result, figures: dict[str, Path]) -> str:
     lines += [f"- {w}" for w in result.warnings] or ["None."]
     lines += ["", "## Measurements", ""] + _measurement_table(result)
     lines += ["", "## Figures", ""]
-    for number, (name, _, title, caption) in enumerate(FIGURES, start=1):
-        if name in figures:
-            file = figures[name].name
-            lines += [f"### Figure {number}: {title} (`{file}`)", "", f"![{title}]({file})", "", caption, ""]
+    lines += _figure_lines(FIGURES, figures)
     lines += ["## For the robot model", ""] + _snippets(result, data)
     lines += ["", "## The summary `camtip solve` printed", "", "```text", format_summary(result), "```"]
     return "\n".join(lines) + "\n"
@@ -280,10 +287,7 @@ def format_handeye_document(result, figures: dict[str, Path]) -> str:
                       "undetermined directions in the warnings."]
     lines += ["", "## Warnings", ""] + ([f"- {w}" for w in result.warnings] or ["None."])
     lines += ["", "## Poses", ""] + _pose_table(result) + ["", "## Figures", ""]
-    for number, (name, _, title, caption) in enumerate(HANDEYE_FIGURES, start=1):
-        if name in figures:
-            file = figures[name].name
-            lines += [f"### Figure {number}: {title} (`{file}`)", "", f"![{title}]({file})", "", caption, ""]
+    lines += _figure_lines(HANDEYE_FIGURES, figures)
     if result.determined:
         lines += ["## For the robot model", "", "Camera joint (parent: the end effector, child: the camera frame):",
                   "", "```xml", data["camera_joint_origin"], "```", ""]

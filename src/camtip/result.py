@@ -93,6 +93,39 @@ class PartInBase:
 
 
 @dataclass
+class PointEstimate:
+    """A setup point estimated with the camera, given a drawing tolerance in the setup.
+
+    Attributes
+    ----------
+    name : str
+        The setup key: ``"hole_in_part"`` (``o_h``) or ``"tooltip_nominal"`` (``e_t``).
+    frame : str
+        The frame it is expressed in: ``"part"`` or ``"end_effector"``.
+    nominal : ndarray, shape (3,)
+        The setup's value, m.
+    value : ndarray, shape (3,)
+        The estimate, m.
+    covariance : ndarray, shape (3, 3)
+        Of ``value`` (``true = value + d``), in ``frame``, m^2.
+    prior_std_m : float
+        The setup's 1-sigma tolerance (``hole_in_part_std_m`` or ``tooltip_nominal_std_m``).
+    """
+
+    name: str
+    frame: str
+    nominal: np.ndarray
+    value: np.ndarray
+    covariance: np.ndarray
+    prior_std_m: float
+
+    @property
+    def std(self) -> np.ndarray:
+        """1-sigma per axis (3,), m."""
+        return np.sqrt(np.diag(self.covariance))
+
+
+@dataclass
 class Diagnostics:
     """What the estimate rests on and what it could not do.
 
@@ -133,6 +166,9 @@ class Diagnostics:
     data_information: np.ndarray
     prior_information: np.ndarray
     noise: dict = field(default_factory=dict)
+    fit_rejected: str | None = None
+    """Why the fit cannot be right (not converged, or far from the nominal with the whole-fit test
+    failing), in one sentence; None when it may be trusted."""
 
 
 @dataclass
@@ -175,6 +211,7 @@ class CalibrationResult:
     start_eMc: np.ndarray | None = None
     cross_validation: object | None = None
     images: object | None = None
+    setup_points: list[PointEstimate] = field(default_factory=list)
 
     # The estimate and the diagnostics under the names of camtip 0.1.
     @property

@@ -3,10 +3,11 @@
 import numpy as np
 
 from camtip import calibrate, se3
-from camtip.estimation.points import fit_camera, point_jacobians
-from camtip.estimation.solver import Prior
+from camtip.estimation.points import point_jacobians
+from camtip.estimation.unknowns import CAMERA
 from camtip.se3 import right_jacobian_inverse
 from camtip.simulate import cell_setup
+from solver_fixtures import camera_prior, fit_points
 
 
 def residual(eMc, points_e, holes_c):
@@ -64,10 +65,10 @@ def noise_free(rng, measurements=12, layout="box"):
 def test_noise_free_data_are_recovered_exactly(rng):
     for _ in range(10):
         setup, truth, points_e, holes_c = noise_free(rng)
-        fit = fit_camera(points_e, holes_c, np.broadcast_to(np.eye(3), (12, 3, 3)), setup.eMc_nominal)
+        fit = fit_points(points_e, holes_c, np.broadcast_to(np.eye(3), (12, 3, 3)), setup.eMc_nominal)
         assert fit.converged
-        assert se3.rotation_angle(fit.eMc[:3, :3].T @ truth[:3, :3]) < 1e-9
-        assert np.linalg.norm(fit.eMc[:3, 3] - truth[:3, 3]) < 1e-9
+        assert se3.rotation_angle(fit.values[CAMERA][:3, :3].T @ truth[:3, :3]) < 1e-9
+        assert np.linalg.norm(fit.values[CAMERA][:3, 3] - truth[:3, 3]) < 1e-9
 
 
 def test_noise_free_data_through_calibrate_with_the_prior(rng):
@@ -108,26 +109,26 @@ def test_damping_keeps_the_cost_from_rising(rng):
     setup, truth, points_e, holes_c = noise_free(rng)
     weights = np.broadcast_to(np.eye(3), (12, 3, 3))
     start = truth @ se3.exp_se3([0.2, -0.1, 0.3, 1.2, 0.5, -0.9])
-    costs = [fit_camera(points_e, holes_c, weights, start, max_iterations=k).cost for k in range(1, 15)]
+    costs = [fit_points(points_e, holes_c, weights, start, max_iterations=k).cost for k in range(1, 15)]
     # 1e-25: the rounding floor of a cost of squared residuals near 1e-16 m
     assert all(later <= earlier * (1 + 1e-12) + 1e-25 for earlier, later in zip(costs, costs[1:]))
-    final = fit_camera(points_e, holes_c, weights, start)
-    assert final.converged and se3.rotation_angle(final.eMc[:3, :3].T @ truth[:3, :3]) < 1e-9
+    final = fit_points(points_e, holes_c, weights, start)
+    assert final.converged and se3.rotation_angle(final.values[CAMERA][:3, :3].T @ truth[:3, :3]) < 1e-9
 
 
 def test_iteration_cap_is_reported(rng):
     setup, truth, points_e, holes_c = noise_free(rng)
-    capped = fit_camera(points_e, holes_c, np.broadcast_to(np.eye(3), (12, 3, 3)),
+    capped = fit_points(points_e, holes_c, np.broadcast_to(np.eye(3), (12, 3, 3)),
                         truth @ se3.exp_se3([0, 0, 0, 1.0, 0, 0]), max_iterations=1)
     assert not capped.converged and capped.iterations == 1
 
 
 def test_prior_alone_returns_the_nominal(rng):
     setup = cell_setup()
-    prior = Prior(setup.eMc_nominal, setup.prior_information)
+    prior = camera_prior(setup)
     points_e = np.repeat(setup.tooltip_nominal[None], 4, axis=0)
     holes_c = se3.transform_points(se3.inverse(setup.eMc_nominal), points_e)
-    fit = fit_camera(points_e, holes_c, np.broadcast_to(np.eye(3) * 1e4, (4, 3, 3)), setup.eMc_nominal, prior=prior)
-    np.testing.assert_allclose(fit.eMc, setup.eMc_nominal, atol=1e-12)
+    fit = fit_points(points_e, holes_c, np.broadcast_to(np.eye(3) * 1e4, (4, 3, 3)), setup.eMc_nominal, prior=prior)
+    np.testing.assert_allclose(fit.values[CAMERA], setup.eMc_nominal, atol=1e-12)
     # the three rotations about the common point carry no data information
     assert np.linalg.matrix_rank(fit.data_information, tol=1e-6 * np.abs(fit.data_information).max()) == 3

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from camtip import se3
-from camtip.estimation.points import fit_camera
 from camtip.estimation.design import (
     SLIDER_RANGE_M, _jacobians, _orientation_covariances, d_optimal_design, predict, sample_orientations)
 from camtip.evaluation import design_spread
 from camtip.simulate import cell_setup
 from camtip.uncertainty import pose_parameters
+from solver_fixtures import fit_points
 
 
 def _rms(values: np.ndarray) -> float:
@@ -40,7 +40,7 @@ def test_information_matches_the_fit_normal_equations(setup):
     points_e = setup.tooltip_nominal + offsets
     oMe = se3.make_pose(oRe, setup.hole_in_part - np.einsum("nij,nj->ni", oRe, points_e))
     holes_c = se3.transform_points(se3.inverse(oMe @ setup.eMc_nominal), setup.hole_in_part)
-    at_start = fit_camera(points_e, holes_c, np.linalg.inv(covariances), setup.eMc_nominal, max_iterations=0)
+    at_start = fit_points(points_e, holes_c, np.linalg.inv(covariances), setup.eMc_nominal, max_iterations=0)
     fitted, residuals = at_start.data_information, at_start.residuals
     np.testing.assert_allclose(residuals, 0.0, atol=1e-12)  # the geometry puts the hole at e_t + Delta
     np.testing.assert_allclose(planned, fitted, rtol=1e-10)

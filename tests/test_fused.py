@@ -10,14 +10,15 @@ from camtip.calibration import calibrate
 from camtip.estimation.fused import (FusedData, FusedNoise, RobotPoseModel, jacobians, noise_jacobians,
                                      residual_covariances, residuals)
 from camtip.estimation.solver import Prior, gauss_newton, robust_solve
+from camtip.estimation.unknowns import CAMERA, TARGET
 
 
 def fit_fused(data, weights, eMc_start, bMo_start, prior):
-    return gauss_newton(RobotPoseModel(data, None), weights, [eMc_start, bMo_start], prior)
+    return gauss_newton(RobotPoseModel(data, None), weights, {CAMERA: eMc_start, TARGET: bMo_start}, [prior])
 
 
 def robust_fit_fused(data, noise, prior):
-    return robust_solve(RobotPoseModel(data, noise), prior.eMc_mean, prior)
+    return robust_solve(RobotPoseModel(data, noise), {CAMERA: prior.mean}, [prior])
 from camtip.model import Measurements
 from camtip.simulate import Scenario, simulate
 
@@ -128,8 +129,8 @@ def _map_on_same_data(sim) -> np.ndarray:
     """The MAP optimum (all measurements trusted, started at the truth) of the same data."""
     data = _data(sim)
     weights = np.linalg.inv(residual_covariances(sim.eMc_true, data, _noise(sim.setup)))
-    prior = Prior(sim.setup.eMc_nominal, sim.setup.prior_information)
-    return fit_fused(data, weights, sim.eMc_true, sim.bMo_true, prior).eMc
+    prior = Prior(CAMERA, sim.setup.eMc_nominal, sim.setup.prior_information)
+    return fit_fused(data, weights, sim.eMc_true, sim.bMo_true, prior).values[CAMERA]
 
 
 def test_done_when_rotation_rms_within_1_15_of_the_map_optimum_and_the_bound():
@@ -223,15 +224,15 @@ def test_done_when_data_determine_the_camera():
 
 def test_robust_fit_converges_from_the_nominal():
     sim = simulate(DONE_WHEN, np.random.default_rng(13))
-    prior = Prior(sim.setup.eMc_nominal, sim.setup.prior_information)
+    prior = Prior(CAMERA, sim.setup.eMc_nominal, sim.setup.prior_information)
     robust = robust_fit_fused(_data(sim), _noise(sim.setup), prior)
     assert robust.fit.converged and robust.inliers.all()
-    weights = np.linalg.inv(residual_covariances(robust.fit.eMc, _data(sim), _noise(sim.setup)))
-    again = fit_fused(_data(sim), weights, robust.fit.eMc, robust.fit.poses[1], prior)
+    weights = np.linalg.inv(residual_covariances(robust.fit.values[CAMERA], _data(sim), _noise(sim.setup)))
+    again = fit_fused(_data(sim), weights, robust.fit.values[CAMERA], robust.fit.values[TARGET], prior)
     # The weights depend (weakly) on eMc through the adjoint of the robot noise, so the
     # refit with the weights at the solution moves it by far less than its uncertainty.
-    step = se3.log_se3(se3.inverse(robust.fit.eMc) @ again.eMc)
-    assert step @ np.linalg.solve(robust.fit.covariance, step) < 1e-4
+    step = se3.log_se3(se3.inverse(robust.fit.values[CAMERA]) @ again.values[CAMERA])
+    assert step @ np.linalg.solve(robust.fit.covariance(CAMERA), step) < 1e-4
 
 
 def test_robot_poses_that_do_not_fit_are_warned_about():

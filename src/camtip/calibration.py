@@ -23,43 +23,46 @@ import numpy as np
 
 from . import se3
 from .errors import EstimationError
+from .estimation.consistency import FitTest, score_test, whole_fit_test
 from .estimation.observability import unobservable_directions
 from .estimation.points import HoleInCamera
-from .estimation.solver import DEFAULT_ALPHA, Prior, RobustFit, estimate_noise_scales, pinv_solve, robust_solve
+from .estimation.solver import DEFAULT_ALPHA, NoiseEstimate, Prior, RobustFit, robust_solve_estimating_noise
 from .estimation.stats import chi2_quantile
 from .estimation.tooltip import TooltipEstimate, estimate_tooltip
+from .estimation.unknowns import CAMERA, HOLE, SETUP_POINTS, TARGET, TOOLTIP, SetupPoints
 from .model import (DEFAULT_LOCALIZATION_NOISE, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
                     DEFAULT_TARGET_NOISE, Measurements, RobotPoseNoise, Setup)
 from .noise import hole_covariances, isotropic_covariances, slider_variance
-from .result import CalibrationResult, CalibrationWarning, Diagnostics, PartInBase, PoseEstimate, as_warnings
+from .result import (CalibrationResult, CalibrationWarning, Diagnostics, PartInBase, PointEstimate, PoseEstimate,
+                     as_warnings)
 
 if TYPE_CHECKING:  # the robot-pose blocks are imported where they are used: not on the points path
-    from .estimation.fused import FusedNoise, RobotPoseModel
+    from .estimation.fused import FusedNoise
 
 __all__ = ["calibrate", "CalibrationResult", "camera_shift", "CameraShift"]
 
 SHIFT_WARNING_SIGMAS = 4.0
 """A camera further than this many prior sigmas from camera_nominal is warned about (p < 0.001)."""
+REJECT_SHIFT_SIGMAS = 6.0
+"""A camera further than this many prior sigmas from camera_nominal, with the whole-fit test
+failing, cannot be right: NOT DETERMINED, exit 3, nothing written to the robot model. A right
+answer lies that far out with probability below 1e-8 per axis; with residuals the noise model
+cannot explain too, the fit has found some other minimum (wrong robot poses, wrong setup)."""
 TOOLTIP_SPREAD_WARNING_M = 0.005
 """Offsets spread more than this (RMS) average several points: the tooltip is then warned about."""
 TOOLTIP_CHECK_PROBABILITY = 0.999
 """Above this chi-square quantile, the two tooltip estimates are said to disagree."""
 MAX_OUTLIER_SHARE = 0.3
 """Rejecting more than this share of the measurements points at the noise model or the setup."""
-NOISE_ROUNDS = 10
-"""Cap on the estimate-the-noise, refit rounds."""
-NOISE_SCALE_TOLERANCE = 0.1
-"""The rounds stop when no variance changes by more than this (log) and the camera moves by less
-than 0.03 sigma: the fixed-point iteration converges linearly, and the estimate settles first."""
-REDUNDANCY_PER_NOISE_GROUP = 10
-"""Fewer redundant residual rows than this per unknown noise group (6 N - 12 in all): one
-common scale is estimated instead (bench/handeye.py: with 5 poses, 4 separate groups gave a
-mean NEES of 9.7 and a worse camera)."""
-NOISE_SCALE_RANGE = (1e-6, 1e6)
-"""Bounds of an estimated noise variance relative to its starting value."""
 CAMERA_UNCERTAIN_DEG = 1.0
 """A hand-eye camera rotation more uncertain than this (1 sigma, worst axis) is warned about."""
-
+ISOTROPIC_START_M = 0.003
+"""Start of the isotropic noise estimated when the setup gives no localization_noise (an RGB-D depth sigma)."""
+IMPLAUSIBLE_NOISE_FACTOR = 20.0
+"""With the noise estimated, a sigma this many times its starting value (60 mm isotropic, 10 mm of
+robot pose) fails the whole-fit test: no camera or robot of such a cell is that noisy."""
+SCORE_TEST_P = 1e-3
+"""A setup point explains a failed whole-fit test when its score test has a p-value below this."""
 
 
 @dataclass
@@ -127,7 +130,8 @@ def _input_warnings(measurements: Measurements, setup: Setup | None) -> list[Cal
 
 def _check_finite(robust: RobustFit) -> None:
     fit = robust.fit
-    if not all(np.all(np.isfinite(pose)) for pose in fit.poses) or not np.all(np.isfinite(fit.covariance)):
+    if not all(np.all(np.isfinite(value)) for value in fit.values.values()) \
+            or not np.all(np.isfinite(fit.full_covariance)):
         raise EstimationError("the fit did not give a finite answer: check the units and magnitudes "
                               "of the measurements and the setup")
 
@@ -154,73 +158,227 @@ def _fit_warnings(robust: RobustFit, measurements: Measurements, alpha: float, d
     return warnings
 
 
-def _diagnostics(robust: RobustFit, residuals: dict, unobservable, warnings, data_information,
-                 prior_information, noise: dict) -> Diagnostics:
+def _diagnostics(robust: RobustFit, residuals: dict, unobservable, warnings, noise: dict,
+                 reference_information: np.ndarray, fit_rejected: str | None) -> Diagnostics:
+    fit = robust.fit
     return Diagnostics(residuals=residuals, mahalanobis2=robust.mahalanobis2, outlier_threshold=robust.threshold,
                        outlier_dof=robust.residuals.shape[1],
                        outliers=[int(i) for i in np.flatnonzero(~robust.inliers)], unobservable=unobservable,
-                       warnings=warnings, iterations=robust.fit.iterations, converged=robust.fit.converged,
-                       data_information=data_information, prior_information=prior_information, noise=noise)
+                       warnings=warnings, iterations=fit.iterations, converged=fit.converged,
+                       data_information=fit.data_information_on(CAMERA), prior_information=reference_information,
+                       noise=noise, fit_rejected=fit_rejected)
 
 
 def _camera(robust: RobustFit) -> PoseEstimate:
-    return PoseEstimate(robust.fit.eMc, robust.fit.covariance, "end_effector", "camera")
+    return PoseEstimate(robust.fit.values[CAMERA], robust.fit.covariance(CAMERA), "end_effector", "camera")
 
 
 def _target(robust: RobustFit) -> PartInBase:
-    full = robust.fit.full_covariance
-    return PartInBase(robust.fit.poses[1], full[6:, 6:], full[:6, 6:])
+    fit = robust.fit
+    return PartInBase(fit.values[TARGET], fit.covariance(TARGET), fit.cross_covariance(CAMERA, TARGET))
+
+
+# --- the setup's drawing tolerances: the hole and the tooltip as unknowns -----------------
+
+
+_POINT_FRAMES = {HOLE: ("hole_in_part", "part"), TOOLTIP: ("tooltip_nominal", "end_effector")}
+
+
+def _tolerances(setup: Setup) -> dict[str, float]:
+    """The setup points given a drawing tolerance, by key: ``{o_h: std, e_t: std}``."""
+    stds = {HOLE: setup.hole_in_part_std_m, TOOLTIP: setup.tooltip_nominal_std_m}
+    return {key: std for key, std in stds.items() if std is not None}
+
+
+def _priors(setup: Setup) -> list[Prior]:
+    """The camera's mounting tolerance and the drawing tolerances the setup states."""
+    nominal = {HOLE: setup.hole_in_part, TOOLTIP: setup.tooltip_nominal}
+    return [Prior(CAMERA, setup.eMc_nominal, setup.prior_information),
+            *(Prior(key, nominal[key], np.eye(3) / std**2) for key, std in _tolerances(setup).items())]
+
+
+def _setup_points(robust: RobustFit, setup: Setup) -> tuple[list[PointEstimate], list[CalibrationWarning]]:
+    """The estimates of the free setup points and the directions of them the data leave to the drawing."""
+    estimates, warnings = [], []
+    for key, std in _tolerances(setup).items():
+        name, frame = _POINT_FRAMES[key]
+        fit = robust.fit
+        estimates.append(PointEstimate(name, frame, np.asarray(getattr(setup, name), dtype=float).copy(),
+                                       fit.values[key].copy(), fit.covariance(key), std))
+        for axis, ratio in _undetermined_axes(fit.data_information_on(key), std):
+            warnings.append(CalibrationWarning(
+                "unobservable", f"{name} along ({', '.join(f'{a:+.4f}' for a in axis)}) in the {frame} frame is "
+                                f"not determined (the data carry {ratio:.0%} of its tolerance's information along "
+                                f"it): its estimate there is the drawing value"))
+    return estimates, warnings
+
+
+def _undetermined_axes(data_information: np.ndarray, std: float, ratio: float = 0.25):
+    """Unit axes (a canonical basis of the subspace) where the data carry less than ``ratio`` of the prior's information.
+
+    The subspace is that of the eigenvalues below ``ratio / std^2``; its basis is taken from
+    the projector onto it (unique, whatever the eigen-solver's order): the canonical axes
+    projected, the longest first, orthonormalised, each signed so its largest component is
+    positive.
+    """
+    values, vectors = np.linalg.eigh(data_information * std**2)
+    weak = vectors[:, values < ratio]
+    projector = weak @ weak.T
+    axes = []
+    for column in np.argsort(-np.diag(projector), kind="stable")[:weak.shape[1]]:
+        axis = projector[:, column] - sum((projector[:, column] @ a) * a for a in axes)
+        axis = axis / np.linalg.norm(axis)
+        axes.append(axis * np.sign(axis[np.argmax(np.abs(axis))]))
+    return [(axis, float(max(axis @ data_information @ axis * std**2, 0.0))) for axis in axes]
+
+
+# --- the whole-fit test and the setup value that best explains a failure ------------------
+
+
+def _whole_fit(noise: NoiseEstimate, estimated: list[str]) -> FitTest:
+    """The chi-square of the used residuals; with the noise estimated, the estimated scale against its start."""
+    test = whole_fit_test(noise.robust.fit)
+    if not estimated:
+        return test
+    worst = max(noise.scales[group] for group in estimated)
+    plausible = worst <= IMPLAUSIBLE_NOISE_FACTOR**2
+    return FitTest(test.dof * worst, test.dof, 1.0 if plausible else 0.0, plausible)
+
+
+def _mismatch_warning(test: FitTest, noise: NoiseEstimate, priors: list[Prior], free_candidates,
+                      estimated: list[str]) -> list[CalibrationWarning]:
+    """``model_mismatch``: the whole-fit test failed; name the setup value that best explains it."""
+    if test.passed:
+        return []
+    robust = noise.robust
+    kept = np.flatnonzero(robust.inliers)
+    weights = np.linalg.inv(robust.covariances[kept])
+    best = None
+    for key, extended in free_candidates:
+        values = {**extended.points.nominal(), **robust.fit.values}
+        result = score_test(extended.subset(kept), values, weights, priors, (key,))
+        if best is None or result.p_value < best[1].p_value:
+            best = (key, result)
+    if estimated:
+        head = (f"the noise estimated from the residuals is {np.sqrt(test.scale):.0f} times its starting value "
+                "(larger than any camera or robot of such a cell)")
+    else:
+        head = (f"the residuals do not fit the noise model (chi-square {test.statistic:.1f} for {test.dof} dof, "
+                f"p = {test.p_value:.1g})")
+    if best is not None and best[1].p_value < SCORE_TEST_P:
+        key, result = best
+        name, frame = _POINT_FRAMES[key]
+        shift = 1e3 * result.step
+        tolerance = max(2.0 * float(np.max(np.abs(result.step))), 1e-3)
+        return [CalibrationWarning(
+            "model_mismatch",
+            f"{head}: {name} explains them best (score test chi-square {result.statistic:.1f}, {result.dof} dof; it "
+            f"would move by ({', '.join(f'{v:+.1f}' for v in shift)}) mm in the {frame} frame) — check it, or "
+            f"state its drawing tolerance in the setup as {name}_std_m: {tolerance:.3g}")]
+    return [CalibrationWarning(
+        "model_mismatch",
+        f"{head}: no setup point explains them (hole_in_part, tooltip_nominal): the noise model is too optimistic "
+        f"by a factor {np.sqrt(test.scale):.1f} in sigma — state the measured localization_noise "
+        "(and robot_pose_noise) in the setup, or check the pairing of the data")]
+
+
+def _rejection(robust: RobustFit, test: FitTest, shift: CameraShift | None) -> str | None:
+    """Why the fit cannot be right, or None: not converged, or far from the nominal with the fit test failing."""
+    fit = robust.fit
+    if not fit.converged:
+        return f"the fit did not converge (stopped at its iteration cap, {fit.iterations} iterations)"
+    if shift is None or test.passed:
+        return None
+    sigmas = max(shift.translation_sigmas, shift.rotation_sigmas)
+    if sigmas <= REJECT_SHIFT_SIGMAS:
+        return None
+    return (f"the camera lies {sigmas:.0f} times the mounting tolerance from camera_nominal "
+            f"({1e3 * shift.translation_m:.0f} mm, {np.rad2deg(shift.rotation_rad):.0f} deg) and the residuals do "
+            f"not fit the noise model (whole-fit test): the data and the setup disagree — check the robot poses, "
+            "the pairing of the files, hole_in_part and camera_nominal")
+
+
+def _check_whole_fit(noise: NoiseEstimate, estimated, priors, candidates, setup: Setup | None):
+    """The whole-fit test, its warning, and the rejection reason (None when the fit may be trusted)."""
+    test = _whole_fit(noise, estimated)
+    warnings = _mismatch_warning(test, noise, priors, candidates, estimated)
+    has_nominal = setup is not None and np.all(np.isfinite(setup.eMc_nominal))
+    shift = camera_shift(noise.robust.fit.values[CAMERA], setup) if has_nominal else None
+    return test, warnings, _rejection(noise.robust, test, shift)
 
 
 # --- offsets and part poses only -------------------------------------------------------
 
 
-def _estimate_isotropic_sigma(model_for, eMc_start, prior, alpha) -> tuple[float, RobustFit]:
-    """With no noise model: one isotropic sigma from the inliers' residuals (variance components)."""
-    sigma = 0.003
-    for _ in range(3):
-        model = model_for(sigma)
-        robust = robust_solve(model, eMc_start, prior, alpha=alpha)
-        unit = {"isotropic": isotropic_covariances(len(model), 1.0)}
-        sigma = max(float(np.sqrt(estimate_noise_scales(model, robust, unit, {"isotropic": sigma**2})["isotropic"])),
-                    1e-9)
-    return sigma, robust_solve(model_for(sigma), eMc_start, prior, alpha=alpha)
+def _points_noise(measurements: Measurements, setup: Setup) -> tuple[dict[str, np.ndarray], list[str]]:
+    """The residual covariance as groups, and those whose scale is estimated."""
+    if setup.localization_noise is None:
+        return {"isotropic": isotropic_covariances(len(measurements), ISOTROPIC_START_M)}, ["isotropic"]
+    return {"localization": hole_covariances(measurements.cMo, setup.hole_in_part, setup.localization_noise,
+                                             setup.offset_resolution_m)}, []
+
+
+def _hole_in_camera(measurements: Measurements, setup: Setup, groups, free) -> HoleInCamera:
+    points = SetupPoints(setup.tooltip_nominal + measurements.offsets, setup.hole_in_part, setup.tooltip_nominal,
+                         free)
+    return HoleInCamera(points, measurements.cMo, groups)
 
 
 def _calibrate_points(measurements: Measurements, setup: Setup, alpha: float) -> CalibrationResult:
     warnings = _input_warnings(measurements, setup)
-    points_e = setup.tooltip_nominal + measurements.offsets
-    holes_c = se3.transform_points(measurements.cMo, setup.hole_in_part)
-    prior = Prior(setup.eMc_nominal, setup.prior_information)
+    groups, estimated = _points_noise(measurements, setup)
+    free = tuple(_tolerances(setup))
+    priors = _priors(setup)
+    noise = robust_solve_estimating_noise(_hole_in_camera(measurements, setup, groups, free), estimated,
+                                          {CAMERA: setup.eMc_nominal}, priors, alpha=alpha)
+    robust, blocks = noise.robust, noise.blocks
+    _check_finite(robust)
+    fit = robust.fit
     sigma = None
-    if setup.localization_noise is None:
-        sigma, robust = _estimate_isotropic_sigma(
-            lambda s: HoleInCamera(points_e, holes_c, isotropic_covariances(len(points_e), s)),
-            setup.eMc_nominal, prior, alpha)
+    if estimated:
+        sigma = ISOTROPIC_START_M * float(np.sqrt(noise.scales["isotropic"]))
         warnings.append(CalibrationWarning(
             "noise_estimated",
             f"the setup gives no localization_noise: one isotropic sigma of {1e3 * sigma:.2f} mm was "
             "estimated from the residuals; give the camera's noise for a weighted, better-founded result"))
-        hole_only = isotropic_covariances(len(points_e), sigma)
+        hole_only = blocks.noise_groups["isotropic"]
     else:
-        covariances = hole_covariances(measurements.cMo, setup.hole_in_part, setup.localization_noise,
-                                       setup.offset_resolution_m)
-        robust = robust_solve(HoleInCamera(points_e, holes_c, covariances), setup.eMc_nominal, prior, alpha=alpha)
-        hole_only = covariances - slider_variance(setup.offset_resolution_m) * np.eye(3)
-    _check_finite(robust)
-    fit = robust.fit
+        hole_only = blocks.noise_groups["localization"] - slider_variance(setup.offset_resolution_m) * np.eye(3)
     warnings += _fit_warnings(robust, measurements, alpha,
                               lambda i: f"{1e3 * np.linalg.norm(robust.residuals[i]):.1f} mm")
-    tooltip = estimate_tooltip(fit.eMc, fit.covariance, holes_c, hole_only, measurements.offsets,
-                               robust.inliers, setup.tooltip_nominal, setup.offset_resolution_m)
-    warnings += _tooltip_warnings(tooltip, measurements.offsets) + _shift_warnings(fit.eMc, setup)
-    unobservable = unobservable_directions(fit.data_information, fit.prior_information, fit.eMc,
-                                           points_e[robust.inliers])
+    candidates = [(key, _hole_in_camera(measurements, setup, groups, free + (key,)))
+                  for key in SETUP_POINTS if key not in free]
+    test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, candidates, setup)
+    warnings += mismatch
+    eMc = fit.values[CAMERA]
+    tooltip = _tooltip(robust, blocks.holes_c(fit.values), hole_only, measurements, setup)
+    warnings += _tooltip_warnings(tooltip, measurements.offsets) + _shift_warnings(eMc, setup)
+    points_e = blocks.points.points(fit.values)
+    unobservable = unobservable_directions(fit.data_information_on(CAMERA), fit.prior_information_on(CAMERA),
+                                           eMc, points_e[robust.inliers])
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
-    noise = {"estimated": sigma is not None, "isotropic_sigma_m": sigma}
-    diagnostics = _diagnostics(robust, {"hole_in_camera": robust.residuals}, unobservable, warnings,
-                               fit.data_information, fit.prior_information, noise)
-    return CalibrationResult("points", _camera(robust), diagnostics, measurements, setup, tooltip=tooltip)
+    setup_points, point_warnings = _setup_points(robust, setup)
+    warnings += point_warnings
+    noise_info = {"estimated": sigma is not None, "isotropic_sigma_m": sigma, **_test_dict(test)}
+    diagnostics = _diagnostics(robust, {"hole_in_camera": robust.residuals}, unobservable, warnings, noise_info,
+                               fit.prior_information_on(CAMERA), rejected)
+    return CalibrationResult("points", _camera(robust), diagnostics, measurements, setup, tooltip=tooltip,
+                             setup_points=setup_points)
+
+
+def _test_dict(test: FitTest) -> dict:
+    return {"fit_test": {"statistic": test.statistic, "dof": test.dof, "p_value": test.p_value,
+                         "passed": test.passed}}
+
+
+def _tooltip(robust: RobustFit, holes_c: np.ndarray, hole_only: np.ndarray, measurements: Measurements,
+             setup: Setup) -> TooltipEstimate:
+    """Step 2 at the fit: the tooltip from the camera and from the offsets (at the estimated ``e_t`` when free)."""
+    fit = robust.fit
+    tooltip_nominal = fit.values.get(TOOLTIP, setup.tooltip_nominal)
+    return estimate_tooltip(fit.values[CAMERA], fit.covariance(CAMERA), holes_c, hole_only, measurements.offsets,
+                            robust.inliers, tooltip_nominal, setup.offset_resolution_m,
+                            tooltip_covariance=fit.covariance(TOOLTIP) if TOOLTIP in fit.values else None)
 
 
 def _tooltip_warnings(tooltip: TooltipEstimate, offsets: np.ndarray) -> list[CalibrationWarning]:
@@ -298,39 +456,47 @@ def _calibrate_fused(measurements: Measurements, setup: Setup, alpha: float) -> 
             "noise_estimated", "the setup gives no localization_noise: the fused estimate uses 3, 1, 1 mm and "
                                "0.0035 rad (RGB-D figures); give the camera's noise for a better-founded result"))
     points_e = setup.tooltip_nominal + measurements.offsets
-    data = FusedData(measurements.bMe, measurements.cMo, points_e, setup.hole_in_part)
-    prior = Prior(setup.eMc_nominal, setup.prior_information)
-    model = RobotPoseModel(data, FusedNoise(localization, setup.robot_pose_noise, setup.offset_resolution_m))
-    robust = robust_solve(model, setup.eMc_nominal, prior, alpha=alpha)
+    data = FusedData(measurements.bMe, measurements.cMo, points_e, setup.hole_in_part, setup.tooltip_nominal)
+    free = tuple(_tolerances(setup))
+    priors = _priors(setup)
+    fused_noise = FusedNoise(localization, setup.robot_pose_noise, setup.offset_resolution_m)
+    noise = robust_solve_estimating_noise(RobotPoseModel(data, fused_noise, free=free), [],
+                                          {CAMERA: setup.eMc_nominal}, priors, alpha=alpha)
+    robust, model = noise.robust, noise.blocks
     _check_finite(robust)
     fit = robust.fit
-    holes_c = se3.transform_points(measurements.cMo, setup.hole_in_part)
-    hole_residuals = se3.transform_points(se3.inverse(fit.eMc), points_e) - holes_c
+    eMc = fit.values[CAMERA]
+    holes_c = se3.transform_points(measurements.cMo, model.points.hole(fit.values))
+    hole_residuals = se3.transform_points(se3.inverse(eMc), model.points.points(fit.values)) - holes_c
     warnings += _fit_warnings(robust, measurements, alpha,
                               lambda i: f"{1e3 * np.linalg.norm(hole_residuals[i]):.1f} mm")
-    warnings += _noise_model_warning(
+    candidates = [(key, RobotPoseModel(data, fused_noise, free=free + (key,)))
+                  for key in SETUP_POINTS if key not in free]
+    test, mismatch, rejected = _check_whole_fit(noise, [], priors, candidates, setup)
+    warnings += mismatch + _noise_model_warning(
         robust, "are the robot poses the end effector in the robot base (oMe), in the model's joint order? "
                 "Check also hole_in_part, camera_nominal and the noise")
     hole_only = hole_covariances(measurements.cMo, setup.hole_in_part, localization, setup.offset_resolution_m) \
         - slider_variance(setup.offset_resolution_m) * np.eye(3)
-    tooltip = estimate_tooltip(fit.eMc, fit.covariance, holes_c, hole_only, measurements.offsets,
-                               robust.inliers, setup.tooltip_nominal, setup.offset_resolution_m)
+    tooltip = _tooltip(robust, holes_c, hole_only, measurements, setup)
     warnings += _tooltip_warnings(tooltip, measurements.offsets)
-    data_information = fit.camera_data_information
-    unobservable = unobservable_directions(data_information, fit.prior_information, fit.eMc,
-                                           points_e[robust.inliers])
+    unobservable = unobservable_directions(fit.data_information_on(CAMERA), fit.prior_information_on(CAMERA), eMc,
+                                           model.points.points(fit.values)[robust.inliers])
     for direction in unobservable:
         direction.description = _fused_description(direction, int(robust.inliers.sum()))
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
+    setup_points, point_warnings = _setup_points(robust, setup)
+    warnings += point_warnings
     residuals = {"hole_in_camera": hole_residuals, "target_pose": robust.residuals[:, :6],
                  "hole_in_base": robust.residuals[:, 6:]}
-    noise = {"estimated": False, **_noise_dict(model.noise)}
-    diagnostics = _diagnostics(robust, residuals, unobservable, warnings, data_information,
-                               fit.prior_information, noise)
+    noise_info = {"estimated": False, **_noise_dict(model.noise), **_test_dict(test)}
+    diagnostics = _diagnostics(robust, residuals, unobservable, warnings, noise_info,
+                               fit.prior_information_on(CAMERA), rejected)
     from .estimation.handeye import spread
 
     return CalibrationResult("fused", _camera(robust), diagnostics, measurements, setup, tooltip=tooltip,
-                             target=_target(robust), spread=spread(data.bMe, fit.eMc, data.cMo, fit.poses[1]))
+                             target=_target(robust), spread=spread(data.bMe, eMc, data.cMo, fit.values[TARGET]),
+                             setup_points=setup_points)
 
 
 def _noise_dict(noise: FusedNoise) -> dict:
@@ -384,41 +550,10 @@ def _hand_eye_prior(setup: Setup | None) -> tuple[Prior | None, np.ndarray]:
     uncertain as that is called undetermined.
     """
     if setup is not None and np.all(np.isfinite(setup.eMc_nominal)):
-        prior = Prior(setup.eMc_nominal, setup.prior_information)
+        prior = Prior(CAMERA, setup.eMc_nominal, setup.prior_information)
         return prior, prior.information
     reference = np.diag([DEFAULT_PRIOR_TRANSLATION_M**-2] * 3 + [DEFAULT_PRIOR_ROTATION_RAD**-2] * 3)
     return None, reference
-
-
-def _solve_with_noise(model: RobotPoseModel, estimated: list[str], eMc_start, prior, alpha):
-    """Robust fit; with unknown noise groups, alternate it with variance-component estimation."""
-    from .estimation.fused import RobotPoseModel
-
-    robust = robust_solve(model, eMc_start, prior, alpha=alpha)
-    if not estimated:
-        return model, robust
-    start, total = model.noise, dict.fromkeys(estimated, 1.0)
-    for _ in range(NOISE_ROUNDS):
-        groups = model.group_covariances(robust.fit.poses)
-        redundancy = model.residual_size * int(robust.inliers.sum()) - 12
-        if redundancy < REDUNDANCY_PER_NOISE_GROUP * len(estimated):
-            # too few poses to tell the groups apart: one common scale, the shape kept
-            common = estimate_noise_scales(model, robust, {"all": sum(groups[g] for g in estimated)}, {"all": 1.0})
-            scales = dict.fromkeys(estimated, common["all"])
-        else:
-            scales = estimate_noise_scales(model, robust, {g: groups[g] for g in estimated},
-                                           dict.fromkeys(estimated, 1.0))
-        # a group the data cannot see (no redundancy along it) must not vanish: that would make
-        # the covariances singular; 1e-6 in variance is 1e-3 of the starting sigma
-        total = {g: float(np.clip(total[g] * scales[g], NOISE_SCALE_RANGE[0], NOISE_SCALE_RANGE[1])) for g in total}
-        model = RobotPoseModel(model.data, start.scaled(total))
-        previous = robust.fit
-        robust = robust_solve(model, robust.fit.eMc, prior, alpha=alpha, warm_start=robust.fit.poses)
-        step = se3.log_se3(se3.inverse(previous.eMc) @ robust.fit.eMc)
-        moved2 = float(step @ pinv_solve(robust.fit.covariance, step))
-        if max(abs(np.log(s)) for s in scales.values()) < NOISE_SCALE_TOLERANCE and moved2 < 1e-3:
-            break
-    return model, robust
 
 
 def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: float) -> CalibrationResult:
@@ -431,40 +566,46 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
                               f"got {count}")
     warnings = _input_warnings(measurements, setup)
     data = FusedData(measurements.bMe, measurements.cMo)
-    noise, estimated = _hand_eye_noise(measurements, setup)
+    start_noise, estimated = _hand_eye_noise(measurements, setup)
     prior, reference = _hand_eye_prior(setup)
+    priors = [prior] if prior else []
     start = closed_form(data.bMe, data.cMo)
-    model, robust = _solve_with_noise(RobotPoseModel(data, noise), estimated, start, prior, alpha)
+    noise = robust_solve_estimating_noise(RobotPoseModel(data, start_noise), estimated, {CAMERA: start}, priors,
+                                          alpha=alpha)
+    robust, model = noise.robust, noise.blocks
     _check_finite(robust)
     fit = robust.fit
+    eMc = fit.values[CAMERA]
     if estimated:
         warnings.append(CalibrationWarning(
             "noise_estimated", f"no noise model given for {', '.join(estimated)}: estimated from the residuals "
                                f"({_noise_text(model.noise)}); give it in --setup for a better-founded result"))
     warnings += _fit_warnings(robust, measurements, alpha, lambda i: _pose_residual_text(robust.residuals[i]))
+    test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, [], setup)
+    warnings += mismatch
     if not estimated:
         warnings += _noise_model_warning(robust, "check the noise model of the setup, the pairing of the files "
                                                  "and that the poses are bMe (end effector in the base) and cMo")
-    data_information = fit.camera_data_information
-    unobservable = unobservable_directions(data_information, reference, fit.eMc, np.zeros((1, 3)))
+    unobservable = unobservable_directions(fit.data_information_on(CAMERA), reference, eMc, np.zeros((1, 3)))
     hint = describe_motion(data.bMe[robust.inliers])
     for direction in unobservable:
         direction.description = _undetermined(direction, "reference", hint)
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
-    rotation_std = np.degrees(np.sqrt(np.max(np.linalg.eigvalsh(fit.covariance[3:, 3:]))))
+    rotation_std = np.degrees(np.sqrt(np.max(np.linalg.eigvalsh(fit.covariance(CAMERA)[3:, 3:]))))
     if not unobservable and rotation_std > CAMERA_UNCERTAIN_DEG:
         warnings.append(CalibrationWarning(
             "camera_uncertain", f"the camera rotation is uncertain by up to {rotation_std:.1f} deg (1 sigma)"))
-    gap = se3.log_se3(se3.inverse(start) @ fit.eMc)
+    gap = se3.log_se3(se3.inverse(start) @ eMc)
     if not unobservable and (np.linalg.norm(gap[3:]) > np.deg2rad(5.0) or np.linalg.norm(gap[:3]) > 0.05):
         warnings.append(CalibrationWarning(
             "start_far", f"the estimate moved far from the closed-form start ({np.degrees(np.linalg.norm(gap[3:])):.1f} "
                          f"deg, {1e3 * np.linalg.norm(gap[:3]):.1f} mm): check the data (wrong pairing, inverted poses?)"))
-    noise_info = {"estimated": bool(estimated), "estimated_groups": estimated, **_noise_dict(model.noise)}
-    diagnostics = _diagnostics(robust, {"target_pose": robust.residuals}, unobservable, warnings,
-                               data_information, prior.information if prior else reference, noise_info)
+    noise_info = {"estimated": bool(estimated), "estimated_groups": estimated, **_noise_dict(model.noise),
+                  **_test_dict(test)}
+    diagnostics = _diagnostics(robust, {"target_pose": robust.residuals}, unobservable, warnings, noise_info,
+                               reference, rejected)
     return CalibrationResult("handeye", _camera(robust), diagnostics, measurements, setup, target=_target(robust),
-                             spread=spread(data.bMe, fit.eMc, data.cMo, fit.poses[1]), start_eMc=start)
+                             spread=spread(data.bMe, eMc, data.cMo, fit.values[TARGET]), start_eMc=start)
 
 
 def _pose_residual_text(residual: np.ndarray) -> str:

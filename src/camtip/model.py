@@ -188,6 +188,10 @@ class Setup:
         That model once resolved by :func:`camtip.api.load_setup` (pinocchio forward kinematics).
     plan_poses : PlanPoses or None
         The ``plan_poses`` section (``camtip plan --poses``), when the setup has one.
+    hole_in_part_std_m, tooltip_nominal_std_m : float or None
+        1-sigma drawing tolerance (per axis, m) of ``hole_in_part`` and ``tooltip_nominal``: when
+        given, that point is an unknown with this prior, estimated with the camera; None: a
+        constant, as the setup states it.
     """
 
     hole_in_part: np.ndarray
@@ -204,6 +208,8 @@ class Setup:
     warnings: list[str] = field(default_factory=list)
     robot: object | None = None
     plan_poses: PlanPoses | None = None
+    hole_in_part_std_m: float | None = None
+    tooltip_nominal_std_m: float | None = None
 
     @property
     def prior_information(self) -> np.ndarray:

@@ -43,6 +43,7 @@ import numpy as np
 from .. import se3
 from ..model import LocalizationNoise, RobotPoseNoise
 from ..noise import slider_variance
+from .unknowns import CAMERA, TARGET, SetupPoints, kinds_of
 
 RESIDUAL_SIZE = 9
 """6 (target pose) + 3 (hole) per measurement of the fused estimate."""
@@ -67,12 +68,15 @@ class FusedData:
         data (no hole rows).
     hole_in_part : ndarray, shape (3,), or None
         ``o_h``, m.
+    tooltip_nominal : ndarray, shape (3,), or None
+        ``e_t`` that ``points_e`` were built with (needed only when the tooltip is an unknown).
     """
 
     bMe: np.ndarray
     cMo: np.ndarray
     points_e: np.ndarray | None = None
     hole_in_part: np.ndarray | None = None
+    tooltip_nominal: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.bMe)
@@ -87,7 +91,7 @@ class FusedData:
 
     def subset(self, indices) -> "FusedData":
         points = None if self.points_e is None else self.points_e[indices]
-        return FusedData(self.bMe[indices], self.cMo[indices], points, self.hole_in_part)
+        return FusedData(self.bMe[indices], self.cMo[indices], points, self.hole_in_part, self.tooltip_nominal)
 
 
 @dataclass
@@ -153,23 +157,31 @@ class FusedNoise:
                        target_scale=self.target_scale * scales.get("target", 1.0))
 
 
-def residuals(eMc: np.ndarray, bMo: np.ndarray, data: FusedData) -> np.ndarray:
-    """``[r_pose, r_hole]`` (N, 9), or ``r_pose`` (N, 6) without holes (see the module docstring)."""
+def residuals(eMc: np.ndarray, bMo: np.ndarray, data: FusedData, *, points_e: np.ndarray | None = None,
+              hole_in_part: np.ndarray | None = None) -> np.ndarray:
+    """``[r_pose, r_hole]`` (N, 9), or ``r_pose`` (N, 6) without holes (see the module docstring).
+
+    ``points_e`` and ``hole_in_part`` override the data's (their values as unknowns).
+    """
     r_pose = se3.log_se3(se3.inverse(bMo) @ data.bMe @ eMc @ data.cMo)
     if not data.has_holes:
         return r_pose
-    r_hole = se3.transform_points(data.bMe, data.points_e) - se3.transform_points(bMo, data.hole_in_part)
+    points_e = data.points_e if points_e is None else points_e
+    hole = data.hole_in_part if hole_in_part is None else hole_in_part
+    r_hole = se3.transform_points(data.bMe, points_e) - se3.transform_points(bMo, hole)
     return np.concatenate([r_pose, r_hole], axis=1)
 
 
-def jacobians(eMc: np.ndarray, bMo: np.ndarray, data: FusedData, r: np.ndarray | None = None) -> np.ndarray:
+def jacobians(eMc: np.ndarray, bMo: np.ndarray, data: FusedData, r: np.ndarray | None = None, *,
+              hole_in_part: np.ndarray | None = None) -> np.ndarray:
     """Jacobians (N, d, 12) of :func:`residuals` w.r.t. ``[xi, eta]`` at ``xi = eta = 0``."""
-    r = residuals(eMc, bMo, data) if r is None else r
+    r = residuals(eMc, bMo, data, hole_in_part=hole_in_part) if r is None else r
+    hole = data.hole_in_part if hole_in_part is None else hole_in_part
     out = np.zeros((len(data), data.residual_size, 12))
     out[:, :6, :6] = se3.right_jacobian_inverse(r[:, :6]) @ se3.adjoint(se3.inverse(data.cMo))
     out[:, :6, 6:] = -se3.right_jacobian_inverse(-r[:, :6])
     if data.has_holes:
-        out[:, 6:, 6:] = -bMo[:3, :3] @ np.hstack([np.eye(3), -se3.skew(data.hole_in_part)])
+        out[:, 6:, 6:] = -bMo[:3, :3] @ np.hstack([np.eye(3), -se3.skew(hole)])
     return out
 
 
@@ -208,53 +220,84 @@ def start_part_pose(data: FusedData, eMc: np.ndarray) -> np.ndarray:
 class RobotPoseModel:
     """Robot-pose measurements as residual blocks of :mod:`camtip.estimation.solver`.
 
-    Unknowns ``[eMc, bMo]``. With holes (``data.points_e``) it is the fused estimate, started
-    from the camera guess; without, hand-eye, started from the closed form of its own poses
+    Keys ``eMc``, ``bMo`` and the setup points in ``free`` (``o_h``, ``e_t``; fused only). With
+    holes (``data.points_e``) it is the fused estimate, started from the camera guess; without,
+    hand-eye, started from the closed form of its own poses
     (:func:`camtip.estimation.handeye.closed_form`) unless ``closed_form_start`` is False.
     """
 
     subset_iterations = 5
     state_dependent_noise = True
 
-    def __init__(self, data: FusedData, noise: FusedNoise, *, closed_form_start: bool | None = None):
+    def __init__(self, data: FusedData, noise: FusedNoise, *, closed_form_start: bool | None = None,
+                 free: tuple[str, ...] = ()):
+        if free and not data.has_holes:
+            raise ValueError(f"expected no free setup points for hand-eye data, got {free}")
         self.data, self.noise = data, noise
         self.starts_from_closed_form = (not data.has_holes) if closed_form_start is None else closed_form_start
         self.residual_size = data.residual_size
         self.minimal_subset = 2 if data.has_holes else 3
+        self.points = SetupPoints(data.points_e if data.has_holes else np.zeros((len(data), 3)),
+                                  data.hole_in_part if data.has_holes else np.zeros(3), data.tooltip_nominal, free)
+        self.keys = (CAMERA, TARGET, *self.points.free)
+        self.kinds = kinds_of(self.keys)
 
     def __len__(self) -> int:
         return len(self.data)
 
     def subset(self, indices) -> "RobotPoseModel":
         return RobotPoseModel(self.data.subset(indices), self.noise.subset(indices),
-                              closed_form_start=self.starts_from_closed_form)
+                              closed_form_start=self.starts_from_closed_form, free=self.points.free)
 
-    def start(self, eMc: np.ndarray) -> list[np.ndarray]:
+    def _camera_guess(self, guess) -> np.ndarray:
+        eMc = guess[CAMERA]
         if self.starts_from_closed_form:
             from .handeye import closed_form
 
             candidate = closed_form(self.data.bMe, self.data.cMo)
             if np.all(np.isfinite(candidate)):
                 eMc = candidate
-        return [eMc, start_part_pose(self.data, eMc)]
+        return eMc
 
-    def closed_form_starts(self) -> list[list[np.ndarray]]:
+    def start(self, guess):
+        if TARGET in guess and CAMERA in guess:
+            return {**self.points.nominal(), **guess}
+        eMc = self._camera_guess(guess)
+        return {**self.points.nominal(), CAMERA: eMc, TARGET: start_part_pose(self.data, eMc)}
+
+    def closed_form_starts(self) -> list:
         """The fused estimate also starts from the hand-eye closed form of its poses (not the nominal)."""
         if self.starts_from_closed_form or len(self.data) < 3:
             return []
         from .handeye import closed_form
 
         eMc = closed_form(self.data.bMe, self.data.cMo)
-        return [[eMc, start_part_pose(self.data, eMc)]] if np.all(np.isfinite(eMc)) else []
+        if not np.all(np.isfinite(eMc)):
+            return []
+        return [{**self.points.nominal(), CAMERA: eMc, TARGET: start_part_pose(self.data, eMc)}]
 
-    def residuals(self, poses: list[np.ndarray]) -> np.ndarray:
-        return residuals(poses[0], poses[1], self.data)
+    def residuals(self, values) -> np.ndarray:
+        if not self.points.free:
+            return residuals(values[CAMERA], values[TARGET], self.data)
+        return residuals(values[CAMERA], values[TARGET], self.data, points_e=self.points.points(values),
+                         hole_in_part=self.points.hole(values))
 
-    def jacobians(self, poses: list[np.ndarray], r: np.ndarray) -> np.ndarray:
-        return jacobians(poses[0], poses[1], self.data, r)
+    def jacobians(self, values, r: np.ndarray) -> np.ndarray:
+        bMo = values[TARGET]
+        out = jacobians(values[CAMERA], bMo, self.data, r, hole_in_part=self.points.hole(values))
+        if not self.points.free:
+            return out
+        extra = np.zeros((len(self.data), self.residual_size, 3 * len(self.points.free)))
+        columns = self.points.columns(self.data.bMe[:, :3, :3], bMo[None, :3, :3])
+        extra[:, 6:, :] = np.concatenate(columns, axis=2)
+        return np.concatenate([out, extra], axis=2)
 
-    def covariances(self, poses: list[np.ndarray]) -> np.ndarray:
-        return residual_covariances(poses[0], self.data, self.noise)
+    def covariances(self, values) -> np.ndarray:
+        return residual_covariances(values[CAMERA], self.data, self.noise)
 
-    def group_covariances(self, poses: list[np.ndarray]) -> dict[str, np.ndarray]:
-        return residual_group_covariances(poses[0], self.data, self.noise)
+    def group_covariances(self, values) -> dict[str, np.ndarray]:
+        return residual_group_covariances(values[CAMERA], self.data, self.noise)
+
+    def with_noise_scales(self, scales: dict[str, float]) -> "RobotPoseModel":
+        return RobotPoseModel(self.data, self.noise.scaled(scales), closed_form_start=self.starts_from_closed_form,
+                              free=self.points.free)

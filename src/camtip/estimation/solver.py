@@ -1,24 +1,29 @@
-"""The one estimation core: robust, weighted least squares on SE(3) unknowns with a prior.
+"""The one estimation core: robust, weighted least squares over keyed unknowns with priors.
 
-Every estimator of camtip is a :class:`MeasurementModel` over this solver, as a factor of
-Ceres or GTSAM is a residual block over theirs:
+Every estimator of camtip is a :class:`BlockSet` over this solver, as a set of factors is
+over GTSAM's or a problem's residual blocks over Ceres':
 
-- the unknowns are poses ``T_k`` (4x4), the first always the camera ``eMc``, each perturbed
-  on the right, ``T_k @ exp(d_k)``, ``d_k = [v, w]`` (the parameter vector stacks them);
-- measurement ``i`` has a residual ``r_i`` (the model's ``residual_size`` rows), its Jacobian
-  ``J_i`` with respect to the stacked perturbations, and a covariance ``S_i`` propagated from
-  its noise sources (:meth:`MeasurementModel.covariances`);
-- a Gaussian prior on the camera, ``log(inverse(eMc_prior) @ eMc) ~ N(0, Lambda^-1)``.
+- the unknowns are values under keys (:data:`Values`): poses ``T`` (4x4), perturbed on the
+  right, ``T @ exp(d)``, ``d = [v, w]`` (6), or points ``p`` (3,), perturbed ``p + d`` (3);
+  the parameter vector stacks the perturbations of the block set's ``keys`` (:class:`Layout`);
+- measurement ``i`` has a residual ``r_i`` (the block set's ``residual_size`` rows), its
+  Jacobian ``J_i`` with respect to the stacked perturbations, and a covariance ``S_i``
+  propagated from its noise sources (:meth:`BlockSet.covariances`);
+- priors are blocks of their own on any unknown (:class:`Prior`): a mounting tolerance,
+  a drawing tolerance, a rough pose.
 
-:func:`gauss_newton` minimises ``sum_i r_i^T S_i^-1 r_i + e_p^T Lambda e_p`` by damped
+:func:`gauss_newton` minimises ``sum_i r_i^T S_i^-1 r_i + sum_p e_p^T Lambda_p e_p`` by damped
 Gauss-Newton (Levenberg-Marquardt damping whenever a full step would raise the cost;
-pseudo-inverse steps, so that a direction neither the data nor the prior fix stays at its
-start); the covariance of the estimate is the inverse of the information at the solution.
+pseudo-inverse steps, so that a direction neither the data nor a prior fix stays at its
+start); the covariance of the estimate is the inverse of the information at the solution,
+and :meth:`Fit.covariance` / :meth:`Fit.data_information_on` give the marginal and the
+data's information (Schur complement) of any key or group of keys.
 :func:`robust_solve` adds the gross-error handling: a start that a few bad measurements
 cannot drag (MSAC over minimal subsets, each hypothesis scored by capped Mahalanobis
 residuals) and the leave-one-out chi-square test iterated to a fixed point.
-:func:`estimate_noise_scales` estimates the scales of noise groups that the setup does not
-give (variance components, Foerstner's iteration). The equations are in
+:func:`robust_solve_estimating_noise` estimates the scales of noise groups that the setup
+does not give (variance components, Foerstner's iteration). The solver names no frame:
+the keys and what they mean belong to the block sets. The equations are in
 ``docs/how-it-works.md``.
 """
 
@@ -44,30 +49,112 @@ smaller gross errors (2 cm) went unnoticed.
 """
 
 
+POSE = "pose"
+"""An SE(3) unknown (4x4), perturbed on the right: ``T @ exp(d)``, ``d = [v, w]`` (6)."""
+POINT = "point"
+"""An R^3 unknown (3,), perturbed additively: ``p + d`` (3)."""
+TANGENT_SIZE = {POSE: 6, POINT: 3}
+
+Values = dict[str, np.ndarray]
+"""The unknowns under their keys: a 4x4 pose or a (3,) point each."""
+
+
+def kind_of(value: np.ndarray) -> str:
+    """:data:`POSE` for a 4x4 array, :data:`POINT` for a (3,) one."""
+    shape = np.shape(value)
+    if shape == (4, 4):
+        return POSE
+    if shape == (3,):
+        return POINT
+    raise ValueError(f"expected a 4x4 pose or a (3,) point, got an array of shape {shape}")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each key's perturbation sits in the stacked parameter vector.
+
+    Attributes
+    ----------
+    keys : tuple of str
+        The unknowns in column order (a block set's ``keys``).
+    kinds : tuple of str
+        :data:`POSE` or :data:`POINT` per key.
+    """
+
+    keys: tuple[str, ...]
+    kinds: tuple[str, ...]
+
+    @cached_property
+    def _offsets(self) -> dict[str, int]:
+        offsets, at = {}, 0
+        for key, kind in zip(self.keys, self.kinds):
+            offsets[key] = at
+            at += TANGENT_SIZE[kind]
+        return offsets
+
+    @property
+    def size(self) -> int:
+        return sum(TANGENT_SIZE[kind] for kind in self.kinds)
+
+    def slice(self, key: str) -> slice:
+        """The columns of ``key``'s perturbation."""
+        at = self._offsets[key]
+        return slice(at, at + TANGENT_SIZE[self.kinds[self.keys.index(key)]])
+
+    def indices(self, keys) -> np.ndarray:
+        """The columns of several keys, in the order given."""
+        return np.concatenate([np.arange(self.size)[self.slice(key)] for key in keys])
+
+
+def retract(values: Values, layout: Layout, step: np.ndarray) -> Values:
+    """Each unknown moved by its part of ``step``: ``T @ exp(d)`` for a pose, ``p + d`` for a point."""
+    moved = dict(values)
+    for key, kind in zip(layout.keys, layout.kinds):
+        d = step[layout.slice(key)]
+        moved[key] = values[key] @ se3.exp_se3(d) if kind == POSE else values[key] + d
+    return moved
+
+
 @dataclass
 class Prior:
-    """Gaussian prior on the camera pose: ``eMc = eMc_mean @ exp(xi)``, ``xi ~ N(0, inv(information))``."""
+    """A Gaussian prior block on one unknown: ``value = mean (+) d``, ``d ~ N(0, inv(information))``.
 
-    eMc_mean: np.ndarray
+    For a pose the error is ``log(inverse(mean) @ T)`` (right twist, m and rad), for a point
+    ``p - mean`` (m). A mounting tolerance, a drawing tolerance or a rough pose are all priors.
+    """
+
+    key: str
+    mean: np.ndarray
     information: np.ndarray
 
     @cached_property
-    def cMe_mean(self) -> np.ndarray:
-        """``inverse(eMc_mean)``, computed once: every prior residual needs it."""
-        return se3.inverse(self.eMc_mean)
+    def kind(self) -> str:
+        return kind_of(self.mean)
 
-    def error(self, eMc: np.ndarray) -> np.ndarray:
-        """``log(inverse(eMc_mean) @ eMc)`` (6,)."""
-        return se3.log_se3(self.cMe_mean @ eMc)
+    @cached_property
+    def _mean_inverse(self) -> np.ndarray:
+        return se3.inverse(self.mean)
+
+    def error(self, value: np.ndarray) -> np.ndarray:
+        """The error (6,) of a pose or (3,) of a point."""
+        if self.kind == POSE:
+            return se3.log_se3(self._mean_inverse @ value)
+        return np.asarray(value, dtype=float) - self.mean
+
+    def jacobian(self, error: np.ndarray) -> np.ndarray:
+        """d error / d perturbation at ``error``: ``Jr^-1(error)`` for a pose, ``I`` for a point."""
+        return se3.right_jacobian_inverse(error) if self.kind == POSE else np.eye(3)
 
 
-class MeasurementModel(Protocol):
+class BlockSet(Protocol):
     """What the solver needs of an estimator: one residual block per measurement.
 
-    ``poses`` is the list of unknown poses (camera ``eMc`` first); Jacobians are with
-    respect to their stacked right perturbations (``6 * len(poses)`` columns).
+    ``keys`` names the unknowns the blocks touch; Jacobians are with respect to their stacked
+    perturbations, in that order (:class:`Layout`). ``kinds`` gives each key's type.
     """
 
+    keys: tuple[str, ...]
+    kinds: tuple[str, ...]
     residual_size: int
     minimal_subset: int
     """Measurements of one MSAC hypothesis."""
@@ -77,12 +164,36 @@ class MeasurementModel(Protocol):
     """True when the covariances depend on the estimate (re-evaluated each gating round)."""
 
     def __len__(self) -> int: ...
-    def subset(self, indices: np.ndarray) -> "MeasurementModel": ...
-    def start(self, eMc: np.ndarray) -> list[np.ndarray]: ...
-    def closed_form_starts(self) -> list[list[np.ndarray]]: ...
-    def residuals(self, poses: list[np.ndarray]) -> np.ndarray: ...
-    def jacobians(self, poses: list[np.ndarray], residuals: np.ndarray) -> np.ndarray: ...
-    def covariances(self, poses: list[np.ndarray]) -> np.ndarray: ...
+    def subset(self, indices: np.ndarray) -> "BlockSet": ...
+    def start(self, guess: Values) -> Values: ...
+    def closed_form_starts(self) -> list[Values]: ...
+    def residuals(self, values: Values) -> np.ndarray: ...
+    def jacobians(self, values: Values, residuals: np.ndarray) -> np.ndarray: ...
+    def covariances(self, values: Values) -> np.ndarray: ...
+
+
+def layout_of(blocks: BlockSet) -> Layout:
+    return Layout(tuple(blocks.keys), tuple(blocks.kinds))
+
+
+SCHUR_RCOND = 1e-15
+"""Relative cut-off of the pseudo-inverses of information matrices (covariance, Schur complement)."""
+
+
+def schur_complement(information: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """The information on the parameters ``keep`` with all the others eliminated.
+
+    ``H_kk - H_kr pinv(H_rr) H_rk``: what the information says about ``keep`` when nothing
+    is known of the rest. ``keep`` is an index array into the rows of ``information``.
+    """
+    rest = np.setdiff1d(np.arange(len(information)), keep)
+    h_kk = information[np.ix_(keep, keep)]
+    if len(rest) == 0:
+        return h_kk
+    h_kr = information[np.ix_(keep, rest)]
+    h_rr = information[np.ix_(rest, rest)]
+    reduced = h_kk - h_kr @ np.linalg.pinv(h_rr, rcond=SCHUR_RCOND, hermitian=True) @ h_kr.T
+    return 0.5 * (reduced + reduced.T)
 
 
 @dataclass
@@ -91,56 +202,67 @@ class Fit:
 
     Attributes
     ----------
-    poses : list of ndarray, shape (4, 4)
-        The unknowns at the solution, camera ``eMc`` first.
-    data_information : ndarray, shape (6K, 6K)
+    values : dict of str to ndarray
+        The unknowns at the solution, by key.
+    layout : Layout
+        Where each key sits in the information matrices.
+    data_information : ndarray, shape (P, P)
         ``sum_i J_i^T S_i^-1 J_i`` on the stacked perturbations.
-    prior_information : ndarray, shape (6, 6)
-        The prior's information on the camera's ``xi`` at the solution (zero without prior).
+    prior_information : ndarray, shape (P, P)
+        The priors' information at the solution (zero where no prior is).
     residuals : ndarray, shape (N, d)
         Of the measurements fitted.
     iterations : int
     converged : bool
         False when the iteration cap was reached.
     cost : float
+        Data cost plus prior cost.
+    data_cost : float
+        ``sum_i r_i^T S_i^-1 r_i`` alone.
     """
 
-    poses: list[np.ndarray]
+    values: Values
+    layout: Layout
     data_information: np.ndarray
     prior_information: np.ndarray
     residuals: np.ndarray
     iterations: int
     converged: bool
     cost: float
-
-    @property
-    def eMc(self) -> np.ndarray:
-        return self.poses[0]
+    data_cost: float
 
     @property
     def information(self) -> np.ndarray:
-        """Total information (6K, 6K): the data's plus the prior's on the camera block."""
-        total = self.data_information.copy()
-        total[:6, :6] += self.prior_information
-        return total
+        """Total information (P, P): the data's plus the priors'."""
+        return self.data_information + self.prior_information
 
     @cached_property
     def full_covariance(self) -> np.ndarray:
-        """Covariance (6K, 6K) of the stacked perturbations (m, rad)."""
-        return np.linalg.pinv(self.information, rcond=1e-15, hermitian=True)
+        """Covariance (P, P) of the stacked perturbations (m, rad)."""
+        return np.linalg.pinv(self.information, rcond=SCHUR_RCOND, hermitian=True)
+
+    def covariance(self, *keys: str) -> np.ndarray:
+        """Joint covariance of the perturbations of ``keys`` (in that order)."""
+        index = self.layout.indices(keys)
+        return self.full_covariance[np.ix_(index, index)]
+
+    def cross_covariance(self, key_a: str, key_b: str) -> np.ndarray:
+        """``E[d_a d_b^T]``."""
+        return self.full_covariance[self.layout.slice(key_a), self.layout.slice(key_b)]
+
+    def data_information_on(self, *keys: str) -> np.ndarray:
+        """Information of the data alone on ``keys``, every other unknown eliminated (Schur complement)."""
+        return schur_complement(self.data_information, self.layout.indices(keys))
+
+    def prior_information_on(self, *keys: str) -> np.ndarray:
+        index = self.layout.indices(keys)
+        return self.prior_information[np.ix_(index, index)]
 
     @property
-    def covariance(self) -> np.ndarray:
-        """Covariance (6, 6) of the camera's ``xi`` in ``eMc_true = eMc @ exp(xi)``."""
-        return self.full_covariance[:6, :6]
-
-    @property
-    def camera_data_information(self) -> np.ndarray:
-        """Information (6, 6) of the data alone on ``xi``, the other unknowns eliminated (Schur complement)."""
-        h = self.data_information
-        if len(h) == 6:
-            return h
-        return h[:6, :6] - h[:6, 6:] @ np.linalg.pinv(h[6:, 6:], rcond=1e-15, hermitian=True) @ h[6:, :6]
+    def redundancy(self) -> float:
+        """Expected data cost at the solution: rows minus ``tr(H_data C)`` (the data's share of the unknowns)."""
+        rows = self.residuals.size
+        return float(rows - np.trace(self.data_information @ self.full_covariance))
 
 
 def pinv_solve(matrix: np.ndarray, vector: np.ndarray, rcond: float = 1e-12) -> np.ndarray:
@@ -156,10 +278,10 @@ def pinv_solve(matrix: np.ndarray, vector: np.ndarray, rcond: float = 1e-12) -> 
     return vectors @ (inverse * (vectors.T @ vector))
 
 
-def _solve_step(hessian: np.ndarray, gradient: np.ndarray, prior: Prior | None) -> np.ndarray:
-    """The Gauss-Newton step: a plain solve when a prior makes the system positive definite
-    and well conditioned, the pseudo-inverse otherwise (directions nothing fixes stay put)."""
-    if prior is not None and len(hessian) == 6:
+def _solve_step(hessian: np.ndarray, gradient: np.ndarray, fully_constrained: bool) -> np.ndarray:
+    """The Gauss-Newton step: a plain solve when priors on every unknown make the system positive
+    definite, the pseudo-inverse otherwise (directions nothing fixes stay put)."""
+    if fully_constrained:
         try:
             step = np.linalg.solve(hessian, gradient)
         except np.linalg.LinAlgError:
@@ -174,59 +296,62 @@ def mahalanobis2(residuals: np.ndarray, weights: np.ndarray) -> np.ndarray:
     return np.einsum("ni,nij,nj->n", residuals, weights, residuals)
 
 
-def _evaluate(model, poses, weights, prior):
-    """Cost at ``poses`` and what the normal equations reuse: ``(cost, residuals, prior error)``."""
-    residuals = model.residuals(poses)
-    cost = float(mahalanobis2(residuals, weights).sum())
-    error = None
-    if prior is not None:
-        error = prior.error(poses[0])
-        cost += float(error @ prior.information @ error)
-    return cost, residuals, error
+def _prior_errors(values: Values, priors: list[Prior]) -> list[np.ndarray]:
+    return [prior.error(values[prior.key]) for prior in priors]
 
 
-def _system(model, poses, residuals, error, weights, prior):
+def _evaluate(blocks, values, weights, priors):
+    """``(cost, data cost, residuals, prior errors)`` at ``values``: what the normal equations reuse."""
+    residuals = blocks.residuals(values)
+    data_cost = float(mahalanobis2(residuals, weights).sum())
+    errors = _prior_errors(values, priors)
+    cost = data_cost + sum(float(e @ p.information @ e) for e, p in zip(errors, priors))
+    return cost, data_cost, residuals, errors
+
+
+def _system(blocks, layout, values, residuals, errors, weights, priors):
     """Data information, prior information and gradient at an :func:`_evaluate`."""
-    jacobians = model.jacobians(poses, residuals)
+    jacobians = blocks.jacobians(values, residuals)
     weighted = weights @ jacobians  # (N, d, P)
-    size = jacobians.shape[-1]
+    size = layout.size
     data_information = jacobians.reshape(-1, size).T @ weighted.reshape(-1, size)
     data_information = 0.5 * (data_information + data_information.T)
     gradient = np.einsum("nij,ni->j", weighted, residuals)
-    prior_information = np.zeros((6, 6))
-    if prior is not None:
-        prior_jacobian = se3.right_jacobian_inverse(error)
-        prior_information = prior_jacobian.T @ prior.information @ prior_jacobian
-        gradient[:6] += prior_jacobian.T @ prior.information @ error
+    prior_information = np.zeros((size, size))
+    for prior, error in zip(priors, errors):
+        columns = layout.slice(prior.key)
+        jacobian = prior.jacobian(error)
+        prior_information[columns, columns] += jacobian.T @ prior.information @ jacobian
+        gradient[columns] += jacobian.T @ prior.information @ error
     return data_information, prior_information, gradient
 
 
-def _retract(poses: list[np.ndarray], step: np.ndarray) -> list[np.ndarray]:
-    return [pose @ se3.exp_se3(step[6 * k:6 * k + 6]) for k, pose in enumerate(poses)]
+def _fully_constrained(layout: Layout, priors: list[Prior]) -> bool:
+    return set(layout.keys) <= {prior.key for prior in priors}
 
 
 def gauss_newton(
-    model: MeasurementModel,
+    blocks: BlockSet,
     weights: np.ndarray,
-    start: list[np.ndarray],
-    prior: Prior | None,
+    start: Values,
+    priors: list[Prior] = (),
     *,
     max_iterations: int = 100,
     step_tolerance: float = 1e-10,
 ) -> Fit:
-    """Damped Gauss-Newton on the unknown poses of ``model``.
+    """Damped Gauss-Newton on the unknowns of ``blocks``.
 
     Parameters
     ----------
-    model : MeasurementModel
+    blocks : BlockSet
         The measurements to fit.
     weights : ndarray, shape (N, d, d)
         Inverse covariance of each residual.
-    start : list of ndarray, shape (4, 4)
-        Start values of the unknowns, camera ``eMc`` first.
-    prior : Prior or None
-        Gaussian prior on the camera; without it the data alone decide (pseudo-inverse steps
-        leave undetermined directions at their start value).
+    start : dict of str to ndarray
+        Start value of every key of ``blocks``.
+    priors : list of Prior
+        Gaussian priors on any of the unknowns; where none applies the data alone decide
+        (pseudo-inverse steps leave undetermined directions at their start value).
     max_iterations : int
         Cap on the iterations; ``converged`` is False when it is reached.
     step_tolerance : float
@@ -236,32 +361,34 @@ def gauss_newton(
     -------
     Fit
     """
-    poses = [np.array(pose, dtype=float) for pose in start]
-    state = _evaluate(model, poses, weights, prior)
+    layout = layout_of(blocks)
+    priors = [prior for prior in priors if prior.key in layout.keys]
+    constrained = _fully_constrained(layout, priors)
+    values = {key: np.array(start[key], dtype=float) for key in layout.keys}
+    state = _evaluate(blocks, values, weights, priors)
     damping, converged, iteration = 0.0, False, 0
     for iteration in range(1, max_iterations + 1):
-        cost, residuals, error = state
-        data_info, prior_info, gradient = _system(model, poses, residuals, error, weights, prior)
-        hessian = data_info
-        hessian[:6, :6] += prior_info
+        cost, _, residuals, errors = state
+        data_info, prior_info, gradient = _system(blocks, layout, values, residuals, errors, weights, priors)
+        hessian = data_info + prior_info
         while True:
             damped = hessian + damping * np.diag(np.diag(hessian)) if damping else hessian
-            step = -_solve_step(damped, gradient, prior)
-            candidate = _retract(poses, step)
-            candidate_state = _evaluate(model, candidate, weights, prior)
+            step = -_solve_step(damped, gradient, constrained)
+            candidate = retract(values, layout, step)
+            candidate_state = _evaluate(blocks, candidate, weights, priors)
             if candidate_state[0] <= cost * (1 + 1e-12) + 1e-300 or np.linalg.norm(step) < step_tolerance:
                 break
             damping = max(10.0 * damping, 1e-4)
             if damping > 1e12:
                 break
-        poses, state = candidate, candidate_state
+        values, state = candidate, candidate_state
         damping *= 0.1
         if np.linalg.norm(step) < step_tolerance:
             converged = True
             break
-    cost, residuals, error = state
-    data_info, prior_info, _ = _system(model, poses, residuals, error, weights, prior)
-    return Fit(poses, data_info, prior_info, residuals, iteration, converged, cost)
+    cost, data_cost, residuals, errors = state
+    data_info, prior_info, _ = _system(blocks, layout, values, residuals, errors, weights, priors)
+    return Fit(values, layout, data_info, prior_info, residuals, iteration, converged, cost, data_cost)
 
 
 @dataclass
@@ -328,15 +455,15 @@ def quadratic_inverse(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     return form
 
 
-def leave_one_out_mahalanobis2(model, fit: Fit, covariances: np.ndarray,
+def leave_one_out_mahalanobis2(blocks, fit: Fit, covariances: np.ndarray,
                                in_fit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Residuals (N, d) and leave-one-out ``r_i^T (S_i -+ J_i C J_i^T)^-1 r_i`` (N,).
 
     Minus for a measurement in the fit, plus for one left out: for a linear model both are
     the exact leave-one-out statistic.
     """
-    residuals = model.residuals(fit.poses)
-    jacobians = model.jacobians(fit.poses, residuals)
+    residuals = blocks.residuals(fit.values)
+    jacobians = blocks.jacobians(fit.values, residuals)
     spread = (jacobians @ fit.full_covariance) @ np.swapaxes(jacobians, 1, 2)
     sign = np.where(in_fit, -1.0, 1.0)[:, None, None]
     return residuals, quadratic_inverse(covariances + sign * spread, residuals)
@@ -372,48 +499,49 @@ def _subsets(count: int, size: int, number: int, seed: int) -> list[np.ndarray]:
     return subsets
 
 
-def _capped_score(model, poses, weights, threshold) -> float:
-    return float(np.minimum(mahalanobis2(model.residuals(poses), weights), threshold).sum())
+def _capped_score(blocks, values, weights, threshold) -> float:
+    return float(np.minimum(mahalanobis2(blocks.residuals(values), weights), threshold).sum())
 
 
-def _msac_start(model, weights, eMc_start, prior, threshold, hypotheses, seed) -> Fit:
-    """The best of the fits on all measurements (from the start and the model's closed forms)
+def _msac_start(blocks, weights, guess, priors, threshold, hypotheses, seed) -> Fit:
+    """The best of the fits on all measurements (from the guess and the block set's closed forms)
     and the fits on random minimal subsets, by capped Mahalanobis score."""
-    fits = [gauss_newton(model, weights, start, prior)
-            for start in [model.start(eMc_start), *model.closed_form_starts()]]
-    scores = [_capped_score(model, fit.poses, weights, threshold) for fit in fits]
+    fits = [gauss_newton(blocks, weights, start, priors)
+            for start in [blocks.start(guess), *blocks.closed_form_starts()]]
+    scores = [_capped_score(blocks, fit.values, weights, threshold) for fit in fits]
     best, best_score = fits[int(np.argmin(scores))], min(scores)
-    if len(model) <= model.minimal_subset + 1:
+    if len(blocks) <= blocks.minimal_subset + 1:
         return best
-    for subset in _subsets(len(model), model.minimal_subset, hypotheses, seed):
-        part = model.subset(subset)
-        trial = gauss_newton(part, weights[subset], part.start(eMc_start), prior,
-                             max_iterations=model.subset_iterations)
-        score = _capped_score(model, trial.poses, weights, threshold)
+    for subset in _subsets(len(blocks), blocks.minimal_subset, hypotheses, seed):
+        part = blocks.subset(subset)
+        trial = gauss_newton(part, weights[subset], part.start(guess), priors,
+                             max_iterations=blocks.subset_iterations)
+        score = _capped_score(blocks, trial.values, weights, threshold)
         if score < best_score:
             best, best_score = trial, score
     return best
 
 
 def robust_solve(
-    model: MeasurementModel,
-    eMc_start: np.ndarray,
-    prior: Prior | None,
+    blocks: BlockSet,
+    guess: Values,
+    priors: list[Prior] = (),
     *,
     alpha: float = DEFAULT_ALPHA,
     hypotheses: int = 24,
     max_rounds: int = 20,
     seed: int = 0,
-    warm_start: list[np.ndarray] | None = None,
+    warm_start: Values | None = None,
 ) -> RobustFit:
     """Fit the unknowns and reject the measurements that the noise model cannot explain.
 
     Parameters
     ----------
-    model : MeasurementModel
-    eMc_start : ndarray, shape (4, 4)
-        The camera start (the robot model's value); the model derives its other unknowns.
-    prior : Prior or None
+    blocks : BlockSet
+    guess : dict of str to ndarray
+        Start values of some unknowns (e.g. the robot model's camera); the block set derives
+        the others (:meth:`BlockSet.start`).
+    priors : list of Prior
     alpha : float
         Probability that the test rejects a good measurement.
     hypotheses : int
@@ -422,7 +550,7 @@ def robust_solve(
         Cap on test-and-refit rounds.
     seed : int
         The subsets are drawn from it: the same input gives the same answer.
-    warm_start : list of ndarray, optional
+    warm_start : dict of str to ndarray, optional
         Unknowns of an earlier robust fit of the same data (with another noise model): the
         gating starts from their refit instead of the MSAC hypotheses.
 
@@ -430,28 +558,28 @@ def robust_solve(
     -------
     RobustFit
     """
-    count = len(model)
-    threshold = chi2_quantile(1.0 - alpha, model.residual_size)
-    covariances = model.covariances(model.start(eMc_start) if warm_start is None else warm_start)
+    count = len(blocks)
+    threshold = chi2_quantile(1.0 - alpha, blocks.residual_size)
+    covariances = blocks.covariances(blocks.start(guess) if warm_start is None else warm_start)
     weights = np.linalg.inv(covariances)
     if warm_start is None:
-        fit = _msac_start(model, weights, eMc_start, prior, threshold, hypotheses, seed)
+        fit = _msac_start(blocks, weights, guess, priors, threshold, hypotheses, seed)
     else:
-        fit = gauss_newton(model, weights, warm_start, prior)
+        fit = gauss_newton(blocks, weights, warm_start, priors)
     inliers = np.ones(count, dtype=bool)
     if count > 1:
-        inliers = mahalanobis2(model.residuals(fit.poses), weights) < threshold
+        inliers = mahalanobis2(blocks.residuals(fit.values), weights) < threshold
         if not inliers.any():
             inliers[:] = True
     seen: list[bytes] = []
     rounds, settled = 0, False
     for rounds in range(1, max_rounds + 1):
-        if model.state_dependent_noise:
-            covariances = model.covariances(fit.poses)
+        if blocks.state_dependent_noise:
+            covariances = blocks.covariances(fit.values)
             weights = np.linalg.inv(covariances)
         kept = np.flatnonzero(inliers)
-        fit = gauss_newton(model.subset(kept), weights[kept], fit.poses, prior)
-        residuals, d2 = leave_one_out_mahalanobis2(model, fit, covariances, inliers)
+        fit = gauss_newton(blocks.subset(kept), weights[kept], fit.values, priors)
+        residuals, d2 = leave_one_out_mahalanobis2(blocks, fit, covariances, inliers)
         if settled:
             break
         new_inliers = d2 < threshold
@@ -468,7 +596,7 @@ def robust_solve(
     return RobustFit(fit, inliers, residuals, d2, threshold, rounds, covariances)
 
 
-def estimate_noise_scales(model, robust: RobustFit, groups: dict[str, np.ndarray],
+def estimate_noise_scales(blocks, robust: RobustFit, groups: dict[str, np.ndarray],
                           scales: dict[str, float]) -> dict[str, float]:
     """One step of variance-component estimation on the inliers of ``robust``.
 
@@ -484,8 +612,8 @@ def estimate_noise_scales(model, robust: RobustFit, groups: dict[str, np.ndarray
 
     Parameters
     ----------
-    model : MeasurementModel
-        The model the fit used.
+    blocks : BlockSet
+        The block set the fit used.
     robust : RobustFit
     groups : dict of str to ndarray, shape (N, d, d)
         The shape ``G_g`` of each group whose scale is estimated.
@@ -500,7 +628,7 @@ def estimate_noise_scales(model, robust: RobustFit, groups: dict[str, np.ndarray
     kept = np.flatnonzero(robust.inliers)
     residuals = robust.residuals[kept]
     weights = np.linalg.inv(robust.covariances[kept])
-    jacobians = model.subset(kept).jacobians(robust.fit.poses, residuals)
+    jacobians = blocks.subset(kept).jacobians(robust.fit.values, residuals)
     spread = (jacobians @ robust.fit.full_covariance) @ np.swapaxes(jacobians, 1, 2)
     projector = weights - weights @ spread @ weights  # W - W J C J^T W
     whitened = np.einsum("nij,nj->ni", weights, residuals)
@@ -512,3 +640,118 @@ def estimate_noise_scales(model, robust: RobustFit, groups: dict[str, np.ndarray
         ratio = numerator / redundancy if redundancy > 1e-9 else 1.0
         updated[name] = scales[name] * float(np.clip(ratio, 1e-4, 1e4))
     return updated
+
+
+def difference(values: Values, reference: Values, layout: Layout) -> np.ndarray:
+    """The stacked perturbation (P,) that takes ``reference`` to ``values`` (inverse of :func:`retract`)."""
+    parts = []
+    for key, kind in zip(layout.keys, layout.kinds):
+        if kind == POSE:
+            parts.append(se3.log_se3(se3.inverse(reference[key]) @ values[key]))
+        else:
+            parts.append(values[key] - reference[key])
+    return np.concatenate(parts)
+
+
+class NoisyBlockSet(BlockSet, Protocol):
+    """A block set whose residual covariance is a sum of noise groups of known shape."""
+
+    def group_covariances(self, values: Values) -> dict[str, np.ndarray]:
+        """Each noise group's share (N, d, d) of the residual covariance."""
+
+    def with_noise_scales(self, scales: dict[str, float]) -> "NoisyBlockSet":
+        """The same blocks with each group's variance multiplied by ``scales[group]`` (default 1)."""
+
+
+NOISE_ROUNDS = 10
+"""Cap on the estimate-the-noise, refit rounds."""
+NOISE_SCALE_TOLERANCE = 0.1
+"""The rounds stop when no variance changes by more than this (log) and the estimate moves by
+less than 0.03 sigma: the fixed-point iteration converges linearly, and the estimate settles first."""
+REDUNDANCY_PER_NOISE_GROUP = 10
+"""Fewer redundant residual rows than this per unknown noise group: one common scale is
+estimated instead (bench/handeye.py: with 5 poses, 4 separate groups gave a mean NEES of 9.7
+and a worse camera)."""
+NOISE_SCALE_RANGE = (1e-6, 1e6)
+"""Bounds of an estimated noise variance relative to its starting value: a group the data cannot
+see (no redundancy along it) must not vanish, which would make the covariances singular."""
+
+
+@dataclass
+class NoiseEstimate:
+    """The block set with the estimated noise, its robust fit, and the variance scales found.
+
+    Attributes
+    ----------
+    blocks : NoisyBlockSet
+        With every estimated group's variance scaled by ``scales``.
+    robust : RobustFit
+    scales : dict of str to float
+        Variance multipliers of the estimated groups, relative to the block set given.
+    rounds : int
+    common_scale : bool
+        True when the data were too few to tell the groups apart (one common scale).
+    """
+
+    blocks: NoisyBlockSet
+    robust: RobustFit
+    scales: dict[str, float]
+    rounds: int
+    common_scale: bool
+
+
+def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], guess: Values,
+                                  priors: list[Prior] = (), *, alpha: float = DEFAULT_ALPHA) -> NoiseEstimate:
+    """:func:`robust_solve` alternated with :func:`estimate_noise_scales` of the groups ``estimated``.
+
+    The one outer noise loop of every estimator: fit, update the scales of the unknown groups
+    (Foerstner), refit from the last estimate, until the scales and the estimate settle.
+
+    Parameters
+    ----------
+    blocks : NoisyBlockSet
+        Its noise groups at their starting scale (the shape of each group is kept).
+    estimated : list of str
+        The groups whose scale is unknown; empty for one plain robust fit.
+    guess, priors, alpha
+        As :func:`robust_solve`.
+
+    Returns
+    -------
+    NoiseEstimate
+    """
+    robust = robust_solve(blocks, guess, priors, alpha=alpha)
+    start, total = blocks, dict.fromkeys(estimated, 1.0)
+    rounds, common = 0, False
+    layout = layout_of(blocks)
+    for rounds in range(1, NOISE_ROUNDS + 1 if estimated else 1):
+        groups = blocks.group_covariances(robust.fit.values)
+        redundancy = robust.fit.redundancy
+        common = redundancy < REDUNDANCY_PER_NOISE_GROUP * len(estimated)
+        if common:
+            joint = estimate_noise_scales(blocks, robust, {"all": sum(groups[g] for g in estimated)}, {"all": 1.0})
+            scales = dict.fromkeys(estimated, joint["all"])
+        else:
+            scales = estimate_noise_scales(blocks, robust, {g: groups[g] for g in estimated},
+                                           dict.fromkeys(estimated, 1.0))
+        total = {g: float(np.clip(total[g] * scales[g], *NOISE_SCALE_RANGE)) for g in total}
+        blocks = start.with_noise_scales(total)
+        previous = robust.fit.values
+        robust = robust_solve(blocks, previous, priors, alpha=alpha, warm_start=previous)
+        step = difference(robust.fit.values, previous, layout)
+        moved2 = float(step @ pinv_solve(robust.fit.full_covariance, step))
+        if max(abs(np.log(s)) for s in scales.values()) < NOISE_SCALE_TOLERANCE and moved2 < 1e-3:
+            break
+    return NoiseEstimate(blocks, robust, total, rounds, common)
+
+
+def normal_equations(blocks: BlockSet, values: Values, weights: np.ndarray,
+                     priors: list[Prior] = ()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(data information, prior information, gradient)`` (P, P), (P, P), (P,) of the cost at ``values``.
+
+    The gradient is of half the cost, ``sum_i J_i^T W_i r_i + sum_p J_p^T Lambda_p e_p``.
+    """
+    layout = layout_of(blocks)
+    priors = [prior for prior in priors if prior.key in layout.keys]
+    _, _, residuals, errors = _evaluate(blocks, values, weights, priors)
+    return _system(blocks, layout, values, residuals, errors, weights, priors)

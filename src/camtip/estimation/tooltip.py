@@ -60,6 +60,8 @@ def estimate_tooltip(
     inliers: np.ndarray,
     tooltip_nominal: np.ndarray,
     offset_resolution_m: float,
+    *,
+    tooltip_covariance: np.ndarray | None = None,
 ) -> TooltipEstimate:
     """Combine the two estimates of the average hole position in the end-effector frame.
 
@@ -81,6 +83,9 @@ def estimate_tooltip(
         ``e_t``, m.
     offset_resolution_m : float
         Slider step, m; 0 for exact offsets.
+    tooltip_covariance : ndarray, shape (3, 3), optional
+        Covariance of ``tooltip_nominal`` when it was estimated (a drawing tolerance in the
+        setup); it adds to the offsets' estimate (its correlation with the camera is neglected).
 
     Returns
     -------
@@ -97,6 +102,8 @@ def estimate_tooltip(
     camera_cov = jacobian @ covariance_xi @ jacobian.T + eRc @ in_camera_cov @ eRc.T
     from_offsets = np.asarray(tooltip_nominal, dtype=float) + offsets.mean(axis=0)
     offsets_cov = slider_variance(offset_resolution_m) / len(offsets) * np.eye(3)
+    if tooltip_covariance is not None:
+        offsets_cov = offsets_cov + tooltip_covariance
     # The inverse-covariance weighting in its gain form, exact also for exact offsets
     # (offsets_cov = 0 with a zero step: the combination is then the offsets' estimate).
     difference = from_camera - from_offsets

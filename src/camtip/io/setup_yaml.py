@@ -4,6 +4,8 @@
 
     hole_in_part: [0.1075, 0.0, 1.32]      # o_h, m, part frame
     tooltip_nominal: [0.0, 0.0, 0.25]      # e_t, m, end-effector frame
+    hole_in_part_std_m: 0.002              # optional: drawing tolerance of o_h (1 sigma per axis):
+    tooltip_nominal_std_m: 0.002           # optional: ... of e_t; either makes that point an unknown
     camera_nominal:                        # eMc: camera pose in the end-effector frame
       translation: [0.0023, 0.1175, -0.0101]
       quaternion_xyzw: [qx, qy, qz, qw]    # or   rpy: [roll, pitch, yaw]  (URDF order)
@@ -46,7 +48,8 @@ MIN_POSITIVE = 1e-12
 """A standard deviation or step below this (a picometre) would overflow its inverse square."""
 
 TOP_LEVEL_KEYS = {"hole_in_part", "tooltip_nominal", "camera_nominal", "prior_std",
-                  "localization_noise", "offset_resolution_m", "robot_model", "robot_pose_noise", "plan_poses"}
+                  "localization_noise", "offset_resolution_m", "robot_model", "robot_pose_noise", "plan_poses",
+                  "hole_in_part_std_m", "tooltip_nominal_std_m"}
 
 DEFAULT_APPROACH_IN_PART = (0.0, 0.0, -1.0)
 """``plan_poses.approach_in_part`` by default: the tooltip enters the hole down the part's z axis."""
@@ -340,6 +343,9 @@ def read_setup(path: str | Path, *, purpose: str = "solve") -> Setup:
         setup.robot_pose_noise_given = True
     if "plan_poses" in top.mapping:
         setup.plan_poses = _plan_poses(top)
+    for key in ("hole_in_part_std_m", "tooltip_nominal_std_m"):
+        if key in top.mapping:
+            setattr(setup, key, top.positive(key, None))
     return setup
 
 
@@ -360,6 +366,9 @@ def setup_to_dict(setup: Setup) -> dict:
         document["localization_noise"] = {
             "translation_m": np.asarray(setup.localization_noise.translation_m).tolist(),
             "rotation_rad": float(setup.localization_noise.rotation_rad)}
+    for key in ("hole_in_part_std_m", "tooltip_nominal_std_m"):
+        if getattr(setup, key) is not None:
+            document[key] = float(getattr(setup, key))
     document["robot_pose_noise"] = {"translation_m": float(setup.robot_pose_noise.translation_m),
                                     "rotation_rad": float(setup.robot_pose_noise.rotation_rad)}
     return document

@@ -24,6 +24,7 @@ from camtip.calibration import calibrate
 from camtip.estimation.baselines import plain_gauss_newton
 from camtip.estimation.fused import FusedData, FusedNoise, RobotPoseModel, jacobians, residual_covariances
 from camtip.estimation.solver import Prior, gauss_newton
+from camtip.estimation.unknowns import CAMERA, TARGET
 from camtip.model import Measurements
 from camtip.simulate import Scenario, simulate
 
@@ -55,9 +56,10 @@ def run(scenario: Scenario, trials: int, seed: int) -> dict[str, np.ndarray]:
         data = FusedData(m.bMe, m.cMo, points_e, setup.hole_in_part)
         noise = FusedNoise(setup.localization_noise, setup.robot_pose_noise, setup.offset_resolution_m)
         weights = np.linalg.inv(residual_covariances(sim.eMc_true, data, noise))
-        prior = Prior(setup.eMc_nominal, setup.prior_information)
-        out["MAP"].append(_errors(gauss_newton(RobotPoseModel(data, None), weights, [sim.eMc_true, sim.bMo_true], prior).eMc,
-                                     sim.eMc_true))
+        prior = Prior(CAMERA, setup.eMc_nominal, setup.prior_information)
+        start = {CAMERA: sim.eMc_true, TARGET: sim.bMo_true}
+        fit = gauss_newton(RobotPoseModel(data, None), weights, start, [prior])
+        out["MAP"].append(_errors(fit.values[CAMERA], sim.eMc_true))
         jac = jacobians(sim.eMc_true, sim.bMo_true, data)
         information = np.einsum("nji,njk,nkl->il", jac, weights, jac)
         information[:6, :6] += setup.prior_information

@@ -35,6 +35,7 @@ import numpy as np
 from camtip import calibrate, se3
 from camtip.estimation.fused import FusedData, FusedNoise, RobotPoseModel, residual_covariances
 from camtip.estimation.solver import gauss_newton
+from camtip.estimation.unknowns import CAMERA, TARGET
 from camtip.model import Measurements, RobotPoseNoise, Setup
 from camtip.simulate import CHESSBOARD_NOISE, simulate_hand_eye
 
@@ -73,7 +74,8 @@ def map_estimate(sim) -> np.ndarray:
     data = FusedData(sim.bMe, sim.cMo)
     noise = FusedNoise(CHESSBOARD_NOISE, RobotPoseNoise())
     weights = np.linalg.inv(residual_covariances(sim.eMc_true, data, noise))
-    return gauss_newton(RobotPoseModel(data, noise), weights, [sim.eMc_true, sim.bMo_true], None).eMc
+    start = {CAMERA: sim.eMc_true, TARGET: sim.bMo_true}
+    return gauss_newton(RobotPoseModel(data, noise), weights, start).values[CAMERA]
 
 
 def _error(eMc, truth) -> np.ndarray:

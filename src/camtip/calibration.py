@@ -26,8 +26,9 @@ from .errors import EstimationError
 from .estimation.consistency import FitTest, score_test, whole_fit_test
 from .estimation.observability import unobservable_directions
 from .estimation.points import HoleInCamera
-from .estimation.solver import DEFAULT_ALPHA, NoiseEstimate, Prior, RobustFit, robust_solve_estimating_noise
-from .estimation.stats import chi2_quantile
+from .estimation.solver import (DEFAULT_ALPHA, NoiseEstimate, Prior, RobustFit, mahalanobis2,
+                                robust_solve_estimating_noise)
+from .estimation.stats import chi2_quantile, chi2_survival
 from .estimation.tooltip import TooltipEstimate, estimate_tooltip
 from .estimation.unknowns import CAMERA, HOLE, SETUP_POINTS, TARGET, TOOLTIP, SetupPoints
 from .model import (DEFAULT_LOCALIZATION_NOISE, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
@@ -235,9 +236,22 @@ def _undetermined_axes(data_information: np.ndarray, std: float, ratio: float = 
 # --- the whole-fit test and the setup value that best explains a failure ------------------
 
 
+def _too_many_outliers(robust: RobustFit) -> bool:
+    return int((~robust.inliers).sum()) > MAX_OUTLIER_SHARE * len(robust.inliers)
+
+
 def _whole_fit(noise: NoiseEstimate, estimated: list[str]) -> FitTest:
-    """The chi-square of the used residuals; with the noise estimated, the estimated scale against its start."""
-    test = whole_fit_test(noise.robust.fit)
+    """The chi-square of the used residuals; with the noise estimated, the estimated scale against its start.
+
+    When the gating rejected more than :data:`MAX_OUTLIER_SHARE` of the measurements the few kept
+    say little: the test is then of every measurement's residual at the fit (and fails).
+    """
+    robust = noise.robust
+    if _too_many_outliers(robust):
+        cost = float(mahalanobis2(robust.residuals, np.linalg.inv(robust.covariances)).sum())
+        dof = max(1, robust.residuals.size - robust.fit.layout.size)
+        return FitTest(cost, dof, chi2_survival(cost, dof), False)
+    test = whole_fit_test(robust.fit)
     if not estimated:
         return test
     worst = max(noise.scales[group] for group in estimated)
@@ -251,7 +265,7 @@ def _mismatch_warning(test: FitTest, noise: NoiseEstimate, priors: list[Prior], 
     if test.passed:
         return []
     robust = noise.robust
-    kept = np.flatnonzero(robust.inliers)
+    kept = np.arange(len(robust.inliers)) if _too_many_outliers(robust) else np.flatnonzero(robust.inliers)
     weights = np.linalg.inv(robust.covariances[kept])
     best = None
     for key, extended in free_candidates:

@@ -539,7 +539,7 @@ def robust_solve(
     ----------
     blocks : BlockSet
     guess : dict of str to ndarray
-        Start values of some unknowns (e.g. the robot model's camera); the block set derives
+        Start values of some unknowns (e.g. a nominal value from a model); the block set derives
         the others (:meth:`BlockSet.start`).
     priors : list of Prior
     alpha : float
@@ -671,7 +671,7 @@ less than 0.03 sigma: the fixed-point iteration converges linearly, and the esti
 REDUNDANCY_PER_NOISE_GROUP = 10
 """Fewer redundant residual rows than this per unknown noise group: one common scale is
 estimated instead (bench/handeye.py: with 5 poses, 4 separate groups gave a mean NEES of 9.7
-and a worse camera)."""
+and a worse estimate)."""
 NOISE_SCALE_RANGE = (1e-6, 1e6)
 """Bounds of an estimated noise variance relative to its starting value: a group the data cannot
 see (no redundancy along it) must not vanish, which would make the covariances singular."""

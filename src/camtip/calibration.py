@@ -536,7 +536,7 @@ def _hand_eye_noise(measurements: Measurements, setup: Setup | None) -> tuple[Fu
     shape with both its scales estimated. The robot's noise is the setup's
     ``robot_pose_noise`` when given, else estimated from the default's shape.
     """
-    from .estimation.fused import FusedNoise
+    from .estimation.fused import TARGET_TRANSLATION_AXES, FusedNoise
 
     estimated = []
     if measurements.cMo_covariance is not None:
@@ -547,13 +547,28 @@ def _hand_eye_noise(measurements: Measurements, setup: Setup | None) -> tuple[Fu
         localization, target = setup.localization_noise, None
     else:
         localization, target = DEFAULT_TARGET_NOISE, None
-        estimated += ["target_translation", "target_rotation"]
+        estimated += [*TARGET_TRANSLATION_AXES, "target_rotation"]
     if setup is not None and setup.robot_pose_noise_given:
         robot = setup.robot_pose_noise
     else:
         robot = RobotPoseNoise()
         estimated += ["robot_translation", "robot_rotation"]
     return FusedNoise(localization, robot, target_covariances=target), estimated
+
+
+def _hand_eye_ladder(estimated: list[str]) -> list[list[tuple[str, ...]]]:
+    """Ways to tie the hand-eye noise groups, finest first: each group alone; the target's translation axes
+    tied; the robot's and the target's groups each tied; one scale."""
+    from .estimation.fused import TARGET_TRANSLATION_AXES
+
+    def tie(together: list[tuple[str, ...]]) -> list[tuple[str, ...]]:
+        parts = [tuple(g for g in part if g in estimated) for part in together]
+        rest = [(g,) for g in estimated if not any(g in part for part in together)]
+        return [part for part in parts if part] + rest
+
+    robot = ("robot_translation", "robot_rotation")
+    target = (*TARGET_TRANSLATION_AXES, "target_rotation", "target")
+    return [[(g,) for g in estimated], tie([TARGET_TRANSLATION_AXES]), tie([robot, target]), [tuple(estimated)]]
 
 
 def _hand_eye_prior(setup: Setup | None) -> tuple[Prior | None, np.ndarray]:
@@ -585,7 +600,7 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     priors = [prior] if prior else []
     start = closed_form(data.bMe, data.cMo)
     noise = robust_solve_estimating_noise(RobotPoseModel(data, start_noise), estimated, {CAMERA: start}, priors,
-                                          alpha=alpha)
+                                          alpha=alpha, ladder=_hand_eye_ladder(estimated))
     robust, model = noise.robust, noise.blocks
     _check_finite(robust)
     fit = robust.fit

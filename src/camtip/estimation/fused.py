@@ -51,6 +51,8 @@ POSE_SIZE = 6
 """Rows of a hand-eye measurement: the target pose alone."""
 NOISE_SOURCES = 15
 """Robot ``d_e`` (6), target ``d_o`` (6), slider ``n`` (3)."""
+TARGET_TRANSLATION_AXES = ("target_translation_x", "target_translation_y", "target_translation_z")
+"""The noise groups of the target's translation along each camera axis (x is the depth of ``ref_camera_link``)."""
 
 
 @dataclass
@@ -136,8 +138,10 @@ class FusedNoise:
             groups["target"] = block(slice(6, 12), self.target_scale * self.target_covariances)
         else:
             cRo = data.cMo[:, :3, :3]
-            axes = np.diag(np.asarray(self.localization.translation_m, dtype=float) ** 2)
-            groups["target_translation"] = block(slice(6, 9), np.einsum("nji,jk,nkl->nil", cRo, axes, cRo))
+            variances = np.asarray(self.localization.translation_m, dtype=float) ** 2 * np.ones(3)
+            for axis, name in enumerate(TARGET_TRANSLATION_AXES):
+                along = np.einsum("ni,nj->nij", cRo[:, axis], cRo[:, axis])  # cRo^T e_k e_k^T cRo
+                groups[name] = block(slice(6, 9), variances[axis] * along)
             groups["target_rotation"] = block(slice(9, 12), self.localization.rotation_rad**2 * np.eye(3))
         if data.has_holes:
             groups["slider"] = block(slice(12, 15), slider_variance(self.offset_resolution_m) * np.eye(3))
@@ -150,8 +154,9 @@ class FusedNoise:
                                self.robot.rotation_rad * root.get("robot_rotation", 1.0))
         localization = self.localization
         if localization is not None:
+            axes = np.array([root.get(name, 1.0) for name in TARGET_TRANSLATION_AXES])
             localization = LocalizationNoise(
-                np.asarray(localization.translation_m, dtype=float) * root.get("target_translation", 1.0),
+                np.asarray(localization.translation_m, dtype=float) * axes,
                 localization.rotation_rad * root.get("target_rotation", 1.0))
         return replace(self, robot=robot, localization=localization,
                        target_scale=self.target_scale * scales.get("target", 1.0))

@@ -700,8 +700,18 @@ class NoiseEstimate:
     common_scale: bool
 
 
+def _partition(estimated: list[str], ladder: list[list[tuple[str, ...]]] | None, redundancy: float):
+    """The finest partition of the estimated groups whose parts each get enough redundancy."""
+    ladder = ladder or [[(group,) for group in estimated]]
+    for partition in ladder:
+        if redundancy >= REDUNDANCY_PER_NOISE_GROUP * len(partition):
+            return partition
+    return [tuple(estimated)]
+
+
 def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], guess: Values,
-                                  priors: list[Prior] = (), *, alpha: float = DEFAULT_ALPHA) -> NoiseEstimate:
+                                  priors: list[Prior] = (), *, alpha: float = DEFAULT_ALPHA,
+                                  ladder: list[list[tuple[str, ...]]] | None = None) -> NoiseEstimate:
     """:func:`robust_solve` alternated with :func:`estimate_noise_scales` of the groups ``estimated``.
 
     The one outer noise loop of every estimator: fit, update the scales of the unknown groups
@@ -715,6 +725,11 @@ def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], g
         The groups whose scale is unknown; empty for one plain robust fit.
     guess, priors, alpha
         As :func:`robust_solve`.
+    ladder : list of partitions, optional
+        Ways to tie the estimated groups together, finest first: each partition is a list of
+        tuples of groups that share one scale. Each round uses the finest one whose parts each
+        have :data:`REDUNDANCY_PER_NOISE_GROUP` redundant rows, else one common scale. Default:
+        every group on its own, then one common scale.
 
     Returns
     -------
@@ -726,14 +741,11 @@ def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], g
     layout = layout_of(blocks)
     for rounds in range(1, NOISE_ROUNDS + 1 if estimated else 1):
         groups = blocks.group_covariances(robust.fit.values)
-        redundancy = robust.fit.redundancy
-        common = redundancy < REDUNDANCY_PER_NOISE_GROUP * len(estimated)
-        if common:
-            joint = estimate_noise_scales(blocks, robust, {"all": sum(groups[g] for g in estimated)}, {"all": 1.0})
-            scales = dict.fromkeys(estimated, joint["all"])
-        else:
-            scales = estimate_noise_scales(blocks, robust, {g: groups[g] for g in estimated},
-                                           dict.fromkeys(estimated, 1.0))
+        partition = _partition(estimated, ladder, robust.fit.redundancy)
+        common = len(partition) == 1 and len(estimated) > 1
+        shares = {"+".join(part): sum(groups[g] for g in part) for part in partition}
+        joint = estimate_noise_scales(blocks, robust, shares, dict.fromkeys(shares, 1.0))
+        scales = {g: joint["+".join(part)] for part in partition for g in part}
         total = {g: float(np.clip(total[g] * scales[g], *NOISE_SCALE_RANGE)) for g in total}
         blocks = start.with_noise_scales(total)
         previous = robust.fit.values

@@ -50,8 +50,8 @@ def run(scenario: Scenario, trials: int, seed: int) -> dict[str, np.ndarray]:
         points_e = setup.tooltip_nominal + m.offsets
         holes_c = se3.transform_points(m.cMo, setup.hole_in_part)
         out["plain_gn"].append(_errors(plain_gauss_newton(points_e, holes_c, setup.eMc_nominal), sim.eMc_true))
-        out["points"].append(_errors(calibrate(Measurements(m.offsets, m.cMo, m.sources), setup).eMc, sim.eMc_true))
-        out["fused"].append(_errors(calibrate(m, setup).eMc, sim.eMc_true))
+        out["points"].append(_errors(calibrate(Measurements(m.offsets, m.cMo, m.sources), setup).camera.aMb, sim.eMc_true))
+        out["fused"].append(_errors(calibrate(m, setup).camera.aMb, sim.eMc_true))
         data = FusedData(m.bMe, m.cMo, points_e, setup.hole_in_part)
         noise = FusedNoise(setup.localization_noise, setup.robot_pose_noise, setup.offset_resolution_m)
         weights = np.linalg.inv(residual_covariances(sim.eMc_true, data, noise))

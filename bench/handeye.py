@@ -92,7 +92,7 @@ def accuracy(poses: int, trials: int, seed: int) -> tuple[dict, dict]:
         sim = simulate_hand_eye(poses, rng)
         blind = calibrate(_measurements(sim.bMe, sim.cMo), None)
         informed = calibrate(_measurements(sim.bMe, sim.cMo), setup)
-        estimates = {names[0]: blind.eMc, names[1]: informed.eMc, names[2]: map_estimate(sim),
+        estimates = {names[0]: blind.camera.aMb, names[1]: informed.camera.aMb, names[2]: map_estimate(sim),
                      names[3]: blind.start_eMc}
         for name, method in methods.items():
             estimates[name] = opencv_hand_eye(sim.bMe, sim.cMo, method)
@@ -100,8 +100,8 @@ def accuracy(poses: int, trials: int, seed: int) -> tuple[dict, dict]:
             xi = _error(eMc, sim.eMc_true) if np.all(np.isfinite(eMc)) else np.full(6, np.pi)
             errors[name].append([np.linalg.norm(xi[3:]), np.linalg.norm(xi[:3])])
         for name, result in ((names[0], blind), (names[1], informed)):
-            xi = _error(result.eMc, sim.eMc_true)
-            nees[name].append(float(xi @ np.linalg.solve(result.covariance, xi)))
+            xi = _error(result.camera.aMb, sim.eMc_true)
+            nees[name].append(float(xi @ np.linalg.solve(result.camera.covariance, xi)))
     rms = {name: np.sqrt(np.mean(np.square(values), axis=0)) for name, values in errors.items()}
     return rms, {name: float(np.mean(values)) for name, values in nees.items()}
 
@@ -119,10 +119,10 @@ def misdetection(trials: int, seed: int, *, poses: int = 20) -> dict:
         cMo = sim.cMo.copy()
         cMo[bad] = cMo[bad] @ se3.exp_se3(kick)
         result = calibrate(_measurements(sim.bMe, cMo), None)
-        named += bad in result.outliers
+        named += bad in result.diagnostics.outliers
         keep = np.delete(np.arange(poses), bad)
         clean = calibrate(_measurements(sim.bMe[keep], sim.cMo[keep]), None)
-        for target, eMc in ((with_bad, result.eMc), (without, clean.eMc)):
+        for target, eMc in ((with_bad, result.camera.aMb), (without, clean.camera.aMb)):
             xi = _error(eMc, sim.eMc_true)
             target.append([xi[3:] @ xi[3:], xi[:3] @ xi[:3]])
     ratio = np.sqrt(np.mean(with_bad, axis=0) / np.mean(without, axis=0))
@@ -140,7 +140,7 @@ def degenerate(trials: int, seed: int) -> dict:
         for name, bMe in (("one axis", sim.bMe[0] @ turns), ("identical", np.repeat(sim.bMe[:1], 8, axis=0))):
             cMo = se3.inverse(bMe @ sim.eMc_true) @ sim.bMo_true
             cMo[:, :3, 3] += rng.normal(size=(8, 3)) * 3e-4
-            counts[name].append(len(calibrate(_measurements(bMe, cMo), None).unobservable))
+            counts[name].append(len(calibrate(_measurements(bMe, cMo), None).diagnostics.unobservable))
     return {name: (min(values), max(values)) for name, values in counts.items()}
 
 
@@ -170,7 +170,7 @@ def images(sets: int, seed: int) -> dict:
             full = api.handeye(folder, board=BOARD)
             views, intrinsics = full.images.views, full.images.intrinsics
             bMe, cMo = full.images.bMe, full.images.cMo
-            estimates = {"camtip (images)": full.eMc}
+            estimates = {"camtip (images)": full.camera.aMb}
             for name, method in _opencv_methods().items():
                 estimates[name] = opencv_hand_eye(bMe, cMo, method)
             for name, eMc in estimates.items():
@@ -180,7 +180,7 @@ def images(sets: int, seed: int) -> dict:
                 part = calibrate(Measurements(None, cMo[keep], bMe=bMe[keep], cMo_covariance=full.images.covariances[keep],
                                               numbers=[views[j].index for j in keep]), None)
                 held_out.setdefault("camtip (images)", []).append(
-                    _predicted_corner_rms(view, part.eMc, part.target.bMo, intrinsics))
+                    _predicted_corner_rms(view, part.camera.aMb, part.target.aMb, intrinsics))
                 for name, method in _opencv_methods().items():
                     eMc = opencv_hand_eye(bMe[keep], cMo[keep], method)
                     bMo = se3.mean_pose(bMe[keep] @ eMc @ cMo[keep])

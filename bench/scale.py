@@ -60,7 +60,7 @@ def main() -> None:
                        "--json", str(Path(folder) / f"r{size}.json")]
             cli_s, _ = best_time(lambda: subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL), 1)
             print(f"{size:7d} {read_s:10.3f} {calibrate_s:11.3f} {solve_s:8.3f} "
-                  f"{1e6 * solve_s / size:15.1f} {cli_s:12.3f} {len(result.outliers):8d}")
+                  f"{1e6 * solve_s / size:15.1f} {cli_s:12.3f} {len(result.diagnostics.outliers):8d}")
 
 
 if __name__ == "__main__":

@@ -33,15 +33,15 @@ def _variants(result, checks, setup):
     """Misses (K, 3) and named covariances (K, 3, 3) of the check lines."""
     verification = verify_measurements(checks, setup, result)
     holes = se3.transform_points(checks.cMo, setup.hole_in_part)
-    noise, _ = hole_noise(checks.cMo, setup, result.noise_sigma_m)
-    J = offset_jacobians(result.eMc, holes)
-    calibration_only = J @ result.covariance @ np.swapaxes(J, 1, 2)
+    noise, _ = hole_noise(checks.cMo, setup, result.isotropic_sigma_m)
+    J = offset_jacobians(result.camera.aMb, holes)
+    calibration_only = J @ result.camera.covariance @ np.swapaxes(J, 1, 2)
     slider = setup.offset_resolution_m**2 / 12 * np.eye(3)
     variants = {"camtip (calibration + view + slider)": verification.covariances}
     if setup.localization_noise is not None:
         variants.update({
             "slider counted twice": verification.covariances + slider,
-            "without the calibration term": miss_covariances(result.eMc, np.zeros((6, 6)), holes, noise),
+            "without the calibration term": miss_covariances(result.camera.aMb, np.zeros((6, 6)), holes, noise),
             "without the view's noise": calibration_only + slider,
             "view noise not rotated to e": calibration_only + noise,
         })

@@ -61,10 +61,10 @@ def _answers(seed: int) -> bool:
         result = calibrate(measurements, setup)
     except EstimationError:
         return False
-    for array in (result.eMc, result.covariance, result.tooltip.in_end_effector, result.tooltip.covariance,
-                  result.residuals):
+    for array in (result.camera.aMb, result.camera.covariance, result.tooltip.in_end_effector, result.tooltip.covariance,
+                  result.diagnostics.residuals["hole_in_camera"]):
         assert np.all(np.isfinite(array))
-    se3.check_pose(result.eMc, tolerance=1e-6)
+    se3.check_pose(result.camera.aMb, tolerance=1e-6)
     result_to_dict(result)
     format_summary(result)
     return True

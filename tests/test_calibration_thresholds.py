@@ -32,7 +32,7 @@ INSIDE, OUTSIDE = 0.97, 1.03
 
 
 def _texts(result) -> list[str]:
-    return [str(w) for w in result.warnings]
+    return [str(w) for w in result.diagnostics.warnings]
 
 
 def _warns(result, fragment: str) -> bool:
@@ -107,7 +107,7 @@ def test_a_measurement_is_rejected_exactly_beyond_the_gross_error_level(side):
     size = np.sqrt(side * threshold / _leave_one_out_unit(measurements, setup, sim.eMc_true, index, direction))
     measurements.cMo[index, :3, 3] += size * direction
     result = calibrate(measurements, setup)
-    assert result.outliers == ([index] if side > 1 else []), (size, result.outliers)
+    assert result.diagnostics.outliers == ([index] if side > 1 else []), (size, result.diagnostics.outliers)
     assert _warns(result, "rejected as gross errors") == (side > 1)
 
 
@@ -122,7 +122,7 @@ def test_the_rejected_share_is_warned_about_above_thirty_percent(gross, warned):
                    np.random.default_rng(42), noise_free)
     setup = dataclasses.replace(cell_setup(), eMc_nominal=sim.setup.eMc_nominal)
     result = calibrate(sim.measurements, setup)
-    assert result.outliers == sim.outliers.tolist()
+    assert result.diagnostics.outliers == sim.outliers.tolist()
     assert _warns(result, "more than 30% of the measurements were rejected") == warned
 
 
@@ -159,8 +159,8 @@ def test_a_camera_far_from_nominal_is_warned_about_beyond_four_prior_sigmas(part
         xi = np.zeros(6)
         xi[3 * k:3 * k + 3] = sigmas * sigma * direction
         result = calibrate(_twin(sim, setup.eMc_nominal @ se3.exp_se3(xi)), setup)
-        sigmas *= target / _shift_sigmas(result.eMc, setup)[k]
-    shift = _shift_sigmas(result.eMc, setup)
+        sigmas *= target / _shift_sigmas(result.camera.aMb, setup)[k]
+    shift = _shift_sigmas(result.camera.aMb, setup)
     assert abs(shift[k] / 4.0 - side) < 0.005 and shift[1 - k] < 2.0, shift  # the other well inside
     assert _warns(result, "from camera_nominal") == (side > 1)
 
@@ -208,9 +208,9 @@ def test_a_direction_is_undetermined_below_a_quarter_of_the_prior_information(si
     ratios, vectors = scipy.linalg.eigh(_information(measurements, setup, sim.eMc_true), setup.prior_information)
     assert abs(ratios[0] / 0.25 - side) < 1e-6 and ratios[1] > 0.5, ratios
     result = calibrate(measurements, setup)
-    assert len(result.unobservable) == (1 if side < 1 else 0), [str(d.description) for d in result.unobservable]
+    assert len(result.diagnostics.unobservable) == (1 if side < 1 else 0), [str(d.description) for d in result.diagnostics.unobservable]
     if side < 1:
-        twist = np.asarray(result.unobservable[0].twist)
+        twist = np.asarray(result.diagnostics.unobservable[0].twist)
         weakest = vectors[:, 0]  # scipy normalises u^T Lambda u = 1
         assert abs(abs(twist @ setup.prior_information @ weakest) - 1.0) < 1e-6
         assert abs(twist @ setup.prior_information @ twist - 1.0) < 1e-6

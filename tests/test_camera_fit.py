@@ -79,9 +79,9 @@ def test_noise_free_data_through_calibrate_with_the_prior(rng):
     setup.offset_resolution_m = 1e-9
     cMo = se3.make_pose(np.broadcast_to(np.eye(3), (12, 3, 3)), holes_c - setup.hole_in_part)
     result = calibrate(Measurements(points_e - setup.tooltip_nominal, cMo), setup)
-    assert result.outliers == []
-    assert se3.rotation_angle(result.eMc[:3, :3].T @ truth[:3, :3]) < 1e-9
-    assert np.linalg.norm(result.eMc[:3, 3] - truth[:3, 3]) < 1e-9
+    assert result.diagnostics.outliers == []
+    assert se3.rotation_angle(result.camera.aMb[:3, :3].T @ truth[:3, :3]) < 1e-9
+    assert np.linalg.norm(result.camera.aMb[:3, 3] - truth[:3, 3]) < 1e-9
     np.testing.assert_allclose(result.tooltip.in_end_effector, points_e.mean(axis=0), atol=1e-9)
 
 
@@ -94,9 +94,9 @@ def test_noise_free_data_with_exact_offsets(rng):
     setup.offset_resolution_m = 0.0
     cMo = se3.make_pose(np.broadcast_to(np.eye(3), (12, 3, 3)), holes_c - setup.hole_in_part)
     result = calibrate(Measurements(points_e - setup.tooltip_nominal, cMo), setup)
-    assert result.outliers == [] and np.all(np.isfinite(result.covariance))
-    assert se3.rotation_angle(result.eMc[:3, :3].T @ truth[:3, :3]) < 1e-9
-    assert np.linalg.norm(result.eMc[:3, 3] - truth[:3, 3]) < 1e-9
+    assert result.diagnostics.outliers == [] and np.all(np.isfinite(result.camera.covariance))
+    assert se3.rotation_angle(result.camera.aMb[:3, :3].T @ truth[:3, :3]) < 1e-9
+    assert np.linalg.norm(result.camera.aMb[:3, 3] - truth[:3, 3]) < 1e-9
     # exact offsets carry all the weight: the combination is their mean, with no variance left
     np.testing.assert_array_equal(result.tooltip.from_offsets_covariance, np.zeros((3, 3)))
     np.testing.assert_allclose(result.tooltip.in_end_effector, points_e.mean(axis=0), atol=1e-15)

@@ -64,14 +64,14 @@ def _pose(document) -> np.ndarray:
 def test_the_pose_is_the_camera_in_the_end_effector_in_xyzw_and_urdf_rpy(solved):
     _, document, result, truth = solved
     camera = document["camera_in_end_effector"]
-    expected = Rotation.from_matrix(result.eMc[:3, :3]).as_quat()
+    expected = Rotation.from_matrix(result.camera.aMb[:3, :3]).as_quat()
     expected = expected if expected[3] >= 0 else -expected
     np.testing.assert_allclose(camera["quaternion_xyzw"], expected, atol=EXACT)
     assert camera["quaternion_xyzw"][3] >= 0
     # scipy's lower-case "xyz" is extrinsic: R = Rz(yaw) Ry(pitch) Rx(roll), URDF's rpy
-    np.testing.assert_allclose(camera["rpy"], Rotation.from_matrix(result.eMc[:3, :3]).as_euler("xyz"), atol=EXACT)
-    np.testing.assert_allclose(camera["translation"], result.eMc[:3, 3], atol=EXACT)
-    np.testing.assert_allclose(camera["covariance"], result.covariance, atol=0, rtol=EXACT)
+    np.testing.assert_allclose(camera["rpy"], Rotation.from_matrix(result.camera.aMb[:3, :3]).as_euler("xyz"), atol=EXACT)
+    np.testing.assert_allclose(camera["translation"], result.camera.aMb[:3, 3], atol=EXACT)
+    np.testing.assert_allclose(camera["covariance"], result.camera.covariance, atol=0, rtol=EXACT)
     # the camera in the end effector, not its inverse: close to the truth (4 sigma per axis of xi)
     xi = se3.log_se3(se3.inverse(_pose(camera)) @ _pose(truth["camera_in_end_effector"]))
     assert np.all(np.abs(xi) < 4 * np.sqrt(np.diag(camera["covariance"]))), xi
@@ -116,13 +116,13 @@ def test_an_undetermined_twist_is_in_the_camera_frame(rng):
     screw axis ``w x v / |w|^2`` (camera frame) passes through the offsets' points."""
     sim = simulate(Scenario(6, 0.06, "line"), rng)
     result = calibrate(sim.measurements, sim.setup)
-    twist = np.asarray(result.unobservable[0].twist)
+    twist = np.asarray(result.diagnostics.unobservable[0].twist)
     v, w = twist[:3], twist[3:]
     points_e = sim.setup.tooltip_nominal + sim.measurements.offsets
     line = np.linalg.svd(points_e - points_e.mean(axis=0))[2][0]
-    assert abs(result.eMc[:3, :3] @ w @ line) / np.linalg.norm(w) > 0.99
+    assert abs(result.camera.aMb[:3, :3] @ w @ line) / np.linalg.norm(w) > 0.99
     assert abs(w @ line) / np.linalg.norm(w) < 0.9  # the frame matters for this test
-    axis_point_e = result.eMc[:3, :3] @ (np.cross(w, v) / (w @ w)) + result.eMc[:3, 3]
+    axis_point_e = result.camera.aMb[:3, :3] @ (np.cross(w, v) / (w @ w)) + result.camera.aMb[:3, 3]
     gap = points_e.mean(axis=0) - axis_point_e
     assert np.linalg.norm(gap - (gap @ line) * line) < 1e-3
 
@@ -139,8 +139,8 @@ def test_measurements_are_numbered_across_files_in_the_order_read(solved, tmp_pa
     first.write_text("\n".join(lines[:split]) + "\n")
     second.write_text("# the rest\n" + "\n".join(lines[split:]) + "\n")
     result = solve([first, second], files.setup)
-    assert result.outliers == document["outliers"]
-    np.testing.assert_allclose(result.residuals, document["residuals_m"], atol=EXACT)
+    assert result.diagnostics.outliers == document["outliers"]
+    np.testing.assert_allclose(result.diagnostics.residuals["hole_in_camera"], document["residuals_m"], atol=EXACT)
 
 
 def test_handeye_json_has_the_contract_keys(tmp_path):
@@ -176,8 +176,8 @@ def test_the_fused_estimate_without_a_noise_model_uses_the_stated_rgbd_figures(r
     stated = dataclasses.replace(sim.setup, localization_noise=LocalizationNoise(np.array([0.003, 0.001, 0.001]),
                                                                                 0.0035))
     without = calibrate(sim.measurements, dataclasses.replace(sim.setup, localization_noise=None))
-    assert any("3, 1, 1 mm and 0.0035 rad" in str(w) for w in without.warnings)
-    np.testing.assert_allclose(without.eMc, calibrate(sim.measurements, stated).eMc, atol=1e-12)
+    assert any("3, 1, 1 mm and 0.0035 rad" in str(w) for w in without.diagnostics.warnings)
+    np.testing.assert_allclose(without.camera.aMb, calibrate(sim.measurements, stated).camera.aMb, atol=1e-12)
 
 
 @pytest.mark.parametrize("scenario", [Scenario(6, 0.06, "line"), Scenario(2, 0.06, "box", robot_poses=True)])
@@ -194,6 +194,6 @@ def test_the_covariance_is_a_posterior_within_the_prior(rng, scenario):
     sim = simulate(scenario, rng)
     result = calibrate(sim.measurements, sim.setup)
     scale = np.sqrt(np.diag(np.linalg.inv(sim.setup.prior_information)))
-    relative = np.linalg.eigvalsh(result.covariance / np.outer(scale, scale))  # the prior is 1
+    relative = np.linalg.eigvalsh(result.camera.covariance / np.outer(scale, scale))  # the prior is 1
     assert relative.min() > 0 and relative.max() < 1.1, relative
     assert relative.max() > 0.5, relative  # the weak direction is there to be tested

@@ -149,13 +149,13 @@ def test_done_when_rotation_rms_within_1_15_of_the_map_optimum_and_the_bound():
     for _ in range(200):
         sim = simulate(DONE_WHEN, rng)
         result = calibrate(sim.measurements, sim.setup)
-        xi = se3.log_se3(se3.inverse(result.eMc) @ sim.eMc_true)
+        xi = se3.log_se3(se3.inverse(result.camera.aMb) @ sim.eMc_true)
         errors.append(xi[3:] @ xi[3:])
         best = se3.log_so3(_map_on_same_data(sim)[:3, :3].T @ sim.eMc_true[:3, :3])
         optimum.append(best @ best)
         bounds.append(np.trace(_bound_at_truth(sim)[3:, 3:]))
-        if not result.outliers:
-            nees.append(xi @ np.linalg.solve(result.covariance, xi))
+        if not result.diagnostics.outliers:
+            nees.append(xi @ np.linalg.solve(result.camera.covariance, xi))
     rms, map_rms, bound = (np.sqrt(np.mean(x)) for x in (errors, optimum, bounds))
     assert np.degrees(bound) < 0.4  # the "about 0.3 deg" (points alone: about 2.5)
     assert rms < 1.15 * map_rms, (np.degrees(rms), np.degrees(map_rms))
@@ -173,7 +173,7 @@ def test_fused_beats_points_only_on_the_same_data():
         m = sim.measurements
         for target, measurements in ((fused, m), (points, Measurements(m.offsets, m.cMo, m.sources))):
             result = calibrate(measurements, sim.setup)
-            target.append(se3.rotation_angle(result.eMc[:3, :3].T @ sim.eMc_true[:3, :3]))
+            target.append(se3.rotation_angle(result.camera.aMb[:3, :3].T @ sim.eMc_true[:3, :3]))
     # Points alone give degrees (about 2.5), fused tenths: at least a factor 4 on 40 trials.
     assert np.sqrt(np.mean(np.square(points))) > 4 * np.sqrt(np.mean(np.square(fused)))
 
@@ -184,9 +184,10 @@ def test_part_in_base_is_found_with_an_honest_covariance():
     for _ in range(60):
         sim = simulate(DONE_WHEN, rng)
         result = calibrate(sim.measurements, sim.setup)
-        eta = se3.log_se3(se3.inverse(result.part_in_base.bMo) @ sim.bMo_true)
-        nees.append(eta @ np.linalg.solve(result.part_in_base.covariance, eta))
-        assert result.outlier_dof == 9 and result.fused_residuals.shape == (4, 9)
+        eta = se3.log_se3(se3.inverse(result.target.aMb) @ sim.bMo_true)
+        nees.append(eta @ np.linalg.solve(result.target.covariance, eta))
+        assert result.diagnostics.outlier_dof == 9 and {k: v.shape for k, v in result.diagnostics.residuals.items()} == \
+            {"hole_in_camera": (4, 3), "target_pose": (4, 6), "hole_in_base": (4, 3)}
     # chi-square 6 dof averaged over 60: 6 +- 0.45; 4.5 .. 7.8 is more than 3 spreads.
     assert 4.5 < np.mean(nees) < 7.8
 
@@ -197,28 +198,28 @@ def test_gross_error_is_rejected():
     for seed in range(10):
         sim = simulate(scenario, np.random.default_rng(seed))
         result = calibrate(sim.measurements, sim.setup)
-        found += set(sim.outliers.tolist()) <= set(result.outliers)
-        assert len(result.outliers) <= 2
-        assert se3.rotation_angle(result.eMc[:3, :3].T @ sim.eMc_true[:3, :3]) < np.deg2rad(1.0)
+        found += set(sim.outliers.tolist()) <= set(result.diagnostics.outliers)
+        assert len(result.diagnostics.outliers) <= 2
+        assert se3.rotation_angle(result.camera.aMb[:3, :3].T @ sim.eMc_true[:3, :3]) < np.deg2rad(1.0)
     assert found == 10
 
 
 def test_fit_with_a_single_measurement_leaves_the_prior_in_charge():
     sim = simulate(Scenario(measurements=1, robot_poses=True), np.random.default_rng(5))
     result = calibrate(sim.measurements, sim.setup)
-    assert np.all(np.isfinite(result.covariance))
+    assert np.all(np.isfinite(result.camera.covariance))
     # One pose fixes bMo; then the hole gives 3 constraints on eMc (eMc cMo o_h = p):
     # 3 of the 6 directions stay with the prior.
-    assert len(result.unobservable) == 3
-    assert all("orientations" in d.description for d in result.unobservable)
+    assert len(result.diagnostics.unobservable) == 3
+    assert all("orientations" in d.description for d in result.diagnostics.unobservable)
     # ... and the three it fixes are those that bring the measured hole onto the tooltip.
-    assert np.linalg.norm(result.residuals[0]) < 1e-3
+    assert np.linalg.norm(result.diagnostics.residuals["hole_in_camera"][0]) < 1e-3
 
 
 def test_done_when_data_determine_the_camera():
     sim = simulate(DONE_WHEN, np.random.default_rng(9))
     result = calibrate(sim.measurements, sim.setup)
-    assert result.unobservable == []
+    assert result.diagnostics.unobservable == []
 
 
 def test_robust_fit_converges_from_the_nominal():
@@ -238,5 +239,5 @@ def test_robot_poses_that_do_not_fit_are_warned_about():
     sim = simulate(DONE_WHEN, np.random.default_rng(21))
     m = sim.measurements
     wrong = Measurements(m.offsets, m.cMo, m.sources, bMe=se3.inverse(m.bMe))  # eMb instead of bMe
-    assert any("disagree with the noise model" in w for w in calibrate(wrong, sim.setup).warnings)
-    assert not any("disagree with the noise model" in w for w in calibrate(m, sim.setup).warnings)
+    assert any("disagree with the noise model" in w for w in calibrate(wrong, sim.setup).diagnostics.warnings)
+    assert not any("disagree with the noise model" in w for w in calibrate(m, sim.setup).diagnostics.warnings)

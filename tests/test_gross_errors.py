@@ -23,4 +23,4 @@ def test_a_quarter_of_large_gross_errors_is_found(robot_poses):
         sim = simulate(Scenario(12, 0.06, "box", gross_errors=3, gross_error_m=(0.1, 0.3),
                                 robot_poses=robot_poses), rng)
         result = calibrate(sim.measurements, sim.setup)
-        assert result.outliers == sim.outliers.tolist()
+        assert result.diagnostics.outliers == sim.outliers.tolist()

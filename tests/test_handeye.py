@@ -109,7 +109,7 @@ def test_noise_free_data_give_the_truth():
     sim = simulate_hand_eye(6, np.random.default_rng(1), noise=none, robot_noise=RobotPoseNoise(0.0, 0.0))
     assert np.allclose(closed_form(sim.bMe, sim.cMo), sim.eMc_true, atol=1e-9)
     fit = calibrate_hand_eye(sim.bMe, sim.cMo)
-    assert np.allclose(fit.eMc, sim.eMc_true, atol=1e-9) and np.allclose(fit.target.bMo, sim.bMo_true, atol=1e-9)
+    assert np.allclose(fit.eMc, sim.eMc_true, atol=1e-9) and np.allclose(fit.target.aMb, sim.bMo_true, atol=1e-9)
     assert fit.spread.translation_rms_m < 1e-9
 
 
@@ -142,10 +142,10 @@ def test_spread_is_distance_and_angle_from_the_target():
     sim = simulate_hand_eye(5, np.random.default_rng(4))
     fit = calibrate_hand_eye(sim.bMe, sim.cMo)
     poses = sim.bMe @ fit.eMc @ sim.cMo
-    s = spread(sim.bMe, fit.eMc, sim.cMo, fit.target.bMo)
+    s = spread(sim.bMe, fit.eMc, sim.cMo, fit.target.aMb)
     k = 2
-    assert np.isclose(s.translation_m[k], np.linalg.norm(poses[k, :3, 3] - fit.target.bMo[:3, 3]))
-    assert np.isclose(s.rotation_rad[k], np.linalg.norm(pin.log3(fit.target.bMo[:3, :3].T @ poses[k, :3, :3])))
+    assert np.isclose(s.translation_m[k], np.linalg.norm(poses[k, :3, 3] - fit.target.aMb[:3, 3]))
+    assert np.isclose(s.rotation_rad[k], np.linalg.norm(pin.log3(fit.target.aMb[:3, :3].T @ poses[k, :3, :3])))
     assert np.isclose(s.rotation_rms_rad, np.sqrt(np.mean(s.rotation_rad**2)))
     assert np.isclose(s.translation_rms_m, np.sqrt(np.mean(s.translation_m**2)))
 
@@ -158,7 +158,7 @@ def test_one_rotation_axis_is_warned_about():
     bMe = np.array([t @ base for t in turns])
     bMo = bMe[0] @ sim.eMc_true @ sim.cMo[0]
     cMo = se3.inverse(bMe @ sim.eMc_true) @ bMo
-    assert any("one axis" in w for w in calibrate_hand_eye(bMe, cMo).warnings)
+    assert any("one axis" in w for w in calibrate_hand_eye(bMe, cMo).diagnostics.warnings)
 
 
 def test_command_writes_the_documented_json(tmp_path, capsys):
@@ -208,9 +208,9 @@ def test_noise_estimated_from_the_data_gives_an_honest_covariance():
     for _ in range(40):
         sim = simulate_hand_eye(12, rng)
         result = calibrate_hand_eye(sim.bMe, sim.cMo)
-        xi = se3.log_se3(se3.inverse(result.eMc) @ sim.eMc_true)
-        nees.append(xi @ np.linalg.solve(result.covariance, xi))
-        assert result.diagnostics.noise["estimated"] and result.unobservable == []
+        xi = se3.log_se3(se3.inverse(result.camera.aMb) @ sim.eMc_true)
+        nees.append(xi @ np.linalg.solve(result.camera.covariance, xi))
+        assert result.diagnostics.noise["estimated"] and result.diagnostics.unobservable == []
     assert 4.5 <= np.mean(nees) <= 8.0, np.mean(nees)
 
 
@@ -223,11 +223,11 @@ def test_a_misdetected_board_is_named_and_does_not_drag_the_camera():
         sim = simulate_hand_eye(20, rng)
         bad = int(rng.integers(20))
         result = calibrate_hand_eye(sim.bMe, _kicked(sim, bad, rng))
-        assert result.outliers == [bad]
-        assert any(w.code == "gross_errors" and f"pose {bad}" in w for w in result.warnings)
+        assert result.diagnostics.outliers == [bad]
+        assert any(w.code == "gross_errors" and f"pose {bad}" in w for w in result.diagnostics.warnings)
         keep = np.delete(np.arange(20), bad)
         clean = calibrate_hand_eye(sim.bMe[keep], sim.cMo[keep])
-        for target, eMc in ((with_bad, result.eMc), (without, clean.eMc)):
+        for target, eMc in ((with_bad, result.camera.aMb), (without, clean.camera.aMb)):
             xi = se3.log_se3(se3.inverse(eMc) @ sim.eMc_true)
             target.append(xi @ xi)
     assert np.sqrt(np.mean(with_bad) / np.mean(without)) <= 1.25
@@ -247,9 +247,9 @@ def test_rotations_about_one_axis_leave_the_translation_along_it_undetermined():
     rng = np.random.default_rng(33)
     sim, bMe, cMo, axis = _one_axis_data(rng)
     result = calibrate_hand_eye(bMe, cMo)
-    assert len(result.unobservable) >= 1 and not result.determined
-    translations = [d for d in result.unobservable if d.kind == "translation"]
-    assert translations, [d.description for d in result.unobservable]
+    assert len(result.diagnostics.unobservable) >= 1 and not result.determined
+    translations = [d for d in result.diagnostics.unobservable if d.kind == "translation"]
+    assert translations, [d.description for d in result.diagnostics.unobservable]
     # the axis of the turns, seen from the end effector (the turns act on the right of bMe_0)
     assert abs(translations[0].axis_direction_e @ axis) > 0.99
     assert "all rotations about one axis" in translations[0].description
@@ -263,8 +263,8 @@ def test_identical_poses_determine_nothing():
     cMo = se3.inverse(bMe @ sim.eMc_true) @ sim.bMo_true
     cMo[:, :3, 3] += rng.normal(size=(6, 3)) * 3e-4
     result = calibrate_hand_eye(bMe, cMo)
-    assert len(result.unobservable) >= 3
-    assert "identical" in result.unobservable[0].description
+    assert len(result.diagnostics.unobservable) >= 3
+    assert "identical" in result.diagnostics.unobservable[0].description
 
 
 def test_command_on_undetermined_data_gives_no_joint_origin(tmp_path, capsys):

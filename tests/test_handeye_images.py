@@ -83,7 +83,7 @@ def test_images_and_pose_files_go_through_the_same_estimator(dataset, tmp_path):
     from_files = api.handeye(copy)
     assert from_files.measurements.numbers == from_images.measurements.numbers
     assert from_images.measurements.cMo_covariance is not None and from_files.measurements.cMo_covariance is None
-    gap = se3.log_se3(se3.inverse(from_files.eMc) @ from_images.eMc)
+    gap = se3.log_se3(se3.inverse(from_files.camera.aMb) @ from_images.camera.aMb)
     assert np.linalg.norm(gap) < 2e-3  # different weights (per-image covariance vs estimated model)
 
 

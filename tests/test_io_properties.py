@@ -272,12 +272,12 @@ def test_result_json_round_trip(folder, seed, count, gross):
     assert back == json.loads(json.dumps(result_to_dict(result)))
     camera = back["camera_in_end_effector"]
     eMc = se3.pose_from_translation_quaternion(np.array(camera["translation"]), np.array(camera["quaternion_xyzw"]))
-    np.testing.assert_allclose(eMc, result.eMc, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(eMc, result.camera.aMb, rtol=0, atol=1e-12)
     np.testing.assert_allclose(se3.make_pose(se3.rpy_to_matrix(np.array(camera["rpy"])), camera["translation"]),
-                               result.eMc, rtol=0, atol=1e-12)
-    np.testing.assert_array_equal(np.array(camera["covariance"]), result.covariance)
-    np.testing.assert_array_equal(np.array(back["residuals_m"]), result.residuals)
-    assert back["outliers"] == result.outliers
+                               result.camera.aMb, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(np.array(camera["covariance"]), result.camera.covariance)
+    np.testing.assert_array_equal(np.array(back["residuals_m"]), result.diagnostics.residuals["hole_in_camera"])
+    assert back["outliers"] == result.diagnostics.outliers
 
 
 def test_format_line_is_what_the_reader_reads():

@@ -73,7 +73,7 @@ def test_joints_feed_the_fused_estimate(urdf, tmp_path):
     m = Measurements(sim.measurements.offsets, sim.measurements.cMo, sim.measurements.sources, joints=joints)
     resolved = with_robot_poses(m, setup)
     assert np.allclose(resolved.bMe, [_by_hand(q) for q in joints], atol=1e-12)
-    assert calibrate(resolved, setup).part_in_base is not None
+    assert calibrate(resolved, setup).target is not None
 
     with pytest.raises(MeasurementError, match="number of joint values") as info:
         with_robot_poses(Measurements(m.offsets, m.cMo, m.sources, joints=[q[:2] for q in joints]), setup)

@@ -19,8 +19,8 @@ def test_generalised_ratios_against_a_direct_check(rng):
 def test_offsets_on_a_line_leave_the_rotation_about_that_line(rng):
     sim = simulate(Scenario(6, 0.06, "line"), rng)
     result = calibrate(sim.measurements, sim.setup)
-    rotations = [d for d in result.unobservable if d.kind == "rotation"]
-    assert rotations, [d.description for d in result.unobservable]
+    rotations = [d for d in result.diagnostics.unobservable if d.kind == "rotation"]
+    assert rotations, [d.description for d in result.diagnostics.unobservable]
     weakest = rotations[0]
     points = sim.setup.tooltip_nominal + sim.measurements.offsets
     line = np.linalg.svd(points - points.mean(axis=0))[2][0]
@@ -29,29 +29,29 @@ def test_offsets_on_a_line_leave_the_rotation_about_that_line(rng):
     offset = points.mean(axis=0) - weakest.axis_point_e
     assert np.linalg.norm(offset - (offset @ line) * line) < 1e-3
     assert "lie on a line" in weakest.description and "spread them in a plane" in weakest.description
-    assert weakest.description in result.warnings
+    assert weakest.description in result.diagnostics.warnings
 
 
 def test_equal_offsets_say_only_the_tooltip_is_calibrated(rng):
     sim = simulate(Scenario(4, 0.015, "same"), rng)
     result = calibrate(sim.measurements, sim.setup)
-    assert len(result.unobservable) >= 3
+    assert len(result.diagnostics.unobservable) >= 3
     assert all("nearly equal" in d.description and "only the tooltip is calibrated" in d.description
-               for d in result.unobservable)
+               for d in result.diagnostics.unobservable)
     # the camera rotation stays near the robot model's value (the translation the data fix
     # tilts it by about |translation error| / 0.28 m, one prior sigma), not the 100 degrees
     # of a closed-form fit: within four prior sigmas
-    angle = se3.rotation_angle(result.eMc[:3, :3].T @ sim.setup.eMc_nominal[:3, :3])
+    angle = se3.rotation_angle(result.camera.aMb[:3, :3].T @ sim.setup.eMc_nominal[:3, :3])
     assert angle < 4 * sim.setup.prior_std_rotation_rad
 
 
 def test_spread_offsets_determine_everything(rng):
     sim = simulate(Scenario(12, 0.06, "box"), rng)
     result = calibrate(sim.measurements, sim.setup)
-    assert result.unobservable == []
-    ratios, _ = information_ratios(result.data_information, result.prior_information)
+    assert result.diagnostics.unobservable == []
+    ratios, _ = information_ratios(result.diagnostics.data_information, result.diagnostics.prior_information)
     assert ratios.min() > 0.25
-    assert unobservable_directions(result.data_information, result.prior_information, result.eMc,
+    assert unobservable_directions(result.diagnostics.data_information, result.diagnostics.prior_information, result.camera.aMb,
                                    sim.setup.tooltip_nominal + sim.measurements.offsets) == []
 
 

@@ -32,7 +32,7 @@ def gross(tmp_path_factory):
     folder = tmp_path_factory.mktemp("gross")
     files = simulate_to_directory(folder / "data", seed=3, scenario=Scenario(gross_errors=2))
     result = solve([files.measurements], files.setup)
-    assert len(result.outliers) >= 1  # the dataset exercises the rejected-measurement marks
+    assert len(result.diagnostics.outliers) >= 1  # the dataset exercises the rejected-measurement marks
     return result, write_report(result, folder / "report")
 
 
@@ -55,7 +55,7 @@ def test_document_names_the_figures_and_states_the_result_with_pm(gross):
     text = files.document.read_text()
     for path in files.figures.values():
         assert f"]({path.name})" in text
-    x, y, z = 1e3 * result.eMc[:3, 3]
+    x, y, z = 1e3 * result.camera.aMb[:3, 3]
     assert f"{x:+.2f} ± " in text and f"{z:+.2f} ± " in text
     tip = 1e3 * result.tooltip.in_end_effector
     assert f"{tip[1]:+.2f} ± " in text
@@ -69,11 +69,11 @@ def test_document_names_each_rejected_measurement_and_why(gross):
             line.split("|")[1].strip().isdigit()}
     assert len(rows) == len(result.measurements)
     for i, row in rows.items():
-        if i in result.outliers:
-            assert "**rejected**" in row and f"χ² {result.mahalanobis2[i]:.1f} > " in row
+        if i in result.diagnostics.outliers:
+            assert "**rejected**" in row and f"χ² {result.diagnostics.mahalanobis2[i]:.1f} > " in row
         else:
             assert row.rstrip().endswith("| used |")
-    for warning in result.warnings:
+    for warning in result.diagnostics.warnings:
         assert f"- {warning}" in text
 
 

@@ -171,7 +171,7 @@ def test_library_call_writes_the_model(solved):
     calibration = api.solve([files.measurements], setup)
     path = api.write_robot_model(calibration, folder / "lib.urdf")
     after = placements(path.read_text())
-    np.testing.assert_allclose(se3.inverse(after[E]) @ after["ref_camera_link"], calibration.eMc, atol=EXACT)
+    np.testing.assert_allclose(se3.inverse(after[E]) @ after["ref_camera_link"], calibration.camera.aMb, atol=EXACT)
     with pytest.raises(Exception, match="refusing to overwrite an input"):
         api.write_robot_snippets(calibration, camera_yaml=setup)
 

@@ -62,7 +62,7 @@ def _same(a, b) -> None:
 def test_plan_json_and_configurations_csv_give_the_result_of_joints_tags(dataset):
     folder, plan, _ = dataset
     tagged = solve([folder / "joints.csv"], SETUP)
-    assert tagged.part_in_base is not None  # the fused estimate ran
+    assert tagged.target is not None  # the fused estimate ran
     for poses in ("plan.json", "configurations.csv", "shuffled.csv"):
         _same(solve([folder / "plain.csv"], SETUP, robot_poses_path=folder / poses), tagged)
 
@@ -136,9 +136,9 @@ def test_offsets_far_from_the_plan_are_warned_about(dataset, tmp_path):
     m = simulate_at_poses(plan.bMe, plan.setup, moved, np.random.default_rng(3)).measurements
     write_measurements(tmp_path / "lines.csv", Measurements(m.offsets, m.cMo))
     result = solve([tmp_path / "lines.csv"], SETUP, robot_poses_path=folder / "plan.json")
-    assert any("from the plan's" in w and "record the pose at each save" in w for w in result.warnings)
+    assert any("from the plan's" in w and "record the pose at each save" in w for w in result.diagnostics.warnings)
     quiet = solve([folder / "plain.csv"], SETUP, robot_poses_path=folder / "plan.json")
-    assert not any("from the plan's" in w for w in quiet.warnings)
+    assert not any("from the plan's" in w for w in quiet.diagnostics.warnings)
 
 
 def test_reader_forms(dataset):
@@ -199,6 +199,6 @@ def test_the_example_of_the_docs(tmp_path):
     result = solve([example / "plan_lines.csv"], SETUP, robot_poses_path=example / "plan.json")
     truth = json.loads((example / "plan_truth.json").read_text())["camera_in_end_effector"]
     eMc = se3.pose_from_translation_quaternion(np.array(truth["translation"]), np.array(truth["quaternion_xyzw"]))
-    xi = se3.log_se3(se3.inverse(result.eMc) @ eMc)
-    assert xi @ np.linalg.solve(result.covariance, xi) < 27.9
-    assert not result.outliers and not any("from the plan's" in w for w in result.warnings)
+    xi = se3.log_se3(se3.inverse(result.camera.aMb) @ eMc)
+    assert xi @ np.linalg.solve(result.camera.covariance, xi) < 27.9
+    assert not result.diagnostics.outliers and not any("from the plan's" in w for w in result.diagnostics.warnings)

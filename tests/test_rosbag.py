@@ -116,9 +116,9 @@ def test_handeye_on_the_extraction_equals_handeye_on_the_poses_written_directly(
         write_pose_vector(direct / f"pose_cPo_{k + 1}.yaml", truth.cMo[k])
     from_bag, from_poses = handeye(extracted), handeye(direct)
     # same inputs to 1e-15: the solver's answers agree to far better than its 1e-6 input tolerance
-    assert np.abs(from_bag.eMc - from_poses.eMc).max() < 1e-9
-    assert np.abs(from_bag.target.bMo - from_poses.target.bMo).max() < 1e-9
-    _assert_pose(from_bag.eMc, truth.eMc)
+    assert np.abs(from_bag.camera.aMb - from_poses.camera.aMb).max() < 1e-9
+    assert np.abs(from_bag.target.aMb - from_poses.target.aMb).max() < 1e-9
+    _assert_pose(from_bag.camera.aMb, truth.eMc)
     command = [_cli(capsys, "handeye", folder)[1].replace(str(folder), "DIR") for folder in (extracted, direct)]
     assert command[0] == command[1] and "10 poses" in command[0]
 

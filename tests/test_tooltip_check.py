@@ -38,7 +38,7 @@ KNOWN_MOUNT = dict(prior_std_translation_m=0.001, prior_std_rotation_rad=0.001)
 
 
 def _texts(result) -> list[str]:
-    return [str(w) for w in result.warnings]
+    return [str(w) for w in result.diagnostics.warnings]
 
 
 def _disagrees(result) -> bool:
@@ -65,7 +65,7 @@ def _error_detectable(sim, key: str, direction: np.ndarray) -> np.ndarray:
     probe = _on_twin(sim, **{key: getattr(sim.setup, key) + 0.01 * direction}).tooltip.disagreement2
     error = 0.01 * np.sqrt(70.0 / probe) * direction
     twin = _on_twin(sim, **{key: getattr(sim.setup, key) + error})
-    assert twin.outliers == [], "the twin must keep every measurement for lambda to be the noncentrality"
+    assert twin.diagnostics.outliers == [], "the twin must keep every measurement for lambda to be the noncentrality"
     power = stats.ncx2.sf(THRESHOLD, 3, twin.tooltip.disagreement2)
     assert power > REQUIRED_POWER, (twin.tooltip.disagreement2, power)
     return error
@@ -91,7 +91,7 @@ def test_a_wrong_setup_value_is_caught_by_the_tooltip_check(key, scenario, direc
         assert _disagrees(result), (key, error, result.tooltip.disagreement2)
         # the warning states the gap in mm and the statistic it tested
         gap_mm = 1e3 * np.linalg.norm(result.tooltip.from_camera - result.tooltip.from_offsets)
-        message = next(w for w in result.warnings if w.code == "tooltip_disagreement")
+        message = next(w for w in result.diagnostics.warnings if w.code == "tooltip_disagreement")
         assert f"disagree by {gap_mm:.1f} mm (chi-square {result.tooltip.disagreement2:.1f}, 3 dof)" in message
         # and with the right value the same data raise no alarm
         assert not _disagrees(calibrate(sim.measurements, sim.setup))
@@ -123,5 +123,5 @@ def test_good_data_with_rejected_gross_errors_raise_no_false_alarm():
     for _ in range(30):
         sim = simulate(Scenario(12, 0.06, "box", gross_errors=2, gross_error_m=(0.05, 0.06)), rng)
         result = calibrate(sim.measurements, sim.setup)
-        assert set(sim.outliers.tolist()) <= set(result.outliers)  # the correction is exercised
+        assert set(sim.outliers.tolist()) <= set(result.diagnostics.outliers)  # the correction is exercised
         assert not _disagrees(result), result.tooltip.disagreement2

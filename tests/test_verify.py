@@ -110,7 +110,7 @@ def test_misses_of_the_calibration_lines_are_its_residuals_in_the_end_effector_f
     _, result = files
     own = verify_measurements(result.measurements, result.setup, result)
     # residual r_i = inverse(eMc) p_i - h_i (camera frame); miss = eMc h_i - p_i = -eRc r_i
-    np.testing.assert_allclose(own.misses, -result.residuals @ result.eMc[:3, :3].T, atol=1e-12)
+    np.testing.assert_allclose(own.misses, -result.diagnostics.residuals["hole_in_camera"] @ result.camera.aMb[:3, :3].T, atol=1e-12)
 
 
 def test_isotropic_sigma_of_the_result_is_used_without_a_noise_model(files):
@@ -122,8 +122,8 @@ def test_isotropic_sigma_of_the_result_is_used_without_a_noise_model(files):
     setup = cell_setup(localization_noise=None)
     checks = read_measurements(paths["check.csv"])
     verification = verify_measurements(checks, setup, read_result_json(stored_path))
-    J = offset_jacobians(result.eMc, se3.transform_points(checks.cMo, setup.hole_in_part))
-    expected = J @ result.covariance @ np.swapaxes(J, 1, 2) + 0.004**2 * np.eye(3)  # slider inside sigma
+    J = offset_jacobians(result.camera.aMb, se3.transform_points(checks.cMo, setup.hole_in_part))
+    expected = J @ result.camera.covariance @ np.swapaxes(J, 1, 2) + 0.004**2 * np.eye(3)  # slider inside sigma
     np.testing.assert_allclose(verification.covariances, expected, rtol=1e-9, atol=1e-15)
 
 
@@ -181,7 +181,7 @@ def test_calibration_term_with_precise_check_views():
 def test_a_wrong_calibration_is_caught(files):
     paths, result = files
     wrong = calibrate(result.measurements, result.setup)
-    wrong.eMc = wrong.eMc @ se3.exp_se3(np.array([0.02, 0.0, 0.0, 0.0, 0.0, 0.0]))  # 20 mm off
+    wrong.camera.aMb = wrong.camera.aMb @ se3.exp_se3(np.array([0.02, 0.0, 0.0, 0.0, 0.0, 0.0]))  # 20 mm off
     wrong_path = paths["result.json"].with_name("wrong.json")
     write_result_json(wrong_path, wrong)
     verification = verify(paths["check.csv"], wrong_path, paths["setup.yaml"])
@@ -203,7 +203,7 @@ def test_leave_one_out_equals_explicit_refits(files):
     for index in (0, 5, count - 1):
         fold = calibrate(result.measurements.subset(np.delete(np.arange(count), index)), result.setup)
         hole_c = se3.transform_points(result.measurements.cMo[index], result.setup.hole_in_part)
-        miss = se3.transform_points(fold.eMc, hole_c) - result.setup.tooltip_nominal - result.measurements.offsets[index]
+        miss = se3.transform_points(fold.camera.aMb, hole_c) - result.setup.tooltip_nominal - result.measurements.offsets[index]
         np.testing.assert_allclose(cv.misses[index], miss, atol=1e-12)
     assert cv.rms_miss_m == pytest.approx(np.sqrt(np.mean(np.sum(cv.misses**2, axis=1))))
     # a left-out measurement is predicted worse than a fitted one is reproduced
@@ -213,15 +213,15 @@ def test_leave_one_out_equals_explicit_refits(files):
 def test_leave_one_out_agrees_with_the_linearised_statistic_of_the_fit():
     # For a linear-Gaussian model the leave-one-out statistic has a closed form from the full
     # fit, r_i^T (Sigma_i -+ J_i C J_i^T)^-1 r_i, which the outlier test of the calibration
-    # computes (result.mahalanobis2). The explicit refits must agree up to the model's
+    # computes (result.diagnostics.mahalanobis2). The explicit refits must agree up to the model's
     # nonlinearity: measured at most 2.4% on three seeds; 6% allowed. Outlier included.
     rng = np.random.default_rng(0)
     setup = cell_setup()
     cal, _, _ = calibration_and_checks(rng, setup, checks=0, gross_errors=1)
     result = calibrate(cal, setup)
-    assert result.outliers
+    assert result.diagnostics.outliers
     cv = cross_validate(result)
-    np.testing.assert_allclose(cv.normalised, result.mahalanobis2, rtol=0.06)
+    np.testing.assert_allclose(cv.normalised, result.diagnostics.mahalanobis2, rtol=0.06)
 
 
 def test_leave_one_out_normalised_misses_average_three():
@@ -252,9 +252,9 @@ def test_leave_one_out_leaves_outliers_out_of_the_rms():
     setup = cell_setup()
     cal, _, simulation = calibration_and_checks(rng, setup, checks=0, gross_errors=1)
     result = calibrate(cal, setup)
-    assert result.outliers == simulation.outliers.tolist()
+    assert result.diagnostics.outliers == simulation.outliers.tolist()
     cv = cross_validate(result)
-    bad = result.outliers[0]
+    bad = result.diagnostics.outliers[0]
     assert not cv.inliers[bad]
     kept = np.delete(cv.misses, bad, axis=0)
     assert cv.rms_miss_m == pytest.approx(np.sqrt(np.mean(np.sum(kept**2, axis=1))))

@@ -47,9 +47,9 @@ def test_the_weighted_estimate_meets_a_tolerance_that_isotropic_weights_fail():
     weighted, unweighted, bound = [], [], []
     for _ in range(TRIALS):
         sim = simulate(Scenario(12, 0.06, "box"), rng, cell_setup(localization_noise=DEPTH_NOISE))
-        weighted.append(_squared_errors(calibrate(sim.measurements, sim.setup).eMc, sim.eMc_true))
+        weighted.append(_squared_errors(calibrate(sim.measurements, sim.setup).camera.aMb, sim.eMc_true))
         plain = dataclasses.replace(sim.setup, localization_noise=isotropic)
-        unweighted.append(_squared_errors(calibrate(sim.measurements, plain).eMc, sim.eMc_true))
+        unweighted.append(_squared_errors(calibrate(sim.measurements, plain).camera.aMb, sim.eMc_true))
         covariance = bayesian_bound(sim)
         bound.append((np.trace(covariance[3:, 3:]), np.trace(covariance[:3, :3])))
     weighted_ratio = np.sqrt(np.mean(weighted, axis=0) / np.mean(bound, axis=0))

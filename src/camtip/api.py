@@ -76,7 +76,7 @@ def solve(measurement_paths: list[str | Path], setup_path: str | Path, *,
         from .validation import cross_validate as leave_one_out
 
         if len(result.measurements) < 2:
-            result.warnings.append("leave-one-out skipped: it needs at least 2 measurements")
+            result.diagnostics.warnings.append("leave-one-out skipped: it needs at least 2 measurements")
         else:
             result.cross_validation = leave_one_out(result)
     return result
@@ -143,7 +143,7 @@ def robot_outputs(result: CalibrationResult):
                          expected="a robot_model section naming the URDF and its camera and tooltip joints")
     from .robot.outputs import robot_outputs as compute
 
-    return compute(setup.robot, result.eMc, result.tooltip.in_end_effector, setup.tooltip_nominal)
+    return compute(setup.robot, result.camera.aMb, result.tooltip.in_end_effector, setup.tooltip_nominal)
 
 
 def _model_inputs(result: CalibrationResult) -> list[Path]:
@@ -280,7 +280,7 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     -------
     CalibrationResult
         ``eMc`` the camera in the end-effector frame (with images: the camera's optical
-        frame), ``target.bMo`` the target in the robot base, ``spread`` the per-pose spread;
+        frame), ``target.aMb`` (bMo) the target in the robot base, ``spread`` the per-pose spread;
         ``measurements.numbers`` the file numbers; with images, ``images`` the image folder
         (per image file: found, used, reprojection RMS).
 

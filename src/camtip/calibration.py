@@ -2,8 +2,8 @@
 
 >>> import camtip
 >>> result = camtip.solve(["examples/ur10e/measurements.csv"], "examples/ur10e/setup.yaml")  # doctest: +SKIP
->>> result.eMc          # pose of the camera in the end-effector frame, 4x4, metres
->>> result.covariance   # of xi, eMc_true = eMc @ exp(xi), 6x6, [v, w], m and rad
+>>> result.camera.aMb         # eMc: the camera in the end-effector frame, 4x4, metres
+>>> result.camera.covariance  # of xi, eMc_true = eMc @ exp(xi), 6x6, [v, w], m and rad
 
 :func:`calibrate` picks the measurement model from the data, and every model runs over the
 one robust solver of :mod:`camtip.estimation.solver`:
@@ -16,7 +16,6 @@ one robust solver of :mod:`camtip.estimation.solver`:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -31,7 +30,8 @@ from .estimation.tooltip import TooltipEstimate, estimate_tooltip
 from .model import (DEFAULT_LOCALIZATION_NOISE, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
                     DEFAULT_TARGET_NOISE, Measurements, RobotPoseNoise, Setup)
 from .noise import hole_covariances, isotropic_covariances, slider_variance
-from .result import CalibrationResult, CalibrationWarning, Diagnostics, PartInBase, PoseEstimate, as_warnings
+from .result import (CalibrationResult, CalibrationWarning, CameraShift, Diagnostics, PoseEstimate, as_warnings,
+                     camera_shift)
 
 if TYPE_CHECKING:  # the robot-pose blocks are imported where they are used: not on the points path
     from .estimation.fused import FusedNoise, RobotPoseModel
@@ -60,24 +60,6 @@ NOISE_SCALE_RANGE = (1e-6, 1e6)
 CAMERA_UNCERTAIN_DEG = 1.0
 """A hand-eye camera rotation more uncertain than this (1 sigma, worst axis) is warned about."""
 
-
-
-@dataclass
-class CameraShift:
-    """How far the estimate moved from ``camera_nominal``: norms, and in prior sigmas."""
-
-    translation_m: float
-    rotation_rad: float
-    translation_sigmas: float
-    rotation_sigmas: float
-
-
-def camera_shift(eMc: np.ndarray, setup: Setup) -> CameraShift:
-    """The shift ``log(inverse(eMc_nominal) @ eMc)`` of the estimate, m and rad."""
-    xi = se3.log_se3(se3.inverse(setup.eMc_nominal) @ eMc)
-    translation, rotation = float(np.linalg.norm(xi[:3])), float(np.linalg.norm(xi[3:]))
-    return CameraShift(translation, rotation, translation / setup.prior_std_translation_m,
-                       rotation / setup.prior_std_rotation_rad)
 
 
 def calibrate(measurements: Measurements, setup: Setup | None, *, alpha: float = DEFAULT_ALPHA) -> CalibrationResult:
@@ -155,21 +137,21 @@ def _fit_warnings(robust: RobustFit, measurements: Measurements, alpha: float, d
 
 
 def _diagnostics(robust: RobustFit, residuals: dict, unobservable, warnings, data_information,
-                 prior_information, noise: dict) -> Diagnostics:
+                 prior_information, noise: dict, residual_covariances: dict | None = None) -> Diagnostics:
     return Diagnostics(residuals=residuals, mahalanobis2=robust.mahalanobis2, outlier_threshold=robust.threshold,
                        outlier_dof=robust.residuals.shape[1],
                        outliers=[int(i) for i in np.flatnonzero(~robust.inliers)], unobservable=unobservable,
                        warnings=warnings, iterations=robust.fit.iterations, converged=robust.fit.converged,
-                       data_information=data_information, prior_information=prior_information, noise=noise)
+                       data_information=data_information, prior_information=prior_information, noise=noise,
+                       residual_covariances=residual_covariances or {})
 
 
 def _camera(robust: RobustFit) -> PoseEstimate:
     return PoseEstimate(robust.fit.eMc, robust.fit.covariance, "end_effector", "camera")
 
 
-def _target(robust: RobustFit) -> PartInBase:
-    full = robust.fit.full_covariance
-    return PartInBase(robust.fit.poses[1], full[6:, 6:], full[:6, 6:])
+def _target(robust: RobustFit, child: str) -> PoseEstimate:
+    return PoseEstimate(robust.fit.poses[1], robust.fit.full_covariance[6:, 6:], "base", child)
 
 
 # --- offsets and part poses only -------------------------------------------------------
@@ -202,6 +184,7 @@ def _calibrate_points(measurements: Measurements, setup: Setup, alpha: float) ->
             f"the setup gives no localization_noise: one isotropic sigma of {1e3 * sigma:.2f} mm was "
             "estimated from the residuals; give the camera's noise for a weighted, better-founded result"))
         hole_only = isotropic_covariances(len(points_e), sigma)
+        covariances = hole_only
     else:
         covariances = hole_covariances(measurements.cMo, setup.hole_in_part, setup.localization_noise,
                                        setup.offset_resolution_m)
@@ -219,7 +202,7 @@ def _calibrate_points(measurements: Measurements, setup: Setup, alpha: float) ->
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
     noise = {"estimated": sigma is not None, "isotropic_sigma_m": sigma}
     diagnostics = _diagnostics(robust, {"hole_in_camera": robust.residuals}, unobservable, warnings,
-                               fit.data_information, fit.prior_information, noise)
+                               fit.data_information, fit.prior_information, noise, {"hole_in_camera": covariances})
     return CalibrationResult("points", _camera(robust), diagnostics, measurements, setup, tooltip=tooltip)
 
 
@@ -311,8 +294,8 @@ def _calibrate_fused(measurements: Measurements, setup: Setup, alpha: float) -> 
     warnings += _noise_model_warning(
         robust, "are the robot poses the end effector in the robot base (oMe), in the model's joint order? "
                 "Check also hole_in_part, camera_nominal and the noise")
-    hole_only = hole_covariances(measurements.cMo, setup.hole_in_part, localization, setup.offset_resolution_m) \
-        - slider_variance(setup.offset_resolution_m) * np.eye(3)
+    hole_noise = hole_covariances(measurements.cMo, setup.hole_in_part, localization, setup.offset_resolution_m)
+    hole_only = hole_noise - slider_variance(setup.offset_resolution_m) * np.eye(3)
     tooltip = estimate_tooltip(fit.eMc, fit.covariance, holes_c, hole_only, measurements.offsets,
                                robust.inliers, setup.tooltip_nominal, setup.offset_resolution_m)
     warnings += _tooltip_warnings(tooltip, measurements.offsets)
@@ -326,11 +309,11 @@ def _calibrate_fused(measurements: Measurements, setup: Setup, alpha: float) -> 
                  "hole_in_base": robust.residuals[:, 6:]}
     noise = {"estimated": False, **_noise_dict(model.noise)}
     diagnostics = _diagnostics(robust, residuals, unobservable, warnings, data_information,
-                               fit.prior_information, noise)
+                               fit.prior_information, noise, {"hole_in_camera": hole_noise})
     from .estimation.handeye import spread
 
     return CalibrationResult("fused", _camera(robust), diagnostics, measurements, setup, tooltip=tooltip,
-                             target=_target(robust), spread=spread(data.bMe, fit.eMc, data.cMo, fit.poses[1]))
+                             target=_target(robust, "part"), spread=spread(data.bMe, fit.eMc, data.cMo, fit.poses[1]))
 
 
 def _noise_dict(noise: FusedNoise) -> dict:
@@ -463,7 +446,7 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     noise_info = {"estimated": bool(estimated), "estimated_groups": estimated, **_noise_dict(model.noise)}
     diagnostics = _diagnostics(robust, {"target_pose": robust.residuals}, unobservable, warnings,
                                data_information, prior.information if prior else reference, noise_info)
-    return CalibrationResult("handeye", _camera(robust), diagnostics, measurements, setup, target=_target(robust),
+    return CalibrationResult("handeye", _camera(robust), diagnostics, measurements, setup, target=_target(robust, "target"),
                              spread=spread(data.bMe, fit.eMc, data.cMo, fit.poses[1]), start_eMc=start)
 
 

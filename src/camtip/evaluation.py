@@ -132,14 +132,14 @@ def evaluate(scenario: Scenario, trials: int, *, seed: int = 0, methods=METHODS)
         for method in methods:
             if method == "camtip":
                 result = calibrate(measurements, setup)
-                xi = se3.log_se3(se3.inverse(result.eMc) @ simulation.eMc_true)
-                evaluation.nees.append(float(xi @ np.linalg.solve(result.covariance, xi)))
-                flagged, truth = set(result.outliers), set(simulation.outliers.tolist())
+                xi = se3.log_se3(se3.inverse(result.camera.aMb) @ simulation.eMc_true)
+                evaluation.nees.append(float(xi @ np.linalg.solve(result.camera.covariance, xi)))
+                flagged, truth = set(result.diagnostics.outliers), set(simulation.outliers.tolist())
                 evaluation.true_positives += len(flagged & truth)
                 evaluation.false_positives += len(flagged - truth)
                 evaluation.false_negatives += len(truth - flagged)
-                evaluation.unobservable_counts.append(len(result.unobservable))
-                _record(evaluation, method, result.eMc, result.tooltip.in_end_effector, simulation)
+                evaluation.unobservable_counts.append(len(result.diagnostics.unobservable))
+                _record(evaluation, method, result.camera.aMb, result.tooltip.in_end_effector, simulation)
                 continue
             if method == "plain_gn":
                 eMc = plain_gauss_newton(points_e, holes_c, setup.eMc_nominal)
@@ -167,9 +167,9 @@ def design_spread(design: np.ndarray, setup, trials: int, rng: np.random.Generat
         true = design + rng.uniform(-5e-4, 5e-4, size=design.shape)
         simulation = simulate(Scenario(len(design), offsets=true), rng, setup)
         result = calibrate(simulation.measurements, setup)
-        error = se3.log_se3(se3.inverse(result.eMc) @ simulation.eMc_true)
-        rotation.append(result.eMc[:3, :3] @ error[3:])
-        translation.append(simulation.eMc_true[:3, 3] - result.eMc[:3, 3])
+        error = se3.log_se3(se3.inverse(result.camera.aMb) @ simulation.eMc_true)
+        rotation.append(result.camera.aMb[:3, :3] @ error[3:])
+        translation.append(simulation.eMc_true[:3, 3] - result.camera.aMb[:3, 3])
         tooltip.append(result.tooltip.in_end_effector - simulation.tooltip_true)
     return [np.std(v, axis=0, ddof=1) for v in (rotation, translation, tooltip)]
 
@@ -245,11 +245,11 @@ def robot_pose_spread(poses, setup, bMo, trials: int, rng: np.random.Generator, 
         bMo_true = bMo @ se3.exp_se3(rng.normal(size=6) * sigma) if np.any(sigma > 0) else bMo
         simulation = simulate_at_poses(bMe, setup, bMo_true, rng)
         result = calibrate(simulation.measurements, setup)
-        error = se3.log_se3(se3.inverse(simulation.eMc_true) @ result.eMc)
+        error = se3.log_se3(se3.inverse(simulation.eMc_true) @ result.camera.aMb)
         rotation.append(simulation.eMc_true[:3, :3] @ error[3:])
-        translation.append(result.eMc[:3, 3] - simulation.eMc_true[:3, 3])
+        translation.append(result.camera.aMb[:3, 3] - simulation.eMc_true[:3, 3])
         tooltip.append(result.tooltip.in_end_effector - simulation.tooltip_true)
-        rejected.append(bool(result.outliers))
+        rejected.append(bool(result.diagnostics.outliers))
     return PoseSpread(np.array(rotation), np.array(translation), np.array(tooltip), np.array(rejected))
 
 

@@ -10,9 +10,11 @@ frame ``a`` (m); a covariance is of the right twist ``[v, w]``, ``aMb_true = aMb
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from . import se3
 from .estimation.observability import Direction
 from .estimation.tooltip import TooltipEstimate
 from .model import Measurements, Setup
@@ -48,6 +50,46 @@ def as_warnings(code: str, messages) -> list[CalibrationWarning]:
     return [m if isinstance(m, CalibrationWarning) else CalibrationWarning(code, m) for m in messages]
 
 
+def _checked(item) -> CalibrationWarning:
+    if not isinstance(item, CalibrationWarning):
+        raise TypeError(f"a warning needs its code: CalibrationWarning(code, text) or add_warning(code, text), "
+                        f"not the {type(item).__name__} {item!r}")
+    return item
+
+
+class Warnings(list):
+    """The warnings of a result: a list that refuses anything but a :class:`CalibrationWarning`.
+
+    A plain string (no code) raises ``TypeError`` on ``append``, ``extend``, ``insert``,
+    ``+=`` and item assignment; :meth:`add` makes the warning from its code and text.
+    """
+
+    def __init__(self, items=()) -> None:
+        super().__init__(_checked(item) for item in items)
+
+    def append(self, item) -> None:
+        super().append(_checked(item))
+
+    def extend(self, items) -> None:
+        super().extend([_checked(item) for item in items])
+
+    def insert(self, index, item) -> None:
+        super().insert(index, _checked(item))
+
+    def __iadd__(self, items):
+        self.extend(items)
+        return self
+
+    def __setitem__(self, index, value) -> None:
+        super().__setitem__(index, [_checked(v) for v in value] if isinstance(index, slice) else _checked(value))
+
+    def add(self, code: str, text: str) -> CalibrationWarning:
+        """Append the warning ``text`` with ``code``; returns it."""
+        warning = CalibrationWarning(code, text)
+        self.append(warning)
+        return warning
+
+
 @dataclass
 class PoseEstimate:
     """A pose ``aMb`` of frame ``child`` in frame ``parent`` with the covariance of its right twist.
@@ -59,7 +101,8 @@ class PoseEstimate:
     covariance : ndarray, shape (6, 6)
         Of ``[v, w]`` in ``aMb_true = aMb @ exp(xi)``, frame ``child``, m and rad.
     parent, child : str
-        Frame names, e.g. ``"end_effector"`` and ``"camera"``.
+        Frame names: ``"end_effector"`` and ``"camera"`` for the camera; ``"base"`` and
+        ``"part"`` (solve) or ``"target"`` (the chessboard of hand-eye) for the target.
     """
 
     aMb: np.ndarray
@@ -71,25 +114,6 @@ class PoseEstimate:
     def std(self) -> np.ndarray:
         """1-sigma (6,) of the twist: translation (m) then rotation (rad)."""
         return np.sqrt(np.diag(self.covariance))
-
-
-@dataclass
-class PartInBase:
-    """The target pose in the robot base found from robot poses.
-
-    Attributes
-    ----------
-    bMo : ndarray, shape (4, 4)
-        Pose of the part (or chessboard) frame ``o`` in the robot base ``b``, m.
-    covariance : ndarray, shape (6, 6)
-        Of ``eta = [v, w]`` in ``bMo_true = bMo @ exp(eta)`` (target frame, m, rad).
-    cross_covariance : ndarray, shape (6, 6)
-        ``E[xi eta^T]`` with the camera's ``xi``.
-    """
-
-    bMo: np.ndarray
-    covariance: np.ndarray
-    cross_covariance: np.ndarray
 
 
 @dataclass
@@ -140,7 +164,7 @@ class Diagnostics:
     outlier_threshold : float
         The chi-square quantile of the gross-error test.
     outlier_dof : int
-        Its degrees of freedom (rows of one measurement).
+        Its degrees of freedom (rows of one measurement: 3 for the points, 9 fused, 6 hand-eye).
     outliers : list of int
         Indices (from 0, input order) of the measurements not trusted.
     unobservable : list of Direction
@@ -151,7 +175,14 @@ class Diagnostics:
         On the camera's ``xi``: the data's (other unknowns eliminated) and the prior's (the
         reference of the undetermined-direction test).
     noise : dict
-        The noise model used, with ``estimated`` True when it came from the residuals.
+        The noise model used, with ``estimated`` True when it came from the residuals
+        (``isotropic_sigma_m``: the one sigma estimated for the points, m).
+    residual_covariances : dict of str to ndarray
+        The noise model's covariance of the residuals of ``residuals`` under the same key,
+        where the estimator gives it: ``hole_in_camera`` (N, 3, 3), camera frame, m^2.
+    fit_rejected : str or None
+        Why the fit cannot be right (far from the nominal with the whole-fit test failing), in
+        one sentence; None when it may be trusted.
     """
 
     residuals: dict[str, np.ndarray]
@@ -166,9 +197,53 @@ class Diagnostics:
     data_information: np.ndarray
     prior_information: np.ndarray
     noise: dict = field(default_factory=dict)
+    residual_covariances: dict[str, np.ndarray] = field(default_factory=dict)
     fit_rejected: str | None = None
-    """Why the fit cannot be right (not converged, or far from the nominal with the whole-fit test
-    failing), in one sentence; None when it may be trusted."""
+
+    def __setattr__(self, name: str, value) -> None:
+        if name == "warnings":  # every assignment too: no plain string can enter
+            value = Warnings(value)
+        super().__setattr__(name, value)
+
+
+@dataclass
+class CameraShift:
+    """How far the estimate moved from ``camera_nominal``: norms, and in prior sigmas."""
+
+    translation_m: float
+    rotation_rad: float
+    translation_sigmas: float
+    rotation_sigmas: float
+
+
+def camera_shift(eMc: np.ndarray, setup: Setup) -> CameraShift:
+    """The shift ``log(inverse(eMc_nominal) @ eMc)`` of the estimate, m and rad."""
+    xi = se3.log_se3(se3.inverse(setup.eMc_nominal) @ eMc)
+    translation, rotation = float(np.linalg.norm(xi[:3])), float(np.linalg.norm(xi[3:]))
+    return CameraShift(translation, rotation, translation / setup.prior_std_translation_m,
+                       rotation / setup.prior_std_rotation_rad)
+
+
+@runtime_checkable
+class Calibration(Protocol):
+    """What a :class:`CalibrationResult` shares with one read back from its JSON.
+
+    :class:`camtip.io.result_reader.StoredCalibration` is the other kind; verification
+    (:func:`camtip.validation.verify_measurements`) takes either.
+
+    Attributes
+    ----------
+    camera : PoseEstimate
+        ``eMc`` and the covariance of its right twist (camera frame, m and rad).
+    isotropic_sigma_m : float or None
+        The isotropic noise the calibration estimated (no ``localization_noise`` in the
+        setup), m; None when the setup gave a noise model.
+    """
+
+    camera: PoseEstimate
+
+    @property
+    def isotropic_sigma_m(self) -> float | None: ...
 
 
 @dataclass
@@ -188,8 +263,10 @@ class CalibrationResult:
         None for a hand-eye calibration run without a setup.
     tooltip : TooltipEstimate or None
         The tooltip in the end-effector frame (not for hand-eye).
-    target : PartInBase or None
-        With robot poses: the part (or chessboard) in the robot base.
+    target : PoseEstimate or None
+        With robot poses: ``bMo``, the part (or the chessboard) in the robot base.
+    setup_points : list of PointEstimate
+        The setup points estimated with the camera (a drawing tolerance given in the setup).
     spread : camtip.estimation.handeye.Spread or None
         With robot poses: per measurement, the target ``bMe_i eMc cMo_i`` away from ``bMo``.
     start_eMc : ndarray, shape (4, 4), or None
@@ -198,6 +275,9 @@ class CalibrationResult:
         When leave-one-out was asked for.
     images : camtip.io.image_folder.ImageFolder or None
         Hand-eye from images: every image file's record and the usable views.
+    robot_outputs : camtip.robot.outputs.RobotOutputs or None
+        The joint origins for the setup's robot model, filled by :mod:`camtip.api` when the
+        setup has one and the result is :attr:`determined`.
     """
 
     kind: str
@@ -206,115 +286,84 @@ class CalibrationResult:
     measurements: Measurements
     setup: Setup | None
     tooltip: TooltipEstimate | None = None
-    target: PartInBase | None = None
+    target: PoseEstimate | None = None
     spread: object | None = None
     start_eMc: np.ndarray | None = None
     cross_validation: object | None = None
     images: object | None = None
     setup_points: list[PointEstimate] = field(default_factory=list)
-
-    # The estimate and the diagnostics under the names of camtip 0.1.
-    @property
-    def eMc(self) -> np.ndarray:
-        """Pose of the camera in the end-effector frame (4x4, m)."""
-        return self.camera.aMb
-
-    @eMc.setter
-    def eMc(self, value: np.ndarray) -> None:
-        self.camera.aMb = value
+    robot_outputs: object | None = None
 
     @property
-    def covariance(self) -> np.ndarray:
-        """Covariance of ``xi = [v, w]`` in ``eMc_true = eMc @ exp(xi)`` (camera frame, m, rad)."""
-        return self.camera.covariance
-
-    @covariance.setter
-    def covariance(self, value: np.ndarray) -> None:
-        self.camera.covariance = value
-
-    @property
-    def std(self) -> np.ndarray:
-        """1-sigma of ``xi`` (6,): translation (m) then rotation (rad), camera frame."""
-        return self.camera.std
-
-    @property
-    def part_in_base(self) -> PartInBase | None:
-        return self.target
-
-    @property
-    def residuals(self) -> np.ndarray:
-        """The contract's ``residuals_m``: hole residuals (N, 3), camera frame; target-pose ones for hand-eye."""
-        residuals = self.diagnostics.residuals
-        return residuals["hole_in_camera"] if "hole_in_camera" in residuals else residuals["target_pose"]
-
-    @property
-    def fused_residuals(self) -> np.ndarray | None:
-        """With robot poses and holes: ``[target_pose, hole_in_base]`` (N, 9)."""
-        residuals = self.diagnostics.residuals
-        if "hole_in_base" not in residuals:
-            return None
-        return np.concatenate([residuals["target_pose"], residuals["hole_in_base"]], axis=1)
-
-    @property
-    def mahalanobis2(self) -> np.ndarray:
-        return self.diagnostics.mahalanobis2
-
-    @property
-    def outliers(self) -> list[int]:
-        return self.diagnostics.outliers
-
-    @property
-    def unobservable(self) -> list[Direction]:
-        return self.diagnostics.unobservable
-
-    @property
-    def warnings(self) -> list[CalibrationWarning]:
-        return self.diagnostics.warnings
-
-    @property
-    def outlier_dof(self) -> int:
-        return self.diagnostics.outlier_dof
-
-    @property
-    def outlier_threshold(self) -> float:
-        return self.diagnostics.outlier_threshold
-
-    @property
-    def iterations(self) -> int:
-        return self.diagnostics.iterations
-
-    @property
-    def data_information(self) -> np.ndarray:
-        return self.diagnostics.data_information
-
-    @property
-    def prior_information(self) -> np.ndarray:
-        return self.diagnostics.prior_information
-
-    @property
-    def noise_sigma_m(self) -> float | None:
-        """The isotropic noise estimated from the residuals when the setup gave none (points only)."""
-        return self.diagnostics.noise.get("isotropic_sigma_m")
+    def undetermined_reasons(self) -> list[str]:
+        """Why the data do not determine the answer, one sentence each; empty when they do."""
+        diagnostics = self.diagnostics
+        reasons = []
+        if not diagnostics.converged:
+            reasons.append(f"the fit did not converge (it stopped at its iteration cap, "
+                           f"{diagnostics.iterations} iterations)")
+        if diagnostics.fit_rejected is not None:
+            reasons.append(diagnostics.fit_rejected)
+        reasons += [direction.description for direction in diagnostics.unobservable]
+        return reasons
 
     @property
     def determined(self) -> bool:
-        """True when the data determine every direction of the camera pose."""
-        return not self.diagnostics.unobservable
+        """True when the fit converged, may be right, and the data determine every direction of the camera."""
+        diagnostics = self.diagnostics
+        return diagnostics.converged and diagnostics.fit_rejected is None and not diagnostics.unobservable
+
+    def add_warning(self, code: str, text: str) -> CalibrationWarning:
+        """Append a warning of ``code`` to the diagnostics; returns it."""
+        return self.diagnostics.warnings.add(code, text)
+
+    @property
+    def isotropic_sigma_m(self) -> float | None:
+        """The isotropic noise estimated from the residuals when the setup gave none (points), m."""
+        return self.diagnostics.noise.get("isotropic_sigma_m")
 
     @property
     def inliers(self) -> np.ndarray:
         """Boolean mask (N,) of the measurements kept."""
         mask = np.ones(len(self.measurements), dtype=bool)
-        mask[self.outliers] = False
+        mask[self.diagnostics.outliers] = False
         return mask
 
     @property
-    def residual_rms_m(self) -> float:
-        """RMS norm of the hole residuals of the measurements kept, m (translation part for hand-eye)."""
-        kept = self.residuals[self.inliers][:, :3]
-        return float(np.sqrt(np.mean(np.sum(kept**2, axis=1))))
+    def numbers(self) -> list[int]:
+        """The number of each measurement as the summary prints it: the pose file number for
+        hand-eye data, else the index from 0 in input order."""
+        numbers = self.measurements.numbers
+        return list(range(len(self.measurements))) if numbers is None else list(numbers)
 
     @property
-    def tooltip_in_camera(self) -> np.ndarray:
-        """The mean of the measured holes (the published procedure's tooltip), camera frame, m."""
-        return self.tooltip.in_camera
+    def outlier_numbers(self) -> list[int]:
+        """The :attr:`numbers` of the measurements not trusted."""
+        numbers = self.numbers
+        return [numbers[i] for i in self.diagnostics.outliers]
+
+    @property
+    def hole_residuals(self) -> np.ndarray | None:
+        """The contract's ``residuals_m``: hole residuals (N, 3), camera frame, m; None for hand-eye."""
+        return self.diagnostics.residuals.get("hole_in_camera")
+
+    @property
+    def residual_rms_m(self) -> float:
+        """RMS norm of the hole residuals of the measurements kept, m (hand-eye: of the target-pose
+        residuals' translation)."""
+        rows = self.hole_residuals
+        if rows is None:
+            rows = self.diagnostics.residuals["target_pose"][:, :3]
+        kept = rows[self.inliers]
+        return float(np.sqrt(np.mean(np.sum(kept**2, axis=1))))
+
+    def shift_from_nominal(self) -> CameraShift | None:
+        """How far the camera moved from ``camera_nominal``; None without a nominal camera."""
+        if self.setup is None or not np.all(np.isfinite(self.setup.eMc_nominal)):
+            return None
+        return camera_shift(self.camera.aMb, self.setup)
+
+    def tip_offsets(self) -> dict[str, float]:
+        """The xacro arguments ``tip_offset_x/y/z``: calibrated tooltip minus ``tooltip_nominal`` (m)."""
+        offset = self.tooltip.in_end_effector - self.setup.tooltip_nominal
+        return {f"tip_offset_{axis}": float(v) for axis, v in zip("xyz", offset)}

@@ -175,14 +175,14 @@ def verify_measurements(checks: Measurements, setup: Setup, calibration, *,
     Verification
     """
     holes_c = se3.transform_points(checks.cMo, setup.hole_in_part)
-    noise_c, noise_model = hole_noise(checks.cMo, setup, calibration.noise_sigma_m)
+    noise_c, noise_model = hole_noise(checks.cMo, setup, calibration.isotropic_sigma_m)
     warnings = list(checks.warnings)
-    if setup.localization_noise is not None and calibration.noise_sigma_m is not None:
+    if setup.localization_noise is not None and calibration.isotropic_sigma_m is not None:
         warnings.append("the calibration estimated an isotropic noise but this setup gives localization_noise: "
                         "the misses are judged with the setup's noise model")
-    predicted = predicted_offsets(calibration.eMc, holes_c, setup.tooltip_nominal)
+    predicted = predicted_offsets(calibration.camera.aMb, holes_c, setup.tooltip_nominal)
     misses = predicted - checks.offsets
-    covariances = miss_covariances(calibration.eMc, calibration.covariance, holes_c, noise_c)
+    covariances = miss_covariances(calibration.camera.aMb, calibration.camera.covariance, holes_c, noise_c)
     verdict = chi_square_verdict(normalised_squares(misses, covariances), level)
     sources = list(checks.sources) or [("", i + 1) for i in range(len(checks))]
     return Verification(sources, predicted, checks.offsets.copy(), misses, covariances, verdict,

@@ -52,7 +52,7 @@ TARGET_DESCRIPTION = ("pose of the {what} in the robot base (bMo): p_base = bMo 
 
 def _target(result, what: str, short: str) -> dict:
     part = result.target
-    return pose_to_dict(part.bMo, part.covariance, TARGET_DESCRIPTION.format(what=what, short=short))
+    return pose_to_dict(part.bMo, part.camera.covariance, TARGET_DESCRIPTION.format(what=what, short=short))
 
 
 def _common(result) -> dict:
@@ -61,12 +61,12 @@ def _common(result) -> dict:
     return {
         "schema_version": SCHEMA_VERSION,
         "kind": result.kind,
-        "camera_in_end_effector": pose_to_dict(result.eMc, result.covariance, CAMERA_DESCRIPTION),
+        "camera_in_end_effector": pose_to_dict(result.camera.aMb, result.camera.covariance, CAMERA_DESCRIPTION),
         "unobservable": [{"twist": d.twist.tolist(), "description": d.description,
-                          "information_ratio": d.information_ratio} for d in result.unobservable],
+                          "information_ratio": d.information_ratio} for d in result.diagnostics.unobservable],
         "determined": result.determined,
-        "warnings": [str(w) for w in result.warnings],
-        "warning_codes": [w.code for w in result.warnings],
+        "warnings": [str(w) for w in result.diagnostics.warnings],
+        "warning_codes": [w.code for w in result.diagnostics.warnings],
         "residual_mahalanobis2": diagnostics.mahalanobis2.tolist(),
         "outlier_threshold_chi2": diagnostics.outlier_threshold,
         "outlier_test_dof": diagnostics.outlier_dof,
@@ -98,13 +98,13 @@ def handeye_to_dict(result) -> dict:
         **_common(result),
         "target_in_base": _target(result, "target (chessboard)", "target"),
         "spread": _spread(result),
-        "outliers": [numbers[i] for i in result.outliers],
-        "outlier_indices": list(result.outliers),
+        "outliers": [numbers[i] for i in result.diagnostics.outliers],
+        "outlier_indices": list(result.diagnostics.outliers),
         "residuals": result.diagnostics.residuals["target_pose"].tolist(),
         "closed_form_camera_in_end_effector": pose_to_dict(result.start_eMc),
     }
     if result.determined:
-        document["camera_joint_origin"] = urdf_origin(result.eMc)
+        document["camera_joint_origin"] = urdf_origin(result.camera.aMb)
     if result.images is not None:
         document["images"] = [record.as_dict() for record in result.images.records]
         document["pixel_sigma_px"] = result.images.pixel_sigma
@@ -120,7 +120,7 @@ def result_to_dict(result) -> dict:
     tooltip = result.tooltip
     document = {
         **_common(result),
-        "camera_shift_from_nominal": vars(camera_shift(result.eMc, result.setup)),
+        "camera_shift_from_nominal": vars(camera_shift(result.camera.aMb, result.setup)),
         "tooltip_in_end_effector": tooltip.in_end_effector.tolist(),
         "tooltip_in_end_effector_covariance": tooltip.covariance.tolist(),
         "tooltip_from_camera": tooltip.from_camera.tolist(),
@@ -129,22 +129,22 @@ def result_to_dict(result) -> dict:
         "tooltip_from_offsets_covariance": tooltip.from_offsets_covariance.tolist(),
         "tooltip_check_chi2": tooltip.disagreement2,
         "tooltip_in_camera": tooltip.in_camera.tolist(),
-        "residuals_m": result.residuals.tolist(),
-        "outliers": list(result.outliers),
-        "noise_sigma_m": result.noise_sigma_m,
+        "residuals_m": result.diagnostics.residuals[RESIDUALS_KEY].tolist(),
+        "outliers": list(result.diagnostics.outliers),
+        "noise_sigma_m": result.isotropic_sigma_m,
         "measurements": [{"file": f, "line": n} for f, n in result.measurements.sources],
-        "camera_joint_origin": urdf_origin(result.eMc),
+        "camera_joint_origin": urdf_origin(result.camera.aMb),
         "xacro_args": tip_offsets(result),
         **_cross_validation(result),
     }
     if result.target is not None:
         document["part_in_base"] = _target(result, "part frame", "part")
-        document["fused_residuals"] = result.fused_residuals.tolist()
+        document["fused_residuals"] = result.FUSED_RESIDUALS.tolist()
         document["spread"] = _spread(result)
     if getattr(result.setup, "robot", None) is not None:  # the joint origins of the setup's robot model
         from ..robot.outputs import robot_outputs
 
-        outputs = robot_outputs(result.setup.robot, result.eMc, tooltip.in_end_effector, result.setup.tooltip_nominal)
+        outputs = robot_outputs(result.setup.robot, result.camera.aMb, tooltip.in_end_effector, result.setup.tooltip_nominal)
         document.update(outputs.to_dict())
     return document
 

@@ -118,16 +118,16 @@ def _result_table(result, data: dict) -> list[str]:
     lines += [f"| {name} | " + " | ".join(values) + " |" for name, values in rows]
     quaternion = ", ".join(f"{q:+.6f}" for q in camera["quaternion_xyzw"])
     lines += ["", f"Camera quaternion (x, y, z, w): {quaternion}. Tooltip in the camera frame (mean of the "
-              "measured holes): " + ", ".join(f"{1e3 * v:+.2f}" for v in result.tooltip_in_camera) + " mm."]
+              "measured holes): " + ", ".join(f"{1e3 * v:+.2f}" for v in result.tooltip.in_camera) + " mm."]
     return lines
 
 
 def _measurement_table(result) -> list[str]:
     lines = ["| # | source | residual x, y, z [mm] | abs [mm] | χ² (3 dof) | verdict |", "|---|---|---|---|---|---|"]
     for i in range(len(result.measurements)):
-        r = 1e3 * result.residuals[i]
-        d2 = result.mahalanobis2[i]
-        verdict = (f"**rejected** (χ² {d2:.1f} > {result.outlier_threshold:.2f})" if not result.inliers[i]
+        r = 1e3 * result.diagnostics.residuals[RESIDUALS_KEY][i]
+        d2 = result.diagnostics.mahalanobis2[i]
+        verdict = (f"**rejected** (χ² {d2:.1f} > {result.diagnostics.outlier_threshold:.2f})" if not result.inliers[i]
                    else "used")
         lines.append(f"| {i} | {result.measurements.describe(i)} | " + ", ".join(f"{v:+.2f}" for v in r)
                      + f" | {np.linalg.norm(r):.2f} | {d2:.2f} | {verdict} |")
@@ -147,7 +147,7 @@ def _snippets(result, data: dict) -> list[str]:
     xacro = " ".join(f"{k}:={v:.6f}" for k, v in tip_offsets(result).items())
     return [
         "Camera joint (parent: the end effector, child: the calibrated camera frame):", "",
-        "```xml", urdf_origin(result.eMc), "```", "",
+        "```xml", urdf_origin(result.camera.aMb), "```", "",
         "The camera YAML that the cell's `ref_camera_joint` reads:", "",
         "```yaml", "camera:", f"  x: {x:.6f}", f"  y: {y:.6f}", f"  z: {z:.6f}",
         f"  roll: {roll:.6f}", f"  pitch: {pitch:.6f}", f"  yaw: {yaw:.6f}", "```", "",
@@ -178,7 +178,7 @@ def format_document(result, figures: dict[str, Path]) -> str:
              "## Result", ""]
     lines += _result_table(result, data)
     lines += ["", "## Warnings", ""]
-    lines += [f"- {w}" for w in result.warnings] or ["None."]
+    lines += [f"- {w}" for w in result.diagnostics.warnings] or ["None."]
     lines += ["", "## Measurements", ""] + _measurement_table(result)
     lines += ["", "## Figures", ""]
     lines += _figure_lines(FIGURES, figures)
@@ -227,7 +227,7 @@ def worst_prediction(result):
 
     worst = None
     for view in result.images.views:
-        cMo = se3.inverse(view.bMe @ result.eMc) @ result.target.bMo
+        cMo = se3.inverse(view.bMe @ result.camera.aMb) @ result.target.aMb
         predicted = project_points(cMo, view.object_points, result.images.intrinsics)
         rms = float(np.sqrt(np.mean(np.sum((predicted - view.image_points) ** 2, axis=1))))
         if worst is None or rms > worst[2]:
@@ -245,7 +245,7 @@ def _handeye_figures(result, directory: Path) -> dict[str, Path]:
 
     records = result.images.records
     numbers = result.measurements.numbers
-    rejected = [str(numbers[i]) for i in result.outliers]
+    rejected = [str(numbers[i]) for i in result.diagnostics.outliers]
     files["reprojection"] = reprojection_rms_figure(
         [str(r.index) for r in records], [r.reprojection_rms_px if r.used else None for r in records],
         outliers=rejected, path=directory / "reprojection.png")
@@ -260,13 +260,13 @@ def _handeye_figures(result, directory: Path) -> dict[str, Path]:
 def _pose_table(result) -> list[str]:
     numbers, spread = result.measurements.numbers, result.spread
     rms = {r.index: r.reprojection_rms_px for r in result.images.records} if result.images is not None else {}
-    lines = [f"| pose | file | distance [mm] | angle [deg] | χ² ({result.outlier_dof} dof) | corner RMS [px] | verdict |",
+    lines = [f"| pose | file | distance [mm] | angle [deg] | χ² ({result.diagnostics.outlier_dof} dof) | corner RMS [px] | verdict |",
              "|---|---|---|---|---|---|---|"]
     for i, k in enumerate(numbers):
-        verdict = "used" if result.inliers[i] else f"**rejected** (χ² > {result.outlier_threshold:.2f})"
+        verdict = "used" if result.inliers[i] else f"**rejected** (χ² > {result.diagnostics.outlier_threshold:.2f})"
         corner = f"{rms[k]:.3f}" if rms.get(k) is not None else "-"
         lines.append(f"| {k} | {result.measurements.describe(i)} | {1e3 * spread.translation_m[i]:.3f} | "
-                     f"{np.degrees(spread.rotation_rad[i]):.4f} | {result.mahalanobis2[i]:.2f} | {corner} | {verdict} |")
+                     f"{np.degrees(spread.rotation_rad[i]):.4f} | {result.diagnostics.mahalanobis2[i]:.2f} | {corner} | {verdict} |")
     return lines
 
 
@@ -285,7 +285,7 @@ def format_handeye_document(result, figures: dict[str, Path]) -> str:
     if not result.determined:
         lines += ["", "**The data do not determine the camera pose: do not use these numbers.** See the "
                       "undetermined directions in the warnings."]
-    lines += ["", "## Warnings", ""] + ([f"- {w}" for w in result.warnings] or ["None."])
+    lines += ["", "## Warnings", ""] + ([f"- {w}" for w in result.diagnostics.warnings] or ["None."])
     lines += ["", "## Poses", ""] + _pose_table(result) + ["", "## Figures", ""]
     lines += _figure_lines(HANDEYE_FIGURES, figures)
     if result.determined:

@@ -46,7 +46,7 @@ def residual_covariances(result) -> np.ndarray:
     """Noise-model covariance (N, 3, 3) of each residual, camera frame, m^2."""
     setup, measurements = result.setup, result.measurements
     if setup.localization_noise is None:
-        return isotropic_covariances(len(measurements), result.noise_sigma_m or 0.0)
+        return isotropic_covariances(len(measurements), result.isotropic_sigma_m or 0.0)
     return hole_covariances(measurements.cMo, setup.hole_in_part, setup.localization_noise,
                             setup.offset_resolution_m)
 
@@ -64,7 +64,7 @@ def residuals_figure(result, path: str | Path) -> Path:
 
     Rejected residuals beyond the panel are drawn at its edge (a triangle) with their value.
     """
-    residuals = 1e3 * result.residuals
+    residuals = 1e3 * result.diagnostics.residuals[RESIDUALS_KEY]
     sigma = 1e3 * np.sqrt(np.einsum("nii->ni", residual_covariances(result)))
     count = len(residuals)
     index = np.arange(count)
@@ -83,7 +83,7 @@ def residuals_figure(result, path: str | Path) -> Path:
             shown = float(np.clip(value, -0.95 * limit, 0.95 * limit))
             marker = "X" if shown == value else ("^" if value > 0 else "v")
             ax.plot([i], [shown], marker, color=OUTLIER_COLOUR, markersize=10)
-            ax.annotate(f"#{i}: {value:+.1f} mm\nχ² {result.mahalanobis2[i]:.0f}", (i, shown),
+            ax.annotate(f"#{i}: {value:+.1f} mm\nχ² {result.diagnostics.mahalanobis2[i]:.0f}", (i, shown),
                         textcoords="offset points", xytext=(9, 0), va="top" if shown > 0 else "bottom",
                         fontsize=9, color=OUTLIER_COLOUR,
                         bbox=dict(boxstyle="round,pad=0.15", facecolor="white", alpha=0.8, linewidth=0))
@@ -110,22 +110,22 @@ def outlier_test_figure(result, path: str | Path) -> Path:
     """Leave-one-out chi-square of every measurement against the rejection threshold."""
     from ..estimation.stats import chi2_cdf, chi2_quantile
 
-    d2 = np.maximum(result.mahalanobis2, 1e-3)
+    d2 = np.maximum(result.diagnostics.mahalanobis2, 1e-3)
     count = len(d2)
     rejected = ~result.inliers
     figure = _figure(10.0, 4.5)
     ax = figure.subplots()
     colours = np.where(rejected, OUTLIER_COLOUR, INLIER_COLOUR)
     ax.bar(np.arange(count), d2, color=colours, width=0.7)
-    level = chi2_cdf(result.outlier_threshold, 3) if result.outlier_threshold > 0 else 0.0
-    ax.axhline(result.outlier_threshold, color=OUTLIER_COLOUR, linestyle="--",
-               label=f"rejection threshold {result.outlier_threshold:.2f} (χ²(3) quantile {level:.3g})")
+    level = chi2_cdf(result.diagnostics.outlier_threshold, 3) if result.diagnostics.outlier_threshold > 0 else 0.0
+    ax.axhline(result.diagnostics.outlier_threshold, color=OUTLIER_COLOUR, linestyle="--",
+               label=f"rejection threshold {result.diagnostics.outlier_threshold:.2f} (χ²(3) quantile {level:.3g})")
     ax.axhline(chi2_quantile(0.5, 3), color="black", linestyle=":", label="median of χ²(3) for a good one")
     for i in np.flatnonzero(rejected):
         ax.annotate(f"#{i}\n{d2[i]:.0f}", (i, d2[i]), textcoords="offset points", xytext=(0, 3),
                     ha="center", fontsize=9, color=OUTLIER_COLOUR)
     ax.set_yscale("log")
-    ax.set_ylim(min(0.5 * d2.min(), 0.1), max(d2.max(), result.outlier_threshold) * 4)
+    ax.set_ylim(min(0.5 * d2.min(), 0.1), max(d2.max(), result.diagnostics.outlier_threshold) * 4)
     ax.set_xlim(-0.6, max(count, 6) - 0.4)
     ax.set_xlabel("measurement index (file order)")
     ax.set_ylabel("leave-one-out χ² (3 dof)")
@@ -145,7 +145,7 @@ def geometry_figure(result, path: str | Path) -> Path:
     points = 1e3 * (setup.tooltip_nominal + measurements.offsets)
     holes_c = se3.transform_points(measurements.cMo, setup.hole_in_part)
     by_nominal = 1e3 * se3.transform_points(setup.eMc_nominal, holes_c)
-    by_calibrated = 1e3 * se3.transform_points(result.eMc, holes_c)
+    by_calibrated = 1e3 * se3.transform_points(result.camera.aMb, holes_c)
     tooltip = 1e3 * result.tooltip.in_end_effector
     rejected = ~result.inliers
     figure = _figure(15.0, 5.6)
@@ -167,7 +167,7 @@ def geometry_figure(result, path: str | Path) -> Path:
         ax.plot(tooltip[a], tooltip[b], "*", color="#ff7f0e", markersize=16, markeredgecolor="black",
                 label="calibrated tooltip", zorder=5)
         _draw_camera(ax, setup.eMc_nominal, a, b, NOMINAL_COLOUR, "nominal camera")
-        _draw_camera(ax, result.eMc, a, b, "#2ca02c", "calibrated camera")
+        _draw_camera(ax, result.camera.aMb, a, b, "#2ca02c", "calibrated camera")
         ax.plot(0, 0, "P", color="black", markersize=9, label="end-effector origin", zorder=4)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel(f"end effector {'xyz'[a]} [mm]")
@@ -207,9 +207,9 @@ def _direction_label(vector: np.ndarray, eMc: np.ndarray, prior_information: np.
 
 def uncertainty_figure(result, path: str | Path) -> Path:
     """Prior against posterior std per axis of ``xi``, and per eigen-direction with the undetermined ones."""
-    prior_cov = np.linalg.inv(result.prior_information)
+    prior_cov = np.linalg.inv(result.diagnostics.prior_information)
     prior_std = np.sqrt(np.diag(prior_cov))
-    posterior_std = result.std
+    posterior_std = result.camera.std
     figure = _figure(14.0, 5.6)
     grid = figure.add_gridspec(1, 3, width_ratios=[1, 1, 1.6])
     panels = [(slice(0, 3), 1e3, "translation std [mm]", "translation (v of ξ)"),
@@ -231,10 +231,10 @@ def uncertainty_figure(result, path: str | Path) -> Path:
         ax.grid(True, axis="y", alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
     ax = figure.add_subplot(grid[0, 2])
-    ratios, vectors = information_ratios(result.data_information, result.prior_information)
+    ratios, vectors = information_ratios(result.diagnostics.data_information, result.diagnostics.prior_information)
     shrink = 1.0 / np.sqrt(1.0 + np.maximum(ratios, 0.0))
     undetermined = ratios < UNOBSERVABLE_RATIO
-    labels = [_direction_label(vectors[:, k], result.eMc, result.prior_information) for k in range(6)]
+    labels = [_direction_label(vectors[:, k], result.camera.aMb, result.diagnostics.prior_information) for k in range(6)]
     y = np.arange(6)
     ax.barh(y, shrink, color=np.where(undetermined, "#ff7f0e", INLIER_COLOUR))
     limit = 1.0 / np.sqrt(1.0 + UNOBSERVABLE_RATIO)

@@ -32,8 +32,8 @@ def format_summary(result) -> str:
     """Multi-line text: camera pose with ±, tooltip with ±, residuals, outliers, warnings, snippets."""
     if result.kind == "handeye":
         return format_handeye(result)
-    camera = pose_parameters(result.eMc, result.covariance)
-    shift = camera_shift(result.eMc, result.setup)
+    camera = pose_parameters(result.camera.aMb, result.camera.covariance)
+    shift = camera_shift(result.camera.aMb, result.setup)
     tooltip = result.tooltip
     tip_std = np.sqrt(np.diag(tooltip.covariance))
     kept = int(result.inliers.sum())
@@ -56,18 +56,18 @@ def format_summary(result) -> str:
     ]
     part = getattr(result, "part_in_base", None)
     if part is not None:
-        pose = pose_parameters(part.bMo, part.covariance)
+        pose = pose_parameters(part.bMo, part.camera.covariance)
         lines += ["", "Part pose in the robot base (bMo, fused with the recorded robot poses)",
                   "  xyz        " + _vector(pose.translation, pose.translation_std, 1e3, "mm", 2),
                   "  rpy        " + _vector(pose.rpy, pose.rpy_std, 180 / np.pi, "deg", 3)]
-    if result.outliers:
+    if result.diagnostics.outliers:
         dof = getattr(result, "outlier_dof", 3)
-        lines += ["", f"Rejected measurements (leave-one-out chi-square > {result.outlier_threshold:.2f}, {dof} dof):"]
-        for index in result.outliers:
-            r = result.residuals[index]
+        lines += ["", f"Rejected measurements (leave-one-out chi-square > {result.diagnostics.outlier_threshold:.2f}, {dof} dof):"]
+        for index in result.diagnostics.outliers:
+            r = result.diagnostics.residuals[RESIDUALS_KEY][index]
             lines.append(f"  #{index} {result.measurements.describe(index)}: residual "
                          + " ".join(f"{1e3 * v:+.1f}" for v in r)
-                         + f" mm (|r| {1e3 * np.linalg.norm(r):.1f} mm, chi-square {result.mahalanobis2[index]:.1f})")
+                         + f" mm (|r| {1e3 * np.linalg.norm(r):.1f} mm, chi-square {result.diagnostics.mahalanobis2[index]:.1f})")
     lines += _warning_lines(result)
     if getattr(result, "cross_validation", None) is not None:
         from .verification import format_cross_validation
@@ -79,7 +79,7 @@ def format_summary(result) -> str:
     lines += [
         "",
         "For the robot model:",
-        f"  camera joint (parent: end effector, child: camera frame)  {urdf_origin(result.eMc)}",
+        f"  camera joint (parent: end effector, child: camera frame)  {urdf_origin(result.camera.aMb)}",
         "  xacro  " + " ".join(f"{k}:={v:.6f}" for k, v in offsets.items()),
     ]
     return "\n".join(lines)
@@ -91,7 +91,7 @@ def robot_model_lines(result) -> list[str]:
     from ..se3 import matrix_to_rpy
 
     setup = result.setup
-    outputs = robot_outputs(setup.robot, result.eMc, result.tooltip.in_end_effector, setup.tooltip_nominal)
+    outputs = robot_outputs(setup.robot, result.camera.aMb, result.tooltip.in_end_effector, setup.tooltip_nominal)
     spec, joint = outputs.model.spec, outputs.camera_joint
     camera = outputs.camera_origin
     rpy = matrix_to_rpy(camera[:3, :3])
@@ -112,10 +112,10 @@ def robot_model_lines(result) -> list[str]:
 
 def _warning_lines(result) -> list[str]:
     lines = []
-    if result.unobservable:
-        lines += ["", f"Not determined by these data ({len(result.unobservable)} direction(s)):"]
-        lines += [f"  - {d.description}" for d in result.unobservable]
-    other = [w for w in result.warnings if w.code != "unobservable"]
+    if result.diagnostics.unobservable:
+        lines += ["", f"Not determined by these data ({len(result.diagnostics.unobservable)} direction(s)):"]
+        lines += [f"  - {d.description}" for d in result.diagnostics.unobservable]
+    other = [w for w in result.diagnostics.warnings if w.code != "unobservable"]
     if other:
         lines += ["", "Warnings:"] + [f"  - {w}" for w in other]
     return lines
@@ -125,8 +125,8 @@ def format_handeye(result) -> str:
     """Camera pose with ±, target pose, per-pose spread with RMS, outliers, warnings, URDF snippet."""
     measurements, spread = result.measurements, result.spread
     numbers = measurements.numbers
-    camera = pose_parameters(result.eMc, result.covariance)
-    target = pose_parameters(result.target.bMo, result.target.covariance)
+    camera = pose_parameters(result.camera.aMb, result.camera.covariance)
+    target = pose_parameters(result.target.aMb, result.target.covariance)
     kept = int(result.inliers.sum())
     folder = f" from {Path(measurements.sources[0][0]).parent}" if measurements.sources else ""
     lines = [f"camtip handeye: {len(measurements)} poses{folder}, {kept} used", ""]
@@ -137,14 +137,14 @@ def format_handeye(result) -> str:
                   "  xyz        " + "  ".join(f"{1e3 * v:+.2f}" for v in camera.translation) + "  mm (undetermined)"]
     lines += ["", "Target in the robot base (bMo)", *pose_lines(target), "",
               "Spread of the target over the poses (bMe_i eMc cMo_i away from bMo)"]
-    outliers = set(result.outliers)
+    outliers = set(result.diagnostics.outliers)
     for i, (t, r) in enumerate(zip(spread.translation_m, spread.rotation_rad)):
         mark = "  rejected" if i in outliers else ""
         lines.append(f"  pose {numbers[i]:3d}: {1e3 * t:7.3f} mm  {np.degrees(r):7.4f} deg{mark}")
     lines.append(f"  RMS     : {1e3 * spread.translation_rms_m:7.3f} mm  {np.degrees(spread.rotation_rms_rad):7.4f} deg")
-    if result.outliers:
-        lines += ["", f"Rejected poses (leave-one-out chi-square > {result.outlier_threshold:.2f}, "
-                      f"{result.outlier_dof} dof): " + ", ".join(str(numbers[i]) for i in result.outliers)]
+    if result.diagnostics.outliers:
+        lines += ["", f"Rejected poses (leave-one-out chi-square > {result.diagnostics.outlier_threshold:.2f}, "
+                      f"{result.diagnostics.outlier_dof} dof): " + ", ".join(str(numbers[i]) for i in result.diagnostics.outliers)]
     noise = result.diagnostics.noise
     if noise.get("estimated"):
         lines += ["", "Noise estimated from the data: robot "
@@ -152,7 +152,7 @@ def format_handeye(result) -> str:
     lines += _warning_lines(result)
     if result.determined:
         lines += ["", "For the robot model:",
-                  f"  camera joint (parent: end effector, child: camera frame)  {urdf_origin(result.eMc)}"]
+                  f"  camera joint (parent: end effector, child: camera frame)  {urdf_origin(result.camera.aMb)}"]
     else:
         lines += ["", "No joint origin for the robot model: the data do not determine the camera pose."]
     return "\n".join(lines)

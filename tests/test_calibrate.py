@@ -71,7 +71,7 @@ def test_same_input_same_answer(rng):
 def test_spread_offsets_warn_that_the_tooltip_is_an_average(rng):
     spread = calibrate(*_data(simulate(Scenario(12, 0.06, "box"), rng)))
     one_hole = calibrate(*_data(simulate(Scenario(4, 0.015, "same"), rng)))
-    assert any("where the hole sat on average" in w for w in spread.warnings)
+    assert any("where the hole sat on average" in w for w in spread.diagnostics.warnings)
     assert not any("where the hole sat on average" in w for w in one_hole.diagnostics.warnings)
 
 

@@ -109,7 +109,7 @@ def test_noise_free_data_give_the_truth():
     sim = simulate_hand_eye(6, np.random.default_rng(1), noise=none, robot_noise=RobotPoseNoise(0.0, 0.0))
     assert np.allclose(closed_form(sim.bMe, sim.cMo), sim.eMc_true, atol=1e-9)
     fit = calibrate_hand_eye(sim.bMe, sim.cMo)
-    assert np.allclose(fit.eMc, sim.eMc_true, atol=1e-9) and np.allclose(fit.target.aMb, sim.bMo_true, atol=1e-9)
+    assert np.allclose(fit.camera.aMb, sim.eMc_true, atol=1e-9) and np.allclose(fit.target.aMb, sim.bMo_true, atol=1e-9)
     assert fit.spread.translation_rms_m < 1e-9
 
 
@@ -129,10 +129,10 @@ def test_refinement_beats_the_closed_form_and_reports_an_honest_covariance():
     for _ in range(60):
         sim = simulate_hand_eye(10, rng)
         fit = calibrate_hand_eye(sim.bMe, sim.cMo)
-        for target, eMc in ((refined, fit.eMc), (start, fit.start_eMc)):
+        for target, eMc in ((refined, fit.camera.aMb), (start, fit.start_eMc)):
             error = se3.log_se3(se3.inverse(eMc) @ sim.eMc_true)
             target.append([error[:3] @ error[:3], error[3:] @ error[3:]])
-        predicted.append([np.trace(fit.covariance[:3, :3]), np.trace(fit.covariance[3:, 3:])])
+        predicted.append([np.trace(fit.camera.covariance[:3, :3]), np.trace(fit.camera.covariance[3:, 3:])])
     refined, start, predicted = (np.sqrt(np.mean(x, axis=0)) for x in (refined, start, predicted))
     assert np.all(refined <= 1.05 * start), (refined, start)
     assert np.all((predicted / 1.5 < refined) & (refined < 1.5 * predicted)), (refined, predicted)
@@ -141,8 +141,8 @@ def test_refinement_beats_the_closed_form_and_reports_an_honest_covariance():
 def test_spread_is_distance_and_angle_from_the_target():
     sim = simulate_hand_eye(5, np.random.default_rng(4))
     fit = calibrate_hand_eye(sim.bMe, sim.cMo)
-    poses = sim.bMe @ fit.eMc @ sim.cMo
-    s = spread(sim.bMe, fit.eMc, sim.cMo, fit.target.aMb)
+    poses = sim.bMe @ fit.camera.aMb @ sim.cMo
+    s = spread(sim.bMe, fit.camera.aMb, sim.cMo, fit.target.aMb)
     k = 2
     assert np.isclose(s.translation_m[k], np.linalg.norm(poses[k, :3, 3] - fit.target.aMb[:3, 3]))
     assert np.isclose(s.rotation_rad[k], np.linalg.norm(pin.log3(fit.target.aMb[:3, :3].T @ poses[k, :3, :3])))
@@ -276,7 +276,7 @@ def test_command_on_undetermined_data_gives_no_joint_origin(tmp_path, capsys):
         write_pose_vector(folder / f"pose_fPe_{k + 3}.yaml", bMe[k])
         write_pose_vector(folder / f"pose_cPo_{k + 3}.yaml", cMo[k])
     out = tmp_path / "he.json"
-    assert main(["handeye", str(folder), "--json", str(out)]) == 0
+    assert main(["handeye", str(folder), "--json", str(out)]) == 3  # the data do not determine the answer
     printed = capsys.readouterr().out
     assert "NOT DETERMINED" in printed and "<origin" not in printed
     document = json.loads(out.read_text())
@@ -301,7 +301,7 @@ def test_command_names_outliers_by_file_number_and_reads_a_noise_only_setup(tmp_
     document = json.loads(out.read_text())
     assert document["outliers"] == [14]
     assert document["noise"]["estimated"] is False
-    assert "Rejected poses" in capsys.readouterr().out
+    assert "Rejected measurements" in capsys.readouterr().out
     assert document["determined"] is True and "<origin" in document["camera_joint_origin"]
 
 

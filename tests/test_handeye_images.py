@@ -115,10 +115,10 @@ def test_report_has_the_figures_and_the_pose_table(dataset, tmp_path, capsys):
     assert main(["handeye", str(folder), *BOARD_FLAGS, "--report", str(report)]) == 0
     capsys.readouterr()
     pngs = sorted(p.name for p in report.glob("*.png"))
-    assert pngs == ["reprojection.png", "spread.png", "worst_image.png"]
+    assert pngs == ["outlier_test.png", "reprojection.png", "spread.png", "uncertainty.png", "worst_image.png"]
     assert all((report / name).read_bytes().startswith(b"\x89PNG") for name in pngs)
     text = (report / "report.md").read_text()
-    assert "# camtip hand-eye report" in text and text.count("| used |") == POSES - 1
+    assert "# camtip calibration report (handeye)" in text and text.count("| used |") == POSES - 1
     assert all(f"]({name})" in text for name in pngs) and "<origin" in text
 
 

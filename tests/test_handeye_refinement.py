@@ -20,9 +20,8 @@ POSES = 6
 
 
 def _camera_pose(result) -> np.ndarray:
-    """``eMc`` of a hand-eye result, whichever form the result takes."""
-    eMc = getattr(result, "eMc", None)
-    return result.fit.eMc if eMc is None else eMc
+    """``eMc`` of a hand-eye result."""
+    return result.camera.aMb
 
 
 def _write_folder(folder, bMe, cMo):

@@ -173,7 +173,8 @@ def test_unit_slip_is_warned_about(capsys, tmp_path):
     path = tmp_path / "millimetres.csv"
     path.write_text("\n".join(slipped) + "\n")
     status, out, err = run(capsys, path, GOOD_SETUP, tmp_path / "result.json")
-    assert status == 0, err
+    assert status == 3, err  # the fit does not converge on such numbers: nothing for the robot model
+    assert "NOT DETERMINED" in out and "did not converge" in out
     assert "outside the widget's +-0.1 m: millimetres instead of metres?" in out
     assert "m from the camera: millimetres instead of metres?" in out
 

@@ -38,7 +38,8 @@ def gross(tmp_path_factory):
 
 def test_every_figure_is_a_png_of_at_least_400x300(gross):
     _, files = gross
-    assert set(files.figures) == {name for name, *_ in FIGURES}
+    # a points result: every figure but those of robot poses (spread) and images
+    assert list(files.figures) == [name for name, *_ in FIGURES if name not in ("spread", "reprojection", "worst_image")]
     for path in files.figures.values():
         width, height = png_size(path)
         assert width >= 400 and height >= 300, (path, width, height)
@@ -79,13 +80,12 @@ def test_document_names_each_rejected_measurement_and_why(gross):
 
 def test_residual_band_uses_the_noise_model(gross):
     from camtip.noise import hole_covariances
-    from camtip.report.figures import residual_covariances
 
     result, _ = gross
     setup = result.setup
     expected = hole_covariances(result.measurements.cMo, setup.hole_in_part, setup.localization_noise,
                                 setup.offset_resolution_m)
-    np.testing.assert_allclose(residual_covariances(result), expected)
+    np.testing.assert_allclose(result.diagnostics.residual_covariances["hole_in_camera"], expected)
 
 
 def test_report_folder_that_is_a_file_is_bad_input(gross, tmp_path):

@@ -116,7 +116,7 @@ def test_misses_of_the_calibration_lines_are_its_residuals_in_the_end_effector_f
 def test_isotropic_sigma_of_the_result_is_used_without_a_noise_model(files):
     paths, result = files
     document = json.loads(paths["result.json"].read_text())
-    document["noise_sigma_m"] = 0.004
+    document["noise"]["isotropic_sigma_m"] = 0.004
     stored_path = paths["result.json"].with_name("iso.json")
     stored_path.write_text(json.dumps(document))
     setup = cell_setup(localization_noise=None)
@@ -297,7 +297,8 @@ def _corrupt(path: Path, change) -> Path:
     (lambda d: d["camera_in_end_effector"].update(translation=[0.5, 0.0, 0.0]), "matrix"),
     (lambda d: d["camera_in_end_effector"].update(quaternion_xyzw=[0.0, 0.0, 0.0, 2.0]), "quaternion_xyzw"),
     (lambda d: d.update(camera_in_end_effector="eMc"), "camera_in_end_effector"),
-    (lambda d: d.update(noise_sigma_m=-1.0), "noise_sigma_m"),
+    (lambda d: d["noise"].update(isotropic_sigma_m=-1.0), "noise.isotropic_sigma_m"),
+    (lambda d: d.pop("noise") and d.update(noise_sigma_m=-1.0), "noise_sigma_m"),  # schema 1
 ])
 def test_cli_bad_result_file_exits_2_naming_the_key(files, tmp_path, capsys, change, key):
     paths, _ = files

@@ -108,7 +108,7 @@ def test_cli_simulate_with_robot_poses_then_solve(tmp_path, capsys):
                  "--json", str(result_path)]) == 0
     assert "Part pose in the robot base" in capsys.readouterr().out
     result, truth = json.loads(result_path.read_text()), json.loads((out / "truth.json").read_text())
-    part = result["part_in_base"]
+    part = result["target_in_base"]
     assert np.linalg.norm(np.subtract(part["translation"], truth["part_in_base"]["translation"])) < 0.01
     assert np.array(part["covariance"]).shape == (6, 6)
     assert set(part) >= {"translation", "quaternion_xyzw", "rpy", "covariance"}

@@ -10,7 +10,7 @@ import numpy as np
 
 from . import se3
 from .calibration import CalibrationResult, calibrate
-from .errors import InputError
+from .errors import InputError, NotDeterminedError
 from .io.files import atomic_write_text, keep_copy, prepare_output_folder, refuse_overwriting_inputs
 from .io.setup_yaml import read_setup, write_setup
 from .io.widget_csv import read_measurements, write_measurements
@@ -57,8 +57,9 @@ def solve(measurement_paths: list[str | Path], setup_path: str | Path, *,
     Returns
     -------
     CalibrationResult
-        ``eMc`` is the pose of the camera in the end-effector frame (m), covariance of ``xi``
-        in ``eMc_true = eMc @ exp(xi)``.
+        ``camera.aMb`` is eMc, the pose of the camera in the end-effector frame (m), with the
+        covariance of ``xi`` in ``eMc_true = eMc @ exp(xi)``; with a robot model in the setup
+        and a determined result, ``robot_outputs`` holds the joint origins.
     """
     setup = load_setup(setup_path)
     measurements = read_measurements(measurement_paths)
@@ -76,9 +77,11 @@ def solve(measurement_paths: list[str | Path], setup_path: str | Path, *,
         from .validation import cross_validate as leave_one_out
 
         if len(result.measurements) < 2:
-            result.diagnostics.warnings.append("leave-one-out skipped: it needs at least 2 measurements")
+            result.add_warning("cross_validation", "leave-one-out skipped: it needs at least 2 measurements")
         else:
             result.cross_validation = leave_one_out(result)
+    if setup.robot is not None and result.determined:
+        robot_outputs(result)  # fills result.robot_outputs, which the summary and the JSON print
     return result
 
 
@@ -136,14 +139,23 @@ def robot_outputs(result: CalibrationResult):
     ------
     InputError
         When the setup names no robot model.
+    NotDeterminedError
+        When the data do not determine the answer (``result.determined`` is False): nothing
+        of it may go into the robot model.
     """
     setup = result.setup
     if setup.robot is None:
         raise InputError("the setup has no robot_model, so there is no model to write into", path=setup.path,
                          expected="a robot_model section naming the URDF and its camera and tooltip joints")
-    from .robot.outputs import robot_outputs as compute
+    if not result.determined:
+        raise NotDeterminedError("the data do not determine the answer, so nothing is written to the robot model: "
+                                 + "; ".join(result.undetermined_reasons))
+    if result.robot_outputs is None:
+        from .robot.outputs import robot_outputs as compute
 
-    return compute(setup.robot, result.camera.aMb, result.tooltip.in_end_effector, setup.tooltip_nominal)
+        result.robot_outputs = compute(setup.robot, result.camera.aMb, result.tooltip.in_end_effector,
+                                       setup.tooltip_nominal)
+    return result.robot_outputs
 
 
 def _model_inputs(result: CalibrationResult) -> list[Path]:

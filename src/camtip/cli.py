@@ -1,8 +1,11 @@
 """The ``camtip`` command line: a thin layer over :mod:`camtip.api`.
 
 Exit status: 0 success (warnings allowed), 2 bad usage or bad input (one line naming the
-file, the line and what is wrong; no result file left behind), 1 internal error;
-``camtip verify --strict`` only: 3 when the checks are not consistent with the calibration.
+file, the line and what is wrong; no result file left behind), 1 internal error; 3 for
+``solve`` and ``handeye`` when the data do not determine the answer (the fit did not
+converge, or it cannot be right: the summary and the JSON say so, and nothing is written to
+the robot model), and for ``camtip verify --strict`` when the checks are not consistent with
+the calibration.
 """
 
 from __future__ import annotations
@@ -35,6 +38,13 @@ def _add_robot_flags(parser) -> None:
     group.add_argument("--write-camera-yaml", metavar="OUT", help="camera: {x, y, z, roll, pitch, yaw} of the camera joint")
     group.add_argument("--write-xacro-args", metavar="OUT", help="tip_offset_x/y/z:=.. relative to the model's tooltip")
     group.add_argument("--write-tf-command", metavar="OUT", help="a ROS 2 static_transform_publisher command line")
+
+
+def _robot_files(args) -> list:
+    """The robot-model outputs asked for (``solve`` only; None where not asked)."""
+    urdf = getattr(args, "write_urdf", None) or (getattr(args, "in_place", False) and "the input URDF (--in-place)")
+    return [urdf] + [getattr(args, name, None) for name in ("write_camera_yaml", "write_xacro_args",
+                                                            "write_tf_command")]
 
 
 def _write_robot_files(args, result) -> list:
@@ -131,7 +141,6 @@ def _run_handeye(args) -> int:
     from .errors import InputError
     from .io.files import check_output_files
     from .io.result_json import write_result_json
-    from .report.summary import format_summary
 
     if args.json_path and Path(args.json_path).resolve().parent == Path(args.folder).resolve() \
             and Path(args.json_path).name.startswith("pose_"):
@@ -145,7 +154,17 @@ def _run_handeye(args) -> int:
     result = handeye(args.folder, setup_path=args.setup, board=_board_from_args(args), camera_path=args.camera_path)
     if args.json_path:  # files first, as for solve
         write_result_json(args.json_path, result)
-    written = []
+    return _finish(args, result, [])
+
+
+NOT_DETERMINED_STATUS = 3
+"""``solve`` and ``handeye``: the data do not determine the answer; nothing went into the robot model."""
+
+
+def _finish(args, result, written: list) -> int:
+    """The report, the summary and the files written; exit 3 when the data do not determine the answer."""
+    from .report.summary import format_summary
+
     if args.report:
         from .api import write_report
 
@@ -153,14 +172,18 @@ def _run_handeye(args) -> int:
     print(format_summary(result))
     for path in written:
         print(f"wrote {path}")
-    return 0
+    if result.determined:
+        return 0
+    refused = [path for path in _robot_files(args) if path]
+    if refused:
+        print("not written (the data do not determine the answer): " + ", ".join(map(str, refused)))
+    return NOT_DETERMINED_STATUS
 
 
 def _run_solve(args) -> int:
     from .api import solve
     from .io.files import check_output_files, refuse_overwriting_inputs
     from .io.result_json import write_result_json
-    from .report.summary import format_summary
 
     files = [args.json_path, args.write_urdf, args.write_camera_yaml, args.write_xacro_args, args.write_tf_command]
     outputs = list(files)
@@ -178,17 +201,11 @@ def _run_solve(args) -> int:
         from .report.document import prepare_report_folder
 
         prepare_report_folder(args.report)
-    written = _write_robot_files(args, result)  # before the JSON: a bad robot option leaves no result file
+    # before the JSON: a bad robot option leaves no result file; nothing when not determined
+    written = _write_robot_files(args, result) if result.determined else []
     if args.json_path:  # files first: a closed pipe on stdout must not lose them
         write_result_json(args.json_path, result)
-    if args.report:
-        from .api import write_report
-
-        written.append(write_report(result, args.report).document)
-    print(format_summary(result))
-    for path in written:
-        print(f"wrote {path}")
-    return 0
+    return _finish(args, result, written)
 
 
 INCONSISTENT_STATUS = 3

@@ -92,3 +92,9 @@ class MissingDependencyError(CamtipError):
     """An optional dependency is not installed; the message says which extra installs it."""
 
     exit_status = 2
+
+
+class NotDeterminedError(CamtipError):
+    """The data do not determine the answer: nothing may be written into the robot model (exit 3)."""
+
+    exit_status = 3

@@ -164,9 +164,10 @@ def verify_measurements(checks: Measurements, setup: Setup, calibration, *,
         Lines taken after the calibration (offsets in the end-effector frame, ``cMo``).
     setup : Setup
         ``o_h``, ``e_t``, noise model and slider step.
-    calibration : CalibrationResult or StoredCalibration
-        Anything with ``eMc`` (4, 4), ``covariance`` (6, 6) of ``xi`` and ``noise_sigma_m``
-        (float or None).
+    calibration : camtip.result.Calibration
+        A :class:`CalibrationResult` or a :class:`camtip.io.result_reader.StoredCalibration`:
+        ``camera`` (``aMb`` = eMc, 4x4, and ``covariance`` of ``xi``, 6x6) and
+        ``isotropic_sigma_m`` (float or None).
     level : float
         Chi-square quantile of the tests.
 
@@ -226,4 +227,4 @@ def cross_validate(result, calibrate_function=None) -> CrossValidation:
         check = verify_measurements(measurements.subset([index]), setup, fold)
         misses[index], covariances[index] = check.misses[0], check.covariances[0]
     return CrossValidation(misses, covariances, normalised_squares(misses, covariances), result.inliers.copy(),
-                           float(getattr(result, "outlier_threshold", 0.0)))
+                           float(result.diagnostics.outlier_threshold))

@@ -1,4 +1,4 @@
-"""The result JSON (docs/formats.md) and the robot-model snippets printed with it."""
+"""The result JSON (docs/formats.md) of every kind of calibration: one writer, formatting only."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import numpy as np
 from ..uncertainty import pose_parameters
 from .files import atomic_write_text
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""2 (camtip 0.2): one schema for every kind; 1 (camtip 0.1) is still read."""
 
 
 def urdf_origin(aMb: np.ndarray) -> str:
@@ -19,12 +20,6 @@ def urdf_origin(aMb: np.ndarray) -> str:
     xyz = " ".join(f"{v:.6f}" for v in aMb[:3, 3])
     rpy = " ".join(f"{v:.6f}" for v in matrix_to_rpy(aMb[:3, :3]))
     return f'<origin xyz="{xyz}" rpy="{rpy}"/>'
-
-
-def tip_offsets(result) -> dict[str, float]:
-    """The xacro arguments ``tip_offset_x/y/z``: calibrated tooltip minus the nominal one (m)."""
-    offset = result.tooltip.in_end_effector - result.setup.tooltip_nominal
-    return {f"tip_offset_{axis}": float(v) for axis, v in zip("xyz", offset)}
 
 
 def pose_to_dict(aMb: np.ndarray, covariance: np.ndarray | None = None, description: str | None = None) -> dict:
@@ -44,44 +39,112 @@ def pose_to_dict(aMb: np.ndarray, covariance: np.ndarray | None = None, descript
             "matrix": aMb.tolist()}
 
 
-CAMERA_DESCRIPTION = ("pose of the camera frame in the end-effector frame (eMc): p_end_effector = eMc * p_camera; "
-                      "covariance of xi in eMc_true = eMc * exp(xi), [v, w], camera frame")
-TARGET_DESCRIPTION = ("pose of the {what} in the robot base (bMo): p_base = bMo * p_{short}; covariance of eta in "
-                      "bMo_true = bMo * exp(eta), [v, w], {short} frame")
+DESCRIPTIONS = {
+    "camera": "pose of the camera frame in the end-effector frame (eMc): p_end_effector = eMc * p_camera; "
+              "covariance of xi in eMc_true = eMc * exp(xi), [v, w], camera frame",
+    "part": "pose of the part frame in the robot base (bMo): p_base = bMo * p_part; covariance of eta in "
+            "bMo_true = bMo * exp(eta), [v, w], part frame",
+    "target": "pose of the target (chessboard) in the robot base (bMo): p_base = bMo * p_target; covariance of "
+              "eta in bMo_true = bMo * exp(eta), [v, w], target frame",
+}
+RESIDUAL_KEYS = {"hole_in_camera": "residuals_m", "target_pose": "target_pose_residuals",
+                 "hole_in_base": "hole_in_base_residuals_m"}
+"""The JSON key of each kind of residual (``Diagnostics.residuals``): one key per meaning."""
 
 
-def _target(result, what: str, short: str) -> dict:
-    part = result.target
-    return pose_to_dict(part.bMo, part.camera.covariance, TARGET_DESCRIPTION.format(what=what, short=short))
+def _estimate(pose) -> dict:
+    """A :class:`camtip.result.PoseEstimate` as JSON, with its frames."""
+    return {**pose_to_dict(pose.aMb, pose.covariance, DESCRIPTIONS[pose.child]),
+            "parent": pose.parent, "child": pose.child}
 
 
-def _common(result) -> dict:
-    """The keys every calibration writes: the camera, outliers, undetermined directions, warnings."""
+def _measurements(result) -> list[dict]:
+    """Per measurement its number (as the summary prints it) and where it came from."""
+    sources, numbers = result.measurements.sources, result.numbers
+    if result.measurements.numbers is not None:  # pose files: the number is the file's
+        return [{"number": n, "file": file} for n, (file, _) in zip(numbers, sources)]
+    return [{"number": n, "file": file, "line": line} for n, (file, line) in zip(numbers, sources)]
+
+
+def _diagnostics(result) -> dict:
+    """Outliers (as the summary numbers them), the gross-error test, undetermined directions, warnings."""
     diagnostics = result.diagnostics
     return {
-        "schema_version": SCHEMA_VERSION,
-        "kind": result.kind,
-        "camera_in_end_effector": pose_to_dict(result.camera.aMb, result.camera.covariance, CAMERA_DESCRIPTION),
-        "unobservable": [{"twist": d.twist.tolist(), "description": d.description,
-                          "information_ratio": d.information_ratio} for d in result.diagnostics.unobservable],
-        "determined": result.determined,
-        "warnings": [str(w) for w in result.diagnostics.warnings],
-        "warning_codes": [w.code for w in result.diagnostics.warnings],
+        "outliers": result.outlier_numbers,
+        "outlier_indices": list(diagnostics.outliers),
         "residual_mahalanobis2": diagnostics.mahalanobis2.tolist(),
         "outlier_threshold_chi2": diagnostics.outlier_threshold,
         "outlier_test_dof": diagnostics.outlier_dof,
+        "unobservable": [{"kind": d.kind, "twist": d.twist.tolist(), "description": d.description,
+                          "information_ratio": d.information_ratio} for d in diagnostics.unobservable],
+        "warnings": [str(w) for w in diagnostics.warnings],
+        "warning_codes": [w.code for w in diagnostics.warnings],
         "noise": diagnostics.noise,
+        **{RESIDUAL_KEYS[name]: rows.tolist() for name, rows in diagnostics.residuals.items()},
     }
 
 
+def _tooltip(tooltip) -> dict:
+    return {
+        "tooltip_in_end_effector": tooltip.in_end_effector.tolist(),
+        "tooltip_in_end_effector_covariance": tooltip.covariance.tolist(),
+        "tooltip_from_camera": tooltip.from_camera.tolist(),
+        "tooltip_from_camera_covariance": tooltip.from_camera_covariance.tolist(),
+        "tooltip_from_offsets": tooltip.from_offsets.tolist(),
+        "tooltip_from_offsets_covariance": tooltip.from_offsets_covariance.tolist(),
+        "tooltip_check_chi2": tooltip.disagreement2,
+        "tooltip_in_camera": tooltip.in_camera.tolist(),
+    }
+
+
+def _setup_points(points) -> dict:
+    """``setup_points``: each setup point estimated with the camera, m (covariance m^2, in ``frame``)."""
+    return {"setup_points": {p.name: {"frame": p.frame, "nominal": np.asarray(p.nominal).tolist(),
+                                      "value": np.asarray(p.value).tolist(), "std": p.std.tolist(),
+                                      "covariance": np.asarray(p.covariance).tolist(),
+                                      "prior_std_m": p.prior_std_m} for p in points}}
+
+
+def _robot_model(result) -> dict:
+    """The joint origins for the robot model; only when the data determine the answer."""
+    if not result.determined:
+        return {}
+    if result.robot_outputs is not None:
+        return result.robot_outputs.to_dict()
+    document = {"camera_joint_origin": urdf_origin(result.camera.aMb)}
+    if result.tooltip is not None:
+        document["xacro_args"] = result.tip_offsets()
+    return document
+
+
+def _sections(result) -> dict:
+    """The keys of what this kind of calibration estimated beside the camera."""
+    document = {}
+    if result.tooltip is not None:
+        document.update(_tooltip(result.tooltip), tooltip_nominal=result.setup.tooltip_nominal.tolist())
+    if result.setup_points:
+        document.update(_setup_points(result.setup_points))
+    if result.target is not None:
+        document["target_in_base"] = _estimate(result.target)
+    if result.spread is not None:
+        document["spread"] = _spread(result)
+    if result.start_eMc is not None:
+        document["closed_form_camera_in_end_effector"] = pose_to_dict(result.start_eMc)
+    if result.images is not None:
+        document["images"] = [record.as_dict() for record in result.images.records]
+        document["pixel_sigma_px"] = result.images.pixel_sigma
+    if result.cross_validation is not None:
+        from .verify_json import cross_validation_to_dict
+
+        document["cross_validation"] = cross_validation_to_dict(result.cross_validation)
+    return document
+
+
 def _spread(result) -> dict:
-    """Per pose the target away from ``bMo``; hand-eye poses by file number and file, measurements by index."""
-    spread, measurements = result.spread, result.measurements
-    poses = [{"index": i, "translation_m": float(t), "rotation_rad": float(r)}
-             for i, (t, r) in enumerate(zip(spread.translation_m, spread.rotation_rad))]
-    if measurements.numbers is not None:
-        for pose, number, (file, _) in zip(poses, measurements.numbers, measurements.sources):
-            pose.update(index=number, file=file)
+    """Per measurement (by its number) the target away from ``bMo``."""
+    spread = result.spread
+    poses = [{"number": n, "translation_m": float(t), "rotation_rad": float(r)}
+             for n, t, r in zip(result.numbers, spread.translation_m, spread.rotation_rad)]
     return {
         "description": "per pose, the target bMe_i * eMc * cMo_i away from target_in_base: "
                        "distance (m, base frame) and rotation angle (rad)",
@@ -91,70 +154,21 @@ def _spread(result) -> dict:
     }
 
 
-def handeye_to_dict(result) -> dict:
-    """The JSON of ``camtip handeye``: outliers are pose file numbers."""
-    numbers = result.measurements.numbers
-    document = {
-        **_common(result),
-        "target_in_base": _target(result, "target (chessboard)", "target"),
-        "spread": _spread(result),
-        "outliers": [numbers[i] for i in result.diagnostics.outliers],
-        "outlier_indices": list(result.diagnostics.outliers),
-        "residuals": result.diagnostics.residuals["target_pose"].tolist(),
-        "closed_form_camera_in_end_effector": pose_to_dict(result.start_eMc),
-    }
-    if result.determined:
-        document["camera_joint_origin"] = urdf_origin(result.camera.aMb)
-    if result.images is not None:
-        document["images"] = [record.as_dict() for record in result.images.records]
-        document["pixel_sigma_px"] = result.images.pixel_sigma
-    return document
-
-
 def result_to_dict(result) -> dict:
-    """The JSON mapping (docs/formats.md) of a :class:`camtip.CalibrationResult`, with extra keys."""
-    if result.kind == "handeye":
-        return handeye_to_dict(result)
-    from ..calibration import camera_shift
-
-    tooltip = result.tooltip
-    document = {
-        **_common(result),
-        "camera_shift_from_nominal": vars(camera_shift(result.camera.aMb, result.setup)),
-        "tooltip_in_end_effector": tooltip.in_end_effector.tolist(),
-        "tooltip_in_end_effector_covariance": tooltip.covariance.tolist(),
-        "tooltip_from_camera": tooltip.from_camera.tolist(),
-        "tooltip_from_camera_covariance": tooltip.from_camera_covariance.tolist(),
-        "tooltip_from_offsets": tooltip.from_offsets.tolist(),
-        "tooltip_from_offsets_covariance": tooltip.from_offsets_covariance.tolist(),
-        "tooltip_check_chi2": tooltip.disagreement2,
-        "tooltip_in_camera": tooltip.in_camera.tolist(),
-        "residuals_m": result.diagnostics.residuals[RESIDUALS_KEY].tolist(),
-        "outliers": list(result.diagnostics.outliers),
-        "noise_sigma_m": result.isotropic_sigma_m,
-        "measurements": [{"file": f, "line": n} for f, n in result.measurements.sources],
-        "camera_joint_origin": urdf_origin(result.camera.aMb),
-        "xacro_args": tip_offsets(result),
-        **_cross_validation(result),
+    """The result JSON (docs/formats.md) of any :class:`camtip.CalibrationResult`: it formats, never computes."""
+    shift = result.shift_from_nominal()
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "kind": result.kind,
+        "determined": result.determined,
+        "undetermined_reasons": result.undetermined_reasons,
+        "camera_in_end_effector": _estimate(result.camera),
+        **({} if shift is None else {"camera_shift_from_nominal": vars(shift)}),
+        **_diagnostics(result),
+        **_sections(result),
+        "measurements": _measurements(result),
+        **_robot_model(result),
     }
-    if result.target is not None:
-        document["part_in_base"] = _target(result, "part frame", "part")
-        document["fused_residuals"] = result.FUSED_RESIDUALS.tolist()
-        document["spread"] = _spread(result)
-    if getattr(result.setup, "robot", None) is not None:  # the joint origins of the setup's robot model
-        from ..robot.outputs import robot_outputs
-
-        outputs = robot_outputs(result.setup.robot, result.camera.aMb, tooltip.in_end_effector, result.setup.tooltip_nominal)
-        document.update(outputs.to_dict())
-    return document
-
-
-def _cross_validation(result) -> dict:
-    if getattr(result, "cross_validation", None) is None:
-        return {}
-    from .verify_json import cross_validation_to_dict
-
-    return {"cross_validation": cross_validation_to_dict(result.cross_validation)}
 
 
 def write_result_json(path: str | Path, result) -> None:

@@ -1,4 +1,4 @@
-"""Read back the result JSON that ``camtip solve --json`` wrote (docs/formats.md), validated.
+"""Read back the result JSON of ``camtip solve`` or ``camtip handeye`` (docs/formats.md), validated.
 
 Every error names the file and the key (``camera_in_end_effector.covariance``), what was
 expected and what was found; a JSON syntax error also names the line.
@@ -15,40 +15,54 @@ import numpy as np
 
 from .. import se3
 from ..errors import ResultFileError
+from ..result import PoseEstimate
 from .files import read_text
 
 POSE_AGREEMENT_M = 1e-6
 """``matrix`` and ``translation`` + ``quaternion_xyzw`` must agree to this (m, and rad)."""
 SYMMETRY_TOLERANCE = 1e-9
 """Relative asymmetry of the covariance tolerated (JSON rounding)."""
+KINDS = ("points", "fused", "handeye")
 
 
 @dataclass
 class StoredCalibration:
-    """What verification needs from a result file.
+    """A calibration read back from its result JSON: what verification needs, and what it was.
+
+    It shares :class:`camtip.result.Calibration` (``camera``, ``isotropic_sigma_m``) with a
+    :class:`camtip.CalibrationResult`.
 
     Attributes
     ----------
-    eMc : ndarray, shape (4, 4)
-        Camera pose in the end-effector frame.
-    covariance : ndarray, shape (6, 6)
-        Of ``xi`` in ``eMc_true = eMc @ exp(xi)`` (camera frame, m and rad).
-    tooltip_in_end_effector : ndarray, shape (3,)
-        m.
-    noise_sigma_m : float or None
-        The isotropic noise the calibration estimated (None when the setup gave a model).
+    camera : PoseEstimate
+        ``eMc`` (4, 4), m, and the covariance (6, 6) of ``xi`` in ``eMc_true = eMc @ exp(xi)``
+        (camera frame, m and rad).
+    isotropic_sigma_m : float or None
+        The isotropic noise the calibration estimated (None when the setup gave a model), m.
+    kind : str
+        ``points``, ``fused`` or ``handeye`` (a schema-1 file without ``kind``: ``points``).
+    tooltip_in_end_effector : ndarray, shape (3,), or None
+        m; None for hand-eye.
     tooltip_nominal : ndarray or None, shape (3,)
-        ``e_t`` the calibration used, recovered from ``xacro_args`` when present.
+        ``e_t`` the calibration used (schema 1: recovered from ``xacro_args`` when present).
+    target : PoseEstimate or None
+        ``bMo``: the part or the chessboard in the robot base, with robot poses.
     outliers : list of int
+        The numbers of the measurements not trusted, as the summary printed them.
+    determined : bool
+    schema_version : int
     path : str
     """
 
-    eMc: np.ndarray
-    covariance: np.ndarray
-    tooltip_in_end_effector: np.ndarray
-    noise_sigma_m: float | None
+    camera: PoseEstimate
+    isotropic_sigma_m: float | None
+    kind: str = "points"
+    tooltip_in_end_effector: np.ndarray | None = None
     tooltip_nominal: np.ndarray | None = None
+    target: PoseEstimate | None = None
     outliers: list[int] = field(default_factory=list)
+    determined: bool = True
+    schema_version: int = 1
     path: str = ""
 
 
@@ -83,8 +97,7 @@ class _Reader:
         return array
 
 
-def _pose(reader: _Reader, camera: dict) -> np.ndarray:
-    name = "camera_in_end_effector"
+def _pose(reader: _Reader, camera: dict, name: str) -> np.ndarray:
     from_parts = None
     if "translation" in camera or "quaternion_xyzw" in camera or "matrix" not in camera:
         translation = reader.array(reader.get(camera, "translation", f"{name}.translation"), (3,),
@@ -113,8 +126,7 @@ def _pose(reader: _Reader, camera: dict) -> np.ndarray:
     return matrix
 
 
-def _covariance(reader: _Reader, camera: dict) -> np.ndarray:
-    name = "camera_in_end_effector.covariance"
+def _covariance(reader: _Reader, camera: dict, name: str) -> np.ndarray:
     covariance = reader.array(reader.get(camera, "covariance", name), (6, 6), name)
     scale = max(float(np.max(np.abs(covariance))), 1e-300)
     if np.max(np.abs(covariance - covariance.T)) > SYMMETRY_TOLERANCE * scale:
@@ -126,17 +138,41 @@ def _covariance(reader: _Reader, camera: dict) -> np.ndarray:
     return 0.5 * (covariance + covariance.T)
 
 
+def _estimate(reader: _Reader, document: dict, key: str, parent: str, child: str) -> PoseEstimate:
+    mapping = reader.get(document, key, key, dict)
+    return PoseEstimate(_pose(reader, mapping, key), _covariance(reader, mapping, f"{key}.covariance"),
+                        parent, child)
+
+
+def _target(reader: _Reader, document: dict) -> PoseEstimate | None:
+    """``target_in_base`` (schema 2, and hand-eye of schema 1) or ``part_in_base`` (fused, schema 1)."""
+    for key, child in (("target_in_base", "target"), ("part_in_base", "part")):
+        if key in document:
+            target = _estimate(reader, document, key, "base", child)
+            target.child = document[key].get("child", child)
+            return target
+    return None
+
+
 def _noise_sigma(reader: _Reader, document: dict) -> float | None:
-    value = document.get("noise_sigma_m")
+    """``noise.isotropic_sigma_m`` (schema 2) or ``noise_sigma_m`` (schema 1)."""
+    noise = document.get("noise")
+    name, value = "noise_sigma_m", document.get("noise_sigma_m")
+    if isinstance(noise, dict) and "isotropic_sigma_m" in noise:
+        name, value = "noise.isotropic_sigma_m", noise["isotropic_sigma_m"]
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
-        raise reader.fail("noise_sigma_m", "not a noise", "null or a positive number of metres", value)
+        raise reader.fail(name, "not a noise", "null or a positive number of metres", value)
     return float(value)
 
 
-def _tooltip_nominal(reader: _Reader, document: dict, tooltip: np.ndarray) -> np.ndarray | None:
+def _tooltip_nominal(reader: _Reader, document: dict, tooltip: np.ndarray | None) -> np.ndarray | None:
+    if "tooltip_nominal" in document:
+        return reader.array(document["tooltip_nominal"], (3,), "tooltip_nominal")
     args = document.get("xacro_args")
+    if tooltip is None:
+        return None
     if not isinstance(args, dict):
         return None
     try:
@@ -146,12 +182,36 @@ def _tooltip_nominal(reader: _Reader, document: dict, tooltip: np.ndarray) -> np
     return tooltip - offset
 
 
-def read_result_json(path: str | Path) -> StoredCalibration:
-    """Read and validate a result JSON of ``camtip solve --json``.
+def _tooltip(reader: _Reader, document: dict, kind: str) -> np.ndarray | None:
+    key = "tooltip_in_end_effector"
+    if kind == "handeye" and key not in document:
+        return None
+    return reader.array(reader.get(document, key, key), (3,), key)
 
-    Uses ``camera_in_end_effector.matrix`` when present (else ``translation`` and
-    ``quaternion_xyzw``; both must agree when both are given), ``covariance`` (6x6, of
-    ``xi = [v, w]``), ``tooltip_in_end_effector`` and ``noise_sigma_m``.
+
+def _kind(reader: _Reader, document: dict) -> str:
+    kind = document.get("kind", "points")
+    if kind not in KINDS:
+        raise reader.fail("kind", "unknown kind", " or ".join(KINDS), kind)
+    return kind
+
+
+def _flag(reader: _Reader, document: dict, key: str, default: bool) -> bool:
+    value = document.get(key, default)
+    if not isinstance(value, bool):
+        raise reader.fail(key, "not true or false", "true or false", value)
+    return value
+
+
+def read_result_json(path: str | Path) -> StoredCalibration:
+    """Read and validate the result JSON of ``camtip solve --json`` or ``camtip handeye --json``.
+
+    Reads schema 2 (camtip 0.2) and schema 1 (camtip 0.1). Uses
+    ``camera_in_end_effector.matrix`` when present (else ``translation`` and
+    ``quaternion_xyzw``; both must agree when both are given) and its ``covariance`` (6x6, of
+    ``xi = [v, w]``); ``tooltip_in_end_effector`` (required unless ``kind`` is ``handeye``),
+    ``target_in_base`` (or schema 1's ``part_in_base``), the isotropic noise, ``outliers``
+    and ``determined``.
 
     Raises
     ------
@@ -168,13 +228,17 @@ def read_result_json(path: str | Path) -> StoredCalibration:
     reader = _Reader(path)
     if not isinstance(document, dict):
         raise reader.fail("(top level)", "not a result", "a JSON object", type(document).__name__)
-    camera = reader.get(document, "camera_in_end_effector", "camera_in_end_effector", dict)
-    tooltip = reader.array(reader.get(document, "tooltip_in_end_effector", "tooltip_in_end_effector"), (3,),
-                           "tooltip_in_end_effector")
+    kind = _kind(reader, document)
+    camera = _estimate(reader, document, "camera_in_end_effector", "end_effector", "camera")
+    tooltip = _tooltip(reader, document, kind)
     outliers = document.get("outliers", [])
     if not isinstance(outliers, list) or not all(isinstance(i, int) and not isinstance(i, bool) for i in outliers):
-        raise reader.fail("outliers", "not a list of indices", "a list of integers", outliers)
+        raise reader.fail("outliers", "not a list of measurement numbers", "a list of integers", outliers)
+    version = document.get("schema_version", 1)
+    if version not in (1, 2):
+        raise reader.fail("schema_version", "unknown schema", "1 or 2 (camtip 0.1 or 0.2)", version)
     return StoredCalibration(
-        eMc=_pose(reader, camera), covariance=_covariance(reader, camera), tooltip_in_end_effector=tooltip,
-        noise_sigma_m=_noise_sigma(reader, document), tooltip_nominal=_tooltip_nominal(reader, document, tooltip),
-        outliers=list(outliers), path=path)
+        camera=camera, isotropic_sigma_m=_noise_sigma(reader, document), kind=kind, tooltip_in_end_effector=tooltip,
+        tooltip_nominal=_tooltip_nominal(reader, document, tooltip), target=_target(reader, document),
+        outliers=list(outliers), determined=_flag(reader, document, "determined", True), schema_version=version,
+        path=path)

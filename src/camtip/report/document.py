@@ -1,8 +1,10 @@
-"""The calibration report: PNG figures and a ``report.md`` that names them.
+"""The calibration report of every kind: PNG figures and a ``report.md`` that names them.
 
-``report.md`` states the result with its 1-sigma, every warning, each measurement's verdict
-(used or rejected, with its chi-square), the figures with what they show, and the robot-model
-snippets of the run (URDF origin, xacro arguments, the camera YAML), ready to paste.
+``report.md`` states the verdict (NOT DETERMINED, and why), the result with its 1-sigma,
+every warning, each measurement's verdict (used or rejected, with its chi-square), the
+figures with what they show, and the robot-model snippets of the run (URDF origin, xacro
+arguments, the camera YAML), ready to paste. One document: a section or a figure appears
+when the result has what it shows.
 """
 
 from __future__ import annotations
@@ -13,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from ..io.files import atomic_write_text, check_output_folder, prepare_output_folder
-from ..io.result_json import result_to_dict, tip_offsets, urdf_origin
-from .summary import format_summary
+from ..io.result_json import result_to_dict
+from .summary import format_summary, residual_text, robot_model_lines
 
 DOCUMENT_NAME = "report.md"
 
@@ -37,7 +39,7 @@ class ReportFiles:
     figures: dict[str, Path] = field(default_factory=dict)
 
 
-# name, file, title, what to read in it
+# name, file, title, what to read in it ({dof}: the gross-error test's degrees of freedom)
 FIGURES = (
     ("residuals", "residuals.png", "Residuals per measurement",
      "Each dot is one measurement's residual `inverse(eMc)·(e_t + Δ_i) − cMo_i·o_h` along a camera axis "
@@ -46,7 +48,7 @@ FIGURES = (
      "Rejected measurements are red, with their value and leave-one-out χ²; a triangle at the edge "
      "means the value lies beyond the panel."),
     ("outlier_test", "outlier_test.png", "Gross-error test",
-     "The leave-one-out χ² (3 degrees of freedom, log scale) of every measurement against the "
+     "The leave-one-out χ² ({dof} degrees of freedom, log scale) of every measurement against the "
      "rejection threshold (dashed). Red bars are the measurements the estimate did not trust; for a "
      "good measurement the value is typically near the dotted median."),
     ("geometry", "geometry.png", "Geometry in the end-effector frame",
@@ -60,14 +62,10 @@ FIGURES = (
      "calibration, per camera axis, with the ratio. Right: the same along the directions the data "
      "inform least; a direction in orange is not determined by these data (the data "
      "carry less than a quarter of the prior's information along it)."),
-)
-
-
-HANDEYE_FIGURES = (
     ("spread", "spread.png", "Spread of the target over the poses",
-     "For each pose (file number), how far the target `bMe_i·eMc·cMo_i` lies from the estimated target in "
-     "the robot base `bMo`: distance (mm, top) and angle (deg, bottom). The dashed line is the RMS; "
-     "rejected poses are red."),
+     "For each pose, how far the target `bMe_i·eMc·cMo_i` lies from the estimated target in the robot "
+     "base `bMo`: distance (mm, top) and angle (deg, bottom). The dashed line is the RMS; rejected poses "
+     "are red."),
     ("reprojection", "reprojection.png", "Corner reprojection per image",
      "The RMS of each image's detected corners against the board pose fitted to that image alone (px). "
      "Grey: the image was skipped (board not found, or no robot pose); red: the calibration rejected "
@@ -80,11 +78,10 @@ HANDEYE_FIGURES = (
 )
 
 
-def report_paths(directory: str | Path, kind: str = "points") -> list[Path]:
+def report_paths(directory: str | Path) -> list[Path]:
     """Every file :func:`write_report` may write into ``directory`` (to check them before solving)."""
     directory = Path(directory)
-    figures = HANDEYE_FIGURES if kind == "handeye" else FIGURES
-    return [directory / file for _, file, _, _ in figures] + [directory / DOCUMENT_NAME]
+    return [directory / file for _, file, _, _ in FIGURES] + [directory / DOCUMENT_NAME]
 
 
 REPORT_FOLDER = "the report folder"
@@ -108,83 +105,143 @@ def _pm(values, stds, scale: float, digits: int) -> list[str]:
     return [f"{scale * v:+.{digits}f} ± {scale * s:.{digits}f}" for v, s in zip(values, stds)]
 
 
+POSE_NAMES = {"camera_in_end_effector": "camera in the end effector", "target_in_base": "target in the robot base"}
+
+
 def _result_table(result, data: dict) -> list[str]:
-    camera = data["camera_in_end_effector"]
-    tip_std = np.sqrt(np.diag(result.tooltip.covariance))
-    rows = [("camera translation x, y, z [mm]", _pm(camera["translation"], camera["translation_std"], 1e3, 2)),
-            ("camera roll, pitch, yaw [deg] (URDF rpy)", _pm(camera["rpy"], camera["rpy_std"], 180 / np.pi, 3)),
-            ("tooltip x, y, z [mm]", _pm(result.tooltip.in_end_effector, tip_std, 1e3, 2))]
-    lines = ["| quantity (end-effector frame, ± 1σ) | x / roll | y / pitch | z / yaw |", "|---|---|---|---|"]
+    """Every estimate with its ± 1σ: the poses, the tooltip, the setup points."""
+    rows = []
+    for key, name in POSE_NAMES.items():
+        if key in data:
+            pose = data[key]
+            rows += [(f"{name}, translation [mm]", _pm(pose["translation"], pose["translation_std"], 1e3, 2)),
+                     (f"{name}, URDF rpy [deg]", _pm(pose["rpy"], pose["rpy_std"], 180 / np.pi, 3))]
+    if result.tooltip is not None:
+        rows.append(("tooltip in the end effector [mm]", _pm(data["tooltip_in_end_effector"],
+                                                             np.sqrt(np.diag(result.tooltip.covariance)), 1e3, 2)))
+    rows += [(f"{p.name} ({p.frame} frame) [mm]", _pm(p.value, p.std, 1e3, 2)) for p in result.setup_points]
+    lines = ["| estimate (± 1σ) | x / roll | y / pitch | z / yaw |", "|---|---|---|---|"]
     lines += [f"| {name} | " + " | ".join(values) + " |" for name, values in rows]
-    quaternion = ", ".join(f"{q:+.6f}" for q in camera["quaternion_xyzw"])
-    lines += ["", f"Camera quaternion (x, y, z, w): {quaternion}. Tooltip in the camera frame (mean of the "
-              "measured holes): " + ", ".join(f"{1e3 * v:+.2f}" for v in result.tooltip.in_camera) + " mm."]
+    quaternion = ", ".join(f"{q:+.6f}" for q in data["camera_in_end_effector"]["quaternion_xyzw"])
+    lines += ["", f"Camera quaternion (x, y, z, w): {quaternion}."]
+    if result.tooltip is not None:
+        lines[-1] += (" Tooltip in the camera frame (mean of the measured holes): "
+                      + ", ".join(f"{1e3 * v:+.2f}" for v in result.tooltip.in_camera) + " mm.")
     return lines
 
 
+def _verdict(result) -> list[str]:
+    if result.determined:
+        return []
+    return ["**NOT DETERMINED: the data do not determine the answer; do not use these numbers, and nothing "
+            "was written to the robot model.**", ""] + [f"- {reason}" for reason in result.undetermined_reasons] + [""]
+
+
 def _measurement_table(result) -> list[str]:
-    lines = ["| # | source | residual x, y, z [mm] | abs [mm] | χ² (3 dof) | verdict |", "|---|---|---|---|---|---|"]
-    for i in range(len(result.measurements)):
-        r = 1e3 * result.diagnostics.residuals[RESIDUALS_KEY][i]
-        d2 = result.diagnostics.mahalanobis2[i]
-        verdict = (f"**rejected** (χ² {d2:.1f} > {result.diagnostics.outlier_threshold:.2f})" if not result.inliers[i]
-                   else "used")
-        lines.append(f"| {i} | {result.measurements.describe(i)} | " + ", ".join(f"{v:+.2f}" for v in r)
-                     + f" | {np.linalg.norm(r):.2f} | {d2:.2f} | {verdict} |")
+    """One row per measurement: its number, source, residual, χ² and verdict; the spread and corner RMS
+    when the result has them."""
+    diagnostics, spread = result.diagnostics, result.spread
+    corner = {r.index: r.reprojection_rms_px for r in result.images.records} if result.images is not None else None
+    header = ["#", "source", "residual", f"χ² ({diagnostics.outlier_dof} dof)"]
+    header += ["target distance [mm]", "target angle [deg]"] if spread is not None else []
+    header += ["corner RMS [px]"] if corner is not None else []
+    lines = ["| " + " | ".join(header + ["verdict"]) + " |", "|" + "---|" * (len(header) + 1)]
+    for i, number in enumerate(result.numbers):
+        d2 = diagnostics.mahalanobis2[i]
+        cells = [str(number), result.measurements.describe(i), residual_text(result, i), f"{d2:.2f}"]
+        if spread is not None:
+            cells += [f"{1e3 * spread.translation_m[i]:.3f}", f"{np.degrees(spread.rotation_rad[i]):.4f}"]
+        if corner is not None:
+            cells.append(f"{corner[number]:.3f}" if corner.get(number) is not None else "-")
+        verdict = "used" if result.inliers[i] else f"**rejected** (χ² {d2:.1f} > {diagnostics.outlier_threshold:.2f})"
+        lines.append("| " + " | ".join(cells + [verdict]) + " |")
     return lines
 
 
 def _snippets(result, data: dict) -> list[str]:
-    if getattr(result.setup, "robot", None) is not None:
-        # A setup with a robot model: the joints to edit may sit above the calibrated frame;
-        # the summary's robot lines give their origins (aMr_new, docs/solve.md).
-        from .summary import robot_model_lines
-
+    """What to paste into the robot model; only when the data determine the answer."""
+    if not result.determined:
+        return ["Nothing: the data do not determine the answer."]
+    if result.robot_outputs is not None:
+        # the joints to edit may sit above the calibrated frame (aMr_new, docs/solve.md)
         return ["```text", *[line for line in robot_model_lines(result) if line], "```"]
-    camera = data["camera_in_end_effector"]
-    x, y, z = camera["translation"]
-    roll, pitch, yaw = camera["rpy"]
-    xacro = " ".join(f"{k}:={v:.6f}" for k, v in tip_offsets(result).items())
-    return [
-        "Camera joint (parent: the end effector, child: the calibrated camera frame):", "",
-        "```xml", urdf_origin(result.camera.aMb), "```", "",
-        "The camera YAML that the cell's `ref_camera_joint` reads:", "",
-        "```yaml", "camera:", f"  x: {x:.6f}", f"  y: {y:.6f}", f"  z: {z:.6f}",
-        f"  roll: {roll:.6f}", f"  pitch: {pitch:.6f}", f"  yaw: {yaw:.6f}", "```", "",
-        "Tooltip xacro arguments (calibrated tooltip minus the nominal one, m):", "",
-        "```", xacro, "```",
-    ]
+    values = dict(zip(("x", "y", "z"), data["camera_in_end_effector"]["translation"]))
+    values.update(zip(("roll", "pitch", "yaw"), data["camera_in_end_effector"]["rpy"]))
+    lines = ["Camera joint (parent: the end effector, child: the calibrated camera frame):", "",
+             "```xml", data["camera_joint_origin"], "```", "",
+             "The camera YAML that the cell's `ref_camera_joint` reads:", "",
+             "```yaml", "camera:", *[f"  {k}: {v:.6f}" for k, v in values.items()], "```"]
+    if "xacro_args" in data:
+        lines += ["", "Tooltip xacro arguments (calibrated tooltip minus the nominal one, m):", "",
+                  "```", " ".join(f"{k}:={v:.6f}" for k, v in data["xacro_args"].items()), "```"]
+    return lines
 
 
-def _figure_lines(table, figures: dict[str, Path]) -> list[str]:
+def _figure_lines(result, figures: dict[str, Path]) -> list[str]:
     """A section per figure written: numbered heading, the image, what to read in it."""
     lines = []
-    for number, (name, _, title, caption) in enumerate(table, start=1):
-        if name in figures:
-            file = figures[name].name
-            lines += [f"### Figure {number}: {title} (`{file}`)", "", f"![{title}]({file})", "", caption, ""]
+    written = [entry for entry in FIGURES if entry[0] in figures]
+    for number, (name, _, title, caption) in enumerate(written, start=1):
+        file = figures[name].name
+        lines += [f"### Figure {number}: {title} (`{file}`)", "", f"![{title}]({file})", "",
+                  caption.format(dof=result.diagnostics.outlier_dof), ""]
     return lines
+
+
+def _inputs_line(result) -> str:
+    count, kept = len(result.measurements), int(result.inliers.sum())
+    sources = sorted({path for path, _ in result.measurements.sources})
+    setup = "none" if result.setup is None else f"`{result.setup.path or '(in memory)'}`"
+    return (f"Inputs: {', '.join(f'`{s}`' for s in sources) or '(in memory)'}; setup: {setup}. {count} "
+            f"measurements, {kept} used, {count - kept} rejected; residual RMS of those used "
+            f"{1e3 * result.residual_rms_m:.2f} mm.")
 
 
 def format_document(result, figures: dict[str, Path]) -> str:
     """The Markdown text of the report; ``figures`` maps figure names to their files."""
     data = result_to_dict(result)
-    count, kept = len(result.measurements), int(result.inliers.sum())
-    sources = sorted({path for path, _ in result.measurements.sources})
-    lines = ["# camtip calibration report", "",
-             f"Measurements: {', '.join(f'`{s}`' for s in sources) or '(in memory)'}; setup: "
-             f"`{result.setup.path or '(in memory)'}`. {count} measurements, {kept} used, "
-             f"{count - kept} rejected; residual RMS of those used {1e3 * result.residual_rms_m:.2f} mm.", "",
-             "## Result", ""]
-    lines += _result_table(result, data)
-    lines += ["", "## Warnings", ""]
-    lines += [f"- {w}" for w in result.diagnostics.warnings] or ["None."]
+    command = "camtip handeye" if result.kind == "handeye" else "camtip solve"
+    lines = [f"# camtip calibration report ({result.kind})", "", _inputs_line(result), "", "## Result", ""]
+    lines += _verdict(result) + _result_table(result, data)
+    lines += ["", "## Warnings", ""] + ([f"- {w}" for w in result.diagnostics.warnings] or ["None."])
     lines += ["", "## Measurements", ""] + _measurement_table(result)
-    lines += ["", "## Figures", ""]
-    lines += _figure_lines(FIGURES, figures)
+    lines += ["", "## Figures", ""] + _figure_lines(result, figures)
     lines += ["## For the robot model", ""] + _snippets(result, data)
-    lines += ["", "## The summary `camtip solve` printed", "", "```text", format_summary(result), "```"]
+    lines += ["", f"## The summary `{command}` printed", "", "```text", format_summary(result), "```"]
     return "\n".join(lines) + "\n"
+
+
+def _draw_figures(result, directory: Path) -> dict[str, Path]:
+    """Every figure the result has the content for, in the order of :data:`FIGURES`."""
+    from . import figures as draw
+
+    files = {"outlier_test": draw.outlier_test_figure(result, directory / "outlier_test.png"),
+             "uncertainty": draw.uncertainty_figure(result, directory / "uncertainty.png")}
+    if "hole_in_camera" in result.diagnostics.residual_covariances:
+        files["residuals"] = draw.residuals_figure(result, directory / "residuals.png")
+    if result.tooltip is not None:
+        files["geometry"] = draw.geometry_figure(result, directory / "geometry.png")
+    if result.spread is not None:
+        files["spread"] = draw.spread_figure(result, directory / "spread.png")
+    if result.images is not None:
+        files.update(_image_figures(result, directory))
+    return {name: files[name] for name, *_ in FIGURES if name in files}
+
+
+def _image_figures(result, directory: Path) -> dict[str, Path]:
+    from .images import reprojection_rms_figure, worst_image_figure
+
+    records = result.images.records
+    rejected = [str(n) for n in result.outlier_numbers]
+    files = {"reprojection": reprojection_rms_figure(
+        [str(r.index) for r in records], [r.reprojection_rms_px if r.used else None for r in records],
+        outliers=rejected, path=directory / "reprojection.png")}
+    worst = worst_prediction(result)
+    if worst is not None:
+        view, predicted, _ = worst
+        files["worst_image"] = worst_image_figure(view.image_file, view.image_points, predicted,
+                                                  path=directory / "worst_image.png")
+    return files
 
 
 def write_report(result, directory: str | Path) -> ReportFiles:
@@ -193,22 +250,15 @@ def write_report(result, directory: str | Path) -> ReportFiles:
     Parameters
     ----------
     result : CalibrationResult
+        Of any kind: the figures and sections follow what it holds.
     directory : path
 
     Returns
     -------
     ReportFiles
     """
-    from . import figures as draw
-
-    if result.kind == "handeye":
-        return _write_handeye_report(result, directory)
     directory = prepare_report_folder(directory)
-    painters = {"residuals": draw.residuals_figure, "outlier_test": draw.outlier_test_figure,
-                "geometry": draw.geometry_figure, "uncertainty": draw.uncertainty_figure}
-    files = ReportFiles(directory, directory / DOCUMENT_NAME)
-    for name, file, _, _ in FIGURES:
-        files.figures[name] = painters[name](result, directory / file)
+    files = ReportFiles(directory, directory / DOCUMENT_NAME, _draw_figures(result, directory))
     atomic_write_text(files.document, format_document(result, files.figures))
     return files
 
@@ -235,68 +285,3 @@ def worst_prediction(result):
     return worst
 
 
-def _handeye_figures(result, directory: Path) -> dict[str, Path]:
-    from . import figures as draw
-
-    files = {"spread": draw.spread_figure(result, directory / "spread.png")}
-    if result.images is None:
-        return files
-    from .images import reprojection_rms_figure, worst_image_figure
-
-    records = result.images.records
-    numbers = result.measurements.numbers
-    rejected = [str(numbers[i]) for i in result.diagnostics.outliers]
-    files["reprojection"] = reprojection_rms_figure(
-        [str(r.index) for r in records], [r.reprojection_rms_px if r.used else None for r in records],
-        outliers=rejected, path=directory / "reprojection.png")
-    worst = worst_prediction(result)
-    if worst is not None:
-        view, predicted, _ = worst
-        files["worst_image"] = worst_image_figure(view.image_file, view.image_points, predicted,
-                                                  path=directory / "worst_image.png")
-    return files
-
-
-def _pose_table(result) -> list[str]:
-    numbers, spread = result.measurements.numbers, result.spread
-    rms = {r.index: r.reprojection_rms_px for r in result.images.records} if result.images is not None else {}
-    lines = [f"| pose | file | distance [mm] | angle [deg] | χ² ({result.diagnostics.outlier_dof} dof) | corner RMS [px] | verdict |",
-             "|---|---|---|---|---|---|---|"]
-    for i, k in enumerate(numbers):
-        verdict = "used" if result.inliers[i] else f"**rejected** (χ² > {result.diagnostics.outlier_threshold:.2f})"
-        corner = f"{rms[k]:.3f}" if rms.get(k) is not None else "-"
-        lines.append(f"| {k} | {result.measurements.describe(i)} | {1e3 * spread.translation_m[i]:.3f} | "
-                     f"{np.degrees(spread.rotation_rad[i]):.4f} | {result.diagnostics.mahalanobis2[i]:.2f} | {corner} | {verdict} |")
-    return lines
-
-
-def format_handeye_document(result, figures: dict[str, Path]) -> str:
-    """The Markdown text of a hand-eye report."""
-    data = result_to_dict(result)
-    camera, target = data["camera_in_end_effector"], data["target_in_base"]
-    count, kept = len(result.measurements), int(result.inliers.sum())
-    lines = ["# camtip hand-eye report", "", f"{count} poses, {kept} used, {count - kept} rejected.", "",
-             "## Result", "", "| pose (± 1σ) | x / roll | y / pitch | z / yaw |", "|---|---|---|---|"]
-    for name, pose in (("camera in the end effector", camera), ("target in the robot base", target)):
-        lines.append(f"| {name}, translation [mm] | " + " | ".join(_pm(pose["translation"], pose["translation_std"],
-                                                                        1e3, 2)) + " |")
-        lines.append(f"| {name}, URDF rpy [deg] | " + " | ".join(_pm(pose["rpy"], pose["rpy_std"], 180 / np.pi, 3))
-                     + " |")
-    if not result.determined:
-        lines += ["", "**The data do not determine the camera pose: do not use these numbers.** See the "
-                      "undetermined directions in the warnings."]
-    lines += ["", "## Warnings", ""] + ([f"- {w}" for w in result.diagnostics.warnings] or ["None."])
-    lines += ["", "## Poses", ""] + _pose_table(result) + ["", "## Figures", ""]
-    lines += _figure_lines(HANDEYE_FIGURES, figures)
-    if result.determined:
-        lines += ["## For the robot model", "", "Camera joint (parent: the end effector, child: the camera frame):",
-                  "", "```xml", data["camera_joint_origin"], "```", ""]
-    lines += ["## The summary `camtip handeye` printed", "", "```text", format_summary(result), "```"]
-    return "\n".join(lines) + "\n"
-
-
-def _write_handeye_report(result, directory: str | Path) -> ReportFiles:
-    directory = prepare_report_folder(directory)
-    files = ReportFiles(directory, directory / DOCUMENT_NAME, _handeye_figures(result, directory))
-    atomic_write_text(files.document, format_handeye_document(result, files.figures))
-    return files

@@ -13,7 +13,6 @@ import numpy as np
 from .. import se3
 from ..estimation.observability import UNOBSERVABLE_RATIO, information_ratios
 from ..io.files import atomic_write_bytes
-from ..noise import hole_covariances, isotropic_covariances
 
 DPI = 100
 INLIER_COLOUR = "#1f5fa8"
@@ -42,15 +41,6 @@ def save_png(figure, path: str | Path) -> Path:
     return Path(path)
 
 
-def residual_covariances(result) -> np.ndarray:
-    """Noise-model covariance (N, 3, 3) of each residual, camera frame, m^2."""
-    setup, measurements = result.setup, result.measurements
-    if setup.localization_noise is None:
-        return isotropic_covariances(len(measurements), result.isotropic_sigma_m or 0.0)
-    return hole_covariances(measurements.cMo, setup.hole_in_part, setup.localization_noise,
-                            setup.offset_resolution_m)
-
-
 def _clip_limits(values_mm: np.ndarray, band_mm: np.ndarray, kept: np.ndarray) -> float:
     """Half-height (mm) of a residual panel: the 2-sigma band and the kept residuals, with room."""
     candidates = [2.0 * band_mm.max(initial=0.0)]
@@ -64,8 +54,8 @@ def residuals_figure(result, path: str | Path) -> Path:
 
     Rejected residuals beyond the panel are drawn at its edge (a triangle) with their value.
     """
-    residuals = 1e3 * result.diagnostics.residuals[RESIDUALS_KEY]
-    sigma = 1e3 * np.sqrt(np.einsum("nii->ni", residual_covariances(result)))
+    residuals = 1e3 * result.diagnostics.residuals["hole_in_camera"]
+    sigma = 1e3 * np.sqrt(np.einsum("nii->ni", result.diagnostics.residual_covariances["hole_in_camera"]))
     count = len(residuals)
     index = np.arange(count)
     rejected = ~result.inliers
@@ -107,9 +97,11 @@ def residuals_figure(result, path: str | Path) -> Path:
 
 
 def outlier_test_figure(result, path: str | Path) -> Path:
-    """Leave-one-out chi-square of every measurement against the rejection threshold."""
+    """Leave-one-out chi-square of every measurement against the rejection threshold (the result's dof)."""
     from ..estimation.stats import chi2_cdf, chi2_quantile
 
+    dof, threshold = result.diagnostics.outlier_dof, result.diagnostics.outlier_threshold
+    numbers = result.numbers
     d2 = np.maximum(result.diagnostics.mahalanobis2, 1e-3)
     count = len(d2)
     rejected = ~result.inliers
@@ -117,19 +109,20 @@ def outlier_test_figure(result, path: str | Path) -> Path:
     ax = figure.subplots()
     colours = np.where(rejected, OUTLIER_COLOUR, INLIER_COLOUR)
     ax.bar(np.arange(count), d2, color=colours, width=0.7)
-    level = chi2_cdf(result.diagnostics.outlier_threshold, 3) if result.diagnostics.outlier_threshold > 0 else 0.0
-    ax.axhline(result.diagnostics.outlier_threshold, color=OUTLIER_COLOUR, linestyle="--",
-               label=f"rejection threshold {result.diagnostics.outlier_threshold:.2f} (χ²(3) quantile {level:.3g})")
-    ax.axhline(chi2_quantile(0.5, 3), color="black", linestyle=":", label="median of χ²(3) for a good one")
+    level = chi2_cdf(threshold, dof) if threshold > 0 else 0.0
+    ax.axhline(threshold, color=OUTLIER_COLOUR, linestyle="--",
+               label=f"rejection threshold {threshold:.2f} (χ²({dof}) quantile {level:.3g})")
+    ax.axhline(chi2_quantile(0.5, dof), color="black", linestyle=":", label=f"median of χ²({dof}) for a good one")
     for i in np.flatnonzero(rejected):
-        ax.annotate(f"#{i}\n{d2[i]:.0f}", (i, d2[i]), textcoords="offset points", xytext=(0, 3),
+        ax.annotate(f"#{numbers[i]}\n{d2[i]:.0f}", (i, d2[i]), textcoords="offset points", xytext=(0, 3),
                     ha="center", fontsize=9, color=OUTLIER_COLOUR)
     ax.set_yscale("log")
-    ax.set_ylim(min(0.5 * d2.min(), 0.1), max(d2.max(), result.diagnostics.outlier_threshold) * 4)
+    ax.set_ylim(min(0.5 * d2.min(), 0.1), max(d2.max(), threshold) * 4)
     ax.set_xlim(-0.6, max(count, 6) - 0.4)
-    ax.set_xlabel("measurement index (file order)")
-    ax.set_ylabel("leave-one-out χ² (3 dof)")
-    ax.set_xticks(np.arange(count) if count <= 30 else np.arange(0, count, max(1, count // 15)))
+    ax.set_xlabel("measurement (its number in the summary)")
+    ax.set_ylabel(f"leave-one-out χ² ({dof} dof)")
+    ticks = np.arange(count) if count <= 30 else np.arange(0, count, max(1, count // 15))
+    ax.set_xticks(ticks, [str(numbers[i]) for i in ticks])
     ax.legend(loc="upper left", fontsize=9)
     ax.grid(True, axis="y", alpha=0.3)
     ax.set_title("Gross-error test: red bars are the rejected measurements (χ² above the threshold)")

@@ -1,4 +1,9 @@
-"""The human summary that ``camtip solve`` and ``camtip handeye`` print."""
+"""The human summary that ``camtip solve`` and ``camtip handeye`` print: one writer for every kind.
+
+It formats what the :class:`camtip.CalibrationResult` holds and computes nothing: a section
+appears when the result has its content (a tooltip, a target, setup points, a spread, robot
+outputs).
+"""
 
 from __future__ import annotations
 
@@ -6,8 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..calibration import camera_shift
-from ..io.result_json import tip_offsets, urdf_origin
+from ..io.result_json import urdf_origin
 from ..uncertainty import pose_parameters
 
 
@@ -15,7 +19,14 @@ def _vector(values, stds, scale: float, unit: str, digits: int) -> str:
     return "  ".join(f"{scale * v:+.{digits}f} ± {scale * s:.{digits}f}" for v, s in zip(values, stds)) + f"  {unit}"
 
 
+def _values(values, scale: float, digits: int) -> str:
+    return "  ".join(f"{scale * v:+.{digits}f}" for v in values)
+
+
 CAMERA_HEADING = "Camera pose in the end-effector frame (eMc: where the camera frame sits, seen from the end effector)"
+TARGET_HEADINGS = {"part": "Part pose in the robot base (bMo, fused with the recorded robot poses)",
+                   "target": "Target in the robot base (bMo)"}
+NOT_DETERMINED = "NOT DETERMINED: the data do not determine the answer; nothing is written to the robot model:"
 
 
 def pose_lines(parameters) -> list[str]:
@@ -29,130 +40,177 @@ def pose_lines(parameters) -> list[str]:
 
 
 def format_summary(result) -> str:
-    """Multi-line text: camera pose with ±, tooltip with ±, residuals, outliers, warnings, snippets."""
-    if result.kind == "handeye":
-        return format_handeye(result)
-    camera = pose_parameters(result.camera.aMb, result.camera.covariance)
-    shift = camera_shift(result.camera.aMb, result.setup)
-    tooltip = result.tooltip
-    tip_std = np.sqrt(np.diag(tooltip.covariance))
-    kept = int(result.inliers.sum())
-    lines = [
-        f"camtip: {len(result.measurements)} measurements, {kept} used, "
-        f"residual RMS {1e3 * result.residual_rms_m:.2f} mm",
-        "",
-        CAMERA_HEADING,
-        *pose_lines(camera),
-        f"  moved {1e3 * shift.translation_m:.1f} mm and {np.rad2deg(shift.rotation_rad):.2f} deg from "
-        f"camera_nominal ({shift.translation_sigmas:.1f} and {shift.rotation_sigmas:.1f} x the mounting tolerance)",
-        "",
-        "Tooltip in the end-effector frame",
-        "  xyz        " + _vector(tooltip.in_end_effector, tip_std, 1e3, "mm", 2),
-        "  from the camera  " + "  ".join(f"{1e3 * v:+.2f}" for v in tooltip.from_camera)
-        + " mm; from the offsets " + "  ".join(f"{1e3 * v:+.2f}" for v in tooltip.from_offsets)
-        + f" mm (agreement chi-square {tooltip.disagreement2:.2f}, 3 dof)",
-        "Tooltip in the camera frame (mean of the measured holes)",
-        "  xyz        " + "  ".join(f"{1e3 * v:+.2f}" for v in tooltip.in_camera) + "  mm",
-    ]
-    part = getattr(result, "part_in_base", None)
-    if part is not None:
-        pose = pose_parameters(part.bMo, part.camera.covariance)
-        lines += ["", "Part pose in the robot base (bMo, fused with the recorded robot poses)",
-                  "  xyz        " + _vector(pose.translation, pose.translation_std, 1e3, "mm", 2),
-                  "  rpy        " + _vector(pose.rpy, pose.rpy_std, 180 / np.pi, "deg", 3)]
-    if result.diagnostics.outliers:
-        dof = getattr(result, "outlier_dof", 3)
-        lines += ["", f"Rejected measurements (leave-one-out chi-square > {result.diagnostics.outlier_threshold:.2f}, {dof} dof):"]
-        for index in result.diagnostics.outliers:
-            r = result.diagnostics.residuals[RESIDUALS_KEY][index]
-            lines.append(f"  #{index} {result.measurements.describe(index)}: residual "
-                         + " ".join(f"{1e3 * v:+.1f}" for v in r)
-                         + f" mm (|r| {1e3 * np.linalg.norm(r):.1f} mm, chi-square {result.diagnostics.mahalanobis2[index]:.1f})")
-    lines += _warning_lines(result)
-    if getattr(result, "cross_validation", None) is not None:
-        from .verification import format_cross_validation
-
-        lines += [""] + format_cross_validation(result.cross_validation)
-    if getattr(result.setup, "robot", None) is not None:
-        return "\n".join(lines + robot_model_lines(result))
-    offsets = tip_offsets(result)
-    lines += [
-        "",
-        "For the robot model:",
-        f"  camera joint (parent: end effector, child: camera frame)  {urdf_origin(result.camera.aMb)}",
-        "  xacro  " + " ".join(f"{k}:={v:.6f}" for k, v in offsets.items()),
-    ]
+    """Multi-line text: the verdict, the estimates with ±, outliers, warnings, the robot-model lines."""
+    lines = [_headline(result)]
+    for section in (_verdict_lines, _camera_lines, _tooltip_lines, _setup_point_lines, _target_lines,
+                    _spread_lines, _outlier_lines, _noise_lines, _warning_lines, _cross_validation_lines,
+                    robot_model_lines):
+        lines += section(result)
     return "\n".join(lines)
 
 
+def _headline(result) -> str:
+    measurements = result.measurements
+    kept = int(result.inliers.sum())
+    if result.kind == "handeye":
+        folder = f" from {Path(measurements.sources[0][0]).parent}" if measurements.sources else ""
+        return f"camtip handeye: {len(measurements)} poses{folder}, {kept} used"
+    return (f"camtip: {len(measurements)} measurements, {kept} used, "
+            f"residual RMS {1e3 * result.residual_rms_m:.2f} mm")
+
+
+def _verdict_lines(result) -> list[str]:
+    """NOT DETERMINED and why, near the top; nothing when the data determine the answer."""
+    if result.determined:
+        return []
+    return ["", NOT_DETERMINED] + [f"  - {reason}" for reason in result.undetermined_reasons]
+
+
+def _camera_lines(result) -> list[str]:
+    camera = pose_parameters(result.camera.aMb, result.camera.covariance)
+    if result.determined:
+        lines = ["", CAMERA_HEADING, *pose_lines(camera)]
+    else:
+        lines = ["", CAMERA_HEADING + " -- NOT DETERMINED, do not use it:",
+                 "  xyz        " + _values(camera.translation, 1e3, 2) + "  mm",
+                 "  rpy        " + _values(camera.rpy, 180 / np.pi, 3) + "  deg"]
+    shift = result.shift_from_nominal()
+    if shift is not None:
+        lines.append(f"  moved {1e3 * shift.translation_m:.1f} mm and {np.rad2deg(shift.rotation_rad):.2f} deg from "
+                     f"camera_nominal ({shift.translation_sigmas:.1f} and {shift.rotation_sigmas:.1f} x the mounting "
+                     "tolerance)")
+    return lines
+
+
+def _tooltip_lines(result) -> list[str]:
+    tooltip = result.tooltip
+    if tooltip is None:
+        return []
+    return [
+        "", "Tooltip in the end-effector frame",
+        "  xyz        " + _vector(tooltip.in_end_effector, np.sqrt(np.diag(tooltip.covariance)), 1e3, "mm", 2),
+        "  from the camera  " + _values(tooltip.from_camera, 1e3, 2) + " mm; from the offsets "
+        + _values(tooltip.from_offsets, 1e3, 2) + f" mm (agreement chi-square {tooltip.disagreement2:.2f}, 3 dof)",
+        "Tooltip in the camera frame (mean of the measured holes)",
+        "  xyz        " + _values(tooltip.in_camera, 1e3, 2) + "  mm",
+    ]
+
+
+def _setup_point_lines(result) -> list[str]:
+    """Each setup point estimated with the camera: estimate ± 1 sigma, and its shift from the nominal."""
+    if not result.setup_points:
+        return []
+    lines = ["", "Setup points estimated with the camera (a tolerance given in the setup)"]
+    for point in result.setup_points:
+        shift = np.asarray(point.value) - np.asarray(point.nominal)
+        lines += [f"  {point.name} ({point.frame} frame)  " + _vector(point.value, point.std, 1e3, "mm", 2),
+                  f"    moved {_values(shift, 1e3, 2)} mm from the setup's value ({1e3 * np.linalg.norm(shift):.2f} mm, "
+                  f"{np.linalg.norm(shift) / point.prior_std_m:.1f} x its tolerance)"]
+    return lines
+
+
+def _target_lines(result) -> list[str]:
+    target = result.target
+    if target is None:
+        return []
+    return ["", TARGET_HEADINGS.get(target.child, f"{target.child} in {target.parent}"),
+            *pose_lines(pose_parameters(target.aMb, target.covariance))]
+
+
+def _short_label(result, index: int) -> str:
+    """``pose k`` (a pose file number) or ``#i`` (the index of a widget line)."""
+    numbers = result.measurements.numbers
+    return f"#{index}" if numbers is None else f"pose {numbers[index]}"
+
+
+def _spread_lines(result) -> list[str]:
+    spread = result.spread
+    if spread is None:
+        return []
+    lines = ["", "Spread of the target over the poses (bMe_i eMc cMo_i away from bMo)"]
+    rejected = set(result.diagnostics.outliers)
+    for i, (t, r) in enumerate(zip(spread.translation_m, spread.rotation_rad)):
+        mark = "  rejected" if i in rejected else ""
+        lines.append(f"  {_short_label(result, i):>8}: {1e3 * t:7.3f} mm  {np.degrees(r):7.4f} deg{mark}")
+    lines.append(f"  {'RMS':>8}: {1e3 * spread.translation_rms_m:7.3f} mm  "
+                 f"{np.degrees(spread.rotation_rms_rad):7.4f} deg")
+    return lines
+
+
+def residual_text(result, index: int) -> str:
+    """The residual of one measurement: the hole's (mm, camera frame), or the target pose's (mm, deg)."""
+    residuals = result.diagnostics.residuals
+    if "hole_in_camera" in residuals:
+        r = residuals["hole_in_camera"][index]
+        return " ".join(f"{1e3 * v:+.1f}" for v in r) + f" mm (|r| {1e3 * np.linalg.norm(r):.1f} mm)"
+    r = residuals["target_pose"][index]
+    return f"{1e3 * np.linalg.norm(r[:3]):.1f} mm, {np.degrees(np.linalg.norm(r[3:])):.2f} deg"
+
+
+def _outlier_lines(result) -> list[str]:
+    diagnostics = result.diagnostics
+    if not diagnostics.outliers:
+        return []
+    lines = ["", f"Rejected measurements (leave-one-out chi-square > {diagnostics.outlier_threshold:.2f}, "
+                 f"{diagnostics.outlier_dof} dof):"]
+    for index in diagnostics.outliers:
+        where = result.measurements.describe(index)
+        label = where if result.measurements.numbers is not None else f"#{index} {where}"
+        lines.append(f"  {label}: residual {residual_text(result, index)}, "
+                     f"chi-square {diagnostics.mahalanobis2[index]:.1f}")
+    return lines
+
+
+def _noise_lines(result) -> list[str]:
+    noise = result.diagnostics.noise
+    if not noise.get("estimated"):
+        return []
+    parts = []
+    if noise.get("isotropic_sigma_m") is not None:
+        parts.append(f"isotropic {1e3 * noise['isotropic_sigma_m']:.2f} mm")
+    if "robot_translation_m" in noise:
+        parts.append(f"robot {1e3 * noise['robot_translation_m']:.2f} mm, {1e3 * noise['robot_rotation_rad']:.2f} mrad")
+    return ["", "Noise estimated from the data: " + "; ".join(parts)]
+
+
+def _warning_lines(result) -> list[str]:
+    """The warnings; the undetermined directions are in the NOT DETERMINED lines above."""
+    other = [w for w in result.diagnostics.warnings if w.code != "unobservable"]
+    return ["", "Warnings:"] + [f"  - {w}" for w in other] if other else []
+
+
+def _cross_validation_lines(result) -> list[str]:
+    if result.cross_validation is None:
+        return []
+    from .verification import format_cross_validation
+
+    return [""] + format_cross_validation(result.cross_validation)
+
+
 def robot_model_lines(result) -> list[str]:
-    """The calibrated joint origins and snippets for the setup's robot model (6 decimals)."""
-    from ..robot.outputs import robot_outputs
+    """The calibrated joint origins and snippets (6 decimals); a sentence when not determined."""
+    if not result.determined:
+        return ["", "Nothing for the robot model: the data do not determine the answer (see NOT DETERMINED above)."]
+    if result.robot_outputs is None:
+        lines = ["", "For the robot model:",
+                 f"  camera joint (parent: end effector, child: camera frame)  {urdf_origin(result.camera.aMb)}"]
+        if result.tooltip is not None:
+            lines.append("  xacro  " + " ".join(f"{k}:={v:.6f}" for k, v in result.tip_offsets().items()))
+        return lines
+    outputs = result.robot_outputs
+    spec, joint, camera = outputs.model.spec, outputs.camera_joint, outputs.camera_origin
     from ..se3 import matrix_to_rpy
 
-    setup = result.setup
-    outputs = robot_outputs(setup.robot, result.camera.aMb, result.tooltip.in_end_effector, setup.tooltip_nominal)
-    spec, joint = outputs.model.spec, outputs.camera_joint
-    camera = outputs.camera_origin
-    rpy = matrix_to_rpy(camera[:3, :3])
+    values = [*camera[:3, 3], *matrix_to_rpy(camera[:3, :3])]
     lines = ["", f"For the robot model {spec.urdf.name} (files written by --write-* carry full precision):",
              f"  joint {joint.name} ({joint.child} in {joint.parent})  {urdf_origin(camera)}",
              "  camera: {" + ", ".join(f"{k}: {v:.6f}" for k, v in zip(("x", "y", "z", "roll", "pitch", "yaw"),
-                                                                      [*camera[:3, 3], *rpy])) + "}"]
+                                                                      values)) + "}"]
     if outputs.tooltip_origin is not None:
         tooltip = outputs.model.document.joints[spec.tooltip_joint]
         xyz = " ".join(f"{v:.6f}" for v in outputs.tooltip_origin[:3, 3])
         lines.append(f'  joint {tooltip.name} ({tooltip.child} in {tooltip.parent})  <origin xyz="{xyz}"/>'
                      " (its rpy kept)")
     reference = f"the model's {spec.tooltip_frame}" if spec.tooltip_frame else "tooltip_nominal"
-    lines += [f"  xacro  {outputs.xacro_args(6)}  (relative to {reference})",
-              f"  {outputs.tf_command(6)}"]
+    lines += [f"  xacro  {outputs.xacro_args(6)}  (relative to {reference})", f"  {outputs.tf_command(6)}"]
     return lines
-
-
-def _warning_lines(result) -> list[str]:
-    lines = []
-    if result.diagnostics.unobservable:
-        lines += ["", f"Not determined by these data ({len(result.diagnostics.unobservable)} direction(s)):"]
-        lines += [f"  - {d.description}" for d in result.diagnostics.unobservable]
-    other = [w for w in result.diagnostics.warnings if w.code != "unobservable"]
-    if other:
-        lines += ["", "Warnings:"] + [f"  - {w}" for w in other]
-    return lines
-
-
-def format_handeye(result) -> str:
-    """Camera pose with ±, target pose, per-pose spread with RMS, outliers, warnings, URDF snippet."""
-    measurements, spread = result.measurements, result.spread
-    numbers = measurements.numbers
-    camera = pose_parameters(result.camera.aMb, result.camera.covariance)
-    target = pose_parameters(result.target.aMb, result.target.covariance)
-    kept = int(result.inliers.sum())
-    folder = f" from {Path(measurements.sources[0][0]).parent}" if measurements.sources else ""
-    lines = [f"camtip handeye: {len(measurements)} poses{folder}, {kept} used", ""]
-    if result.determined:
-        lines += [CAMERA_HEADING, *pose_lines(camera)]
-    else:
-        lines += [CAMERA_HEADING + " -- NOT DETERMINED by these data, do not use it:",
-                  "  xyz        " + "  ".join(f"{1e3 * v:+.2f}" for v in camera.translation) + "  mm (undetermined)"]
-    lines += ["", "Target in the robot base (bMo)", *pose_lines(target), "",
-              "Spread of the target over the poses (bMe_i eMc cMo_i away from bMo)"]
-    outliers = set(result.diagnostics.outliers)
-    for i, (t, r) in enumerate(zip(spread.translation_m, spread.rotation_rad)):
-        mark = "  rejected" if i in outliers else ""
-        lines.append(f"  pose {numbers[i]:3d}: {1e3 * t:7.3f} mm  {np.degrees(r):7.4f} deg{mark}")
-    lines.append(f"  RMS     : {1e3 * spread.translation_rms_m:7.3f} mm  {np.degrees(spread.rotation_rms_rad):7.4f} deg")
-    if result.diagnostics.outliers:
-        lines += ["", f"Rejected poses (leave-one-out chi-square > {result.diagnostics.outlier_threshold:.2f}, "
-                      f"{result.diagnostics.outlier_dof} dof): " + ", ".join(str(numbers[i]) for i in result.diagnostics.outliers)]
-    noise = result.diagnostics.noise
-    if noise.get("estimated"):
-        lines += ["", "Noise estimated from the data: robot "
-                  f"{1e3 * noise['robot_translation_m']:.2f} mm, {1e3 * noise['robot_rotation_rad']:.2f} mrad"]
-    lines += _warning_lines(result)
-    if result.determined:
-        lines += ["", "For the robot model:",
-                  f"  camera joint (parent: end effector, child: camera frame)  {urdf_origin(result.camera.aMb)}"]
-    else:
-        lines += ["", "No joint origin for the robot model: the data do not determine the camera pose."]
-    return "\n".join(lines)

@@ -120,7 +120,7 @@ def _target_lines(result) -> list[str]:
 def _short_label(result, index: int) -> str:
     """``pose k`` (a pose file number) or ``#i`` (the index of a widget line)."""
     numbers = result.measurements.numbers
-    return f"#{index}" if numbers is None else f"pose {numbers[index]}"
+    return f"#{index}" if numbers is None else f"pose {numbers[index]:3d}"
 
 
 def _spread_lines(result) -> list[str]:
@@ -131,8 +131,8 @@ def _spread_lines(result) -> list[str]:
     rejected = set(result.diagnostics.outliers)
     for i, (t, r) in enumerate(zip(spread.translation_m, spread.rotation_rad)):
         mark = "  rejected" if i in rejected else ""
-        lines.append(f"  {_short_label(result, i):>8}: {1e3 * t:7.3f} mm  {np.degrees(r):7.4f} deg{mark}")
-    lines.append(f"  {'RMS':>8}: {1e3 * spread.translation_rms_m:7.3f} mm  "
+        lines.append(f"  {_short_label(result, i):<8}: {1e3 * t:7.3f} mm  {np.degrees(r):7.4f} deg{mark}")
+    lines.append(f"  {'RMS':<8}: {1e3 * spread.translation_rms_m:7.3f} mm  "
                  f"{np.degrees(spread.rotation_rms_rad):7.4f} deg")
     return lines
 

@@ -14,7 +14,7 @@ from camtip.cli import main
 from camtip.io.result_json import result_to_dict, write_result_json
 from camtip.io.result_reader import read_result_json
 from camtip.io.visp_yaml import write_pose_vector
-from camtip.result import CalibrationWarning, PointEstimate
+from camtip.result import Calibration, CalibrationWarning, PointEstimate
 from camtip.report.summary import format_summary
 from camtip.simulate import simulate_hand_eye
 
@@ -196,6 +196,7 @@ def test_one_reader_reads_a_solve_and_a_handeye_json(points_result, pose_folder,
     for result, name in ((points_result, "points"), (fused, "fused"), (handeye, "handeye")):
         document, stored = _read_back(result, tmp_path / f"{name}.json")
         assert document["schema_version"] == 2 and stored.schema_version == 2
+        assert isinstance(stored, Calibration) and isinstance(result, Calibration)  # what verify takes
         assert stored.kind == result.kind == document["kind"] and stored.determined is result.determined
         np.testing.assert_allclose(stored.camera.aMb, result.camera.aMb, atol=1e-12)
         np.testing.assert_allclose(stored.camera.covariance, result.camera.covariance, rtol=1e-12, atol=1e-30)

@@ -23,7 +23,7 @@ def test_a_quarter_of_large_gross_errors_is_found(robot_poses):
         sim = simulate(Scenario(12, 0.06, "box", gross_errors=3, gross_error_m=(0.1, 0.3),
                                 robot_poses=robot_poses), rng)
         result = calibrate(sim.measurements, sim.setup)
-        assert result.outliers == sim.outliers.tolist()
+        assert result.diagnostics.outliers == sim.outliers.tolist()
 
 
 def test_the_false_alarm_rate_on_good_data_is_near_alpha():
@@ -32,7 +32,7 @@ def test_the_false_alarm_rate_on_good_data_is_near_alpha():
     0.0097 on 720). At most 12 of 480 (2.5 %): 12 or more has probability 0.003 at a rate of 1 %, and a
     test ten times looser (alpha 0.05, measured 5.7 %) rejects about 27."""
     rng = np.random.default_rng(7)
-    rejected = sum(len(calibrate(sim.measurements, sim.setup).outliers)
+    rejected = sum(len(calibrate(sim.measurements, sim.setup).diagnostics.outliers)
                    for sim in (simulate(Scenario(12, 0.06, "box"), rng) for _ in range(40)))
     assert 0 < rejected <= 12, rejected
 
@@ -43,5 +43,5 @@ def test_a_gross_error_of_two_to_three_centimetres_is_found():
     found = 0
     for _ in range(30):
         sim = simulate(Scenario(12, 0.06, "box", gross_errors=1, gross_error_m=(0.02, 0.03)), rng)
-        found += set(sim.outliers.tolist()) <= set(calibrate(sim.measurements, sim.setup).outliers)
+        found += set(sim.outliers.tolist()) <= set(calibrate(sim.measurements, sim.setup).diagnostics.outliers)
     assert found >= 27, found

@@ -32,13 +32,14 @@ def gross(tmp_path_factory):
     folder = tmp_path_factory.mktemp("gross")
     files = simulate_to_directory(folder / "data", seed=3, scenario=Scenario(gross_errors=2))
     result = solve([files.measurements], files.setup)
-    assert len(result.outliers) >= 1  # the dataset exercises the rejected-measurement marks
+    assert len(result.diagnostics.outliers) >= 1  # the dataset exercises the rejected-measurement marks
     return result, write_report(result, folder / "report")
 
 
 def test_every_figure_is_a_png_of_at_least_400x300(gross):
     _, files = gross
-    assert set(files.figures) == {name for name, *_ in FIGURES}
+    # a points result: every figure but those of robot poses (spread) and images
+    assert list(files.figures) == [name for name, *_ in FIGURES if name not in ("spread", "reprojection", "worst_image")]
     for path in files.figures.values():
         width, height = png_size(path)
         assert width >= 400 and height >= 300, (path, width, height)
@@ -55,7 +56,7 @@ def test_document_names_the_figures_and_states_the_result_with_pm(gross):
     text = files.document.read_text()
     for path in files.figures.values():
         assert f"]({path.name})" in text
-    x, y, z = 1e3 * result.eMc[:3, 3]
+    x, y, z = 1e3 * result.camera.aMb[:3, 3]
     assert f"{x:+.2f} ± " in text and f"{z:+.2f} ± " in text
     tip = 1e3 * result.tooltip.in_end_effector
     assert f"{tip[1]:+.2f} ± " in text
@@ -69,23 +70,22 @@ def test_document_names_each_rejected_measurement_and_why(gross):
             line.split("|")[1].strip().isdigit()}
     assert len(rows) == len(result.measurements)
     for i, row in rows.items():
-        if i in result.outliers:
-            assert "**rejected**" in row and f"χ² {result.mahalanobis2[i]:.1f} > " in row
+        if i in result.diagnostics.outliers:
+            assert "**rejected**" in row and f"χ² {result.diagnostics.mahalanobis2[i]:.1f} > " in row
         else:
             assert row.rstrip().endswith("| used |")
-    for warning in result.warnings:
+    for warning in result.diagnostics.warnings:
         assert f"- {warning}" in text
 
 
 def test_residual_band_uses_the_noise_model(gross):
     from camtip.noise import hole_covariances
-    from camtip.report.figures import residual_covariances
 
     result, _ = gross
     setup = result.setup
     expected = hole_covariances(result.measurements.cMo, setup.hole_in_part, setup.localization_noise,
                                 setup.offset_resolution_m)
-    np.testing.assert_allclose(residual_covariances(result), expected)
+    np.testing.assert_allclose(result.diagnostics.residual_covariances["hole_in_camera"], expected)
 
 
 def test_report_folder_that_is_a_file_is_bad_input(gross, tmp_path):

@@ -41,7 +41,7 @@ def _hole_trials(seed: int, *, tolerance: float | None, scenario=FOUR_ORIENTATIO
         sim.setup.hole_in_part_std_m = tolerance
         result = calibrate(sim.measurements, sim.setup)
         nees.append(_nees(result, sim.eMc_true))
-        codes.append({w.code for w in result.warnings})
+        codes.append({w.code for w in result.diagnostics.warnings})
         if tolerance is not None:
             (hole,) = result.setup_points
             error = truth - hole.value
@@ -98,8 +98,8 @@ def test_without_robot_poses_the_tooltip_is_named_undetermined():
     sim = simulate(Scenario(), np.random.default_rng(2))
     sim.setup.tooltip_nominal_std_m = 0.002
     result = calibrate(sim.measurements, sim.setup)
-    texts = [w for w in result.warnings if w.code == "unobservable" and w.startswith("tooltip_nominal")]
-    assert len(texts) == 3, [str(w) for w in result.warnings]
+    texts = [w for w in result.diagnostics.warnings if w.code == "unobservable" and w.startswith("tooltip_nominal")]
+    assert len(texts) == 3, [str(w) for w in result.diagnostics.warnings]
 
 
 @pytest.mark.parametrize("with_robot_poses", [True, False])
@@ -111,7 +111,7 @@ def test_the_whole_fit_test_rarely_fails_on_good_data(with_robot_poses):
     for _ in range(TRIALS):
         sim = simulate(scenario, rng)
         result = calibrate(sim.measurements, sim.setup)
-        failures += any(w.code == "model_mismatch" for w in result.warnings)
+        failures += any(w.code == "model_mismatch" for w in result.diagnostics.warnings)
         assert result.diagnostics.fit_rejected is None
     assert failures <= 2
 
@@ -127,5 +127,5 @@ def test_a_wrong_hole_without_tolerance_is_named_by_the_score_test():
     sim = simulate(scenario, rng)
     sim.setup.hole_in_part = sim.setup.hole_in_part + [0.03, 0.0, 0.0]
     result = calibrate(sim.measurements, sim.setup)
-    (warning,) = [w for w in result.warnings if w.code == "model_mismatch"]
+    (warning,) = [w for w in result.diagnostics.warnings if w.code == "model_mismatch"]
     assert "hole_in_part explains them best" in warning and "hole_in_part_std_m" in warning

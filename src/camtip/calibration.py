@@ -2,8 +2,8 @@
 
 >>> import camtip
 >>> result = camtip.solve(["examples/ur10e/measurements.csv"], "examples/ur10e/setup.yaml")  # doctest: +SKIP
->>> result.eMc          # pose of the camera in the end-effector frame, 4x4, metres
->>> result.covariance   # of xi, eMc_true = eMc @ exp(xi), 6x6, [v, w], m and rad
+>>> result.camera.aMb         # eMc: the camera in the end-effector frame, 4x4, metres
+>>> result.camera.covariance  # of xi, eMc_true = eMc @ exp(xi), 6x6, [v, w], m and rad
 
 :func:`calibrate` picks the measurement model from the data, and every model runs over the
 one robust solver of :mod:`camtip.estimation.solver`:
@@ -16,7 +16,6 @@ one robust solver of :mod:`camtip.estimation.solver`:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -34,8 +33,8 @@ from .estimation.unknowns import CAMERA, HOLE, SETUP_POINTS, TARGET, TOOLTIP, Se
 from .model import (DEFAULT_LOCALIZATION_NOISE, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
                     DEFAULT_TARGET_NOISE, Measurements, RobotPoseNoise, Setup)
 from .noise import hole_covariances, isotropic_covariances, slider_variance
-from .result import (CalibrationResult, CalibrationWarning, Diagnostics, PartInBase, PointEstimate, PoseEstimate,
-                     as_warnings)
+from .result import (CalibrationResult, CalibrationWarning, CameraShift, Diagnostics, PointEstimate, PoseEstimate,
+                     as_warnings, camera_shift)
 
 if TYPE_CHECKING:  # the robot-pose blocks are imported where they are used: not on the points path
     from .estimation.fused import FusedNoise
@@ -64,24 +63,6 @@ IMPLAUSIBLE_NOISE_FACTOR = 20.0
 robot pose) fails the whole-fit test: no camera or robot of such a cell is that noisy."""
 SCORE_TEST_P = 1e-3
 """A setup point explains a failed whole-fit test when its score test has a p-value below this."""
-
-
-@dataclass
-class CameraShift:
-    """How far the estimate moved from ``camera_nominal``: norms, and in prior sigmas."""
-
-    translation_m: float
-    rotation_rad: float
-    translation_sigmas: float
-    rotation_sigmas: float
-
-
-def camera_shift(eMc: np.ndarray, setup: Setup) -> CameraShift:
-    """The shift ``log(inverse(eMc_nominal) @ eMc)`` of the estimate, m and rad."""
-    xi = se3.log_se3(se3.inverse(setup.eMc_nominal) @ eMc)
-    translation, rotation = float(np.linalg.norm(xi[:3])), float(np.linalg.norm(xi[3:]))
-    return CameraShift(translation, rotation, translation / setup.prior_std_translation_m,
-                       rotation / setup.prior_std_rotation_rad)
 
 
 def calibrate(measurements: Measurements, setup: Setup | None, *, alpha: float = DEFAULT_ALPHA) -> CalibrationResult:
@@ -160,23 +141,23 @@ def _fit_warnings(robust: RobustFit, measurements: Measurements, alpha: float, d
 
 
 def _diagnostics(robust: RobustFit, residuals: dict, unobservable, warnings, noise: dict,
-                 reference_information: np.ndarray, fit_rejected: str | None) -> Diagnostics:
+                 reference_information: np.ndarray, fit_rejected: str | None,
+                 residual_covariances: dict | None = None) -> Diagnostics:
     fit = robust.fit
     return Diagnostics(residuals=residuals, mahalanobis2=robust.mahalanobis2, outlier_threshold=robust.threshold,
                        outlier_dof=robust.residuals.shape[1],
                        outliers=[int(i) for i in np.flatnonzero(~robust.inliers)], unobservable=unobservable,
                        warnings=warnings, iterations=fit.iterations, converged=fit.converged,
                        data_information=fit.data_information_on(CAMERA), prior_information=reference_information,
-                       noise=noise, fit_rejected=fit_rejected)
+                       noise=noise, fit_rejected=fit_rejected, residual_covariances=residual_covariances or {})
 
 
 def _camera(robust: RobustFit) -> PoseEstimate:
     return PoseEstimate(robust.fit.values[CAMERA], robust.fit.covariance(CAMERA), "end_effector", "camera")
 
 
-def _target(robust: RobustFit) -> PartInBase:
-    fit = robust.fit
-    return PartInBase(fit.values[TARGET], fit.covariance(TARGET), fit.cross_covariance(CAMERA, TARGET))
+def _target(robust: RobustFit, child: str) -> PoseEstimate:
+    return PoseEstimate(robust.fit.values[TARGET], robust.fit.covariance(TARGET), "base", child)
 
 
 # --- the setup's drawing tolerances: the hole and the tooltip as unknowns -----------------
@@ -356,7 +337,9 @@ def _calibrate_points(measurements: Measurements, setup: Setup, alpha: float) ->
             f"the setup gives no localization_noise: one isotropic sigma of {1e3 * sigma:.2f} mm was "
             "estimated from the residuals; give the camera's noise for a weighted, better-founded result"))
         hole_only = blocks.noise_groups["isotropic"]
+        covariances = hole_only
     else:
+        covariances = blocks.noise_groups["localization"]
         hole_only = blocks.noise_groups["localization"] - slider_variance(setup.offset_resolution_m) * np.eye(3)
     warnings += _fit_warnings(robust, measurements, alpha,
                               lambda i: f"{1e3 * np.linalg.norm(robust.residuals[i]):.1f} mm")
@@ -375,7 +358,7 @@ def _calibrate_points(measurements: Measurements, setup: Setup, alpha: float) ->
     warnings += point_warnings
     noise_info = {"estimated": sigma is not None, "isotropic_sigma_m": sigma, **_test_dict(test)}
     diagnostics = _diagnostics(robust, {"hole_in_camera": robust.residuals}, unobservable, warnings, noise_info,
-                               fit.prior_information_on(CAMERA), rejected)
+                               fit.prior_information_on(CAMERA), rejected, {"hole_in_camera": covariances})
     return CalibrationResult("points", _camera(robust), diagnostics, measurements, setup, tooltip=tooltip,
                              setup_points=setup_points)
 
@@ -490,8 +473,8 @@ def _calibrate_fused(measurements: Measurements, setup: Setup, alpha: float) -> 
     warnings += mismatch + _noise_model_warning(
         robust, "are the robot poses the end effector in the robot base (oMe), in the model's joint order? "
                 "Check also hole_in_part, camera_nominal and the noise")
-    hole_only = hole_covariances(measurements.cMo, setup.hole_in_part, localization, setup.offset_resolution_m) \
-        - slider_variance(setup.offset_resolution_m) * np.eye(3)
+    hole_noise = hole_covariances(measurements.cMo, setup.hole_in_part, localization, setup.offset_resolution_m)
+    hole_only = hole_noise - slider_variance(setup.offset_resolution_m) * np.eye(3)
     tooltip = _tooltip(robust, holes_c, hole_only, measurements, setup)
     warnings += _tooltip_warnings(tooltip, measurements.offsets)
     unobservable = unobservable_directions(fit.data_information_on(CAMERA), fit.prior_information_on(CAMERA), eMc,
@@ -505,11 +488,11 @@ def _calibrate_fused(measurements: Measurements, setup: Setup, alpha: float) -> 
                  "hole_in_base": robust.residuals[:, 6:]}
     noise_info = {"estimated": False, **_noise_dict(model.noise), **_test_dict(test)}
     diagnostics = _diagnostics(robust, residuals, unobservable, warnings, noise_info,
-                               fit.prior_information_on(CAMERA), rejected)
+                               fit.prior_information_on(CAMERA), rejected, {"hole_in_camera": hole_noise})
     from .estimation.handeye import spread
 
     return CalibrationResult("fused", _camera(robust), diagnostics, measurements, setup, tooltip=tooltip,
-                             target=_target(robust), spread=spread(data.bMe, eMc, data.cMo, fit.values[TARGET]),
+                             target=_target(robust, "part"), spread=spread(data.bMe, eMc, data.cMo, fit.values[TARGET]),
                              setup_points=setup_points)
 
 
@@ -633,7 +616,8 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
                   **_test_dict(test)}
     diagnostics = _diagnostics(robust, {"target_pose": robust.residuals}, unobservable, warnings, noise_info,
                                reference, rejected)
-    return CalibrationResult("handeye", _camera(robust), diagnostics, measurements, setup, target=_target(robust),
+    return CalibrationResult("handeye", _camera(robust), diagnostics, measurements, setup,
+                             target=_target(robust, "target"),
                              spread=spread(data.bMe, eMc, data.cMo, fit.values[TARGET]), start_eMc=start)
 
 

@@ -164,9 +164,10 @@ def verify_measurements(checks: Measurements, setup: Setup, calibration, *,
         Lines taken after the calibration (offsets in the end-effector frame, ``cMo``).
     setup : Setup
         ``o_h``, ``e_t``, noise model and slider step.
-    calibration : CalibrationResult or StoredCalibration
-        Anything with ``eMc`` (4, 4), ``covariance`` (6, 6) of ``xi`` and ``noise_sigma_m``
-        (float or None).
+    calibration : camtip.result.Calibration
+        A :class:`CalibrationResult` or a :class:`camtip.io.result_reader.StoredCalibration`:
+        ``camera`` (``aMb`` = eMc, 4x4, and ``covariance`` of ``xi``, 6x6) and
+        ``isotropic_sigma_m`` (float or None).
     level : float
         Chi-square quantile of the tests.
 
@@ -175,14 +176,14 @@ def verify_measurements(checks: Measurements, setup: Setup, calibration, *,
     Verification
     """
     holes_c = se3.transform_points(checks.cMo, setup.hole_in_part)
-    noise_c, noise_model = hole_noise(checks.cMo, setup, calibration.noise_sigma_m)
+    noise_c, noise_model = hole_noise(checks.cMo, setup, calibration.isotropic_sigma_m)
     warnings = list(checks.warnings)
-    if setup.localization_noise is not None and calibration.noise_sigma_m is not None:
+    if setup.localization_noise is not None and calibration.isotropic_sigma_m is not None:
         warnings.append("the calibration estimated an isotropic noise but this setup gives localization_noise: "
                         "the misses are judged with the setup's noise model")
-    predicted = predicted_offsets(calibration.eMc, holes_c, setup.tooltip_nominal)
+    predicted = predicted_offsets(calibration.camera.aMb, holes_c, setup.tooltip_nominal)
     misses = predicted - checks.offsets
-    covariances = miss_covariances(calibration.eMc, calibration.covariance, holes_c, noise_c)
+    covariances = miss_covariances(calibration.camera.aMb, calibration.camera.covariance, holes_c, noise_c)
     verdict = chi_square_verdict(normalised_squares(misses, covariances), level)
     sources = list(checks.sources) or [("", i + 1) for i in range(len(checks))]
     return Verification(sources, predicted, checks.offsets.copy(), misses, covariances, verdict,
@@ -226,4 +227,4 @@ def cross_validate(result, calibrate_function=None) -> CrossValidation:
         check = verify_measurements(measurements.subset([index]), setup, fold)
         misses[index], covariances[index] = check.misses[0], check.covariances[0]
     return CrossValidation(misses, covariances, normalised_squares(misses, covariances), result.inliers.copy(),
-                           float(getattr(result, "outlier_threshold", 0.0)))
+                           float(result.diagnostics.outlier_threshold))

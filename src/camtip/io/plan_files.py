@@ -144,7 +144,7 @@ def plan_to_dict(plan) -> dict:
             "camera_translation_m": prediction.camera_translation_std_m.tolist(),
             "tooltip_m": prediction.tooltip_std_m.tolist(),
         },
-        "unobservable": [{"twist": d.twist.tolist(), "description": d.description,
+        "unobservable": [{"kind": d.kind, "twist": d.twist.tolist(), "description": d.description,
                           "information_ratio": d.information_ratio} for d in prediction.unobservable],
         "frame": "end effector (per-axis standard deviations); offsets in metres",
         "source": plan.source,

@@ -67,7 +67,7 @@ def pose_plan_to_dict(plan) -> dict:
         "tooltip_axis_in_end_effector": geometry.tooltip_axis.tolist(),
         "max_tilt_deg": float(np.degrees(geometry.max_tilt_rad)),
         "covariance_xi": plan.predicted.covariance.tolist(),
-        "unobservable": [{"twist": d.twist.tolist(), "description": d.description,
+        "unobservable": [{"kind": d.kind, "twist": d.twist.tolist(), "description": d.description,
                           "information_ratio": d.information_ratio} for d in plan.predicted.unobservable],
         "warnings": list(plan.warnings),
     }

@@ -62,7 +62,7 @@ def _common(result) -> dict:
         "schema_version": SCHEMA_VERSION,
         "kind": result.kind,
         "camera_in_end_effector": pose_to_dict(result.eMc, result.covariance, CAMERA_DESCRIPTION),
-        "unobservable": [{"twist": d.twist.tolist(), "description": d.description,
+        "unobservable": [{"kind": d.kind, "twist": d.twist.tolist(), "description": d.description,
                           "information_ratio": d.information_ratio} for d in result.unobservable],
         "determined": result.determined,
         "warnings": [str(w) for w in result.warnings],

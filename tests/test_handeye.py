@@ -256,6 +256,51 @@ def test_rotations_about_one_axis_leave_the_translation_along_it_undetermined():
     assert "add poses rotated about another axis" in translations[0].description
 
 
+def _undetermined(result):
+    """Kinds, unit axes (end-effector frame) and axis points of the undetermined directions."""
+    return ([d.kind for d in result.unobservable], np.array([d.axis_direction_e for d in result.unobservable]),
+            np.array([d.axis_point_e for d in result.unobservable]))
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_turns_about_a_random_axis_name_that_translation_and_rotation_in_any_order_and_base(seed):
+    """Turns about one random axis (through the end-effector origin), every fourth case with
+    robot-pose noise (the null space then not exact): the translation along the axis and
+    the rotation about it, whatever the order of the poses and wherever the robot base is."""
+    rng = np.random.default_rng(1000 + seed)
+    sim, bMe, cMo, axis = _one_axis_data(rng)
+    if seed % 4 == 3:
+        noise = RobotPoseNoise()
+        sigma = [noise.translation_m] * 3 + [noise.rotation_rad] * 3
+        bMe = bMe @ se3.exp_se3(rng.normal(size=(len(bMe), 6)) * sigma)
+    kinds, axes, points = _undetermined(calibrate_hand_eye(bMe, cMo))
+    assert kinds == ["translation", "rotation"]
+    assert np.all(np.abs(axes @ axis) > 0.99)
+    assert np.linalg.norm(np.cross(points[1], axis)) < 0.02  # the turns' axis passes through the origin
+    order = rng.permutation(len(bMe))
+    # the base turned and moved: bMe -> B bMe, the target with it (cMo unchanged)
+    base = se3.make_pose(se3.exp_so3(rng.normal(size=3)), rng.normal(size=3))
+    for moved in (calibrate_hand_eye(bMe[order], cMo[order]), calibrate_hand_eye(base @ bMe, cMo)):
+        moved_kinds, moved_axes, _ = _undetermined(moved)
+        assert moved_kinds == kinds
+        np.testing.assert_allclose(np.abs(np.sum(moved_axes * axes, axis=1)), 1.0, atol=1e-6)
+
+
+def test_translation_only_motions_leave_the_camera_translation_undetermined():
+    """No rotation between the poses: the camera rotation is fixed by the translations, its
+    translation not at all -- three undetermined translations, spanning every direction."""
+    rng = np.random.default_rng(37)
+    sim = simulate_hand_eye(8, rng)
+    shifts = se3.make_pose(np.broadcast_to(np.eye(3), (8, 3, 3)), rng.uniform(-0.15, 0.15, size=(8, 3)))
+    bMe = shifts @ sim.bMe[0]
+    cMo = se3.inverse(bMe @ sim.eMc_true) @ sim.bMo_true
+    cMo[:, :3, 3] += rng.normal(size=(8, 3)) * 3e-4
+    result = calibrate_hand_eye(bMe, cMo)
+    kinds, axes, _ = _undetermined(result)
+    assert not result.determined and kinds == ["translation"] * 3
+    assert abs(np.linalg.det(axes)) > 0.99
+
+
 def test_identical_poses_determine_nothing():
     rng = np.random.default_rng(34)
     sim = simulate_hand_eye(6, rng)

@@ -326,7 +326,8 @@ def test_command_on_undetermined_data_gives_no_joint_origin(tmp_path, capsys):
     assert "NOT DETERMINED" in printed and "<origin" not in printed
     document = json.loads(out.read_text())
     assert document["determined"] is False and "camera_joint_origin" not in document
-    assert document["unobservable"] and set(document["unobservable"][0]) >= {"twist", "description"}
+    assert document["unobservable"] and set(document["unobservable"][0]) >= {"kind", "twist", "description"}
+    assert [d["kind"] for d in document["unobservable"]] == ["translation", "rotation"]
 
 
 def test_command_names_outliers_by_file_number_and_reads_a_noise_only_setup(tmp_path, capsys):

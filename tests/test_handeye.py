@@ -258,8 +258,8 @@ def test_rotations_about_one_axis_leave_the_translation_along_it_undetermined():
 
 def _undetermined(result):
     """Kinds, unit axes (end-effector frame) and axis points of the undetermined directions."""
-    return ([d.kind for d in result.unobservable], np.array([d.axis_direction_e for d in result.unobservable]),
-            np.array([d.axis_point_e for d in result.unobservable]))
+    return ([d.kind for d in result.diagnostics.unobservable], np.array([d.axis_direction_e for d in result.diagnostics.unobservable]),
+            np.array([d.axis_point_e for d in result.diagnostics.unobservable]))
 
 
 @pytest.mark.parametrize("seed", range(20))

@@ -55,6 +55,11 @@ def test_quaternion_form_equals_rpy_form(tmp_path):
      7, r"localization_noise.translation_m is 0 on an axis while offset_resolution_m is 0"),
     (GOOD + "camera_nominal: [\n", 7, r"YAML syntax error"),
     ("", None, r"the setup file is empty"),
+    ("robot_model: {}\n", 1, r"robot_model lacks urdf, end_effector_frame, camera_frame, camera_joint; "
+                             r"expected robot_model with .*found an empty mapping"),
+    (GOOD + "robot_model:\n  urdf: cell.urdf\n  camera_frame: c\n", 6,
+     r"robot_model lacks end_effector_frame, camera_joint;.*found keys \['urdf', 'camera_frame'\]"),
+    ("robot_model: cell.urdf\n", 1, r"robot_model should be a mapping"),
 ])
 def test_errors_name_the_line_and_what_was_expected(tmp_path, text, line, message):
     with pytest.raises(SetupError, match=message) as info:

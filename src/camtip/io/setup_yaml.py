@@ -34,6 +34,7 @@ from ..errors import SetupError
 from ..model import (DEFAULT_OFFSET_RESOLUTION_M, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
                      DEFAULT_ROBOT_ROTATION_RAD, DEFAULT_ROBOT_TRANSLATION_M, LocalizationNoise,
                      PlanPoses, RobotPoseNoise, Setup)
+from ..robot.spec import REQUIRED_KEYS as ROBOT_MODEL_REQUIRED_KEYS
 from .files import atomic_write_text, comment_rows, read_text
 
 QUATERNION_TOLERANCE = 1e-3
@@ -254,6 +255,19 @@ def _plan_poses(top: _Section) -> PlanPoses:
                      top.line("plan_poses"))
 
 
+def _robot_model(top: _Section) -> _LineDict:
+    """The ``robot_model`` mapping (its keys checked by :func:`camtip.robot.spec.parse_spec`), refused
+    here when it lacks a required key: the nominal values would otherwise be left unset (NaN)."""
+    section = top.section("robot_model")
+    missing = [key for key in ROBOT_MODEL_REQUIRED_KEYS if key not in section.mapping]
+    if missing:
+        found = f"keys {_found(list(section.mapping))}" if section.mapping else "an empty mapping"
+        raise SetupError(f"robot_model lacks {', '.join(missing)}", path=top.path, line=section.header_line,
+                         expected="robot_model with " + ", ".join(ROBOT_MODEL_REQUIRED_KEYS)
+                                  + " (the URDF, and its link and joint names)", found=found)
+    return section.mapping
+
+
 def load_yaml(path: str | Path) -> _LineDict:
     """Parse a YAML file into mappings that remember their lines; SetupError on bad syntax."""
     text = read_text(path, SetupError)
@@ -309,7 +323,7 @@ def read_setup(path: str | Path, *, purpose: str = "solve") -> Setup:
         else np.full((4, 4), np.nan),
         offset_resolution_m=top.non_negative("offset_resolution_m", DEFAULT_OFFSET_RESOLUTION_M),
         path=path,
-        robot_model=top.section("robot_model").mapping if has_model else None,  # keeps .lines
+        robot_model=_robot_model(top) if has_model else None,  # keeps .lines
     )
     if "prior_std" in top.mapping:
         prior = top.section("prior_std")

@@ -27,6 +27,8 @@ from camtip.estimation import pose_design as pd
 from camtip.estimation.solver import DEFAULT_ALPHA
 from camtip.evaluation import robot_pose_spread
 from camtip.io.robot_poses import read_robot_poses
+from camtip.robot.inverse_kinematics import load_chain, reach
+from camtip.robot.pose_plan import _nothing_reached, geometry_of
 from camtip.robot.kinematics import end_effector_poses
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -190,6 +192,33 @@ def test_a_hole_out_of_reach_exits_2(tmp_path):
     assert process.returncode == 2
     assert "no candidate pose can be reached" in process.stderr and "Traceback" not in process.stderr
     assert str(setup) in process.stderr and not out_json.exists()
+    geometry = geometry_of(load_setup(setup))
+    centre, radius = reach(load_chain(setup.parent / "cell.urdf", "ur10e_d435_mount_link"))
+    distance = np.linalg.norm(geometry.hole_in_base - centre)
+    assert f"{distance:.3f} m from the arm's first joint" in process.stderr
+    assert f"farther than {radius:.3f} m" in process.stderr and f"found the hole {distance - radius:.3f} m beyond it" \
+        in process.stderr
+
+
+@pytest.mark.parametrize("robot_to_hole, way, side", [
+    ([0.0, 0.0, 0.5], "toward the robot", "beyond the hole"),
+    ([0.0, 0.0, -0.5], "away from the robot", "between the robot and the hole"),
+    ([0.5, 0.0, 0.0], "across the direction to the robot", "beside the hole"),
+])
+def test_nothing_reached_says_which_way_the_approach_points(robot_to_hole, way, side):
+    """The example's approach is straight down in the base; the robot's first joint put below, above or beside
+    the hole: the message says which way the approach points, where the end effector must sit, the flip."""
+    setup = load_setup(EXAMPLE / "setup.yaml")
+    geometry = geometry_of(setup)
+    centre = geometry.hole_in_base - np.array(robot_to_hole)
+    error = _nothing_reached(setup, geometry, centre, 2.0, 204)
+    end_effector = geometry.hole_in_base - np.linalg.norm(geometry.tooltip_nominal) * geometry.approach_in_base
+    text = str(error)
+    assert f"it points {way}, so the end effector has to sit {side}" in text
+    assert f"{np.linalg.norm(end_effector - centre):.3f} m from the first joint" in text
+    assert f"approach_in_part {setup.plan_poses.approach_in_part.round(3).tolist()}" in text
+    assert f"write approach_in_part: {(-setup.plan_poses.approach_in_part + 0.0).round(3).tolist()}" in text
+    assert error.path == str(EXAMPLE / "setup.yaml") and "204 tried" in text
 
 
 def test_usage_errors(tmp_path, capsys):
@@ -213,8 +242,12 @@ def test_bad_start_configuration(tmp_path):
     with pytest.raises(SetupError, match="start_configuration does not match the robot model"):
         plan_poses(setup, 4)
     setup.write_text(setup.read_text().replace("[0, 0]", "[0, 0, 9, 0, 0, 0]"))
-    with pytest.raises(SetupError, match="outside the joint limits.*elbow_joint"):
+    with pytest.raises(SetupError, match="outside the joint limits") as info:
         plan_poses(setup, 4)
+    chain = load_chain(setup.parent / "cell.urdf", "ur10e_d435_mount_link")
+    k = chain.joint_names.index("elbow_joint")
+    assert info.value.found == f"elbow_joint = 9 rad outside [{chain.lower[k]:.6g}, {chain.upper[k]:.6g}]"
+    assert "cell.urdf" in info.value.expected and info.value.path == str(setup)
 
 
 def test_help_shows_the_whole_procedure():

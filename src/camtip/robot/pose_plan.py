@@ -153,7 +153,8 @@ def noise_of(setup: Setup) -> design.Noise:
                         setup.prior_information)
 
 
-def _start_configuration(setup: Setup, chain: Chain) -> np.ndarray | None:
+def _start_configuration(setup: Setup, chain: Chain, urdf) -> np.ndarray | None:
+    """``plan_poses.start_configuration`` (nv,), checked against the model ``urdf`` (a path, for the message)."""
     start = setup.plan_poses.start_configuration
     if start is None:
         return None
@@ -163,9 +164,11 @@ def _start_configuration(setup: Setup, chain: Chain) -> np.ndarray | None:
                          expected=f"{chain.nv} joint values ({', '.join(chain.joint_names)})",
                          found=f"{len(start)} values")
     if not chain.within_limits(start):
-        outside = [n for n, v, lo, hi in zip(chain.joint_names, start, chain.lower, chain.upper) if not lo <= v <= hi]
+        outside = [f"{n} = {v:.6g} {'rad' if angle else 'm'} outside [{lo:.6g}, {hi:.6g}]"
+                   for n, v, lo, hi, angle in zip(chain.joint_names, start, chain.lower, chain.upper, chain.revolute)
+                   if not lo <= v <= hi]
         raise SetupError("plan_poses.start_configuration is outside the joint limits", **where,
-                         expected="values within the URDF's limits", found=", ".join(outside))
+                         expected=f"values within the limits of {urdf}", found="; ".join(outside))
     return np.asarray(start, dtype=float)
 
 
@@ -199,6 +202,52 @@ def _reached_well(geometry: design.Geometry, chain: Chain, solution: IkSolution)
     bMe = chain.forward(solution.joints)
     miss = np.linalg.norm(se3.transform_points(bMe, geometry.tooltip_nominal) - geometry.hole_in_base)
     return bool(miss <= HOLE_TOLERANCE_M and design.tilt_angles(geometry, bMe[None])[0] <= geometry.max_tilt_rad)
+
+
+def _approach_way(angle_deg: float) -> tuple[str, str]:
+    """Which way an approach at ``angle_deg`` from the robot-to-hole direction points, and where that puts
+    the end effector."""
+    if angle_deg > 120.0:
+        return "toward the robot", "beyond the hole, on its far side from the robot"
+    if angle_deg < 60.0:
+        return "away from the robot", "between the robot and the hole, the tooltip pointing away from the robot"
+    return "across the direction to the robot", "beside the hole"
+
+
+def _nothing_reached(setup: Setup, geometry: design.Geometry, centre: np.ndarray, radius: float,
+                     tried: int) -> SetupError:
+    """The error when no candidate is reached: where the hole and the end effector are, which way the approach
+    points relative to the robot, and what to change.
+
+    ``centre`` (3,) and ``radius`` (m) bound the end-effector origin's reach in the base
+    (:func:`camtip.robot.inverse_kinematics.reach`); the end effector of the untilted pose sits
+    ``|e_t|`` back from the hole along the approach.
+    """
+    hole, approach = geometry.hole_in_base, geometry.approach_in_base
+    to_hole = hole - centre
+    hole_distance = float(np.linalg.norm(to_hole))
+    end_effector_distance = float(np.linalg.norm(hole - np.linalg.norm(geometry.tooltip_nominal) * approach - centre))
+    given = np.round(setup.plan_poses.approach_in_part, 3) + 0.0  # + 0.0: no -0.0 shown
+    where = (f"the hole is at {np.round(hole, 3).tolist()} m in the robot base, {hole_distance:.3f} m from the arm's "
+             f"first joint at {np.round(centre, 3).tolist()} m (no pose of the end effector is farther than "
+             f"{radius:.3f} m)")
+    if hole_distance > radius:
+        return SetupError(f"no candidate pose can be reached within the joint limits ({tried} tried): {where}",
+                          path=setup.path, line=setup.plan_poses.line,
+                          expected="plan_poses.part_in_base placing the hole within the arm's reach",
+                          found=f"the hole {hole_distance - radius:.3f} m beyond it")
+    angle = float(np.degrees(np.arccos(np.clip(approach @ to_hole / max(hole_distance, 1e-12), -1.0, 1.0))))
+    way, side = _approach_way(angle)
+    return SetupError(
+        f"no candidate pose can be reached within the joint limits ({tried} tried): {where}; approach_in_part "
+        f"{given.tolist()} (the direction in which the tooltip moves into the hole, part frame) is "
+        f"{(np.round(approach, 3) + 0.0).tolist()} in the base, {angle:.0f} deg from the direction from the robot to the "
+        f"hole: it points {way}, so the end effector has to sit {side}, {end_effector_distance:.3f} m from the "
+        f"first joint (untilted). If the tooltip enters the hole the other way, write approach_in_part: "
+        f"{(-given + 0.0).tolist()}; else move plan_poses.part_in_base or raise max_tilt_deg",
+        path=setup.path, line=setup.plan_poses.line,
+        expected="an approach_in_part and part_in_base the arm can reach within its joint limits",
+        found=f"the approach pointing {way}, every candidate out of reach")
 
 
 def _random_comparison(geometry, noise, count, seed, turn_range_rad, home) -> RandomComparison:
@@ -250,10 +299,11 @@ def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
         raise SetupError(str(exc), path=setup.path, expected="a tooltip_nominal away from the end-effector origin",
                          found=str(setup.tooltip_nominal.tolist())) from exc
     if setup.robot is not None:
-        chain = load_chain(setup.robot.spec.urdf, setup.robot.spec.end_effector_frame)
+        urdf, frame = setup.robot.spec.urdf, setup.robot.spec.end_effector_frame
     else:  # a setup built in code: robot_model with urdf and end_effector_frame only
-        chain = load_chain(*urdf_path_of(setup))
-    start = _start_configuration(setup, chain)
+        urdf, frame = urdf_path_of(setup)
+    chain = load_chain(urdf, frame)
+    start = _start_configuration(setup, chain, urdf)
     home = chain.forward(np.zeros(chain.nv) if start is None else start)[:3, :3]
     candidates = design.candidate_orientations(geometry, home)
     targets = design.poses_at_hole(geometry, candidates.bRe)
@@ -266,12 +316,7 @@ def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
     choice = None
     while True:
         if not allowed.any():
-            raise SetupError(
-                f"no candidate pose can be reached within the joint limits ({len(unreachable)} tried): is the "
-                f"hole at {np.round(geometry.hole_in_base, 3).tolist()} m in the robot base within the arm's reach?",
-                path=setup.path, line=setup.plan_poses.line,
-                expected="plan_poses.part_in_base placing the hole within reach of the tooltip",
-                found="every candidate out of reach")
+            raise _nothing_reached(setup, geometry, centre, radius, len(unreachable))
         choice = design.choose_poses(infos, count, noise.prior_information, allowed=allowed, start=choice, seed=seed)
         choice = choice[_sequence(candidates.bRe[choice], home)]
         solutions = _solve_sequence(chain, targets[choice], start, rng)

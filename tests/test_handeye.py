@@ -80,11 +80,39 @@ def test_folder_reading_and_its_errors(tmp_path):
         read_handeye_folder(tmp_path / "a")
     (tmp_path / "a" / "pose_fPe_0.yaml").unlink()
     (tmp_path / "a" / "pose_cPo_2.yaml").unlink()
-    with pytest.raises(HandEyeFileError, match="no partner") as info:
+    (tmp_path / "a" / "pose_rPe_3.yaml").unlink()
+    data = read_handeye_folder(tmp_path / "a")
+    assert data.indices == [0, 1] and data.skipped == [2, 3] and np.allclose(data.cMo, sim.cMo[:2], atol=1e-12)
+    assert data.warnings == [f"{tmp_path / 'a' / 'pose_rPe_2.yaml'}: no pose_cPo_2.yaml for this robot pose; skipped",
+                             f"{tmp_path / 'a' / 'pose_cPo_3.yaml'}: no pose_rPe_3.yaml for this board pose; skipped"]
+    for k in (0, 1):
+        (tmp_path / "a" / f"pose_cPo_{k}.yaml").unlink()
+    with pytest.raises(HandEyeFileError, match="no pose has both its files") as info:
         read_handeye_folder(tmp_path / "a")
-    assert "pose_rPe_2.yaml" in info.value.path and "pose_cPo_2.yaml" in str(info.value)
+    assert info.value.found == "robot poses 0, 1, 2, board poses 3"
     with pytest.raises(HandEyeFileError, match="no such folder"):
         read_handeye_folder(tmp_path / "missing")
+
+
+def test_command_skips_a_robot_pose_without_its_board_pose(tmp_path, capsys):
+    """A grabber's pose_fPe_N.yaml without pose_cPo_N.yaml (the board not seen): skipped with a warning that
+    names it, the others calibrated; with fewer than 3 pairs left, exit 2 saying which were skipped."""
+    sim = simulate_hand_eye(6, np.random.default_rng(6))
+    _write_folder(tmp_path / "d", sim)
+    (tmp_path / "d" / "pose_cPo_4.yaml").unlink()
+    out = tmp_path / "he.json"
+    assert main(["handeye", str(tmp_path / "d"), "--json", str(out)]) == 0
+    warning = f"{tmp_path / 'd' / 'pose_fPe_4.yaml'}: no pose_cPo_4.yaml for this robot pose; skipped"
+    assert warning in capsys.readouterr().out
+    result = json.loads(out.read_text())
+    assert any(warning in w for w in result["warnings"]) and len(result["spread"]["poses"]) == 5
+    for k in (0, 1, 2):
+        (tmp_path / "d" / f"pose_cPo_{k}.yaml").unlink()
+    out.unlink()
+    assert main(["handeye", str(tmp_path / "d"), "--json", str(out)]) == 2
+    error = capsys.readouterr().err
+    assert len(error.strip().splitlines()) == 1 and not out.exists()
+    assert "too few usable poses" in error and "found 2: 2 pose pair(s); pose(s) 0, 1, 2, 4 skipped" in error
 
 
 def test_pose_block_jacobians_match_finite_differences():

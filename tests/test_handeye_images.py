@@ -94,7 +94,30 @@ def test_fewer_than_three_usable_images_exit_2(tmp_path, capsys):
     assert main(["handeye", str(folder), *BOARD_FLAGS, "--json", str(out)]) == 2
     error = capsys.readouterr().err
     assert len(error.strip().splitlines()) == 1 and "too few usable poses" in error and "found 2" in error
+    assert "the board was found in 2 of 4 images, 2 of them used" in error
+    assert "--board-size 9x6 counts the INNER corners" in error and "try --board-size" not in error  # blank images
     assert not out.exists()
+
+
+@pytest.mark.parametrize("size, suggested", [("7x5", "9x6"), ("10x7", "9x6"), ("5x7", "6x9")])
+def test_a_wrong_board_size_is_named_with_the_size_the_images_show(dataset, size, suggested):
+    """A 9x6 board given as 7x5 (or as its 10 x 7 squares), not found in the images: the tally says in how
+    many images the board was found, that the size counts inner corners, and the size the images show (in
+    the user's order), searched in the images without a board only (the blank one first)."""
+    from camtip.io.image_folder import ImageFolder, ImageRecord
+    from camtip.vision.boards import make_board
+
+    folder, _ = dataset
+    records = [ImageRecord(str(folder / f"image-{k}.png"), k, False, False, None, "board not found")
+               for k in (NO_BOARD, 1)]
+    images = ImageFolder(str(folder), make_board("chessboard", size, 0.027), CAMERA, [], records)
+    tally = images.tally()
+    assert tally.startswith("the board was found in 0 of 2 images, 0 of them used")
+    assert f"--board-size {size} counts the INNER corners of a chessboard, columns x rows" in tally
+    assert tally.endswith(f"the images show {suggested} inner corners: try --board-size {suggested}")
+    assert "try --board-size" not in images.tally(size_checks=1)  # the blank image shows no board
+    images.board = make_board("chessboard", suggested, 0.027)
+    assert "try --board-size" not in images.tally()  # the size the images show: no hint
 
 
 @pytest.mark.parametrize("flags, message", [

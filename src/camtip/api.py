@@ -293,30 +293,32 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     from .io.visp_yaml import HandEyeFileError
 
     setup = load_handeye_setup(setup_path)
-    measurements, images = _handeye_measurements(folder, board, camera_path)
+    measurements, images, tally = _handeye_measurements(folder, board, camera_path)
     if len(measurements) < MIN_POSES:
         raise HandEyeFileError("too few usable poses", path=str(folder),
                                expected=f"at least {MIN_POSES} pose pairs (robot pose and board pose)",
-                               found=str(len(measurements)))
+                               found=f"{len(measurements)}: {tally()}")
     result = calibrate(measurements, setup)
     result.images = images
     return result
 
 
 def _handeye_measurements(folder, board, camera_path):
-    """The pose pairs of a hand-eye folder as measurements (no offsets), and the image folder if any."""
+    """The pose pairs of a hand-eye folder as measurements (no offsets), the image folder if any, and a
+    function that says what the folder held (for a message)."""
     if board is None:
         from .io.visp_yaml import read_handeye_folder
 
         data = read_handeye_folder(folder)
         return Measurements(None, data.cMo, [(f, k) for f, k in zip(data.camera_files, data.indices)],
-                            bMe=data.bMe, numbers=list(data.indices)), None
+                            list(data.warnings), bMe=data.bMe, numbers=list(data.indices)), None, data.tally
     from .io.image_folder import read_image_folder
 
     images = read_image_folder(folder, board, intrinsics=camera_path)
     views = images.views
     return Measurements(None, images.cMo, [(v.image_file, v.index) for v in views], list(images.warnings),
-                        bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices), images
+                        bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices), images, \
+        images.tally
 
 
 def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setup: Setup | None = None) -> SimulatedFiles:

@@ -47,6 +47,8 @@ class ImageFolderError(InputError):
 _IMAGE = re.compile(r"^image-(\d+)\.(png|jpe?g)$", re.IGNORECASE)
 _ROBOT = re.compile(r"^pose_(fPe|rPe)_(\d+)\.ya?ml$")
 _PREFERENCE = {"png": 0, "jpg": 1, "jpeg": 2}
+SIZE_CHECKS = 3
+"""Images without a board searched for a chessboard of any size when too few are usable (0.3 s each)."""
 
 
 @dataclass
@@ -161,6 +163,37 @@ class ImageFolder:
     pixel_sigma: float | None = None
     noise: str = "pooled"
     robot_frame: str = "fPe"
+
+    def tally(self, *, size_checks: int = SIZE_CHECKS) -> str:
+        """What the images gave, for a message: in how many the board was found and used, and for a
+        chessboard found in too few, the inner-corner count the images show (tried on at most
+        ``size_checks`` of the images without a board)."""
+        found = sum(record.found for record in self.records)
+        text = (f"the board was found in {found} of {len(self.records)} images, {len(self.views)} of them used "
+                "(with a robot pose and a board pose)")
+        if self.board.kind != "chessboard" or found == len(self.records):
+            return text
+        given = f"{self.board.columns}x{self.board.rows}"
+        text += (f"; --board-size {given} counts the INNER corners of a chessboard, columns x rows "
+                 f"(a board of {self.board.columns + 1} x {self.board.rows + 1} squares is {given})")
+        shown = self._chessboard_size_shown(size_checks)
+        if shown is not None and sorted(shown) != sorted((self.board.columns, self.board.rows)):
+            columns, rows = shown if self.board.columns >= self.board.rows else shown[::-1]
+            text += f"; the images show {columns}x{rows} inner corners: try --board-size {columns}x{rows}"
+        return text
+
+    def _chessboard_size_shown(self, checks: int) -> tuple[int, int] | None:
+        """The inner corners (more, fewer) of the first of ``checks`` images without a board to show one."""
+        import cv2
+
+        from ..vision.detect import chessboard_size_in
+
+        for record in [r for r in self.records if not r.found][:checks]:
+            image = cv2.imread(record.file, cv2.IMREAD_GRAYSCALE)
+            size = None if image is None else chessboard_size_in(image)
+            if size is not None:
+                return size
+        return None
 
     @property
     def indices(self) -> list[int]:

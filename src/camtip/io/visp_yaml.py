@@ -26,7 +26,7 @@ bare list of six numbers is accepted too.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -129,6 +129,11 @@ class HandEyeData:
     indices : list of int
         The pose numbers ``k`` of the file names, ascending.
     robot_files, camera_files : list of str
+    skipped : list of int
+        The numbers of the pose files without their partner (robot pose without board pose
+        or the reverse), ascending: not read.
+    warnings : list of str
+        One per skipped file, naming it.
     """
 
     bMe: np.ndarray
@@ -136,16 +141,30 @@ class HandEyeData:
     indices: list[int]
     robot_files: list[str]
     camera_files: list[str]
+    skipped: list[int] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    def tally(self) -> str:
+        """What the folder held, for a message: the pairs and the poses skipped."""
+        text = f"{len(self.indices)} pose pair(s)"
+        if self.skipped:
+            text += f"; pose(s) {', '.join(map(str, self.skipped))} skipped, a file without its partner"
+        return text
 
 
 def read_handeye_folder(folder: str | Path) -> HandEyeData:
     """Read every ``pose_fPe_k``/``pose_rPe_k`` + ``pose_cPo_k`` pair of a folder.
 
+    A file without its partner (a robot pose without its board pose, as a grabber leaves
+    when the board was not seen, or the reverse) is skipped with a warning naming it, as
+    :func:`camtip.io.image_folder.read_image_folder` skips an image without a board; the
+    caller counts the pairs left.
+
     Raises
     ------
     HandEyeFileError
-        When the folder is missing, holds both ``fPe`` and ``rPe`` files, a pose lacks
-        its partner, or a file is malformed.
+        When the folder is missing, holds both ``fPe`` and ``rPe`` files or no pair, or a
+        file is malformed.
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -164,12 +183,21 @@ def read_handeye_folder(folder: str | Path) -> HandEyeData:
         raise HandEyeFileError("no hand-eye pose files in the folder", path=str(folder),
                                expected="pose_fPe_%d.yaml (or pose_rPe_%d.yaml) and pose_cPo_%d.yaml",
                                found=f"{len(robot)} robot and {len(camera)} camera files")
-    for index in sorted(set(robot) ^ set(camera)):
-        lonely = robot.get(index) or camera.get(index)
-        partner = "pose_cPo" if index in robot else ("pose_fPe" if found["pose_fPe"] else "pose_rPe")
-        raise HandEyeFileError("the pose has no partner file", path=str(lonely),
-                               expected=f"{partner}_{index}.yaml in the same folder", found="none")
-    indices = sorted(robot)
+    robot_name = "pose_fPe" if found["pose_fPe"] else "pose_rPe"
+    skipped = sorted(set(robot) ^ set(camera))
+    warnings = [f"{robot[k]}: no pose_cPo_{k}.yaml for this robot pose; skipped" if k in robot
+                else f"{camera[k]}: no {robot_name}_{k}.yaml for this board pose; skipped" for k in skipped]
+    indices = sorted(set(robot) & set(camera))
+    if not indices:
+        raise HandEyeFileError("no pose has both its files", path=str(folder),
+                               expected=f"{robot_name}_%d.yaml and pose_cPo_%d.yaml of the same numbers",
+                               found=f"robot poses {_numbers(robot)}, board poses {_numbers(camera)}")
     return HandEyeData(np.array([read_pose_vector(robot[k]) for k in indices]),
                        np.array([read_pose_vector(camera[k]) for k in indices]), indices,
-                       [str(robot[k]) for k in indices], [str(camera[k]) for k in indices])
+                       [str(robot[k]) for k in indices], [str(camera[k]) for k in indices], skipped, warnings)
+
+
+def _numbers(files: dict[int, Path]) -> str:
+    """The file numbers, for a message: ``1, 2, 5`` (at most 10, then how many more)."""
+    numbers = sorted(files)
+    return ", ".join(map(str, numbers[:10])) + (f" and {len(numbers) - 10} more" if len(numbers) > 10 else "")

@@ -134,6 +134,26 @@ def _detect_chessboard(gray: np.ndarray, board: BoardSpec, method: str) -> Detec
     return Detection(True, points, board.object_points()[ids], ids)
 
 
+def chessboard_size_in(image: np.ndarray) -> tuple[int, int] | None:
+    """The inner corners ``(more, fewer)`` of the chessboard in ``image``, whatever its size, or None.
+
+    OpenCV's sector-based detector asked for a 3 x 3 grid with ``CALIB_CB_LARGER`` returns
+    the whole grid it finds around one (about 0.3 s for 640 x 480 pixels): what a user's
+    ``--board-size`` should have said, for a message when the board is not found.
+    """
+    import cv2
+
+    gray = _gray(image)
+    try:
+        found, corners, meta = cv2.findChessboardCornersSBWithMeta(
+            gray, (3, 3), cv2.CALIB_CB_LARGER | cv2.CALIB_CB_NORMALIZE_IMAGE)
+    except (AttributeError, cv2.error):  # an OpenCV without the detector
+        return None
+    if not found or meta is None or corners is None or meta.size != len(corners):
+        return None
+    return max(meta.shape), min(meta.shape)
+
+
 def _refine_classic(gray: np.ndarray, grid: np.ndarray) -> np.ndarray:
     """``cv2.cornerSubPix`` with a half-window of a third of the corner spacing, 2 to 11 pixels.
 

@@ -83,7 +83,8 @@ def test_skipped_files_are_recorded_and_named_in_warnings(dataset):
     assert not records[5].found and "cannot be read" in records[5].reason
     assert not records[9].found and "board not found" in records[9].reason and records[9].reprojection_rms_px is None
     assert records[10].found and not records[10].used and "pose_fPe_10.yaml" in records[10].reason
-    assert set(records[5].as_dict()) == {"file", "found", "used", "reprojection_rms_px", "reason"}
+    assert set(records[5].as_dict()) == {"file", "index", "found", "used", "reprojection_rms_px", "reason"}
+    assert records[5].as_dict()["index"] == 5
     for name in ("image-5.png", "image-9.png", "image-10.png", "pose_fPe_12.yaml"):
         assert sum(str(folder / name) in warning for warning in data.warnings) == 1
     assert len(data.warnings) == 4

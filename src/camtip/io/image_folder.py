@@ -79,8 +79,8 @@ class ImageRecord:
     reason: str = ""
 
     def as_dict(self) -> dict:
-        """``{file, found, reprojection_rms_px, reason}`` (the result JSON's ``images`` entry), and ``used``."""
-        return {"file": self.file, "found": self.found, "used": self.used,
+        """``{file, index, found, used, reprojection_rms_px, reason}``: the result JSON's ``images`` entry."""
+        return {"file": self.file, "index": self.index, "found": self.found, "used": self.used,
                 "reprojection_rms_px": self.reprojection_rms_px, "reason": self.reason}
 
 

@@ -38,13 +38,17 @@ class FitTest:
     p_value : float
         Probability of a cost at least this large under the noise model.
     passed : bool
-        ``p_value >= 1 - FIT_TEST_PROBABILITY``.
+        ``p_value >= 1 - FIT_TEST_PROBABILITY``; with the noise estimated, whether the scale found
+        is plausible (the caller's rule: the chi-square then fits by construction).
+    noise_scale : float or None
+        With the noise estimated: the largest variance scale found, relative to the start.
     """
 
     statistic: float
     dof: int
     p_value: float
     passed: bool
+    noise_scale: float | None = None
 
     @property
     def scale(self) -> float:

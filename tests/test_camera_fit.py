@@ -3,7 +3,6 @@
 import numpy as np
 
 from camtip import calibrate, se3
-from camtip.estimation.points import point_jacobians
 from camtip.estimation.unknowns import CAMERA
 from camtip.se3 import right_jacobian_inverse
 from camtip.simulate import cell_setup
@@ -17,7 +16,7 @@ def residual(eMc, points_e, holes_c):
 def test_jacobian_matches_finite_differences(rng):
     eMc = se3.exp_se3(rng.normal(size=6))
     points_e, holes_c = rng.normal(size=(5, 3)), rng.normal(size=(5, 3))
-    analytic = point_jacobians(se3.transform_points(se3.inverse(eMc), points_e)).reshape(-1, 6)
+    analytic = se3.inverse_point_jacobian(se3.transform_points(se3.inverse(eMc), points_e)).reshape(-1, 6)
     numeric = np.empty((15, 6))
     for k in range(6):
         step = np.zeros(6)

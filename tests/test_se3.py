@@ -86,3 +86,34 @@ def test_check_pose_rejects_reflections_and_non_rotations():
     with pytest.raises(ValueError, match="orthonormal"):
         se3.check_pose(np.diag([2.0, 1.0, 1.0, 1.0]))
     se3.check_pose(se3.exp_se3([0.1, 0.2, 0.3, 0.4, 0.5, 0.6]))
+
+
+def _numeric_twist_jacobian(function, delta=1e-6):
+    """Central differences (3, 6) of ``function(xi)`` (3,) at ``xi = 0``."""
+    columns = []
+    for k in range(6):
+        step = np.zeros(6)
+        step[k] = delta
+        columns.append((function(step) - function(-step)) / (2 * delta))
+    return np.stack(columns, axis=1)
+
+
+def test_point_jacobians_match_finite_differences(rng):
+    aMb = se3.exp_se3(rng.normal(size=6))
+    points = rng.normal(size=(4, 3))
+    moved = se3.point_jacobian(aMb[:3, :3], points)
+    seen = se3.inverse_point_jacobian(se3.transform_points(se3.inverse(aMb), points))
+    for k, p in enumerate(points):
+        np.testing.assert_allclose(moved[k], _numeric_twist_jacobian(
+            lambda xi: se3.transform_points(aMb @ se3.exp_se3(xi), p)), atol=1e-8)
+        np.testing.assert_allclose(seen[k], _numeric_twist_jacobian(
+            lambda xi: se3.transform_points(se3.inverse(aMb @ se3.exp_se3(xi)), p)), atol=1e-8)
+
+
+def test_point_jacobian_broadcasts_one_rotation_or_one_point(rng):
+    rotations = se3.exp_so3(rng.normal(size=(3, 3)))
+    points = rng.normal(size=(3, 3))
+    each = se3.point_jacobian(rotations, points)
+    np.testing.assert_allclose(se3.point_jacobian(rotations[0], points), [se3.point_jacobian(rotations[0], p) for p in points])
+    np.testing.assert_allclose(se3.point_jacobian(rotations, points[0]), [se3.point_jacobian(r, points[0]) for r in rotations])
+    np.testing.assert_allclose(each, [se3.point_jacobian(r, p) for r, p in zip(rotations, points)])

@@ -22,7 +22,6 @@ import numpy as np
 from . import se3
 from .calibration import calibrate
 from .estimation.baselines import kabsch_fit, plain_gauss_newton
-from .estimation.points import point_jacobians
 from .noise import hole_covariances
 from .simulate import Scenario, Simulation, simulate
 
@@ -35,7 +34,7 @@ def bayesian_bound(simulation: Simulation) -> np.ndarray:
     good = np.ones(len(measurements), dtype=bool)
     good[simulation.outliers] = False
     points_e = setup.tooltip_nominal + measurements.offsets[good]
-    jacobians = point_jacobians(se3.transform_points(se3.inverse(simulation.eMc_true), points_e))
+    jacobians = se3.inverse_point_jacobian(se3.transform_points(se3.inverse(simulation.eMc_true), points_e))
     weights = np.linalg.inv(hole_covariances(measurements.cMo[good], setup.hole_in_part,
                                              setup.localization_noise, setup.offset_resolution_m))
     information = np.einsum("nij,nik,nkl->jl", jacobians, weights, jacobians) + setup.prior_information

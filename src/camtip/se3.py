@@ -364,6 +364,56 @@ def adjoint(aMb: np.ndarray) -> np.ndarray:
     return out
 
 
+def point_jacobian(rotation: np.ndarray, points_b: np.ndarray) -> np.ndarray:
+    """Jacobians of ``aMb @ exp(xi) @ p_b`` w.r.t. the right twist ``xi`` at ``xi = 0``.
+
+    ``d(aMb exp(xi) p_b) / d xi = aRb [I, -[p_b]x]``: a point fixed in frame ``b`` moved by
+    a right perturbation ``xi = [v, w]`` of the pose (``xi`` in frame ``b``, m and rad).
+
+    Parameters
+    ----------
+    rotation : array_like, shape (..., 3, 3)
+        ``aRb``, the rotation of ``aMb``.
+    points_b : array_like, shape (..., 3)
+        ``p_b``, the points in frame ``b``, m; broadcast against ``rotation``.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 6)
+        Rows in frame ``a`` (m); columns ``[v, w]`` (m per m, m per rad).
+    """
+    rotation = np.asarray(rotation, dtype=float)
+    points_b = np.asarray(points_b, dtype=float)
+    out = np.empty(np.broadcast_shapes(rotation.shape[:-2], points_b.shape[:-1]) + (3, 6))
+    out[..., :3] = rotation
+    out[..., 3:] = rotation @ -skew(points_b)
+    return out
+
+
+def inverse_point_jacobian(points_b: np.ndarray) -> np.ndarray:
+    """Jacobians of ``inverse(aMb @ exp(xi)) @ p_a`` w.r.t. the right twist ``xi`` at ``xi = 0``.
+
+    ``inverse(aMb exp(xi)) p_a = exp(-xi) q_b`` with ``q_b = inverse(aMb) @ p_a``, so the
+    Jacobian is ``[-I, [q_b]x]``: a point fixed in frame ``a`` seen from a perturbed frame
+    ``b`` (``xi = [v, w]`` in frame ``b``, m and rad).
+
+    Parameters
+    ----------
+    points_b : array_like, shape (..., 3)
+        ``q_b = inverse(aMb) @ p_a``, the points in frame ``b`` at ``xi = 0``, m.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 6)
+        Rows in frame ``b`` (m); columns ``[v, w]``.
+    """
+    points_b = np.asarray(points_b, dtype=float)
+    out = np.empty(points_b.shape[:-1] + (3, 6))
+    out[..., :3] = -np.eye(3)
+    out[..., 3:] = skew(points_b)
+    return out
+
+
 _EYE6 = np.eye(6)
 
 

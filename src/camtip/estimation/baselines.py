@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from .. import se3
-from .points import point_jacobians
 
 
 def plain_gauss_newton(points_e, holes_c, eMc_start, *, max_iterations: int = 50,
@@ -20,7 +19,7 @@ def plain_gauss_newton(points_e, holes_c, eMc_start, *, max_iterations: int = 50
     eMc = np.asarray(eMc_start, dtype=float).copy()
     for _ in range(max_iterations):
         points_c = se3.transform_points(se3.inverse(eMc), points_e)
-        jacobian = point_jacobians(points_c).reshape(-1, 6)
+        jacobian = se3.inverse_point_jacobian(points_c).reshape(-1, 6)
         step = -np.linalg.pinv(jacobian) @ (points_c - holes_c).reshape(-1)
         if not np.all(np.isfinite(step)):
             break

@@ -34,7 +34,6 @@ import numpy as np
 from .. import se3
 from ..model import Setup
 from ..noise import hole_covariances, slider_variance
-from .points import point_jacobians
 from .observability import Direction, unobservable_directions
 from .tooltip import estimate_tooltip
 
@@ -133,7 +132,7 @@ def expected_weight(setup: Setup, tilt_rad: float = DEFAULT_TILT_RAD) -> tuple[n
 
 def _jacobians(offsets: np.ndarray, setup: Setup) -> np.ndarray:
     points_c = se3.transform_points(se3.inverse(setup.eMc_nominal), setup.tooltip_nominal + offsets)
-    return point_jacobians(points_c)
+    return se3.inverse_point_jacobian(points_c)
 
 
 def data_information(offsets: np.ndarray, setup: Setup, weight: np.ndarray) -> np.ndarray:

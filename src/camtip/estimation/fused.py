@@ -181,7 +181,7 @@ def jacobians(eMc: np.ndarray, bMo: np.ndarray, data: FusedData, r: np.ndarray |
     out[:, :6, :6] = se3.right_jacobian_inverse(r[:, :6]) @ se3.adjoint(se3.inverse(data.cMo))
     out[:, :6, 6:] = -se3.right_jacobian_inverse(-r[:, :6])
     if data.has_holes:
-        out[:, 6:, 6:] = -bMo[:3, :3] @ np.hstack([np.eye(3), -se3.skew(hole)])
+        out[:, 6:, 6:] = -se3.point_jacobian(bMo[:3, :3], hole)
     return out
 
 
@@ -192,8 +192,7 @@ def noise_jacobians(eMc: np.ndarray, data: FusedData) -> np.ndarray:
     out[:, :6, 6:12] = np.eye(6)
     if data.has_holes:
         bRe = data.bMe[:, :3, :3]
-        out[:, 6:, :3] = bRe
-        out[:, 6:, 3:6] = -bRe @ se3.skew(data.points_e)
+        out[:, 6:, :6] = se3.point_jacobian(bRe, data.points_e)
         out[:, 6:, 12:] = bRe
     return out
 

@@ -21,17 +21,6 @@ import numpy as np
 from .. import se3
 from .unknowns import CAMERA, SetupPoints, kinds_of
 
-_MINUS_EYE3 = -np.eye(3)
-
-
-def point_jacobians(points_c: np.ndarray) -> np.ndarray:
-    """Jacobians (N, 3, 6) of ``inverse(eMc @ exp(xi)) @ p_i`` at ``xi = 0``, given ``q_i = cMe @ p_i``."""
-    jacobians = np.empty((len(points_c), 3, 6))
-    jacobians[:, :, :3] = _MINUS_EYE3
-    jacobians[:, :, 3:] = se3.skew(points_c)
-    return jacobians
-
-
 class HoleInCamera:
     """The measurements of step 1 as residual blocks of the solver.
 
@@ -80,7 +69,7 @@ class HoleInCamera:
         return se3.transform_points(se3.inverse(values[CAMERA]), self.points.points(values)) - self.holes_c(values)
 
     def jacobians(self, values, residuals: np.ndarray) -> np.ndarray:
-        camera = point_jacobians(residuals + self.holes_c(values))
+        camera = se3.inverse_point_jacobian(residuals + self.holes_c(values))
         if not self.points.free:
             return camera
         cRe = values[CAMERA][:3, :3].T

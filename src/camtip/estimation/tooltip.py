@@ -97,8 +97,7 @@ def estimate_tooltip(
     shift = offsets.mean(axis=0) - offsets[kept].mean(axis=0)
     eRc = eMc[:3, :3]
     from_camera = se3.transform_points(eMc, in_camera) + shift
-    # d(eMc exp(xi) h) / d xi = eRc [I, -[h]x]
-    jacobian = eRc @ np.hstack([np.eye(3), -se3.skew(in_camera)])
+    jacobian = se3.point_jacobian(eRc, in_camera)
     camera_cov = jacobian @ covariance_xi @ jacobian.T + eRc @ in_camera_cov @ eRc.T
     from_offsets = np.asarray(tooltip_nominal, dtype=float) + offsets.mean(axis=0)
     offsets_cov = slider_variance(offset_resolution_m) / len(offsets) * np.eye(3)

@@ -95,9 +95,7 @@ def predicted_offsets(eMc: np.ndarray, holes_c: np.ndarray, tooltip_nominal: np.
 
 def offset_jacobians(eMc: np.ndarray, holes_c: np.ndarray) -> np.ndarray:
     """``d(eMc @ exp(xi) @ h_k) / dxi = eRc [I, -[h_k]x]`` at ``xi = 0``, shape (K, 3, 6)."""
-    eRc = eMc[:3, :3]
-    blocks = np.concatenate([np.broadcast_to(np.eye(3), (len(holes_c), 3, 3)), -se3.skew(holes_c)], axis=2)
-    return np.einsum("ij,njk->nik", eRc, blocks)
+    return se3.point_jacobian(eMc[:3, :3], holes_c)
 
 
 def miss_covariances(eMc: np.ndarray, covariance_xi: np.ndarray, holes_c: np.ndarray,

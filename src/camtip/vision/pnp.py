@@ -121,9 +121,7 @@ def projection_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) 
     _, p_c, normalised, d_distort = _project(cMo, object_points, intrinsics)
     rotation = np.asarray(cMo, dtype=float)[:3, :3]
     count = len(object_points)
-    d_point = np.empty((count, 3, 6))  # d p_c / d d = R [I, -[p_o]x]
-    d_point[:, :, :3] = rotation
-    d_point[:, :, 3:] = -rotation @ se3.skew(object_points)
+    d_point = se3.point_jacobian(rotation, object_points)  # d p_c / d d = R [I, -[p_o]x]
     z = p_c[:, 2]
     d_normalised = np.zeros((count, 2, 3))
     d_normalised[:, 0, 0] = d_normalised[:, 1, 1] = 1.0 / z

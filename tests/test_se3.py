@@ -117,3 +117,19 @@ def test_point_jacobian_broadcasts_one_rotation_or_one_point(rng):
     np.testing.assert_allclose(se3.point_jacobian(rotations[0], points), [se3.point_jacobian(rotations[0], p) for p in points])
     np.testing.assert_allclose(se3.point_jacobian(rotations, points[0]), [se3.point_jacobian(r, points[0]) for r in rotations])
     np.testing.assert_allclose(each, [se3.point_jacobian(r, p) for r, p in zip(rotations, points)])
+
+
+def test_point_covariance_is_the_spread_of_sampled_poses_and_points(rng):
+    """Monte Carlo: ``aMb exp(xi) (p_b + n)`` with small ``xi`` and ``n`` spreads as ``J C J^T + R N R^T``."""
+    aMb = se3.exp_se3(rng.normal(size=6))
+    point = rng.normal(size=3)
+    root_c, root_n = 1e-3 * rng.normal(size=(6, 6)), 1e-3 * rng.normal(size=(3, 3))
+    covariance_xi, covariance_n = root_c @ root_c.T, root_n @ root_n.T
+    xi = rng.multivariate_normal(np.zeros(6), covariance_xi, size=20000)
+    noise = rng.multivariate_normal(np.zeros(3), covariance_n, size=20000)
+    samples = (aMb @ se3.exp_se3(xi))[:, :3, :3] @ (point + noise)[:, :, None]
+    samples = samples[:, :, 0] + (aMb @ se3.exp_se3(xi))[:, :3, 3]
+    predicted = se3.point_covariance(aMb, covariance_xi, point, covariance_n)
+    np.testing.assert_allclose(np.cov(samples.T), predicted, atol=0.05 * np.abs(predicted).max())
+    batched = se3.point_covariance(aMb, covariance_xi, np.stack([point, point]), np.stack([covariance_n] * 2))
+    np.testing.assert_allclose(batched, [predicted, predicted])

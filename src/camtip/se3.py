@@ -414,6 +414,35 @@ def inverse_point_jacobian(points_b: np.ndarray) -> np.ndarray:
     return out
 
 
+def point_covariance(aMb: np.ndarray, covariance_xi: np.ndarray, points_b: np.ndarray,
+                     covariance_b: np.ndarray) -> np.ndarray:
+    """Covariances of ``aMb @ exp(xi) @ (p_b + n)`` in frame ``a``, to first order: ``J C J^T + R N R^T``.
+
+    ``J`` is :func:`point_jacobian` and ``R`` the rotation of ``aMb``; the pose error ``xi``
+    and the point noise ``n`` are independent.
+
+    Parameters
+    ----------
+    aMb : array_like, shape (4, 4)
+        The pose, at ``xi = 0``.
+    covariance_xi : array_like, shape (6, 6)
+        ``C``, of the right twist ``xi = [v, w]`` (frame ``b``, m and rad).
+    points_b : array_like, shape (..., 3)
+        ``p_b``, frame ``b``, m.
+    covariance_b : array_like, shape (..., 3, 3)
+        ``N``, of the noise ``n`` of each point, frame ``b``, m^2.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        Frame ``a``, m^2.
+    """
+    rotation = np.asarray(aMb, dtype=float)[:3, :3]
+    jacobian = point_jacobian(rotation, points_b)
+    return (jacobian @ np.asarray(covariance_xi, dtype=float) @ np.swapaxes(jacobian, -1, -2)
+            + rotation @ np.asarray(covariance_b, dtype=float) @ rotation.T)
+
+
 _EYE6 = np.eye(6)
 
 

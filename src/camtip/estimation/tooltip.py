@@ -95,10 +95,8 @@ def estimate_tooltip(
     in_camera = holes_c[kept].mean(axis=0)
     in_camera_cov = hole_covariances[kept].sum(axis=0) / len(kept) ** 2
     shift = offsets.mean(axis=0) - offsets[kept].mean(axis=0)
-    eRc = eMc[:3, :3]
     from_camera = se3.transform_points(eMc, in_camera) + shift
-    jacobian = se3.point_jacobian(eRc, in_camera)
-    camera_cov = jacobian @ covariance_xi @ jacobian.T + eRc @ in_camera_cov @ eRc.T
+    camera_cov = se3.point_covariance(eMc, covariance_xi, in_camera, in_camera_cov)
     from_offsets = np.asarray(tooltip_nominal, dtype=float) + offsets.mean(axis=0)
     offsets_cov = slider_variance(offset_resolution_m) / len(offsets) * np.eye(3)
     if tooltip_covariance is not None:

@@ -113,10 +113,7 @@ def miss_covariances(eMc: np.ndarray, covariance_xi: np.ndarray, holes_c: np.nda
         Covariance of each measured hole *including* the slider term ``step^2/12 I``
         (:func:`camtip.noise.hole_covariances`), camera frame, m^2.
     """
-    jacobians = offset_jacobians(eMc, holes_c)
-    eRc = eMc[:3, :3]
-    calibration = np.einsum("nij,jk,nlk->nil", jacobians, covariance_xi, jacobians)
-    return calibration + np.einsum("ij,njk,lk->nil", eRc, noise_c, eRc)
+    return se3.point_covariance(eMc, covariance_xi, holes_c, noise_c)
 
 
 def normalised_squares(misses: np.ndarray, covariances: np.ndarray) -> np.ndarray:

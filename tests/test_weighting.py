@@ -56,3 +56,16 @@ def test_the_weighted_estimate_meets_a_tolerance_that_isotropic_weights_fail():
     unweighted_ratio = np.sqrt(np.mean(unweighted, axis=0) / np.mean(bound, axis=0))
     assert np.all(weighted_ratio < TOLERANCE), weighted_ratio
     assert np.all(unweighted_ratio > TOLERANCE), unweighted_ratio  # the tolerance tells them apart
+
+
+def test_the_hole_covariance_is_the_camera_terms_plus_the_slider_term():
+    """A hole 0.1 m along the camera axis: rotation noise spreads it across that axis only."""
+    from camtip.noise import hole_covariances, localization_covariances
+
+    cMo = se3.make_pose(np.eye(3), np.array([0.0, 0.0, 0.4]))[None]
+    noise = LocalizationNoise(np.array([1e-3, 2e-3, 3e-3]), 0.01)
+    camera = localization_covariances(cMo, np.array([0.0, 0.0, 0.1]), noise)
+    expected = np.diag([1e-6 + (0.01 * 0.1) ** 2, 4e-6 + (0.01 * 0.1) ** 2, 9e-6])
+    np.testing.assert_allclose(camera[0], expected, rtol=1e-12)
+    with_slider = hole_covariances(cMo, np.array([0.0, 0.0, 0.1]), noise, 0.002)
+    np.testing.assert_allclose(with_slider - camera, [0.002**2 / 12 * np.eye(3)], rtol=1e-9, atol=1e-18)

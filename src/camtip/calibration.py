@@ -33,7 +33,7 @@ from .estimation.tooltip import TooltipEstimate, estimate_tooltip
 from .estimation.unknowns import CAMERA, HOLE, SETUP_POINTS, TARGET, TOOLTIP, SetupPoints
 from .model import (DEFAULT_LOCALIZATION_NOISE, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
                     DEFAULT_TARGET_NOISE, Measurements, RobotPoseNoise, Setup)
-from .noise import hole_covariances, isotropic_covariances, slider_variance
+from .noise import hole_covariances, isotropic_covariances, localization_covariances
 from .result import (CalibrationResult, CalibrationWarning, Diagnostics, PartInBase, PointEstimate, PoseEstimate,
                      as_warnings)
 
@@ -357,7 +357,7 @@ def _calibrate_points(measurements: Measurements, setup: Setup, alpha: float) ->
             "estimated from the residuals; give the camera's noise for a weighted, better-founded result"))
         hole_only = blocks.noise_groups["isotropic"]
     else:
-        hole_only = blocks.noise_groups["localization"] - slider_variance(setup.offset_resolution_m) * np.eye(3)
+        hole_only = localization_covariances(measurements.cMo, setup.hole_in_part, setup.localization_noise)
     warnings += _fit_warnings(robust, measurements, alpha,
                               lambda i: f"{1e3 * np.linalg.norm(robust.residuals[i]):.1f} mm")
     candidates = [(key, _hole_in_camera(measurements, setup, groups, free + (key,)))
@@ -490,8 +490,7 @@ def _calibrate_fused(measurements: Measurements, setup: Setup, alpha: float) -> 
     warnings += mismatch + _noise_model_warning(
         robust, "are the robot poses the end effector in the robot base (oMe), in the model's joint order? "
                 "Check also hole_in_part, camera_nominal and the noise")
-    hole_only = hole_covariances(measurements.cMo, setup.hole_in_part, localization, setup.offset_resolution_m) \
-        - slider_variance(setup.offset_resolution_m) * np.eye(3)
+    hole_only = localization_covariances(measurements.cMo, setup.hole_in_part, localization)
     tooltip = _tooltip(robust, holes_c, hole_only, measurements, setup)
     warnings += _tooltip_warnings(tooltip, measurements.offsets)
     unobservable = unobservable_directions(fit.data_information_on(CAMERA), fit.prior_information_on(CAMERA), eMc,

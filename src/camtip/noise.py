@@ -23,6 +23,34 @@ def slider_variance(step_m: float) -> float:
     return step_m**2 / 12.0
 
 
+def localization_covariances(cMo: np.ndarray, hole_in_part: np.ndarray, noise: LocalizationNoise) -> np.ndarray:
+    """Covariance of each measured hole ``cMo_i @ o_h``, camera frame: terms (1) and (2), no slider.
+
+    What the camera alone contributes: the hole's share of the residual covariance
+    :func:`hole_covariances` (the tooltip estimate and the miss predictions add the slider
+    term where it belongs).
+
+    Parameters
+    ----------
+    cMo : ndarray, shape (N, 4, 4)
+        Part poses in the camera frame.
+    hole_in_part : ndarray, shape (3,)
+        ``o_h``, m.
+    noise : LocalizationNoise
+        1-sigma translation per camera axis (m) and rotation (rad) of ``cMo``.
+
+    Returns
+    -------
+    ndarray, shape (N, 3, 3)
+        m^2.
+    """
+    lever = np.einsum("nij,j->ni", cMo[:, :3, :3], hole_in_part)
+    # [a]x [a]x^T = |a|^2 I - a a^T
+    lever_term = np.einsum("ni,ni->n", lever, lever)[:, None, None] * np.eye(3) - lever[:, :, None] * lever[:, None, :]
+    translation = np.diag(np.asarray(noise.translation_m, dtype=float) ** 2)
+    return translation + noise.rotation_rad**2 * lever_term
+
+
 def hole_covariances(
     cMo: np.ndarray,
     hole_in_part: np.ndarray,
@@ -30,6 +58,8 @@ def hole_covariances(
     offset_resolution_m: float,
 ) -> np.ndarray:
     """Covariance of each residual ``cMe @ (e_t + Delta_i) - cMo_i @ o_h``, camera frame.
+
+    :func:`localization_covariances` plus the slider term ``step^2/12 I``.
 
     Parameters
     ----------
@@ -47,12 +77,7 @@ def hole_covariances(
     ndarray, shape (N, 3, 3)
         m^2.
     """
-    lever = np.einsum("nij,j->ni", cMo[:, :3, :3], hole_in_part)
-    # [a]x [a]x^T = |a|^2 I - a a^T
-    lever_term = np.einsum("ni,ni->n", lever, lever)[:, None, None] * np.eye(3) - lever[:, :, None] * lever[:, None, :]
-    translation = np.diag(np.asarray(noise.translation_m, dtype=float) ** 2)
-    return (translation + noise.rotation_rad**2 * lever_term
-            + slider_variance(offset_resolution_m) * np.eye(3))
+    return localization_covariances(cMo, hole_in_part, noise) + slider_variance(offset_resolution_m) * np.eye(3)
 
 
 def isotropic_covariances(count: int, sigma_m: float) -> np.ndarray:

@@ -33,7 +33,7 @@ import numpy as np
 
 from .. import se3
 from ..model import Setup
-from ..noise import hole_covariances, slider_variance
+from ..noise import hole_covariances, localization_covariances
 from .observability import Direction, unobservable_directions
 from .tooltip import estimate_tooltip
 
@@ -104,13 +104,16 @@ def sample_orientations(shape: tuple[int, ...], tilt_rad: float, rng: np.random.
     return (se3.exp_so3(tilt_axes * tilt_rad) @ down @ twists).reshape(*shape, 3, 3)
 
 
-def _orientation_covariances(setup: Setup, oRe: np.ndarray) -> np.ndarray:
-    """Residual covariance (..., 3, 3) per orientation, camera frame, m^2 (slider included)."""
+def _orientation_covariances(setup: Setup, oRe: np.ndarray, *, include_slider: bool = True) -> np.ndarray:
+    """Residual covariance (..., 3, 3) per orientation, camera frame, m^2 (the hole's alone without the slider)."""
     shape = oRe.shape[:-2]
     oRe = oRe.reshape(-1, 3, 3)
     cRo = np.swapaxes(oRe @ setup.eMc_nominal[:3, :3], -1, -2)
     cMo = se3.make_pose(cRo, np.zeros(3))
-    covariances = hole_covariances(cMo, setup.hole_in_part, setup.localization_noise, setup.offset_resolution_m)
+    if include_slider:
+        covariances = hole_covariances(cMo, setup.hole_in_part, setup.localization_noise, setup.offset_resolution_m)
+    else:
+        covariances = localization_covariances(cMo, setup.hole_in_part, setup.localization_noise)
     return covariances.reshape(*shape, 3, 3)
 
 
@@ -124,10 +127,9 @@ def expected_weight(setup: Setup, tilt_rad: float = DEFAULT_TILT_RAD) -> tuple[n
     """
     if setup.localization_noise is None:
         raise ValueError("planning needs a localization noise model")
-    covariances = _orientation_covariances(setup, planning_orientations(tilt_rad))
-    weight = np.linalg.inv(covariances).mean(axis=0)
-    hole_only = covariances.mean(axis=0) - slider_variance(setup.offset_resolution_m) * np.eye(3)
-    return weight, hole_only
+    orientations = planning_orientations(tilt_rad)
+    weight = np.linalg.inv(_orientation_covariances(setup, orientations)).mean(axis=0)
+    return weight, _orientation_covariances(setup, orientations, include_slider=False).mean(axis=0)
 
 
 def _jacobians(offsets: np.ndarray, setup: Setup) -> np.ndarray:

@@ -57,7 +57,7 @@ import numpy as np
 
 from .. import se3
 from ..model import LocalizationNoise, RobotPoseNoise
-from ..noise import hole_covariances, slider_variance
+from ..noise import localization_covariances
 from .fused import FusedData, FusedNoise, jacobians, residual_covariances
 from .observability import Direction, unobservable_directions
 from .tooltip import estimate_tooltip
@@ -428,8 +428,7 @@ def predict(geometry: Geometry, bMe: np.ndarray, noise: Noise, offsets: np.ndarr
     rotation = eRc @ covariance[3:, 3:] @ eRc.T
     data = fused_data(geometry, bMe, deltas)
     holes_c = se3.transform_points(data.cMo, geometry.hole_in_part)
-    hole_only = (hole_covariances(data.cMo, geometry.hole_in_part, noise.localization, noise.offset_resolution_m)
-                 - slider_variance(noise.offset_resolution_m) * np.eye(3))
+    hole_only = localization_covariances(data.cMo, geometry.hole_in_part, noise.localization)
     tooltip = estimate_tooltip(geometry.eMc, covariance, holes_c, hole_only, deltas, np.ones(count, dtype=bool),
                                geometry.tooltip_nominal, noise.offset_resolution_m)
     return PredictedStd(np.sqrt(np.diag(rotation)), np.sqrt(np.diag(translation)),

@@ -60,6 +60,7 @@ from ..model import LocalizationNoise, RobotPoseNoise
 from ..noise import localization_covariances
 from .fused import FusedData, FusedNoise, jacobians, residual_covariances
 from .observability import Direction, unobservable_directions
+from .solver import schur_complement
 from .tooltip import estimate_tooltip
 
 TRANSLATION_WEIGHT = 1e-2
@@ -438,8 +439,7 @@ def predict(geometry: Geometry, bMe: np.ndarray, noise: Noise, offsets: np.ndarr
 def _unobservable(information: np.ndarray, prior_information: np.ndarray, geometry: Geometry,
                   offsets: np.ndarray) -> list[Direction]:
     """The camera directions the poses leave to the prior, described for a robot-pose plan."""
-    h = information
-    camera = h[:6, :6] - h[:6, 6:] @ np.linalg.pinv(h[6:, 6:], rcond=1e-12, hermitian=True) @ h[6:, :6]
+    camera = schur_complement(information, np.arange(6))
     directions = unobservable_directions(camera, prior_information, geometry.eMc, geometry.tooltip_nominal + offsets)
     fmt = lambda a: "(" + ", ".join(f"{x:+.4f}" for x in a) + ")"  # noqa: E731
     for d in directions:

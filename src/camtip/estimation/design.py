@@ -34,6 +34,7 @@ import numpy as np
 from .. import se3
 from ..model import Setup
 from ..noise import hole_covariances, localization_covariances
+from .exchange import best_design
 from .observability import Direction, unobservable_directions
 from .tooltip import estimate_tooltip
 
@@ -210,6 +211,14 @@ def _point_information(offsets: np.ndarray, setup: Setup, weight: np.ndarray) ->
     return np.einsum("nji,jk,nkl->nil", jacobians, weight, jacobians)
 
 
+def _minus_log_det(informations: np.ndarray) -> np.ndarray:
+    return -np.linalg.slogdet(informations)[1]
+
+
+def _better_log_det(new: float, old: float) -> bool:
+    return new < old - 1e-9
+
+
 def d_optimal_design(
     count: int,
     setup: Setup,
@@ -249,22 +258,7 @@ def d_optimal_design(
     infos = _point_information(candidates, setup, weight)
     prior = setup.prior_information
     rng = np.random.default_rng(seed)
-    best_choice, best_value = None, -np.inf
-    for _ in range(starts):
-        choice = rng.choice(len(candidates), size=count, replace=count > len(candidates))
-        total = prior + infos[choice].sum(axis=0)
-        value = np.linalg.slogdet(total)[1]
-        for _ in range(max_sweeps):
-            changed = False
-            for i in range(count):
-                rest = total - infos[choice[i]]
-                values = np.linalg.slogdet(rest[None] + infos)[1]
-                k = int(np.argmax(values))
-                if values[k] > value + 1e-9 and k != choice[i]:
-                    choice[i], total, value, changed = k, rest + infos[k], values[k], True
-            if not changed:
-                break
-        if value > best_value + 1e-9:
-            best_choice, best_value = choice.copy(), value
+    picks = [rng.choice(len(candidates), size=count, replace=count > len(candidates)) for _ in range(starts)]
+    best_choice, _ = best_design(infos, picks, prior, _minus_log_det, _better_log_det, max_sweeps=max_sweeps)
     design = candidates[best_choice]
     return design[np.lexsort(design.T[::-1])]

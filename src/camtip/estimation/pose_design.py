@@ -59,6 +59,7 @@ from .. import se3
 from ..model import LocalizationNoise, RobotPoseNoise
 from ..noise import localization_covariances
 from .fused import FusedData, FusedNoise, jacobians, residual_covariances
+from .exchange import best_design, greedy
 from .observability import Direction, unobservable_directions
 from .solver import schur_complement
 from .tooltip import estimate_tooltip
@@ -338,32 +339,9 @@ def criterion(total_information: np.ndarray, prior_information: np.ndarray) -> n
     return rotation / prior_variance[3:].mean() + TRANSLATION_WEIGHT * translation / prior_variance[:3].mean()
 
 
-def _exchange(infos: np.ndarray, choice: np.ndarray, prior: np.ndarray, allowed: np.ndarray,
-              max_sweeps: int) -> tuple[np.ndarray, float]:
-    total = _with_prior(infos[choice].sum(axis=0), prior)
-    value = float(criterion(total, prior))
-    for _ in range(max_sweeps):
-        changed = False
-        for i in range(len(choice)):
-            rest = total - infos[choice[i]]
-            values = np.where(allowed, criterion(rest[None] + infos, prior), np.inf)
-            k = int(np.argmin(values))
-            if values[k] < value * (1 - 1e-12) and k != choice[i]:
-                choice[i], total, value, changed = k, rest + infos[k], float(values[k]), True
-        if not changed:
-            break
-    return choice, value
-
-
-def _greedy(infos: np.ndarray, count: int, prior: np.ndarray, allowed: np.ndarray) -> np.ndarray:
-    total = _with_prior(np.zeros((12, 12)), prior)
-    choice = []
-    for _ in range(count):
-        values = np.where(allowed, criterion(total[None] + infos, prior), np.inf)
-        k = int(np.argmin(values))
-        choice.append(k)
-        total = total + infos[k]
-    return np.array(choice, dtype=int)
+def _better(new: float, old: float) -> bool:
+    """A relative improvement of the (positive) criterion beyond rounding."""
+    return new < old * (1 - 1e-12)
 
 
 def choose_poses(infos: np.ndarray, count: int, prior_information: np.ndarray, *,
@@ -393,20 +371,17 @@ def choose_poses(infos: np.ndarray, count: int, prior_information: np.ndarray, *
     allowed = np.ones(len(infos), dtype=bool) if allowed is None else np.asarray(allowed, dtype=bool)
     if not allowed.any():
         raise ValueError("no candidate pose is allowed")
-    starts = [_greedy(infos, count, prior_information, allowed)]
+    base = _with_prior(np.zeros(infos.shape[1:]), prior_information)
+    cost = lambda totals: criterion(totals, prior_information)  # noqa: E731
+    starts = [greedy(infos, count, base, cost, allowed)]
     if start is not None:
         kept = np.array([k for k in start if allowed[k]], dtype=int)
-        fill = _greedy(infos, count - len(kept), prior_information, allowed) if len(kept) < count else []
+        fill = greedy(infos, count - len(kept), base, cost, allowed) if len(kept) < count else []
         starts.append(np.concatenate([kept, np.asarray(fill, dtype=int)]))
     rng = np.random.default_rng(seed)
     pool = np.flatnonzero(allowed)
     starts += [rng.choice(pool, size=count) for _ in range(random_starts)]
-    best, best_value = None, np.inf
-    for choice in starts:
-        choice, value = _exchange(infos, np.array(choice, dtype=int), prior_information, allowed, max_sweeps)
-        if value < best_value * (1 - 1e-12):
-            best, best_value = choice.copy(), value
-    return best
+    return best_design(infos, starts, base, cost, _better, allowed, max_sweeps)[0]
 
 
 def predict(geometry: Geometry, bMe: np.ndarray, noise: Noise, offsets: np.ndarray | None = None) -> PredictedStd:

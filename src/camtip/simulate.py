@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import se3
+from .estimation.design import sample_orientations
 from .model import DEFAULT_LOCALIZATION_NOISE, DEFAULT_TARGET_NOISE, LocalizationNoise, Measurements, Setup
 
 CELL_HOLE_IN_PART = np.array([0.1075, 0.0, 1.32])
@@ -147,17 +148,6 @@ def _offsets(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
     raise ValueError(f"expected a layout among {LAYOUTS}, got {scenario.layout!r}")
 
 
-def _orientations(count: int, tilt_rad: float, rng: np.random.Generator) -> np.ndarray:
-    """oRe: the tool axis (z of e) pointing down, tilted and turned about itself."""
-    down = se3.exp_so3(np.array([np.pi, 0.0, 0.0]))
-    azimuth = rng.uniform(0.0, 2 * np.pi, size=count)
-    tilt_axes = np.column_stack([np.cos(azimuth), np.sin(azimuth), np.zeros(count)])
-    turn = rng.uniform(-np.pi / 4, np.pi / 4, size=count)
-    tilts = se3.exp_so3(tilt_axes * tilt_rad)
-    turns = se3.exp_so3(np.column_stack([np.zeros((count, 2)), turn]))
-    return tilts @ down @ turns
-
-
 def perturb_part_poses(cMo: np.ndarray, noise: LocalizationNoise, rng: np.random.Generator) -> np.ndarray:
     """Part poses (N, 4, 4) with localisation noise: translation along the camera axes,
     rotation applied on the right (in the part frame). Returns a new array."""
@@ -192,7 +182,7 @@ def simulate(scenario: Scenario, rng: np.random.Generator, setup: Setup | None =
     offsets_recorded = np.round(offsets_true / step) * step if step > 0 else offsets_true.copy()
     points_e = setup.tooltip_nominal + offsets_true
 
-    oRe = _orientations(n, scenario.tilt_rad, rng)
+    oRe = sample_orientations((n,), scenario.tilt_rad, rng)
     oMe = se3.make_pose(oRe, setup.hole_in_part - np.einsum("nij,nj->ni", oRe, points_e))
     cMo = se3.inverse(oMe @ eMc_true)
 

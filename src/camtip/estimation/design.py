@@ -95,7 +95,12 @@ def planning_orientations(tilt_rad: float = DEFAULT_TILT_RAD, azimuths: int = 12
 
 
 def sample_orientations(shape: tuple[int, ...], tilt_rad: float, rng: np.random.Generator) -> np.ndarray:
-    """oRe (*shape, 3, 3) drawn from the distribution of :func:`planning_orientations`."""
+    """oRe (*shape, 3, 3) drawn from the distribution of :func:`planning_orientations`.
+
+    The tool axis (z of ``e``) points down, tilted by ``tilt_rad`` about a horizontal axis
+    of uniform azimuth and turned about itself uniformly within +-pi/4: the orientations
+    :func:`camtip.simulate.simulate` draws. Draws the azimuths, then the turns, from ``rng``.
+    """
     count = int(np.prod(shape))
     down = se3.exp_so3(np.array([np.pi, 0.0, 0.0]))
     azimuth = rng.uniform(0.0, 2 * np.pi, size=count)

@@ -33,8 +33,6 @@ def kabsch_fit(points_e: np.ndarray, holes_c: np.ndarray) -> np.ndarray:
     """Closed-form ``eMc`` (4, 4) minimising ``sum |inverse(eMc) p_i - h_i|^2``."""
     mean_p, mean_h = points_e.mean(axis=0), holes_c.mean(axis=0)
     covariance = (holes_c - mean_h).T @ (points_e - mean_p)
-    u, _, vt = np.linalg.svd(covariance)
-    sign = np.sign(np.linalg.det(u @ vt)) or 1.0
-    cRe = u @ np.diag([1.0, 1.0, sign]) @ vt
+    cRe = se3.nearest_rotation(covariance)  # maps the points (end effector) onto the holes (camera)
     cMe = se3.make_pose(cRe, mean_h - cRe @ mean_p)
     return se3.inverse(cMe)

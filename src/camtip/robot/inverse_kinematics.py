@@ -33,11 +33,13 @@ zero) that stays within its limits: the same pose, a shorter motion.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import RobotModelError
+from .kinematics import configuration, frame_placement, load_model
 
 TOLERANCE = 1e-10
 """Convergence: ``|log6(inverse(bMe) @ target)|`` below this (m and rad mixed)."""
@@ -80,17 +82,23 @@ class Chain:
     def nv(self) -> int:
         return len(self.joint_names)
 
+    @cached_property
+    def neutral(self) -> np.ndarray:
+        """pinocchio's neutral configuration (nq,): every joint value zero."""
+        import pinocchio as pin
+
+        return pin.neutral(self.model)
+
+    def placement(self, x: np.ndarray):
+        """``bMe`` at joint values ``x`` (nv,) as a ``pinocchio.SE3`` (:func:`camtip.robot.kinematics.frame_placement`)."""
+        return frame_placement(self.model, self.data, self.frame_id, x, self.neutral)
+
     def forward(self, x: np.ndarray) -> np.ndarray:
         """``bMe`` (4, 4) at joint values ``x`` (nv,)."""
-        import pinocchio as pin
-
-        pin.framesForwardKinematics(self.model, self.data, self._configuration(x))
-        return self.data.oMf[self.frame_id].homogeneous.copy()
+        return self.placement(x).homogeneous.copy()
 
     def _configuration(self, x: np.ndarray) -> np.ndarray:
-        import pinocchio as pin
-
-        return pin.integrate(self.model, pin.neutral(self.model), np.asarray(x, dtype=float))
+        return configuration(self.model, x, self.neutral)
 
     def within_limits(self, x: np.ndarray, tolerance: float = 0.0) -> bool:
         x = np.asarray(x, dtype=float)
@@ -107,8 +115,6 @@ def load_chain(urdf_path: str | Path, end_effector_frame: str) -> Chain:
         revolute, continuous or prismatic.
     """
     import pinocchio as pin
-
-    from .kinematics import load_model
 
     model = load_model(urdf_path, end_effector_frame)
     frame_id = model.getFrameId(end_effector_frame)
@@ -189,8 +195,7 @@ class IkSolution:
 def _log_error(chain: Chain, x: np.ndarray, target) -> tuple[np.ndarray, object]:
     import pinocchio as pin
 
-    pin.framesForwardKinematics(chain.model, chain.data, chain._configuration(x))
-    iMd = chain.data.oMf[chain.frame_id].actInv(target)
+    iMd = chain.placement(x).actInv(target)
     return pin.log6(iMd).vector, iMd
 
 

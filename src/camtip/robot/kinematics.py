@@ -61,6 +61,29 @@ def load_model(urdf_path: str | Path, end_effector_frame: str):
     return model
 
 
+def configuration(model, joints: np.ndarray, neutral: np.ndarray | None = None) -> np.ndarray:
+    """pinocchio's configuration (nq,) of joint values (nv,): ``pin.integrate`` from the neutral one.
+
+    ``neutral`` is ``pin.neutral(model)``, passed by callers that evaluate many poses.
+    """
+    import pinocchio as pin
+
+    neutral = pin.neutral(model) if neutral is None else neutral
+    return pin.integrate(model, neutral, np.asarray(joints, dtype=float))
+
+
+def frame_placement(model, data, frame_id: int, joints: np.ndarray, neutral: np.ndarray | None = None):
+    """The forward kinematics of camtip: the pose ``bMe`` of frame ``frame_id`` at joint values (nv,).
+
+    Fills ``data`` (every frame's placement, ``data.oMf``) and returns the frame's, a
+    ``pinocchio.SE3`` (``.homogeneous`` is the 4x4 matrix, m) owned by ``data``.
+    """
+    import pinocchio as pin
+
+    pin.framesForwardKinematics(model, data, configuration(model, joints, neutral))
+    return data.oMf[frame_id]
+
+
 def end_effector_poses(urdf_path: str | Path, end_effector_frame: str, joints: np.ndarray) -> np.ndarray:
     """``bMe`` (N, 4, 4) of joint positions (N, nv) by forward kinematics.
 
@@ -96,8 +119,7 @@ def end_effector_poses(urdf_path: str | Path, end_effector_frame: str, joints: n
     neutral = pin.neutral(model)
     poses = np.empty((len(joints), 4, 4))
     for i, q in enumerate(joints):
-        pin.framesForwardKinematics(model, data, pin.integrate(model, neutral, q))
-        poses[i] = data.oMf[frame_id].homogeneous
+        poses[i] = frame_placement(model, data, frame_id, q, neutral).homogeneous
     return poses
 
 

@@ -126,7 +126,7 @@ def test_vectorised_csv_reader_equals_the_line_reader(tmp_path):
     for number, raw in enumerate(path.read_text().split("\n"), start=1):
         text = raw.strip()
         if text and not text.startswith("#"):
-            offset, pose = widget_csv.parse_line(text, str(path), number, warnings)
+            offset, pose, _ = widget_csv.parse_line_tagged(text, str(path), number, warnings)
             offsets.append(offset)
             poses.append(pose)
     np.testing.assert_array_equal(fast.offsets, np.array(offsets))

@@ -87,15 +87,6 @@ def _expect_tag(tokens: list[str], position: int, tag: str, path: str, line: int
                                expected=_FIELDS, found=repr(found[:40]))
 
 
-def parse_line(text: str, path: str, line: int, warnings: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """One measurement line -> (offset (3,), cMo (4, 4)); raises MeasurementError.
-
-    A robot pose after ``cMo`` is validated but not returned: see :func:`parse_line_tagged`.
-    """
-    offset, cMo, _ = parse_line_tagged(text, path, line, warnings)
-    return offset, cMo
-
-
 def unit_quaternion(values: list[float], what: str, path: str, line: int, warnings: list[str]) -> np.ndarray:
     """``[x, y, z, w]`` checked: refused beyond 1e-2 of unit norm, a warning beyond 1e-4 (normalised later)."""
     quaternion = np.array(values)
@@ -262,7 +253,7 @@ def _flag(values: np.ndarray) -> np.ndarray:
     """Rows (n,) that need the line-by-line reader: an error or a warning may be due.
 
     The thresholds are tightened by a margin so that rounding never lets through a row
-    that :func:`parse_line` would refuse or warn about; a row flagged needlessly only
+    that :func:`parse_line_tagged` would refuse or warn about; a row flagged needlessly only
     costs the slow path.
     """
     margin = 0.99

@@ -133,3 +133,14 @@ def test_point_covariance_is_the_spread_of_sampled_poses_and_points(rng):
     np.testing.assert_allclose(np.cov(samples.T), predicted, atol=0.05 * np.abs(predicted).max())
     batched = se3.point_covariance(aMb, covariance_xi, np.stack([point, point]), np.stack([covariance_n] * 2))
     np.testing.assert_allclose(batched, [predicted, predicted])
+
+
+def test_covariances_in_parent_are_the_spread_of_sampled_poses(rng):
+    aMb = se3.exp_se3(rng.normal(size=6))
+    root = 1e-3 * rng.normal(size=(6, 6))
+    covariance_xi = root @ root.T
+    samples = aMb @ se3.exp_se3(rng.multivariate_normal(np.zeros(6), covariance_xi, size=20000))
+    turns = se3.log_so3(samples[:, :3, :3] @ aMb[:3, :3].T)  # rotation errors about the axes of a
+    translation, rotation = se3.covariances_in_parent(aMb, covariance_xi)
+    np.testing.assert_allclose(np.cov(samples[:, :3, 3].T), translation, atol=0.05 * np.abs(translation).max())
+    np.testing.assert_allclose(np.cov(turns.T), rotation, atol=0.05 * np.abs(rotation).max())

@@ -443,6 +443,29 @@ def point_covariance(aMb: np.ndarray, covariance_xi: np.ndarray, points_b: np.nd
             + rotation @ np.asarray(covariance_b, dtype=float) @ rotation.T)
 
 
+def covariances_in_parent(aMb: np.ndarray, covariance_xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Covariances of the translation and the rotation of ``aMb @ exp(xi)``, both in frame ``a``.
+
+    To first order ``aMb exp(xi)`` moves by ``aRb v`` and turns by ``aRb w`` (``exp(aRb w) aRb``).
+
+    Parameters
+    ----------
+    aMb : array_like, shape (4, 4)
+    covariance_xi : array_like, shape (6, 6)
+        Of the right twist ``xi = [v, w]`` (frame ``b``, m and rad).
+
+    Returns
+    -------
+    translation : ndarray, shape (3, 3)
+        m^2, frame ``a``.
+    rotation : ndarray, shape (3, 3)
+        rad^2, about the axes of frame ``a``.
+    """
+    rotation = np.asarray(aMb, dtype=float)[:3, :3]
+    covariance_xi = np.asarray(covariance_xi, dtype=float)
+    return rotation @ covariance_xi[:3, :3] @ rotation.T, rotation @ covariance_xi[3:, 3:] @ rotation.T
+
+
 _EYE6 = np.eye(6)
 
 

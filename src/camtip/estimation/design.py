@@ -185,10 +185,7 @@ def predict(offsets: np.ndarray, setup: Setup, *, tilt_rad: float = DEFAULT_TILT
     prior_info = setup.prior_information
     covariance = expected_covariance(offsets, setup, tilt_rad=tilt_rad, draws=draws, seed=seed)
     eMc = setup.eMc_nominal
-    eRc = eMc[:3, :3]
-    # eMc exp(xi): translation moves by eRc v, rotation by eRc w (left, end-effector frame)
-    translation_cov = eRc @ covariance[:3, :3] @ eRc.T
-    rotation_cov = eRc @ covariance[3:, 3:] @ eRc.T
+    translation_cov, rotation_cov = se3.covariances_in_parent(eMc, covariance)
     points_e = setup.tooltip_nominal + offsets
     holes_c = se3.transform_points(se3.inverse(eMc), points_e)
     tooltip = estimate_tooltip(eMc, covariance, holes_c, np.broadcast_to(hole_only, (len(offsets), 3, 3)),

@@ -398,10 +398,7 @@ def predict(geometry: Geometry, bMe: np.ndarray, noise: Noise, offsets: np.ndarr
     information = pose_informations(geometry, bMe, noise, deltas).sum(axis=0)
     covariance = np.linalg.inv(_with_prior(information, noise.prior_information))[:6, :6]
     unobservable = _unobservable(information, noise.prior_information, geometry, deltas)
-    eRc = geometry.eMc[:3, :3]
-    # eMc exp(xi): the camera moves by eRc v and turns by eRc w in the end-effector frame
-    translation = eRc @ covariance[:3, :3] @ eRc.T
-    rotation = eRc @ covariance[3:, 3:] @ eRc.T
+    translation, rotation = se3.covariances_in_parent(geometry.eMc, covariance)
     data = fused_data(geometry, bMe, deltas)
     holes_c = se3.transform_points(data.cMo, geometry.hole_in_part)
     hole_only = localization_covariances(data.cMo, geometry.hole_in_part, noise.localization)

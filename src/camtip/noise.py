@@ -59,23 +59,13 @@ def hole_covariances(
 ) -> np.ndarray:
     """Covariance of each residual ``cMe @ (e_t + Delta_i) - cMo_i @ o_h``, camera frame.
 
-    :func:`localization_covariances` plus the slider term ``step^2/12 I``.
+    :func:`localization_covariances` (its parameters ``cMo``, ``hole_in_part`` and ``noise``,
+    the same shape (N, 3, 3) and unit m^2) plus the slider term ``step^2/12 I``.
 
     Parameters
     ----------
-    cMo : ndarray, shape (N, 4, 4)
-        Part poses in the camera frame.
-    hole_in_part : ndarray, shape (3,)
-        ``o_h``, m.
-    noise : LocalizationNoise
-        1-sigma translation per camera axis (m) and rotation (rad) of ``cMo``.
     offset_resolution_m : float
         Slider step, m (0: exact offsets, no slider term).
-
-    Returns
-    -------
-    ndarray, shape (N, 3, 3)
-        m^2.
     """
     return localization_covariances(cMo, hole_in_part, noise) + slider_variance(offset_resolution_m) * np.eye(3)
 

@@ -9,7 +9,9 @@ the truth; NEES = mean of xi^T C^-1 xi, 6 for an honest covariance):
 
 1. accuracy: camtip without a noise model (estimated from the data), camtip with the true
    noise model in its setup, the MAP estimate knowing the true noise (all poses trusted,
-   started at the truth), camtip's closed-form start, OpenCV's five methods;
+   started at the truth), camtip's closed-form start, OpenCV's five methods; then the same on
+   a held-out generator whose noise camtip's defaults were not tuned on (``HELD_OUT``: the
+   robot's error dominating, the board's isotropic);
 2. one misdetected board among 20 poses (5 cm / 5 deg off): how often camtip names it, and
    the camera error against the same data without that pose;
 3. degenerate motions: rotations about one axis only, identical poses: the number of
@@ -36,7 +38,7 @@ from camtip import calibrate, se3
 from camtip.estimation.fused import FusedData, FusedNoise, RobotPoseModel, residual_covariances
 from camtip.estimation.solver import gauss_newton
 from camtip.estimation.unknowns import CAMERA, TARGET
-from camtip.model import Measurements, RobotPoseNoise, Setup
+from camtip.model import LocalizationNoise, Measurements, RobotPoseNoise, Setup
 from camtip.simulate import CHESSBOARD_NOISE, simulate_hand_eye
 
 
@@ -61,18 +63,18 @@ def _measurements(bMe, cMo) -> Measurements:
     return Measurements(None, cMo, bMe=bMe, numbers=list(range(1, len(bMe) + 1)))
 
 
-def true_noise_setup() -> Setup:
+def true_noise_setup(noise=CHESSBOARD_NOISE, robot_noise=None) -> Setup:
     """A hand-eye setup holding the simulation's noise model and nothing else."""
     setup = Setup(np.full(3, np.nan), np.full(3, np.nan), np.full((4, 4), np.nan),
-                  localization_noise=CHESSBOARD_NOISE, robot_pose_noise=RobotPoseNoise())
+                  localization_noise=noise, robot_pose_noise=robot_noise or RobotPoseNoise())
     setup.robot_pose_noise_given = True
     return setup
 
 
-def map_estimate(sim) -> np.ndarray:
+def map_estimate(sim, noise=CHESSBOARD_NOISE, robot_noise=None) -> np.ndarray:
     """The optimum of the true-noise likelihood, every pose trusted, started at the truth."""
     data = FusedData(sim.bMe, sim.cMo)
-    noise = FusedNoise(CHESSBOARD_NOISE, RobotPoseNoise())
+    noise = FusedNoise(noise, robot_noise or RobotPoseNoise())
     weights = np.linalg.inv(residual_covariances(sim.eMc_true, data, noise))
     start = {CAMERA: sim.eMc_true, TARGET: sim.bMo_true}
     return gauss_newton(RobotPoseModel(data, noise), weights, start).values[CAMERA]
@@ -82,19 +84,26 @@ def _error(eMc, truth) -> np.ndarray:
     return se3.log_se3(se3.inverse(eMc) @ truth)
 
 
-def accuracy(poses: int, trials: int, seed: int) -> tuple[dict, dict]:
+HELD_OUT = {"noise": LocalizationNoise(np.array([0.0005, 0.0005, 0.0005]), 0.001),
+            "robot_noise": RobotPoseNoise(0.002, 0.002)}
+"""A generator camtip's defaults were not tuned on: the robot's error dominates (2 mm / 2 mrad, as on
+the real UR10e cell, whose recorded robot poses miss by ~4 mm at 0.5 m), the board's is isotropic."""
+
+
+def accuracy(poses: int, trials: int, seed: int, generator: dict | None = None) -> tuple[dict, dict]:
+    generator = generator or {}
     rng = np.random.default_rng(seed)
     methods = _opencv_methods()
     names = ["camtip, noise estimated", "camtip, noise in setup", "MAP (true noise)", "camtip closed form",
              *methods]
     errors: dict[str, list] = {name: [] for name in names}
     nees: dict[str, list] = {"camtip, noise estimated": [], "camtip, noise in setup": []}
-    setup = true_noise_setup()
+    setup = true_noise_setup(**generator)
     for _ in range(trials):
-        sim = simulate_hand_eye(poses, rng)
+        sim = simulate_hand_eye(poses, rng, **generator)
         blind = calibrate(_measurements(sim.bMe, sim.cMo), None)
         informed = calibrate(_measurements(sim.bMe, sim.cMo), setup)
-        estimates = {names[0]: blind.camera.aMb, names[1]: informed.camera.aMb, names[2]: map_estimate(sim),
+        estimates = {names[0]: blind.camera.aMb, names[1]: informed.camera.aMb, names[2]: map_estimate(sim, **generator),
                      names[3]: blind.start_eMc}
         for name, method in methods.items():
             estimates[name] = opencv_hand_eye(sim.bMe, sim.cMo, method)
@@ -207,6 +216,22 @@ def write_dataset(folder: Path, poses: int, seed: int) -> None:
     print(f"wrote {poses} pose pairs and truth.txt to {folder}")
 
 
+def print_accuracy(table: dict, nees: dict) -> None:
+    """The accuracy table, and the ratios: camtip with the true noise / MAP, camtip estimating it / the best
+    OpenCV method in each column (rotation and translation, each its own best)."""
+    print("| method                  | rotation error (deg) | translation error (mm) | mean NEES |")
+    print("|-------------------------|----------------------|------------------------|-----------|")
+    for name, (rotation, translation) in table.items():
+        shown = f"{nees[name]:9.2f}" if name in nees else "        -"
+        print(f"| {name:23s} | {np.degrees(rotation):20.4f} | {1e3 * translation:22.3f} | {shown} |")
+    informed, best = table["camtip, noise in setup"], table["MAP (true noise)"]
+    blind = table["camtip, noise estimated"]
+    opencv = np.min([v for k, v in table.items() if k.startswith("OpenCV")], axis=0)
+    print(f"camtip (noise in setup) / MAP: rotation {informed[0] / best[0]:.3f}, translation "
+          f"{informed[1] / best[1]:.3f}; camtip (noise estimated) / best OpenCV: rotation "
+          f"{blind[0] / opencv[0]:.3f}, translation {blind[1] / opencv[1]:.3f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=200)
@@ -218,20 +243,11 @@ def main() -> None:
     if args.write:
         write_dataset(args.write, args.poses[0], args.seed)
         return
-    for poses in args.poses:
-        table, nees = accuracy(poses, args.trials, args.seed)
-        print(f"\n{poses} poses, {args.trials} trials, seed {args.seed} (RMS over trials)")
-        print("| method                  | rotation error (deg) | translation error (mm) | mean NEES |")
-        print("|-------------------------|----------------------|------------------------|-----------|")
-        for name, (rotation, translation) in table.items():
-            shown = f"{nees[name]:9.2f}" if name in nees else "        -"
-            print(f"| {name:23s} | {np.degrees(rotation):20.4f} | {1e3 * translation:22.3f} | {shown} |")
-        informed, best = table["camtip, noise in setup"], table["MAP (true noise)"]
-        blind = table["camtip, noise estimated"]
-        opencv = min((v for k, v in table.items() if k.startswith("OpenCV")), key=lambda v: v[0])
-        print(f"camtip (noise in setup) / MAP: rotation {informed[0] / best[0]:.3f}, translation "
-              f"{informed[1] / best[1]:.3f}; camtip (estimated) / best OpenCV (by rotation): rotation "
-              f"{blind[0] / opencv[0]:.3f}, translation {blind[1] / opencv[1]:.3f}")
+    for label, generator in (("", None), (", held-out generator (robot 2 mm / 2 mrad, board 0.5 mm / 1 mrad)", HELD_OUT)):
+        for poses in args.poses:
+            table, nees = accuracy(poses, args.trials, args.seed, generator)
+            print(f"\n{poses} poses, {args.trials} trials, seed {args.seed}{label} (RMS over trials)")
+            print_accuracy(table, nees)
     trials = max(args.trials // 2, 20)
     bad = misdetection(trials, args.seed)
     print(f"\nOne misdetected board (5 cm / 5 deg) among 20 poses, {trials} trials: named in outliers in "

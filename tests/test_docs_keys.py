@@ -15,7 +15,6 @@ import argparse
 import ast
 import json
 import re
-import shutil
 import sys
 from pathlib import Path
 

@@ -217,6 +217,43 @@ class Setup:
         return np.diag([self.prior_std_translation_m**-2] * 3 + [self.prior_std_rotation_rad**-2] * 3)
 
 
+@dataclass
+class RobotPoses:
+    """Robot poses read from a file, one per measurement, in order.
+
+    Attributes
+    ----------
+    path : str
+    kind : str
+        ``"configurations"`` (joint values) or ``"end_effector"`` (poses).
+    joints : ndarray, shape (N, n), or None
+        Joint values (rad, m), in the file's column order ``joint_names``.
+    joint_names : list of str or None
+    bMe : ndarray, shape (N, 4, 4), or None
+        End effector in the robot base, m.
+    lines : list of int or None
+        1-based line of each pose (CSV forms).
+    header_line : int or None
+        1-based line of the CSV header.
+    planned_offsets : ndarray, shape (N, 3), or None
+        The offsets a plan JSON expects at each pose, end-effector frame, m.
+    warnings : list of str
+    """
+
+    path: str
+    kind: str
+    joints: np.ndarray | None = None
+    joint_names: list[str] | None = None
+    bMe: np.ndarray | None = None
+    lines: list[int] | None = None
+    header_line: int | None = None
+    planned_offsets: np.ndarray | None = None
+    warnings: list[str] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.joints) if self.joints is not None else len(self.bMe)
+
+
 @dataclass(frozen=True)
 class StopCriteria:
     """When the end effector counts as still, and which part of a stop is used.

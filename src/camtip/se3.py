@@ -364,6 +364,108 @@ def adjoint(aMb: np.ndarray) -> np.ndarray:
     return out
 
 
+def point_jacobian(rotation: np.ndarray, points_b: np.ndarray) -> np.ndarray:
+    """Jacobians of ``aMb @ exp(xi) @ p_b`` w.r.t. the right twist ``xi`` at ``xi = 0``.
+
+    ``d(aMb exp(xi) p_b) / d xi = aRb [I, -[p_b]x]``: a point fixed in frame ``b`` moved by
+    a right perturbation ``xi = [v, w]`` of the pose (``xi`` in frame ``b``, m and rad).
+
+    Parameters
+    ----------
+    rotation : array_like, shape (..., 3, 3)
+        ``aRb``, the rotation of ``aMb``.
+    points_b : array_like, shape (..., 3)
+        ``p_b``, the points in frame ``b``, m; broadcast against ``rotation``.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 6)
+        Rows in frame ``a`` (m); columns ``[v, w]`` (m per m, m per rad).
+    """
+    rotation = np.asarray(rotation, dtype=float)
+    points_b = np.asarray(points_b, dtype=float)
+    out = np.empty(np.broadcast_shapes(rotation.shape[:-2], points_b.shape[:-1]) + (3, 6))
+    out[..., :3] = rotation
+    out[..., 3:] = rotation @ -skew(points_b)
+    return out
+
+
+def inverse_point_jacobian(points_b: np.ndarray) -> np.ndarray:
+    """Jacobians of ``inverse(aMb @ exp(xi)) @ p_a`` w.r.t. the right twist ``xi`` at ``xi = 0``.
+
+    ``inverse(aMb exp(xi)) p_a = exp(-xi) q_b`` with ``q_b = inverse(aMb) @ p_a``, so the
+    Jacobian is ``[-I, [q_b]x]``: a point fixed in frame ``a`` seen from a perturbed frame
+    ``b`` (``xi = [v, w]`` in frame ``b``, m and rad).
+
+    Parameters
+    ----------
+    points_b : array_like, shape (..., 3)
+        ``q_b = inverse(aMb) @ p_a``, the points in frame ``b`` at ``xi = 0``, m.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 6)
+        Rows in frame ``b`` (m); columns ``[v, w]``.
+    """
+    points_b = np.asarray(points_b, dtype=float)
+    out = np.empty(points_b.shape[:-1] + (3, 6))
+    out[..., :3] = -np.eye(3)
+    out[..., 3:] = skew(points_b)
+    return out
+
+
+def point_covariance(aMb: np.ndarray, covariance_xi: np.ndarray, points_b: np.ndarray,
+                     covariance_b: np.ndarray) -> np.ndarray:
+    """Covariances of ``aMb @ exp(xi) @ (p_b + n)`` in frame ``a``, to first order: ``J C J^T + R N R^T``.
+
+    ``J`` is :func:`point_jacobian` and ``R`` the rotation of ``aMb``; the pose error ``xi``
+    and the point noise ``n`` are independent.
+
+    Parameters
+    ----------
+    aMb : array_like, shape (4, 4)
+        The pose, at ``xi = 0``.
+    covariance_xi : array_like, shape (6, 6)
+        ``C``, of the right twist ``xi = [v, w]`` (frame ``b``, m and rad).
+    points_b : array_like, shape (..., 3)
+        ``p_b``, frame ``b``, m.
+    covariance_b : array_like, shape (..., 3, 3)
+        ``N``, of the noise ``n`` of each point, frame ``b``, m^2.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        Frame ``a``, m^2.
+    """
+    rotation = np.asarray(aMb, dtype=float)[:3, :3]
+    jacobian = point_jacobian(rotation, points_b)
+    return (jacobian @ np.asarray(covariance_xi, dtype=float) @ np.swapaxes(jacobian, -1, -2)
+            + rotation @ np.asarray(covariance_b, dtype=float) @ rotation.T)
+
+
+def covariances_in_parent(aMb: np.ndarray, covariance_xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Covariances of the translation and the rotation of ``aMb @ exp(xi)``, both in frame ``a``.
+
+    To first order ``aMb exp(xi)`` moves by ``aRb v`` and turns by ``aRb w`` (``exp(aRb w) aRb``).
+
+    Parameters
+    ----------
+    aMb : array_like, shape (4, 4)
+    covariance_xi : array_like, shape (6, 6)
+        Of the right twist ``xi = [v, w]`` (frame ``b``, m and rad).
+
+    Returns
+    -------
+    translation : ndarray, shape (3, 3)
+        m^2, frame ``a``.
+    rotation : ndarray, shape (3, 3)
+        rad^2, about the axes of frame ``a``.
+    """
+    rotation = np.asarray(aMb, dtype=float)[:3, :3]
+    covariance_xi = np.asarray(covariance_xi, dtype=float)
+    return rotation @ covariance_xi[:3, :3] @ rotation.T, rotation @ covariance_xi[3:, 3:] @ rotation.T
+
+
 _EYE6 = np.eye(6)
 
 

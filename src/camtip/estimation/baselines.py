@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from .. import se3
-from .points import point_jacobians
 
 
 def plain_gauss_newton(points_e, holes_c, eMc_start, *, max_iterations: int = 50,
@@ -20,7 +19,7 @@ def plain_gauss_newton(points_e, holes_c, eMc_start, *, max_iterations: int = 50
     eMc = np.asarray(eMc_start, dtype=float).copy()
     for _ in range(max_iterations):
         points_c = se3.transform_points(se3.inverse(eMc), points_e)
-        jacobian = point_jacobians(points_c).reshape(-1, 6)
+        jacobian = se3.inverse_point_jacobian(points_c).reshape(-1, 6)
         step = -np.linalg.pinv(jacobian) @ (points_c - holes_c).reshape(-1)
         if not np.all(np.isfinite(step)):
             break
@@ -34,8 +33,6 @@ def kabsch_fit(points_e: np.ndarray, holes_c: np.ndarray) -> np.ndarray:
     """Closed-form ``eMc`` (4, 4) minimising ``sum |inverse(eMc) p_i - h_i|^2``."""
     mean_p, mean_h = points_e.mean(axis=0), holes_c.mean(axis=0)
     covariance = (holes_c - mean_h).T @ (points_e - mean_p)
-    u, _, vt = np.linalg.svd(covariance)
-    sign = np.sign(np.linalg.det(u @ vt)) or 1.0
-    cRe = u @ np.diag([1.0, 1.0, sign]) @ vt
+    cRe = se3.nearest_rotation(covariance)  # maps the points (end effector) onto the holes (camera)
     cMe = se3.make_pose(cRe, mean_h - cRe @ mean_p)
     return se3.inverse(cMe)

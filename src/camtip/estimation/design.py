@@ -33,8 +33,8 @@ import numpy as np
 
 from .. import se3
 from ..model import Setup
-from ..noise import hole_covariances, slider_variance
-from .points import point_jacobians
+from ..noise import hole_covariances, localization_covariances
+from .exchange import best_design
 from .observability import Direction, unobservable_directions
 from .tooltip import estimate_tooltip
 
@@ -95,7 +95,12 @@ def planning_orientations(tilt_rad: float = DEFAULT_TILT_RAD, azimuths: int = 12
 
 
 def sample_orientations(shape: tuple[int, ...], tilt_rad: float, rng: np.random.Generator) -> np.ndarray:
-    """oRe (*shape, 3, 3) drawn from the distribution of :func:`planning_orientations`."""
+    """oRe (*shape, 3, 3) drawn from the distribution of :func:`planning_orientations`.
+
+    The tool axis (z of ``e``) points down, tilted by ``tilt_rad`` about a horizontal axis
+    of uniform azimuth and turned about itself uniformly within +-pi/4: the orientations
+    :func:`camtip.simulate.simulate` draws. Draws the azimuths, then the turns, from ``rng``.
+    """
     count = int(np.prod(shape))
     down = se3.exp_so3(np.array([np.pi, 0.0, 0.0]))
     azimuth = rng.uniform(0.0, 2 * np.pi, size=count)
@@ -105,13 +110,16 @@ def sample_orientations(shape: tuple[int, ...], tilt_rad: float, rng: np.random.
     return (se3.exp_so3(tilt_axes * tilt_rad) @ down @ twists).reshape(*shape, 3, 3)
 
 
-def _orientation_covariances(setup: Setup, oRe: np.ndarray) -> np.ndarray:
-    """Residual covariance (..., 3, 3) per orientation, camera frame, m^2 (slider included)."""
+def _orientation_covariances(setup: Setup, oRe: np.ndarray, *, include_slider: bool = True) -> np.ndarray:
+    """Residual covariance (..., 3, 3) per orientation, camera frame, m^2 (the hole's alone without the slider)."""
     shape = oRe.shape[:-2]
     oRe = oRe.reshape(-1, 3, 3)
     cRo = np.swapaxes(oRe @ setup.eMc_nominal[:3, :3], -1, -2)
     cMo = se3.make_pose(cRo, np.zeros(3))
-    covariances = hole_covariances(cMo, setup.hole_in_part, setup.localization_noise, setup.offset_resolution_m)
+    if include_slider:
+        covariances = hole_covariances(cMo, setup.hole_in_part, setup.localization_noise, setup.offset_resolution_m)
+    else:
+        covariances = localization_covariances(cMo, setup.hole_in_part, setup.localization_noise)
     return covariances.reshape(*shape, 3, 3)
 
 
@@ -125,15 +133,14 @@ def expected_weight(setup: Setup, tilt_rad: float = DEFAULT_TILT_RAD) -> tuple[n
     """
     if setup.localization_noise is None:
         raise ValueError("planning needs a localization noise model")
-    covariances = _orientation_covariances(setup, planning_orientations(tilt_rad))
-    weight = np.linalg.inv(covariances).mean(axis=0)
-    hole_only = covariances.mean(axis=0) - slider_variance(setup.offset_resolution_m) * np.eye(3)
-    return weight, hole_only
+    orientations = planning_orientations(tilt_rad)
+    weight = np.linalg.inv(_orientation_covariances(setup, orientations)).mean(axis=0)
+    return weight, _orientation_covariances(setup, orientations, include_slider=False).mean(axis=0)
 
 
 def _jacobians(offsets: np.ndarray, setup: Setup) -> np.ndarray:
     points_c = se3.transform_points(se3.inverse(setup.eMc_nominal), setup.tooltip_nominal + offsets)
-    return point_jacobians(points_c)
+    return se3.inverse_point_jacobian(points_c)
 
 
 def data_information(offsets: np.ndarray, setup: Setup, weight: np.ndarray) -> np.ndarray:
@@ -178,10 +185,7 @@ def predict(offsets: np.ndarray, setup: Setup, *, tilt_rad: float = DEFAULT_TILT
     prior_info = setup.prior_information
     covariance = expected_covariance(offsets, setup, tilt_rad=tilt_rad, draws=draws, seed=seed)
     eMc = setup.eMc_nominal
-    eRc = eMc[:3, :3]
-    # eMc exp(xi): translation moves by eRc v, rotation by eRc w (left, end-effector frame)
-    translation_cov = eRc @ covariance[:3, :3] @ eRc.T
-    rotation_cov = eRc @ covariance[3:, 3:] @ eRc.T
+    translation_cov, rotation_cov = se3.covariances_in_parent(eMc, covariance)
     points_e = setup.tooltip_nominal + offsets
     holes_c = se3.transform_points(se3.inverse(eMc), points_e)
     tooltip = estimate_tooltip(eMc, covariance, holes_c, np.broadcast_to(hole_only, (len(offsets), 3, 3)),
@@ -207,6 +211,14 @@ def _point_information(offsets: np.ndarray, setup: Setup, weight: np.ndarray) ->
     """Information (K, 6, 6) of one measurement at each offset."""
     jacobians = _jacobians(offsets, setup)
     return np.einsum("nji,jk,nkl->nil", jacobians, weight, jacobians)
+
+
+def _minus_log_det(informations: np.ndarray) -> np.ndarray:
+    return -np.linalg.slogdet(informations)[1]
+
+
+def _better_log_det(new: float, old: float) -> bool:
+    return new < old - 1e-9
 
 
 def d_optimal_design(
@@ -248,22 +260,7 @@ def d_optimal_design(
     infos = _point_information(candidates, setup, weight)
     prior = setup.prior_information
     rng = np.random.default_rng(seed)
-    best_choice, best_value = None, -np.inf
-    for _ in range(starts):
-        choice = rng.choice(len(candidates), size=count, replace=count > len(candidates))
-        total = prior + infos[choice].sum(axis=0)
-        value = np.linalg.slogdet(total)[1]
-        for _ in range(max_sweeps):
-            changed = False
-            for i in range(count):
-                rest = total - infos[choice[i]]
-                values = np.linalg.slogdet(rest[None] + infos)[1]
-                k = int(np.argmax(values))
-                if values[k] > value + 1e-9 and k != choice[i]:
-                    choice[i], total, value, changed = k, rest + infos[k], values[k], True
-            if not changed:
-                break
-        if value > best_value + 1e-9:
-            best_choice, best_value = choice.copy(), value
+    picks = [rng.choice(len(candidates), size=count, replace=count > len(candidates)) for _ in range(starts)]
+    best_choice, _ = best_design(infos, picks, prior, _minus_log_det, _better_log_det, max_sweeps=max_sweeps)
     design = candidates[best_choice]
     return design[np.lexsort(design.T[::-1])]

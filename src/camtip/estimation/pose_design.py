@@ -57,9 +57,11 @@ import numpy as np
 
 from .. import se3
 from ..model import LocalizationNoise, RobotPoseNoise
-from ..noise import hole_covariances, slider_variance
+from ..noise import localization_covariances
 from .fused import FusedData, FusedNoise, jacobians, residual_covariances
+from .exchange import best_design, greedy
 from .observability import Direction, unobservable_directions
+from .solver import schur_complement
 from .tooltip import estimate_tooltip
 
 TRANSLATION_WEIGHT = 1e-2
@@ -337,32 +339,9 @@ def criterion(total_information: np.ndarray, prior_information: np.ndarray) -> n
     return rotation / prior_variance[3:].mean() + TRANSLATION_WEIGHT * translation / prior_variance[:3].mean()
 
 
-def _exchange(infos: np.ndarray, choice: np.ndarray, prior: np.ndarray, allowed: np.ndarray,
-              max_sweeps: int) -> tuple[np.ndarray, float]:
-    total = _with_prior(infos[choice].sum(axis=0), prior)
-    value = float(criterion(total, prior))
-    for _ in range(max_sweeps):
-        changed = False
-        for i in range(len(choice)):
-            rest = total - infos[choice[i]]
-            values = np.where(allowed, criterion(rest[None] + infos, prior), np.inf)
-            k = int(np.argmin(values))
-            if values[k] < value * (1 - 1e-12) and k != choice[i]:
-                choice[i], total, value, changed = k, rest + infos[k], float(values[k]), True
-        if not changed:
-            break
-    return choice, value
-
-
-def _greedy(infos: np.ndarray, count: int, prior: np.ndarray, allowed: np.ndarray) -> np.ndarray:
-    total = _with_prior(np.zeros((12, 12)), prior)
-    choice = []
-    for _ in range(count):
-        values = np.where(allowed, criterion(total[None] + infos, prior), np.inf)
-        k = int(np.argmin(values))
-        choice.append(k)
-        total = total + infos[k]
-    return np.array(choice, dtype=int)
+def _better(new: float, old: float) -> bool:
+    """A relative improvement of the (positive) criterion beyond rounding."""
+    return new < old * (1 - 1e-12)
 
 
 def choose_poses(infos: np.ndarray, count: int, prior_information: np.ndarray, *,
@@ -392,20 +371,17 @@ def choose_poses(infos: np.ndarray, count: int, prior_information: np.ndarray, *
     allowed = np.ones(len(infos), dtype=bool) if allowed is None else np.asarray(allowed, dtype=bool)
     if not allowed.any():
         raise ValueError("no candidate pose is allowed")
-    starts = [_greedy(infos, count, prior_information, allowed)]
+    base = _with_prior(np.zeros(infos.shape[1:]), prior_information)
+    cost = lambda totals: criterion(totals, prior_information)  # noqa: E731
+    starts = [greedy(infos, count, base, cost, allowed)]
     if start is not None:
         kept = np.array([k for k in start if allowed[k]], dtype=int)
-        fill = _greedy(infos, count - len(kept), prior_information, allowed) if len(kept) < count else []
+        fill = greedy(infos, count - len(kept), base, cost, allowed) if len(kept) < count else []
         starts.append(np.concatenate([kept, np.asarray(fill, dtype=int)]))
     rng = np.random.default_rng(seed)
     pool = np.flatnonzero(allowed)
     starts += [rng.choice(pool, size=count) for _ in range(random_starts)]
-    best, best_value = None, np.inf
-    for choice in starts:
-        choice, value = _exchange(infos, np.array(choice, dtype=int), prior_information, allowed, max_sweeps)
-        if value < best_value * (1 - 1e-12):
-            best, best_value = choice.copy(), value
-    return best
+    return best_design(infos, starts, base, cost, _better, allowed, max_sweeps)[0]
 
 
 def predict(geometry: Geometry, bMe: np.ndarray, noise: Noise, offsets: np.ndarray | None = None) -> PredictedStd:
@@ -422,14 +398,10 @@ def predict(geometry: Geometry, bMe: np.ndarray, noise: Noise, offsets: np.ndarr
     information = pose_informations(geometry, bMe, noise, deltas).sum(axis=0)
     covariance = np.linalg.inv(_with_prior(information, noise.prior_information))[:6, :6]
     unobservable = _unobservable(information, noise.prior_information, geometry, deltas)
-    eRc = geometry.eMc[:3, :3]
-    # eMc exp(xi): the camera moves by eRc v and turns by eRc w in the end-effector frame
-    translation = eRc @ covariance[:3, :3] @ eRc.T
-    rotation = eRc @ covariance[3:, 3:] @ eRc.T
+    translation, rotation = se3.covariances_in_parent(geometry.eMc, covariance)
     data = fused_data(geometry, bMe, deltas)
     holes_c = se3.transform_points(data.cMo, geometry.hole_in_part)
-    hole_only = (hole_covariances(data.cMo, geometry.hole_in_part, noise.localization, noise.offset_resolution_m)
-                 - slider_variance(noise.offset_resolution_m) * np.eye(3))
+    hole_only = localization_covariances(data.cMo, geometry.hole_in_part, noise.localization)
     tooltip = estimate_tooltip(geometry.eMc, covariance, holes_c, hole_only, deltas, np.ones(count, dtype=bool),
                                geometry.tooltip_nominal, noise.offset_resolution_m)
     return PredictedStd(np.sqrt(np.diag(rotation)), np.sqrt(np.diag(translation)),
@@ -439,8 +411,7 @@ def predict(geometry: Geometry, bMe: np.ndarray, noise: Noise, offsets: np.ndarr
 def _unobservable(information: np.ndarray, prior_information: np.ndarray, geometry: Geometry,
                   offsets: np.ndarray) -> list[Direction]:
     """The camera directions the poses leave to the prior, described for a robot-pose plan."""
-    h = information
-    camera = h[:6, :6] - h[:6, 6:] @ np.linalg.pinv(h[6:, 6:], rcond=1e-12, hermitian=True) @ h[6:, :6]
+    camera = schur_complement(information, np.arange(6))
     directions = unobservable_directions(camera, prior_information, geometry.eMc, geometry.tooltip_nominal + offsets)
     fmt = lambda a: "(" + ", ".join(f"{x:+.4f}" for x in a) + ")"  # noqa: E731
     for d in directions:

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +27,7 @@ from .. import se3
 from ..errors import MeasurementError
 from .files import atomic_write_text, comment_rows, read_text
 from .plan_files import is_number
+from ..model import RobotPoses
 from .widget_csv import MAX_ABS_VALUE, unit_quaternion
 
 POSE_HEADER = ("tx", "ty", "tz", "qx", "qy", "qz", "qw")
@@ -35,43 +35,6 @@ POSE_HEADER = ("tx", "ty", "tz", "qx", "qy", "qz", "qw")
 
 _FORMS = ("a plan JSON (camtip plan --poses --json), a CSV with a header of joint names, or a CSV with "
           "the header " + ",".join(POSE_HEADER))
-
-
-@dataclass
-class RobotPoses:
-    """Robot poses read from a file, one per measurement, in order.
-
-    Attributes
-    ----------
-    path : str
-    kind : str
-        ``"configurations"`` (joint values) or ``"end_effector"`` (poses).
-    joints : ndarray, shape (N, n), or None
-        Joint values (rad, m), in the file's column order ``joint_names``.
-    joint_names : list of str or None
-    bMe : ndarray, shape (N, 4, 4), or None
-        End effector in the robot base, m.
-    lines : list of int or None
-        1-based line of each pose (CSV forms).
-    header_line : int or None
-        1-based line of the CSV header.
-    planned_offsets : ndarray, shape (N, 3), or None
-        The offsets a plan JSON expects at each pose, end-effector frame, m.
-    warnings : list of str
-    """
-
-    path: str
-    kind: str
-    joints: np.ndarray | None = None
-    joint_names: list[str] | None = None
-    bMe: np.ndarray | None = None
-    lines: list[int] | None = None
-    header_line: int | None = None
-    planned_offsets: np.ndarray | None = None
-    warnings: list[str] = field(default_factory=list)
-
-    def __len__(self) -> int:
-        return len(self.joints) if self.joints is not None else len(self.bMe)
 
 
 def _number(token: str, path: str, line: int | None, what: str) -> float:

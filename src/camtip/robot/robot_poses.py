@@ -12,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import MeasurementError
-from ..io.robot_poses import RobotPoses
-from ..model import Measurements, Setup
+from ..model import Measurements, RobotPoses, Setup
 
 PLAN_OFFSET_SIGMAS = 3.0
 """Offsets further than this many robot-pose sigmas from a plan's are warned about."""

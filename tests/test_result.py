@@ -235,3 +235,33 @@ def test_handeye_report_takes_the_degrees_of_freedom_from_the_result(pose_folder
     text = (tmp_path / "report" / "report.md").read_text()
     assert "| χ² (6 dof) |" in text and "The leave-one-out χ² (6 degrees of freedom" in text
     assert "3 dof" not in text.split("## The summary")[0]
+
+
+def test_lines_solved_with_the_poses_of_another_plan_exit_3_and_write_no_joint(tmp_path, capsys):
+    """Issue 20's mismatched case: lines simulated with --seed 3 --measurements 4, solved with the robot poses
+    of examples/robot's 4-pose plan they were not taken at: the fit cannot be right (it does not converge, the
+    camera lands ~50 mounting tolerances away with a failed whole-fit test): exit 3, no URDF, determined false."""
+    assert main(["simulate", "--out", str(tmp_path / "sim"), "--seed", "3", "--measurements", "4"]) == 0
+    out = tmp_path / "out"
+    out.mkdir()
+    status = main(["solve", str(tmp_path / "sim" / "measurements.csv"), "--setup", str(ROBOT / "setup.yaml"),
+                   "--robot-poses", str(ROBOT / "plan.json"), "--json", str(out / "result.json"), *_robot_flags(out)])
+    printed = capsys.readouterr().out
+    assert status == 3, printed
+    assert not any(path.exists() for path in _robot_files(out))
+    document = json.loads((out / "result.json").read_text())
+    assert document["determined"] is False
+    assert any("mounting tolerance" in reason or "did not converge" in reason
+               for reason in document["undetermined_reasons"])
+    assert "model_mismatch" in document["warning_codes"]
+
+
+@pytest.mark.parametrize("example", ["ur10e", "robot"])
+def test_the_shipped_examples_are_determined_and_pass_the_whole_fit_test(example, tmp_path):
+    out = tmp_path / "result.json"
+    folder = ROOT / "examples" / example
+    assert main(["solve", str(folder / "measurements.csv"), "--setup", str(folder / "setup.yaml"),
+                 "--json", str(out)]) == 0
+    document = json.loads(out.read_text())
+    assert document["determined"] is True and document["noise"]["fit_test"]["passed"] is True
+    assert "model_mismatch" not in document["warning_codes"]

@@ -129,3 +129,23 @@ def test_a_wrong_hole_without_tolerance_is_named_by_the_score_test():
     result = calibrate(sim.measurements, sim.setup)
     (warning,) = [w for w in result.diagnostics.warnings if w.code == "model_mismatch"]
     assert "hole_in_part explains them best" in warning and "hole_in_part_std_m" in warning
+
+
+@pytest.mark.parametrize("converged, sigmas, test_passed, rejected", [
+    (False, 0.0, True, True),      # not converged: never trusted
+    (True, 7.0, False, True),      # far from the nominal and the residuals do not fit
+    (True, 7.0, True, False),      # far, but the data fit: a camera_shift warning, not a rejection
+    (True, 5.0, False, False),     # the fit test fails near the nominal: a model_mismatch warning only
+])
+def test_a_fit_is_rejected_only_when_it_cannot_be_right(converged, sigmas, test_passed, rejected):
+    from types import SimpleNamespace
+
+    from camtip.calibration import REJECT_SHIFT_SIGMAS, _rejection
+    from camtip.estimation.consistency import FitTest
+    from camtip.result import CameraShift
+
+    assert REJECT_SHIFT_SIGMAS == 6.0  # docs/how-it-works.md
+    robust = SimpleNamespace(fit=SimpleNamespace(converged=converged, iterations=100))
+    shift = CameraShift(0.01 * sigmas, 0.0, sigmas, 0.0)
+    test = FitTest(100.0, 10, 0.5 if test_passed else 1e-9, test_passed)
+    assert (_rejection(robust, test, shift) is not None) == rejected

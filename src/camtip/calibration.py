@@ -24,7 +24,7 @@ import numpy as np
 from . import se3
 from .errors import EstimationError
 from .estimation.consistency import FitTest, score_test, whole_fit_test
-from .estimation.observability import unobservable_directions
+from .estimation.observability import describe_direction, unobservable_directions
 from .estimation.points import HoleInCamera
 from .estimation.solver import (DEFAULT_ALPHA, NoiseEstimate, Prior, RobustFit, mahalanobis2,
                                 robust_solve_estimating_noise)
@@ -411,25 +411,11 @@ def _shift_warnings(eMc: np.ndarray, setup: Setup) -> list[CalibrationWarning]:
 # --- robot poses: the fused estimate ---------------------------------------------------
 
 
-def _undetermined(direction, reference: str, hint: str) -> str:
-    """What a technician reads about a direction the data leave to the prior (or the reference)."""
-    return (f"{_direction_text(direction)} is not determined (the data carry "
-            f"{direction.information_ratio:.0%} of the {reference} information along it): {hint}")
-
-
 def _fused_description(direction, used: int) -> str:
     """A direction the fused data leave to the prior, and what to do about it."""
-    return _undetermined(direction, "prior's", f"with robot poses each orientation fixes the part pose and the "
-                                               f"camera together; {used} measurement(s) are not enough along it — "
-                                               "take at least 3 orientations tilted about different axes")
-
-
-def _direction_text(direction) -> str:
-    fmt = lambda a: "(" + ", ".join(f"{x:+.4f}" for x in a) + ")"  # noqa: E731
-    if direction.kind == "translation":
-        return f"translation of the camera along {fmt(direction.axis_direction_e)} in the end-effector frame"
-    return (f"rotation of the camera about the axis through {fmt(direction.axis_point_e)} m "
-            f"along {fmt(direction.axis_direction_e)} in the end-effector frame")
+    return describe_direction(direction, f"with robot poses each orientation fixes the part pose and the camera "
+                                         f"together; {used} measurement(s) are not enough along it — take at least "
+                                         "3 orientations tilted about different axes")
 
 
 def _noise_model_warning(robust: RobustFit, hint: str) -> list[CalibrationWarning]:
@@ -600,7 +586,7 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     unobservable = unobservable_directions(fit.data_information_on(CAMERA), reference, eMc, np.zeros((1, 3)))
     hint = describe_motion(data.bMe[robust.inliers])
     for direction in unobservable:
-        direction.description = _undetermined(direction, "reference", hint)
+        direction.description = describe_direction(direction, hint, reference="reference")
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
     rotation_std = np.degrees(np.sqrt(np.max(np.linalg.eigvalsh(fit.covariance(CAMERA)[3:, 3:]))))
     if not unobservable and rotation_std > CAMERA_UNCERTAIN_DEG:

@@ -116,11 +116,11 @@ def describe_motion(bMe: np.ndarray) -> str:
     count, axis = motion_axes(bMe)
     if count == 0:
         return (f"the robot poses are (nearly) identical, no rotation above {np.degrees(MIN_MOTION_RAD):.0f} deg "
-                "between them: the camera pose is not determined at all — take poses rotated about at least "
-                "two different axes")
+                "between them: the camera translation is not determined at all (motions without rotation show "
+                "the camera rotation at most) — take poses rotated about at least two different axes")
     if count == 1:
         text = "(" + ", ".join(f"{x:+.3f}" for x in axis) + ")"
         return (f"all rotations about one axis, {text} in the end-effector frame: the camera translation along "
-                "that axis is not determined — add poses rotated about another axis")
+                "that axis and its rotation about it are not determined — add poses rotated about another axis")
     return ("the rotations between the poses are too small or too few for the target-pose noise — "
             "take more poses, rotated further (20-40 deg) about different axes")

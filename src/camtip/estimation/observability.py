@@ -167,28 +167,39 @@ def _offset_layout(points_e: np.ndarray) -> tuple[str, np.ndarray]:
     return ["point", "line", "plane", "volume"][spread], extents
 
 
-def _describe(direction: Direction, layout: str, extents: np.ndarray) -> str:
-    ratio = f"(the data carry {direction.information_ratio:.0%} of the prior's information along it)"
-    fmt = lambda a: "(" + ", ".join(f"{x:+.4f}" for x in a) + ")"  # noqa: E731
+def _vector(values: np.ndarray) -> str:
+    """``(+0.1234, ...)``: four decimals, no ``-0.0000``."""
+    return "(" + ", ".join(f"{(x if abs(x) >= 5e-5 else 0.0):+.4f}" for x in values) + ")"
+
+
+def describe_direction(direction: Direction, hint: str, *, reference: str = "prior's", carrier: str = "the data",
+                       verb: str = "is not determined") -> str:
+    """The one wording of an undetermined camera direction: the screw in the end-effector frame, the share
+    of information ``carrier`` carry along it against the ``reference``, and ``hint`` (what to do)."""
     if direction.kind == "translation":
-        text = (f"translation of the camera along {fmt(direction.axis_direction_e)} in the "
-                f"end-effector frame is not determined {ratio}")
+        what = f"translation of the camera along {_vector(direction.axis_direction_e)}"
     else:
-        text = (f"rotation of the camera about the axis through {fmt(direction.axis_point_e)} m "
-                f"along {fmt(direction.axis_direction_e)} in the end-effector frame is not "
-                f"determined {ratio}")
+        what = (f"rotation of the camera about the axis through {_vector(direction.axis_point_e)} m "
+                f"along {_vector(direction.axis_direction_e)}")
+    return (f"{what} in the end-effector frame {verb} ({carrier} carry {direction.information_ratio:.0%} of "
+            f"the {reference} information along it): {hint}")
+
+
+def _describe(direction: Direction, layout: str, extents: np.ndarray) -> str:
+    return describe_direction(direction, _layout_hint(layout, extents))
+
+
+def _layout_hint(layout: str, extents: np.ndarray) -> str:
     if layout == "point":
-        text += (f": all offsets are nearly equal (RMS spread {1e3 * extents[0]:.1f} mm): the camera "
-                 "rotation comes from the robot model, not from these data; only the tooltip is "
-                 "calibrated — spread the offsets over several centimetres in 3D")
-    elif layout == "line":
-        text += ": the offsets lie on a line — spread them in a plane, better in 3D"
-    elif layout == "plane":
-        text += ": the offsets lie in a plane — spread them out of it too"
-    else:
-        text += (": the offsets are too close together for the localisation noise — spread them "
-                 "further (the slider allows +-0.1 m) or take more measurements")
-    return text
+        return (f"all offsets are nearly equal (RMS spread {1e3 * extents[0]:.1f} mm): the camera "
+                "rotation comes from the robot model, not from these data; only the tooltip is "
+                "calibrated — spread the offsets over several centimetres in 3D")
+    if layout == "line":
+        return "the offsets lie on a line — spread them in a plane, better in 3D"
+    if layout == "plane":
+        return "the offsets lie in a plane — spread them out of it too"
+    return ("the offsets are too close together for the localisation noise — spread them "
+            "further (the slider allows +-0.1 m) or take more measurements")
 
 
 def unobservable_directions(

@@ -60,7 +60,7 @@ from ..model import LocalizationNoise, RobotPoseNoise
 from ..noise import localization_covariances
 from .fused import FusedData, FusedNoise, jacobians, residual_covariances
 from .exchange import best_design, greedy
-from .observability import Direction, unobservable_directions
+from .observability import Direction, describe_direction, unobservable_directions
 from .solver import schur_complement
 from .tooltip import estimate_tooltip
 
@@ -413,13 +413,8 @@ def _unobservable(information: np.ndarray, prior_information: np.ndarray, geomet
     """The camera directions the poses leave to the prior, described for a robot-pose plan."""
     camera = schur_complement(information, np.arange(6))
     directions = unobservable_directions(camera, prior_information, geometry.eMc, geometry.tooltip_nominal + offsets)
-    fmt = lambda a: "(" + ", ".join(f"{x:+.4f}" for x in a) + ")"  # noqa: E731
     for d in directions:
-        what = (f"translation of the camera along {fmt(d.axis_direction_e)}" if d.kind == "translation" else
-                f"rotation of the camera about the axis through {fmt(d.axis_point_e)} m along "
-                f"{fmt(d.axis_direction_e)}")
-        d.description = (f"{what} in the end-effector frame would not be determined (the poses carry "
-                         f"{d.information_ratio:.0%} of the prior's information along it): plan more poses")
+        d.description = describe_direction(d, "plan more poses", carrier="the poses", verb="would not be determined")
     return directions
 
 

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 from .errors import CamtipError, EstimationError, InputError, MeasurementError, RobotModelError, SetupError
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _LAZY = {"CalibrationResult": ".calibration", "calibrate": ".calibration",
          "LocalizationNoise": ".model", "Measurements": ".model", "Setup": ".model"}

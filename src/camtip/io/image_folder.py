@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .._extras import require
 from ..errors import InputError
 from .camera_model import CameraIntrinsics, default_intrinsics_path, read_intrinsics
 from .visp_yaml import read_pose_vector
@@ -235,7 +236,7 @@ def read_image_folder(folder: str | Path, board: BoardSpec, *, intrinsics: Camer
     camtip.io.camera_model.CameraModelError, camtip.io.visp_yaml.HandEyeFileError
         For a bad intrinsics file or robot pose file.
     """
-    import cv2
+    cv2 = require("cv2", "images")
 
     from ..vision.detect import detect_board
     from ..vision.pnp import board_pose

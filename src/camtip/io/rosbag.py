@@ -30,7 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MissingDependencyError, RecordingError
+from .._extras import require
+from ..errors import RecordingError
 from ..recording import FRAMES_LISTED, PoseSamples, TfTree, rank_closest
 
 TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")
@@ -145,21 +146,13 @@ class StillImage:
 
 
 def _import_rosbags():
-    try:
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError as exc:
-        raise MissingDependencyError("reading bags needs the rosbags package: pip install 'camtip[bags]'") from exc
-    return AnyReader, Stores, get_typestore
+    typesys = require("rosbags.typesys", "bags")
+    return require("rosbags.highlevel", "bags").AnyReader, typesys.Stores, typesys.get_typestore
 
 
 def import_cv2():
     """OpenCV, or a MissingDependencyError saying how to install it (images need it)."""
-    try:
-        import cv2
-    except ImportError as exc:
-        raise MissingDependencyError("images need OpenCV: pip install 'camtip[bags]'") from exc
-    return cv2
+    return require("cv2", "bags", "writing the images of a bag (--image-topic)")
 
 
 @contextmanager

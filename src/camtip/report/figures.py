@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import se3
+from .._extras import require
 from ..estimation.observability import UNOBSERVABLE_RATIO, information_ratios
 from ..io.files import atomic_write_bytes
 from ..noise import hole_covariances, isotropic_covariances
@@ -24,8 +25,8 @@ CAMERA_AXES = ("camera x (depth)", "camera y", "camera z")
 
 def _figure(width_in: float, height_in: float):
     """A matplotlib Figure on an Agg canvas (no pyplot, no global backend state)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    FigureCanvasAgg = require("matplotlib.backends.backend_agg", "report").FigureCanvasAgg
+    Figure = require("matplotlib.figure", "report").Figure
 
     figure = Figure(figsize=(width_in, height_in), dpi=DPI, layout="constrained")
     FigureCanvasAgg(figure)
@@ -90,7 +91,7 @@ def residuals_figure(result, path: str | Path) -> Path:
         ax.set_ylim(-limit, limit)
         ax.set_ylabel(f"{CAMERA_AXES[k]}\nresidual [mm]")
         ax.grid(True, alpha=0.3)
-    from matplotlib.lines import Line2D
+    Line2D = require("matplotlib.lines", "report").Line2D
 
     handles, labels = axes[0].get_legend_handles_labels()
     if rejected.any():

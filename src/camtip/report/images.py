@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._extras import require
 from .figures import INLIER_COLOUR, NOMINAL_COLOUR, OUTLIER_COLOUR, _figure, save_png
 
 DETECTED_COLOUR = "#2ca02c"
@@ -24,7 +25,7 @@ DETECTED_COLOUR = "#2ca02c"
 def _image(image) -> np.ndarray:
     """A grayscale image array from an array or a file path (``cv2.imread``)."""
     if isinstance(image, (str, Path)):
-        import cv2
+        cv2 = require("cv2", "images")
 
         array = cv2.imread(str(image), cv2.IMREAD_GRAYSCALE)
         if array is None:

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._extras import require
 from ..errors import RobotModelError
 
 TOLERANCE = 1e-10
@@ -82,13 +83,13 @@ class Chain:
 
     def forward(self, x: np.ndarray) -> np.ndarray:
         """``bMe`` (4, 4) at joint values ``x`` (nv,)."""
-        import pinocchio as pin
+        pin = require("pinocchio", "robot")
 
         pin.framesForwardKinematics(self.model, self.data, self._configuration(x))
         return self.data.oMf[self.frame_id].homogeneous.copy()
 
     def _configuration(self, x: np.ndarray) -> np.ndarray:
-        import pinocchio as pin
+        pin = require("pinocchio", "robot")
 
         return pin.integrate(self.model, pin.neutral(self.model), np.asarray(x, dtype=float))
 
@@ -106,7 +107,7 @@ def load_chain(urdf_path: str | Path, end_effector_frame: str) -> Chain:
         When the URDF cannot be read, has no such frame, or has a joint that is not
         revolute, continuous or prismatic.
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     from .kinematics import load_model
 
@@ -146,7 +147,7 @@ def reach(chain: Chain) -> tuple[np.ndarray, float]:
     prismatic joint. Rotations do not change those distances, so the bound holds for any
     joint values: a target outside it is unreachable without trying.
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     data = chain.model.createData()
     pin.framesForwardKinematics(chain.model, data, pin.neutral(chain.model))
@@ -187,7 +188,7 @@ class IkSolution:
 
 
 def _log_error(chain: Chain, x: np.ndarray, target) -> tuple[np.ndarray, object]:
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     pin.framesForwardKinematics(chain.model, chain.data, chain._configuration(x))
     iMd = chain.data.oMf[chain.frame_id].actInv(target)
@@ -197,7 +198,7 @@ def _log_error(chain: Chain, x: np.ndarray, target) -> tuple[np.ndarray, object]
 def _descend(chain: Chain, x0: np.ndarray, target, *, tolerance: float,
              max_iterations: int) -> tuple[np.ndarray, float]:
     """Projected Levenberg-Marquardt from ``x0``; returns the last joint values and error norm."""
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     x = np.clip(np.asarray(x0, dtype=float), chain.lower, chain.upper)
     err, iMd = _log_error(chain, x, target)
@@ -287,7 +288,7 @@ def solve(chain: Chain, bMe_target: np.ndarray, starts: list[tuple[str, np.ndarr
     -------
     IkSolution
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     target = pin.SE3(np.asarray(bMe_target, dtype=float))
     best = np.inf

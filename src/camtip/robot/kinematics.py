@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._extras import require
 from ..errors import InputError, MeasurementError, RobotModelError, SetupError
 from ..model import Measurements, Setup
 
@@ -42,7 +43,7 @@ def load_model(urdf_path: str | Path, end_effector_frame: str):
     RobotModelError
         When the URDF cannot be read or has no such frame (the closest name suggested).
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     urdf_path = Path(urdf_path)
     if not urdf_path.is_file():
@@ -85,7 +86,7 @@ def end_effector_poses(urdf_path: str | Path, end_effector_frame: str, joints: n
     ValueError
         When a row of ``joints`` does not have ``nv`` values.
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     model = load_model(urdf_path, end_effector_frame)
     frame_id = model.getFrameId(end_effector_frame)

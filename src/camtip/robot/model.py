@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import se3
+from .._extras import require
 from ..errors import RobotModelError
 from .spec import RobotModelSpec, parse_spec
 from .urdf_text import UrdfDocument, read_urdf
@@ -33,7 +34,7 @@ def link_placements(document: UrdfDocument, data: bytes | None = None) -> dict[s
     RobotModelError
         When pinocchio cannot build a model from the file.
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     text = (document.data if data is None else data).decode("utf-8-sig")
     try:

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._extras import require
 from .boards import BoardSpec
 
 MIN_CHARUCO_CORNERS = 6
@@ -97,7 +98,7 @@ def _gray(image: np.ndarray) -> np.ndarray:
     if image.dtype != np.uint8:
         raise ValueError(f"expected an 8-bit image, got dtype {image.dtype}")
     if image.ndim == 3 and image.shape[2] in (3, 4):
-        import cv2
+        cv2 = require("cv2", "images")
 
         return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY if image.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
     if image.ndim != 2:
@@ -106,7 +107,7 @@ def _gray(image: np.ndarray) -> np.ndarray:
 
 
 def _detect_chessboard(gray: np.ndarray, board: BoardSpec, method: str) -> Detection:
-    import cv2
+    cv2 = require("cv2", "images")
 
     pattern = (board.columns, board.rows)
     found, corners = False, None
@@ -141,7 +142,7 @@ def _refine_classic(gray: np.ndarray, grid: np.ndarray) -> np.ndarray:
     window off the neighbouring corners on small or slanted boards. On rendered images
     with noise a larger window is the less noisy (0.10 px RMS at half-window 3, 0.05 at 8).
     """
-    import cv2
+    cv2 = require("cv2", "images")
 
     spacing = min(np.linalg.norm(np.diff(grid, axis=1), axis=-1).min(),
                   np.linalg.norm(np.diff(grid, axis=0), axis=-1).min())
@@ -230,7 +231,7 @@ def _square_contrast(gray: np.ndarray, grid: np.ndarray) -> float:
     black when ``i + j`` is even (the corner square at the origin, diagonal to square
     (0, 0), is black too). Each square is sampled at 9 points around its centre.
     """
-    import cv2
+    cv2 = require("cv2", "images")
 
     weights = np.linspace(0.3, 0.7, 3)
     a, b = np.meshgrid(weights, weights)
@@ -247,14 +248,14 @@ def _square_contrast(gray: np.ndarray, grid: np.ndarray) -> float:
 
 def charuco_board(board: BoardSpec):
     """The ``cv2.aruco.CharucoBoard`` of a ChArUco :class:`BoardSpec`."""
-    import cv2
+    cv2 = require("cv2", "images")
 
     dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, board.dictionary))
     return cv2.aruco.CharucoBoard((board.columns, board.rows), board.square_m, board.marker_m, dictionary)
 
 
 def _detect_charuco(gray: np.ndarray, board: BoardSpec, min_corners: int) -> Detection:
-    import cv2
+    cv2 = require("cv2", "images")
 
     parameters = cv2.aruco.DetectorParameters()
     parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX

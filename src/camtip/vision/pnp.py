@@ -26,6 +26,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .. import se3
+from .._extras import require
 from .detect import Detection
 
 
@@ -153,7 +154,7 @@ def board_pose(detection: Detection, intrinsics, *, pixel_sigma: float | None = 
         When the detection is not found, has fewer than 4 corners, or OpenCV finds no pose
         with the board in front of the camera.
     """
-    import cv2
+    cv2 = require("cv2", "images")
 
     if not detection.found or len(detection.image_points) < 4:
         raise ValueError("board_pose needs a found board with at least 4 corners")

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import se3
+from .._extras import require
 from .boards import BoardSpec
 
 PAPER = 235
@@ -98,7 +99,7 @@ def render_board(board: BoardSpec, cMo: np.ndarray, intrinsics, *, size: tuple[i
     -------
     ndarray of uint8, shape (height, width)
     """
-    import cv2
+    cv2 = require("cv2", "images")
 
     width, height = size if size is not None else (intrinsics.width, intrinsics.height)
     if not width or not height:
@@ -138,7 +139,7 @@ def _remap_distorted(texture, texture_to_board, plane, intrinsics, fine, s, back
     the fine pixels (``cv2.resize`` aligns pixel centres as this module does); the
     undistortion is smooth, so the interpolation error is negligible.
     """
-    import cv2
+    cv2 = require("cv2", "images")
 
     width, height = fine[0] // s, fine[1] // s
     u, v = np.meshgrid(np.arange(width, dtype=np.float64), np.arange(height, dtype=np.float64))

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._extras import require
 from ..io.files import atomic_write_text, check_output_folder, prepare_output_folder
 from ..io.result_json import result_to_dict, tip_offsets, urdf_origin
 from .summary import format_summary
@@ -95,7 +96,9 @@ def check_report_folder(directory: str | Path) -> None:
     """Raise OutputError when ``directory`` cannot be (or become) a folder accepting files.
 
     Checked before any work; nothing is created (see :func:`camtip.io.files.check_output_folder`).
+    A missing matplotlib is a MissingDependencyError here, before any file is written.
     """
+    require("matplotlib", "report")
     check_output_folder(directory, REPORT_FOLDER)
 
 

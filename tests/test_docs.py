@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import re
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -132,11 +133,25 @@ def test_readme_is_a_landing_page():
     assert {f"docs/{name}.md" for name in ("solve", "plan", "verify", "handeye", "simulate")} <= targets
 
 
+TEST_COMMAND = "python3 -m venv .venv && .venv/bin/pip install -q '.[test]' && .venv/bin/python -m pytest -q -n auto"
+QUICK_START = ("python3 -m venv .venv && .venv/bin/pip install -q . && .venv/bin/camtip solve "
+               "examples/ur10e/measurements.csv --setup examples/ur10e/setup.yaml --json result.json")
+
+
 def test_readme_keeps_the_ci_test_command():
-    """.ci/run calls exactly the README's test command."""
-    command = "python3 -m venv .venv && .venv/bin/pip install -q '.[test]' && .venv/bin/python -m pytest -q"
-    assert command in (ROOT / "README.md").read_text(encoding="utf-8")
-    assert command in (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    """.ci/run calls exactly the README's test command, then its tests again on another BLAS kernel."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    lines = (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()
+    assert TEST_COMMAND in readme and "set -euo pipefail" in lines
+    tests = TEST_COMMAND.rpartition(" && ")[2]
+    assert lines[-2:] == [TEST_COMMAND, "OPENBLAS_CORETYPE=Sandybridge " + tests]
+    assert "OPENBLAS_CORETYPE=Sandybridge" in readme
+
+
+def test_readme_quick_start_installs_no_extra():
+    """Its example is widget lines without a robot model: numpy and PyYAML are all it needs."""
+    assert QUICK_START in (ROOT / "README.md").read_text(encoding="utf-8")
+    assert "robot_model" not in (ROOT / "examples" / "ur10e" / "setup.yaml").read_text(encoding="utf-8")
 
 
 @pytest.mark.parametrize("command", COMMANDS)
@@ -150,11 +165,44 @@ def test_each_command_has_a_heading_in_docs(command):
     assert any(pattern.search(heading) for heading in headings), f"no heading for camtip {command} in docs/"
 
 
-def _repository_files():
-    for folder, subfolders, files in os.walk(ROOT):
-        subfolders[:] = [s for s in subfolders if s not in NOT_SCANNED and not s.endswith(".egg-info")]
+def _repository_files(root: Path = ROOT) -> list[Path]:
+    """The repository's own files: ``git ls-files`` (tracked and new, ignored ones left out),
+    or, without git, a walk that skips virtual environments, build output and VCS folders."""
+    try:
+        listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+                                cwd=root, capture_output=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return list(_walk(root))
+    return [root / name for name in os.fsdecode(listed).split("\0") if name and (root / name).is_file()]
+
+
+def _walk(root: Path):
+    for folder, subfolders, files in os.walk(root):
+        subfolders[:] = [s for s in subfolders if not _outside_the_sources(Path(folder) / s)]
         for name in files:
             yield Path(folder) / name
+
+
+def _outside_the_sources(folder: Path) -> bool:
+    """A virtual environment (any name), VCS metadata, build output or a cache."""
+    return (folder.name in NOT_SCANNED or folder.name.endswith(".egg-info")
+            or (folder / "pyvenv.cfg").exists())
+
+
+def test_the_walk_skips_virtual_environments_and_build_output(tmp_path):
+    for folder in ("src", "env", ".git", "build", "camtip.egg-info", "deep/venv2"):
+        (tmp_path / folder).mkdir(parents=True)
+        (tmp_path / folder / "x.md").write_text("x")
+    (tmp_path / "env" / "pyvenv.cfg").write_text("home = /usr\n")
+    (tmp_path / "deep" / "venv2" / "pyvenv.cfg").write_text("home = /usr\n")
+    assert sorted(p.relative_to(tmp_path).as_posix() for p in _walk(tmp_path)) == ["src/x.md"]
+
+
+def test_the_repository_files_are_gits_own(tmp_path):
+    """Not ignored, not a venv's site-packages: only what git tracks (or would add)."""
+    files = {p.relative_to(ROOT).as_posix() for p in _repository_files()}
+    assert {"README.md", "pyproject.toml", "tests/test_docs.py"} <= files
+    assert not any("site-packages" in name or name.startswith(".git/") for name in files)
 
 
 def test_nothing_cites_files_outside_the_repository():

@@ -113,27 +113,41 @@ def test_noise_free_data_give_the_truth():
     assert fit.spread.translation_rms_m < 1e-9
 
 
-def test_refinement_beats_the_closed_form_and_reports_an_honest_covariance():
-    """60 seeded trials of 10 poses.
+@pytest.fixture(scope="module")
+def noise_estimated_trials():
+    """60 seeded trials of 12 poses, anisotropic board noise and robot noise, no noise model
+    given: per trial the squared errors ``[translation, rotation]`` of the refined estimate
+    and of its closed-form start, the traces of the reported covariance's two blocks, the
+    NEES of the camera's xi, and whether the noise was estimated with nothing undetermined.
+    Shared by the two tests below (one Monte Carlo, not two)."""
+    rng = np.random.default_rng(3)
+    trials = {"refined": [], "start": [], "predicted": [], "nees": [], "estimated": []}
+    for _ in range(60):
+        sim = simulate_hand_eye(12, rng)
+        fit = calibrate_hand_eye(sim.bMe, sim.cMo)
+        for name, eMc in (("refined", fit.eMc), ("start", fit.start_eMc)):
+            error = se3.log_se3(se3.inverse(eMc) @ sim.eMc_true)
+            trials[name].append([error[:3] @ error[:3], error[3:] @ error[3:]])
+        trials["predicted"].append([np.trace(fit.covariance[:3, :3]), np.trace(fit.covariance[3:, 3:])])
+        xi = se3.log_se3(se3.inverse(fit.eMc) @ sim.eMc_true)
+        trials["nees"].append(xi @ np.linalg.solve(fit.covariance, xi))
+        trials["estimated"].append(bool(fit.diagnostics.noise["estimated"]) and fit.unobservable == [])
+    return {name: np.array(values) for name, values in trials.items()}
+
+
+def test_refinement_beats_the_closed_form_and_reports_an_honest_covariance(noise_estimated_trials):
+    """The 60 trials of 12 poses above.
 
     The refinement is at least as accurate as the closed form (Park's), in rotation and
-    translation (RMS over trials, 5 % margin for Monte Carlo noise). Its covariance
-    (isotropic weights with the two variances estimated from the residuals, while the
-    true noise is anisotropic and couples rotation into translation through the lever
-    arms) must predict the camera error RMS within a factor 1.5 either way: the sampling
-    spread of the RMS is ~7 % here, the rest is the model's approximation (measured:
-    0.83 in translation, 0.99 in rotation).
+    translation (RMS over trials, 5 % margin for Monte Carlo noise; measured 0.66 and 0.97).
+    Its covariance (the noise estimated from the residuals, while the true noise is
+    anisotropic and couples rotation into translation through the lever arms) must predict
+    the camera error RMS within a factor 1.5 either way: the sampling spread of the RMS is
+    ~6 % here, the rest is the model's approximation (measured: 0.99 in translation, 0.98
+    in rotation; 0.91-1.16 over seeds 1, 3, 31).
     """
-    rng = np.random.default_rng(3)
-    refined, start, predicted = [], [], []
-    for _ in range(60):
-        sim = simulate_hand_eye(10, rng)
-        fit = calibrate_hand_eye(sim.bMe, sim.cMo)
-        for target, eMc in ((refined, fit.eMc), (start, fit.start_eMc)):
-            error = se3.log_se3(se3.inverse(eMc) @ sim.eMc_true)
-            target.append([error[:3] @ error[:3], error[3:] @ error[3:]])
-        predicted.append([np.trace(fit.covariance[:3, :3]), np.trace(fit.covariance[3:, 3:])])
-    refined, start, predicted = (np.sqrt(np.mean(x, axis=0)) for x in (refined, start, predicted))
+    refined, start, predicted = (np.sqrt(noise_estimated_trials[name].mean(axis=0))
+                                 for name in ("refined", "start", "predicted"))
     assert np.all(refined <= 1.05 * start), (refined, start)
     assert np.all((predicted / 1.5 < refined) & (refined < 1.5 * predicted)), (refined, predicted)
 
@@ -196,22 +210,16 @@ def _kicked(sim, index, rng, metres=0.05, degrees=5.0):
     return cMo
 
 
-def test_noise_estimated_from_the_data_gives_an_honest_covariance():
-    """40 seeded trials of 12 poses, anisotropic board noise and robot noise, no noise model given.
+def test_noise_estimated_from_the_data_gives_an_honest_covariance(noise_estimated_trials):
+    """The 60 trials of 12 poses above, no noise model given.
 
-    The mean NEES of the camera's xi is 6 for an honest covariance; over 40 trials its
-    standard error is about sqrt(2 * 6 / 40) = 0.55 (chi-square, 6 dof), so [4.5, 8] is
-    about -2.7 / +3.6 standard errors (measured: 6.2).
+    The mean NEES of the camera's xi is 6 for an honest covariance; over 60 trials its
+    standard error is about sqrt(2 * 6 / 60) = 0.45 (chi-square, 6 dof), so [4.5, 8] is
+    about -3.4 / +4.5 standard errors (measured: 6.07; 5.7-6.7 over seeds 1, 3, 31).
     """
-    rng = np.random.default_rng(31)
-    nees = []
-    for _ in range(40):
-        sim = simulate_hand_eye(12, rng)
-        result = calibrate_hand_eye(sim.bMe, sim.cMo)
-        xi = se3.log_se3(se3.inverse(result.eMc) @ sim.eMc_true)
-        nees.append(xi @ np.linalg.solve(result.covariance, xi))
-        assert result.diagnostics.noise["estimated"] and result.unobservable == []
-    assert 4.5 <= np.mean(nees) <= 8.0, np.mean(nees)
+    assert noise_estimated_trials["estimated"].all()
+    nees = noise_estimated_trials["nees"].mean()
+    assert 4.5 <= nees <= 8.0, nees
 
 
 def test_a_misdetected_board_is_named_and_does_not_drag_the_camera():

@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .._extras import require
 from ..errors import InputError
 from .camera_model import CameraIntrinsics, default_intrinsics_path, read_intrinsics
 from .visp_yaml import read_pose_vector
@@ -184,7 +185,7 @@ class ImageFolder:
 
     def _chessboard_size_shown(self, checks: int) -> tuple[int, int] | None:
         """The inner corners (more, fewer) of the first of ``checks`` images without a board to show one."""
-        import cv2
+        cv2 = require("cv2", "images")
 
         from ..vision.detect import chessboard_size_in
 
@@ -268,7 +269,7 @@ def read_image_folder(folder: str | Path, board: BoardSpec, *, intrinsics: Camer
     camtip.io.camera_model.CameraModelError, camtip.io.visp_yaml.HandEyeFileError
         For a bad intrinsics file or robot pose file.
     """
-    import cv2
+    cv2 = require("cv2", "images")
 
     from ..vision.detect import detect_board
     from ..vision.pnp import board_pose

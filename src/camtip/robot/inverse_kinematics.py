@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._extras import require
 from ..errors import RobotModelError
 from .kinematics import configuration, frame_placement, load_model
 
@@ -85,7 +86,7 @@ class Chain:
     @cached_property
     def neutral(self) -> np.ndarray:
         """pinocchio's neutral configuration (nq,): every joint value zero."""
-        import pinocchio as pin
+        pin = require("pinocchio", "robot")
 
         return pin.neutral(self.model)
 
@@ -114,7 +115,7 @@ def load_chain(urdf_path: str | Path, end_effector_frame: str) -> Chain:
         When the URDF cannot be read, has no such frame, or has a joint that is not
         revolute, continuous or prismatic.
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     model = load_model(urdf_path, end_effector_frame)
     frame_id = model.getFrameId(end_effector_frame)
@@ -152,7 +153,7 @@ def reach(chain: Chain) -> tuple[np.ndarray, float]:
     prismatic joint. Rotations do not change those distances, so the bound holds for any
     joint values: a target outside it is unreachable without trying.
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     data = chain.model.createData()
     pin.framesForwardKinematics(chain.model, data, pin.neutral(chain.model))
@@ -193,7 +194,7 @@ class IkSolution:
 
 
 def _log_error(chain: Chain, x: np.ndarray, target) -> tuple[np.ndarray, object]:
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     iMd = chain.placement(x).actInv(target)
     return pin.log6(iMd).vector, iMd
@@ -202,7 +203,7 @@ def _log_error(chain: Chain, x: np.ndarray, target) -> tuple[np.ndarray, object]
 def _descend(chain: Chain, x0: np.ndarray, target, *, tolerance: float,
              max_iterations: int) -> tuple[np.ndarray, float]:
     """Projected Levenberg-Marquardt from ``x0``; returns the last joint values and error norm."""
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     x = np.clip(np.asarray(x0, dtype=float), chain.lower, chain.upper)
     err, iMd = _log_error(chain, x, target)
@@ -292,7 +293,7 @@ def solve(chain: Chain, bMe_target: np.ndarray, starts: list[tuple[str, np.ndarr
     -------
     IkSolution
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     target = pin.SE3(np.asarray(bMe_target, dtype=float))
     best = np.inf

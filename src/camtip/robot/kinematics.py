@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._extras import require
 from ..errors import InputError, MeasurementError, RobotModelError, SetupError
 from ..model import Measurements, Setup
 
@@ -42,7 +43,7 @@ def load_model(urdf_path: str | Path, end_effector_frame: str):
     RobotModelError
         When the URDF cannot be read or has no such frame (the closest name suggested).
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     urdf_path = Path(urdf_path)
     if not urdf_path.is_file():
@@ -66,7 +67,7 @@ def configuration(model, joints: np.ndarray, neutral: np.ndarray | None = None) 
 
     ``neutral`` is ``pin.neutral(model)``, passed by callers that evaluate many poses.
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     neutral = pin.neutral(model) if neutral is None else neutral
     return pin.integrate(model, neutral, np.asarray(joints, dtype=float))
@@ -78,7 +79,7 @@ def frame_placement(model, data, frame_id: int, joints: np.ndarray, neutral: np.
     Fills ``data`` (every frame's placement, ``data.oMf``) and returns the frame's, a
     ``pinocchio.SE3`` (``.homogeneous`` is the 4x4 matrix, m) owned by ``data``.
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     pin.framesForwardKinematics(model, data, configuration(model, joints, neutral))
     return data.oMf[frame_id]
@@ -108,7 +109,7 @@ def end_effector_poses(urdf_path: str | Path, end_effector_frame: str, joints: n
     ValueError
         When a row of ``joints`` does not have ``nv`` values.
     """
-    import pinocchio as pin
+    pin = require("pinocchio", "robot")
 
     model = load_model(urdf_path, end_effector_frame)
     frame_id = model.getFrameId(end_effector_frame)

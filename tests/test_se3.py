@@ -144,3 +144,17 @@ def test_covariances_in_parent_are_the_spread_of_sampled_poses(rng):
     translation, rotation = se3.covariances_in_parent(aMb, covariance_xi)
     np.testing.assert_allclose(np.cov(samples[:, :3, 3].T), translation, atol=0.05 * np.abs(translation).max())
     np.testing.assert_allclose(np.cov(turns.T), rotation, atol=0.05 * np.abs(rotation).max())
+
+
+def test_batched_log_so3_matches_pinocchio_at_every_angle(rng):
+    """The batch takes the axis form below ~172 deg and the quaternion form near pi: both against pinocchio's
+    log3, in one batch, angles from 0 to pi (at pi the sign of the axis is a convention: compared as rotations)."""
+    angles = np.concatenate([[0.0, 1e-9, 1e-4, 1.0, 2.9, 3.0, np.pi - 0.1, np.pi - 1e-6, np.pi], rng.uniform(0, np.pi, 40)])
+    axes = rng.normal(size=(len(angles), 3))
+    w = axes / np.linalg.norm(axes, axis=1, keepdims=True) * angles[:, None]
+    rotations = se3.exp_so3(w)
+    logs = se3.log_so3(rotations)
+    for log, rotation, angle in zip(logs, rotations, angles):
+        if angle < np.pi - 1e-3:
+            np.testing.assert_allclose(log, pin.log3(rotation), atol=1e-9)
+        np.testing.assert_allclose(se3.exp_so3(log), rotation, atol=1e-9)

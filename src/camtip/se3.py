@@ -108,6 +108,21 @@ def log_so3(rotation: np.ndarray) -> np.ndarray:
     rotation = np.asarray(rotation, dtype=float)
     if rotation.shape == (3, 3):
         return _log_so3_single(rotation)
+    m = rotation
+    axis = np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], axis=-1)
+    sine2 = np.linalg.norm(axis, axis=-1)  # 2 sin(angle)
+    cosine = 0.5 * (m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2] - 1.0)
+    angle = np.arctan2(sine2, 2.0 * cosine)
+    small = sine2 < 1e-12
+    out = axis * np.where(small, 0.5, angle / np.where(small, 1.0, sine2))[..., None]
+    near_pi = cosine <= -0.99  # there the axis form loses precision; the quaternion form does not
+    if np.any(near_pi):
+        out[near_pi] = _log_so3_quaternion(m[near_pi])
+    return out
+
+
+def _log_so3_quaternion(rotation: np.ndarray) -> np.ndarray:
+    """:func:`log_so3` through the quaternion, well conditioned at every angle, pi included."""
     q = matrix_to_quaternion(rotation)
     vector_norm = np.linalg.norm(q[..., :3], axis=-1)
     angle = 2.0 * np.arctan2(vector_norm, q[..., 3])
@@ -124,7 +139,7 @@ def _log_so3_single(m: np.ndarray) -> np.ndarray:
     if cosine > -0.99:
         angle = np.arctan2(sine2, 2.0 * cosine)
         return axis * (0.5 if sine2 < 1e-12 else angle / sine2)
-    return log_so3(m[None])[0]  # near pi: the quaternion form is well conditioned
+    return _log_so3_quaternion(m[None])[0]  # near pi: the quaternion form is well conditioned
 
 
 def _v_matrix(w: np.ndarray) -> np.ndarray:

@@ -512,6 +512,10 @@ def _msac_start(blocks, weights, guess, priors, threshold, hypotheses, seed) -> 
     best, best_score = fits[int(np.argmin(scores))], min(scores)
     if len(blocks) <= blocks.minimal_subset + 1:
         return best
+    if mahalanobis2(best.residuals, weights).max() < threshold:
+        # Every measurement fits the start: no gross error drags it, and no hypothesis could start the
+        # gating elsewhere (its leave-one-out test still follows from here).
+        return best
     for subset in _subsets(len(blocks), blocks.minimal_subset, hypotheses, seed):
         part = blocks.subset(subset)
         trial = gauss_newton(part, weights[subset], part.start(guess), priors,

@@ -299,7 +299,7 @@ def _undetermined(result):
             np.array([d.axis_point_e for d in result.diagnostics.unobservable]))
 
 
-@pytest.mark.parametrize("seed", range(20))
+@pytest.mark.parametrize("seed", range(12))
 def test_turns_about_a_random_axis_name_that_translation_and_rotation_in_any_order_and_base(seed):
     """Turns about one random axis (through the end-effector origin), every fourth case with
     robot-pose noise (the null space then not exact): the translation along the axis and

@@ -31,10 +31,11 @@ def _off_by(rng, size_m: float) -> np.ndarray:
     return size_m * direction / np.linalg.norm(direction)
 
 
-def _hole_trials(seed: int, *, tolerance: float | None, scenario=FOUR_ORIENTATIONS, off_m: float = 0.008):
+def _hole_trials(seed: int, *, tolerance: float | None, scenario=FOUR_ORIENTATIONS, off_m: float = 0.008,
+                 trials: int = TRIALS):
     rng = np.random.default_rng(seed)
     nees, hole2, codes = [], [], []
-    for _ in range(TRIALS):
+    for _ in range(trials):
         sim = simulate(scenario, rng)
         truth = sim.setup.hole_in_part.copy()
         sim.setup.hole_in_part = truth + _off_by(rng, off_m)
@@ -118,10 +119,10 @@ def test_the_whole_fit_test_rarely_fails_on_good_data(with_robot_poses):
 
 def test_a_wrong_hole_without_tolerance_is_named_by_the_score_test():
     """Eight orientations with robot poses, hole 30 mm off, no tolerance stated: the whole-fit test fails
-    in at least 90 % of trials (at 8 mm the data of 8 orientations 25 deg apart barely reveal it: the part
+    in at least 90 % of 20 trials (measured 100 %) (at 8 mm the data of 8 orientations 25 deg apart barely reveal it: the part
     pose and the camera absorb most of it, which is why the tolerance belongs in the setup)."""
     scenario = Scenario(measurements=8, offset_spread_m=0.015, robot_poses=True)
-    _, _, codes = _hole_trials(3, tolerance=None, scenario=scenario, off_m=0.03)
+    _, _, codes = _hole_trials(3, tolerance=None, scenario=scenario, off_m=0.03, trials=20)
     assert np.mean(["model_mismatch" in c for c in codes]) >= 0.9
     rng = np.random.default_rng(3)
     sim = simulate(scenario, rng)

@@ -14,7 +14,7 @@ from .errors import InputError, NotDeterminedError
 from .io.files import atomic_write_text, keep_copy, prepare_output_folder, refuse_overwriting_inputs
 from .io.setup_yaml import read_setup, write_setup
 from .io.widget_csv import read_measurements, write_measurements
-from .model import Measurements, Setup
+from .model import LocalizationNoise, Measurements, Setup, StopCriteria  # the last: the CLI's options
 
 if TYPE_CHECKING:  # the planner is imported inside plan(): `camtip solve` does not pay for it
     from .estimation.design import Prediction
@@ -549,7 +549,7 @@ def write_report(result: CalibrationResult, directory: str | Path):
 
 if TYPE_CHECKING:  # imported inside extract(): `camtip solve` does not pay for rosbags
     from .io.rosbag import CameraInfo
-    from .recording import Chain, SkippedStop, Stop, StopCriteria
+    from .recording import Chain, SkippedStop, Stop
 
 
 @dataclass
@@ -736,3 +736,91 @@ def _camera_info_to_write(info, images, warnings: list[str]):
         warnings.append(f"camera_info says {info.width}x{info.height} px but the images are "
                         + ", ".join(f"{w}x{h}" for w, h in sorted(sizes)) + " px")
     return info
+
+
+# --- What the command line needs besides the commands: it imports nothing else of camtip. ---
+
+
+
+def check_output_files(*paths) -> None:
+    """Refuse, before any work, outputs that cannot be written (:func:`camtip.io.files.check_output_files`)."""
+    from .io.files import check_output_files as check
+
+    check(*paths)
+
+
+def write_result(path: str | Path, result: CalibrationResult) -> None:
+    """The result JSON (docs/formats.md), written atomically."""
+    from .io.result_json import write_result_json
+
+    write_result_json(path, result)
+
+
+def summary_text(result: CalibrationResult) -> str:
+    """The human summary ``camtip solve`` and ``camtip handeye`` print."""
+    from .report.summary import format_summary
+
+    return format_summary(result)
+
+
+def check_report_folder(folder: str | Path, *, with_paths: bool = False) -> list[Path]:
+    """Refuse a ``--report`` folder before any work; with ``with_paths`` the files it will hold."""
+    from .report.document import check_report_folder as check, report_paths
+
+    check(folder)
+    return list(report_paths(folder)) if with_paths else []
+
+
+def prepare_report_folder(folder: str | Path) -> None:
+    from .report.document import prepare_report_folder as prepare
+
+    prepare(folder)
+
+
+def write_verification(path: str | Path, verification) -> None:
+    from .io.verify_json import write_verification_json
+
+    write_verification_json(path, verification)
+
+
+def verification_text(verification) -> str:
+    from .report.verification import format_verification
+
+    return format_verification(verification)
+
+
+def plan_text(result) -> str:
+    from .report.plan import format_plan
+
+    return format_plan(result)
+
+
+def pose_plan_text(result, **paths) -> str:
+    from .report.pose_plan import format_pose_plan
+
+    return format_pose_plan(result, **paths)
+
+
+def extract_text(result) -> str:
+    from .report.extract import format_extract
+
+    return format_extract(result)
+
+
+def make_board(kind: str, size: str, square_m: float, *, marker_m=None, dictionary=None):
+    """The board of ``camtip handeye --board`` (:func:`camtip.vision.boards.make_board`)."""
+    from .vision.boards import make_board as make
+
+    return make(kind, size, square_m, marker_m=marker_m, dictionary=dictionary)
+
+
+def simulation_inputs(measurements: int, spread_m: float, layout: str, tilt_rad: float, gross_errors: int, *,
+                      robot_poses: bool, noise_translation_m, noise_rotation_rad: float, resolution_m: float):
+    """The scenario and the setup of ``camtip simulate`` (:mod:`camtip.simulate`'s UR10e cell)."""
+    from .simulate import Scenario, cell_setup
+
+    scenario = Scenario(measurements, spread_m, layout, tilt_rad, gross_errors)
+    scenario.robot_poses = robot_poses
+    setup = cell_setup(localization_noise=LocalizationNoise(np.array(noise_translation_m), noise_rotation_rad),
+                       offset_resolution_m=resolution_m)
+    return scenario, setup

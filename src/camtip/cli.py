@@ -129,7 +129,7 @@ def _board_from_args(args):
     if args.board_size is None or args.square is None:
         raise InputError("--board needs the board's geometry", expected="--board-size CxR and --square M",
                          found=f"--board-size {args.board_size}, --square {args.square}")
-    from .vision.boards import make_board
+    from .api import make_board
 
     return make_board(args.board, args.board_size, args.square, marker_m=args.marker, dictionary=args.dictionary)
 
@@ -137,10 +137,8 @@ def _board_from_args(args):
 def _run_handeye(args) -> int:
     from pathlib import Path
 
-    from .api import handeye
+    from .api import check_output_files, check_report_folder, handeye, write_result
     from .errors import InputError
-    from .io.files import check_output_files
-    from .io.result_json import write_result_json
 
     if args.json_path and Path(args.json_path).resolve().parent == Path(args.folder).resolve() \
             and Path(args.json_path).name.startswith("pose_"):
@@ -148,12 +146,10 @@ def _run_handeye(args) -> int:
                          expected="an output path that is not an input")
     check_output_files(args.json_path)
     if args.report:
-        from .report.document import check_report_folder
-
         check_report_folder(args.report)
     result = handeye(args.folder, setup_path=args.setup, board=_board_from_args(args), camera_path=args.camera_path)
     if args.json_path:  # files first, as for solve
-        write_result_json(args.json_path, result)
+        write_result(args.json_path, result)
     return _finish(args, result, [])
 
 
@@ -163,13 +159,11 @@ NOT_DETERMINED_STATUS = 3
 
 def _finish(args, result, written: list) -> int:
     """The report, the summary and the files written; exit 3 when the data do not determine the answer."""
-    from .report.summary import format_summary
+    from .api import summary_text, write_report
 
     if args.report:
-        from .api import write_report
-
         written.append(write_report(result, args.report).document)
-    print(format_summary(result))
+    print(summary_text(result))
     for path in written:
         print(f"wrote {path}")
     if result.determined:
@@ -181,30 +175,24 @@ def _finish(args, result, written: list) -> int:
 
 
 def _run_solve(args) -> int:
-    from .api import solve
-    from .io.files import check_output_files, refuse_overwriting_inputs
-    from .io.result_json import write_result_json
+    from .api import (check_output_files, check_report_folder, prepare_report_folder, refuse_overwriting_inputs,
+                      solve, write_result)
 
     files = [args.json_path, args.write_urdf, args.write_camera_yaml, args.write_xacro_args, args.write_tf_command]
     outputs = list(files)
     if args.report:  # checked before solving: bad input must leave no result file behind
-        from .report.document import check_report_folder, report_paths
-
-        check_report_folder(args.report)
-        outputs += report_paths(args.report)
+        outputs += check_report_folder(args.report, with_paths=True)
     inputs = [*args.measurements, args.setup] + ([args.robot_poses] if args.robot_poses else [])
     refuse_overwriting_inputs(outputs, inputs)
     check_output_files(*files)
     result = solve(args.measurements, args.setup, cross_validate=args.cross_validate,
                    robot_poses_path=args.robot_poses)
     if args.report:  # created before any file is written: a folder refused now leaves nothing
-        from .report.document import prepare_report_folder
-
         prepare_report_folder(args.report)
     # before the JSON: a bad robot option leaves no result file; nothing when not determined
     written = _write_robot_files(args, result) if result.determined else []
     if args.json_path:  # files first: a closed pipe on stdout must not lose them
-        write_result_json(args.json_path, result)
+        write_result(args.json_path, result)
     return _finish(args, result, written)
 
 
@@ -213,11 +201,8 @@ INCONSISTENT_STATUS = 3
 
 
 def _run_verify(args) -> int:
-    from .api import verify
+    from .api import check_output_files, refuse_overwriting_inputs, verification_text, verify, write_verification
     from .errors import InputError
-    from .io.files import check_output_files, refuse_overwriting_inputs
-    from .io.verify_json import write_verification_json
-    from .report.verification import format_verification
 
     if args.level is not None and not 0.0 < args.level < 1.0:
         raise InputError("bad --level", expected="a probability strictly between 0 and 1", found=str(args.level))
@@ -225,18 +210,16 @@ def _run_verify(args) -> int:
     check_output_files(args.json_path)
     verification = verify(args.checks, args.result, args.setup, level=args.level)
     if args.json_path:  # files first, as for solve
-        write_verification_json(args.json_path, verification)
-    print(format_verification(verification))
+        write_verification(args.json_path, verification)
+    print(verification_text(verification))
     return INCONSISTENT_STATUS if args.strict and not verification.consistent else 0
 
 
 def _run_simulate(args) -> int:
     import numpy as np
 
-    from .api import simulate_to_directory
+    from .api import simulate_to_directory, simulation_inputs
     from .errors import InputError
-    from .model import LocalizationNoise
-    from .simulate import Scenario, cell_setup
 
     if args.measurements < 1 or not 0 <= args.gross_errors <= args.measurements:
         raise InputError("bad simulation size", expected="--measurements >= 1 and 0 <= --gross-errors <= it",
@@ -244,10 +227,10 @@ def _run_simulate(args) -> int:
     if not (args.resolution >= 0 and args.spread >= 0):  # also refuses nan
         raise InputError("bad simulation parameters", expected="--resolution >= 0 and --spread >= 0",
                          found=f"{args.resolution} and {args.spread}")
-    scenario = Scenario(args.measurements, args.spread, args.layout, np.deg2rad(args.tilt_deg), args.gross_errors)
-    scenario.robot_poses = args.robot_poses
-    setup = cell_setup(localization_noise=LocalizationNoise(np.array(args.noise_translation), args.noise_rotation),
-                       offset_resolution_m=args.resolution)
+    scenario, setup = simulation_inputs(args.measurements, args.spread, args.layout, np.deg2rad(args.tilt_deg),
+                                        args.gross_errors, robot_poses=args.robot_poses,
+                                        noise_translation_m=args.noise_translation,
+                                        noise_rotation_rad=args.noise_rotation, resolution_m=args.resolution)
     files = simulate_to_directory(args.out, seed=args.seed, scenario=scenario, setup=setup)
     print(f"wrote {files.measurements}, {files.setup} and {files.truth}")
     return 0
@@ -306,11 +289,10 @@ def _run_plan(args) -> int:
             raise InputError("--poses plans robot poses; " + ", ".join(offset_options) + " belong to the offset "
                              "design", expected="--poses with --json/--out/--seed only (the tilt limit is the "
                              "setup's plan_poses.max_tilt_deg)", found=" ".join(offset_options))
-        from .api import plan_poses
-        from .report.pose_plan import format_pose_plan
+        from .api import plan_poses, pose_plan_text
 
         result = plan_poses(args.setup, args.poses, json_path=args.json_path, out_path=args.out_path, seed=args.seed)
-        print(format_pose_plan(result, json_path=args.json_path, out_path=args.out_path))
+        print(pose_plan_text(result, json_path=args.json_path, out_path=args.out_path))
         for path in (args.json_path, args.out_path):
             if path:
                 print(f"wrote {path}")
@@ -318,18 +300,17 @@ def _run_plan(args) -> int:
     if args.out_path is not None:
         raise InputError("--out writes the configurations of a pose plan", expected="--poses N with --out",
                          found="--out without --poses")
-    from .api import plan
-    from .report.plan import format_plan
+    from .api import plan, plan_text
 
     result = plan(args.setup, measurements=args.measurements, offsets_path=args.offsets,
                   tilt_rad=None if args.tilt_deg is None else math.radians(args.tilt_deg), json_path=args.json_path,
                   csv_path=args.csv_path)
-    print(format_plan(result))
+    print(plan_text(result))
     return 0
 
 
 def _add_extract(subparsers) -> None:
-    from .model import StopCriteria
+    from .api import StopCriteria
 
     default = StopCriteria()
     parser = subparsers.add_parser(
@@ -362,16 +343,14 @@ def _add_extract(subparsers) -> None:
 
 
 def _run_extract(args) -> int:
-    from .api import extract
-    from .model import StopCriteria
-    from .report.extract import format_extract
+    from .api import StopCriteria, extract, extract_text
 
     criteria = StopCriteria(args.max_speed, args.max_angular_speed, args.min_stop, args.margin, args.max_gap,
                             args.max_drift, args.max_drift_angle)
     result = extract(args.bag, base=args.base, end_effector=args.end_effector, pose_topic=args.pose_topic,
                      image_topic=args.image_topic, camera_info_topic=args.camera_info_topic, out=args.out,
                      criteria=criteria)
-    print(format_extract(result))
+    print(extract_text(result))
     return 0
 
 

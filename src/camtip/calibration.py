@@ -526,17 +526,25 @@ def _hand_eye_noise(measurements: Measurements, setup: Setup | None) -> tuple[Fu
 
 
 def _hand_eye_ladder(estimated: list[str]) -> list[list[tuple[str, ...]]]:
-    """How the hand-eye noise groups share scales: one for the robot's groups, one for the target's, else one.
+    """How the hand-eye noise groups share scales, finest first: the robot's translation, its rotation, the
+    target's translation (its camera axes tied) and its rotation; then one scale for the robot's groups and
+    one for the target's; then one for all.
 
-    Within the robot (translation, rotation) and within the target (each translation axis,
-    rotation) the groups are nearly confounded with each other's through the lever arms, and
-    estimated apart they make worse weights: on bench/handeye.py's held-out generator (robot
-    2 mm / 2 mrad, target 0.5 mm / 1 mrad isotropic) six separate scales gave 1.48 x the best
-    OpenCV rotation error at 20 poses, these two 1.00 x; on its own generator both 0.89-0.90 x.
+    The target's translation axes are nearly confounded with the robot's translation through the lever
+    arms: estimated apart (six scales) they made worse weights on bench/handeye.py's held-out generator
+    (1.48 x the best OpenCV rotation error at 20 poses, 1.00 x tied). Tying the robot's groups together
+    too gave a worse camera with one misdetected board among 20 (error 1.42 x that without it, 1.17 x here).
     """
-    robot = tuple(g for g in estimated if g.startswith("robot"))
-    target = tuple(g for g in estimated if not g.startswith("robot"))
-    return [[part for part in (robot, target) if part], [tuple(estimated)]]
+    from .estimation.fused import TARGET_TRANSLATION_AXES
+
+    def tie(together: list[tuple[str, ...]]) -> list[tuple[str, ...]]:
+        parts = [tuple(g for g in part if g in estimated) for part in together]
+        rest = [(g,) for g in estimated if not any(g in part for part in together)]
+        return [part for part in parts if part] + rest
+
+    robot = ("robot_translation", "robot_rotation")
+    target = (*TARGET_TRANSLATION_AXES, "target_rotation", "target")
+    return [tie([TARGET_TRANSLATION_AXES]), tie([robot, target]), [tuple(estimated)]]
 
 
 def _hand_eye_prior(setup: Setup | None) -> tuple[Prior | None, np.ndarray]:

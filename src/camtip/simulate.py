@@ -308,3 +308,84 @@ def simulate_hand_eye(count: int, rng: np.random.Generator, *, tilt_rad: float =
     sigma = np.array([robot_noise.translation_m] * 3 + [robot_noise.rotation_rad] * 3)
     bMe = bMe_true @ se3.exp_se3(rng.normal(size=(count, 6)) * sigma)
     return HandEyeSimulation(bMe, cMo, eMc_true, bMo)
+
+
+@dataclass
+class EyeToHandSimulation:
+    """Simulated eye-to-hand board data (camera fixed in the cell, board on the flange) with its truth.
+
+    Attributes
+    ----------
+    bMe : ndarray, shape (N, 4, 4)
+        End effector in the robot base, as recorded (robot noise), m.
+    cMo : ndarray, shape (N, 4, 4)
+        Board in the camera frame, as detected (detection noise), m.
+    bMc_true : ndarray, shape (4, 4)
+        The camera in the robot base.
+    eMo_true : ndarray, shape (4, 4)
+        The board on the end effector.
+    """
+
+    bMe: np.ndarray
+    cMo: np.ndarray
+    bMc_true: np.ndarray
+    eMo_true: np.ndarray
+
+
+EYE_TO_HAND_WORKSPACE = np.array([0.55, 0.0, 0.35])
+"""Where the board is shown to the fixed camera, robot base frame, m."""
+EYE_TO_HAND_CAMERA = np.array([1.35, 0.45, 1.05])
+"""The fixed camera's nominal position in the robot base, m (1.1-1.2 m from the workspace)."""
+
+
+def _looking_at(position: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) whose x axis (the depth of ``ref_camera_link``) points from ``position`` to ``target``."""
+    depth = (target - position) / np.linalg.norm(target - position)
+    helper = np.array([0.0, 0.0, 1.0]) if abs(depth[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    y = np.cross(helper, depth)
+    y /= np.linalg.norm(y)
+    return np.column_stack([depth, y, np.cross(depth, y)])
+
+
+def simulate_eye_to_hand(count: int, rng: np.random.Generator, *, tilt_rad: float = np.deg2rad(30.0),
+                         noise: LocalizationNoise = CHESSBOARD_NOISE, robot_noise=None,
+                         axis_b: np.ndarray | None = None) -> EyeToHandSimulation:
+    """A camera fixed about 1.2 m from the workspace watching a board on the flange, ``count`` poses.
+
+    The camera (``ref_camera_link`` convention: x is the depth) sits near
+    :data:`EYE_TO_HAND_CAMERA` (±5 cm, ±3 deg at random) looking at
+    :data:`EYE_TO_HAND_WORKSPACE`; the board is 8-15 cm out of the flange, its normal
+    (z) back towards the flange. Each pose shows the board within ±12 cm of the workspace
+    point, its normal towards the camera, tilted up to ``tilt_rad`` about a random axis (or
+    about ``axis_b``, a unit vector in the base frame: all rotations about one axis) and
+    turned up to ±45 deg about the viewing direction. ``cMo`` gets ``noise`` (translation
+    along the camera axes, rotation), ``bMe`` the robot noise (``RobotPoseNoise()`` by
+    default), both as right twists, as :func:`simulate_hand_eye`.
+    """
+    from .model import RobotPoseNoise
+
+    position = EYE_TO_HAND_CAMERA + rng.uniform(-0.05, 0.05, size=3)
+    bMc = se3.make_pose(_looking_at(position, EYE_TO_HAND_WORKSPACE) @ se3.exp_so3(rng.normal(size=3) * 0.05),
+                        position)
+    flip = se3.exp_so3(np.array([np.pi, 0.0, 0.0]))  # the board's z points back at the flange
+    eMo = se3.make_pose(flip @ se3.exp_so3(rng.normal(size=3) * 0.2),
+                        np.array([rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), rng.uniform(0.08, 0.15)]))
+    facing = _looking_at(EYE_TO_HAND_WORKSPACE, position)[:, [1, 2, 0]]  # board z (normal) towards the camera
+    bMo = np.empty((count, 4, 4))
+    for k in range(count):
+        if axis_b is None:
+            azimuth = rng.uniform(0, 2 * np.pi)
+            axis = facing @ np.array([np.cos(azimuth), np.sin(azimuth), 0.0])
+            turn = se3.exp_so3(axis * rng.uniform(0.3, 1.0) * tilt_rad) \
+                @ se3.exp_so3(facing[:, 2] * rng.uniform(-1.0, 1.0) * np.pi / 4)
+        else:
+            turn = se3.exp_so3(np.asarray(axis_b, dtype=float) * rng.uniform(-1.0, 1.0) * tilt_rad)
+        bMo[k] = se3.make_pose(turn @ facing, EYE_TO_HAND_WORKSPACE + rng.uniform(-0.12, 0.12, size=3))
+    bMe_true = bMo @ se3.inverse(eMo)
+    cMo = se3.inverse(bMc) @ bMo
+    cMo[:, :3, 3] += rng.normal(size=(count, 3)) * noise.translation_m
+    cMo[:, :3, :3] = cMo[:, :3, :3] @ se3.exp_so3(rng.normal(size=(count, 3)) * noise.rotation_rad)
+    robot_noise = robot_noise if robot_noise is not None else RobotPoseNoise()
+    sigma = np.array([robot_noise.translation_m] * 3 + [robot_noise.rotation_rad] * 3)
+    bMe = bMe_true @ se3.exp_se3(rng.normal(size=(count, 6)) * sigma)
+    return EyeToHandSimulation(bMe, cMo, bMc, eMo)

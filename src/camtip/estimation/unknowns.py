@@ -5,6 +5,8 @@ A key is the name of the pose or point it holds (``aMb`` is the pose of ``b`` in
 
 - :data:`CAMERA` ``eMc``, the camera in the end-effector frame (pose);
 - :data:`TARGET` ``bMo``, the part or chessboard in the robot base (pose);
+- :data:`CAMERA_IN_BASE` ``bMc``, the camera fixed in the cell, in the robot base (eye-to-hand, pose);
+- :data:`TARGET_ON_END_EFFECTOR` ``eMo``, the board on the end effector (eye-to-hand, pose);
 - :data:`HOLE` ``o_h``, the hole in the part frame (point, m);
 - :data:`TOOLTIP` ``e_t``, the nominal tooltip in the end-effector frame (point, m).
 
@@ -21,6 +23,8 @@ from .solver import POINT, POSE, Values
 
 CAMERA = "eMc"
 TARGET = "bMo"
+CAMERA_IN_BASE = "bMc"
+TARGET_ON_END_EFFECTOR = "eMo"
 HOLE = "o_h"
 TOOLTIP = "e_t"
 SETUP_POINTS = (HOLE, TOOLTIP)

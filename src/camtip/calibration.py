@@ -16,7 +16,7 @@ one robust solver of :mod:`camtip.estimation.solver`:
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -26,11 +26,12 @@ from .errors import EstimationError
 from .estimation.consistency import FitTest, score_test, whole_fit_test
 from .estimation.observability import describe_direction, unobservable_directions
 from .estimation.points import HoleInCamera
-from .estimation.solver import (DEFAULT_ALPHA, NoiseEstimate, Prior, RobustFit, mahalanobis2,
+from .estimation.solver import (DEFAULT_ALPHA, NoiseEstimate, Prior, RobustFit, gauss_newton, mahalanobis2,
                                 robust_solve_estimating_noise)
 from .estimation.stats import chi2_quantile, chi2_survival
 from .estimation.tooltip import TooltipEstimate, estimate_tooltip
-from .estimation.unknowns import CAMERA, HOLE, SETUP_POINTS, TARGET, TOOLTIP, SetupPoints
+from .estimation.unknowns import (CAMERA, CAMERA_IN_BASE, HOLE, SETUP_POINTS, TARGET, TARGET_ON_END_EFFECTOR, TOOLTIP,
+                                  SetupPoints)
 from .model import (DEFAULT_LOCALIZATION_NOISE, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
                     DEFAULT_TARGET_NOISE, Measurements, RobotPoseNoise, Setup)
 from .noise import hole_covariances, isotropic_covariances, localization_covariances
@@ -66,7 +67,8 @@ SCORE_TEST_P = 1e-3
 """A setup point explains a failed whole-fit test when its score test has a p-value below this."""
 
 
-def calibrate(measurements: Measurements, setup: Setup | None, *, alpha: float = DEFAULT_ALPHA) -> CalibrationResult:
+def calibrate(measurements: Measurements, setup: Setup | None, *, alpha: float = DEFAULT_ALPHA,
+              configuration: str = "eye_in_hand") -> CalibrationResult:
     """Calibrate the camera pose in the end-effector frame (and the tooltip, given offsets).
 
     Parameters
@@ -80,6 +82,11 @@ def calibrate(measurements: Measurements, setup: Setup | None, *, alpha: float =
         noise model. Hand-eye only may go without (no prior, the noise estimated).
     alpha : float
         False-alarm probability per good measurement of the gross-error test.
+    configuration : str
+        Robot and target poses without offsets only: ``"eye_in_hand"`` (the camera on the end
+        effector, unknowns ``eMc`` and ``bMo``) or ``"eye_to_hand"`` (the camera fixed in the
+        cell, the board on the end effector: unknowns ``bMc`` and ``eMo``; the result's
+        ``camera`` is then ``bMc``, parent ``"base"``, and its ``target`` ``eMo``).
 
     Returns
     -------
@@ -95,10 +102,14 @@ def calibrate(measurements: Measurements, setup: Setup | None, *, alpha: float =
     """
     if len(measurements) == 0:
         raise EstimationError("no measurement to calibrate from")
+    if configuration not in CONFIGURATIONS:
+        raise ValueError(f"expected configuration among {sorted(CONFIGURATIONS)}, got {configuration!r}")
+    if configuration != "eye_in_hand" and measurements.offsets is not None:
+        raise EstimationError(f"the {configuration} configuration takes robot and board poses only, no offsets")
     try:
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             if measurements.offsets is None:
-                return _calibrate_hand_eye(measurements, setup, alpha)
+                return _calibrate_hand_eye(measurements, setup, alpha, CONFIGURATIONS[configuration])
             if measurements.bMe is not None:
                 return _calibrate_fused(measurements, setup, alpha)
             return _calibrate_points(measurements, setup, alpha)
@@ -143,13 +154,13 @@ def _fit_warnings(robust: RobustFit, measurements: Measurements, alpha: float, d
 
 def _diagnostics(robust: RobustFit, residuals: dict, unobservable, warnings, noise: dict,
                  reference_information: np.ndarray, fit_rejected: str | None,
-                 residual_covariances: dict | None = None) -> Diagnostics:
+                 residual_covariances: dict | None = None, key: str = CAMERA) -> Diagnostics:
     fit = robust.fit
     return Diagnostics(residuals=residuals, mahalanobis2=robust.mahalanobis2, outlier_threshold=robust.threshold,
                        outlier_dof=robust.residuals.shape[1],
                        outliers=[int(i) for i in np.flatnonzero(~robust.inliers)], unobservable=unobservable,
                        warnings=warnings, iterations=fit.iterations, converged=fit.converged,
-                       data_information=fit.data_information_on(CAMERA), prior_information=reference_information,
+                       data_information=fit.data_information_on(key), prior_information=reference_information,
                        noise=noise, fit_rejected=fit_rejected, residual_covariances=residual_covariances or {})
 
 
@@ -293,12 +304,14 @@ def _rejection(robust: RobustFit, test: FitTest, shift: CameraShift | None) -> s
             "the pairing of the files, hole_in_part and camera_nominal")
 
 
-def _check_whole_fit(noise: NoiseEstimate, estimated, priors, candidates, setup: Setup | None):
-    """The whole-fit test, its warning, and the rejection reason (None when the fit may be trusted)."""
+def _check_whole_fit(noise: NoiseEstimate, estimated, priors, candidates, setup: Setup | None, key: str = CAMERA):
+    """The whole-fit test, its warning, and the rejection reason (None when the fit may be trusted).
+
+    ``key`` is the camera's (``camera_nominal`` is its nominal value)."""
     test = _whole_fit(noise, estimated)
     warnings = _mismatch_warning(test, noise, priors, candidates, estimated)
     has_nominal = setup is not None and np.all(np.isfinite(setup.eMc_nominal))
-    shift = camera_shift(noise.robust.fit.values[CAMERA], setup) if has_nominal else None
+    shift = camera_shift(noise.robust.fit.values[key], setup) if has_nominal else None
     return test, warnings, _rejection(noise.robust, test, shift)
 
 
@@ -539,71 +552,173 @@ def _hand_eye_ladder(estimated: list[str]) -> list[list[tuple[str, ...]]]:
     return [[part for part in (robot, target) if part], [tuple(estimated)]]
 
 
-def _hand_eye_prior(setup: Setup | None) -> tuple[Prior | None, np.ndarray]:
-    """The prior (from camera_nominal) and the information the undetermined-direction test uses.
+def _hand_eye_prior(setup: Setup | None, key: str = CAMERA) -> tuple[Prior | None, np.ndarray]:
+    """The prior (from camera_nominal, on the camera ``key``) and the information the undetermined-direction test uses.
 
     Without a nominal camera there is no prior; the test then compares the data with the
     default mounting tolerance (1 cm, 2 deg): a direction the data leave more than twice as
     uncertain as that is called undetermined.
     """
     if setup is not None and np.all(np.isfinite(setup.eMc_nominal)):
-        prior = Prior(CAMERA, setup.eMc_nominal, setup.prior_information)
+        prior = Prior(key, setup.eMc_nominal, setup.prior_information)
         return prior, prior.information
     reference = np.diag([DEFAULT_PRIOR_TRANSLATION_M**-2] * 3 + [DEFAULT_PRIOR_ROTATION_RAD**-2] * 3)
     return None, reference
 
 
-def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: float) -> CalibrationResult:
-    from .estimation.fused import FusedData, RobotPoseModel
-    from .estimation.handeye import MIN_POSES, closed_form, describe_motion, spread
+@dataclass(frozen=True)
+class _PosePairs:
+    """What differs between the two hand-eye configurations: the block set, its keys, frames and words.
+
+    Attributes
+    ----------
+    kind : str
+        The result's ``kind``.
+    camera, target : tuple of str
+        The key, parent and child frame of the camera and of the target.
+    motion_frame : str
+        The frame of the axes of the rotations that carry the information (the hint's words).
+    flag : str
+        The command-line flag that selects this configuration ("" for the default).
+    """
+
+    kind: str
+    camera: tuple[str, str, str]
+    target: tuple[str, str, str]
+    motion_frame: str
+    flag: str
+
+    @property
+    def eye_to_hand(self) -> bool:
+        return self.kind == "eye_to_hand"
+
+    def chain(self, bMe: np.ndarray) -> np.ndarray:
+        """The poses that play ``bMe_i`` in the eye-in-hand equations (``eMb_i`` for eye-to-hand)."""
+        return se3.inverse(bMe) if self.eye_to_hand else bMe
+
+    def model(self, measurements: Measurements, noise: FusedNoise):
+        from .estimation.eye_to_hand import EyeToHandModel
+        from .estimation.fused import FusedData, RobotPoseModel
+
+        if self.eye_to_hand:
+            return EyeToHandModel(measurements.bMe, measurements.cMo, noise)
+        return RobotPoseModel(FusedData(measurements.bMe, measurements.cMo), noise)
+
+    def closed_form(self, measurements: Measurements) -> np.ndarray:
+        from .estimation.handeye import closed_form
+
+        return closed_form(self.chain(measurements.bMe), measurements.cMo)
+
+    def estimate(self, robust: RobustFit, which: tuple[str, str, str]) -> PoseEstimate:
+        key, parent, child = which
+        return PoseEstimate(robust.fit.values[key], robust.fit.covariance(key), parent, child)
+
+
+EYE_IN_HAND = _PosePairs("handeye", (CAMERA, "end_effector", "camera"), (TARGET, "base", "target"), "end-effector", "")
+EYE_TO_HAND = _PosePairs("eye_to_hand", (CAMERA_IN_BASE, "base", "camera"),
+                         (TARGET_ON_END_EFFECTOR, "end_effector", "target"), "robot base", "--eye-to-hand")
+CONFIGURATIONS = {"eye_in_hand": EYE_IN_HAND, "eye_to_hand": EYE_TO_HAND}
+"""``calibrate(configuration=...)``: the camera on the end effector (default) or fixed in the cell."""
+CONFIGURATION_FACTOR = 10.0
+"""The configuration mix-up warning fires when the other configuration's fit of the same poses, with
+the same noise model, has a median chi-square (6 dof) this many times smaller than the one asked
+for (about 3 times smaller residuals): a right configuration fits at the noise level, a wrong one
+leaves residuals of the robot's motion (centimetres, degrees)."""
+
+
+def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: float,
+                        pairs: _PosePairs = EYE_IN_HAND) -> CalibrationResult:
+    from .estimation.handeye import MIN_POSES, describe_motion, spread
 
     count = len(measurements)
     if count < MIN_POSES:
         raise EstimationError(f"expected at least {MIN_POSES} poses (two motions about different axes), "
                               f"got {count}")
     warnings = _input_warnings(measurements, setup)
-    data = FusedData(measurements.bMe, measurements.cMo)
+    key = pairs.camera[0]
     start_noise, estimated = _hand_eye_noise(measurements, setup)
-    prior, reference = _hand_eye_prior(setup)
+    prior, reference = _hand_eye_prior(setup, key)
     priors = [prior] if prior else []
-    start = closed_form(data.bMe, data.cMo)
-    noise = robust_solve_estimating_noise(RobotPoseModel(data, start_noise), estimated, {CAMERA: start}, priors,
+    start = pairs.closed_form(measurements)
+    noise = robust_solve_estimating_noise(pairs.model(measurements, start_noise), estimated, {key: start}, priors,
                                           alpha=alpha, ladder=_hand_eye_ladder(estimated))
     robust, model = noise.robust, noise.blocks
     _check_finite(robust)
     fit = robust.fit
-    eMc = fit.values[CAMERA]
+    camera = fit.values[key]
     if estimated:
         warnings.append(CalibrationWarning(
             "noise_estimated", f"no noise model given for {', '.join(estimated)}: estimated from the residuals "
                                f"({_noise_text(model.noise)}); give it in --setup for a better-founded result"))
     warnings += _fit_warnings(robust, measurements, alpha, lambda i: _pose_residual_text(robust.residuals[i]))
-    test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, [], setup)
-    warnings += mismatch
+    test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, [], setup, key)
+    warnings += mismatch + _configuration_warning(measurements, start_noise, pairs)
     if not estimated:
         warnings += _noise_model_warning(robust, "check the noise model of the setup, the pairing of the files "
                                                  "and that the poses are bMe (end effector in the base) and cMo")
-    unobservable = unobservable_directions(fit.data_information_on(CAMERA), reference, eMc, np.zeros((1, 3)))
-    hint = describe_motion(data.bMe[robust.inliers])
+    unobservable = unobservable_directions(fit.data_information_on(key), reference, camera, np.zeros((1, 3)))
+    hint = describe_motion(pairs.chain(measurements.bMe)[robust.inliers], pairs.motion_frame)
     for direction in unobservable:
-        direction.description = describe_direction(direction, hint, reference="reference")
+        direction.description = describe_direction(direction, hint, reference="reference", frame=pairs.motion_frame)
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
-    rotation_std = np.degrees(np.sqrt(np.max(np.linalg.eigvalsh(fit.covariance(CAMERA)[3:, 3:]))))
-    if not unobservable and rotation_std > CAMERA_UNCERTAIN_DEG:
-        warnings.append(CalibrationWarning(
-            "camera_uncertain", f"the camera rotation is uncertain by up to {rotation_std:.1f} deg (1 sigma)"))
-    gap = se3.log_se3(se3.inverse(start) @ eMc)
-    if not unobservable and (np.linalg.norm(gap[3:]) > np.deg2rad(5.0) or np.linalg.norm(gap[:3]) > 0.05):
-        warnings.append(CalibrationWarning(
-            "start_far", f"the estimate moved far from the closed-form start ({np.degrees(np.linalg.norm(gap[3:])):.1f} "
-                         f"deg, {1e3 * np.linalg.norm(gap[:3]):.1f} mm): check the data (wrong pairing, inverted poses?)"))
+    warnings += _camera_warnings(fit.covariance(key), se3.log_se3(se3.inverse(start) @ camera), bool(unobservable))
     noise_info = {"estimated": bool(estimated), "estimated_groups": estimated, **_noise_dict(model.noise),
                   **_test_dict(test)}
     diagnostics = _diagnostics(robust, {"target_pose": robust.residuals}, unobservable, warnings, noise_info,
-                               reference, rejected)
-    return CalibrationResult("handeye", _camera(robust), diagnostics, measurements, setup,
-                             target=_target(robust, "target"),
-                             spread=spread(data.bMe, eMc, data.cMo, fit.values[TARGET]), start_eMc=start)
+                               reference, rejected, key=key)
+    return CalibrationResult(pairs.kind, pairs.estimate(robust, pairs.camera), diagnostics, measurements, setup,
+                             target=pairs.estimate(robust, pairs.target),
+                             spread=spread(pairs.chain(measurements.bMe), camera, measurements.cMo,
+                                           fit.values[pairs.target[0]]), start_eMc=start)
+
+
+def _camera_warnings(covariance: np.ndarray, gap: np.ndarray, undetermined: bool) -> list[CalibrationWarning]:
+    """A determined hand-eye camera still too uncertain in rotation, or far from its closed-form start."""
+    if undetermined:
+        return []
+    warnings = []
+    rotation_std = np.degrees(np.sqrt(np.max(np.linalg.eigvalsh(covariance[3:, 3:]))))
+    if rotation_std > CAMERA_UNCERTAIN_DEG:
+        warnings.append(CalibrationWarning(
+            "camera_uncertain", f"the camera rotation is uncertain by up to {rotation_std:.1f} deg (1 sigma)"))
+    if np.linalg.norm(gap[3:]) > np.deg2rad(5.0) or np.linalg.norm(gap[:3]) > 0.05:
+        warnings.append(CalibrationWarning(
+            "start_far", f"the estimate moved far from the closed-form start ({np.degrees(np.linalg.norm(gap[3:])):.1f} "
+                         f"deg, {1e3 * np.linalg.norm(gap[:3]):.1f} mm): check the data (wrong pairing, inverted poses?)"))
+    return warnings
+
+
+def configuration_misfit(measurements: Measurements, noise: FusedNoise, pairs: _PosePairs) -> float:
+    """Median chi-square (6 dof) of every pose pair at the least-squares fit of ``pairs``' block set.
+
+    From the closed-form start, with the weights of ``noise`` at the start, no gating and no
+    prior: a figure to compare the two configurations on the same data, not an estimate.
+    """
+    model = pairs.model(measurements, noise)
+    values = model.start({pairs.camera[0]: pairs.closed_form(measurements)})
+    weights = np.linalg.inv(model.covariances(values))
+    fit = gauss_newton(model, weights, values, max_iterations=30)
+    residuals = model.residuals(fit.values)
+    return float(np.median(mahalanobis2(residuals, np.linalg.inv(model.covariances(fit.values)))))
+
+
+def _configuration_warning(measurements: Measurements, noise: FusedNoise,
+                           pairs: _PosePairs) -> list[CalibrationWarning]:
+    """``configuration``: the other configuration fits these poses :data:`CONFIGURATION_FACTOR` times better."""
+    other = EYE_IN_HAND if pairs.eye_to_hand else EYE_TO_HAND
+    own, theirs = configuration_misfit(measurements, noise, pairs), configuration_misfit(measurements, noise, other)
+    if not own > CONFIGURATION_FACTOR * theirs:
+        return []
+    if pairs.eye_to_hand:
+        advice = ("if the camera is on the end effector, run without --eye-to-hand; if it is fixed in the cell, "
+                  "check that the robot poses are bMe (end effector in the base), not inverted")
+    else:
+        advice = ("if the camera is fixed in the cell, run with --eye-to-hand; if it is on the end effector, "
+                  "check that the robot poses are bMe (end effector in the base), not inverted")
+    name = "eye-to-hand (camera fixed in the cell)" if other.eye_to_hand else "eye-in-hand (camera on the end effector)"
+    return [CalibrationWarning(
+        "configuration", f"the poses fit {name} far better: median chi-square {theirs:.1f} against {own:.1f} "
+                         f"(6 dof, same noise model) — {advice}")]
 
 
 def _pose_residual_text(residual: np.ndarray) -> str:

@@ -111,8 +111,13 @@ def motion_axes(bMe: np.ndarray) -> tuple[int, np.ndarray]:
     return (1 if second < 0.1 else 2), vt[0]
 
 
-def describe_motion(bMe: np.ndarray) -> str:
-    """The operator's hint for undetermined hand-eye directions, from the robot's motion."""
+def describe_motion(bMe: np.ndarray, frame: str = "end-effector") -> str:
+    """The operator's hint for undetermined hand-eye directions, from the robot's motion.
+
+    ``bMe`` (N, 4, 4) are the poses whose relative rotations carry the information: the end
+    effector in the base for eye-in-hand; for eye-to-hand the base in the end effector
+    (``eMb_i``), whose relative rotations have their axes in the robot base (``frame``).
+    """
     count, axis = motion_axes(bMe)
     if count == 0:
         return (f"the robot poses are (nearly) identical, no rotation above {np.degrees(MIN_MOTION_RAD):.0f} deg "
@@ -120,7 +125,7 @@ def describe_motion(bMe: np.ndarray) -> str:
                 "the camera rotation at most) — take poses rotated about at least two different axes")
     if count == 1:
         text = "(" + ", ".join(f"{x:+.3f}" for x in axis) + ")"
-        return (f"all rotations about one axis, {text} in the end-effector frame: the camera translation along "
+        return (f"all rotations about one axis, {text} in the {frame} frame: the camera translation along "
                 "that axis and its rotation about it are not determined — add poses rotated about another axis")
     return ("the rotations between the poses are too small or too few for the target-pose noise — "
             "take more poses, rotated further (20-40 deg) about different axes")

@@ -173,15 +173,16 @@ def _vector(values: np.ndarray) -> str:
 
 
 def describe_direction(direction: Direction, hint: str, *, reference: str = "prior's", carrier: str = "the data",
-                       verb: str = "is not determined") -> str:
-    """The one wording of an undetermined camera direction: the screw in the end-effector frame, the share
-    of information ``carrier`` carry along it against the ``reference``, and ``hint`` (what to do)."""
+                       verb: str = "is not determined", frame: str = "end-effector") -> str:
+    """The one wording of an undetermined camera direction: the screw in the camera's parent frame (``frame``:
+    the end effector, or the robot base for a camera fixed in the cell), the share of information
+    ``carrier`` carry along it against the ``reference``, and ``hint`` (what to do)."""
     if direction.kind == "translation":
         what = f"translation of the camera along {_vector(direction.axis_direction_e)}"
     else:
         what = (f"rotation of the camera about the axis through {_vector(direction.axis_point_e)} m "
                 f"along {_vector(direction.axis_direction_e)}")
-    return (f"{what} in the end-effector frame {verb} ({carrier} carry {direction.information_ratio:.0%} of "
+    return (f"{what} in the {frame} frame {verb} ({carrier} carry {direction.information_ratio:.0%} of "
             f"the {reference} information along it): {hint}")
 
 

@@ -79,3 +79,128 @@ def test_noise_scales_scale_the_group_covariances():
     scaled = model.with_noise_scales({"robot_rotation": 4.0}).group_covariances(values)
     np.testing.assert_allclose(scaled["robot_rotation"], 4.0 * groups["robot_rotation"])
     np.testing.assert_allclose(scaled["target_rotation"], groups["target_rotation"])
+
+
+# --- calibration: calibrate(..., configuration="eye_to_hand") ---------------------------
+
+from camtip import calibrate  # noqa: E402
+from camtip.model import Measurements, Setup  # noqa: E402
+from camtip.simulate import simulate_hand_eye  # noqa: E402
+
+
+def calibrate_pairs(bMe, cMo, setup=None, configuration="eye_to_hand"):
+    return calibrate(Measurements(None, cMo, bMe=bMe, numbers=list(range(len(bMe)))), setup,
+                     configuration=configuration)
+
+
+def _noise_given() -> Setup:
+    """A hand-eye setup with the simulation's noise and no camera prior."""
+    return Setup(np.zeros(3), np.zeros(3), np.full((4, 4), np.nan), localization_noise=DEFAULT_TARGET_NOISE,
+                 robot_pose_noise=RobotPoseNoise(), robot_pose_noise_given=True)
+
+
+def _error(result, bMc_true):
+    return se3.log_se3(se3.inverse(result.camera.aMb) @ bMc_true)
+
+
+def test_the_result_names_the_camera_in_the_base_and_holds_the_truth_within_3_sigma():
+    rng = np.random.default_rng(7)
+    sim = simulate_eye_to_hand(15, rng)
+    result = calibrate_pairs(sim.bMe, sim.cMo)
+    assert result.kind == "eye_to_hand" and result.determined
+    assert (result.camera.parent, result.camera.child) == ("base", "camera")
+    assert (result.target.parent, result.target.child) == ("end_effector", "target")
+    assert np.all(np.abs(_error(result, sim.bMc_true)) < 3 * result.camera.std)
+    target_error = se3.log_se3(se3.inverse(result.target.aMb) @ sim.eMo_true)
+    assert np.all(np.abs(target_error) < 3 * result.target.std)
+    assert not any(w.code == "configuration" for w in result.diagnostics.warnings)
+
+
+@pytest.mark.parametrize("count, given", [(10, False), (20, False), (10, True)])
+def test_mean_nees_of_the_camera_is_honest(count, given):
+    """40 seeded trials: mean NEES of bMc's xi in [4.5, 8] (6 for an honest covariance; standard error
+    sqrt(12 / 40) = 0.55). Measured (seed 11): 6.88 (10 poses), 6.23 (20), noise estimated; 6.39 (10),
+    5.70 (20) with the noise given."""
+    rng = np.random.default_rng(11)
+    nees = []
+    for _ in range(40):
+        sim = simulate_eye_to_hand(count, rng)
+        result = calibrate_pairs(sim.bMe, sim.cMo, _noise_given() if given else None)
+        xi = _error(result, sim.bMc_true)
+        nees.append(xi @ np.linalg.solve(result.camera.covariance, xi))
+    assert 4.5 <= np.mean(nees) <= 8.0, np.mean(nees)
+
+
+def test_a_misdetected_board_among_20_is_named():
+    """20 trials of 20 poses, one board 5 cm / 5 deg off: named alone in >= 90 % (measured 19 of 20);
+    the camera error RMS within 1.25 x that of the same data without it (measured 1.00)."""
+    rng = np.random.default_rng(32)
+    named, with_bad, without = 0, [], []
+    for _ in range(20):
+        sim = simulate_eye_to_hand(20, rng)
+        bad = int(rng.integers(20))
+        u, w = rng.normal(size=3), rng.normal(size=3)
+        cMo = sim.cMo.copy()
+        cMo[bad] = cMo[bad] @ se3.exp_se3(np.concatenate([0.05 * u / np.linalg.norm(u),
+                                                          np.deg2rad(5.0) * w / np.linalg.norm(w)]))
+        result = calibrate_pairs(sim.bMe, cMo)
+        named += result.diagnostics.outliers == [bad]
+        keep = np.delete(np.arange(20), bad)
+        for errors, fit in ((with_bad, result), (without, calibrate_pairs(sim.bMe[keep], sim.cMo[keep]))):
+            xi = _error(fit, sim.bMc_true)
+            errors.append(xi @ xi)
+    assert named >= 18, named
+    assert np.sqrt(np.mean(with_bad) / np.mean(without)) <= 1.25
+
+
+def test_rotations_about_one_axis_name_the_undetermined_directions_in_the_base():
+    rng = np.random.default_rng(8)
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    sim = simulate_eye_to_hand(10, rng, axis_b=axis, tilt_rad=np.deg2rad(40.0))
+    result = calibrate_pairs(sim.bMe, sim.cMo)
+    # The board moves in the workspace too (screws about parallel axes at different places): that
+    # fixes the camera's rotation about the axis, not its translation along it.
+    kinds = [d.kind for d in result.diagnostics.unobservable]
+    assert not result.determined and kinds[0] == "translation", kinds
+    for direction in result.diagnostics.unobservable:
+        assert abs(direction.axis_direction_e @ axis) > 0.99  # the base frame, for bMc
+        assert "in the robot base frame" in direction.description
+        assert "all rotations about one axis" in direction.description
+
+
+def test_identical_poses_refuse_clearly():
+    rng = np.random.default_rng(9)
+    sim = simulate_eye_to_hand(6, rng)
+    bMe = np.repeat(sim.bMe[:1], 6, axis=0)
+    cMo = np.repeat(sim.cMo[:1], 6, axis=0) @ se3.exp_se3(rng.normal(size=(6, 6)) * 1e-4)
+    result = calibrate_pairs(bMe, cMo)
+    assert not result.determined and len(result.diagnostics.unobservable) >= 3
+    assert "identical" in result.diagnostics.unobservable[0].description
+
+
+def _warned(result) -> bool:
+    return any(w.code == "configuration" for w in result.diagnostics.warnings)
+
+
+def test_either_configuration_mix_up_is_warned_and_correct_data_are_not():
+    """20 trials each of 10 poses: eye-in-hand data with eye_to_hand and eye-to-hand data without it
+    are warned (>= 95 %; measured 20 of 20 each), correct data of both never (measured 0 of 20 each)."""
+    rng = np.random.default_rng(5)
+    mixed, false_alarms = [0, 0], 0
+    for _ in range(20):
+        in_hand, to_hand = simulate_hand_eye(10, rng), simulate_eye_to_hand(10, rng)
+        wrong = calibrate_pairs(in_hand.bMe, in_hand.cMo)
+        mixed[0] += _warned(wrong)
+        assert not _warned(wrong) or "run without --eye-to-hand" in next(
+            w for w in wrong.diagnostics.warnings if w.code == "configuration")
+        mixed[1] += _warned(calibrate_pairs(to_hand.bMe, to_hand.cMo, configuration="eye_in_hand"))
+        false_alarms += _warned(calibrate_pairs(to_hand.bMe, to_hand.cMo))
+        false_alarms += _warned(calibrate_pairs(in_hand.bMe, in_hand.cMo, configuration="eye_in_hand"))
+    assert min(mixed) >= 19 and false_alarms == 0, (mixed, false_alarms)
+
+
+def test_offsets_refuse_the_eye_to_hand_configuration():
+    rng = np.random.default_rng(10)
+    sim = simulate_eye_to_hand(4, rng)
+    with pytest.raises(Exception, match="eye_to_hand"):
+        calibrate(Measurements(np.zeros((4, 3)), sim.cMo, bMe=sim.bMe), None, configuration="eye_to_hand")

@@ -264,8 +264,20 @@ def load_handeye_setup(setup_path: str | Path | None) -> Setup | None:
     return setup
 
 
+def check_handeye_configuration(folder: str | Path, from_images: bool, configuration: str,
+                                report: bool = False) -> None:
+    """Refuse what :func:`handeye` does not do yet: eye-to-hand from images (``--board``) or with ``--report``."""
+    if configuration != "eye_to_hand":
+        return
+    for given, option in ((from_images, "--board"), (report, "--report")):
+        if given:
+            raise InputError(f"eye-to-hand with {option} is not yet supported", path=str(folder),
+                             expected="--eye-to-hand with the board poses in pose_cPo_N.yaml files, without "
+                                      "--board and --report", found=f"{option} with --eye-to-hand")
+
+
 def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=None,
-            camera_path: str | Path | None = None) -> CalibrationResult:
+            camera_path: str | Path | None = None, configuration: str = "eye_in_hand") -> CalibrationResult:
     """Eye-in-hand calibration from a folder of chessboard data: ViSP pose files or the images.
 
     Without ``board``: reads ``pose_fPe_%d.yaml`` (or ``pose_rPe_%d.yaml``) with
@@ -287,6 +299,10 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     camera_path : path, optional
         The intrinsics (ViSP camera XML, ROS camera_info YAML, OpenCV YAML); default
         ``folder/camera.xml``, else ``folder/camera_info.yaml``.
+    configuration : str
+        ``"eye_in_hand"`` (default) or ``"eye_to_hand"``: the camera fixed in the cell, the board
+        on the end effector (pose files only; the result's camera is then ``bMc`` and its
+        target ``eMo``, see :func:`camtip.calibrate`).
 
     Returns
     -------
@@ -304,13 +320,14 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     from .estimation.handeye import MIN_POSES
     from .io.visp_yaml import HandEyeFileError
 
+    check_handeye_configuration(folder, board is not None, configuration)
     setup = load_handeye_setup(setup_path)
     measurements, images, tally = _handeye_measurements(folder, board, camera_path)
     if len(measurements) < MIN_POSES:
         raise HandEyeFileError("too few usable poses", path=str(folder),
                                expected=f"at least {MIN_POSES} pose pairs (robot pose and board pose)",
                                found=f"{len(measurements)}: {tally()}")
-    result = calibrate(measurements, setup)
+    result = calibrate(measurements, setup, configuration=configuration)
     result.images = images
     return result
 
@@ -361,6 +378,37 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
     return files
 
 
+
+
+def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: int = 12,
+                                      tilt_rad: float = np.deg2rad(30.0)) -> Path:
+    """Simulate eye-to-hand board data (:func:`camtip.simulate.simulate_eye_to_hand`) and write its files.
+
+    Writes ``pose_fPe_N.yaml`` (the end effector in the robot base) and ``pose_cPo_N.yaml``
+    (the board in the fixed camera), N from 0, as ViSP writes them, and ``truth.json``
+    (``camera_in_base``, ``target_in_end_effector``) into ``out`` (created if needed).
+
+    Returns
+    -------
+    Path
+        ``truth.json``.
+    """
+    import json
+
+    from .io.result_json import pose_to_dict
+    from .io.visp_yaml import write_pose_vector
+    from .simulate import simulate_eye_to_hand
+
+    simulation = simulate_eye_to_hand(poses, np.random.default_rng(seed), tilt_rad=tilt_rad)
+    out = prepare_output_folder(out)
+    header = f"camtip simulate --eye-to-hand --seed {seed}: {poses} poses"
+    for k in range(poses):
+        write_pose_vector(out / f"pose_fPe_{k}.yaml", simulation.bMe[k], header=header)
+        write_pose_vector(out / f"pose_cPo_{k}.yaml", simulation.cMo[k], header=header)
+    truth = {"camera_in_base": pose_to_dict(simulation.bMc_true),
+             "target_in_end_effector": pose_to_dict(simulation.eMo_true)}
+    atomic_write_text(out / "truth.json", json.dumps(truth, indent=2) + "\n")
+    return out / "truth.json"
 
 
 @dataclass

@@ -90,6 +90,10 @@ def _add_simulate(subparsers) -> None:
                         help="slider step, m (default 0.001; 0: exact offsets)")
     parser.add_argument("--robot-poses", action="store_true",
                         help="also write the end-effector pose in the robot base (tag oMe) on every line")
+    parser.add_argument("--eye-to-hand", action="store_true",
+                        help="write eye-to-hand pose files instead (camera fixed in the cell, board on the flange): "
+                             "pose_fPe_N.yaml, pose_cPo_N.yaml and truth.json, --measurements poses tilted by up to "
+                             "--tilt-deg (the other options do not apply)")
     parser.set_defaults(run=_run_simulate)
 
 
@@ -100,6 +104,9 @@ def _add_handeye(subparsers) -> None:
                                         "+ prior_std or robot_model (without: no prior, noise estimated)")
     parser.add_argument("--json", dest="json_path", help="also write the result JSON here")
     parser.add_argument("--report", metavar="DIR", help="also write figures (PNG) and report.md into DIR")
+    parser.add_argument("--eye-to-hand", action="store_true",
+                        help="the camera fixed in the cell, the board on the end effector: estimate the camera in "
+                             "the robot base (bMc) and the board on the end effector (eMo); pose files only")
     images = parser.add_argument_group("from the images (image-%%d.png paired with the robot pose files; "
                                        "pose_cPo files are then ignored)")
     images.add_argument("--board", choices=["chessboard", "charuco"], help="detect this board in the images")
@@ -137,7 +144,7 @@ def _board_from_args(args):
 def _run_handeye(args) -> int:
     from pathlib import Path
 
-    from .api import handeye
+    from .api import check_handeye_configuration, handeye
     from .errors import InputError
     from .io.files import check_output_files
     from .io.result_json import write_result_json
@@ -146,12 +153,15 @@ def _run_handeye(args) -> int:
             and Path(args.json_path).name.startswith("pose_"):
         raise InputError("refusing to write the result over a pose file", path=args.json_path,
                          expected="an output path that is not an input")
+    configuration = "eye_to_hand" if args.eye_to_hand else "eye_in_hand"
+    check_handeye_configuration(args.folder, args.board is not None, configuration, bool(args.report))
     check_output_files(args.json_path)
     if args.report:
         from .report.document import check_report_folder
 
         check_report_folder(args.report)
-    result = handeye(args.folder, setup_path=args.setup, board=_board_from_args(args), camera_path=args.camera_path)
+    result = handeye(args.folder, setup_path=args.setup, board=_board_from_args(args), camera_path=args.camera_path,
+                     configuration=configuration)
     if args.json_path:  # files first, as for solve
         write_result_json(args.json_path, result)
     return _finish(args, result, [])
@@ -244,6 +254,13 @@ def _run_simulate(args) -> int:
     if not (args.resolution >= 0 and args.spread >= 0):  # also refuses nan
         raise InputError("bad simulation parameters", expected="--resolution >= 0 and --spread >= 0",
                          found=f"{args.resolution} and {args.spread}")
+    if args.eye_to_hand:
+        from .api import simulate_eye_to_hand_to_directory
+
+        truth = simulate_eye_to_hand_to_directory(args.out, seed=args.seed, poses=args.measurements,
+                                                  tilt_rad=np.deg2rad(args.tilt_deg))
+        print(f"wrote {args.measurements} pose pairs (pose_fPe_N.yaml, pose_cPo_N.yaml) and {truth}")
+        return 0
     scenario = Scenario(args.measurements, args.spread, args.layout, np.deg2rad(args.tilt_deg), args.gross_errors)
     scenario.robot_poses = args.robot_poses
     setup = cell_setup(localization_noise=LocalizationNoise(np.array(args.noise_translation), args.noise_rotation),

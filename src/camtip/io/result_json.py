@@ -47,6 +47,15 @@ DESCRIPTIONS = {
     "target": "pose of the target (chessboard) in the robot base (bMo): p_base = bMo * p_target; covariance of "
               "eta in bMo_true = bMo * exp(eta), [v, w], target frame",
 }
+FRAME_DESCRIPTIONS = {
+    ("base", "camera"): "pose of the camera frame in the robot base (bMc, eye-to-hand: the camera fixed in the "
+                        "cell): p_base = bMc * p_camera; covariance of xi in bMc_true = bMc * exp(xi), [v, w], "
+                        "camera frame",
+    ("end_effector", "target"): "pose of the target (board) on the end effector (eMo, eye-to-hand): p_end_effector "
+                                "= eMo * p_target; covariance of eta in eMo_true = eMo * exp(eta), [v, w], target "
+                                "frame",
+}
+"""The descriptions of the poses whose frames are not those of :data:`DESCRIPTIONS` (keyed by child alone)."""
 RESIDUAL_KEYS = {"hole_in_camera": "residuals_m", "target_pose": "target_pose_residuals",
                  "hole_in_base": "hole_in_base_residuals_m"}
 """The JSON key of each kind of residual (``Diagnostics.residuals``): one key per meaning."""
@@ -54,7 +63,8 @@ RESIDUAL_KEYS = {"hole_in_camera": "residuals_m", "target_pose": "target_pose_re
 
 def _estimate(pose) -> dict:
     """A :class:`camtip.result.PoseEstimate` as JSON, with its frames."""
-    return {**pose_to_dict(pose.aMb, pose.covariance, DESCRIPTIONS[pose.child]),
+    description = FRAME_DESCRIPTIONS.get((pose.parent, pose.child), DESCRIPTIONS[pose.child])
+    return {**pose_to_dict(pose.aMb, pose.covariance, description),
             "parent": pose.parent, "child": pose.child}
 
 
@@ -125,11 +135,11 @@ def _sections(result) -> dict:
     if result.setup_points:
         document.update(_setup_points(result.setup_points))
     if result.target is not None:
-        document["target_in_base"] = _estimate(result.target)
+        document[f"target_in_{result.target.parent}"] = _estimate(result.target)
     if result.spread is not None:
         document["spread"] = _spread(result)
     if result.start_eMc is not None:
-        document["closed_form_camera_in_end_effector"] = pose_to_dict(result.start_eMc)
+        document[f"closed_form_camera_in_{result.camera.parent}"] = pose_to_dict(result.start_eMc)
     if result.images is not None:
         document["images"] = [record.as_dict() for record in result.images.records]
         document["pixel_sigma_px"] = result.images.pixel_sigma
@@ -145,9 +155,12 @@ def _spread(result) -> dict:
     spread = result.spread
     poses = [{"number": n, "translation_m": float(t), "rotation_rad": float(r)}
              for n, t, r in zip(result.numbers, spread.translation_m, spread.rotation_rad)]
+    if result.camera.parent == "base":  # eye-to-hand
+        text = "the target eMb_i * bMc * cMo_i away from target_in_end_effector: distance (m, end-effector frame)"
+    else:
+        text = "the target bMe_i * eMc * cMo_i away from target_in_base: distance (m, base frame)"
     return {
-        "description": "per pose, the target bMe_i * eMc * cMo_i away from target_in_base: "
-                       "distance (m, base frame) and rotation angle (rad)",
+        "description": f"per pose, {text} and rotation angle (rad)",
         "poses": poses,
         "translation_rms_m": spread.translation_rms_m,
         "rotation_rms_rad": spread.rotation_rms_rad,
@@ -162,7 +175,7 @@ def result_to_dict(result) -> dict:
         "kind": result.kind,
         "determined": result.determined,
         "undetermined_reasons": result.undetermined_reasons,
-        "camera_in_end_effector": _estimate(result.camera),
+        f"camera_in_{result.camera.parent}": _estimate(result.camera),
         **({} if shift is None else {"camera_shift_from_nominal": vars(shift)}),
         **_diagnostics(result),
         **_sections(result),

@@ -24,8 +24,11 @@ def _values(values, scale: float, digits: int) -> str:
 
 
 CAMERA_HEADING = "Camera pose in the end-effector frame (eMc: where the camera frame sits, seen from the end effector)"
+CAMERA_HEADINGS = {"end_effector": CAMERA_HEADING,
+                   "base": "Camera pose in the robot base (bMc: the camera fixed in the cell, eye-to-hand)"}
 TARGET_HEADINGS = {"part": "Part pose in the robot base (bMo, fused with the recorded robot poses)",
                    "target": "Target in the robot base (bMo)"}
+TARGET_FRAME_HEADINGS = {("end_effector", "target"): "Target on the end effector (eMo, the board on the flange)"}
 NOT_DETERMINED = "NOT DETERMINED: the data do not determine the answer; nothing is written to the robot model:"
 
 
@@ -52,9 +55,10 @@ def format_summary(result) -> str:
 def _headline(result) -> str:
     measurements = result.measurements
     kept = int(result.inliers.sum())
-    if result.kind == "handeye":
+    if result.kind in ("handeye", "eye_to_hand"):
         folder = f" from {Path(measurements.sources[0][0]).parent}" if measurements.sources else ""
-        return f"camtip handeye: {len(measurements)} poses{folder}, {kept} used"
+        configuration = " (eye-to-hand)" if result.kind == "eye_to_hand" else ""
+        return f"camtip handeye{configuration}: {len(measurements)} poses{folder}, {kept} used"
     return (f"camtip: {len(measurements)} measurements, {kept} used, "
             f"residual RMS {1e3 * result.residual_rms_m:.2f} mm")
 
@@ -68,10 +72,11 @@ def _verdict_lines(result) -> list[str]:
 
 def _camera_lines(result) -> list[str]:
     camera = pose_parameters(result.camera.aMb, result.camera.covariance)
+    heading = CAMERA_HEADINGS[result.camera.parent]
     if result.determined:
-        lines = ["", CAMERA_HEADING, *pose_lines(camera)]
+        lines = ["", heading, *pose_lines(camera)]
     else:
-        lines = ["", CAMERA_HEADING + " -- NOT DETERMINED, do not use it:",
+        lines = ["", heading + " -- NOT DETERMINED, do not use it:",
                  "  xyz        " + _values(camera.translation, 1e3, 2) + "  mm",
                  "  rpy        " + _values(camera.rpy, 180 / np.pi, 3) + "  deg"]
     shift = result.shift_from_nominal()
@@ -113,7 +118,9 @@ def _target_lines(result) -> list[str]:
     target = result.target
     if target is None:
         return []
-    return ["", TARGET_HEADINGS.get(target.child, f"{target.child} in {target.parent}"),
+    heading = TARGET_FRAME_HEADINGS.get((target.parent, target.child)) or TARGET_HEADINGS.get(
+        target.child, f"{target.child} in {target.parent}")
+    return ["", heading,
             *pose_lines(pose_parameters(target.aMb, target.covariance))]
 
 
@@ -127,7 +134,8 @@ def _spread_lines(result) -> list[str]:
     spread = result.spread
     if spread is None:
         return []
-    lines = ["", "Spread of the target over the poses (bMe_i eMc cMo_i away from bMo)"]
+    chain = "eMb_i bMc cMo_i away from eMo" if result.camera.parent == "base" else "bMe_i eMc cMo_i away from bMo"
+    lines = ["", f"Spread of the target over the poses ({chain})"]
     rejected = set(result.diagnostics.outliers)
     for i, (t, r) in enumerate(zip(spread.translation_m, spread.rotation_rad)):
         mark = "  rejected" if i in rejected else ""
@@ -191,6 +199,8 @@ def robot_model_lines(result) -> list[str]:
     """The calibrated joint origins and snippets (6 decimals); a sentence when not determined."""
     if not result.determined:
         return ["", "Nothing for the robot model: the data do not determine the answer (see NOT DETERMINED above)."]
+    if result.camera.parent == "base":
+        return _fixed_camera_lines(result)
     if result.robot_outputs is None:
         lines = ["", "For the robot model:",
                  f"  camera joint (parent: end effector, child: camera frame)  {urdf_origin(result.camera.aMb)}"]
@@ -214,3 +224,19 @@ def robot_model_lines(result) -> list[str]:
     reference = f"the model's {spec.tooltip_frame}" if spec.tooltip_frame else "tooltip_nominal"
     lines += [f"  xacro  {outputs.xacro_args(6)}  (relative to {reference})", f"  {outputs.tf_command(6)}"]
     return lines
+
+
+def _fixed_camera_lines(result) -> list[str]:
+    """Eye-to-hand: the camera joint from the robot base, as a URDF origin and a static tf line (no model patched)."""
+    from ..se3 import matrix_to_quaternion
+
+    bMc = result.camera.aMb
+    values = [*bMc[:3, 3], *matrix_to_quaternion(bMc[:3, :3])]
+    command = ("ros2 run tf2_ros static_transform_publisher "
+               + " ".join(f"--{n} {v:.6f}" for n, v in zip(("x", "y", "z", "qx", "qy", "qz", "qw"), values))
+               + " --frame-id base_link --child-frame-id camera_link")
+    return ["", "For the robot model (camera fixed in the cell; the URDF is not patched for eye-to-hand):",
+            f"  camera joint (parent: robot base, child: camera frame)  {urdf_origin(bMc)}",
+            f"  board on the flange (parent: end effector, child: target)  {urdf_origin(result.target.aMb)}",
+            f"  {command}",
+            "  (base_link and camera_link: rename them to your robot's base link and camera frame)"]

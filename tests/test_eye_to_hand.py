@@ -204,3 +204,57 @@ def test_offsets_refuse_the_eye_to_hand_configuration():
     sim = simulate_eye_to_hand(4, rng)
     with pytest.raises(Exception, match="eye_to_hand"):
         calibrate(Measurements(np.zeros((4, 3)), sim.cMo, bMe=sim.bMe), None, configuration="eye_to_hand")
+
+
+# --- the commands ---------------------------------------------------------------------
+
+import json  # noqa: E402
+
+from camtip.cli import main  # noqa: E402
+
+
+def test_simulate_then_handeye_eye_to_hand_writes_the_contract_json(tmp_path, capsys):
+    folder, out = tmp_path / "e2h", tmp_path / "result.json"
+    assert main(["simulate", "--eye-to-hand", "--out", str(folder), "--seed", "4", "--measurements", "12"]) == 0
+    assert (folder / "pose_fPe_11.yaml").exists() and (folder / "pose_cPo_11.yaml").exists()
+    assert main(["handeye", str(folder), "--eye-to-hand", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "Camera pose in the robot base" in printed and "static_transform_publisher" in printed
+    result, truth = json.loads(out.read_text()), json.loads((folder / "truth.json").read_text())
+    assert result["kind"] == "eye_to_hand" and result["determined"] is True
+    assert "camera_in_end_effector" not in result and "target_in_base" not in result
+    for key in ("camera_in_base", "target_in_end_effector"):
+        pose = result[key]
+        assert set(pose) >= {"translation", "quaternion_xyzw", "rpy", "covariance"}
+        assert np.array(pose["covariance"]).shape == (6, 6)
+        error = np.subtract(pose["translation"], truth[key]["translation"])
+        assert np.all(np.abs(error) < 3 * np.array(pose["translation_std"]) + 1e-9), (key, error)
+    assert result["outliers"] == [] and result["unobservable"] == []
+    assert not any("configuration" in w for w in result["warning_codes"])
+
+
+def test_eye_in_hand_files_given_eye_to_hand_warn_naming_the_flag(tmp_path, capsys):
+    from camtip.io.visp_yaml import write_pose_vector
+
+    sim = simulate_hand_eye(10, np.random.default_rng(12))
+    for k in range(10):
+        write_pose_vector(tmp_path / f"pose_fPe_{k}.yaml", sim.bMe[k])
+        write_pose_vector(tmp_path / f"pose_cPo_{k}.yaml", sim.cMo[k])
+    out = tmp_path / "r.json"
+    main(["handeye", str(tmp_path), "--eye-to-hand", "--json", str(out)])
+    result = json.loads(out.read_text())
+    assert "configuration" in result["warning_codes"]
+    assert any("--eye-to-hand" in w for w in result["warnings"])
+
+
+@pytest.mark.parametrize("extra", [["--board", "chessboard", "--board-size", "9x6", "--square", "0.02"],
+                                   ["--report", "rep"]])
+def test_board_or_report_with_eye_to_hand_exit_2_not_yet(tmp_path, capsys, monkeypatch, extra):
+    monkeypatch.chdir(tmp_path)
+    folder = tmp_path / "e2h"
+    assert main(["simulate", "--eye-to-hand", "--out", str(folder), "--measurements", "4"]) == 0
+    out = tmp_path / "x.json"
+    assert main(["handeye", str(folder), "--eye-to-hand", "--json", str(out), *extra]) == 2
+    error = capsys.readouterr().err
+    assert "not yet supported" in error and len(error.strip().splitlines()) == 1
+    assert not out.exists()

@@ -281,8 +281,6 @@ def simulate_hand_eye(count: int, rng: np.random.Generator, *, tilt_rad: float =
     ``noise`` (translation along the camera axes, rotation), ``bMe`` the robot noise
     (``RobotPoseNoise()`` by default) as right twists.
     """
-    from .model import RobotPoseNoise
-
     setup = cell_setup()
     if eMc_true is None:
         prior_std = np.array([setup.prior_std_translation_m] * 3 + [setup.prior_std_rotation_rad] * 3)
@@ -300,14 +298,23 @@ def simulate_hand_eye(count: int, rng: np.random.Generator, *, tilt_rad: float =
         rotation = np.column_stack([depth, y, np.cross(depth, y)])
         rotation = rotation @ se3.exp_so3(np.array([rng.uniform(-np.pi, np.pi), 0.0, 0.0]))
         oMc[k] = se3.make_pose(rotation, view * rng.uniform(0.4, 0.7) + rng.normal(size=3) * 0.02)
-    bMe_true = bMo @ oMc @ se3.inverse(eMc_true)
-    cMo = se3.inverse(oMc)
+    bMe, cMo = _noisy_pairs(bMo @ oMc @ se3.inverse(eMc_true), se3.inverse(oMc), rng, noise, robot_noise)
+    return HandEyeSimulation(bMe, cMo, eMc_true, bMo)
+
+
+def _noisy_pairs(bMe_true: np.ndarray, cMo_true: np.ndarray, rng: np.random.Generator, noise: LocalizationNoise,
+                 robot_noise) -> tuple[np.ndarray, np.ndarray]:
+    """``(bMe, cMo)`` (N, 4, 4) as recorded: ``cMo`` with ``noise`` (translation along the camera axes, then
+    rotation on the right), ``bMe`` with the robot noise (``RobotPoseNoise()`` when None) as right twists."""
+    from .model import RobotPoseNoise
+
+    count = len(bMe_true)
+    cMo = cMo_true.copy()
     cMo[:, :3, 3] += rng.normal(size=(count, 3)) * noise.translation_m
     cMo[:, :3, :3] = cMo[:, :3, :3] @ se3.exp_so3(rng.normal(size=(count, 3)) * noise.rotation_rad)
     robot_noise = robot_noise if robot_noise is not None else RobotPoseNoise()
     sigma = np.array([robot_noise.translation_m] * 3 + [robot_noise.rotation_rad] * 3)
-    bMe = bMe_true @ se3.exp_se3(rng.normal(size=(count, 6)) * sigma)
-    return HandEyeSimulation(bMe, cMo, eMc_true, bMo)
+    return bMe_true @ se3.exp_se3(rng.normal(size=(count, 6)) * sigma), cMo
 
 
 @dataclass
@@ -362,8 +369,6 @@ def simulate_eye_to_hand(count: int, rng: np.random.Generator, *, tilt_rad: floa
     along the camera axes, rotation), ``bMe`` the robot noise (``RobotPoseNoise()`` by
     default), both as right twists, as :func:`simulate_hand_eye`.
     """
-    from .model import RobotPoseNoise
-
     position = EYE_TO_HAND_CAMERA + rng.uniform(-0.05, 0.05, size=3)
     bMc = se3.make_pose(_looking_at(position, EYE_TO_HAND_WORKSPACE) @ se3.exp_so3(rng.normal(size=3) * 0.05),
                         position)
@@ -381,11 +386,5 @@ def simulate_eye_to_hand(count: int, rng: np.random.Generator, *, tilt_rad: floa
         else:
             turn = se3.exp_so3(np.asarray(axis_b, dtype=float) * rng.uniform(-1.0, 1.0) * tilt_rad)
         bMo[k] = se3.make_pose(turn @ facing, EYE_TO_HAND_WORKSPACE + rng.uniform(-0.12, 0.12, size=3))
-    bMe_true = bMo @ se3.inverse(eMo)
-    cMo = se3.inverse(bMc) @ bMo
-    cMo[:, :3, 3] += rng.normal(size=(count, 3)) * noise.translation_m
-    cMo[:, :3, :3] = cMo[:, :3, :3] @ se3.exp_so3(rng.normal(size=(count, 3)) * noise.rotation_rad)
-    robot_noise = robot_noise if robot_noise is not None else RobotPoseNoise()
-    sigma = np.array([robot_noise.translation_m] * 3 + [robot_noise.rotation_rad] * 3)
-    bMe = bMe_true @ se3.exp_se3(rng.normal(size=(count, 6)) * sigma)
+    bMe, cMo = _noisy_pairs(bMo @ se3.inverse(eMo), se3.inverse(bMc) @ bMo, rng, noise, robot_noise)
     return EyeToHandSimulation(bMe, cMo, bMc, eMo)

@@ -79,8 +79,8 @@ def _rejecting(monkeypatch, change):
     """``camtip.api.calibrate`` with its result's diagnostics changed by ``change``."""
     real = camtip.api.calibrate
 
-    def calibrate(measurements, setup):
-        result = real(measurements, setup)
+    def calibrate(measurements, setup, **options):
+        result = real(measurements, setup, **options)
         change(result.diagnostics)
         return result
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -166,6 +168,9 @@ def test_rotations_about_one_axis_name_the_undetermined_directions_in_the_base()
         assert abs(direction.axis_direction_e @ axis) > 0.99  # the base frame, for bMc
         assert "in the robot base frame" in direction.description
         assert "all rotations about one axis" in direction.description
+        # the hint names the axis of the motions in the base (either sign)
+        hint = re.search(r"one axis, \(([^)]*)\) in the robot base frame", direction.description)
+        assert hint and abs(np.array([float(x) for x in hint.group(1).split(",")]) @ axis) > 0.99
 
 
 def test_identical_poses_refuse_clearly():

@@ -263,3 +263,24 @@ def test_board_or_report_with_eye_to_hand_exit_2_not_yet(tmp_path, capsys, monke
     error = capsys.readouterr().err
     assert "not yet supported" in error and len(error.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_a_setup_gives_the_noise_and_the_camera_in_the_base(tmp_path, capsys):
+    """camera_nominal in a setup with --eye-to-hand is the prior of bMc; a robot_model is refused (not yet)."""
+    folder = tmp_path / "e2h"
+    assert main(["simulate", "--eye-to-hand", "--out", str(folder), "--seed", "5", "--measurements", "8"]) == 0
+    truth = json.loads((folder / "truth.json").read_text())["camera_in_base"]
+    setup = tmp_path / "setup.yaml"
+    setup.write_text("camera_nominal:\n  translation: [%s]\n  quaternion_xyzw: [%s]\n"
+                     "prior_std:\n  translation_m: 0.005\n  rotation_rad: 0.02\n"
+                     % (", ".join(map(repr, truth["translation"])), ", ".join(map(repr, truth["quaternion_xyzw"]))))
+    out = tmp_path / "r.json"
+    assert main(["handeye", str(folder), "--eye-to-hand", "--setup", str(setup), "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    camera = result["camera_in_base"]
+    # the nominal is compared with bMc (an eMc reading would put it metres away)
+    assert result["camera_shift_from_nominal"]["translation_m"] < 0.005
+    error = np.subtract(camera["translation"], truth["translation"])
+    assert np.all(np.abs(error) < 3 * np.array(camera["translation_std"]))
+    setup.write_text("robot_model:\n  urdf: robot.urdf\n")
+    assert main(["handeye", str(folder), "--eye-to-hand", "--setup", str(setup)]) == 2

@@ -322,6 +322,11 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
 
     check_handeye_configuration(folder, board is not None, configuration)
     setup = load_handeye_setup(setup_path)
+    if setup is not None and setup.robot_model is not None and configuration == "eye_to_hand":
+        raise InputError("eye-to-hand with a robot_model in the setup is not yet supported (its camera joint "
+                         "hangs from the end effector)", path=setup.path,
+                         expected="a setup without robot_model: camera_nominal (the camera in the robot base) "
+                                  "with prior_std, and the noise keys", found="robot_model")
     measurements, images, tally = _handeye_measurements(folder, board, camera_path)
     if len(measurements) < MIN_POSES:
         raise HandEyeFileError("too few usable poses", path=str(folder),

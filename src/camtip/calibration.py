@@ -705,7 +705,7 @@ def configuration_misfit(measurements: Measurements, noise: FusedNoise, pairs: _
     model = pairs.model(measurements, noise)
     values = model.start({pairs.camera[0]: pairs.closed_form(measurements)})
     weights = np.linalg.inv(model.covariances(values))
-    fit = gauss_newton(model, weights, values, max_iterations=30)
+    fit = gauss_newton(model, weights, values, max_iterations=10)  # a figure of misfit, not an estimate
     residuals = model.residuals(fit.values)
     return float(np.median(mahalanobis2(residuals, np.linalg.inv(model.covariances(fit.values)))))
 

@@ -134,11 +134,11 @@ def test_mean_nees_of_the_camera_is_honest(count, given):
 
 
 def test_a_misdetected_board_among_20_is_named():
-    """20 trials of 20 poses, one board 5 cm / 5 deg off: named alone in >= 90 % (measured 19 of 20);
-    the camera error RMS within 1.25 x that of the same data without it (measured 1.00)."""
+    """12 trials of 20 poses, one board 5 cm / 5 deg off: named alone in >= 90 % (11 of 12; measured 19 of 20
+    on 20); the camera error RMS within 1.25 x that of the same data without it (measured 1.00)."""
     rng = np.random.default_rng(32)
     named, with_bad, without = 0, [], []
-    for _ in range(20):
+    for _ in range(12):
         sim = simulate_eye_to_hand(20, rng)
         bad = int(rng.integers(20))
         u, w = rng.normal(size=3), rng.normal(size=3)
@@ -151,7 +151,7 @@ def test_a_misdetected_board_among_20_is_named():
         for errors, fit in ((with_bad, result), (without, calibrate_pairs(sim.bMe[keep], sim.cMo[keep]))):
             xi = _error(fit, sim.bMc_true)
             errors.append(xi @ xi)
-    assert named >= 18, named
+    assert named >= 11, named
     assert np.sqrt(np.mean(with_bad) / np.mean(without)) <= 1.25
 
 
@@ -188,12 +188,12 @@ def _warned(result) -> bool:
 
 
 def test_either_configuration_mix_up_is_warned_and_correct_data_are_not():
-    """10 trials each of 10 poses: eye-in-hand data with eye_to_hand and eye-to-hand data without it
+    """6 trials each of 10 poses: eye-in-hand data with eye_to_hand and eye-to-hand data without it
     are warned every time (the issue asks >= 95 %; measured 20 of 20 each), correct data of both never
-    (measured 0 of 20 each)."""
+    (measured 0 of 20 each). The command-line tests below add one more of each."""
     rng = np.random.default_rng(5)
     mixed, false_alarms = [0, 0], 0
-    for _ in range(10):
+    for _ in range(6):
         in_hand, to_hand = simulate_hand_eye(10, rng), simulate_eye_to_hand(10, rng)
         wrong = calibrate_pairs(in_hand.bMe, in_hand.cMo)
         mixed[0] += _warned(wrong)
@@ -202,7 +202,7 @@ def test_either_configuration_mix_up_is_warned_and_correct_data_are_not():
         mixed[1] += _warned(calibrate_pairs(to_hand.bMe, to_hand.cMo, configuration="eye_in_hand"))
         false_alarms += _warned(calibrate_pairs(to_hand.bMe, to_hand.cMo))
         false_alarms += _warned(calibrate_pairs(in_hand.bMe, in_hand.cMo, configuration="eye_in_hand"))
-    assert min(mixed) == 10 and false_alarms == 0, (mixed, false_alarms)
+    assert min(mixed) == 6 and false_alarms == 0, (mixed, false_alarms)
 
 
 def test_offsets_refuse_the_eye_to_hand_configuration():

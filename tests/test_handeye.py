@@ -399,3 +399,13 @@ def test_motion_axes_with_two_relative_rotations_above_the_floor():
     assert count == 1 and abs(axis[0]) > 0.99
     count, _ = motion_axes(np.array([turn([0, 0, 0]), turn([0.52, 0, 0]), turn([0, 0.52, 0])]))
     assert count == 2
+
+
+@pytest.mark.parametrize("poses, caveat", [(10, True), (20, False)])
+def test_noise_estimated_from_few_poses_says_its_uncertainty_may_be_optimistic(poses, caveat):
+    """bench/handeye.py's held-out generator: from 10 poses the estimated robot noise is poorly separated from
+    the board's (mean NEES 14); the noise_estimated warning then says the ± may be optimistic."""
+    sim = simulate_hand_eye(poses, np.random.default_rng(4))
+    result = calibrate_hand_eye(sim.bMe, sim.cMo)
+    (warning,) = [w for w in result.diagnostics.warnings if w.code == "noise_estimated"]
+    assert ("may be optimistic" in warning and "robot_pose_noise" in warning) == caveat, str(warning)

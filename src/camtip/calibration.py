@@ -58,6 +58,9 @@ MAX_OUTLIER_SHARE = 0.3
 """Rejecting more than this share of the measurements points at the noise model or the setup."""
 CAMERA_UNCERTAIN_DEG = 1.0
 """A hand-eye camera rotation more uncertain than this (1 sigma, worst axis) is warned about."""
+FEW_POSES_FOR_NOISE = 20
+"""Below this many poses the estimated hand-eye noise is said to be uncertain: on bench/handeye.py's held-out
+generator (robot error 4 x the default) the mean NEES was 25 at 5 poses, 14 at 10, 7.9 at 20."""
 ISOTROPIC_START_M = 0.003
 """Start of the isotropic noise estimated when the setup gives no localization_noise (an RGB-D depth sigma)."""
 IMPLAUSIBLE_NOISE_FACTOR = 20.0
@@ -655,9 +658,14 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     fit = robust.fit
     camera = fit.values[key]
     if estimated:
+        few = int(robust.inliers.sum()) < FEW_POSES_FOR_NOISE and any(g.startswith("robot") for g in estimated)
+        caveat = (f"; from {int(robust.inliers.sum())} poses the robot's share of the noise is poorly separated from "
+                  "the board's and the ± may be optimistic (up to 2x where the robot's error dominates, "
+                  "bench/handeye.py): give robot_pose_noise" if few else "")
         warnings.append(CalibrationWarning(
             "noise_estimated", f"no noise model given for {', '.join(estimated)}: estimated from the residuals "
-                               f"({_noise_text(model.noise)}); give it in --setup for a better-founded result"))
+                               f"({_noise_text(model.noise)}); give it in --setup for a better-founded result"
+                               f"{caveat}"))
     warnings += _fit_warnings(robust, measurements, alpha, lambda i: _pose_residual_text(robust.residuals[i]))
     test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, [], setup, key)
     warnings += mismatch + _configuration_warning(measurements, start_noise, pairs)

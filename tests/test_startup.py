@@ -9,7 +9,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "hostile"
-HEAVY = ["scipy", "pinocchio", "matplotlib", "cv2", "pandas", "hypothesis", "numpy.random._examples"]
+HEAVY = ["scipy", "pinocchio", "matplotlib", "cv2", "pandas", "hypothesis", "numpy.random._examples",
+         "numpy.ma"]  # numpy.ma: 11 ms, loaded by np.unique (np.setdiff1d) on the solve path once
 
 SCRIPT = """
 import json, sys

@@ -186,7 +186,9 @@ def schur_complement(information: np.ndarray, keep: np.ndarray) -> np.ndarray:
     ``H_kk - H_kr pinv(H_rr) H_rk``: what the information says about ``keep`` when nothing
     is known of the rest. ``keep`` is an index array into the rows of ``information``.
     """
-    rest = np.setdiff1d(np.arange(len(information)), keep)
+    others = np.ones(len(information), dtype=bool)
+    others[keep] = False
+    rest = np.flatnonzero(others)  # not np.setdiff1d: its np.unique loads numpy.ma (11 ms of start-up)
     h_kk = information[np.ix_(keep, keep)]
     if len(rest) == 0:
         return h_kk

@@ -24,7 +24,8 @@ import numpy as np
 from . import se3
 from .errors import EstimationError
 from .estimation.consistency import FitTest, score_test, whole_fit_test
-from .estimation.observability import describe_direction, unobservable_directions
+from .estimation.observability import (describe_direction, format_vector, undetermined_point_axes,
+                                       unobservable_directions)
 from .estimation.points import HoleInCamera
 from .estimation.solver import (DEFAULT_ALPHA, NoiseEstimate, Prior, RobustFit, gauss_newton, mahalanobis2,
                                 robust_solve_estimating_noise)
@@ -202,31 +203,12 @@ def _setup_points(robust: RobustFit, setup: Setup) -> tuple[list[PointEstimate],
         fit = robust.fit
         estimates.append(PointEstimate(name, frame, np.asarray(getattr(setup, name), dtype=float).copy(),
                                        fit.values[key].copy(), fit.covariance(key), std))
-        for axis, ratio in _undetermined_axes(fit.data_information_on(key), std):
+        for axis, ratio in undetermined_point_axes(fit.data_information_on(key), std):
             warnings.append(CalibrationWarning(
-                "unobservable", f"{name} along ({', '.join(f'{a:+.4f}' for a in axis)}) in the {frame} frame is "
+                "unobservable", f"{name} along {format_vector(axis)} in the {frame} frame is "
                                 f"not determined (the data carry {ratio:.0%} of its tolerance's information along "
                                 f"it): its estimate there is the drawing value"))
     return estimates, warnings
-
-
-def _undetermined_axes(data_information: np.ndarray, std: float, ratio: float = 0.25):
-    """Unit axes (a canonical basis of the subspace) where the data carry less than ``ratio`` of the prior's information.
-
-    The subspace is that of the eigenvalues below ``ratio / std^2``; its basis is taken from
-    the projector onto it (unique, whatever the eigen-solver's order): the canonical axes
-    projected, the longest first, orthonormalised, each signed so its largest component is
-    positive.
-    """
-    values, vectors = np.linalg.eigh(data_information * std**2)
-    weak = vectors[:, values < ratio]
-    projector = weak @ weak.T
-    axes = []
-    for column in np.argsort(-np.diag(projector), kind="stable")[:weak.shape[1]]:
-        axis = projector[:, column] - sum((projector[:, column] @ a) * a for a in axes)
-        axis = axis / np.linalg.norm(axis)
-        axes.append(axis * np.sign(axis[np.argmax(np.abs(axis))]))
-    return [(axis, float(max(axis @ data_information @ axis * std**2, 0.0))) for axis in axes]
 
 
 # --- the whole-fit test and the setup value that best explains a failure ------------------

@@ -167,7 +167,7 @@ def _offset_layout(points_e: np.ndarray) -> tuple[str, np.ndarray]:
     return ["point", "line", "plane", "volume"][spread], extents
 
 
-def _vector(values: np.ndarray) -> str:
+def format_vector(values: np.ndarray) -> str:
     """``(+0.1234, ...)``: four decimals, no ``-0.0000``."""
     return "(" + ", ".join(f"{(x if abs(x) >= 5e-5 else 0.0):+.4f}" for x in values) + ")"
 
@@ -178,10 +178,10 @@ def describe_direction(direction: Direction, hint: str, *, reference: str = "pri
     the end effector, or the robot base for a camera fixed in the cell), the share of information
     ``carrier`` carry along it against the ``reference``, and ``hint`` (what to do)."""
     if direction.kind == "translation":
-        what = f"translation of the camera along {_vector(direction.axis_direction_e)}"
+        what = f"translation of the camera along {format_vector(direction.axis_direction_e)}"
     else:
-        what = (f"rotation of the camera about the axis through {_vector(direction.axis_point_e)} m "
-                f"along {_vector(direction.axis_direction_e)}")
+        what = (f"rotation of the camera about the axis through {format_vector(direction.axis_point_e)} m "
+                f"along {format_vector(direction.axis_direction_e)}")
     return (f"{what} in the {frame} frame {verb} ({carrier} carry {direction.information_ratio:.0%} of "
             f"the {reference} information along it): {hint}")
 
@@ -270,3 +270,23 @@ def unobservable_directions(
             direction.description = _describe(direction, layout, extents)
             directions.append(direction)
     return directions
+
+
+def undetermined_point_axes(data_information: np.ndarray, std: float, ratio: float = UNOBSERVABLE_RATIO):
+    """Unit axes (a canonical basis) of a point's directions where the data carry less than ``ratio`` of the
+    information of an isotropic prior of ``std`` (m), with the data's share along each: ``[(axis (3,), share)]``.
+
+    The subspace is that of the eigenvalues below ``ratio / std^2``; its basis is taken from
+    the projector onto it (unique, whatever the eigen-solver's order): the canonical axes
+    projected, the longest first, orthonormalised, each signed so its largest component is
+    positive.
+    """
+    values, vectors = np.linalg.eigh(data_information * std**2)
+    weak = vectors[:, values < ratio]
+    projector = weak @ weak.T
+    axes = []
+    for column in np.argsort(-np.diag(projector), kind="stable")[:weak.shape[1]]:
+        axis = projector[:, column] - sum((projector[:, column] @ a) * a for a in axes)
+        axis = axis / np.linalg.norm(axis)
+        axes.append(axis * np.sign(axis[np.argmax(np.abs(axis))]))
+    return [(axis, float(max(axis @ data_information @ axis * std**2, 0.0))) for axis in axes]

@@ -17,3 +17,11 @@ def test_chi2_quantile_refuses_bad_arguments():
         chi2_quantile(1.0, 3)
     with pytest.raises(ValueError, match="degrees of freedom"):
         chi2_quantile(0.5, 0)
+
+
+@pytest.mark.parametrize("dof", [2001, 5000, 60000])
+def test_the_tail_of_many_dof_is_the_cube_root_approximation_within_its_stated_error(dof):
+    from camtip.estimation.stats import chi2_survival
+
+    for tail, relative in ((0.5, 1e-5), (1e-3, 1e-3), (1e-9, 1.2e-2)):
+        assert chi2_survival(chi2.isf(tail, dof), dof) == pytest.approx(tail, rel=relative)

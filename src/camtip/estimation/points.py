@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import se3
-from .unknowns import CAMERA, SetupPoints, kinds_of
+from .unknowns import CAMERA, HOLE, SetupPoints, kinds_of
 
 class HoleInCamera:
     """The measurements of step 1 as residual blocks of the solver.
@@ -45,6 +45,8 @@ class HoleInCamera:
         self.keys = (CAMERA, *points.free)
         self.kinds = kinds_of(self.keys)
         self._covariances = sum(noise_groups.values())
+        # with the hole a constant, h_i is computed once (every residual and Jacobian needs it)
+        self._fixed_holes_c = None if HOLE in points.free else se3.transform_points(cMo, points.hole_in_part)
 
     def __len__(self) -> int:
         return len(self.cMo)
@@ -62,6 +64,8 @@ class HoleInCamera:
 
     def holes_c(self, values) -> np.ndarray:
         """``h_i = cMo_i @ o_h`` (N, 3), camera frame, m."""
+        if self._fixed_holes_c is not None:
+            return self._fixed_holes_c
         return se3.transform_points(self.cMo, self.points.hole(values))
 
     def residuals(self, values) -> np.ndarray:

@@ -12,6 +12,17 @@ from __future__ import annotations
 import math
 
 
+WILSON_HILFERTY_DOF = 2000
+"""Above this many dof the upper tail is Wilson and Hilferty's cube-root normal approximation: the exact
+sum has dof/2 terms (the whole-fit test of 1e5 measurements has 3e5), and there the approximation is
+within 0.1 % of the exact tail at 1e-3, 1 % at 1e-9 (``tests/test_stats.py``, against scipy)."""
+
+
+def _wilson_hilferty_survival(x: float, dof: int) -> float:
+    z = ((x / dof) ** (1.0 / 3.0) - (1.0 - 2.0 / (9.0 * dof))) / math.sqrt(2.0 / (9.0 * dof))
+    return 0.5 * math.erfc(z / math.sqrt(2.0))
+
+
 def chi2_cdf(x: float, dof: int) -> float:
     """CDF of the chi-square distribution with any integer ``dof >= 1`` at ``x``."""
     return 1.0 - chi2_survival(x, dof)
@@ -52,6 +63,8 @@ def chi2_survival(x: float, dof: int) -> float:
     dof = int(dof)
     if x <= 0.0:
         return 1.0
+    if dof > WILSON_HILFERTY_DOF:
+        return _wilson_hilferty_survival(x, dof)
     half = x / 2.0
     if dof % 2 == 0:
         logs = [-half + k * math.log(half) - math.lgamma(k + 1) for k in range(dof // 2)]

@@ -616,7 +616,8 @@ CONFIGURATION_FACTOR = 10.0
 """The configuration mix-up warning fires when the other configuration's fit of the same poses, with
 the same noise model, has a median chi-square (6 dof) this many times smaller than the one asked
 for (about 3 times smaller residuals): a right configuration fits at the noise level, a wrong one
-leaves residuals of the robot's motion (centimetres, degrees)."""
+leaves residuals of the robot's motion (centimetres, degrees). A configuration whose own median is within
+the factor of the noise model's (10 x 5.35) fits as expected and is not compared (the other fit is skipped)."""
 
 
 def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: float,
@@ -704,7 +705,10 @@ def _configuration_warning(measurements: Measurements, noise: FusedNoise,
                            pairs: _PosePairs) -> list[CalibrationWarning]:
     """``configuration``: the other configuration fits these poses :data:`CONFIGURATION_FACTOR` times better."""
     other = EYE_IN_HAND if pairs.eye_to_hand else EYE_TO_HAND
-    own, theirs = configuration_misfit(measurements, noise, pairs), configuration_misfit(measurements, noise, other)
+    own = configuration_misfit(measurements, noise, pairs)
+    if own <= CONFIGURATION_FACTOR * chi2_quantile(0.5, 6):
+        return []  # the poses fit this configuration as the noise model expects (within the factor): no mix-up
+    theirs = configuration_misfit(measurements, noise, other)
     if not own > CONFIGURATION_FACTOR * theirs:
         return []
     if pairs.eye_to_hand:

@@ -177,3 +177,18 @@ def test_the_canonical_basis_names_the_axes_it_stands_for():
     data = _information_with_null_space(null, prior, np.zeros(3), rng)
     directions = unobservable_directions(data, prior, eMc, points)
     np.testing.assert_allclose([d.axis_direction_e for d in directions], np.eye(3), atol=1e-9)
+
+
+def test_a_point_undetermined_in_a_plane_is_named_by_the_frame_axes_projected_on_it(rng):
+    """The setup points' test uses the camera's canonical basis: a 2-D null space gets the frame's x and y
+    when it is the xy plane, and an orthonormal basis of itself, each axis a unit vector, when it is tilted."""
+    from camtip.estimation.observability import undetermined_point_axes
+
+    axes = [axis for axis, _ in undetermined_point_axes(np.diag([0.0, 0.0, 1e6]), 0.002)]
+    np.testing.assert_allclose(axes, [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], atol=1e-12)
+    rotation = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    tilted = undetermined_point_axes(rotation @ np.diag([0.0, 0.0, 1e6]) @ rotation.T, 0.002)
+    basis = np.array([axis for axis, _ in tilted])
+    np.testing.assert_allclose(basis @ basis.T, np.eye(2), atol=1e-9)
+    np.testing.assert_allclose(basis @ rotation[:, 2], 0.0, atol=1e-9)  # inside the null space
+    assert all(share < 1e-9 for _, share in tilted)

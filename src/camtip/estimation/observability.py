@@ -273,20 +273,16 @@ def unobservable_directions(
 
 
 def undetermined_point_axes(data_information: np.ndarray, std: float, ratio: float = UNOBSERVABLE_RATIO):
-    """Unit axes (a canonical basis) of a point's directions where the data carry less than ``ratio`` of the
-    information of an isotropic prior of ``std`` (m), with the data's share along each: ``[(axis (3,), share)]``.
+    """Unit axes of a point's directions where the data carry less than ``ratio`` of the information
+    of an isotropic prior of ``std`` (m), with the data's share along each: ``[(axis (3,), share)]``.
 
-    The subspace is that of the eigenvalues below ``ratio / std^2``; its basis is taken from
-    the projector onto it (unique, whatever the eigen-solver's order): the canonical axes
-    projected, the longest first, orthonormalised, each signed so its largest component is
-    positive.
+    The same canonical basis as the camera's (:func:`_part_basis`: weakest first, inside a group of
+    equal shares the frame's axes projected and orthonormalised), whatever the eigen-solver's order.
     """
-    values, vectors = np.linalg.eigh(data_information * std**2)
-    weak = vectors[:, values < ratio]
-    projector = weak @ weak.T
-    axes = []
-    for column in np.argsort(-np.diag(projector), kind="stable")[:weak.shape[1]]:
-        axis = projector[:, column] - sum((projector[:, column] @ a) * a for a in axes)
-        axis = axis / np.linalg.norm(axis)
-        axes.append(axis * np.sign(axis[np.argmax(np.abs(axis))]))
-    return [(axis, float(max(axis @ data_information @ axis * std**2, 0.0))) for axis in axes]
+    prior_information = np.eye(3) / std**2
+    shares, vectors = information_ratios(data_information, prior_information)
+    weak = vectors[:, shares < ratio]
+    if weak.shape[1] == 0:
+        return []
+    basis = _part_basis(weak, std * np.eye(3), data_information, prior_information)
+    return [(u / np.linalg.norm(u), float(max(u @ data_information @ u, 0.0))) for u in basis.T]

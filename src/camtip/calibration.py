@@ -236,16 +236,21 @@ def _whole_fit(noise: NoiseEstimate, estimated: list[str]) -> FitTest:
     return replace(test, passed=worst <= IMPLAUSIBLE_NOISE_FACTOR**2, noise_scale=worst)
 
 
-def _mismatch_warning(test: FitTest, noise: NoiseEstimate, priors: list[Prior], free_candidates,
+def _mismatch_warning(test: FitTest, noise: NoiseEstimate, priors: list[Prior], extend, free: tuple[str, ...],
                       estimated: list[str]) -> list[CalibrationWarning]:
-    """``model_mismatch``: the whole-fit test failed; name the setup value that best explains it."""
+    """``model_mismatch``: the whole-fit test failed; name the setup value that best explains it.
+
+    ``extend(keys)`` builds the block set with the setup points ``keys`` free (None: no setup points);
+    each point not in ``free`` is score-tested, with the block sets built only now the test has failed.
+    """
     if test.passed:
         return []
     robust = noise.robust
     kept = np.arange(len(robust.inliers)) if _too_many_outliers(robust) else np.flatnonzero(robust.inliers)
     weights = np.linalg.inv(robust.covariances[kept])
     best = None
-    for key, extended in free_candidates:
+    candidates = [] if extend is None else [(key, extend(free + (key,))) for key in SETUP_POINTS if key not in free]
+    for key, extended in candidates:
         values = {**extended.points.nominal(), **robust.fit.values}
         result = score_test(extended.subset(kept), values, weights, priors, (key,))
         if best is None or result.p_value < best[1].p_value:
@@ -289,12 +294,13 @@ def _rejection(robust: RobustFit, test: FitTest, shift: CameraShift | None) -> s
             "the pairing of the files, hole_in_part and camera_nominal")
 
 
-def _check_whole_fit(noise: NoiseEstimate, estimated, priors, candidates, setup: Setup | None, key: str = CAMERA):
+def _check_whole_fit(noise: NoiseEstimate, estimated, priors, setup: Setup | None, key: str = CAMERA, *,
+                     extend=None, free: tuple[str, ...] = ()):
     """The whole-fit test, its warning, and the rejection reason (None when the fit may be trusted).
 
     ``key`` is the camera's (``camera_nominal`` is its nominal value)."""
     test = _whole_fit(noise, estimated)
-    warnings = _mismatch_warning(test, noise, priors, candidates, estimated)
+    warnings = _mismatch_warning(test, noise, priors, extend, free, estimated)
     has_nominal = setup is not None and np.all(np.isfinite(setup.eMc_nominal))
     shift = camera_shift(noise.robust.fit.values[key], setup) if has_nominal else None
     return test, warnings, _rejection(noise.robust, test, shift)
@@ -341,9 +347,9 @@ def _calibrate_points(measurements: Measurements, setup: Setup, alpha: float) ->
         hole_only = localization_covariances(measurements.cMo, setup.hole_in_part, setup.localization_noise)
     warnings += _fit_warnings(robust, measurements, alpha,
                               lambda i: f"{1e3 * np.linalg.norm(robust.residuals[i]):.1f} mm")
-    candidates = [(key, _hole_in_camera(measurements, setup, groups, free + (key,)))
-                  for key in SETUP_POINTS if key not in free]
-    test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, candidates, setup)
+    test, mismatch, rejected = _check_whole_fit(
+        noise, estimated, priors, setup, free=free,
+        extend=lambda keys: _hole_in_camera(measurements, setup, groups, keys))
     warnings += mismatch
     eMc = fit.values[CAMERA]
     tooltip = _tooltip(robust, blocks.holes_c(fit.values), hole_only, measurements, setup)
@@ -451,9 +457,8 @@ def _calibrate_fused(measurements: Measurements, setup: Setup, alpha: float) -> 
     hole_residuals = se3.transform_points(se3.inverse(eMc), model.points.points(fit.values)) - holes_c
     warnings += _fit_warnings(robust, measurements, alpha,
                               lambda i: f"{1e3 * np.linalg.norm(hole_residuals[i]):.1f} mm")
-    candidates = [(key, RobotPoseModel(data, fused_noise, free=free + (key,)))
-                  for key in SETUP_POINTS if key not in free]
-    test, mismatch, rejected = _check_whole_fit(noise, [], priors, candidates, setup)
+    test, mismatch, rejected = _check_whole_fit(noise, [], priors, setup, free=free,
+                                                extend=lambda keys: RobotPoseModel(data, fused_noise, free=keys))
     warnings += mismatch + _noise_model_warning(
         robust, "are the robot poses the end effector in the robot base (oMe), in the model's joint order? "
                 "Check also hole_in_part, camera_nominal and the noise")
@@ -650,7 +655,7 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
                                f"({_noise_text(model.noise)}); give it in --setup for a better-founded result"
                                f"{caveat}"))
     warnings += _fit_warnings(robust, measurements, alpha, lambda i: _pose_residual_text(robust.residuals[i]))
-    test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, [], setup, key)
+    test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, key)
     warnings += mismatch + _configuration_warning(measurements, start_noise, pairs)
     if not estimated:
         warnings += _noise_model_warning(robust, "check the noise model of the setup, the pairing of the files "

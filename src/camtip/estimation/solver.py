@@ -328,6 +328,11 @@ def _system(blocks, layout, values, residuals, errors, weights, priors):
     return data_information, prior_information, gradient
 
 
+def _priors_on(layout: Layout, priors) -> list[Prior]:
+    """The priors on keys of ``layout`` (a prior on a key the blocks do not have is ignored)."""
+    return [prior for prior in priors if prior.key in layout.keys]
+
+
 def _fully_constrained(layout: Layout, priors: list[Prior]) -> bool:
     return set(layout.keys) <= {prior.key for prior in priors}
 
@@ -364,7 +369,7 @@ def gauss_newton(
     Fit
     """
     layout = layout_of(blocks)
-    priors = [prior for prior in priors if prior.key in layout.keys]
+    priors = _priors_on(layout, priors)
     constrained = _fully_constrained(layout, priors)
     values = {key: np.array(start[key], dtype=float) for key in layout.keys}
     state = _evaluate(blocks, values, weights, priors)
@@ -770,6 +775,6 @@ def normal_equations(blocks: BlockSet, values: Values, weights: np.ndarray,
     The gradient is of half the cost, ``sum_i J_i^T W_i r_i + sum_p J_p^T Lambda_p e_p``.
     """
     layout = layout_of(blocks)
-    priors = [prior for prior in priors if prior.key in layout.keys]
+    priors = _priors_on(layout, priors)
     _, _, residuals, errors = _evaluate(blocks, values, weights, priors)
     return _system(blocks, layout, values, residuals, errors, weights, priors)

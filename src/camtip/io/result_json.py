@@ -40,14 +40,12 @@ def pose_to_dict(aMb: np.ndarray, covariance: np.ndarray | None = None, descript
 
 
 DESCRIPTIONS = {
-    "camera": "pose of the camera frame in the end-effector frame (eMc): p_end_effector = eMc * p_camera; "
-              "covariance of xi in eMc_true = eMc * exp(xi), [v, w], camera frame",
-    "part": "pose of the part frame in the robot base (bMo): p_base = bMo * p_part; covariance of eta in "
-            "bMo_true = bMo * exp(eta), [v, w], part frame",
-    "target": "pose of the target (chessboard) in the robot base (bMo): p_base = bMo * p_target; covariance of "
-              "eta in bMo_true = bMo * exp(eta), [v, w], target frame",
-}
-FRAME_DESCRIPTIONS = {
+    ("end_effector", "camera"): "pose of the camera frame in the end-effector frame (eMc): p_end_effector = eMc * "
+                                "p_camera; covariance of xi in eMc_true = eMc * exp(xi), [v, w], camera frame",
+    ("base", "part"): "pose of the part frame in the robot base (bMo): p_base = bMo * p_part; covariance of eta in "
+                      "bMo_true = bMo * exp(eta), [v, w], part frame",
+    ("base", "target"): "pose of the target (chessboard) in the robot base (bMo): p_base = bMo * p_target; "
+                        "covariance of eta in bMo_true = bMo * exp(eta), [v, w], target frame",
     ("base", "camera"): "pose of the camera frame in the robot base (bMc, eye-to-hand: the camera fixed in the "
                         "cell): p_base = bMc * p_camera; covariance of xi in bMc_true = bMc * exp(xi), [v, w], "
                         "camera frame",
@@ -55,7 +53,7 @@ FRAME_DESCRIPTIONS = {
                                 "= eMo * p_target; covariance of eta in eMo_true = eMo * exp(eta), [v, w], target "
                                 "frame",
 }
-"""The descriptions of the poses whose frames are not those of :data:`DESCRIPTIONS` (keyed by child alone)."""
+"""The description of each pose the result JSON holds, by its (parent, child) frames."""
 RESIDUAL_KEYS = {"hole_in_camera": "residuals_m", "target_pose": "target_pose_residuals",
                  "hole_in_base": "hole_in_base_residuals_m"}
 """The JSON key of each kind of residual (``Diagnostics.residuals``): one key per meaning."""
@@ -63,8 +61,7 @@ RESIDUAL_KEYS = {"hole_in_camera": "residuals_m", "target_pose": "target_pose_re
 
 def _estimate(pose) -> dict:
     """A :class:`camtip.result.PoseEstimate` as JSON, with its frames."""
-    description = FRAME_DESCRIPTIONS.get((pose.parent, pose.child), DESCRIPTIONS[pose.child])
-    return {**pose_to_dict(pose.aMb, pose.covariance, description),
+    return {**pose_to_dict(pose.aMb, pose.covariance, DESCRIPTIONS[pose.parent, pose.child]),
             "parent": pose.parent, "child": pose.child}
 
 

@@ -26,9 +26,10 @@ def _values(values, scale: float, digits: int) -> str:
 CAMERA_HEADING = "Camera pose in the end-effector frame (eMc: where the camera frame sits, seen from the end effector)"
 CAMERA_HEADINGS = {"end_effector": CAMERA_HEADING,
                    "base": "Camera pose in the robot base (bMc: the camera fixed in the cell, eye-to-hand)"}
-TARGET_HEADINGS = {"part": "Part pose in the robot base (bMo, fused with the recorded robot poses)",
-                   "target": "Target in the robot base (bMo)"}
-TARGET_FRAME_HEADINGS = {("end_effector", "target"): "Target on the end effector (eMo, the board on the flange)"}
+TARGET_HEADINGS = {("base", "part"): "Part pose in the robot base (bMo, fused with the recorded robot poses)",
+                   ("base", "target"): "Target in the robot base (bMo)",
+                   ("end_effector", "target"): "Target on the end effector (eMo, the board on the flange)"}
+"""The heading of the target's pose, by its (parent, child) frames."""
 NOT_DETERMINED = "NOT DETERMINED: the data do not determine the answer; nothing is written to the robot model:"
 
 
@@ -118,8 +119,7 @@ def _target_lines(result) -> list[str]:
     target = result.target
     if target is None:
         return []
-    heading = TARGET_FRAME_HEADINGS.get((target.parent, target.child)) or TARGET_HEADINGS.get(
-        target.child, f"{target.child} in {target.parent}")
+    heading = TARGET_HEADINGS.get((target.parent, target.child), f"{target.child} in {target.parent}")
     return ["", heading,
             *pose_lines(pose_parameters(target.aMb, target.covariance))]
 

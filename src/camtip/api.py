@@ -383,8 +383,6 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
     return files
 
 
-
-
 def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: int = 12,
                                       tilt_rad: float = np.deg2rad(30.0)) -> Path:
     """Simulate eye-to-hand board data (:func:`camtip.simulate.simulate_eye_to_hand`) and write its files.
@@ -596,8 +594,6 @@ def write_report(result: CalibrationResult, directory: str | Path):
     from .report.document import write_report as write
 
     return write(result, directory)
-
-
 
 
 if TYPE_CHECKING:  # imported inside extract(): `camtip solve` does not pay for rosbags

@@ -21,9 +21,10 @@ def test_a_point_on_the_axis_is_at_the_principal_point_and_seen():
     assert view.depth_range == (0.5, 0.5)
 
 
-def test_the_margin_decides_at_the_border():
-    # u = 319.5 + 600 * x / z: x chosen to land 10 px inside the right border (u = 629.5)
-    point = np.array([[310.0 / 600.0 * 0.5, 0.0, 0.0]])
+@pytest.mark.parametrize("u_offset", [310.0, -310.0])
+def test_the_margin_decides_at_the_border(u_offset):
+    # u = 319.5 + 600 * x / z: x chosen to land 10 px inside the right (u = 629.5) or left (u = 9.5) border
+    point = np.array([[u_offset / 600.0 * 0.5, 0.0, 0.0]])
     assert view_of(_at_depth(0.5), point, CAMERA, margin_px=5).sees_all
     view = view_of(_at_depth(0.5), point, CAMERA, margin_px=15)
     assert not view.sees_all and "outside the image" in view.reason

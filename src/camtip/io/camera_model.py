@@ -376,33 +376,129 @@ def _matrix(node, key: str, path: str, shape: tuple[int, int] | None) -> np.ndar
 
 # --- writing ----------------------------------------------------------------------------
 
-def write_visp_camera_xml(path: str | Path, intrinsics: CameraIntrinsics, *, name: str = "Camera") -> None:
+def write_visp_camera_xml(path: str | Path, intrinsics: CameraIntrinsics, *, name: str = "Camera",
+                          without_distortion: CameraIntrinsics | None = None) -> None:
     """Write intrinsics as ViSP's camera XML (``vpXmlParserCamera``), atomically.
 
     Without distortion the file holds a ``perspectiveProjWithoutDistortion`` model. With a
     radial ``k1`` only, a ``perspectiveProjWithDistortion`` model with ``kud = k1`` (exact)
     and ``kdu = -k1`` (the first-order inverse; camtip does not read it back).
+    ``without_distortion``: a second calibration, without distortion, written as the
+    ``perspectiveProjWithoutDistortion`` model beside the first (as ViSP's own calibration
+    tool writes both; :func:`read_intrinsics` then reads this one unless asked otherwise).
 
     Raises
     ------
     CameraModelError
-        When the distortion has terms ViSP's model cannot hold (anything but ``k1``).
+        When the distortion has terms ViSP's model cannot hold (anything but ``k1``), or
+        ``without_distortion`` has distortion or another image size.
     """
+    models = [intrinsics]
+    if without_distortion is not None:
+        if without_distortion.has_distortion or not intrinsics.has_distortion or \
+                (without_distortion.width, without_distortion.height) != (intrinsics.width, intrinsics.height):
+            raise CameraModelError("two ViSP models need one with distortion and one without, of one image size",
+                                   path=str(path), expected="without_distortion free of distortion",
+                                   found=_short(without_distortion.distortion))
+        models = [without_distortion, intrinsics]
+    lines = ['<?xml version="1.0"?>', "<root>", "  <camera>", f"    <name>{_xml_text(name)}</name>"]
+    if intrinsics.width and intrinsics.height:
+        lines += [f"    <image_width>{int(intrinsics.width)}</image_width>",
+                  f"    <image_height>{int(intrinsics.height)}</image_height>"]
+    for model in models:
+        lines += _visp_model_lines(model, path)
+    lines += ["  </camera>", "</root>"]
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def _visp_model_lines(intrinsics: CameraIntrinsics, path) -> list[str]:
     d = intrinsics.distortion
     if d.size and np.any(d[1:] != 0.0):
         raise CameraModelError("ViSP's camera model has one radial coefficient only", path=str(path),
                                expected="distortion k1 only (or none)", found=_short(d))
     fx, fy, cx, cy = intrinsics.K[0, 0], intrinsics.K[1, 1], intrinsics.K[0, 2], intrinsics.K[1, 2]
-    lines = ['<?xml version="1.0"?>', "<root>", "  <camera>", f"    <name>{_xml_text(name)}</name>"]
-    if intrinsics.width and intrinsics.height:
-        lines += [f"    <image_width>{int(intrinsics.width)}</image_width>",
-                  f"    <image_height>{int(intrinsics.height)}</image_height>"]
     model = VISP_WITH if intrinsics.has_distortion else VISP_WITHOUT
-    lines += ["    <model>", f"      <type>{model}</type>", f"      <px>{float(fx)!r}</px>", f"      <py>{float(fy)!r}</py>",
-              f"      <u0>{float(cx)!r}</u0>", f"      <v0>{float(cy)!r}</v0>"]
+    lines = ["    <model>", f"      <type>{model}</type>", f"      <px>{float(fx)!r}</px>", f"      <py>{float(fy)!r}</py>",
+             f"      <u0>{float(cx)!r}</u0>", f"      <v0>{float(cy)!r}</v0>"]
     if intrinsics.has_distortion:
         lines += [f"      <kud>{float(d[0])!r}</kud>", f"      <kdu>{-float(d[0])!r}</kdu>"]
-    lines += ["    </model>", "  </camera>", "</root>"]
+    return lines + ["    </model>"]
+
+
+ROS_MODELS = {5: "plumb_bob", 8: "rational_polynomial"}
+"""ROS's name of OpenCV's distortion models, by the number of coefficients."""
+
+
+def _ros_distortion(intrinsics: CameraIntrinsics, path) -> tuple[str, np.ndarray]:
+    """ROS's distortion model and coefficients: none or 4 become plumb_bob's 5, 8 rational_polynomial."""
+    d = intrinsics.distortion
+    if d.size in (0, 4):
+        d = np.r_[d, np.zeros(5 - d.size)]
+    if d.size not in ROS_MODELS:
+        raise CameraModelError("ROS's camera_info has no model for these distortion coefficients", path=str(path),
+                               expected="0, 4, 5 (plumb_bob) or 8 (rational_polynomial) coefficients",
+                               found=f"{d.size}")
+    return ROS_MODELS[d.size], d
+
+
+def _flow(values) -> str:
+    return "[" + ", ".join(repr(float(v)) for v in np.asarray(values, dtype=float).ravel()) + "]"
+
+
+def write_ros_camera_info(path: str | Path, intrinsics: CameraIntrinsics, *, name: str = "camera") -> None:
+    """Write intrinsics as ROS's ``camera_info`` YAML (``camera_calibration``'s file), atomically.
+
+    ``image_width``, ``image_height`` (0 when unknown), ``camera_name``, ``camera_matrix``,
+    ``distortion_model`` (``plumb_bob`` or ``rational_polynomial``),
+    ``distortion_coefficients``, ``rectification_matrix`` (identity: a monocular camera)
+    and ``projection_matrix`` (``[K | 0]``), each matrix as ``{rows, cols, data}``.
+
+    Raises
+    ------
+    CameraModelError
+        For a distortion vector ROS has no model for (12 or 14 coefficients).
+    """
+    model, d = _ros_distortion(intrinsics, path)
+    projection = np.hstack([intrinsics.K, np.zeros((3, 1))])
+    lines = [f"image_width: {int(intrinsics.width or 0)}", f"image_height: {int(intrinsics.height or 0)}",
+             f"camera_name: {_yaml_name(name)}",
+             f"camera_matrix: {{rows: 3, cols: 3, data: {_flow(intrinsics.K)}}}",
+             f"distortion_model: {model}",
+             f"distortion_coefficients: {{rows: 1, cols: {d.size}, data: {_flow(d)}}}",
+             f"rectification_matrix: {{rows: 3, cols: 3, data: {_flow(np.eye(3))}}}",
+             f"projection_matrix: {{rows: 3, cols: 4, data: {_flow(projection)}}}"]
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def _yaml_name(name: str) -> str:
+    text = "".join(c for c in str(name) if c.isprintable())
+    return "'" + text.replace("'", "''") + "'"
+
+
+def _opencv_matrix(key: str, values: np.ndarray) -> list[str]:
+    values = np.atleast_2d(np.asarray(values, dtype=float))
+    return [f"{key}: !!opencv-matrix", f"   rows: {values.shape[0]}", f"   cols: {values.shape[1]}", "   dt: d",
+            f"   data: {_flow(values)}"]
+
+
+def write_opencv_yaml(path: str | Path, intrinsics: CameraIntrinsics, *, scalars: dict | None = None,
+                      matrices: dict | None = None) -> None:
+    """Write intrinsics as ``cv2.FileStorage`` reads them (YAML with its ``%YAML:1.0`` header), atomically.
+
+    ``image_width``, ``image_height`` (when known), ``camera_matrix`` and
+    ``distortion_coefficients`` (a 1 x k ``opencv-matrix``, OpenCV's order), then the
+    extra ``scalars`` (name -> number) and ``matrices`` (name -> array, written as
+    ``opencv-matrix`` rows x cols; a vector as one row).
+    """
+    lines = ["%YAML:1.0", "---"]
+    if intrinsics.width and intrinsics.height:
+        lines += [f"image_width: {int(intrinsics.width)}", f"image_height: {int(intrinsics.height)}"]
+    lines += _opencv_matrix("camera_matrix", intrinsics.K)
+    lines += _opencv_matrix("distortion_coefficients", intrinsics.distortion.reshape(1, -1))
+    for key, value in (scalars or {}).items():
+        lines.append(f"{key}: {float(value)!r}")
+    for key, value in (matrices or {}).items():
+        lines += _opencv_matrix(key, value)
     atomic_write_text(path, "\n".join(lines) + "\n")
 
 

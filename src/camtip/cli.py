@@ -109,16 +109,56 @@ def _add_handeye(subparsers) -> None:
                              "the robot base (bMc) and the board on the end effector (eMo); pose files only")
     images = parser.add_argument_group("from the images (image-%%d.png paired with the robot pose files; "
                                        "pose_cPo files are then ignored)")
+    _add_board_flags(images)
+    images.add_argument("--camera", dest="camera_path", metavar="FILE",
+                        help="intrinsics: ViSP camera XML, ROS camera_info YAML or OpenCV YAML (default "
+                             "FOLDER/camera.xml, else FOLDER/camera_info.yaml, else calibrated from the images)")
+    parser.set_defaults(run=_run_handeye)
+
+
+def _add_board_flags(images) -> None:
+    """The board options of ``handeye`` and ``intrinsics``."""
     images.add_argument("--board", choices=["chessboard", "charuco"], help="detect this board in the images")
     images.add_argument("--board-size", metavar="CxR", help="inner corners (chessboard) or squares (charuco), "
                                                              "e.g. 9x6")
     images.add_argument("--square", type=float, metavar="M", help="square side, m (e.g. 0.027)")
     images.add_argument("--marker", type=float, metavar="M", help="charuco: marker side, m")
     images.add_argument("--dictionary", help="charuco: OpenCV's dictionary name, e.g. DICT_5X5_100")
-    images.add_argument("--camera", dest="camera_path", metavar="FILE",
-                        help="intrinsics: ViSP camera XML, ROS camera_info YAML or OpenCV YAML "
-                             "(default FOLDER/camera.xml, else FOLDER/camera_info.yaml)")
-    parser.set_defaults(run=_run_handeye)
+
+
+def _add_intrinsics(subparsers) -> None:
+    parser = subparsers.add_parser("intrinsics", help="the camera's intrinsics (pinhole, distortion) from board images")
+    parser.add_argument("folder", help="folder of board images (.png, .jpg, ...; other files are ignored)")
+    parser.add_argument("--out", required=True, metavar="DIR",
+                        help="write camera_info.yaml (ROS), camera.xml (ViSP) and camera_opencv.yaml here")
+    parser.add_argument("--rational", action="store_true",
+                        help="OpenCV's rational model (k1 k2 p1 p2 k3 k4 k5 k6) instead of plumb_bob (k1 k2 p1 p2 k3)")
+    parser.add_argument("--json", dest="json_path", help="also write the summary JSON here")
+    parser.add_argument("--report", metavar="DIR", help="also write the coverage figure (coverage.png) into DIR")
+    _add_board_flags(parser.add_argument_group("the board"))
+    parser.set_defaults(run=_run_intrinsics, camera_path=None)
+
+
+def _run_intrinsics(args) -> int:
+    from .api import (check_intrinsics_outputs, intrinsics, intrinsics_text, write_intrinsics, write_intrinsics_json,
+                      write_intrinsics_report)
+    from .errors import InputError
+
+    board = _board_from_args(args)
+    if board is None:
+        raise InputError("camtip intrinsics needs the board", expected="--board chessboard or charuco, "
+                         "--board-size CxR and --square M", found="no --board")
+    check_intrinsics_outputs(args.out, args.report, args.json_path)
+    result = intrinsics(args.folder, board, rational=args.rational)
+    write_intrinsics(result, args.out)
+    if args.report:
+        write_intrinsics_report(result, args.report)
+    if args.json_path:
+        write_intrinsics_json(args.json_path, result)
+    print(intrinsics_text(result))
+    for path in result.files + ([args.json_path] if args.json_path else []):
+        print(f"wrote {path}")
+    return 0
 
 
 def _board_from_args(args):
@@ -383,6 +423,7 @@ def build_parser() -> argparse.ArgumentParser:
     for add in (_add_solve, _add_simulate, _add_verify, _add_plan, _add_extract):
         add(subparsers)
     _add_handeye(subparsers)
+    _add_intrinsics(subparsers)
     return parser
 
 

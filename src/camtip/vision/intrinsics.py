@@ -170,8 +170,8 @@ class IntrinsicsFit:
 
     @property
     def distortion(self) -> np.ndarray:
-        """OpenCV's distortion vector, shape (p - 4,)."""
-        return self.values[4:].copy()
+        """OpenCV's distortion vector of the model, shape (5,) or (8,) (zeros where a simpler fit fixed them)."""
+        return _opencv_distortion(self.values[4:], self.names)[:len(MODELS[self.model])]
 
     @property
     def used(self) -> list:
@@ -362,3 +362,44 @@ def _all_view_rms(views, used, residuals, K, d, image_size) -> np.ndarray:
             r = np.asarray(view.image_points, dtype=float) - projected.reshape(-1, 2)
         rms[i] = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
     return rms
+
+
+def calibration_viewpoints(board, intrinsics, count: int, rng: np.random.Generator, *,
+                           tilt_rad: tuple = (0.25, 0.8), distance_m: tuple = (0.3, 0.6),
+                           margin_px: float = 10.0) -> list:
+    """``count`` poses ``cMo`` of ``board`` for a calibration: tilted, spread over the image (simulation).
+
+    Each view looks from ``distance_m`` (range, m) at a point of the board plane ``tilt_rad``
+    (range, rad) off its normal, in a random direction, aimed off the board's centre so
+    that the board falls anywhere in the image, turned about the optical axis by up to
+    ±0.8 rad; views where a feature would fall within ``margin_px`` of the image's edge
+    are drawn again.
+
+    Returns
+    -------
+    list of ndarray, each (4, 4)
+        The board frame in the camera's optical frame, m.
+    """
+    from .pnp import project_points
+    from .render import look_at
+
+    low, high = board.extent()
+    centre = np.r_[(low + high) / 2, 0.0]
+    size = np.array([intrinsics.width, intrinsics.height], dtype=float)
+    points = board.object_points()
+    views = []
+    while len(views) < count:
+        tilt, azimuth = rng.uniform(*tilt_rad), rng.uniform(-np.pi, np.pi)
+        direction = np.array([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), -np.cos(tilt)])
+        distance = rng.uniform(*distance_m)
+        aim = centre + np.r_[rng.uniform(-0.6, 0.6, size=2) * distance * size / intrinsics.K[[0, 1], [0, 1]], 0.0]
+        cMo = look_at(aim, centre + distance * direction, rng.uniform(-0.8, 0.8))
+        corners = project_points(cMo, points, intrinsics)
+        if np.all(se3_depths(cMo, points) > 0) and np.all((corners > margin_px) & (corners < size - 1 - margin_px)):
+            views.append(cMo)
+    return views
+
+
+def se3_depths(cMo: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The depth ``z`` (m) of board points (M, 3) in the camera at ``cMo``."""
+    return points @ cMo[2, :3] + cMo[2, 3]

@@ -21,8 +21,13 @@ computed here. It is honest for feature noise that is independent between featur
 ``bench/intrinsics.py`` checks it on rendered images, where it is not quite.
 
 **Far-off images.** An image whose reprojection RMS exceeds :data:`REJECT_RATIO` times the
-median of the images' RMS (a board misdetected, an image from another camera or zoom, a
-blurred one) is named and left out, and the fit is redone, until none is left out (at
+median of the images' RMS and :data:`REJECT_FLOOR_PX` (a board misdetected, an image from
+another camera or zoom, a blurred one) is named and left out. The floor: on sharp or
+rendered images the detector's own view-dependent bias spreads honest views' RMS over
+several times (0.02 to 0.22 px on images rendered without supersampling), and a view
+within a quarter pixel cannot pull the fit far; on real images (0.34 px RMS on the cell's,
+FACTS) the ratio decides. The view's RMS in the message is that of the fit it was left
+out of. Then the fit is redone until none is left out (at
 most :data:`MAX_REJECTION_ROUNDS` rounds; never fewer than :data:`MIN_VIEWS` views).
 
 **Coverage.** Where the features fell, on a :data:`COVERAGE_CELLS` grid over the image:
@@ -43,6 +48,8 @@ MODELS = {"plumb_bob": ("k1", "k2", "p1", "p2", "k3"),
 """The distortion coefficients of each model, in OpenCV's order (ROS's model names)."""
 PINHOLE = ("fx", "fy", "cx", "cy")
 REJECT_RATIO = 3.0
+REJECT_FLOOR_PX = 0.25
+"""A view whose RMS is within this (pixels) is never far off (module notes)."""
 MAX_REJECTION_ROUNDS = 3
 MIN_VIEWS = 3
 """Fewest views for a fit: OpenCV's planar start needs several orientations of the board."""
@@ -266,8 +273,8 @@ def calibrate_intrinsics(views: list, image_size: tuple, *, rational: bool = Fal
 
 
 def _far_off(rms: np.ndarray, ratio: float) -> list:
-    """Indices of the views whose RMS exceeds ``ratio`` times the median, worst first."""
-    limit = ratio * float(np.median(rms))
+    """Indices of the views whose RMS exceeds ``ratio`` times the median and the floor, worst first."""
+    limit = max(ratio * float(np.median(rms)), REJECT_FLOOR_PX)
     return [int(k) for k in np.argsort(-rms, kind="stable") if rms[k] > limit]
 
 

@@ -25,10 +25,10 @@ median of the images' RMS and :data:`REJECT_FLOOR_PX` (a board misdetected, an i
 another camera or zoom, a blurred one) is named and left out. The floor: on sharp or
 rendered images the detector's own view-dependent bias spreads honest views' RMS over
 several times (0.02 to 0.22 px on images rendered without supersampling), and a view
-within a quarter pixel cannot pull the fit far; on real images (0.34 px RMS on the cell's,
-FACTS) the ratio decides. The view's RMS in the message is that of the fit it was left
-out of. Then the fit is redone until none is left out (at
-most :data:`MAX_REJECTION_ROUNDS` rounds; never fewer than :data:`MIN_VIEWS` views).
+within a quarter pixel cannot pull the fit far; on real images (0.34 px RMS on the cell's
+chessboard images) the ratio decides. The view's RMS in the message is that of the fit it
+was left out of. Then the fit is redone until none is left out (at most
+:data:`MAX_REJECTION_ROUNDS` rounds; never fewer than :data:`MIN_VIEWS` views).
 
 **Coverage.** Where the features fell, on a :data:`COVERAGE_CELLS` grid over the image:
 distortion is determined only where there are features, so an image whose corners saw

@@ -102,6 +102,18 @@ def test_the_command_writes_three_files_that_read_back(folder, tmp_path, capsys)
     assert abs(with_k1.K[0, 0] - K[0, 0]) < 5.0  # ViSP's simpler model, fitted to the same images
     assert result["coverage"]["cells"] >= 12 and all(image["used"] for image in result["images"])
     assert (report / "coverage.png").stat().st_size > 0
+    _assert_documented(result)
+
+
+def _assert_documented(document: dict) -> None:
+    """Every key of the JSON, and of its images' and parameters' entries, in docs/formats.md."""
+    from test_docs_keys import FORMATS, documented, section
+
+    text = section(FORMATS, "Intrinsics JSON and files")
+    keys = set(document) | set(document["images"][0]) | set(document["coverage"]) | set(document["parameters"]) \
+        | set(next(iter(document["parameters"].values())))
+    missing = sorted(k for k in keys if not documented(k, text))
+    assert not missing, f"docs/formats.md#intrinsics-json-and-files lacks {missing}"
 
 
 def test_a_corrupted_image_is_named_and_left_out(folder, tmp_path):

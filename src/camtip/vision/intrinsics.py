@@ -18,7 +18,9 @@ views). OpenCV's ``stdDeviationsIntrinsics`` is the same algebra (its diagonal a
 correlations (``fx`` and ``fy`` move together, ``cx`` with ``p2``...) are needed for the
 NEES of ``(fx, fy, cx, cy)`` and for anything propagated further, so the whole matrix is
 computed here. It is honest for feature noise that is independent between features;
-``bench/intrinsics.py`` checks it on rendered images, where it is not quite.
+``bench/intrinsics.py`` checks it on rendered images, where the detector's errors are not
+quite independent: NEES of ``(fx, fy, cx, cy)`` 4.2, each parameter within 3 sigma in 98 % or
+more of 100 trials (docs/intrinsics.md).
 
 **Far-off images.** An image whose reprojection RMS exceeds :data:`REJECT_RATIO` times the
 median of the images' RMS and :data:`REJECT_FLOOR_PX` (a board misdetected, an image from

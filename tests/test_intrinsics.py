@@ -179,3 +179,11 @@ def test_the_writers_round_trip(tmp_path, distortion, model):
         back = read_intrinsics(tmp_path / name)
         np.testing.assert_array_equal(back.K, camera.K)
         np.testing.assert_array_equal(back.distortion, camera.distortion)
+
+
+def test_the_rational_model_on_request(folder, tmp_path):
+    assert main(["intrinsics", str(folder), *BOARD_FLAGS, "--rational", "--out", str(tmp_path)]) == 0
+    assert "distortion_model: rational_polynomial" in (tmp_path / "camera_info.yaml").read_text()
+    camera = read_intrinsics(tmp_path / "camera_opencv.yaml")
+    assert camera.distortion.size == 8
+    assert np.all(np.abs(camera.K[[0, 1, 0, 1], [0, 1, 2, 2]] - TRUTH[:4]) < [2.0, 2.0, 2.0, 2.0])

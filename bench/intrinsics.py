@@ -27,7 +27,7 @@ import numpy as np
 from camtip.io.camera_model import CameraIntrinsics
 from camtip.vision.boards import BoardSpec
 from camtip.vision.detect import detect_board
-from camtip.vision.intrinsics import (CalibrationView, _arrays, calibrate_intrinsics,
+from camtip.vision.intrinsics import (CalibrationView, opencv_arrays, calibrate_intrinsics,
                                       calibration_viewpoints)
 from camtip.vision.render import render_board
 
@@ -48,7 +48,7 @@ def trial(rng: np.random.Generator, views: int, blur_px: float, noise_grey: floa
         if detection.found:
             found.append(CalibrationView(f"view {k}", detection.image_points, detection.object_points))
     fit = calibrate_intrinsics(found, (CAMERA.width, CAMERA.height), reject_ratio=np.inf)
-    objects, images = _arrays(found)
+    objects, images = opencv_arrays(found)
     opencv_std = cv2.calibrateCameraExtended(objects, images, (CAMERA.width, CAMERA.height), None, None)[5]
     return fit, opencv_std.ravel()[:len(fit.names)]
 

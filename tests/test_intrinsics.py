@@ -14,7 +14,7 @@ from camtip.io.camera_model import (VISP_WITH, CameraIntrinsics, read_intrinsics
                                     write_ros_camera_info)
 from camtip.io.visp_yaml import write_pose_vector
 from camtip.vision.boards import BoardSpec
-from camtip.vision.intrinsics import CalibrationView, _arrays, calibrate_intrinsics, calibration_viewpoints
+from camtip.vision.intrinsics import CalibrationView, opencv_arrays, calibrate_intrinsics, calibration_viewpoints
 from camtip.vision.pnp import project_points
 from camtip.vision.render import render_board
 
@@ -55,7 +55,7 @@ def test_the_covariance_is_honest_on_gaussian_corners():
 def test_the_standard_deviations_are_opencvs():
     views = _corner_views(np.random.default_rng(6))
     fit = calibrate_intrinsics(views, (640, 480))
-    objects, images = _arrays(views)
+    objects, images = opencv_arrays(views)
     opencv = cv2.calibrateCameraExtended(objects, images, (640, 480), None, None)[5].ravel()[:9]
     np.testing.assert_allclose(fit.std, opencv, rtol=1e-4)
     assert abs(fit.covariance[0, 1]) > 0.5 * fit.std[0] * fit.std[1]  # fx and fy move together: the whole matrix

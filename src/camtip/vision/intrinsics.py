@@ -290,7 +290,8 @@ def _flags(cv2, model: str, distortion: str | None) -> int:
     return cv2.CALIB_RATIONAL_MODEL if model == "rational_polynomial" else 0
 
 
-def _arrays(views: list) -> tuple[list, list]:
+def opencv_arrays(views: list) -> tuple[list, list]:
+    """The views as ``cv2.calibrateCamera`` takes them: object points (M, 1, 3) and image points (M, 1, 2), float32."""
     objects = [np.asarray(v.object_points, dtype=np.float32).reshape(-1, 1, 3) for v in views]
     images = [np.asarray(v.image_points, dtype=np.float32).reshape(-1, 1, 2) for v in views]
     return objects, images
@@ -300,7 +301,7 @@ def _fit(views: list, image_size: tuple, model: str, distortion: str | None):
     """``cv2.calibrateCamera``: K (3, 3), the distortion vector, and each view's RMS (n,)."""
     cv2 = require("cv2", "images")
 
-    objects, images = _arrays(views)
+    objects, images = opencv_arrays(views)
     criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
     try:
         _, K, d, _, _, _, _, per_view = cv2.calibrateCameraExtended(
@@ -404,11 +405,11 @@ def calibration_viewpoints(board, intrinsics, count: int, rng: np.random.Generat
         aim = centre + np.r_[rng.uniform(-0.6, 0.6, size=2) * distance * size / intrinsics.K[[0, 1], [0, 1]], 0.0]
         cMo = look_at(aim, centre + distance * direction, rng.uniform(-0.8, 0.8))
         corners = project_points(cMo, points, intrinsics)
-        if np.all(se3_depths(cMo, points) > 0) and np.all((corners > margin_px) & (corners < size - 1 - margin_px)):
+        if np.all(_depths(cMo, points) > 0) and np.all((corners > margin_px) & (corners < size - 1 - margin_px)):
             views.append(cMo)
     return views
 
 
-def se3_depths(cMo: np.ndarray, points: np.ndarray) -> np.ndarray:
+def _depths(cMo: np.ndarray, points: np.ndarray) -> np.ndarray:
     """The depth ``z`` (m) of board points (M, 3) in the camera at ``cMo``."""
     return points @ cMo[2, :3] + cMo[2, 3]

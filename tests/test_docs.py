@@ -14,7 +14,17 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 PAGES = [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]
 
-COMMANDS = ("solve", "plan", "verify", "handeye", "simulate", "extract")
+
+
+def _commands() -> tuple[str, ...]:
+    """Every subcommand of the console script, read from its parser (a new one needs its docs)."""
+    from camtip.cli import build_parser
+
+    actions = [action for action in build_parser()._actions if action.dest == "command"]
+    return tuple(actions[0].choices)
+
+
+COMMANDS = _commands()
 README_MAX_LINES = 200
 
 AWAITED = {"docs/extract.md", "docs/plan-poses.md", "docs/handeye-images.md"}

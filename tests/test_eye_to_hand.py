@@ -253,19 +253,6 @@ def test_eye_in_hand_files_given_eye_to_hand_warn_naming_the_flag(tmp_path, caps
     assert any("--eye-to-hand" in w for w in result["warnings"])
 
 
-@pytest.mark.parametrize("extra", [["--board", "chessboard", "--board-size", "9x6", "--square", "0.02"],
-                                   ["--report", "rep"]])
-def test_board_or_report_with_eye_to_hand_exit_2_not_yet(tmp_path, capsys, monkeypatch, extra):
-    monkeypatch.chdir(tmp_path)
-    folder = tmp_path / "e2h"
-    assert main(["simulate", "--eye-to-hand", "--out", str(folder), "--measurements", "4"]) == 0
-    out = tmp_path / "x.json"
-    assert main(["handeye", str(folder), "--eye-to-hand", "--json", str(out), *extra]) == 2
-    error = capsys.readouterr().err
-    assert "not yet supported" in error and len(error.strip().splitlines()) == 1
-    assert not out.exists()
-
-
 def test_a_setup_gives_the_noise_and_the_camera_in_the_base(tmp_path, capsys):
     """camera_nominal in a setup with --eye-to-hand is the prior of bMc; a robot_model is refused (not yet)."""
     folder = tmp_path / "e2h"

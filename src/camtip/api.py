@@ -264,18 +264,6 @@ def load_handeye_setup(setup_path: str | Path | None) -> Setup | None:
     return setup
 
 
-def check_handeye_configuration(folder: str | Path, from_images: bool, configuration: str,
-                                report: bool = False) -> None:
-    """Refuse what :func:`handeye` does not do yet: eye-to-hand from images (``--board``) or with ``--report``."""
-    if configuration != "eye_to_hand":
-        return
-    for given, option in ((from_images, "--board"), (report, "--report")):
-        if given:
-            raise InputError(f"eye-to-hand with {option} is not yet supported", path=str(folder),
-                             expected="--eye-to-hand with the board poses in pose_cPo_N.yaml files, without "
-                                      "--board and --report", found=f"{option} with --eye-to-hand")
-
-
 def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=None,
             camera_path: str | Path | None = None, configuration: str = "eye_in_hand") -> CalibrationResult:
     """Eye-in-hand calibration from a folder of chessboard data: ViSP pose files or the images.
@@ -301,8 +289,8 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
         ``folder/camera.xml``, else ``folder/camera_info.yaml``.
     configuration : str
         ``"eye_in_hand"`` (default) or ``"eye_to_hand"``: the camera fixed in the cell, the board
-        on the end effector (pose files only; the result's camera is then ``bMc`` and its
-        target ``eMo``, see :func:`camtip.calibrate`).
+        on the end effector (from pose files or images alike; the result's camera is then
+        ``bMc`` and its target ``eMo``, see :func:`camtip.calibrate`).
 
     Returns
     -------
@@ -320,7 +308,6 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     from .estimation.handeye import MIN_POSES
     from .io.visp_yaml import HandEyeFileError
 
-    check_handeye_configuration(folder, board is not None, configuration)
     setup = load_handeye_setup(setup_path)
     if setup is not None and setup.robot_model is not None and configuration == "eye_to_hand":
         raise InputError("eye-to-hand with a robot_model in the setup is not yet supported (its camera joint "
@@ -384,34 +371,79 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
 
 
 def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: int = 12,
-                                      tilt_rad: float = np.deg2rad(30.0)) -> Path:
+                                      tilt_rad: float = np.deg2rad(30.0), images: bool = False) -> Path:
     """Simulate eye-to-hand board data (:func:`camtip.simulate.simulate_eye_to_hand`) and write its files.
 
     Writes ``pose_fPe_N.yaml`` (the end effector in the robot base) and ``pose_cPo_N.yaml``
     (the board in the fixed camera), N from 0, as ViSP writes them, and ``truth.json``
-    (``camera_in_base``, ``target_in_end_effector``) into ``out`` (created if needed).
+    (``camera_in_base``, ``target_in_end_effector``) into ``out`` (created if needed). With
+    ``images``, the board rendered as the camera sees it instead of the ``pose_cPo`` files
+    (:func:`camtip.simulate.render_eye_to_hand`): ``image-N.png``, ``camera.xml`` (ViSP
+    intrinsics), and the truth of the optical frame and of the pattern frame, with the board.
 
     Returns
     -------
     Path
         ``truth.json``.
+
+    Raises
+    ------
+    camtip.errors.MissingDependencyError
+        With ``images`` and no OpenCV, before anything is written.
     """
     import json
 
     from .io.result_json import pose_to_dict
     from .io.visp_yaml import write_pose_vector
-    from .simulate import simulate_eye_to_hand
 
-    simulation = simulate_eye_to_hand(poses, np.random.default_rng(seed), tilt_rad=tilt_rad)
+    rng = np.random.default_rng(seed)
+    header = f"camtip simulate --eye-to-hand{' --images' if images else ''} --seed {seed}: {poses} poses"
+    if images:
+        from ._extras import require
+        from .simulate import render_eye_to_hand
+
+        cv2 = require("cv2", "images")
+        simulation = render_eye_to_hand(poses, rng, tilt_rad=tilt_rad)
+    else:
+        from .simulate import simulate_eye_to_hand
+
+        simulation = simulate_eye_to_hand(poses, rng, tilt_rad=tilt_rad)
+    bMc, eMo = simulation.bMc_true, simulation.eMo_true
     out = prepare_output_folder(out)
-    header = f"camtip simulate --eye-to-hand --seed {seed}: {poses} poses"
     for k in range(poses):
         write_pose_vector(out / f"pose_fPe_{k}.yaml", simulation.bMe[k], header=header)
-        write_pose_vector(out / f"pose_cPo_{k}.yaml", simulation.cMo[k], header=header)
-    truth = {"camera_in_base": pose_to_dict(simulation.bMc_true),
-             "target_in_end_effector": pose_to_dict(simulation.eMo_true)}
+        if images:
+            _write_png(cv2, out / f"image-{k}.png", simulation.images[k])
+        else:
+            write_pose_vector(out / f"pose_cPo_{k}.yaml", simulation.cMo[k], header=header)
+    truth = {"camera_in_base": pose_to_dict(bMc), "target_in_end_effector": pose_to_dict(eMo)}
+    if images:
+        from .io.camera_model import write_visp_camera_xml
+
+        write_visp_camera_xml(out / "camera.xml", simulation.intrinsics)
+        truth.update(board=simulation.board.describe(), handeye_flags=["--eye-to-hand", *simulated_board_flags()],
+                     camera_frame="optical (z along the optical axis)",
+                     target_frame="the board's pattern frame (origin at the first inner corner, z into the board)")
     atomic_write_text(out / "truth.json", json.dumps(truth, indent=2) + "\n")
     return out / "truth.json"
+
+
+def simulated_board_flags() -> list[str]:
+    """The ``camtip handeye`` options of the board that ``simulate --eye-to-hand --images`` renders."""
+    from .simulate import EYE_TO_HAND_SQUARES
+
+    columns, rows, square = EYE_TO_HAND_SQUARES
+    return ["--board", "chessboard", "--board-size", f"{columns}x{rows}", "--square", f"{square:g}"]
+
+
+def _write_png(cv2, path: Path, image: np.ndarray) -> None:
+    """``image`` as PNG at ``path``, atomically."""
+    from .io.files import atomic_write_bytes
+
+    ok, encoded = cv2.imencode(".png", image)
+    if not ok:
+        raise RuntimeError(f"OpenCV could not encode {path.name} as PNG")
+    atomic_write_bytes(path, encoded.tobytes())
 
 
 @dataclass

@@ -94,6 +94,9 @@ def _add_simulate(subparsers) -> None:
                         help="write eye-to-hand pose files instead (camera fixed in the cell, board on the flange): "
                              "pose_fPe_N.yaml, pose_cPo_N.yaml and truth.json, --measurements poses tilted by up to "
                              "--tilt-deg (the other options do not apply)")
+    parser.add_argument("--images", action="store_true",
+                        help="with --eye-to-hand: render the board as the fixed camera sees it (image-N.png, "
+                             "camera.xml) instead of writing pose_cPo_N.yaml (needs OpenCV)")
     parser.set_defaults(run=_run_simulate)
 
 
@@ -106,7 +109,8 @@ def _add_handeye(subparsers) -> None:
     parser.add_argument("--report", metavar="DIR", help="also write figures (PNG) and report.md into DIR")
     parser.add_argument("--eye-to-hand", action="store_true",
                         help="the camera fixed in the cell, the board on the end effector: estimate the camera in "
-                             "the robot base (bMc) and the board on the end effector (eMo); pose files only")
+                             "the robot base (bMc) and the board on the end effector (eMo), from pose files or "
+                             "images (--board)")
     images = parser.add_argument_group("from the images (image-%%d.png paired with the robot pose files; "
                                        "pose_cPo files are then ignored)")
     images.add_argument("--board", choices=["chessboard", "charuco"], help="detect this board in the images")
@@ -144,7 +148,7 @@ def _board_from_args(args):
 def _run_handeye(args) -> int:
     from pathlib import Path
 
-    from .api import check_handeye_configuration, check_output_files, check_report_folder, handeye, write_result
+    from .api import check_output_files, check_report_folder, handeye, write_result
     from .errors import InputError
 
     if args.json_path and Path(args.json_path).resolve().parent == Path(args.folder).resolve() \
@@ -152,7 +156,6 @@ def _run_handeye(args) -> int:
         raise InputError("refusing to write the result over a pose file", path=args.json_path,
                          expected="an output path that is not an input")
     configuration = "eye_to_hand" if args.eye_to_hand else "eye_in_hand"
-    check_handeye_configuration(args.folder, args.board is not None, configuration, bool(args.report))
     check_output_files(args.json_path)
     if args.report:
         check_report_folder(args.report)
@@ -237,12 +240,20 @@ def _run_simulate(args) -> int:
     if not (args.resolution >= 0 and args.spread >= 0):  # also refuses nan
         raise InputError("bad simulation parameters", expected="--resolution >= 0 and --spread >= 0",
                          found=f"{args.resolution} and {args.spread}")
+    if args.images and not args.eye_to_hand:
+        raise InputError("--images renders eye-to-hand board images", expected="--eye-to-hand --images",
+                         found="--images without --eye-to-hand")
     if args.eye_to_hand:
         from .api import simulate_eye_to_hand_to_directory
 
         truth = simulate_eye_to_hand_to_directory(args.out, seed=args.seed, poses=args.measurements,
-                                                  tilt_rad=np.deg2rad(args.tilt_deg))
-        print(f"wrote {args.measurements} pose pairs (pose_fPe_N.yaml, pose_cPo_N.yaml) and {truth}")
+                                                  tilt_rad=np.deg2rad(args.tilt_deg), images=args.images)
+        files = "pose_fPe_N.yaml, image-N.png, camera.xml" if args.images else "pose_fPe_N.yaml, pose_cPo_N.yaml"
+        print(f"wrote {args.measurements} poses ({files}) and {truth}")
+        if args.images:
+            from .api import simulated_board_flags
+
+            print(f"next: camtip handeye {args.out} --eye-to-hand " + " ".join(simulated_board_flags()))
         return 0
     scenario, setup = simulation_inputs(args.measurements, args.spread, args.layout, np.deg2rad(args.tilt_deg),
                                         args.gross_errors, robot_poses=args.robot_poses,

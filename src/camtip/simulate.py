@@ -388,3 +388,77 @@ def simulate_eye_to_hand(count: int, rng: np.random.Generator, *, tilt_rad: floa
         bMo[k] = se3.make_pose(turn @ facing, EYE_TO_HAND_WORKSPACE + rng.uniform(-0.12, 0.12, size=3))
     bMe, cMo = _noisy_pairs(bMo @ se3.inverse(eMo), se3.inverse(bMc) @ bMo, rng, noise, robot_noise)
     return EyeToHandSimulation(bMe, cMo, bMc, eMo)
+
+
+OPTICAL_IN_REFERENCE = se3.pose_from_translation_quaternion(np.array([0.011, 0.033, 0.013]),
+                                                            np.array([-0.5, 0.5, -0.5, 0.5]))
+"""The RealSense D435 colour optical frame (z along the optical axis) in its reference link (x the depth):
+about (11, 33, 13) mm, quaternion (x, y, z, w) = (-0.5, 0.5, -0.5, 0.5) (the public D435 model)."""
+EYE_TO_HAND_SQUARES = (9, 6, 0.04)
+"""The board on the flange of rendered eye-to-hand images: 9 x 6 inner corners of 40 mm (about 21 px a
+square at the fixed camera's 1.1-1.2 m)."""
+
+
+@dataclass
+class EyeToHandImages:
+    """Rendered eye-to-hand images (the fixed camera sees the board on the flange) with their truth.
+
+    Attributes
+    ----------
+    images : list of ndarray of uint8, shape (height, width)
+        One grayscale image per pose.
+    bMe : ndarray, shape (N, 4, 4)
+        End effector in the robot base, as recorded (robot noise), m.
+    bMc_true : ndarray, shape (4, 4)
+        The camera's optical frame (z along the optical axis) in the robot base, m.
+    eMo_true : ndarray, shape (4, 4)
+        The board's pattern frame (OpenCV's: origin at the first inner corner, z into the board) on
+        the end effector, m.
+    cMo_true : ndarray, shape (N, 4, 4)
+        The pattern frame in the optical frame at each pose (what the images show), m.
+    board : camtip.vision.boards.BoardSpec
+    intrinsics : camtip.io.camera_model.CameraIntrinsics
+    """
+
+    images: list
+    bMe: np.ndarray
+    bMc_true: np.ndarray
+    eMo_true: np.ndarray
+    cMo_true: np.ndarray
+    board: object
+    intrinsics: object
+
+
+def _pattern_in_board(board) -> np.ndarray:
+    """``oMp``: the pattern frame ``p`` in the generator's board frame ``o`` (z towards the camera): turned by
+    pi about x (z into the board, away from the camera), the pattern's centre at ``o``'s origin."""
+    low, high = board.extent()
+    flip = se3.exp_so3(np.array([np.pi, 0.0, 0.0]))
+    return se3.make_pose(flip, -flip @ np.r_[(low + high) / 2, 0.0])
+
+
+def render_eye_to_hand(count: int, rng: np.random.Generator, *, tilt_rad: float = np.deg2rad(30.0), robot_noise=None,
+                       blur_px: float = 0.8, noise_grey: float = 3.0, board=None, intrinsics=None) -> EyeToHandImages:
+    """The poses of :func:`simulate_eye_to_hand` (exact board poses) rendered as the fixed camera's images.
+
+    The camera is the D435 colour stream of the cell (640 x 480, fx 606.6, fy 605.5, cx 320.6, cy 243.5,
+    no distortion), its optical frame :data:`OPTICAL_IN_REFERENCE` from the generator's camera; the board
+    :data:`EYE_TO_HAND_SQUARES` (a chessboard), its centre at the generator's board origin. Each image gets
+    a Gaussian blur of ``blur_px`` and noise of ``noise_grey`` grey levels (:func:`camtip.vision.render.render_board`);
+    the recorded ``bMe`` the robot noise. Needs OpenCV.
+    """
+    from .io.camera_model import CameraIntrinsics
+    from .vision.boards import BoardSpec
+    from .vision.render import render_board
+
+    board = board if board is not None else BoardSpec.chessboard(*EYE_TO_HAND_SQUARES)
+    if intrinsics is None:
+        intrinsics = CameraIntrinsics.from_values(606.6, 605.5, 320.6, 243.5, width=640, height=480)
+    exact = LocalizationNoise(np.zeros(3), 0.0)
+    simulation = simulate_eye_to_hand(count, rng, tilt_rad=tilt_rad, noise=exact, robot_noise=robot_noise)
+    oMp = _pattern_in_board(board)
+    cMo = se3.inverse(OPTICAL_IN_REFERENCE) @ simulation.cMo @ oMp
+    images = [render_board(board, pose, intrinsics, blur_sigma_px=blur_px, noise_std=noise_grey, rng=rng,
+                           supersample=2) for pose in cMo]
+    return EyeToHandImages(images, simulation.bMe, simulation.bMc_true @ OPTICAL_IN_REFERENCE,
+                           simulation.eMo_true @ oMp, cMo, board, intrinsics)

@@ -64,16 +64,15 @@ FIGURES = (
      "inform least; a direction in orange is not determined by these data (the data "
      "carry less than a quarter of the prior's information along it)."),
     ("spread", "spread.png", "Spread of the target over the poses",
-     "For each pose, how far the target `bMe_i·eMc·cMo_i` lies from the estimated target in the robot "
-     "base `bMo`: distance (mm, top) and angle (deg, bottom). The dashed line is the RMS; rejected poses "
-     "are red."),
+     "For each pose, how far the target `{spread_chain}` lies from the estimated target {target_where}: "
+     "distance (mm, top) and angle (deg, bottom). The dashed line is the RMS; rejected poses are red."),
     ("reprojection", "reprojection.png", "Corner reprojection per image",
      "The RMS of each image's detected corners against the board pose fitted to that image alone (px). "
      "Grey: the image was skipped (board not found, or no robot pose); red: the calibration rejected "
      "the pose."),
     ("worst_image", "worst_image.png", "The worst image, predicted through the robot",
      "The image whose corners the calibration predicts worst: detected corners (green crosses) against "
-     "the corners predicted through the robot pose, `inverse(bMe_i·eMc)·bMo` (red circles); the error "
+     "the corners predicted through the robot pose, `{predicted_chain}` (red circles); the error "
      "vectors are magnified as the legend says. A few pixels is the robot's accuracy; tens of pixels "
      "mean a wrong pose pairing or a misdetected board."),
 )
@@ -108,7 +107,13 @@ def _pm(values, stds, scale: float, digits: int) -> list[str]:
     return [f"{scale * v:+.{digits}f} ± {scale * s:.{digits}f}" for v, s in zip(values, stds)]
 
 
-POSE_NAMES = {"camera_in_end_effector": "camera in the end effector", "target_in_base": "target in the robot base"}
+POSE_NAMES = {"camera_in_end_effector": "camera in the end effector", "camera_in_base": "camera in the robot base",
+              "target_in_base": "target in the robot base", "target_in_end_effector": "board on the end effector"}
+CHAINS = {"end_effector": {"spread_chain": "bMe_i·eMc·cMo_i", "target_where": "in the robot base `bMo`",
+                           "predicted_chain": "inverse(bMe_i·eMc)·bMo"},
+          "base": {"spread_chain": "inverse(bMe_i)·bMc·cMo_i", "target_where": "on the end effector `eMo`",
+                   "predicted_chain": "inverse(bMc)·bMe_i·eMo"}}
+"""The words of the figure captions by the camera's parent frame: eye-in-hand, eye-to-hand (the camera in the base)."""
 
 
 def _result_table(result, data: dict) -> list[str]:
@@ -125,7 +130,7 @@ def _result_table(result, data: dict) -> list[str]:
     rows += [(f"{p.name} ({p.frame} frame) [mm]", _pm(p.value, p.std, 1e3, 2)) for p in result.setup_points]
     lines = ["| estimate (± 1σ) | x / roll | y / pitch | z / yaw |", "|---|---|---|---|"]
     lines += [f"| {name} | " + " | ".join(values) + " |" for name, values in rows]
-    quaternion = ", ".join(f"{q:+.6f}" for q in data["camera_in_end_effector"]["quaternion_xyzw"])
+    quaternion = ", ".join(f"{q:+.6f}" for q in data[f"camera_in_{result.camera.parent}"]["quaternion_xyzw"])
     lines += ["", f"Camera quaternion (x, y, z, w): {quaternion}."]
     if result.tooltip is not None:
         lines[-1] += (" Tooltip in the camera frame (mean of the measured holes): "
@@ -165,7 +170,7 @@ def _snippets(result, data: dict) -> list[str]:
     """What to paste into the robot model; only when the data determine the answer."""
     if not result.determined:
         return ["Nothing: the data do not determine the answer."]
-    if result.robot_outputs is not None:
+    if result.robot_outputs is not None or result.camera.parent == "base":
         # the joints to edit may sit above the calibrated frame (aMr_new, docs/solve.md)
         return ["```text", *[line for line in robot_model_lines(result) if line], "```"]
     values = dict(zip(("x", "y", "z"), data["camera_in_end_effector"]["translation"]))
@@ -187,7 +192,7 @@ def _figure_lines(result, figures: dict[str, Path]) -> list[str]:
     for number, (name, _, title, caption) in enumerate(written, start=1):
         file = figures[name].name
         lines += [f"### Figure {number}: {title} (`{file}`)", "", f"![{title}]({file})", "",
-                  caption.format(dof=result.diagnostics.outlier_dof), ""]
+                  caption.format(dof=result.diagnostics.outlier_dof, **CHAINS[result.camera.parent]), ""]
     return lines
 
 
@@ -203,7 +208,7 @@ def _inputs_line(result) -> str:
 def format_document(result, figures: dict[str, Path]) -> str:
     """The Markdown text of the report; ``figures`` maps figure names to their files."""
     data = result_to_dict(result)
-    command = "camtip handeye" if result.kind == "handeye" else "camtip solve"
+    command = "camtip handeye" if result.kind in ("handeye", "eye_to_hand") else "camtip solve"
     lines = [f"# camtip calibration report ({result.kind})", "", _inputs_line(result), "", "## Result", ""]
     lines += _verdict(result) + _result_table(result, data)
     lines += ["", "## Warnings", ""] + ([f"- {w}" for w in result.diagnostics.warnings] or ["None."])
@@ -275,12 +280,11 @@ def worst_prediction(result):
     """
     if result.images is None or not result.images.views:
         return None
-    from .. import se3
     from ..vision.pnp import project_points
 
     worst = None
     for view in result.images.views:
-        cMo = se3.inverse(view.bMe @ result.camera.aMb) @ result.target.aMb
+        cMo = predicted_target_in_camera(result, view.bMe)
         predicted = project_points(cMo, view.object_points, result.images.intrinsics)
         rms = float(np.sqrt(np.mean(np.sum((predicted - view.image_points) ** 2, axis=1))))
         if worst is None or rms > worst[2]:
@@ -288,3 +292,14 @@ def worst_prediction(result):
     return worst
 
 
+
+
+def predicted_target_in_camera(result, bMe: np.ndarray) -> np.ndarray:
+    """``cMo`` (4, 4, m) the calibration predicts at the robot pose ``bMe``: ``inverse(bMe eMc) bMo`` with the
+    camera on the end effector, ``inverse(bMc) bMe eMo`` with the camera fixed in the cell (eye-to-hand)."""
+    from .. import se3
+
+    camera, target = result.camera.aMb, result.target.aMb
+    if result.camera.parent == "base":
+        return se3.inverse(camera) @ bMe @ target
+    return se3.inverse(bMe @ camera) @ target

@@ -252,7 +252,8 @@ def uncertainty_figure(result, path: str | Path) -> Path:
 
 
 def spread_figure(result, path: str | Path) -> Path:
-    """Hand-eye: per pose, the target ``bMe_i eMc cMo_i`` away from ``bMo`` (mm and deg), rejected in red."""
+    """Hand-eye: per pose, the target ``bMe_i eMc cMo_i`` away from ``bMo`` (eye-to-hand: ``inverse(bMe_i) bMc cMo_i``
+    away from ``eMo``), mm and deg, rejected in red."""
     spread, numbers = result.spread, result.measurements.numbers
     colours = [INLIER_COLOUR if kept else OUTLIER_COLOUR for kept in result.inliers]
     figure = _figure(max(6.0, 0.35 * len(numbers) + 2.0), 5.0)
@@ -267,5 +268,6 @@ def spread_figure(result, path: str | Path) -> Path:
     bottom.set_ylabel("angle [deg]")
     bottom.set_xticks(positions, [str(k) for k in numbers], fontsize=8)
     bottom.set_xlabel("pose (file number); red: rejected")
-    top.set_title("Target seen from each pose, away from the estimated target in the base", fontsize=11)
+    where = "on the end effector" if result.camera.parent == "base" else "in the base"
+    top.set_title(f"Target seen from each pose, away from the estimated target {where}", fontsize=11)
     return save_png(figure, path)

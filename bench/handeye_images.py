@@ -20,6 +20,11 @@ with the pooled-noise covariance: chi-square(6), mean 6, if the covariance is ho
 
 Run:    PYTHONPATH=src /work/venv/bin/python bench/handeye_images.py [--poses 20] [--seed 0]
 Write:  ... bench/handeye_images.py --write DIR   (image-%d.png, pose_fPe_%d.yaml, camera.xml, truth.json)
+
+Eye-to-hand (``--eye-to-hand --seeds 20``): ``camtip simulate --eye-to-hand --images`` folders (seeds 0,
+1, ...), each through ``camtip handeye --board --eye-to-hand``, with the noise estimated and with the
+robot's given (its true 0.5 mm / 0.5 mrad): the mean NEES of the camera in the base and the fraction of
+seeds whose camera lies within 3 sigma (chi-square(6) below 20.06, its 0.9973 quantile).
 """
 
 from __future__ import annotations
@@ -132,6 +137,34 @@ def table(folder: Path, record: dict) -> None:
               f"+-{2 * np.sqrt(12 / len(nees)):.2f} at 2 sigma)")
 
 
+def eye_to_hand_rows(seeds: int, poses: int) -> None:
+    """The eye-to-hand row: rendered folders through ``api.handeye(board=..., configuration="eye_to_hand")``."""
+    from camtip import api
+
+    flags = api.simulated_board_flags()
+    board = api.make_board("chessboard", flags[3], float(flags[5]))
+    print(f"| poses | noise | mean NEES (6) | within 3 sigma | seeds | s per seed |\n|---:|---|---:|---:|---:|---:|")
+    for given in (False, True):
+        nees, start = [], time.perf_counter()
+        for seed in range(seeds):
+            with tempfile.TemporaryDirectory() as scratch:
+                folder = Path(scratch)
+                truth = json.loads(api.simulate_eye_to_hand_to_directory(folder / "sim", seed=seed, poses=poses,
+                                                                         images=True).read_text())
+                setup = None
+                if given:
+                    setup = folder / "setup.yaml"
+                    setup.write_text("robot_pose_noise:\n  translation_m: 0.0005\n  rotation_rad: 0.0005\n")
+                result = api.handeye(folder / "sim", board=board, configuration="eye_to_hand", setup_path=setup)
+            true = se3.pose_from_translation_quaternion(np.array(truth["camera_in_base"]["translation"]),
+                                                        np.array(truth["camera_in_base"]["quaternion_xyzw"]))
+            xi = se3.log_se3(se3.inverse(result.camera.aMb) @ true)
+            nees.append(float(xi @ np.linalg.solve(result.camera.covariance, xi)))
+        within = np.mean(np.array(nees) < 20.06)
+        print(f"| {poses} | {'robot given' if given else 'estimated'} | {np.mean(nees):.2f} | {within:.0%} | {seeds} | "
+              f"{(time.perf_counter() - start) / seeds:.2f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=20)
@@ -142,7 +175,12 @@ def main() -> None:
     parser.add_argument("--without-board", type=int, nargs="*", default=[], metavar="K",
                         help="pose numbers whose image shows no board")
     parser.add_argument("--write", type=Path, help="write the dataset here (kept)")
+    parser.add_argument("--eye-to-hand", action="store_true", help="the eye-to-hand rows instead (see above)")
+    parser.add_argument("--seeds", type=int, default=20, help="with --eye-to-hand: datasets per row")
     args = parser.parse_args()
+    if args.eye_to_hand:
+        eye_to_hand_rows(args.seeds, args.poses)
+        return
     with tempfile.TemporaryDirectory() as scratch:
         folder = args.write or Path(scratch)
         record = write_dataset(folder, args.poses, args.seed, blur_px=args.blur, noise_grey=args.noise,

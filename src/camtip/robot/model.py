@@ -74,6 +74,16 @@ class RobotModel:
         return se3.inverse(self.placements[a]) @ self.placements[b]
 
     @property
+    def base_frame(self) -> str:
+        """The link of the robot poses' base: the setup's ``base_frame``, else the URDF root."""
+        return self.spec.base_frame or self.document.root
+
+    @property
+    def bMc_nominal(self) -> np.ndarray:
+        """Eye-to-hand: the camera frame in the robot base from the model (4x4, m)."""
+        return self.pose(self.base_frame, self.spec.camera_frame)
+
+    @property
     def eMc_nominal(self) -> np.ndarray:
         """Camera frame in the end-effector frame from the model (4x4, m)."""
         return self.pose(self.spec.end_effector_frame, self.spec.camera_frame)
@@ -96,7 +106,7 @@ def _missing(spec: RobotModelSpec, key: str, name: str, known: list[str], kind: 
 
 def _check_names(spec: RobotModelSpec, document: UrdfDocument) -> None:
     links, joints = list(document.links), list(document.joints)
-    for key in ("end_effector_frame", "camera_frame", "tooltip_frame"):
+    for key in ("end_effector_frame", "camera_frame", "tooltip_frame", "base_frame"):
         name = getattr(spec, key)
         if name is not None and name not in document.links:
             if name in document.joints:
@@ -119,9 +129,7 @@ def _check_names(spec: RobotModelSpec, document: UrdfDocument) -> None:
 def _rigid_path(spec: RobotModelSpec, document: UrdfDocument, key: str) -> None:
     """The frame ``key`` and the end effector must be linked by fixed joints only."""
     a, b = spec.end_effector_frame, getattr(spec, key)
-    above_a = {j.name for j in document.joints_above(a)}
-    above_b = {j.name for j in document.joints_above(b)}
-    moving = [document.joints[n] for n in sorted(above_a ^ above_b) if document.joints[n].type != "fixed"]
+    moving = _moving_between(document, a, b)
     if moving:
         raise spec.error(key, f"{b!r} is not rigidly attached to the end effector {a!r}: joint(s) "
                          + ", ".join(f"{j.name!r} ({j.type})" for j in moving) + " move between them",
@@ -186,8 +194,59 @@ def _hole_from_srdf(spec: RobotModelSpec) -> np.ndarray:
     return se3.transform_points(oMl, handle.position)
 
 
-def load_robot_model(spec: RobotModelSpec) -> RobotModel:
+def _fixed_camera_joint(spec: RobotModelSpec, document: UrdfDocument) -> str:
+    """Eye-to-hand: the fixed joint above the camera frame whose parent is the base (or world) link.
+
+    Given as ``camera_joint``, it is checked; omitted, it is the first joint above ``camera_frame`` whose
+    parent is the base or the root, through fixed joints only. Raises RobotModelError otherwise.
+    """
+    base, root = spec.base_frame or document.root, document.root
+    anchors = {base, root}
+    chain = document.joints_above(spec.camera_frame)
+    moving = _moving_between(document, base, spec.camera_frame)
+    if moving:
+        raise spec.error("camera_frame", f"{spec.camera_frame!r} moves with the robot: joint(s) "
+                         + ", ".join(f"{j.name!r} ({j.type})" for j in moving) + f" lie between it and the base {base!r}",
+                         expected="a camera fixed in the cell (only fixed joints from the base to the camera frame); "
+                                  "a camera on the end effector is calibrated without --eye-to-hand",
+                         found=" <- ".join([spec.camera_frame] + [j.parent for j in chain][:6]))
+    if spec.camera_joint is None:
+        found = next((j for j in chain if j.parent in anchors), None)
+        if found is None:
+            raise spec.error("camera_frame", f"no joint above {spec.camera_frame!r} has the base {base!r} or the "
+                             f"world {root!r} as its parent", expected="robot_model.camera_joint: <the fixed joint "
+                             "that holds the camera>", found=" <- ".join([spec.camera_frame] + [j.parent for j in chain]))
+        spec.camera_joint = found.name
+        return found.name
+    joint = document.joints[spec.camera_joint]
+    if joint.parent not in anchors:
+        raise spec.error("camera_joint", f"the parent of {joint.name!r} is {joint.parent!r}, not the base {base!r} "
+                         f"or the world {root!r}: its origin is not the camera's pose in the cell",
+                         expected="a fixed joint whose parent is the base or world link",
+                         found=f"parent {joint.parent!r} ({document.path.name}, line {joint.line})")
+    return joint.name
+
+
+def _moving_between(document: UrdfDocument, a: str, b: str) -> list:
+    """The joints that are not fixed on the tree path between links ``a`` and ``b``."""
+    above_a = {j.name for j in document.joints_above(a)}
+    above_b = {j.name for j in document.joints_above(b)}
+    return [document.joints[n] for n in sorted(above_a ^ above_b) if document.joints[n].type != "fixed"]
+
+
+def _check_fixed_camera(spec: RobotModelSpec, document: UrdfDocument) -> None:
+    """Eye-to-hand: the camera joint holds the camera from the base and moves neither the robot nor its base."""
+    _fixed_camera_joint(spec, document)
+    _check_below(spec, document, "camera_frame", "camera_joint")
+    _refuse_moving(spec, document, "camera_joint", ("end_effector_frame", "base_frame"))
+
+
+def load_robot_model(spec: RobotModelSpec, configuration: str = "eye_in_hand") -> RobotModel:
     """Read and check the URDF (and SRDF) that a setup names.
+
+    With ``configuration="eye_to_hand"`` the camera is fixed in the cell: its joint (found above
+    ``camera_frame`` when the setup names none) must hang from the base or world link, with
+    only fixed joints from the base to the camera.
 
     Raises
     ------
@@ -195,10 +254,14 @@ def load_robot_model(spec: RobotModelSpec) -> RobotModel:
         A xacro file, malformed XML, a missing link or joint (with similar names), a joint to
         edit that is not fixed, a camera (tooltip) frame not below its joint, a joint whose
         correction would move the end effector or the other calibrated frame, a frame not
-        rigidly attached to the end effector, a missing SRDF handle.
+        rigidly attached to the end effector (eye-to-hand: a camera joint whose parent is not
+        the base or world link, a camera that moves with the robot), a missing SRDF handle.
     """
     document = read_urdf(spec.urdf)
     _check_names(spec, document)
+    if configuration == "eye_to_hand":
+        _check_fixed_camera(spec, document)
+        return RobotModel(spec, document, link_placements(document))
     _check_tree(spec, document)
     model = RobotModel(spec, document, link_placements(document))
     if spec.srdf is not None:
@@ -211,31 +274,38 @@ def _explicit_wins(what: str, model_value: str, gap: str) -> str:
             f"({gap} apart): remove it from the setup to take the model's value")
 
 
-def resolve_setup(setup) -> RobotModel:
+def _camera_nominal(setup, aMc: np.ndarray, where: str) -> None:
+    """``setup.eMc_nominal`` from the model's ``aMc`` when the setup has none; else a warning that the setup's wins."""
+    if np.all(np.isnan(setup.eMc_nominal)):
+        setup.eMc_nominal = aMc
+        return
+    gap = se3.inverse(aMc) @ setup.eMc_nominal
+    setup.warnings.append(_explicit_wins(
+        "camera_nominal", f"{where} at " + " ".join(f"{1e3 * v:+.2f}" for v in aMc[:3, 3]) + " mm",
+        f"{1e3 * np.linalg.norm(gap[:3, 3]):.2f} mm and {np.degrees(se3.rotation_angle(gap[:3, :3])):.3f} deg"))
+
+
+def resolve_setup(setup, configuration: str = "eye_in_hand") -> RobotModel:
     """Fill a setup's missing nominal values from its ``robot_model`` and attach the model.
 
     ``setup.eMc_nominal``, ``setup.tooltip_nominal`` and ``setup.hole_in_part`` that are NaN
     (absent from the file) are taken from the model; explicit ones win, with a warning
-    appended to ``setup.warnings``. Sets ``setup.robot``.
+    appended to ``setup.warnings``. Sets ``setup.robot``. With ``configuration="eye_to_hand"``
+    the camera nominal is ``bMc``, the camera frame in the base link (:attr:`RobotModel.bMc_nominal`),
+    and no tooltip or hole is read.
 
     Raises
     ------
     RobotModelError, SetupError
         As :func:`load_robot_model`; or a value that neither the setup nor the model gives.
     """
+    if configuration == "eye_to_hand":
+        return _resolve_fixed_camera(setup)
     from ..errors import SetupError
 
     spec = parse_spec(setup.robot_model, setup.path)
     model = load_robot_model(spec)
-    eMc = model.eMc_nominal
-    if np.all(np.isnan(setup.eMc_nominal)):
-        setup.eMc_nominal = eMc
-    else:
-        gap = se3.inverse(eMc) @ setup.eMc_nominal
-        setup.warnings.append(_explicit_wins(
-            "camera_nominal", f"{spec.camera_frame} in {spec.end_effector_frame} at "
-            + " ".join(f"{1e3 * v:+.2f}" for v in eMc[:3, 3]) + " mm",
-            f"{1e3 * np.linalg.norm(gap[:3, 3]):.2f} mm and {np.degrees(se3.rotation_angle(gap[:3, :3])):.3f} deg"))
+    _camera_nominal(setup, model.eMc_nominal, f"{spec.camera_frame} in {spec.end_effector_frame}")
     for key, value, source in (("tooltip_nominal", model.tooltip_nominal, spec.tooltip_frame),
                                ("hole_in_part", model.hole_in_part, "the SRDF handle")):
         current = getattr(setup, key)
@@ -252,3 +322,17 @@ def resolve_setup(setup) -> RobotModel:
     setup.robot = model
     return model
 
+
+
+def _resolve_fixed_camera(setup) -> RobotModel:
+    """Eye-to-hand: ``camera_nominal`` (``bMc``) from the model unless the setup gives it; ``setup.robot`` set."""
+    from .spec import REQUIRED_KEYS
+
+    spec = parse_spec(setup.robot_model, setup.path, required=tuple(k for k in REQUIRED_KEYS if k != "camera_joint"))
+    model = load_robot_model(spec, "eye_to_hand")
+    _camera_nominal(setup, model.bMc_nominal, f"{spec.camera_frame} in {model.base_frame}")
+    if spec.tooltip_joint is not None:
+        setup.warnings.append(f"robot_model.tooltip_joint {spec.tooltip_joint!r} is left as it is: eye-to-hand "
+                              "calibrates no tooltip")
+    setup.robot = model
+    return model

@@ -13,6 +13,10 @@
       handle: part/hole                      # the handle's name (needed when the SRDF has several)
       part_urdf: part.urdf                   # optional: the part's URDF, for the pose of the handle's link
       part_frame: part/base_link             # optional: the part frame o of cMo (default: part_urdf's root)
+      base_frame: base_link                  # optional, eye-to-hand: the frame b of the robot poses (default: the root)
+
+With ``--eye-to-hand`` the camera is fixed in the cell: ``camera_joint`` may be omitted (it is found
+above ``camera_frame``: the fixed joint whose parent is the base or world link).
 
 Frames are URDF link names. Validation only; nothing here reads the URDF.
 """
@@ -25,7 +29,7 @@ from pathlib import Path
 from ..errors import RobotModelError
 
 REQUIRED_KEYS = ("urdf", "end_effector_frame", "camera_frame", "camera_joint")
-OPTIONAL_KEYS = ("tooltip_frame", "tooltip_joint", "srdf", "handle", "part_urdf", "part_frame")
+OPTIONAL_KEYS = ("tooltip_frame", "tooltip_joint", "srdf", "handle", "part_urdf", "part_frame", "base_frame")
 PATH_KEYS = ("urdf", "srdf", "part_urdf")
 
 
@@ -38,7 +42,9 @@ class RobotModelSpec:
     urdf : Path
         The robot URDF, resolved against the setup file's folder.
     end_effector_frame, camera_frame, camera_joint : str
-        Link, link and fixed-joint names in ``urdf``.
+        Link, link and fixed-joint names in ``urdf`` (``camera_joint`` None until found, eye-to-hand).
+    base_frame : str or None
+        Eye-to-hand: the link of the robot poses' base (None: the URDF root).
     tooltip_frame, tooltip_joint : str or None
     srdf, part_urdf : Path or None
     handle, part_frame : str or None
@@ -51,13 +57,14 @@ class RobotModelSpec:
     urdf: Path
     end_effector_frame: str
     camera_frame: str
-    camera_joint: str
+    camera_joint: str | None = None
     tooltip_frame: str | None = None
     tooltip_joint: str | None = None
     srdf: Path | None = None
     handle: str | None = None
     part_urdf: Path | None = None
     part_frame: str | None = None
+    base_frame: str | None = None
     setup_path: str | None = None
     lines: dict[str, int] = field(default_factory=dict)
     line: int | None = None
@@ -72,7 +79,7 @@ class RobotModelSpec:
                                **details)
 
 
-def parse_spec(mapping: dict, setup_path: str | Path | None) -> RobotModelSpec:
+def parse_spec(mapping: dict, setup_path: str | Path | None, required: tuple[str, ...] = REQUIRED_KEYS) -> RobotModelSpec:
     """Validate the ``robot_model`` mapping of a setup file.
 
     Parameters
@@ -82,6 +89,8 @@ def parse_spec(mapping: dict, setup_path: str | Path | None) -> RobotModelSpec:
         1-based line) and ``line`` attributes, errors name those lines.
     setup_path : str or Path or None
         Relative paths are resolved against its folder (else the working directory).
+    required : tuple of str
+        The keys that must be there (eye-to-hand: without ``camera_joint``).
 
     Raises
     ------
@@ -104,7 +113,7 @@ def parse_spec(mapping: dict, setup_path: str | Path | None) -> RobotModelSpec:
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise RobotModelError(f"unknown key robot_model.{key}{hint}", line=lines.get(str(key), line),
                                   expected="one of " + ", ".join(allowed), found=repr(key), **where)
-    for key in REQUIRED_KEYS:
+    for key in required:
         if key not in mapping:
             raise RobotModelError(f"missing key robot_model.{key}", line=line, expected=f"{key}: ...",
                                   found="no such key", **where)

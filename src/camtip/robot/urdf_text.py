@@ -73,6 +73,11 @@ class UrdfDocument:
     links: dict[str, int]
     joints: dict[str, Joint]
 
+    @property
+    def root(self) -> str:
+        """The root link (the one without a parent joint; :func:`read_urdf` checks there is one)."""
+        return next(link for link in self.links if self.parent_joint(link) is None)
+
     def parent_joint(self, link: str) -> Joint | None:
         """The joint whose child is ``link`` (``None`` for the root)."""
         for joint in self.joints.values():

@@ -143,7 +143,7 @@ def eye_to_hand_rows(seeds: int, poses: int) -> None:
 
     flags = api.simulated_board_flags()
     board = api.make_board("chessboard", flags[3], float(flags[5]))
-    print(f"| poses | noise | mean NEES (6) | within 3 sigma | seeds | s per seed |\n|---:|---|---:|---:|---:|---:|")
+    print("| poses | noise | mean NEES (6) | within 3 sigma | seeds | s per seed |\n|---:|---|---:|---:|---:|---:|")
     for given in (False, True):
         nees, start = [], time.perf_counter()
         for seed in range(seeds):

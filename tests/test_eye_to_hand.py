@@ -254,7 +254,7 @@ def test_eye_in_hand_files_given_eye_to_hand_warn_naming_the_flag(tmp_path, caps
 
 
 def test_a_setup_gives_the_noise_and_the_camera_in_the_base(tmp_path, capsys):
-    """camera_nominal in a setup with --eye-to-hand is the prior of bMc; a robot_model is refused (not yet)."""
+    """camera_nominal in a setup with --eye-to-hand is the prior of bMc; a robot_model without its keys is refused."""
     folder = tmp_path / "e2h"
     assert main(["simulate", "--eye-to-hand", "--out", str(folder), "--seed", "5", "--measurements", "8"]) == 0
     truth = json.loads((folder / "truth.json").read_text())["camera_in_base"]

@@ -131,9 +131,10 @@ def robot_outputs(result: CalibrationResult):
 
     Returns
     -------
-    camtip.robot.outputs.RobotOutputs
+    camtip.robot.outputs.RobotOutputs or camtip.robot.outputs.FixedCameraOutputs
         ``camera_origin``/``tooltip_origin`` (new joint origins, parent link -> child link),
-        ``urdf_bytes()``, ``camera_yaml()``, ``xacro_args()``, ``tf_command()``.
+        ``urdf_bytes()``, ``camera_yaml()``, ``xacro_args()``, ``tf_command()``; eye-to-hand: the
+        camera joint from the base or world link, ``board_snippet()`` (``eMo``), no tooltip.
 
     Raises
     ------
@@ -150,7 +151,11 @@ def robot_outputs(result: CalibrationResult):
     if not result.determined:
         raise NotDeterminedError("the data do not determine the answer, so nothing is written to the robot model: "
                                  + "; ".join(result.undetermined_reasons))
-    if result.robot_outputs is None:
+    if result.robot_outputs is None and result.kind == "eye_to_hand":
+        from .robot.outputs import fixed_camera_outputs
+
+        result.robot_outputs = fixed_camera_outputs(setup.robot, result.camera.aMb, result.target.aMb)
+    elif result.robot_outputs is None:
         from .robot.outputs import robot_outputs as compute
 
         result.robot_outputs = compute(setup.robot, result.camera.aMb, result.tooltip.in_end_effector,
@@ -208,17 +213,32 @@ def write_robot_model(result: CalibrationResult, out: str | Path | None = None, 
 
 
 def write_robot_snippets(result: CalibrationResult, *, camera_yaml: str | Path | None = None,
-                         xacro_args: str | Path | None = None, tf_command: str | Path | None = None) -> list[Path]:
-    """Write the camera joint origin YAML, the xacro arguments and the ROS 2 tf command.
+                         xacro_args: str | Path | None = None, tf_command: str | Path | None = None,
+                         board_snippet: str | Path | None = None) -> list[Path]:
+    """Write the camera joint origin YAML, the xacro arguments, the ROS 2 tf command and the board snippet.
 
     ``camera_yaml``: ``camera: {x, y, z, roll, pitch, yaw}`` (the cell's xacro input);
     ``xacro_args``: ``tip_offset_x:=.. tip_offset_y:=.. tip_offset_z:=..`` relative to the
-    model's nominal tooltip; ``tf_command``: one ``ros2 run tf2_ros static_transform_publisher``
-    line. Each is written atomically; returns the paths written.
+    model's nominal tooltip (not for eye-to-hand, which calibrates no tooltip); ``tf_command``: one
+    ``ros2 run tf2_ros static_transform_publisher`` line (the camera joint's parent to its child);
+    ``board_snippet`` (eye-to-hand only): the URDF joint of the board on the end effector. Each is
+    written atomically; returns the paths written.
+
+    Raises
+    ------
+    InputError
+        ``xacro_args`` for eye-to-hand, ``board_snippet`` for a camera on the end effector.
     """
+    fixed = result.kind == "eye_to_hand"
+    for path, given, option, why in ((xacro_args, fixed, "--write-xacro-args", "eye-to-hand calibrates no tooltip"),
+                                     (board_snippet, not fixed, "--write-board-snippet",
+                                      "the board is on the flange only with --eye-to-hand")):
+        if path is not None and given:
+            raise InputError(f"{option}: {why}", path=str(path), expected="the outputs of this configuration "
+                             "(docs/handeye.md)", found=option)
     outputs = robot_outputs(result)
     texts = {camera_yaml: outputs.camera_yaml, xacro_args: lambda: outputs.xacro_args() + "\n",
-             tf_command: lambda: outputs.tf_command() + "\n"}
+             tf_command: lambda: outputs.tf_command() + "\n", board_snippet: lambda: outputs.board_snippet()}
     targets = [Path(p) for p in texts if p is not None]
     refuse_overwriting_inputs(targets, _model_inputs(result))
     for path, text in texts.items():
@@ -252,15 +272,19 @@ def truth_to_dict(simulation) -> dict:
     }
 
 
-def load_handeye_setup(setup_path: str | Path | None) -> Setup | None:
-    """The optional setup of ``camtip handeye``: noise model and camera prior, every key optional."""
+def load_handeye_setup(setup_path: str | Path | None, configuration: str = "eye_in_hand") -> Setup | None:
+    """The optional setup of ``camtip handeye``: noise model and camera prior, every key optional.
+
+    With a ``robot_model`` the camera nominal comes from it: ``eMc`` for ``"eye_in_hand"``, ``bMc``
+    (the camera joint hanging from the base or world link) for ``"eye_to_hand"``.
+    """
     if setup_path is None:
         return None
     setup = read_setup(setup_path, purpose="handeye")
     if setup.robot_model is not None:
         from .robot.model import resolve_setup
 
-        resolve_setup(setup)
+        resolve_setup(setup, configuration)
     return setup
 
 
@@ -308,12 +332,7 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     from .estimation.handeye import MIN_POSES
     from .io.visp_yaml import HandEyeFileError
 
-    setup = load_handeye_setup(setup_path)
-    if setup is not None and setup.robot_model is not None and configuration == "eye_to_hand":
-        raise InputError("eye-to-hand with a robot_model in the setup is not yet supported (its camera joint "
-                         "hangs from the end effector)", path=setup.path,
-                         expected="a setup without robot_model: camera_nominal (the camera in the robot base) "
-                                  "with prior_std, and the noise keys", found="robot_model")
+    setup = load_handeye_setup(setup_path, configuration)
     measurements, images, tally = _handeye_measurements(folder, board, camera_path)
     if len(measurements) < MIN_POSES:
         raise HandEyeFileError("too few usable poses", path=str(folder),
@@ -321,6 +340,8 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
                                found=f"{len(measurements)}: {tally()}")
     result = calibrate(measurements, setup, configuration=configuration)
     result.images = images
+    if configuration == "eye_to_hand" and setup is not None and setup.robot is not None and result.determined:
+        robot_outputs(result)  # the camera joint from the base: the summary and the JSON print it
     return result
 
 

@@ -30,21 +30,27 @@ def _add_solve(subparsers) -> None:
     parser.set_defaults(run=_run_solve)
 
 
-def _add_robot_flags(parser) -> None:
-    group = parser.add_argument_group("robot model out (the setup needs a robot_model section)")
+def _add_robot_flags(parser, eye_to_hand: bool = False) -> None:
+    group = parser.add_argument_group("robot model out (the setup needs a robot_model section"
+                                      + ("; camtip handeye: with --eye-to-hand)" if eye_to_hand else ")"))
     group.add_argument("--write-urdf", metavar="OUT", help="a copy of the URDF with the camera and tooltip "
                        "joint origins calibrated (nothing else changes)")
     group.add_argument("--in-place", action="store_true", help="write the URDF over the input, keeping a .bak")
     group.add_argument("--write-camera-yaml", metavar="OUT", help="camera: {x, y, z, roll, pitch, yaw} of the camera joint")
-    group.add_argument("--write-xacro-args", metavar="OUT", help="tip_offset_x/y/z:=.. relative to the model's tooltip")
+    if not eye_to_hand:  # eye-to-hand calibrates no tooltip
+        group.add_argument("--write-xacro-args", metavar="OUT", help="tip_offset_x/y/z:=.. relative to the model's "
+                                                                     "tooltip")
     group.add_argument("--write-tf-command", metavar="OUT", help="a ROS 2 static_transform_publisher command line")
+    if eye_to_hand:
+        group.add_argument("--write-board-snippet", metavar="OUT",
+                           help="the URDF joint of the board on the end effector (eMo)")
 
 
 def _robot_files(args) -> list:
     """The robot-model outputs asked for (``solve`` only; None where not asked)."""
     urdf = getattr(args, "write_urdf", None) or (getattr(args, "in_place", False) and "the input URDF (--in-place)")
     return [urdf] + [getattr(args, name, None) for name in ("write_camera_yaml", "write_xacro_args",
-                                                            "write_tf_command")]
+                                                            "write_tf_command", "write_board_snippet")]
 
 
 def _write_robot_files(args, result) -> list:
@@ -53,8 +59,10 @@ def _write_robot_files(args, result) -> list:
     written = []
     if args.write_urdf or args.in_place:
         written.append(write_robot_model(result, args.write_urdf, in_place=args.in_place))
-    snippets = dict(camera_yaml=args.write_camera_yaml, xacro_args=args.write_xacro_args,
+    snippets = dict(camera_yaml=args.write_camera_yaml, xacro_args=getattr(args, "write_xacro_args", None),
                     tf_command=args.write_tf_command)
+    if getattr(args, "write_board_snippet", None):
+        snippets["board_snippet"] = args.write_board_snippet
     if any(snippets.values()):
         written += write_robot_snippets(result, **snippets)
     return written
@@ -111,6 +119,7 @@ def _add_handeye(subparsers) -> None:
                         help="the camera fixed in the cell, the board on the end effector: estimate the camera in "
                              "the robot base (bMc) and the board on the end effector (eMo), from pose files or "
                              "images (--board)")
+    _add_robot_flags(parser, eye_to_hand=True)
     images = parser.add_argument_group("from the images (image-%%d.png paired with the robot pose files; "
                                        "pose_cPo files are then ignored)")
     images.add_argument("--board", choices=["chessboard", "charuco"], help="detect this board in the images")
@@ -148,7 +157,7 @@ def _board_from_args(args):
 def _run_handeye(args) -> int:
     from pathlib import Path
 
-    from .api import check_output_files, check_report_folder, handeye, write_result
+    from .api import check_output_files, check_report_folder, handeye, refuse_overwriting_inputs, write_result
     from .errors import InputError
 
     if args.json_path and Path(args.json_path).resolve().parent == Path(args.folder).resolve() \
@@ -156,14 +165,34 @@ def _run_handeye(args) -> int:
         raise InputError("refusing to write the result over a pose file", path=args.json_path,
                          expected="an output path that is not an input")
     configuration = "eye_to_hand" if args.eye_to_hand else "eye_in_hand"
-    check_output_files(args.json_path)
-    if args.report:
-        check_report_folder(args.report)
+    robot_files = _check_handeye_robot_files(args)
+    files = [args.json_path, *robot_files]
+    outputs = list(files) + (check_report_folder(args.report, with_paths=True) if args.report else [])
+    refuse_overwriting_inputs(outputs, [args.setup] if args.setup else [])
+    check_output_files(*files)
     result = handeye(args.folder, setup_path=args.setup, board=_board_from_args(args), camera_path=args.camera_path,
                      configuration=configuration)
+    # before the JSON: a bad robot option leaves no result file; nothing when not determined
+    written = _write_robot_files(args, result) if result.determined and any(robot_files) else []
     if args.json_path:  # files first, as for solve
         write_result(args.json_path, result)
-    return _finish(args, result, [])
+    return _finish(args, result, written)
+
+
+def _check_handeye_robot_files(args) -> list:
+    """The robot-model outputs of ``camtip handeye``, refused without --eye-to-hand."""
+    from .errors import InputError
+
+    robot_files = [args.write_urdf, args.write_camera_yaml, args.write_tf_command, args.write_board_snippet]
+    asked = [name for name, value in (("--write-urdf", args.write_urdf), ("--in-place", args.in_place),
+                                      ("--write-camera-yaml", args.write_camera_yaml),
+                                      ("--write-tf-command", args.write_tf_command),
+                                      ("--write-board-snippet", args.write_board_snippet)) if value]
+    if asked and not args.eye_to_hand:
+        raise InputError(f"{', '.join(asked)}: camtip handeye writes the robot model with --eye-to-hand (the camera "
+                         "fixed in the cell)", expected="--eye-to-hand, or camtip solve's robot outputs for a camera "
+                         "on the end effector", found=" ".join(asked))
+    return robot_files
 
 
 NOT_DETERMINED_STATUS = 3

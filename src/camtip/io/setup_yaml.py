@@ -258,11 +258,12 @@ def _plan_poses(top: _Section) -> PlanPoses:
                      top.line("plan_poses"))
 
 
-def _robot_model(top: _Section) -> _LineDict:
+def _robot_model(top: _Section, optional: tuple[str, ...] = ()) -> _LineDict:
     """The ``robot_model`` mapping (its keys checked by :func:`camtip.robot.spec.parse_spec`), refused
-    here when it lacks a required key: the nominal values would otherwise be left unset (NaN)."""
+    here when it lacks a required key (but those ``optional``): the nominal values would otherwise be
+    left unset (NaN)."""
     section = top.section("robot_model")
-    missing = [key for key in ROBOT_MODEL_REQUIRED_KEYS if key not in section.mapping]
+    missing = [key for key in ROBOT_MODEL_REQUIRED_KEYS if key not in section.mapping and key not in optional]
     if missing:
         found = f"keys {_found(list(section.mapping))}" if section.mapping else "an empty mapping"
         raise SetupError(f"robot_model lacks {', '.join(missing)}", path=top.path, line=section.header_line,
@@ -326,7 +327,8 @@ def read_setup(path: str | Path, *, purpose: str = "solve") -> Setup:
         else np.full((4, 4), np.nan),
         offset_resolution_m=top.non_negative("offset_resolution_m", DEFAULT_OFFSET_RESOLUTION_M),
         path=path,
-        robot_model=_robot_model(top) if has_model else None,  # keeps .lines
+        # hand-eye: an eye-to-hand camera joint may be found in the model (camtip.robot.model.resolve_setup)
+        robot_model=_robot_model(top, ("camera_joint",) if purpose == "handeye" else ()) if has_model else None,
     )
     if "prior_std" in top.mapping:
         prior = top.section("prior_std")

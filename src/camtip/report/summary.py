@@ -227,16 +227,25 @@ def robot_model_lines(result) -> list[str]:
 
 
 def _fixed_camera_lines(result) -> list[str]:
-    """Eye-to-hand: the camera joint from the robot base, as a URDF origin and a static tf line (no model patched)."""
+    """Eye-to-hand: the camera joint from the robot base (the model's, with a robot_model), the board on the
+    flange, and a static tf line from the base to the camera."""
     from ..se3 import matrix_to_quaternion
 
+    board = f"  board on the flange (parent: end effector, child: target)  {urdf_origin(result.target.aMb)}"
+    outputs = result.robot_outputs
+    if outputs is not None:
+        joint = outputs.camera_joint
+        return ["", f"For the robot model {outputs.model.spec.urdf.name} (files written by --write-* carry full "
+                    "precision):",
+                f"  joint {joint.name} ({joint.child} in {joint.parent})  {urdf_origin(outputs.camera_origin)}",
+                board, f"  {outputs.tf_command(6)}"]
     bMc = result.camera.aMb
     values = [*bMc[:3, 3], *matrix_to_quaternion(bMc[:3, :3])]
     command = ("ros2 run tf2_ros static_transform_publisher "
                + " ".join(f"--{n} {v:.6f}" for n, v in zip(("x", "y", "z", "qx", "qy", "qz", "qw"), values))
                + " --frame-id base_link --child-frame-id camera_link")
-    return ["", "For the robot model (camera fixed in the cell; the URDF is not patched for eye-to-hand):",
-            f"  camera joint (parent: robot base, child: camera frame)  {urdf_origin(bMc)}",
-            f"  board on the flange (parent: end effector, child: target)  {urdf_origin(result.target.aMb)}",
+    return ["", "For the robot model (camera fixed in the cell; with a robot_model in the setup, --write-urdf "
+                "patches its camera joint):",
+            f"  camera joint (parent: robot base, child: camera frame)  {urdf_origin(bMc)}", board,
             f"  {command}",
             "  (base_link and camera_link: rename them to your robot's base link and camera frame)"]

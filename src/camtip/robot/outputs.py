@@ -9,6 +9,10 @@ joint's new origin is (docs/solve.md)::
 every other transform taken from the model, so that ``k`` lands where the calibration says
 and nothing else moves. For the tooltip only a position is calibrated: the joint keeps its
 rotation ``aRr`` and its translation becomes ``inverse(eMa) @ e_t - aRr @ r_t``.
+
+Eye-to-hand (:class:`FixedCameraOutputs`): the camera is fixed in the cell, its joint hangs from the
+base or world link ``a``, and the calibration is ``bMc`` in the base link ``b``:
+``aMr_new = inverse(bMa) @ bMc @ inverse(rMc)``; the board on the flange (``eMo``) is a snippet.
 """
 
 from __future__ import annotations
@@ -27,8 +31,76 @@ VERIFY_TOLERANCE_M = 1e-9
 
 
 @dataclass
-class RobotOutputs:
-    """What the calibration changes in the robot model.
+class CameraJointOutputs:
+    """The calibrated origin of the model's camera joint, and the snippets that carry it.
+
+    Attributes
+    ----------
+    model : RobotModel
+    camera_origin : ndarray, shape (4, 4)
+        New origin ``aMr`` of the camera joint (child link in parent link, m).
+    """
+
+    model: RobotModel
+    camera_origin: np.ndarray
+
+    @property
+    def camera_joint(self):
+        """The camera joint of the URDF (name, parent, child, line)."""
+        return self.model.document.joints[self.model.spec.camera_joint]
+
+    def joint_origins(self) -> dict[str, np.ndarray]:
+        """Joint name -> new origin, for the joints the calibration edits."""
+        return {self.model.spec.camera_joint: self.camera_origin}
+
+    def urdf_bytes(self) -> bytes:
+        """The input URDF with only the calibrated joints' origins changed."""
+        return edit_joint_origins(self.model.document, self.joint_origins())
+
+    def camera_yaml(self) -> str:
+        """``camera: {x, y, z, roll, pitch, yaw}`` of the camera joint origin (the cell's xacro input)."""
+        joint = self.camera_joint
+        xyz = self.camera_origin[:3, 3]
+        rpy = se3.matrix_to_rpy(self.camera_origin[:3, :3])
+        values = dict(zip(("x", "y", "z", "roll", "pitch", "yaw"), [*xyz, *rpy]))
+        header = (f"# camtip: origin of joint {joint.name} ({joint.child} in {joint.parent}); m, rad, "
+                  "URDF rpy R = Rz(yaw) Ry(pitch) Rx(roll)\n")
+        return header + "camera:\n" + "".join(f"  {k}: {format_number(v)}\n" for k, v in values.items())
+
+    def tf_command(self, digits: int | None = None) -> str:
+        """A ROS 2 ``static_transform_publisher`` line publishing the camera joint's origin (parent to child).
+
+        The flag syntax of ROS 2 Humble and later (``--x --y --z --qx --qy --qz --qw --frame-id
+        --child-frame-id``; the positional form is deprecated there).
+        """
+        joint = self.camera_joint
+        text = (lambda v: f"{v:.{digits}f}") if digits is not None else format_number
+        q = se3.matrix_to_quaternion(self.camera_origin[:3, :3])
+        values = [*self.camera_origin[:3, 3], *q]
+        names = ("x", "y", "z", "qx", "qy", "qz", "qw")
+        return ("ros2 run tf2_ros static_transform_publisher "
+                + " ".join(f"--{n} {text(v)}" for n, v in zip(names, values))
+                + f" --frame-id {joint.parent} --child-frame-id {joint.child}")
+
+    def _joint_dicts(self) -> dict:
+        joints = {}
+        for name, origin in self.joint_origins().items():
+            joint = self.model.document.joints[name]
+            joints[name] = {"parent": joint.parent, "child": joint.child, "translation": origin[:3, 3].tolist(),
+                            "quaternion_xyzw": se3.matrix_to_quaternion(origin[:3, :3]).tolist(),
+                            "rpy": se3.matrix_to_rpy(origin[:3, :3]).tolist()}
+        return joints
+
+    def _origin_text(self) -> str:
+        from .urdf_text import origin_attributes
+
+        xyz, rpy = origin_attributes(self.camera_origin)
+        return f'<origin xyz="{xyz}" rpy="{rpy}"/>'
+
+
+@dataclass
+class RobotOutputs(CameraJointOutputs):
+    """What the calibration changes in the robot model (the camera on the end effector).
 
     Attributes
     ----------
@@ -44,17 +116,10 @@ class RobotOutputs:
         (end-effector frame, m).
     """
 
-    model: RobotModel
-    camera_origin: np.ndarray
     tooltip_origin: np.ndarray | None
     eMc: np.ndarray
     tooltip: np.ndarray
     tip_offsets: dict[str, float]
-
-    @property
-    def camera_joint(self):
-        """The camera joint of the URDF (name, parent, child, line)."""
-        return self.model.document.joints[self.model.spec.camera_joint]
 
     def joint_origins(self) -> dict[str, np.ndarray]:
         """Joint name -> new origin, for the joints the calibration edits."""
@@ -68,36 +133,26 @@ class RobotOutputs:
         tooltip = () if self.tooltip_origin is None else (self.model.spec.tooltip_joint,)
         return edit_joint_origins(self.model.document, self.joint_origins(), translation_only=tooltip)
 
-    def camera_yaml(self) -> str:
-        """``camera: {x, y, z, roll, pitch, yaw}`` of the camera joint origin (the cell's xacro input)."""
-        joint = self.camera_joint
-        xyz = self.camera_origin[:3, 3]
-        rpy = se3.matrix_to_rpy(self.camera_origin[:3, :3])
-        values = dict(zip(("x", "y", "z", "roll", "pitch", "yaw"), [*xyz, *rpy]))
-        header = (f"# camtip: origin of joint {joint.name} ({joint.child} in {joint.parent}); m, rad, "
-                  "URDF rpy R = Rz(yaw) Ry(pitch) Rx(roll)\n")
-        return header + "camera:\n" + "".join(f"  {k}: {format_number(v)}\n" for k, v in values.items())
+    def placement_error(self, placements: dict[str, np.ndarray]) -> float:
+        """The largest gap (m, rad) of the camera frame and the tooltip of ``placements`` from the calibration."""
+        spec = self.model.spec
+        e = se3.inverse(placements[spec.end_effector_frame])
+        errors = [np.abs(se3.inverse(self.eMc) @ e @ placements[spec.camera_frame] - np.eye(4)).max()]
+        if spec.tooltip_joint is not None:
+            errors.append(np.abs(se3.transform_points(e, placements[spec.tooltip_frame][:3, 3]) - self.tooltip).max())
+        return float(max(errors))
 
     def to_dict(self) -> dict:
         """Keys of the result JSON: ``camera_joint_origin``, ``xacro_args`` and ``robot_model``."""
-        from .urdf_text import origin_attributes
-
         spec = self.model.spec
-        joints = {}
-        for name, origin in self.joint_origins().items():
-            joint = self.model.document.joints[name]
-            joints[name] = {"parent": joint.parent, "child": joint.child, "translation": origin[:3, 3].tolist(),
-                            "quaternion_xyzw": se3.matrix_to_quaternion(origin[:3, :3]).tolist(),
-                            "rpy": se3.matrix_to_rpy(origin[:3, :3]).tolist()}
-        xyz, rpy = origin_attributes(self.camera_origin)
         return {
-            "camera_joint_origin": f'<origin xyz="{xyz}" rpy="{rpy}"/>',
+            "camera_joint_origin": self._origin_text(),
             "xacro_args": dict(self.tip_offsets),
             "robot_model": {
                 "description": "new origins (child link in parent link) of the joints that take the calibration",
                 "urdf": str(spec.urdf), "end_effector_frame": spec.end_effector_frame,
                 "camera_frame": spec.camera_frame, "tooltip_frame": spec.tooltip_frame,
-                "joints": joints, "static_transform_publisher": self.tf_command(),
+                "joints": self._joint_dicts(), "static_transform_publisher": self.tf_command(),
             },
         }
 
@@ -106,22 +161,66 @@ class RobotOutputs:
         text = (lambda v: f"{v:.{digits}f}") if digits is not None else format_number
         return " ".join(f"{k}:={text(v)}" for k, v in self.tip_offsets.items())
 
-    def tf_command(self, digits: int | None = None) -> str:
-        """A ROS 2 ``static_transform_publisher`` line publishing the camera joint's origin."""
-        joint = self.camera_joint
-        text = (lambda v: f"{v:.{digits}f}") if digits is not None else format_number
-        q = se3.matrix_to_quaternion(self.camera_origin[:3, :3])
-        values = [*self.camera_origin[:3, 3], *q]
-        names = ("x", "y", "z", "qx", "qy", "qz", "qw")
-        return ("ros2 run tf2_ros static_transform_publisher "
-                + " ".join(f"--{n} {text(v)}" for n, v in zip(names, values))
-                + f" --frame-id {joint.parent} --child-frame-id {joint.child}")
 
 
-def calibrated_joint_origin(model: RobotModel, joint_name: str, eMk: np.ndarray, frame: str) -> np.ndarray:
-    """``aMr_new = inverse(eMa) @ eMk @ inverse(rMk)`` for the joint ``a -> r`` above frame ``k``."""
+@dataclass
+class FixedCameraOutputs(CameraJointOutputs):
+    """Eye-to-hand: the camera joint from the base (or world) link, and the board on the flange.
+
+    Attributes
+    ----------
+    model : RobotModel
+    camera_origin : ndarray, shape (4, 4)
+        New origin ``aMr`` of the camera joint, whose parent ``a`` is the base or world link (m).
+    bMc : ndarray, shape (4, 4)
+        The calibrated camera frame in the base link (:attr:`RobotModel.base_frame`), m.
+    eMo : ndarray, shape (4, 4)
+        The calibrated board in the end-effector frame, m.
+    """
+
+    bMc: np.ndarray
+    eMo: np.ndarray
+
+    def placement_error(self, placements: dict[str, np.ndarray]) -> float:
+        """The gap (m, rad) of the camera frame of ``placements`` (in the base link) from the calibration."""
+        b = se3.inverse(placements[self.model.base_frame])
+        return float(np.abs(se3.inverse(self.bMc) @ b @ placements[self.model.spec.camera_frame] - np.eye(4)).max())
+
+    def board_snippet(self, name: str = "calibration_board") -> str:
+        """A URDF fixed joint (and its link) putting the board on the end effector: ``eMo`` (m, URDF rpy)."""
+        from .urdf_text import origin_attributes
+
+        xyz, rpy = origin_attributes(self.eMo)
+        end_effector = self.model.spec.end_effector_frame
+        return (f"<!-- camtip: the calibration board on the end effector (eMo); m, rad -->\n"
+                f'<link name="{name}_link"/>\n<joint name="{name}_joint" type="fixed">\n'
+                f'  <parent link="{end_effector}"/>\n  <child link="{name}_link"/>\n'
+                f'  <origin xyz="{xyz}" rpy="{rpy}"/>\n</joint>\n')
+
+    def to_dict(self) -> dict:
+        """Keys of the result JSON: ``camera_joint_origin``, ``board_joint`` and ``robot_model``."""
+        spec = self.model.spec
+        return {
+            "camera_joint_origin": self._origin_text(),
+            "board_joint": self.board_snippet(),
+            "robot_model": {
+                "description": "new origin (child link in parent link) of the camera joint, whose parent is the "
+                               "base or world link (eye-to-hand)",
+                "urdf": str(spec.urdf), "base_frame": self.model.base_frame, "camera_frame": spec.camera_frame,
+                "end_effector_frame": spec.end_effector_frame, "joints": self._joint_dicts(),
+                "static_transform_publisher": self.tf_command(),
+            },
+        }
+
+
+def calibrated_joint_origin(model: RobotModel, joint_name: str, eMk: np.ndarray, frame: str,
+                            reference: str | None = None) -> np.ndarray:
+    """``aMr_new = inverse(eMa) @ eMk @ inverse(rMk)`` for the joint ``a -> r`` above frame ``k``.
+
+    ``eMk`` is the calibrated frame in ``reference`` (default the end effector; eye-to-hand: the base link).
+    """
     joint = model.document.joints[joint_name]
-    eMa = model.pose(model.spec.end_effector_frame, joint.parent)
+    eMa = model.pose(reference or model.spec.end_effector_frame, joint.parent)
     rMk = model.pose(joint.child, frame)
     return se3.inverse(eMa) @ eMk @ se3.inverse(rMk)
 
@@ -157,7 +256,14 @@ def robot_outputs(model: RobotModel, eMc: np.ndarray, tooltip_e: np.ndarray, too
                         {f"tip_offset_{axis}": float(v) for axis, v in zip("xyz", offsets)})
 
 
-def verify_urdf(outputs: RobotOutputs, data: bytes) -> None:
+def fixed_camera_outputs(model: RobotModel, bMc: np.ndarray, eMo: np.ndarray) -> FixedCameraOutputs:
+    """Eye-to-hand: the camera joint's origin that puts the camera frame at ``bMc`` in the base link (4x4, m),
+    ``aMr_new = inverse(bMa) @ bMc @ inverse(rMc)``; ``eMo`` (4x4, m) the board on the end effector."""
+    origin = calibrated_joint_origin(model, model.spec.camera_joint, bMc, model.spec.camera_frame, model.base_frame)
+    return FixedCameraOutputs(model, origin, np.asarray(bMc), np.asarray(eMo))
+
+
+def verify_urdf(outputs: CameraJointOutputs, data: bytes) -> None:
     """Reload ``data`` with pinocchio: the calibrated frames must land where the result says.
 
     Raises
@@ -166,13 +272,7 @@ def verify_urdf(outputs: RobotOutputs, data: bytes) -> None:
         (exit status 1: a bug, not bad input) when the camera frame or the tooltip is more
         than :data:`VERIFY_TOLERANCE_M` away from the calibration.
     """
-    spec = outputs.model.spec
-    placements = link_placements(outputs.model.document, data)
-    e = se3.inverse(placements[spec.end_effector_frame])
-    gap = se3.inverse(outputs.eMc) @ e @ placements[spec.camera_frame]
-    errors = [np.abs(gap - np.eye(4)).max()]
-    if spec.tooltip_joint is not None:
-        errors.append(np.abs(se3.transform_points(e, placements[spec.tooltip_frame][:3, 3]) - outputs.tooltip).max())
-    if max(errors) > VERIFY_TOLERANCE_M:
-        raise CamtipError(f"internal error: the written URDF places the calibrated frames {max(errors):.3g} "
+    error = outputs.placement_error(link_placements(outputs.model.document, data))
+    if error > VERIFY_TOLERANCE_M:
+        raise CamtipError(f"internal error: the written URDF places the calibrated frames {error:.3g} "
                           "away from the result; nothing was written")

@@ -68,6 +68,7 @@ class Truth:
     bMo: np.ndarray
     duration: float
     sharp_images: list[np.ndarray] = field(default_factory=list)  # grey: the frame to pick in each stop (see colour)
+    camera_parent: str = "tool0"  # eye-to-hand: base_link (the camera fixed, eMc then holds bMc, bMo eMo)
 
     def edge_at(self, which: int, t: float) -> np.ndarray:
         """link0 -> link1 (``which`` 0) or link1 -> tool0 (1) at time ``t``."""
@@ -87,8 +88,12 @@ class Truth:
         return None
 
 
-def make_truth(rng: np.random.Generator, stops: int = 10) -> Truth:
-    """A random cell: stop intervals, tf edge values at each stop, the hand-eye truth."""
+def make_truth(rng: np.random.Generator, stops: int = 10, *, eye_to_hand: bool = False) -> Truth:
+    """A random cell: stop intervals, tf edge values at each stop, the hand-eye truth.
+
+    With ``eye_to_hand`` the camera is fixed (``camera_link`` under ``base_link``): ``eMc`` holds ``bMc``
+    and ``bMo`` holds ``eMo``, the board on the flange, and ``cMo = inverse(bMc) bMe eMo``.
+    """
     starts = [k * (STILL_S + MOVE_S) for k in range(stops)]
     intervals = [(s, s + STILL_S) for s in starts]
     static = random_pose(rng)
@@ -96,6 +101,9 @@ def make_truth(rng: np.random.Generator, stops: int = 10) -> Truth:
     second = np.array([random_pose(rng, 0.2, 0.8) for _ in range(stops)])
     bMe = static @ first @ second
     eMc, bMo = random_pose(rng, 0.1, 1.5), random_pose(rng, 1.0, 2.0)
+    if eye_to_hand:
+        cMo = se3.inverse(eMc) @ bMe @ bMo
+        return Truth(intervals, static, first, second, bMe, cMo, eMc, bMo, intervals[-1][1], camera_parent="base_link")
     cMo = se3.inverse(eMc) @ se3.inverse(bMe) @ bMo
     return Truth(intervals, static, first, second, bMe, cMo, eMc, bMo, intervals[-1][1])
 
@@ -203,7 +211,8 @@ def _events(truth: Truth, rng: np.random.Generator, msgs: _Messages, pose_type: 
     events = []
     qs = se3.matrix_to_quaternion
     static = [msgs.transform(ORIGIN_NS, f"{slash}base_link", "link0", truth.static[:3, 3], qs(truth.static[:3, :3])),
-              msgs.transform(ORIGIN_NS, "tool0", "camera_link", [0.0, 0.05, 0.02], [0.0, 0.0, 0.0, 1.0])]
+              msgs.transform(ORIGIN_NS, (slash if truth.camera_parent == "base_link" else "") + truth.camera_parent,
+                             "camera_link", [0.0, 0.05, 0.02], [0.0, 0.0, 0.0, 1.0])]
     events.append((ORIGIN_NS, "/tf_static", msgs.tf(static)))
     for which, (parent, child), delay in ((0, ("link0", f"{slash}link1"), 0.0),
                                           (1, (f"{slash}link1", "tool0"), TF_SECOND_EDGE_DELAY_S)):

@@ -681,6 +681,9 @@ class ExtractResult:
         The folder written, None when nothing was written.
     files : list of Path
     warnings : list of str
+    configuration : str
+        ``"eye_in_hand"`` or ``"eye_to_hand"`` (the camera fixed in the cell, the board on the flange):
+        the same files, the next command and the frame check differ.
     """
 
     bag: str
@@ -698,6 +701,7 @@ class ExtractResult:
     out: Path | None = None
     files: list[Path] | None = None
     warnings: list[str] | None = None
+    configuration: str = "eye_in_hand"
 
     @property
     def pose_frames(self) -> list[str]:
@@ -707,7 +711,7 @@ class ExtractResult:
 
 def extract(bag: str | Path, *, base: str, end_effector: str, pose_topic: str | None = None,
             image_topic: str | None = None, camera_info_topic: str | None = None, out: str | Path | None = None,
-            criteria: StopCriteria | None = None) -> ExtractResult:
+            criteria: StopCriteria | None = None, configuration: str = "eye_in_hand") -> ExtractResult:
     """Hand-eye pose pairs from a recording: one per stop of the robot.
 
     Reads the bag's tf, composes the chain from ``base`` to ``end_effector``, finds the
@@ -731,6 +735,11 @@ def extract(bag: str | Path, *, base: str, end_effector: str, pose_topic: str | 
     out : path, optional
         Folder to write into (created); nothing is written without it.
     criteria : camtip.recording.StopCriteria, optional
+    configuration : str
+        ``"eye_in_hand"`` (default): the camera on the end effector, the pose topic the target in it;
+        ``"eye_to_hand"``: the camera fixed in the cell, the pose topic the board on the flange in the
+        camera frame. The files are the same (``camtip handeye [--eye-to-hand]`` reads them); a warning
+        says when the pose messages' frame hangs in tf where the other configuration puts the camera.
 
     Returns
     -------
@@ -787,10 +796,36 @@ def extract(bag: str | Path, *, base: str, end_effector: str, pose_topic: str | 
     if len(result.pose_frames) > 1:
         warnings.append(f"the pose messages used are in different frames ({', '.join(result.pose_frames)}): "
                         "the pose_cPo files mix them")
+    result.configuration = configuration
+    warnings += _camera_mount_warnings(recording.tf, result.pose_frames, base, end_effector, configuration)
     if out is not None:
         result.out = Path(out)
-        result.files = write_files(out, extraction_writers(result.stops, images, result.camera_info, str(bag)))
+        result.files = write_files(out, extraction_writers(result.stops, images, result.camera_info, str(bag),
+                                                           configuration))
     return result
+
+
+def _camera_mount_warnings(tf, frames: list[str], base: str, end_effector: str, configuration: str) -> list[str]:
+    """A warning per pose-message frame that tf puts where the other configuration has the camera: rigidly on
+    the end effector (only static edges from it) for eye-to-hand, rigidly on the base for eye-in-hand."""
+    from .errors import RecordingError
+    from .recording import normalise_frame
+
+    warnings = []
+    for frame in frames:
+        try:
+            on_hand, fixed = (not tf.chain(end_effector, frame).dynamic), (not tf.chain(base, frame).dynamic)
+        except RecordingError:  # not in tf, or the base or the end effector itself: nothing to compare
+            continue
+        if configuration == "eye_to_hand" and on_hand and not fixed:
+            warnings.append(f"the pose messages' frame {frame} moves with the end effector in tf (only static "
+                            f"transforms from {normalise_frame(end_effector)}): the camera looks mounted on the robot; "
+                            "if so, extract and run camtip handeye without --eye-to-hand")
+        elif configuration == "eye_in_hand" and fixed and not on_hand:
+            warnings.append(f"the pose messages' frame {frame} is fixed to the base in tf (only static transforms "
+                            f"from {normalise_frame(base)}): the camera looks fixed in the cell; if so, extract and "
+                            "run camtip handeye with --eye-to-hand")
+    return warnings
 
 
 def _located(exc: InputError, path: str | Path) -> InputError:

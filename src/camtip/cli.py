@@ -381,6 +381,9 @@ def _add_extract(subparsers) -> None:
                                               "of each stop is written as image-k.png")
     parser.add_argument("--camera-info-topic", help="sensor_msgs CameraInfo (default: <image namespace>/camera_info)")
     parser.add_argument("--out", required=True, help="folder for the files (created; must hold no extracted files)")
+    parser.add_argument("--eye-to-hand", action="store_true",
+                        help="the camera fixed in the cell, the pose topic the board on the flange in the camera frame "
+                             "(the same files; then camtip handeye --eye-to-hand)")
     group = parser.add_argument_group("stops (the end effector still)")
     group.add_argument("--max-speed", type=float, default=default.max_speed,
                        help=f"m/s between tf samples (default {default.max_speed:g})")
@@ -406,7 +409,7 @@ def _run_extract(args) -> int:
                             args.max_drift, args.max_drift_angle)
     result = extract(args.bag, base=args.base, end_effector=args.end_effector, pose_topic=args.pose_topic,
                      image_topic=args.image_topic, camera_info_topic=args.camera_info_topic, out=args.out,
-                     criteria=criteria)
+                     criteria=criteria, configuration="eye_to_hand" if args.eye_to_hand else "eye_in_hand")
     print(extract_text(result))
     return 0
 

@@ -158,7 +158,8 @@ def write_files(folder: str | Path, files: dict[str, Callable[[Path], None]]) ->
     return written
 
 
-def extraction_writers(stops: list, images: list, camera_info, source: str) -> dict[str, Callable[[Path], None]]:
+def extraction_writers(stops: list, images: list, camera_info, source: str,
+                       configuration: str = "eye_in_hand") -> dict[str, Callable[[Path], None]]:
     """The writers of an extraction, by file name; PNG and YAML texts are computed here.
 
     Parameters
@@ -170,6 +171,9 @@ def extraction_writers(stops: list, images: list, camera_info, source: str) -> d
     camera_info : camtip.io.rosbag.CameraInfo or None
     source : str
         Named in the pose files' header comment.
+    configuration : str
+        ``"eye_to_hand"``: the pose files' comment says the target is the board on the flange seen by
+        the fixed camera (the files are the same).
     """
     from .files import comment_rows
 
@@ -180,8 +184,9 @@ def extraction_writers(stops: list, images: list, camera_info, source: str) -> d
         when = f"camtip extract: stop {k} of {source}, still from {stop.start:.3f} s to {stop.end:.3f} s"
         files[f"pose_fPe_{k}.yaml"] = pose_writer(stop.bMe, f"{when}\nthe end effector in the robot base (bMe)")
         if stop.cMo is not None:
+            target = "the board on the flange in the fixed camera, " if configuration == "eye_to_hand" else ""
             files[f"pose_cPo_{k}.yaml"] = pose_writer(
-                stop.cMo, f"{when}\nmean of {stop.messages} pose messages, in frame {', '.join(stop.frames)}")
+                stop.cMo, f"{when}\n{target}mean of {stop.messages} pose messages, in frame {', '.join(stop.frames)}")
     for stop, image in zip(stops, images):
         files[f"image-{stop.number}.png"] = bytes_writer(png_bytes(image.image))
     files[ROBOT_POSES_NAME] = bytes_writer(robot_poses_csv(np.array([s.bMe for s in stops])).encode("utf-8"))

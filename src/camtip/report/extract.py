@@ -17,7 +17,9 @@ def _criteria_line(criteria) -> str:
 def format_extract(result) -> str:
     """Source, tf chain, stops found (start, duration, messages used), stops skipped and why, files."""
     origin = result.origin_ns
-    lines = [f"camtip extract: {len(result.stops)} stops in {result.bag} (ROS {result.ros_version})",
+    configuration = ", eye-to-hand: the camera fixed, the board on the flange" \
+        if result.configuration == "eye_to_hand" else ""
+    lines = [f"camtip extract: {len(result.stops)} stops in {result.bag} (ROS {result.ros_version}{configuration})",
              f"  tf chain   {result.chain.describe()}"]
     if result.pose_topic:
         frames = ", ".join(result.pose_frames) or "?"
@@ -62,6 +64,7 @@ def format_extract(result) -> str:
         parts += [name for name in names if not name.startswith(("pose_", "image-"))]
         lines.append("  " + ", ".join(parts))
         if pairs:
-            lines.append(f"  next: camtip handeye {result.out}")
+            flag = " --eye-to-hand" if result.configuration == "eye_to_hand" else ""
+            lines.append(f"  next: camtip handeye {result.out}{flag}")
         lines.append(f"  robot poses for the widget's lines: camtip solve ... --robot-poses {result.out}/robot_poses.csv")
     return "\n".join(lines)

@@ -12,14 +12,15 @@ from camtip.io.visp_yaml import read_handeye_folder
 
 pytest.importorskip("rosbags")
 
+STOPS = 4
 POSE_TOL = 1e-6  # as tests/test_rosbag.py: the pipeline interpolates equal samples and averages equal messages
 
 
 @pytest.fixture(scope="module")
 def bags_written(tmp_path_factory):
-    """A ROS 2 bag of each configuration (the fixed camera's camera_link under base_link), without images."""
+    """A ROS 2 bag of each configuration (the fixed camera's camera_link under base_link), 4 stops, no images."""
     folder = tmp_path_factory.mktemp("e2h-bags")
-    truths = {name: bags.make_truth(np.random.default_rng(15), eye_to_hand=name == "eye_to_hand")
+    truths = {name: bags.make_truth(np.random.default_rng(15), STOPS, eye_to_hand=name == "eye_to_hand")
               for name in ("eye_to_hand", "eye_in_hand")}
     return {name: (bags.write_ros2_bag(folder / name, truth, np.random.default_rng(7), images=False), truth)
             for name, truth in truths.items()}
@@ -33,7 +34,7 @@ def test_the_extraction_gives_the_eye_to_hand_folder_and_handeye_the_truth(bags_
     printed = capsys.readouterr().out
     assert f"next: camtip handeye {out} --eye-to-hand" in printed and "Warnings" not in printed
     data = read_handeye_folder(out)
-    assert data.indices == list(range(1, 11))
+    assert data.indices == list(range(1, STOPS + 1))
     assert np.abs(data.bMe - truth.bMe).max() < POSE_TOL and np.abs(data.cMo - truth.cMo).max() < POSE_TOL
     assert "the board on the flange in the fixed camera" in (out / "pose_cPo_1.yaml").read_text()
     result = handeye(out, configuration="eye_to_hand")

@@ -131,9 +131,10 @@ def robot_outputs(result: CalibrationResult):
 
     Returns
     -------
-    camtip.robot.outputs.RobotOutputs
+    camtip.robot.outputs.RobotOutputs or camtip.robot.outputs.FixedCameraOutputs
         ``camera_origin``/``tooltip_origin`` (new joint origins, parent link -> child link),
-        ``urdf_bytes()``, ``camera_yaml()``, ``xacro_args()``, ``tf_command()``.
+        ``urdf_bytes()``, ``camera_yaml()``, ``xacro_args()``, ``tf_command()``; eye-to-hand: the
+        camera joint from the base or world link, ``board_snippet()`` (``eMo``), no tooltip.
 
     Raises
     ------
@@ -150,7 +151,11 @@ def robot_outputs(result: CalibrationResult):
     if not result.determined:
         raise NotDeterminedError("the data do not determine the answer, so nothing is written to the robot model: "
                                  + "; ".join(result.undetermined_reasons))
-    if result.robot_outputs is None:
+    if result.robot_outputs is None and result.kind == "eye_to_hand":
+        from .robot.outputs import fixed_camera_outputs
+
+        result.robot_outputs = fixed_camera_outputs(setup.robot, result.camera.aMb, result.target.aMb)
+    elif result.robot_outputs is None:
         from .robot.outputs import robot_outputs as compute
 
         result.robot_outputs = compute(setup.robot, result.camera.aMb, result.tooltip.in_end_effector,
@@ -208,17 +213,32 @@ def write_robot_model(result: CalibrationResult, out: str | Path | None = None, 
 
 
 def write_robot_snippets(result: CalibrationResult, *, camera_yaml: str | Path | None = None,
-                         xacro_args: str | Path | None = None, tf_command: str | Path | None = None) -> list[Path]:
-    """Write the camera joint origin YAML, the xacro arguments and the ROS 2 tf command.
+                         xacro_args: str | Path | None = None, tf_command: str | Path | None = None,
+                         board_snippet: str | Path | None = None) -> list[Path]:
+    """Write the camera joint origin YAML, the xacro arguments, the ROS 2 tf command and the board snippet.
 
     ``camera_yaml``: ``camera: {x, y, z, roll, pitch, yaw}`` (the cell's xacro input);
     ``xacro_args``: ``tip_offset_x:=.. tip_offset_y:=.. tip_offset_z:=..`` relative to the
-    model's nominal tooltip; ``tf_command``: one ``ros2 run tf2_ros static_transform_publisher``
-    line. Each is written atomically; returns the paths written.
+    model's nominal tooltip (not for eye-to-hand, which calibrates no tooltip); ``tf_command``: one
+    ``ros2 run tf2_ros static_transform_publisher`` line (the camera joint's parent to its child);
+    ``board_snippet`` (eye-to-hand only): the URDF joint of the board on the end effector. Each is
+    written atomically; returns the paths written.
+
+    Raises
+    ------
+    InputError
+        ``xacro_args`` for eye-to-hand, ``board_snippet`` for a camera on the end effector.
     """
+    fixed = result.kind == "eye_to_hand"
+    for path, given, option, why in ((xacro_args, fixed, "--write-xacro-args", "eye-to-hand calibrates no tooltip"),
+                                     (board_snippet, not fixed, "--write-board-snippet",
+                                      "the board is on the flange only with --eye-to-hand")):
+        if path is not None and given:
+            raise InputError(f"{option}: {why}", path=str(path), expected="the outputs of this configuration "
+                             "(docs/handeye.md)", found=option)
     outputs = robot_outputs(result)
     texts = {camera_yaml: outputs.camera_yaml, xacro_args: lambda: outputs.xacro_args() + "\n",
-             tf_command: lambda: outputs.tf_command() + "\n"}
+             tf_command: lambda: outputs.tf_command() + "\n", board_snippet: lambda: outputs.board_snippet()}
     targets = [Path(p) for p in texts if p is not None]
     refuse_overwriting_inputs(targets, _model_inputs(result))
     for path, text in texts.items():
@@ -252,28 +272,20 @@ def truth_to_dict(simulation) -> dict:
     }
 
 
-def load_handeye_setup(setup_path: str | Path | None) -> Setup | None:
-    """The optional setup of ``camtip handeye``: noise model and camera prior, every key optional."""
+def load_handeye_setup(setup_path: str | Path | None, configuration: str = "eye_in_hand") -> Setup | None:
+    """The optional setup of ``camtip handeye``: noise model and camera prior, every key optional.
+
+    With a ``robot_model`` the camera nominal comes from it: ``eMc`` for ``"eye_in_hand"``, ``bMc``
+    (the camera joint hanging from the base or world link) for ``"eye_to_hand"``.
+    """
     if setup_path is None:
         return None
     setup = read_setup(setup_path, purpose="handeye")
     if setup.robot_model is not None:
         from .robot.model import resolve_setup
 
-        resolve_setup(setup)
+        resolve_setup(setup, configuration)
     return setup
-
-
-def check_handeye_configuration(folder: str | Path, from_images: bool, configuration: str,
-                                report: bool = False) -> None:
-    """Refuse what :func:`handeye` does not do yet: eye-to-hand from images (``--board``) or with ``--report``."""
-    if configuration != "eye_to_hand":
-        return
-    for given, option in ((from_images, "--board"), (report, "--report")):
-        if given:
-            raise InputError(f"eye-to-hand with {option} is not yet supported", path=str(folder),
-                             expected="--eye-to-hand with the board poses in pose_cPo_N.yaml files, without "
-                                      "--board and --report", found=f"{option} with --eye-to-hand")
 
 
 def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=None,
@@ -304,8 +316,8 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
         :data:`MIN_COVERAGE_CELLS` cells of the image, else an InputError saying which is missing).
     configuration : str
         ``"eye_in_hand"`` (default) or ``"eye_to_hand"``: the camera fixed in the cell, the board
-        on the end effector (pose files only; the result's camera is then ``bMc`` and its
-        target ``eMo``, see :func:`camtip.calibrate`).
+        on the end effector (from pose files or images alike; the result's camera is then
+        ``bMc`` and its target ``eMo``, see :func:`camtip.calibrate`).
 
     Returns
     -------
@@ -323,13 +335,7 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     from .estimation.handeye import MIN_POSES
     from .io.visp_yaml import HandEyeFileError
 
-    check_handeye_configuration(folder, board is not None, configuration)
-    setup = load_handeye_setup(setup_path)
-    if setup is not None and setup.robot_model is not None and configuration == "eye_to_hand":
-        raise InputError("eye-to-hand with a robot_model in the setup is not yet supported (its camera joint "
-                         "hangs from the end effector)", path=setup.path,
-                         expected="a setup without robot_model: camera_nominal (the camera in the robot base) "
-                                  "with prior_std, and the noise keys", found="robot_model")
+    setup = load_handeye_setup(setup_path, configuration)
     measurements, images, tally = _handeye_measurements(folder, board, camera_path)
     if len(measurements) < MIN_POSES:
         raise HandEyeFileError("too few usable poses", path=str(folder),
@@ -337,6 +343,8 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
                                found=f"{len(measurements)}: {tally()}")
     result = calibrate(measurements, setup, configuration=configuration)
     result.images = images
+    if configuration == "eye_to_hand" and setup is not None and setup.robot is not None and result.determined:
+        robot_outputs(result)  # the camera joint from the base: the summary and the JSON print it
     return result
 
 
@@ -400,34 +408,79 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
 
 
 def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: int = 12,
-                                      tilt_rad: float = np.deg2rad(30.0)) -> Path:
+                                      tilt_rad: float = np.deg2rad(30.0), images: bool = False) -> Path:
     """Simulate eye-to-hand board data (:func:`camtip.simulate.simulate_eye_to_hand`) and write its files.
 
     Writes ``pose_fPe_N.yaml`` (the end effector in the robot base) and ``pose_cPo_N.yaml``
     (the board in the fixed camera), N from 0, as ViSP writes them, and ``truth.json``
-    (``camera_in_base``, ``target_in_end_effector``) into ``out`` (created if needed).
+    (``camera_in_base``, ``target_in_end_effector``) into ``out`` (created if needed). With
+    ``images``, the board rendered as the camera sees it instead of the ``pose_cPo`` files
+    (:func:`camtip.simulate.render_eye_to_hand`): ``image-N.png``, ``camera.xml`` (ViSP
+    intrinsics), and the truth of the optical frame and of the pattern frame, with the board.
 
     Returns
     -------
     Path
         ``truth.json``.
+
+    Raises
+    ------
+    camtip.errors.MissingDependencyError
+        With ``images`` and no OpenCV, before anything is written.
     """
     import json
 
     from .io.result_json import pose_to_dict
     from .io.visp_yaml import write_pose_vector
-    from .simulate import simulate_eye_to_hand
 
-    simulation = simulate_eye_to_hand(poses, np.random.default_rng(seed), tilt_rad=tilt_rad)
+    rng = np.random.default_rng(seed)
+    header = f"camtip simulate --eye-to-hand{' --images' if images else ''} --seed {seed}: {poses} poses"
+    if images:
+        from ._extras import require
+        from .simulate import render_eye_to_hand
+
+        cv2 = require("cv2", "images")
+        simulation = render_eye_to_hand(poses, rng, tilt_rad=tilt_rad)
+    else:
+        from .simulate import simulate_eye_to_hand
+
+        simulation = simulate_eye_to_hand(poses, rng, tilt_rad=tilt_rad)
+    bMc, eMo = simulation.bMc_true, simulation.eMo_true
     out = prepare_output_folder(out)
-    header = f"camtip simulate --eye-to-hand --seed {seed}: {poses} poses"
     for k in range(poses):
         write_pose_vector(out / f"pose_fPe_{k}.yaml", simulation.bMe[k], header=header)
-        write_pose_vector(out / f"pose_cPo_{k}.yaml", simulation.cMo[k], header=header)
-    truth = {"camera_in_base": pose_to_dict(simulation.bMc_true),
-             "target_in_end_effector": pose_to_dict(simulation.eMo_true)}
+        if images:
+            _write_png(cv2, out / f"image-{k}.png", simulation.images[k])
+        else:
+            write_pose_vector(out / f"pose_cPo_{k}.yaml", simulation.cMo[k], header=header)
+    truth = {"camera_in_base": pose_to_dict(bMc), "target_in_end_effector": pose_to_dict(eMo)}
+    if images:
+        from .io.camera_model import write_visp_camera_xml
+
+        write_visp_camera_xml(out / "camera.xml", simulation.intrinsics)
+        truth.update(board=simulation.board.describe(), handeye_flags=["--eye-to-hand", *simulated_board_flags()],
+                     camera_frame="optical (z along the optical axis)",
+                     target_frame="the board's pattern frame (origin at the first inner corner, z into the board)")
     atomic_write_text(out / "truth.json", json.dumps(truth, indent=2) + "\n")
     return out / "truth.json"
+
+
+def simulated_board_flags() -> list[str]:
+    """The ``camtip handeye`` options of the board that ``simulate --eye-to-hand --images`` renders."""
+    from .simulate import EYE_TO_HAND_SQUARES
+
+    columns, rows, square = EYE_TO_HAND_SQUARES
+    return ["--board", "chessboard", "--board-size", f"{columns}x{rows}", "--square", f"{square:g}"]
+
+
+def _write_png(cv2, path: Path, image: np.ndarray) -> None:
+    """``image`` as PNG at ``path``, atomically."""
+    from .io.files import atomic_write_bytes
+
+    ok, encoded = cv2.imencode(".png", image)
+    if not ok:
+        raise RuntimeError(f"OpenCV could not encode {path.name} as PNG")
+    atomic_write_bytes(path, encoded.tobytes())
 
 
 @dataclass
@@ -846,6 +899,9 @@ class ExtractResult:
         The folder written, None when nothing was written.
     files : list of Path
     warnings : list of str
+    configuration : str
+        ``"eye_in_hand"`` or ``"eye_to_hand"`` (the camera fixed in the cell, the board on the flange):
+        the same files, the next command and the frame check differ.
     """
 
     bag: str
@@ -863,6 +919,7 @@ class ExtractResult:
     out: Path | None = None
     files: list[Path] | None = None
     warnings: list[str] | None = None
+    configuration: str = "eye_in_hand"
 
     @property
     def pose_frames(self) -> list[str]:
@@ -872,7 +929,7 @@ class ExtractResult:
 
 def extract(bag: str | Path, *, base: str, end_effector: str, pose_topic: str | None = None,
             image_topic: str | None = None, camera_info_topic: str | None = None, out: str | Path | None = None,
-            criteria: StopCriteria | None = None) -> ExtractResult:
+            criteria: StopCriteria | None = None, configuration: str = "eye_in_hand") -> ExtractResult:
     """Hand-eye pose pairs from a recording: one per stop of the robot.
 
     Reads the bag's tf, composes the chain from ``base`` to ``end_effector``, finds the
@@ -896,6 +953,11 @@ def extract(bag: str | Path, *, base: str, end_effector: str, pose_topic: str | 
     out : path, optional
         Folder to write into (created); nothing is written without it.
     criteria : camtip.recording.StopCriteria, optional
+    configuration : str
+        ``"eye_in_hand"`` (default): the camera on the end effector, the pose topic the target in it;
+        ``"eye_to_hand"``: the camera fixed in the cell, the pose topic the board on the flange in the
+        camera frame. The files are the same (``camtip handeye [--eye-to-hand]`` reads them); a warning
+        says when the pose messages' frame hangs in tf where the other configuration puts the camera.
 
     Returns
     -------
@@ -952,10 +1014,36 @@ def extract(bag: str | Path, *, base: str, end_effector: str, pose_topic: str | 
     if len(result.pose_frames) > 1:
         warnings.append(f"the pose messages used are in different frames ({', '.join(result.pose_frames)}): "
                         "the pose_cPo files mix them")
+    result.configuration = configuration
+    warnings += _camera_mount_warnings(recording.tf, result.pose_frames, base, end_effector, configuration)
     if out is not None:
         result.out = Path(out)
-        result.files = write_files(out, extraction_writers(result.stops, images, result.camera_info, str(bag)))
+        result.files = write_files(out, extraction_writers(result.stops, images, result.camera_info, str(bag),
+                                                           configuration))
     return result
+
+
+def _camera_mount_warnings(tf, frames: list[str], base: str, end_effector: str, configuration: str) -> list[str]:
+    """A warning per pose-message frame that tf puts where the other configuration has the camera: rigidly on
+    the end effector (only static edges from it) for eye-to-hand, rigidly on the base for eye-in-hand."""
+    from .errors import RecordingError
+    from .recording import normalise_frame
+
+    warnings = []
+    for frame in frames:
+        try:
+            on_hand, fixed = (not tf.chain(end_effector, frame).dynamic), (not tf.chain(base, frame).dynamic)
+        except RecordingError:  # not in tf, or the base or the end effector itself: nothing to compare
+            continue
+        if configuration == "eye_to_hand" and on_hand and not fixed:
+            warnings.append(f"the pose messages' frame {frame} moves with the end effector in tf (only static "
+                            f"transforms from {normalise_frame(end_effector)}): the camera looks mounted on the robot; "
+                            "if so, extract and run camtip handeye without --eye-to-hand")
+        elif configuration == "eye_in_hand" and fixed and not on_hand:
+            warnings.append(f"the pose messages' frame {frame} is fixed to the base in tf (only static transforms "
+                            f"from {normalise_frame(base)}): the camera looks fixed in the cell; if so, extract and "
+                            "run camtip handeye with --eye-to-hand")
+    return warnings
 
 
 def _located(exc: InputError, path: str | Path) -> InputError:

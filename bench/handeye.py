@@ -30,16 +30,18 @@ Write one dataset in ViSP's format:  ... bench/handeye.py --write DIR [--poses 1
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from camtip import calibrate, se3
-from camtip.estimation.fused import FusedData, FusedNoise, RobotPoseModel, residual_covariances
+from camtip.calibration import CONFIGURATIONS
+from camtip.estimation.fused import FusedNoise
 from camtip.estimation.solver import gauss_newton
-from camtip.estimation.unknowns import CAMERA, TARGET
 from camtip.model import LocalizationNoise, Measurements, RobotPoseNoise, Setup
-from camtip.simulate import CHESSBOARD_NOISE, simulate_hand_eye
+from camtip.simulate import CHESSBOARD_NOISE, simulate_eye_to_hand, simulate_hand_eye
 
 
 def _opencv_methods():
@@ -59,6 +61,99 @@ def opencv_hand_eye(bMe, cMo, method) -> np.ndarray:
     return se3.make_pose(np.asarray(rotation), np.asarray(translation).reshape(3))
 
 
+def opencv_eye_to_hand(bMe, cMo, method) -> np.ndarray:
+    """``bMc`` (4, 4) by ``cv2.calibrateHandEye`` fed the inverted robot poses ``eMb_i`` as "gripper2base".
+
+    OpenCV's eye-to-hand recipe: with ``eMb_i`` for ``bMe_i`` the relation is AX = XB with X = ``bMc``, so its
+    "cam2gripper" output is the camera in the base (checked on noise-free data by :func:`check_opencv`).
+    """
+    return opencv_hand_eye(se3.inverse(bMe), cMo, method)
+
+
+def _robot_world_methods():
+    import cv2
+
+    return {"OpenCV RWHE Shah": cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH, "OpenCV RWHE Li": cv2.CALIB_ROBOT_WORLD_HAND_EYE_LI}
+
+
+def opencv_robot_world(bMe, cMo, method) -> np.ndarray:
+    """``bMc`` (4, 4) by ``cv2.calibrateRobotWorldHandEye``, eye-to-hand.
+
+    OpenCV solves ``world2cam_i = gripper2cam @ base2gripper_i @ base2world`` (``aMb`` read "b2a"). Eye to
+    hand, ``cMo_i = cMb @ bMe_i @ eMo``: its "world" is the board, its "camera" the camera, its "gripper" the
+    robot base and its "base" the end effector. So ``world2cam_i = cMo_i``, ``base2gripper_i = bMe_i`` (the
+    robot poses inverted, as OpenCV reads them), and the outputs are ``gripper2cam = cMb`` (returned inverted:
+    ``bMc``) and ``base2world = oMe``.
+    """
+    import cv2
+
+    _, _, rotation, translation = cv2.calibrateRobotWorldHandEye(
+        list(cMo[:, :3, :3]), list(cMo[:, :3, 3:]), list(bMe[:, :3, :3]), list(bMe[:, :3, 3:]), method=method)
+    return se3.inverse(se3.make_pose(np.asarray(rotation), np.asarray(translation).reshape(3)))
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One hand-eye configuration as the bench runs it.
+
+    Attributes
+    ----------
+    title : str
+        Its name in the printed tables.
+    configuration : str
+        ``calibrate(configuration=...)``.
+    simulate : callable
+        ``(count, rng, **generator) -> simulation`` with ``bMe`` and ``cMo`` (N, 4, 4).
+    camera, target : callable
+        The simulation's true camera (``eMc`` or ``bMc``) and target (``bMo`` or ``eMo``), (4, 4).
+    baselines : callable
+        ``() -> {name: (bMe, cMo) -> camera (4, 4)}``: OpenCV's methods for this configuration.
+    """
+
+    title: str
+    configuration: str
+    simulate: Callable
+    camera: Callable
+    target: Callable
+    baselines: Callable
+
+    @property
+    def pairs(self):
+        return CONFIGURATIONS[self.configuration]
+
+    def calibrate(self, bMe, cMo, setup=None):
+        return calibrate(_measurements(bMe, cMo), setup, configuration=self.configuration)
+
+    def board_poses(self, sim, bMe) -> np.ndarray:
+        """Noise-free ``cMo`` (N, 4, 4) of the simulation's truth at the robot poses ``bMe``."""
+        return se3.inverse(self.pairs.chain(bMe) @ self.camera(sim)) @ self.target(sim)
+
+
+def _eye_in_hand_baselines():
+    return {name: (lambda bMe, cMo, m=method: opencv_hand_eye(bMe, cMo, m)) for name, method in _opencv_methods().items()}
+
+
+def _eye_to_hand_baselines():
+    out = {name: (lambda bMe, cMo, m=method: opencv_eye_to_hand(bMe, cMo, m)) for name, method in _opencv_methods().items()}
+    out.update({name: (lambda bMe, cMo, m=method: opencv_robot_world(bMe, cMo, m))
+                for name, method in _robot_world_methods().items()})
+    return out
+
+
+EYE_IN_HAND = Cell("eye in hand", "eye_in_hand", simulate_hand_eye, lambda sim: sim.eMc_true,
+                   lambda sim: sim.bMo_true, _eye_in_hand_baselines)
+EYE_TO_HAND = Cell("eye to hand", "eye_to_hand", simulate_eye_to_hand, lambda sim: sim.bMc_true,
+                   lambda sim: sim.eMo_true, _eye_to_hand_baselines)
+
+
+def check_opencv(cell: Cell, seed: int = 0) -> float:
+    """The largest error (m or rad) of every OpenCV method on noise-free data: ~1e-12 when its directions are right."""
+    still = {"noise": LocalizationNoise(np.zeros(3), 0.0), "robot_noise": RobotPoseNoise(0.0, 0.0)}
+    sim = cell.simulate(10, np.random.default_rng(seed), **still)
+    return max(float(np.max(np.abs(_error(method(sim.bMe, sim.cMo), cell.camera(sim)))))
+               for method in cell.baselines().values())
+
+
 def _measurements(bMe, cMo) -> Measurements:
     return Measurements(None, cMo, bMe=bMe, numbers=list(range(1, len(bMe) + 1)))
 
@@ -71,13 +166,14 @@ def true_noise_setup(noise=CHESSBOARD_NOISE, robot_noise=None) -> Setup:
     return setup
 
 
-def map_estimate(sim, noise=CHESSBOARD_NOISE, robot_noise=None) -> np.ndarray:
+def map_estimate(sim, noise=CHESSBOARD_NOISE, robot_noise=None, cell: Cell = None) -> np.ndarray:
     """The optimum of the true-noise likelihood, every pose trusted, started at the truth."""
-    data = FusedData(sim.bMe, sim.cMo)
-    noise = FusedNoise(noise, robot_noise or RobotPoseNoise())
-    weights = np.linalg.inv(residual_covariances(sim.eMc_true, data, noise))
-    start = {CAMERA: sim.eMc_true, TARGET: sim.bMo_true}
-    return gauss_newton(RobotPoseModel(data, noise), weights, start).values[CAMERA]
+    cell = cell or EYE_IN_HAND
+    pairs = cell.pairs
+    model = pairs.model(_measurements(sim.bMe, sim.cMo), FusedNoise(noise, robot_noise or RobotPoseNoise()))
+    start = {pairs.camera[0]: cell.camera(sim), pairs.target[0]: cell.target(sim)}
+    weights = np.linalg.inv(model.covariances(start))
+    return gauss_newton(model, weights, start).values[pairs.camera[0]]
 
 
 def _error(eMc, truth) -> np.ndarray:
@@ -90,70 +186,96 @@ HELD_OUT = {"noise": LocalizationNoise(np.array([0.0005, 0.0005, 0.0005]), 0.001
 the real UR10e cell, whose recorded robot poses miss by ~4 mm at 0.5 m), the board's is isotropic."""
 
 
-def accuracy(poses: int, trials: int, seed: int, generator: dict | None = None) -> tuple[dict, dict]:
+def accuracy(poses: int, trials: int, seed: int, generator: dict | None = None,
+             cell: Cell = EYE_IN_HAND) -> tuple[dict, dict]:
     generator = generator or {}
     rng = np.random.default_rng(seed)
-    methods = _opencv_methods()
+    methods = cell.baselines()
     names = ["camtip, noise estimated", "camtip, noise in setup", "MAP (true noise)", "camtip closed form",
              *methods]
     errors: dict[str, list] = {name: [] for name in names}
     nees: dict[str, list] = {"camtip, noise estimated": [], "camtip, noise in setup": []}
     setup = true_noise_setup(**generator)
     for _ in range(trials):
-        sim = simulate_hand_eye(poses, rng, **generator)
-        blind = calibrate(_measurements(sim.bMe, sim.cMo), None)
-        informed = calibrate(_measurements(sim.bMe, sim.cMo), setup)
-        estimates = {names[0]: blind.camera.aMb, names[1]: informed.camera.aMb, names[2]: map_estimate(sim, **generator),
-                     names[3]: blind.start_eMc}
+        sim = cell.simulate(poses, rng, **generator)
+        truth = cell.camera(sim)
+        blind = cell.calibrate(sim.bMe, sim.cMo)
+        informed = cell.calibrate(sim.bMe, sim.cMo, setup)
+        estimates = {names[0]: blind.camera.aMb, names[1]: informed.camera.aMb,
+                     names[2]: map_estimate(sim, **generator, cell=cell), names[3]: blind.start_eMc}
         for name, method in methods.items():
-            estimates[name] = opencv_hand_eye(sim.bMe, sim.cMo, method)
-        for name, eMc in estimates.items():
-            xi = _error(eMc, sim.eMc_true) if np.all(np.isfinite(eMc)) else np.full(6, np.pi)
+            estimates[name] = method(sim.bMe, sim.cMo)
+        for name, camera in estimates.items():
+            xi = _error(camera, truth) if np.all(np.isfinite(camera)) else np.full(6, np.pi)
             errors[name].append([np.linalg.norm(xi[3:]), np.linalg.norm(xi[:3])])
         for name, result in ((names[0], blind), (names[1], informed)):
-            xi = _error(result.camera.aMb, sim.eMc_true)
+            xi = _error(result.camera.aMb, truth)
             nees[name].append(float(xi @ np.linalg.solve(result.camera.covariance, xi)))
     rms = {name: np.sqrt(np.mean(np.square(values), axis=0)) for name, values in errors.items()}
     return rms, {name: float(np.mean(values)) for name, values in nees.items()}
 
 
-def misdetection(trials: int, seed: int, *, poses: int = 20) -> dict:
-    """One board pose 5 cm / 5 deg off among ``poses``: recall, and the error ratio to the clean data."""
+def misdetection(trials: int, seed: int, *, poses: int = 20, cell: Cell = EYE_IN_HAND) -> dict:
+    """One board pose 5 cm / 5 deg off among ``poses``: recall (its file number among the outliers), and the
+    error ratio to the same data without that pose."""
     rng = np.random.default_rng(seed)
     named, with_bad, without = 0, [], []
     for _ in range(trials):
-        sim = simulate_hand_eye(poses, rng)
+        sim = cell.simulate(poses, rng)
         bad = int(rng.integers(poses))
         direction = rng.normal(size=3)
         kick = np.concatenate([0.05 * direction / np.linalg.norm(direction),
                                np.deg2rad(5.0) * se3.exp_so3(rng.normal(size=3)) @ [1.0, 0.0, 0.0]])
         cMo = sim.cMo.copy()
         cMo[bad] = cMo[bad] @ se3.exp_se3(kick)
-        result = calibrate(_measurements(sim.bMe, cMo), None)
-        named += bad in result.diagnostics.outliers
+        result = cell.calibrate(sim.bMe, cMo)
+        named += bad + 1 in result.outlier_numbers  # pose files numbered from 1
         keep = np.delete(np.arange(poses), bad)
-        clean = calibrate(_measurements(sim.bMe[keep], sim.cMo[keep]), None)
-        for target, eMc in ((with_bad, result.camera.aMb), (without, clean.camera.aMb)):
-            xi = _error(eMc, sim.eMc_true)
+        clean = cell.calibrate(sim.bMe[keep], sim.cMo[keep])
+        for target, camera in ((with_bad, result.camera.aMb), (without, clean.camera.aMb)):
+            xi = _error(camera, cell.camera(sim))
             target.append([xi[3:] @ xi[3:], xi[:3] @ xi[:3]])
     ratio = np.sqrt(np.mean(with_bad, axis=0) / np.mean(without, axis=0))
     return {"recall": named / trials, "rotation_ratio": float(ratio[0]), "translation_ratio": float(ratio[1])}
 
 
-def degenerate(trials: int, seed: int) -> dict:
-    """Undetermined directions named on one-axis and identical motions (minimum over trials)."""
+def degenerate(trials: int, seed: int, cell: Cell = EYE_IN_HAND) -> dict:
+    """Undetermined directions named on one-axis and identical motions (minimum, maximum over trials).
+
+    The motions that carry the information (``bMe_i`` eye in hand, ``eMb_i`` eye to hand) are pure
+    rotations about one random axis (of the end-effector frame, or of the base), or all the same pose."""
     rng = np.random.default_rng(seed)
     counts: dict[str, list] = {"one axis": [], "identical": []}
+    chain = cell.pairs.chain
     for _ in range(trials):
-        sim = simulate_hand_eye(8, rng)
+        sim = cell.simulate(8, rng)
         axis = se3.exp_so3(rng.normal(size=3)) @ [0.0, 0.0, 1.0]
         turns = se3.make_pose(se3.exp_so3(np.outer(np.linspace(0.0, 1.2, 8), axis)), np.zeros((8, 3)))
-        for name, bMe in (("one axis", sim.bMe[0] @ turns), ("identical", np.repeat(sim.bMe[:1], 8, axis=0))):
-            cMo = se3.inverse(bMe @ sim.eMc_true) @ sim.bMo_true
+        for name, bMe in (("one axis", chain(chain(sim.bMe[:1]) @ turns)), ("identical", np.repeat(sim.bMe[:1], 8, axis=0))):
+            cMo = cell.board_poses(sim, bMe)
             cMo[:, :3, 3] += rng.normal(size=(8, 3)) * 3e-4
-            counts[name].append(len(calibrate(_measurements(bMe, cMo), None).diagnostics.unobservable))
+            counts[name].append(len(cell.calibrate(bMe, cMo).diagnostics.unobservable))
     return {name: (min(values), max(values)) for name, values in counts.items()}
 
+
+def _configuration_warned(result) -> bool:
+    return any(w.code == "configuration" for w in result.diagnostics.warnings)
+
+
+def mix_up(trials: int, seed: int, poses: int = 10) -> dict:
+    """How often the configuration warning fires: on eye-in-hand data run eye to hand, the reverse, and on
+    correct data of both (share of trials)."""
+    rng = np.random.default_rng(seed)
+    counts = {"eye-in-hand data, --eye-to-hand": 0, "eye-to-hand data, without it": 0, "correct data": 0}
+    for _ in range(trials):
+        in_hand, to_hand = EYE_IN_HAND.simulate(poses, rng), EYE_TO_HAND.simulate(poses, rng)
+        counts["eye-in-hand data, --eye-to-hand"] += _configuration_warned(EYE_TO_HAND.calibrate(in_hand.bMe, in_hand.cMo))
+        counts["eye-to-hand data, without it"] += _configuration_warned(EYE_IN_HAND.calibrate(to_hand.bMe, to_hand.cMo))
+        counts["correct data"] += (_configuration_warned(EYE_IN_HAND.calibrate(in_hand.bMe, in_hand.cMo))
+                                   + _configuration_warned(EYE_TO_HAND.calibrate(to_hand.bMe, to_hand.cMo)))
+    return {"eye-in-hand data, --eye-to-hand": counts["eye-in-hand data, --eye-to-hand"] / trials,
+            "eye-to-hand data, without it": counts["eye-to-hand data, without it"] / trials,
+            "correct data": counts["correct data"] / (2 * trials)}
 
 def _predicted_corner_rms(view, eMc, bMo, intrinsics) -> float:
     from camtip.vision.pnp import project_points
@@ -230,32 +352,28 @@ def print_accuracy(table: dict, nees: dict) -> None:
     print(f"camtip (noise in setup) / MAP: rotation {informed[0] / best[0]:.3f}, translation "
           f"{informed[1] / best[1]:.3f}; camtip (noise estimated) / best OpenCV: rotation "
           f"{blind[0] / opencv[0]:.3f}, translation {blind[1] / opencv[1]:.3f}")
+    print(f"camtip (noise in setup) / best OpenCV: rotation {informed[0] / opencv[0]:.3f}, translation "
+          f"{informed[1] / opencv[1]:.3f}")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=int, default=200)
-    parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--poses", type=int, nargs="+", default=[5, 10, 20])
-    parser.add_argument("--image-sets", type=int, default=4, help="rendered image datasets of 20 poses")
-    parser.add_argument("--write", type=Path, help="write one dataset in ViSP's format and stop")
-    args = parser.parse_args()
-    if args.write:
-        write_dataset(args.write, args.poses[0], args.seed)
-        return
+def print_robustness(cell: Cell, trials: int, seed: int) -> None:
+    """The misdetected board and the degenerate motions of ``cell``."""
+    bad = misdetection(trials, seed, cell=cell)
+    print(f"\n{cell.title}: one misdetected board (5 cm / 5 deg) among 20 poses, {trials} trials: named in outliers "
+          f"(by file number) in {100 * bad['recall']:.1f}% of trials; camera error / without that pose: rotation "
+          f"{bad['rotation_ratio']:.3f}, translation {bad['translation_ratio']:.3f}")
+    counts = degenerate(trials, seed, cell)
+    print("Undetermined directions named (min, max over trials): "
+          + "; ".join(f"{name}: {low}..{high}" for name, (low, high) in counts.items()))
+
+
+def run_eye_in_hand(args) -> None:
     for label, generator in (("", None), (", held-out generator (robot 2 mm / 2 mrad, board 0.5 mm / 1 mrad)", HELD_OUT)):
         for poses in args.poses:
             table, nees = accuracy(poses, args.trials, args.seed, generator)
             print(f"\n{poses} poses, {args.trials} trials, seed {args.seed}{label} (RMS over trials)")
             print_accuracy(table, nees)
-    trials = max(args.trials // 2, 20)
-    bad = misdetection(trials, args.seed)
-    print(f"\nOne misdetected board (5 cm / 5 deg) among 20 poses, {trials} trials: named in outliers in "
-          f"{100 * bad['recall']:.1f}% of trials; camera error / without that pose: rotation "
-          f"{bad['rotation_ratio']:.3f}, translation {bad['translation_ratio']:.3f}")
-    counts = degenerate(trials, args.seed)
-    print("Undetermined directions named (min, max over trials): "
-          + "; ".join(f"{name}: {low}..{high}" for name, (low, high) in counts.items()))
+    print_robustness(EYE_IN_HAND, max(args.trials // 2, 20), args.seed)
     if args.image_sets:
         table = images(args.image_sets, args.seed)
         print(f"\nFrom rendered images, {args.image_sets} datasets of 20 poses (robot noise 0.5 mm / 0.5 mrad), "
@@ -264,6 +382,37 @@ def main() -> None:
         print("|-------------------|----------------------|------------------------|-------------------------------------|")
         for name, (rotation, translation, corners) in table.items():
             print(f"| {name:17s} | {np.degrees(rotation):20.4f} | {1e3 * translation:22.3f} | {corners:35.3f} |")
+
+
+def run_eye_to_hand(args) -> None:
+    print(f"\nEye to hand: OpenCV on noise-free data, largest error {check_opencv(EYE_TO_HAND):.1e} (m or rad)")
+    for poses in args.poses:
+        table, nees = accuracy(poses, args.trials, args.seed, cell=EYE_TO_HAND)
+        print(f"\nEye to hand, {poses} poses, {args.trials} trials, seed {args.seed} (RMS over trials of bMc)")
+        print_accuracy(table, nees)
+    trials = max(args.trials // 2, 20)
+    print_robustness(EYE_TO_HAND, trials, args.seed)
+    shares = mix_up(trials, args.seed)
+    print(f"Configuration warning, {trials} trials of 10 poses: "
+          + "; ".join(f"{name}: {100 * share:.1f}%" for name, share in shares.items()))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=200)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--poses", type=int, nargs="+", default=[5, 10, 20])
+    parser.add_argument("--image-sets", type=int, default=4, help="rendered image datasets of 20 poses")
+    parser.add_argument("--configuration", choices=["eye-in-hand", "eye-to-hand", "both"], default="both")
+    parser.add_argument("--write", type=Path, help="write one dataset in ViSP's format and stop")
+    args = parser.parse_args()
+    if args.write:
+        write_dataset(args.write, args.poses[0], args.seed)
+        return
+    if args.configuration != "eye-to-hand":
+        run_eye_in_hand(args)
+    if args.configuration != "eye-in-hand":
+        run_eye_to_hand(args)
 
 
 if __name__ == "__main__":

@@ -285,3 +285,31 @@ def test_a_setup_gives_the_noise_and_the_camera_in_the_base(tmp_path, capsys):
     assert np.all(np.abs(error) < 3 * np.array(camera["translation_std"]))
     setup.write_text("robot_model:\n  urdf: robot.urdf\n")
     assert main(["handeye", str(folder), "--eye-to-hand", "--setup", str(setup)]) == 2
+
+
+# --- the result JSON read back ---------------------------------------------------------
+
+
+def test_the_eye_to_hand_json_reads_back(tmp_path):
+    from camtip.errors import ResultFileError
+    from camtip.io.result_json import write_result_json
+    from camtip.io.result_reader import read_result_json
+
+    sim = simulate_eye_to_hand(8, np.random.default_rng(13))
+    cMo = sim.cMo.copy()
+    cMo[2] = cMo[2] @ se3.exp_se3(np.array([0.05, 0.0, 0.0, 0.0, 0.1, 0.0]))  # a gross pose: file number 2
+    result = calibrate_pairs(sim.bMe, cMo)
+    path = tmp_path / "e2h.json"
+    write_result_json(path, result)
+    stored = read_result_json(path)
+    assert stored.kind == "eye_to_hand" and stored.determined and stored.tooltip_in_end_effector is None
+    assert stored.outliers == result.outlier_numbers == [2]
+    for read, written in ((stored.camera, result.camera), (stored.target, result.target)):
+        assert (read.parent, read.child) == (written.parent, written.child)
+        np.testing.assert_allclose(read.aMb, written.aMb, atol=1e-12)
+        np.testing.assert_allclose(read.covariance, written.covariance, rtol=1e-12, atol=1e-30)
+    document = json.loads(path.read_text())
+    del document["target_in_end_effector"]
+    path.write_text(json.dumps(document))
+    with pytest.raises(ResultFileError, match="target_in_end_effector: missing key"):
+        read_result_json(path)

@@ -22,7 +22,11 @@ POSE_AGREEMENT_M = 1e-6
 """``matrix`` and ``translation`` + ``quaternion_xyzw`` must agree to this (m, and rad)."""
 SYMMETRY_TOLERANCE = 1e-9
 """Relative asymmetry of the covariance tolerated (JSON rounding)."""
-KINDS = ("points", "fused", "handeye")
+KINDS = ("points", "fused", "handeye", "eye_to_hand")
+CAMERA_KEYS = {"eye_to_hand": ("camera_in_base", "base", "camera")}
+"""The camera's key, parent and child frame by kind, where it is not ``camera_in_end_effector`` (``eMc``)."""
+TARGET_KEYS = {"eye_to_hand": ("target_in_end_effector", "end_effector", "target")}
+"""The target's key, parent and child frame by kind, where it is required and not in the base."""
 
 
 @dataclass
@@ -36,17 +40,19 @@ class StoredCalibration:
     ----------
     camera : PoseEstimate
         ``eMc`` (4, 4), m, and the covariance (6, 6) of ``xi`` in ``eMc_true = eMc @ exp(xi)``
-        (camera frame, m and rad).
+        (camera frame, m and rad); for ``eye_to_hand`` ``bMc``, the camera in the robot base
+        (``camera.parent == "base"``), its covariance of ``xi`` in ``bMc_true = bMc @ exp(xi)``.
     isotropic_sigma_m : float or None
         The isotropic noise the calibration estimated (None when the setup gave a model), m.
     kind : str
-        ``points``, ``fused`` or ``handeye`` (a schema-1 file without ``kind``: ``points``).
+        ``points``, ``fused``, ``handeye`` or ``eye_to_hand`` (a schema-1 file without ``kind``: ``points``).
     tooltip_in_end_effector : ndarray, shape (3,), or None
         m; None for hand-eye.
     tooltip_nominal : ndarray or None, shape (3,)
         ``e_t`` the calibration used (schema 1: recovered from ``xacro_args`` when present).
     target : PoseEstimate or None
-        ``bMo``: the part or the chessboard in the robot base, with robot poses.
+        ``bMo``: the part or the chessboard in the robot base, with robot poses; for ``eye_to_hand``
+        ``eMo``, the board on the end effector (``target.parent == "end_effector"``).
     outliers : list of int
         The numbers of the measurements not trusted, as the summary printed them.
     determined : bool
@@ -144,8 +150,11 @@ def _estimate(reader: _Reader, document: dict, key: str, parent: str, child: str
                         parent, child)
 
 
-def _target(reader: _Reader, document: dict) -> PoseEstimate | None:
-    """``target_in_base`` (schema 2, and hand-eye of schema 1) or ``part_in_base`` (fused, schema 1)."""
+def _target(reader: _Reader, document: dict, kind: str) -> PoseEstimate | None:
+    """``target_in_base`` (schema 2, and hand-eye of schema 1) or ``part_in_base`` (fused, schema 1);
+    ``target_in_end_effector`` (required) for ``eye_to_hand``."""
+    if kind in TARGET_KEYS:
+        return _estimate(reader, document, *TARGET_KEYS[kind])
     for key, child in (("target_in_base", "target"), ("part_in_base", "part")):
         if key in document:
             target = _estimate(reader, document, key, "base", child)
@@ -184,7 +193,7 @@ def _tooltip_nominal(reader: _Reader, document: dict, tooltip: np.ndarray | None
 
 def _tooltip(reader: _Reader, document: dict, kind: str) -> np.ndarray | None:
     key = "tooltip_in_end_effector"
-    if kind == "handeye" and key not in document:
+    if kind in ("handeye", "eye_to_hand") and key not in document:
         return None
     return reader.array(reader.get(document, key, key), (3,), key)
 
@@ -209,9 +218,11 @@ def read_result_json(path: str | Path) -> StoredCalibration:
     Reads schema 2 (camtip 0.2) and schema 1 (camtip 0.1). Uses
     ``camera_in_end_effector.matrix`` when present (else ``translation`` and
     ``quaternion_xyzw``; both must agree when both are given) and its ``covariance`` (6x6, of
-    ``xi = [v, w]``); ``tooltip_in_end_effector`` (required unless ``kind`` is ``handeye``),
-    ``target_in_base`` (or schema 1's ``part_in_base``), the isotropic noise, ``outliers``
-    and ``determined``.
+    ``xi = [v, w]``); ``tooltip_in_end_effector`` (required unless ``kind`` is ``handeye`` or
+    ``eye_to_hand``), ``target_in_base`` (or schema 1's ``part_in_base``), the isotropic noise,
+    ``outliers`` and ``determined``. A ``kind: "eye_to_hand"`` file holds ``camera_in_base``
+    (``bMc``) and ``target_in_end_effector`` (``eMo``) instead of ``camera_in_end_effector`` and
+    ``target_in_base``, read in the same form.
 
     Raises
     ------
@@ -229,7 +240,7 @@ def read_result_json(path: str | Path) -> StoredCalibration:
     if not isinstance(document, dict):
         raise reader.fail("(top level)", "not a result", "a JSON object", type(document).__name__)
     kind = _kind(reader, document)
-    camera = _estimate(reader, document, "camera_in_end_effector", "end_effector", "camera")
+    camera = _estimate(reader, document, *CAMERA_KEYS.get(kind, ("camera_in_end_effector", "end_effector", "camera")))
     tooltip = _tooltip(reader, document, kind)
     outliers = document.get("outliers", [])
     if not isinstance(outliers, list) or not all(isinstance(i, int) and not isinstance(i, bool) for i in outliers):
@@ -239,6 +250,6 @@ def read_result_json(path: str | Path) -> StoredCalibration:
         raise reader.fail("schema_version", "unknown schema", "1 or 2 (camtip 0.1 or 0.2)", version)
     return StoredCalibration(
         camera=camera, isotropic_sigma_m=_noise_sigma(reader, document), kind=kind, tooltip_in_end_effector=tooltip,
-        tooltip_nominal=_tooltip_nominal(reader, document, tooltip), target=_target(reader, document),
+        tooltip_nominal=_tooltip_nominal(reader, document, tooltip), target=_target(reader, document, kind),
         outliers=list(outliers), determined=_flag(reader, document, "determined", True), schema_version=version,
         path=path)

@@ -313,3 +313,31 @@ def test_the_eye_to_hand_json_reads_back(tmp_path):
     path.write_text(json.dumps(document))
     with pytest.raises(ResultFileError, match="target_in_end_effector: missing key"):
         read_result_json(path)
+
+
+def test_camera_nominal_holds_an_undetermined_direction_and_the_summary_says_so(tmp_path, capsys):
+    """Rotations about one axis of the base leave bMc's translation along it to the prior: the estimate
+    there is camera_nominal (read from the setup YAML as the camera in the base), and the summary says so."""
+    from camtip.io.visp_yaml import write_pose_vector
+
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    sim = simulate_eye_to_hand(10, np.random.default_rng(8), axis_b=axis, tilt_rad=np.deg2rad(40.0))
+    for k in range(10):
+        write_pose_vector(tmp_path / f"pose_fPe_{k}.yaml", sim.bMe[k])
+        write_pose_vector(tmp_path / f"pose_cPo_{k}.yaml", sim.cMo[k])
+    nominal = sim.bMc_true @ se3.exp_se3(np.full(6, 0.01))
+    setup = tmp_path / "setup.yaml"
+    setup.write_text("camera_nominal:\n  translation: %s\n  quaternion_xyzw: %s\n"
+                     "prior_std: {translation_m: 0.01, rotation_rad: 0.035}\n"
+                     % (nominal[:3, 3].tolist(), se3.matrix_to_quaternion(nominal[:3, :3]).tolist()))
+    out = tmp_path / "r.json"
+    assert main(["handeye", str(tmp_path), "--eye-to-hand", "--setup", str(setup), "--json", str(out)]) == 3
+    printed = capsys.readouterr().out
+    assert "stays at the setup's camera_nominal (the camera in the robot base" in printed
+    result = json.loads(out.read_text())
+    [direction] = result["unobservable"]
+    twist = np.array(direction["twist"]) / np.linalg.norm(direction["twist"])
+    estimate = np.array(result["camera_in_base"]["matrix"])
+    moved = se3.log_se3(se3.inverse(nominal) @ estimate) @ twist
+    truth = se3.log_se3(se3.inverse(nominal) @ sim.bMc_true) @ twist
+    assert abs(truth) > 0.005 and abs(moved) < 0.05 * abs(truth), (moved, truth)

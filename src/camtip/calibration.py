@@ -663,7 +663,9 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     unobservable = unobservable_directions(fit.data_information_on(key), reference, camera, np.zeros((1, 3)))
     hint = describe_motion(pairs.chain(measurements.bMe)[robust.inliers], pairs.motion_frame)
     for direction in unobservable:
-        direction.description = describe_direction(direction, hint, reference="reference", frame=pairs.motion_frame)
+        direction.description = describe_direction(direction, _held_by_prior(prior, pairs) + hint,
+                                                   reference="prior's" if prior else "reference",
+                                                   frame=pairs.motion_frame)
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
     warnings += _camera_warnings(fit.covariance(key), se3.log_se3(se3.inverse(start) @ camera), bool(unobservable))
     noise_info = {"estimated": bool(estimated), "estimated_groups": estimated, **_noise_dict(model.noise),
@@ -674,6 +676,14 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
                              target=pairs.estimate(robust, pairs.target),
                              spread=spread(pairs.chain(measurements.bMe), camera, measurements.cMo,
                                            fit.values[pairs.target[0]]), start_eMc=start)
+
+
+def _held_by_prior(prior: Prior | None, pairs: _PosePairs) -> str:
+    """What holds an undetermined hand-eye direction: with a prior, camera_nominal (the MAP estimate stays there)."""
+    if prior is None:
+        return ""
+    where = "in the robot base" if pairs.eye_to_hand else "in the end-effector frame"
+    return f"the estimate there stays at the setup's camera_nominal (the camera {where}, its prior); "
 
 
 def _camera_warnings(covariance: np.ndarray, gap: np.ndarray, undetermined: bool) -> list[CalibrationWarning]:

@@ -385,7 +385,10 @@ def run_eye_in_hand(args) -> None:
 
 
 def run_eye_to_hand(args) -> None:
-    print(f"\nEye to hand: OpenCV on noise-free data, largest error {check_opencv(EYE_TO_HAND):.1e} (m or rad)")
+    worst = check_opencv(EYE_TO_HAND)
+    if worst > 1e-9:
+        raise SystemExit(f"OpenCV's eye-to-hand directions are wrong: an error of {worst:.3g} on noise-free data")
+    print(f"\nEye to hand: OpenCV on noise-free data, largest error {worst:.1e} (m or rad)")
     for poses in args.poses:
         table, nees = accuracy(poses, args.trials, args.seed, cell=EYE_TO_HAND)
         print(f"\nEye to hand, {poses} poses, {args.trials} trials, seed {args.seed} (RMS over trials of bMc)")

@@ -341,3 +341,20 @@ def test_camera_nominal_holds_an_undetermined_direction_and_the_summary_says_so(
     moved = se3.log_se3(se3.inverse(nominal) @ estimate) @ twist
     truth = se3.log_se3(se3.inverse(nominal) @ sim.bMc_true) @ twist
     assert abs(truth) > 0.005 and abs(moved) < 0.05 * abs(truth), (moved, truth)
+
+
+def test_the_bench_feeds_opencv_the_eye_to_hand_directions_it_expects(monkeypatch):
+    """bench/handeye.py compares camtip with OpenCV's seven eye-to-hand methods: on noise-free data each
+    must give the true bMc (a wrong inversion of the robot poses or of an output is metres off)."""
+    pytest.importorskip("cv2")
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("bench_handeye", Path(__file__).parents[1] / "bench" / "handeye.py")
+    bench = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, spec.name, bench)  # its dataclasses look their module up
+    spec.loader.exec_module(bench)
+    assert len(bench.EYE_TO_HAND.baselines()) == 7
+    assert bench.check_opencv(bench.EYE_TO_HAND) < 1e-9
+    assert bench.check_opencv(bench.EYE_IN_HAND) < 1e-9

@@ -21,9 +21,16 @@ the truth; NEES = mean of xi^T C^-1 xi, 6 for an honest covariance):
    the same PnP poses: camera error, and the leave-one-image-out corner reprojection (each
    image's corners predicted through its robot pose by a calibration without it).
 
+Eye to hand (the camera fixed in the cell, the board on the flange, camtip.simulate.simulate_eye_to_hand,
+the same noise): the accuracy table of ``bMc`` against the MAP estimate and OpenCV's seven methods
+(``calibrateHandEye``'s five on the inverted robot poses, ``calibrateRobotWorldHandEye`` Shah and Li; their
+directions checked on noise-free data first), the misdetected board, the degenerate motions, and how often
+the configuration mix-up warning fires (on either mix-up, and on correct data).
+
 OpenCV (opencv-python-headless, the ``images`` extra) is needed for the comparison only.
 
 Run:   PYTHONPATH=src python bench/handeye.py [--trials 200] [--poses 5 10 20] [--image-sets 4]
+           [--configuration eye-in-hand|eye-to-hand|both]
 Write one dataset in ViSP's format:  ... bench/handeye.py --write DIR [--poses 12] [--seed 0]
 """
 

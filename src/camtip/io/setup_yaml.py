@@ -6,7 +6,8 @@
     tooltip_nominal: [0.0, 0.0, 0.25]      # e_t, m, end-effector frame
     hole_in_part_std_m: 0.002              # optional: drawing tolerance of o_h (1 sigma per axis):
     tooltip_nominal_std_m: 0.002           # optional: ... of e_t; either makes that point an unknown
-    camera_nominal:                        # eMc: camera pose in the end-effector frame
+    camera_nominal:                        # eMc: camera pose in the end-effector frame (bMc, in the
+                                           # robot base, for camtip handeye --eye-to-hand)
       translation: [0.0023, 0.1175, -0.0101]
       quaternion_xyzw: [qx, qy, qz, qw]    # or   rpy: [roll, pitch, yaw]  (URDF order)
     prior_std: {translation_m: 0.01, rotation_rad: 0.035}

@@ -343,18 +343,46 @@ def test_camera_nominal_holds_an_undetermined_direction_and_the_summary_says_so(
     assert abs(truth) > 0.005 and abs(moved) < 0.05 * abs(truth), (moved, truth)
 
 
-def test_the_bench_feeds_opencv_the_eye_to_hand_directions_it_expects(monkeypatch):
-    """bench/handeye.py compares camtip with OpenCV's seven eye-to-hand methods: on noise-free data each
-    must give the true bMc (a wrong inversion of the robot poses or of an output is metres off)."""
+@pytest.fixture(scope="module")
+def bench():
+    """bench/handeye.py as a module (it needs OpenCV)."""
     pytest.importorskip("cv2")
     import importlib.util
     import sys
     from pathlib import Path
 
     spec = importlib.util.spec_from_file_location("bench_handeye", Path(__file__).parents[1] / "bench" / "handeye.py")
-    bench = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, spec.name, bench)  # its dataclasses look their module up
-    spec.loader.exec_module(bench)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    yield module
+    del sys.modules[spec.name]
+
+
+def test_the_bench_feeds_opencv_the_eye_to_hand_directions_it_expects(bench):
+    """bench/handeye.py compares camtip with OpenCV's seven eye-to-hand methods: on noise-free data each
+    must give the true bMc (a wrong inversion of the robot poses or of an output is metres off)."""
     assert len(bench.EYE_TO_HAND.baselines()) == 7
     assert bench.check_opencv(bench.EYE_TO_HAND) < 1e-9
     assert bench.check_opencv(bench.EYE_IN_HAND) < 1e-9
+
+
+def test_with_the_noise_given_the_camera_is_as_good_as_the_map_and_better_than_opencv(bench):
+    """12 seeded trials of 10 poses (bench/handeye.py's table on fewer trials): camtip with the true noise in
+    its setup within 5 % of the MAP estimate (same data, so the ratio is steady; 200 trials: 1.017 and 1.019)
+    and at most the best OpenCV method, in rotation and in translation RMS (measured here: 1.000 and 1.000 x the
+    MAP, 0.71 and 0.84 x the best OpenCV)."""
+    rng, cell, setup = np.random.default_rng(3), bench.EYE_TO_HAND, _noise_given()
+    errors: dict[str, list] = {}
+    for _ in range(12):
+        sim = simulate_eye_to_hand(10, rng)
+        estimates = {"camtip": calibrate_pairs(sim.bMe, sim.cMo, setup).camera.aMb,
+                     "MAP": bench.map_estimate(sim, cell=cell)}
+        estimates.update({name: method(sim.bMe, sim.cMo) for name, method in cell.baselines().items()})
+        for name, bMc in estimates.items():
+            xi = se3.log_se3(se3.inverse(bMc) @ sim.bMc_true)
+            errors.setdefault(name, []).append([xi[3:] @ xi[3:], xi[:3] @ xi[:3]])
+    rms = {name: np.sqrt(np.mean(values, axis=0)) for name, values in errors.items()}
+    opencv = np.min([v for k, v in rms.items() if k.startswith("OpenCV")], axis=0)
+    ratios = rms["camtip"] / rms["MAP"], rms["camtip"] / opencv
+    assert np.all(ratios[0] <= 1.05) and np.all(ratios[1] <= 1.0), ratios

@@ -386,3 +386,17 @@ def test_with_the_noise_given_the_camera_is_as_good_as_the_map_and_better_than_o
     opencv = np.min([v for k, v in rms.items() if k.startswith("OpenCV")], axis=0)
     ratios = rms["camtip"] / rms["MAP"], rms["camtip"] / opencv
     assert np.all(ratios[0] <= 1.05) and np.all(ratios[1] <= 1.0), ratios
+
+
+def test_verify_refuses_an_eye_to_hand_result(tmp_path, capsys):
+    """The reader takes an eye-to-hand JSON; ``camtip verify`` must not read its bMc as an eMc."""
+    folder, out = tmp_path / "e2h", tmp_path / "e2h.json"
+    assert main(["simulate", "--eye-to-hand", "--out", str(folder), "--measurements", "6"]) == 0
+    assert main(["handeye", str(folder), "--eye-to-hand", "--json", str(out)]) == 0
+    (tmp_path / "checks.csv").write_text("offsets,0,0,0,cMo,0,0,0.5,0,0,0,1,\n")
+    (tmp_path / "setup.yaml").write_text("hole_in_part: [0, 0, 0]\ntooltip_nominal: [0, 0, 0.25]\n"
+                                         "camera_nominal: {translation: [0, 0, 0], rpy: [0, 0, 0]}\n")
+    capsys.readouterr()
+    code = main(["verify", str(tmp_path / "checks.csv"), "--result", str(out), "--setup", str(tmp_path / "setup.yaml")])
+    error = capsys.readouterr().err
+    assert code == 2 and "eye-to-hand result" in error and len(error.strip().splitlines()) == 1

@@ -115,6 +115,9 @@ def verify(check_paths: list[str | Path] | str | Path, result_path: str | Path, 
 
     setup = load_setup(setup_path)
     stored = read_result_json(result_path)
+    if stored.camera.parent != "end_effector":  # eye-to-hand: bMc predicts no tooltip touch
+        raise InputError("an eye-to-hand result (the camera in the robot base) cannot check tooltip lines",
+                         path=str(result_path), expected="the result of camtip solve (eMc)", found=f"kind {stored.kind}")
     checks = read_measurements(check_paths)
     verification = verify_measurements(checks, setup, stored, level=DEFAULT_LEVEL if level is None else level)
     if stored.tooltip_nominal is not None:

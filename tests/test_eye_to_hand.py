@@ -272,3 +272,118 @@ def test_a_setup_gives_the_noise_and_the_camera_in_the_base(tmp_path, capsys):
     assert np.all(np.abs(error) < 3 * np.array(camera["translation_std"]))
     setup.write_text("robot_model:\n  urdf: robot.urdf\n")
     assert main(["handeye", str(folder), "--eye-to-hand", "--setup", str(setup)]) == 2
+
+
+# --- the result JSON read back ---------------------------------------------------------
+
+
+def test_the_eye_to_hand_json_reads_back(tmp_path):
+    from camtip.errors import ResultFileError
+    from camtip.io.result_json import write_result_json
+    from camtip.io.result_reader import read_result_json
+
+    sim = simulate_eye_to_hand(8, np.random.default_rng(13))
+    cMo = sim.cMo.copy()
+    cMo[2] = cMo[2] @ se3.exp_se3(np.array([0.05, 0.0, 0.0, 0.0, 0.1, 0.0]))  # a gross pose: file number 2
+    result = calibrate_pairs(sim.bMe, cMo)
+    path = tmp_path / "e2h.json"
+    write_result_json(path, result)
+    stored = read_result_json(path)
+    assert stored.kind == "eye_to_hand" and stored.determined and stored.tooltip_in_end_effector is None
+    assert stored.outliers == result.outlier_numbers == [2]
+    for read, written in ((stored.camera, result.camera), (stored.target, result.target)):
+        assert (read.parent, read.child) == (written.parent, written.child)
+        np.testing.assert_allclose(read.aMb, written.aMb, atol=1e-12)
+        np.testing.assert_allclose(read.covariance, written.covariance, rtol=1e-12, atol=1e-30)
+    document = json.loads(path.read_text())
+    del document["target_in_end_effector"]
+    path.write_text(json.dumps(document))
+    with pytest.raises(ResultFileError, match="target_in_end_effector: missing key"):
+        read_result_json(path)
+
+
+def test_camera_nominal_holds_an_undetermined_direction_and_the_summary_says_so(tmp_path, capsys):
+    """Rotations about one axis of the base leave bMc's translation along it to the prior: the estimate
+    there is camera_nominal (read from the setup YAML as the camera in the base), and the summary says so."""
+    from camtip.io.visp_yaml import write_pose_vector
+
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    sim = simulate_eye_to_hand(10, np.random.default_rng(8), axis_b=axis, tilt_rad=np.deg2rad(40.0))
+    for k in range(10):
+        write_pose_vector(tmp_path / f"pose_fPe_{k}.yaml", sim.bMe[k])
+        write_pose_vector(tmp_path / f"pose_cPo_{k}.yaml", sim.cMo[k])
+    nominal = sim.bMc_true @ se3.exp_se3(np.full(6, 0.01))
+    setup = tmp_path / "setup.yaml"
+    setup.write_text("camera_nominal:\n  translation: %s\n  quaternion_xyzw: %s\n"
+                     "prior_std: {translation_m: 0.01, rotation_rad: 0.035}\n"
+                     % (nominal[:3, 3].tolist(), se3.matrix_to_quaternion(nominal[:3, :3]).tolist()))
+    out = tmp_path / "r.json"
+    assert main(["handeye", str(tmp_path), "--eye-to-hand", "--setup", str(setup), "--json", str(out)]) == 3
+    printed = capsys.readouterr().out
+    assert "stays at the setup's camera_nominal (the camera in the robot base" in printed
+    result = json.loads(out.read_text())
+    [direction] = result["unobservable"]
+    twist = np.array(direction["twist"]) / np.linalg.norm(direction["twist"])
+    estimate = np.array(result["camera_in_base"]["matrix"])
+    moved = se3.log_se3(se3.inverse(nominal) @ estimate) @ twist
+    truth = se3.log_se3(se3.inverse(nominal) @ sim.bMc_true) @ twist
+    assert abs(truth) > 0.005 and abs(moved) < 0.05 * abs(truth), (moved, truth)
+
+
+@pytest.fixture(scope="module")
+def bench():
+    """bench/handeye.py as a module (it needs OpenCV)."""
+    pytest.importorskip("cv2")
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("bench_handeye", Path(__file__).parents[1] / "bench" / "handeye.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    yield module
+    del sys.modules[spec.name]
+
+
+def test_the_bench_feeds_opencv_the_eye_to_hand_directions_it_expects(bench):
+    """bench/handeye.py compares camtip with OpenCV's seven eye-to-hand methods: on noise-free data each
+    must give the true bMc (a wrong inversion of the robot poses or of an output is metres off)."""
+    assert len(bench.EYE_TO_HAND.baselines()) == 7
+    assert bench.check_opencv(bench.EYE_TO_HAND) < 1e-9
+    assert bench.check_opencv(bench.EYE_IN_HAND) < 1e-9
+
+
+def test_with_the_noise_given_the_camera_is_as_good_as_the_map_and_better_than_opencv(bench):
+    """12 seeded trials of 10 poses (bench/handeye.py's table on fewer trials): camtip with the true noise in
+    its setup within 5 % of the MAP estimate (same data, so the ratio is steady; 200 trials: 1.017 and 1.019)
+    and at most the best OpenCV method, in rotation and in translation RMS (measured here: 1.000 and 1.000 x the
+    MAP, 0.71 and 0.84 x the best OpenCV)."""
+    rng, cell, setup = np.random.default_rng(3), bench.EYE_TO_HAND, _noise_given()
+    errors: dict[str, list] = {}
+    for _ in range(12):
+        sim = simulate_eye_to_hand(10, rng)
+        estimates = {"camtip": calibrate_pairs(sim.bMe, sim.cMo, setup).camera.aMb,
+                     "MAP": bench.map_estimate(sim, cell=cell)}
+        estimates.update({name: method(sim.bMe, sim.cMo) for name, method in cell.baselines().items()})
+        for name, bMc in estimates.items():
+            xi = se3.log_se3(se3.inverse(bMc) @ sim.bMc_true)
+            errors.setdefault(name, []).append([xi[3:] @ xi[3:], xi[:3] @ xi[:3]])
+    rms = {name: np.sqrt(np.mean(values, axis=0)) for name, values in errors.items()}
+    opencv = np.min([v for k, v in rms.items() if k.startswith("OpenCV")], axis=0)
+    ratios = rms["camtip"] / rms["MAP"], rms["camtip"] / opencv
+    assert np.all(ratios[0] <= 1.05) and np.all(ratios[1] <= 1.0), ratios
+
+
+def test_verify_refuses_an_eye_to_hand_result(tmp_path, capsys):
+    """The reader takes an eye-to-hand JSON; ``camtip verify`` must not read its bMc as an eMc."""
+    folder, out = tmp_path / "e2h", tmp_path / "e2h.json"
+    assert main(["simulate", "--eye-to-hand", "--out", str(folder), "--measurements", "6"]) == 0
+    assert main(["handeye", str(folder), "--eye-to-hand", "--json", str(out)]) == 0
+    (tmp_path / "checks.csv").write_text("offsets,0,0,0,cMo,0,0,0.5,0,0,0,1,\n")
+    (tmp_path / "setup.yaml").write_text("hole_in_part: [0, 0, 0]\ntooltip_nominal: [0, 0, 0.25]\n"
+                                         "camera_nominal: {translation: [0, 0, 0], rpy: [0, 0, 0]}\n")
+    capsys.readouterr()
+    code = main(["verify", str(tmp_path / "checks.csv"), "--result", str(out), "--setup", str(tmp_path / "setup.yaml")])
+    error = capsys.readouterr().err
+    assert code == 2 and "eye-to-hand result" in error and len(error.strip().splitlines()) == 1

@@ -24,3 +24,12 @@ plan_poses:                                  # camtip plan --poses N: where the 
   approach_in_part: [0, 0, -1]               # the tooltip enters the hole down the part's z
   max_tilt_deg: 25                           # largest angle between the tooltip axis and the approach
   start_configuration: [3.14159, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]   # first start of the IK
+board_views:                                 # camtip plan --board-views N: where the chessboard is
+  board_in_base:                             # rough pose of the board frame (first inner corner, z into the board)
+    translation_m: [0.6, 0.1, 0.81]          # on the table, 1 cm above the robot's mounting plate (z 0.8)
+    quaternion_xyzw: [1.0, 0.0, 0.0, 0.0]    # face up: its z points down into the table
+  camera_intrinsics: camera.xml              # the D435 colour stream, 640 x 480
+  optical_frame: camera_color_optical_frame  # the frame of the images
+  start_configuration: [3.14159, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]
+  image_margin_px: 40                        # covers the mounting tolerance (2 deg is ~21 px)
+  distance_range_m: [0.4, 0.7]

@@ -157,6 +157,49 @@ class PlanPoses:
 
 
 @dataclass
+class BoardViews:
+    """The setup's ``board_views`` section: where the chessboard is for ``camtip plan --board-views N``.
+
+    Attributes
+    ----------
+    bMo : ndarray, shape (4, 4)
+        Rough pose of the board frame ``o`` (the board's own, ``z`` into the board) in the
+        robot base (the URDF root frame), m.
+    camera_intrinsics : str
+        The intrinsics file (ViSP XML, ROS ``camera_info`` YAML or OpenCV YAML), resolved
+        against the setup file's folder.
+    start_configuration : ndarray, shape (nv,), or None
+        Joint values (rad, m; the model's joint order) the robot starts from.
+    optical_frame : str or None
+        The URDF frame the images are taken in (the camera's optical frame: ``z`` forward,
+        ``x`` right, ``y`` down); None: ``robot_model.camera_frame``.
+    image_margin_px : float
+        Every board corner must be at least this far inside the image, pixels.
+    distances_m : ndarray, shape (D,)
+        Distances of the candidate viewpoints from the board's centre, m.
+    max_tilt_rad : float
+        Largest angle between the line of sight and the board's normal.
+    max_roll_rad : float
+        Largest turn of the camera about its line of sight (from the board's rows along the image rows).
+    corner_noise_px : float
+        1-sigma noise of a detected corner per image coordinate, pixels (for the prediction).
+    line : int or None
+        Line of the section in the setup file (for messages).
+    """
+
+    bMo: np.ndarray
+    camera_intrinsics: str
+    start_configuration: np.ndarray | None = None
+    optical_frame: str | None = None
+    image_margin_px: float = 20.0
+    distances_m: np.ndarray = field(default_factory=lambda: np.array([0.4, 0.55, 0.7]))
+    max_tilt_rad: float = float(np.deg2rad(35.0))
+    max_roll_rad: float = float(np.deg2rad(90.0))
+    corner_noise_px: float = 0.1
+    line: int | None = None
+
+
+@dataclass
 class Setup:
     """What a calibration needs besides the measurements.
 
@@ -188,6 +231,8 @@ class Setup:
         That model once resolved by :func:`camtip.api.load_setup` (pinocchio forward kinematics).
     plan_poses : PlanPoses or None
         The ``plan_poses`` section (``camtip plan --poses``), when the setup has one.
+    board_views : BoardViews or None
+        The ``board_views`` section (``camtip plan --board-views``), when the setup has one.
     hole_in_part_std_m, tooltip_nominal_std_m : float or None
         1-sigma drawing tolerance (per axis, m) of ``hole_in_part`` and ``tooltip_nominal``: when
         given, that point is an unknown with this prior, estimated with the camera; None: a
@@ -208,6 +253,7 @@ class Setup:
     warnings: list[str] = field(default_factory=list)
     robot: object | None = None
     plan_poses: PlanPoses | None = None
+    board_views: BoardViews | None = None
     hole_in_part_std_m: float | None = None
     tooltip_nominal_std_m: float | None = None
 

@@ -19,6 +19,16 @@
       approach_in_part: [0, 0, -1]         # optional (this default): the tooltip enters along it
       max_tilt_deg: 25                     # optional (this default): tooltip axis vs approach
       start_configuration: [q1, ..., qn]   # optional: the inverse kinematics' first start
+    board_views:                           # optional, needs robot_model: camtip plan --board-views
+      board_in_base: {translation_m: [x, y, z], quaternion_xyzw: [qx, qy, qz, qw]}  # or rpy
+      camera_intrinsics: camera.xml        # ViSP XML, ROS camera_info or OpenCV YAML
+      optical_frame: camera_color_optical_frame   # optional: the URDF frame of the images
+      start_configuration: [q1, ..., qn]   # optional: where the robot starts
+      image_margin_px: 20                  # optional: corners this far inside the image
+      distance_range_m: [0.4, 0.7]         # optional: or distances_m: [0.4, 0.55, 0.7]
+      max_tilt_deg: 35                     # optional: line of sight vs board normal
+      max_roll_deg: 90                     # optional: camera turn about the line of sight
+      corner_noise_px: 0.1                 # optional: corner noise for the prediction
 """
 
 from __future__ import annotations
@@ -34,7 +44,7 @@ import yaml
 from .. import se3
 from ..errors import SetupError
 from ..model import (DEFAULT_OFFSET_RESOLUTION_M, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
-                     DEFAULT_ROBOT_ROTATION_RAD, DEFAULT_ROBOT_TRANSLATION_M, LocalizationNoise,
+                     DEFAULT_ROBOT_ROTATION_RAD, DEFAULT_ROBOT_TRANSLATION_M, BoardViews, LocalizationNoise,
                      PlanPoses, RobotPoseNoise, Setup)
 from ..robot.spec import REQUIRED_KEYS as ROBOT_MODEL_REQUIRED_KEYS
 from .files import atomic_write_text, comment_rows, read_text
@@ -50,6 +60,7 @@ MIN_POSITIVE = 1e-12
 
 TOP_LEVEL_KEYS = {"hole_in_part", "tooltip_nominal", "camera_nominal", "prior_std",
                   "localization_noise", "offset_resolution_m", "robot_model", "robot_pose_noise", "plan_poses",
+                  "board_views",
                   "hole_in_part_std_m", "tooltip_nominal_std_m"}
 
 DEFAULT_APPROACH_IN_PART = (0.0, 0.0, -1.0)
@@ -224,14 +235,30 @@ def _pose_section(section: _Section, translation_key: str) -> np.ndarray:
     return se3.pose_from_translation_quaternion(translation, quaternion / norm)
 
 
+def _needs_robot_model(top: _Section, key: str) -> None:
+    if "robot_model" not in top.mapping:
+        raise SetupError(f"{key} needs a robot_model (the poses are reached by the URDF's joints)",
+                         path=top.path, line=top.line(key),
+                         expected="a robot_model section naming the URDF and its end-effector frame",
+                         found="no robot_model")
+
+
+def _start_configuration(section: _Section) -> np.ndarray | None:
+    """``start_configuration`` of a plan section (its length is checked against the model later), or None."""
+    if "start_configuration" not in section.mapping:
+        return None
+    value = section.mapping["start_configuration"]
+    if not isinstance(value, list) or not value:
+        raise SetupError(f"{section.label('start_configuration')} has the wrong shape", path=section.path,
+                         line=section.line("start_configuration"),
+                         expected="a list of joint values (rad, m), the model's joint order", found=_found(value))
+    return section.vector("start_configuration", len(value))
+
+
 def _plan_poses(top: _Section) -> PlanPoses:
     """The ``plan_poses`` section (``camtip plan --poses``); it needs a ``robot_model``."""
     section = top.section("plan_poses")
-    if "robot_model" not in top.mapping:
-        raise SetupError("plan_poses needs a robot_model (the poses are reached by the URDF's joints)",
-                         path=top.path, line=top.line("plan_poses"),
-                         expected="a robot_model section naming the URDF and its end-effector frame",
-                         found="no robot_model")
+    _needs_robot_model(top, "plan_poses")
     section.check_keys({"part_in_base", "approach_in_part", "max_tilt_deg", "start_configuration"},
                        {"part_in_base"})
     bMo = _pose_section(section.section("part_in_base"), "translation_m")
@@ -246,16 +273,70 @@ def _plan_poses(top: _Section) -> PlanPoses:
     if tilt >= 90.0:
         raise SetupError("plan_poses.max_tilt_deg is 90 or more", path=top.path, line=section.line("max_tilt_deg"),
                          expected="0 < max_tilt_deg < 90 (degrees)", found=_found(tilt))
-    start = None
-    if "start_configuration" in section.mapping:
-        value = section.mapping["start_configuration"]
-        if not isinstance(value, list) or not value:
-            raise SetupError("plan_poses.start_configuration has the wrong shape", path=top.path,
-                             line=section.line("start_configuration"),
-                             expected="a list of joint values (rad, m), the model's joint order", found=_found(value))
-        start = section.vector("start_configuration", len(value))
-    return PlanPoses(bMo, approach / np.linalg.norm(approach), float(np.deg2rad(tilt)), start,
-                     top.line("plan_poses"))
+    return PlanPoses(bMo, approach / np.linalg.norm(approach), float(np.deg2rad(tilt)),
+                     _start_configuration(section), top.line("plan_poses"))
+
+
+BOARD_VIEW_KEYS = {"board_in_base", "camera_intrinsics", "optical_frame", "start_configuration", "image_margin_px",
+                   "distance_range_m", "distances_m", "max_tilt_deg", "max_roll_deg", "corner_noise_px"}
+DISTANCES_IN_RANGE = 3
+"""``board_views.distance_range_m: [near, far]`` gives candidates at this many distances, evenly spaced."""
+
+
+def _distances(section: _Section) -> np.ndarray | None:
+    """The candidate distances (D,) from ``distance_range_m`` or ``distances_m``, or None (the default)."""
+    given = [key for key in ("distance_range_m", "distances_m") if key in section.mapping]
+    if len(given) == 2:
+        raise SetupError("board_views gives both distance_range_m and distances_m", path=section.path,
+                         line=section.line("distances_m"), expected="one of them", found="both")
+    if not given:
+        return None
+    key = given[0]
+    value = section.mapping[key]
+    size = 2 if key == "distance_range_m" else (len(value) if isinstance(value, list) and value else 1)
+    distances = section.vector(key, size, positive=True)
+    if key == "distance_range_m":
+        if not 0 < distances[0] <= distances[1]:
+            raise SetupError("board_views.distance_range_m is not [near, far]", path=section.path,
+                             line=section.line(key), expected="0 < near <= far (m)", found=_found(distances.tolist()))
+        distances = np.unique(np.linspace(distances[0], distances[1], DISTANCES_IN_RANGE))
+    if np.any(distances <= 0):
+        raise SetupError(f"{section.label(key)} has a distance <= 0", path=section.path, line=section.line(key),
+                         expected="distances > 0 (m)", found=_found(distances.tolist()))
+    return np.unique(distances)
+
+
+def _board_views(top: _Section) -> BoardViews:
+    """The ``board_views`` section (``camtip plan --board-views``); it needs a ``robot_model``."""
+    section = top.section("board_views")
+    _needs_robot_model(top, "board_views")
+    section.check_keys(BOARD_VIEW_KEYS, {"board_in_base", "camera_intrinsics"})
+    intrinsics = section.mapping["camera_intrinsics"]
+    if not isinstance(intrinsics, str) or not intrinsics.strip():
+        raise SetupError("board_views.camera_intrinsics is not a file name", path=top.path,
+                         line=section.line("camera_intrinsics"),
+                         expected="a path (relative to the setup file) to camera.xml, camera_info.yaml or an "
+                                  "OpenCV YAML", found=_found(intrinsics))
+    values: dict[str, Any] = dict(
+        bMo=_pose_section(section.section("board_in_base"), "translation_m"),
+        camera_intrinsics=str(Path(top.path).parent / intrinsics), start_configuration=_start_configuration(section),
+        line=top.line("board_views"))
+    if "optical_frame" in section.mapping:
+        values["optical_frame"] = str(section.mapping["optical_frame"])
+    for key, name in (("image_margin_px", "image_margin_px"), ("corner_noise_px", "corner_noise_px")):
+        if key in section.mapping:
+            values[name] = section.positive(key, None)
+    for key, name, limit in (("max_tilt_deg", "max_tilt_rad", 80.0), ("max_roll_deg", "max_roll_rad", 180.0)):
+        if key in section.mapping:
+            degrees = section.non_negative(key, None)
+            if degrees > limit:
+                raise SetupError(f"board_views.{key} is above {limit:g}", path=top.path, line=section.line(key),
+                                 expected=f"0 <= {key} <= {limit:g} (degrees)", found=_found(degrees))
+            values[name] = float(np.deg2rad(degrees))
+    distances = _distances(section)
+    if distances is not None:
+        values["distances_m"] = distances
+    return BoardViews(**values)
 
 
 def _robot_model(top: _Section) -> _LineDict:
@@ -357,6 +438,8 @@ def read_setup(path: str | Path, *, purpose: str = "solve") -> Setup:
         setup.robot_pose_noise_given = True
     if "plan_poses" in top.mapping:
         setup.plan_poses = _plan_poses(top)
+    if "board_views" in top.mapping:
+        setup.board_views = _board_views(top)
     for key in ("hole_in_part_std_m", "tooltip_nominal_std_m"):
         if key in top.mapping:
             setattr(setup, key, top.positive(key, None))

@@ -1,0 +1,529 @@
+"""Plan the chessboard views of an eye-in-hand hand-eye calibration: stops the camera sees the whole board from.
+
+The view design is :mod:`camtip.estimation.view_design` (pure math: the information of a
+view on the keyed core, D-optimal greedy + exchange); the inverse kinematics is
+:mod:`camtip.robot.inverse_kinematics`; whether the camera sees the board is
+:func:`camtip.vision.visibility.view_of`. Frames: ``b`` the URDF root, ``e`` the end
+effector, ``c`` the camera's optical frame (the frame of the images: ``z`` forward, ``x``
+right, ``y`` down), ``o`` the board (its own frame, ``z`` into the board). This module
+joins them:
+
+1. candidate viewpoints on a grid of distances from the board's centre, tilts of the line
+   of sight from the board's normal (up to ``max_tilt``), azimuths of that tilt and rolls
+   of the camera about its line of sight (up to ``max_roll``), each looking at the board's
+   centre, kept when every corner is in the image with the margin;
+2. the D-optimal ``N`` among those not yet found unreachable, for the predicted
+   covariance of ``eMc`` under the setup's robot noise and the corner noise;
+3. the chosen views put in a short sequence (each the nearest to the one before, from the
+   start configuration's pose) and solved by inverse kinematics, each from the previous
+   stop's configuration first (the same branch where one exists);
+4. a view no start reaches within the joint limits, or whose configuration the
+   ``feasible`` check refuses, is removed and step 2 runs again, until every stop is
+   reached and feasible.
+
+The stops reported are the forward kinematics of the configurations found. The check of a
+configuration is one call, ``feasible(q) -> str | None`` (the reason it is refused, or
+None), by default the URDF's joint limits (:func:`limits_check`): the cell's own checks
+(collisions, obstacles) plug in there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import se3
+from ..errors import SetupError
+from ..estimation import view_design as design
+from ..model import Setup
+from ..vision.pnp import projection_jacobian
+from ..vision.render import look_at
+from ..vision.visibility import view_of
+from .inverse_kinematics import Chain, IkSolution, default_starts, load_chain, reach, solve
+
+Feasible = Callable[[np.ndarray], "str | None"]
+"""``feasible(q)``: why the configuration ``q`` (nv,) cannot be used, or None when it can."""
+
+TILT_STEPS = 3
+"""Candidate tilts: 0 and ``max_tilt * k / TILT_STEPS``, k = 1..TILT_STEPS."""
+AZIMUTHS = 8
+"""Candidate azimuths of the tilt, evenly spaced over a turn."""
+ROLL_STEPS = 2
+"""Candidate rolls: ``max_roll * k / ROLL_STEPS``, k = -ROLL_STEPS..ROLL_STEPS."""
+ORDER_LENGTH_M = 0.5
+"""In the ordering of the stops, a rotation of 1 rad counts as a move of this length."""
+RANDOM_DRAWS = 15
+"""Seeded draws of random views for the comparison; their median is reported."""
+RANDOM_TRIES = 30
+"""Random viewpoints tried per view of a draw before the draw gives up."""
+IMAGE_NAME = "image-{}.png"
+ROBOT_POSE_NAME = "pose_fPe_{}.yaml"
+FIRST_NUMBER = 1
+"""The stops' file numbers start here (as the cell's grabber numbers them)."""
+
+
+@dataclass
+class ViewGeometry:
+    """What the view design assumes: the board, the camera and the noise.
+
+    Attributes
+    ----------
+    bMo : ndarray, shape (4, 4)
+        Rough board pose in the robot base, m.
+    board : camtip.vision.boards.BoardSpec
+    intrinsics : camtip.io.camera_model.CameraIntrinsics
+        With the image size.
+    eMc : ndarray, shape (4, 4)
+        Nominal optical frame in the end effector, m.
+    margin_px : float
+    distances_m : ndarray, shape (D,)
+    max_tilt_rad, max_roll_rad : float
+    corner_noise_px : float
+    robot_noise : camtip.model.RobotPoseNoise
+    prior_information : ndarray, shape (6, 6)
+        Of the prior on ``xi`` of ``eMc``.
+    """
+
+    bMo: np.ndarray
+    board: object
+    intrinsics: object
+    eMc: np.ndarray
+    margin_px: float
+    distances_m: np.ndarray
+    max_tilt_rad: float
+    max_roll_rad: float
+    corner_noise_px: float
+    robot_noise: object
+    prior_information: np.ndarray
+
+    @property
+    def centre_o(self) -> np.ndarray:
+        """The centre of the board's corners, board frame (3,), m."""
+        points = self.board.object_points()
+        return 0.5 * (points.min(axis=0) + points.max(axis=0))
+
+    def end_effector(self, oMc: np.ndarray) -> np.ndarray:
+        """``bMe`` (..., 4, 4) that puts the camera at ``oMc`` (..., 4, 4)."""
+        return self.bMo @ oMc @ se3.inverse(self.eMc)
+
+    def view(self, cMo: np.ndarray):
+        """:func:`camtip.vision.visibility.view_of` of the board's corners at ``cMo``."""
+        return view_of(cMo, self.board.object_points(), self.intrinsics, margin_px=self.margin_px)
+
+    def board_covariances(self, cMo: np.ndarray) -> np.ndarray:
+        """Covariance (K, 6, 6) of each board pose ``cMo`` (K, 4, 4) from the corner noise (board frame)."""
+        points = self.board.object_points()
+        out = np.empty((len(cMo), 6, 6))
+        for k, pose in enumerate(cMo):
+            jacobian = projection_jacobian(pose, points, self.intrinsics)
+            out[k] = self.corner_noise_px**2 * np.linalg.inv(jacobian.T @ jacobian)
+        return out
+
+    def board_in_camera(self, bMe: np.ndarray) -> np.ndarray:
+        """``cMo`` (..., 4, 4) seen from the end-effector poses ``bMe`` (..., 4, 4) at the nominal camera."""
+        return se3.inverse(bMe @ self.eMc) @ self.bMo
+
+    def informations(self, bMe: np.ndarray) -> np.ndarray:
+        """:func:`camtip.estimation.view_design.view_informations` (K, 12, 12) of end-effector poses (K, 4, 4)."""
+        return design.view_informations(bMe, self.eMc, self.bMo, self.board_covariances(self.board_in_camera(bMe)),
+                                        self.robot_noise)
+
+
+@dataclass
+class Viewpoints:
+    """Camera poses looking at the board's centre, and how each was made.
+
+    Attributes
+    ----------
+    oMc : ndarray, shape (K, 4, 4)
+        The optical frame in the board frame, m.
+    distance_m, tilt_rad, azimuth_rad, roll_rad : ndarray, shape (K,)
+    """
+
+    oMc: np.ndarray
+    distance_m: np.ndarray
+    tilt_rad: np.ndarray
+    azimuth_rad: np.ndarray
+    roll_rad: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.oMc)
+
+    def subset(self, indices) -> "Viewpoints":
+        return Viewpoints(self.oMc[indices], self.distance_m[indices], self.tilt_rad[indices],
+                          self.azimuth_rad[indices], self.roll_rad[indices])
+
+
+def viewpoints(geometry: ViewGeometry, distance, tilt, azimuth, roll) -> Viewpoints:
+    """The camera at ``distance`` (m) from the board's centre, its line of sight ``tilt`` (rad) from the
+    board's normal towards ``azimuth`` (rad, about the board's z from its x), turned by ``roll`` (rad) about
+    the line of sight; arrays of one shape (K,)."""
+    distance, tilt, azimuth, roll = (np.asarray(v, dtype=float).reshape(-1) for v in (distance, tilt, azimuth, roll))
+    centre = geometry.centre_o
+    direction = np.column_stack([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), -np.cos(tilt)])
+    cameras = centre + distance[:, None] * direction  # the board's z points into it: the camera is on -z
+    oMc = np.array([se3.inverse(look_at(centre, p, r)) for p, r in zip(cameras, roll)]).reshape(-1, 4, 4)
+    return Viewpoints(oMc, distance, tilt, azimuth, roll)
+
+
+def candidate_viewpoints(geometry: ViewGeometry) -> Viewpoints:
+    """The grid of the module docstring (step 1), only the viewpoints that see every corner with the margin."""
+    tilts = geometry.max_tilt_rad * np.arange(1, TILT_STEPS + 1) / TILT_STEPS
+    azimuths = 2 * np.pi * np.arange(AZIMUTHS) / AZIMUTHS
+    rolls = geometry.max_roll_rad * np.arange(-ROLL_STEPS, ROLL_STEPS + 1) / ROLL_STEPS
+    directions = [(0.0, 0.0)] + [(t, a) for t in tilts for a in azimuths] if geometry.max_tilt_rad > 0 \
+        else [(0.0, 0.0)]
+    grid = np.array([(d, t, a, r) for d in geometry.distances_m for t, a in directions for r in np.unique(rolls)])
+    candidates = viewpoints(geometry, *grid.T)
+    seen = [geometry.view(se3.inverse(m)).sees_all for m in candidates.oMc]
+    return candidates.subset(np.flatnonzero(seen))
+
+
+def random_viewpoints(geometry: ViewGeometry, count: int, rng: np.random.Generator) -> Viewpoints:
+    """``count`` viewpoints drawn uniformly: distance within the range, direction uniform over the cap of
+    ``max_tilt`` around the normal, roll within ``+-max_roll``."""
+    low, high = float(np.min(geometry.distances_m)), float(np.max(geometry.distances_m))
+    cos_tilt = rng.uniform(np.cos(geometry.max_tilt_rad), 1.0, size=count)
+    return viewpoints(geometry, rng.uniform(low, high, size=count), np.arccos(cos_tilt),
+                      rng.uniform(0, 2 * np.pi, size=count),
+                      rng.uniform(-geometry.max_roll_rad, geometry.max_roll_rad, size=count))
+
+
+def limits_check(chain: Chain) -> Feasible:
+    """The default :data:`Feasible`: the joint values within the URDF's limits."""
+
+    def feasible(q: np.ndarray) -> str | None:
+        outside = [f"{n} = {v:.4f} outside [{lo:.4f}, {hi:.4f}]"
+                   for n, v, lo, hi in zip(chain.joint_names, q, chain.lower, chain.upper) if not lo <= v <= hi]
+        return "; ".join(outside) or None
+
+    return feasible
+
+
+@dataclass
+class Stop:
+    """One planned view: where the camera is, what it sees, how the robot gets there.
+
+    Attributes
+    ----------
+    number : int
+        The file number (``image-N.png``, ``pose_fPe_N.yaml``).
+    distance_m, tilt_rad, azimuth_rad, roll_rad : float
+        The viewpoint (:func:`viewpoints`).
+    pixel_box : tuple of 4 floats
+        ``(u_min, v_min, u_max, v_max)`` of the board's corners, pixels.
+    depth_range_m : tuple of 2 floats
+        Nearest and farthest corner along the optical axis, m.
+    ik_start : str
+        The start of the inverse kinematics that reached it.
+    largest_joint_move_rad : float
+        The largest joint move from the previous stop (the start configuration for the first).
+    largest_joint : str
+        The joint that makes it.
+    """
+
+    number: int
+    distance_m: float
+    tilt_rad: float
+    azimuth_rad: float
+    roll_rad: float
+    pixel_box: tuple
+    depth_range_m: tuple
+    ik_start: str
+    largest_joint_move_rad: float
+    largest_joint: str
+
+    @property
+    def image(self) -> str:
+        return IMAGE_NAME.format(self.number)
+
+    @property
+    def robot_pose(self) -> str:
+        return ROBOT_POSE_NAME.format(self.number)
+
+
+@dataclass
+class RandomViews:
+    """The predicted uncertainty of random reachable views that see the board.
+
+    Attributes
+    ----------
+    predicted : camtip.estimation.view_design.ViewPrediction
+        That of the draw of median camera-rotation uncertainty.
+    rotation_totals_rad : ndarray, shape (draws,)
+        ``sqrt(trace)`` of the camera-rotation covariance of every complete draw.
+    seed : int
+    description : str
+    """
+
+    predicted: design.ViewPrediction
+    rotation_totals_rad: np.ndarray
+    seed: int
+    description: str
+
+    @property
+    def draws(self) -> int:
+        return len(self.rotation_totals_rad)
+
+
+@dataclass
+class BoardViewPlan:
+    """What :func:`plan_board_views` proposes.
+
+    Attributes
+    ----------
+    joint_names : list of str
+        The model's joint order.
+    start : ndarray, shape (nv,)
+        The start configuration (rad, m).
+    configurations : ndarray, shape (N, nv)
+        The stops, in order (rad, m), within the limits and feasible.
+    bMe : ndarray, shape (N, 4, 4)
+        Forward kinematics of the configurations: the end effector in the URDF root, m.
+    stops : list of Stop
+    predicted : camtip.estimation.view_design.ViewPrediction
+        Of the camera pose ``eMc`` (optical frame) from these views.
+    random : RandomViews or None
+        None when no draw of random views was complete.
+    candidates : int
+        Viewpoints that see the board.
+    refused : list of str
+        Why chosen viewpoints were replaced (unreachable or not feasible).
+    geometry : ViewGeometry
+    setup : Setup
+    warnings : list of str
+    """
+
+    joint_names: list[str]
+    start: np.ndarray
+    configurations: np.ndarray
+    bMe: np.ndarray
+    stops: list[Stop]
+    predicted: design.ViewPrediction
+    random: RandomViews | None
+    candidates: int
+    refused: list[str]
+    geometry: ViewGeometry
+    setup: Setup
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def improvement(self) -> float:
+        """Random (median) over planned camera-rotation uncertainty; NaN without a random comparison."""
+        if self.random is None:
+            return float("nan")
+        return self.random.predicted.rotation_total_rad / self.predicted.rotation_total_rad
+
+    @property
+    def joint_travel_rad(self) -> float:
+        """Sum over the moves (start to the last stop) of the largest joint move, rad."""
+        return float(sum(s.largest_joint_move_rad for s in self.stops))
+
+
+def optical_frame_in_end_effector(setup: Setup) -> np.ndarray:
+    """``eMc`` of ``board_views.optical_frame`` from the robot model, or the setup's nominal camera."""
+    frame = setup.board_views.optical_frame
+    if frame is None:
+        return np.array(setup.eMc_nominal, dtype=float)
+    placements = setup.robot.placements
+    if frame not in placements:
+        import difflib
+
+        close = difflib.get_close_matches(frame, sorted(placements), n=3)
+        raise SetupError(f"board_views.optical_frame {frame!r} is not a link of the robot model", path=setup.path,
+                         line=setup.board_views.line, expected="a link of " + str(setup.robot.spec.urdf)
+                         + (f" (did you mean {', '.join(close)}?)" if close else ""), found=frame)
+    return setup.robot.pose(setup.robot.spec.end_effector_frame, frame)
+
+
+def geometry_of(setup: Setup, board, intrinsics) -> ViewGeometry:
+    """The planner's view of a setup with a ``board_views`` section and a resolved robot model."""
+    views = setup.board_views
+    return ViewGeometry(views.bMo, board, intrinsics, optical_frame_in_end_effector(setup), views.image_margin_px,
+                        np.asarray(views.distances_m, dtype=float), views.max_tilt_rad, views.max_roll_rad,
+                        views.corner_noise_px, setup.robot_pose_noise, setup.prior_information)
+
+
+def _start_configuration(setup: Setup, chain: Chain) -> np.ndarray:
+    """``board_views.start_configuration`` (nv,) checked against the model, or the neutral configuration."""
+    start = setup.board_views.start_configuration
+    if start is None:
+        return np.zeros(chain.nv)
+    where = dict(path=setup.path, line=setup.board_views.line)
+    if len(start) != chain.nv:
+        raise SetupError("board_views.start_configuration does not match the robot model", **where,
+                         expected=f"{chain.nv} joint values ({', '.join(chain.joint_names)})",
+                         found=f"{len(start)} values")
+    reason = limits_check(chain)(start)
+    if reason:
+        raise SetupError("board_views.start_configuration is outside the joint limits", **where,
+                         expected="values within the URDF's limits", found=reason)
+    return np.asarray(start, dtype=float)
+
+
+def _sequence(bMe: np.ndarray, home: np.ndarray) -> np.ndarray:
+    """An order of the poses (N, 4, 4): each the nearest to the one before (:data:`ORDER_LENGTH_M`), from ``home``."""
+    left, order, current = list(range(len(bMe))), [], home
+    while left:
+        lengths = [np.linalg.norm(bMe[k, :3, 3] - current[:3, 3])
+                   + ORDER_LENGTH_M * se3.rotation_angle(current[:3, :3].T @ bMe[k, :3, :3]) for k in left]
+        k = left.pop(int(np.argmin(lengths)))
+        order.append(k)
+        current = bMe[k]
+    return np.array(order, dtype=int)
+
+
+def _reach_feasibly(chain: Chain, target: np.ndarray, previous: np.ndarray, rng: np.random.Generator,
+                    feasible: Feasible, random_starts: int | None = None) -> tuple[IkSolution, str | None]:
+    """The inverse kinematics from ``previous`` first, and why its configuration is refused (None: it is not)."""
+    starts = default_starts(chain, rng, previous) if random_starts is None \
+        else default_starts(chain, rng, previous, random_starts=random_starts)
+    solution = solve(chain, target, starts, reference=previous)
+    if not solution.reached:
+        return solution, f"not reached within the joint limits ({solution.attempts} starts, best {solution.error:.3g})"
+    return solution, feasible(solution.joints)
+
+
+def _describe(points: Viewpoints, k: int) -> str:
+    return (f"{points.distance_m[k]:.2f} m, tilt {np.degrees(points.tilt_rad[k]):.0f} deg towards "
+            f"{np.degrees(points.azimuth_rad[k]):.0f} deg, roll {np.degrees(points.roll_rad[k]):+.0f} deg")
+
+
+def _stops(geometry: ViewGeometry, chain: Chain, points: Viewpoints, configurations: np.ndarray,
+           solutions: list[IkSolution], start: np.ndarray) -> list[Stop]:
+    stops, previous = [], start
+    for i, q in enumerate(configurations):
+        view = geometry.view(geometry.board_in_camera(chain.forward(q)))
+        moves = np.abs(q - previous)
+        j = int(np.argmax(moves))
+        stops.append(Stop(FIRST_NUMBER + i, float(points.distance_m[i]), float(points.tilt_rad[i]),
+                          float(points.azimuth_rad[i]), float(points.roll_rad[i]), view.pixel_box, view.depth_range,
+                          solutions[i].start, float(moves[j]), chain.joint_names[j]))
+        previous = q
+    return stops
+
+
+def _random_comparison(geometry: ViewGeometry, chain: Chain, count: int, seed: int, start: np.ndarray,
+                       feasible: Feasible) -> RandomViews | None:
+    """:data:`RANDOM_DRAWS` draws of ``count`` random viewpoints that see the board and are reached feasibly
+    (inverse kinematics from the start configuration, the neutral one and the middle of the limits)."""
+    rng = np.random.default_rng(seed)
+    centre, radius = reach(chain)
+    predictions = []
+    for _ in range(RANDOM_DRAWS):
+        infos = []
+        for _ in range(RANDOM_TRIES * count):
+            if len(infos) == count:
+                break
+            point = random_viewpoints(geometry, 1, rng)
+            if not geometry.view(se3.inverse(point.oMc[0])).sees_all:
+                continue
+            target = geometry.end_effector(point.oMc[0])
+            if np.linalg.norm(target[:3, 3] - centre) > radius:
+                continue
+            solution, refused = _reach_feasibly(chain, target, start, rng, feasible, random_starts=0)
+            if refused is None:
+                infos.append(geometry.informations(target[None])[0])
+        if len(infos) == count:
+            predictions.append(design.predict(np.array(infos), geometry.prior_information))
+    if not predictions:
+        return None
+    totals = np.array([p.rotation_total_rad for p in predictions])
+    median = predictions[int(np.argsort(totals)[len(totals) // 2])]
+    description = (f"{count} views drawn uniformly (distance {np.min(geometry.distances_m):g}-"
+                   f"{np.max(geometry.distances_m):g} m, within {np.degrees(geometry.max_tilt_rad):.0f} deg of the "
+                   f"board's normal, roll within +-{np.degrees(geometry.max_roll_rad):.0f} deg) that see the whole "
+                   f"board and are reached feasibly; the draw of median camera-rotation uncertainty among "
+                   f"{len(predictions)} (seed {seed})")
+    return RandomViews(median, totals, seed, description)
+
+
+def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int = 0,
+                     feasible: Feasible | None = None) -> BoardViewPlan:
+    """Propose ``count`` board views (joint configurations) for an eye-in-hand hand-eye calibration.
+
+    Parameters
+    ----------
+    setup : Setup
+        Resolved (:func:`camtip.api.load_setup`), with ``board_views`` and a robot model.
+    board : camtip.vision.boards.BoardSpec
+    intrinsics : camtip.io.camera_model.CameraIntrinsics
+        With the image size.
+    count : int
+        Number of views, >= 3.
+    seed : int
+        Seeds the design's random starts, the inverse kinematics' random starts and the
+        random comparison: the same inputs give the same plan.
+    feasible : callable, optional
+        :data:`Feasible`, called on every configuration found; the URDF's joint limits by default.
+
+    Returns
+    -------
+    BoardViewPlan
+
+    Raises
+    ------
+    SetupError
+        When no viewpoint sees the whole board, too few can be reached feasibly, or the
+        start configuration does not fit the model.
+    RobotModelError
+        When the URDF or its end-effector frame cannot be used.
+    """
+    geometry = geometry_of(setup, board, intrinsics)
+    chain = load_chain(setup.robot.spec.urdf, setup.robot.spec.end_effector_frame)
+    feasible = limits_check(chain) if feasible is None else feasible
+    start = _start_configuration(setup, chain)
+    points = candidate_viewpoints(geometry)
+    where = dict(path=setup.path, line=setup.board_views.line)
+    if len(points) == 0:
+        raise SetupError("no candidate viewpoint sees the whole board with the margin", **where,
+                         expected=f"board_views distances ({geometry.distances_m.tolist()} m) at which the board "
+                                  f"({board.describe()}) fits in the image ({intrinsics.describe()}) with "
+                                  f"{geometry.margin_px:g} px to spare", found="none")
+    targets = geometry.end_effector(points.oMc)
+    infos = geometry.informations(targets)
+    centre, radius = reach(chain)
+    allowed = np.linalg.norm(targets[:, :3, 3] - centre, axis=1) <= radius
+    refused = [f"{_describe(points, k)}: beyond the arm's length" for k in np.flatnonzero(~allowed)]
+    rng = np.random.default_rng(seed)
+    while True:
+        if allowed.sum() < 3:
+            raise SetupError(f"fewer than 3 of {len(points)} viewpoints that see the board can be reached feasibly",
+                             **where, expected="board_views.board_in_base within the arm's reach, the board's "
+                                               "front (-z of its frame) towards the robot",
+                             found="; ".join(refused[-3:]))
+        choice = design.choose_views(infos, count, geometry.prior_information, allowed=allowed, seed=seed)
+        choice = choice[_sequence(targets[choice], chain.forward(start))]
+        solutions, failed, previous = [], [], start
+        for i, k in enumerate(choice):
+            solution, reason = _reach_feasibly(chain, targets[k], previous, rng, feasible)
+            solutions.append(solution)
+            if reason is None:
+                previous = solution.joints
+            else:
+                failed.append(i)
+                if allowed[k]:
+                    allowed[k] = False
+                    refused.append(f"{_describe(points, k)}: {reason}")
+        if not failed:
+            break
+    configurations = np.array([s.joints for s in solutions])
+    chosen = points.subset(choice)
+    warnings = list(setup.warnings)
+    if len(refused):
+        warnings.append(f"{len(refused)} viewpoint(s) that see the board were not used (other viewpoints were "
+                        "chosen instead): " + "; ".join(refused[:3]) + (f"; and {len(refused) - 3} more"
+                                                                        if len(refused) > 3 else ""))
+    if len(np.unique(choice)) < len(choice):
+        warnings.append(f"the design repeats {len(choice) - len(np.unique(choice))} view(s): a repeated stop is taken "
+                        "twice (independent robot and corner noise); fewer views lose little")
+    random = _random_comparison(geometry, chain, count, seed + 1, start, feasible)
+    if random is None:
+        warnings.append("no draw of random views was complete: no comparison with random views")
+    bMe = np.array([chain.forward(q) for q in configurations])
+    predicted = design.predict(geometry.informations(bMe), geometry.prior_information)
+    return BoardViewPlan(list(chain.joint_names), start, configurations, bMe,
+                         _stops(geometry, chain, chosen, configurations, solutions, start), predicted, random,
+                         len(points), refused, geometry, setup, warnings)

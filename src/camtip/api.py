@@ -583,6 +583,187 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
     return result
 
 
+MAX_BOARD_VIEWS = 100
+"""``camtip plan --board-views N`` accepts :data:`camtip.estimation.handeye.MIN_POSES` <= N <= this."""
+
+
+def handeye_command(board, folder: str = "DIR") -> str:
+    """The ``camtip handeye`` line that reads a board-view folder (images, robot poses, camera.xml, setup.yaml)."""
+    options = f"--board {board.kind} --board-size {board.columns}x{board.rows} --square {board.square_m:g}"
+    if board.kind == "charuco":
+        options += f" --marker {board.marker_m:g} --dictionary {board.dictionary}"
+    return f"camtip handeye {folder} {options} --setup {folder}/setup.yaml"
+
+
+def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: str | Path | None = None,
+                     out_path: str | Path | None = None, seed: int = 0, feasible=None):
+    """Plan the stops of an eye-in-hand hand-eye calibration: ``views`` views of the board.
+
+    See :mod:`camtip.robot.board_views` and ``docs/plan-board-views.md``.
+
+    Parameters
+    ----------
+    setup_path : path
+        Setup YAML with ``robot_model`` and ``board_views``.
+    views : int
+        Number of views, 3 <= views <= :data:`MAX_BOARD_VIEWS`.
+    board : camtip.vision.boards.BoardSpec
+        The board (:func:`make_board`, the options of ``camtip handeye --board``).
+    json_path, out_path : path, optional
+        Write the plan JSON (:mod:`camtip.io.board_view_files`) and the configurations CSV there, atomically.
+    seed : int
+        The same inputs and seed give the same plan.
+    feasible : callable, optional
+        ``feasible(q) -> str | None`` on every configuration (default: the URDF's joint limits).
+
+    Returns
+    -------
+    camtip.robot.board_views.BoardViewPlan
+
+    Raises
+    ------
+    InputError
+        A bad count, a setup without ``board_views``, a bad intrinsics file, an output that
+        names an input, or too few reachable views.
+    """
+    from .estimation.handeye import MIN_POSES
+    from .io.board_view_files import write_board_view_plan_json
+    from .io.camera_model import read_intrinsics
+    from .io.robot_poses import write_configurations_csv
+    from .robot.board_views import plan_board_views as plan
+
+    if not MIN_POSES <= views <= MAX_BOARD_VIEWS:
+        raise InputError("bad number of board views", expected=f"{MIN_POSES} <= --board-views <= {MAX_BOARD_VIEWS}",
+                         found=str(views))
+    setup = load_setup(setup_path)
+    if setup.board_views is None:
+        raise InputError("the setup has no board_views section", path=str(setup_path),
+                         expected="board_views: {board_in_base: {translation_m: [x, y, z], quaternion_xyzw: "
+                                  "[qx, qy, qz, qw]}, camera_intrinsics: camera.xml}", found="no such key")
+    intrinsics_path = setup.board_views.camera_intrinsics
+    inputs = [setup_path, intrinsics_path, setup.robot.spec.urdf]
+    refuse_overwriting_inputs([json_path, out_path], inputs)
+    if json_path is not None and out_path is not None and Path(json_path).resolve() == Path(out_path).resolve():
+        raise InputError("--json and --out name the same file", path=str(out_path),
+                         expected="two different output files")
+    check_output_files(json_path, out_path)
+    intrinsics = read_intrinsics(intrinsics_path)
+    result = plan(setup, board, intrinsics, views, seed=seed, feasible=feasible)
+    if out_path is not None:
+        header = (f"camtip plan --board-views {views}: joint values (rad; m for a prismatic joint), one row per "
+                  f"stop, in order\nat stop N (from {result.stops[0].number}) save image-N.png and pose_fPe_N.yaml\n"
+                  f"then: {handeye_command(board)}")
+        write_configurations_csv(out_path, result.joint_names, result.configurations, header)
+    if json_path is not None:
+        write_board_view_plan_json(json_path, result, handeye_command(board))
+    return result
+
+
+def board_view_plan_text(result, **paths) -> str:
+    from .report.board_view_plan import format_board_view_plan
+
+    return format_board_view_plan(result, handeye_command=handeye_command(result.geometry.board), **paths)
+
+
+RENDER_BLUR_PX = 1.0
+"""Gaussian blur of the images ``camtip simulate --plan`` renders, pixels (bench/handeye_images.py's)."""
+RENDER_NOISE_GREY = 8.0
+"""Image noise of those images, grey levels: with the blur, corners of about 0.06 px RMS."""
+
+
+def simulate_plan_to_directory(plan_path: str | Path, out: str | Path, *, seed: int = 0,
+                               images: bool = True) -> Path:
+    """Rehearse a plan: the data it would give, with the truth (``camtip simulate --plan``).
+
+    Dispatches on the plan's ``kind``: a board-view plan (``"board_views"``,
+    :func:`simulate_board_view_plan_to_directory`).
+
+    Returns
+    -------
+    Path
+        The ``truth.json`` written.
+
+    Raises
+    ------
+    InputError
+        For a plan that cannot be read or whose kind is not simulated.
+    """
+    from .io.board_view_files import read_plan_document
+
+    document = read_plan_document(plan_path)
+    kind = document.get("kind")
+    simulators = {"board_views": simulate_board_view_plan_to_directory}
+    if kind not in simulators:
+        raise InputError("camtip simulate --plan does not simulate this plan", path=str(plan_path),
+                         expected="a plan JSON with kind " + " or ".join(f'"{k}"' for k in simulators),
+                         found=f"kind {kind!r}")
+    return simulators[kind](plan_path, out, seed=seed, images=images, document=document)
+
+
+def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path, *, seed: int = 0,
+                                          images: bool = True, document: dict | None = None) -> Path:
+    """Write the folder a board-view plan would give, with its truth.
+
+    At every stop N of the plan: ``pose_fPe_N.yaml`` (the recorded end effector in the robot
+    base, with the plan's robot noise), ``pose_cPo_N.yaml`` (the board pose with the noise
+    its corners give, for ``camtip handeye`` without ``--board``) and, unless ``images`` is
+    False, ``image-N.png`` (the board rendered at the true pose, blurred by
+    :data:`RENDER_BLUR_PX` and with :data:`RENDER_NOISE_GREY` of noise). Once:
+    ``camera.xml`` (the plan's intrinsics), ``setup.yaml`` (the nominal optical frame as
+    ``camera_nominal`` with the plan's ``prior_std`` and ``robot_pose_noise``: what the
+    prediction assumed) and ``truth.json`` (``camera_in_end_effector``, ``target_in_base``).
+    The truth is drawn by :func:`camtip.simulate.simulate_board_views`.
+
+    Returns
+    -------
+    Path
+        ``truth.json``.
+    """
+    import json
+
+    from .io.board_view_files import read_board_view_plan
+    from .io.camera_model import write_visp_camera_xml
+    from .io.result_json import pose_to_dict
+    from .io.visp_yaml import write_pose_vector
+    from .model import RobotPoseNoise
+    from .robot.board_views import ROBOT_POSE_NAME, IMAGE_NAME
+    from .simulate import simulate_board_views
+    from .vision.pnp import projection_jacobian
+
+    plan = read_board_view_plan(plan_path, document)
+    rng = np.random.default_rng(seed)
+    cMo_nominal = se3.inverse(plan.bMe @ plan.eMc) @ plan.bMo
+    points = plan.board.object_points()
+    covariances = np.array([plan.corner_noise_px**2 * np.linalg.inv(j.T @ j) for j in
+                            (projection_jacobian(m, points, plan.intrinsics) for m in cMo_nominal)])
+    simulation = simulate_board_views(plan.bMe, plan.eMc, plan.bMo, plan.prior_std, plan.robot_pose_noise, rng,
+                                      covariances)
+    out = prepare_output_folder(out)
+    header = f"camtip simulate --plan {Path(plan_path).name} --seed {seed}"
+    if images:
+        from ._extras import require
+        from .vision.render import render_board
+
+        cv2 = require("cv2", "images")
+    for k, number in enumerate(plan.numbers):
+        write_pose_vector(out / ROBOT_POSE_NAME.format(number), simulation.bMe[k], header=header)
+        write_pose_vector(out / f"pose_cPo_{number}.yaml", simulation.cMo[k], header=header)
+        if images:
+            image = render_board(plan.board, simulation.cMo_true[k], plan.intrinsics, blur_sigma_px=RENDER_BLUR_PX,
+                                 noise_std=RENDER_NOISE_GREY, rng=rng)
+            cv2.imwrite(str(out / IMAGE_NAME.format(number)), image)
+    write_visp_camera_xml(out / "camera.xml", plan.intrinsics)
+    setup = Setup(hole_in_part=np.full(3, np.nan), tooltip_nominal=np.full(3, np.nan), eMc_nominal=plan.eMc,
+                  prior_std_translation_m=float(plan.prior_std[0]), prior_std_rotation_rad=float(plan.prior_std[3]),
+                  robot_pose_noise=RobotPoseNoise(plan.robot_pose_noise.translation_m,
+                                                  plan.robot_pose_noise.rotation_rad))
+    write_setup(out / "setup.yaml", setup, header=header, keys=("camera_nominal", "prior_std", "robot_pose_noise"))
+    truth = {"camera_in_end_effector": pose_to_dict(simulation.eMc_true),
+             "target_in_base": pose_to_dict(simulation.bMo_true), "plan": str(plan_path), "seed": seed}
+    atomic_write_text(out / "truth.json", json.dumps(truth, indent=2) + "\n")
+    return out / "truth.json"
+
+
 def write_report(result: CalibrationResult, directory: str | Path):
     """Write the figures (PNG) and ``report.md`` of a calibration into ``directory``.
 

@@ -94,7 +94,21 @@ def _add_simulate(subparsers) -> None:
                         help="write eye-to-hand pose files instead (camera fixed in the cell, board on the flange): "
                              "pose_fPe_N.yaml, pose_cPo_N.yaml and truth.json, --measurements poses tilted by up to "
                              "--tilt-deg (the other options do not apply)")
+    parser.add_argument("--plan", metavar="PLAN.json",
+                        help="rehearse a plan instead: a board-view plan (camtip plan --board-views) gives "
+                             "image-N.png, pose_fPe_N.yaml, pose_cPo_N.yaml, camera.xml, setup.yaml and truth.json "
+                             "at its stops (the other options do not apply)")
     parser.set_defaults(run=_run_simulate)
+
+
+def _add_board_options(parser) -> None:
+    """``--board``, ``--board-size``, ``--square``, ``--marker``, ``--dictionary`` (:func:`_board_from_args`)."""
+    parser.add_argument("--board", choices=["chessboard", "charuco"], help="detect this board in the images")
+    parser.add_argument("--board-size", metavar="CxR", help="inner corners (chessboard) or squares (charuco), "
+                                                             "e.g. 9x6")
+    parser.add_argument("--square", type=float, metavar="M", help="square side, m (e.g. 0.027)")
+    parser.add_argument("--marker", type=float, metavar="M", help="charuco: marker side, m")
+    parser.add_argument("--dictionary", help="charuco: OpenCV's dictionary name, e.g. DICT_5X5_100")
 
 
 def _add_handeye(subparsers) -> None:
@@ -109,12 +123,7 @@ def _add_handeye(subparsers) -> None:
                              "the robot base (bMc) and the board on the end effector (eMo); pose files only")
     images = parser.add_argument_group("from the images (image-%%d.png paired with the robot pose files; "
                                        "pose_cPo files are then ignored)")
-    images.add_argument("--board", choices=["chessboard", "charuco"], help="detect this board in the images")
-    images.add_argument("--board-size", metavar="CxR", help="inner corners (chessboard) or squares (charuco), "
-                                                             "e.g. 9x6")
-    images.add_argument("--square", type=float, metavar="M", help="square side, m (e.g. 0.027)")
-    images.add_argument("--marker", type=float, metavar="M", help="charuco: marker side, m")
-    images.add_argument("--dictionary", help="charuco: OpenCV's dictionary name, e.g. DICT_5X5_100")
+    _add_board_options(images)
     images.add_argument("--camera", dest="camera_path", metavar="FILE",
                         help="intrinsics: ViSP camera XML, ROS camera_info YAML or OpenCV YAML "
                              "(default FOLDER/camera.xml, else FOLDER/camera_info.yaml)")
@@ -126,7 +135,7 @@ def _board_from_args(args):
     from .errors import InputError
 
     board_options = {"--board-size": args.board_size, "--square": args.square, "--marker": args.marker,
-                     "--dictionary": args.dictionary, "--camera": args.camera_path}
+                     "--dictionary": args.dictionary, "--camera": getattr(args, "camera_path", None)}
     if args.board is None:
         given = [name for name, value in board_options.items() if value is not None]
         if given:
@@ -237,6 +246,12 @@ def _run_simulate(args) -> int:
     if not (args.resolution >= 0 and args.spread >= 0):  # also refuses nan
         raise InputError("bad simulation parameters", expected="--resolution >= 0 and --spread >= 0",
                          found=f"{args.resolution} and {args.spread}")
+    if args.plan is not None:
+        from .api import simulate_plan_to_directory
+
+        truth = simulate_plan_to_directory(args.plan, args.out, seed=args.seed)
+        print(f"wrote the data of {args.plan} into {args.out}, with {truth}")
+        return 0
     if args.eye_to_hand:
         from .api import simulate_eye_to_hand_to_directory
 
@@ -279,8 +294,13 @@ def _add_plan(subparsers) -> None:
     parser.add_argument("--setup", required=True, help="setup YAML (hole, nominal tooltip and camera, noise)")
     parser.add_argument("--poses", type=int, metavar="N", help="plan N robot poses (needs robot_model and "
                                                                "plan_poses in the setup)")
+    parser.add_argument("--board-views", type=int, metavar="N",
+                        help="plan N views of the calibration board for camtip handeye (needs robot_model and "
+                             "board_views in the setup, and --board, --board-size, --square)")
+    _add_board_options(parser.add_argument_group("the board of --board-views (as camtip handeye --board)"))
     parser.add_argument("--out", dest="out_path", metavar="FILE",
-                        help="with --poses: write the configurations CSV (joint names, one row per pose, rad)")
+                        help="with --poses or --board-views: write the configurations CSV (joint names, one row "
+                             "per stop, rad)")
     parser.add_argument("--measurements", type=int, help="size of the proposed design (default 4)")
     parser.add_argument("--offsets", help="predict for these offsets instead (CSV: dx,dy,dz in m, a header "
                                           "x_mm,y_mm,z_mm, or the widget's lines)")
@@ -293,11 +313,43 @@ def _add_plan(subparsers) -> None:
     parser.set_defaults(run=_run_plan)
 
 
+def _run_board_views(args) -> int:
+    from .api import board_view_plan_text, plan_board_views
+    from .errors import InputError
+
+    if args.poses is not None:
+        raise InputError("--poses and --board-views are two plans", expected="one of them", found="both")
+    board = _board_from_args(args)
+    if board is None:
+        raise InputError("--board-views needs the board", expected="--board chessboard --board-size 9x6 --square "
+                                                                   "0.027 (as camtip handeye --board)",
+                         found="no --board")
+    result = plan_board_views(args.setup, args.board_views, board, json_path=args.json_path,
+                              out_path=args.out_path, seed=args.seed)
+    print(board_view_plan_text(result, json_path=args.json_path, out_path=args.out_path))
+    return 0
+
+
+def _offset_options(args) -> list[str]:
+    """The options of the offset design given (refused with a robot plan)."""
+    return [name for name, value in (("--measurements", args.measurements), ("--offsets", args.offsets),
+                                     ("--csv", args.csv_path), ("--tilt-deg", args.tilt_deg)) if value is not None]
+
+
 def _run_plan(args) -> int:
     import math
 
     from .errors import InputError
 
+    if args.board_views is not None:
+        if _offset_options(args):
+            raise InputError("--board-views plans board views; " + ", ".join(_offset_options(args)) + " belong to "
+                             "the offset design", expected="--board-views with --board options, --json, --out, "
+                             "--seed", found=" ".join(_offset_options(args)))
+        return _run_board_views(args)
+    if args.board is not None or args.board_size is not None or args.square is not None:
+        raise InputError("--board belongs to --board-views", expected="--board-views N with --board",
+                         found="--board options without --board-views")
     if args.poses is not None:
         offset_options = [name for name, value in (("--measurements", args.measurements), ("--offsets", args.offsets),
                                                    ("--csv", args.csv_path), ("--tilt-deg", args.tilt_deg))

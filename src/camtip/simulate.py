@@ -388,3 +388,58 @@ def simulate_eye_to_hand(count: int, rng: np.random.Generator, *, tilt_rad: floa
         bMo[k] = se3.make_pose(turn @ facing, EYE_TO_HAND_WORKSPACE + rng.uniform(-0.12, 0.12, size=3))
     bMe, cMo = _noisy_pairs(bMo @ se3.inverse(eMo), se3.inverse(bMc) @ bMo, rng, noise, robot_noise)
     return EyeToHandSimulation(bMe, cMo, bMc, eMo)
+
+
+BOARD_POSE_STD = (0.005, 0.01)
+"""1-sigma (m, rad) of the true board pose around a board-view plan's rough ``board_in_base``."""
+
+
+@dataclass
+class BoardViewSimulation:
+    """A hand-eye calibration taken at a board-view plan's stops, with its truth.
+
+    Attributes
+    ----------
+    bMe : ndarray, shape (N, 4, 4)
+        End effector in the robot base as recorded (robot noise), m.
+    cMo_true : ndarray, shape (N, 4, 4)
+        The board in the optical frame at each stop (what the images show).
+    cMo : ndarray, shape (N, 4, 4)
+        ``cMo_true`` with the board-pose noise of ``board_covariances`` (a right twist), or
+        ``cMo_true`` when none was given.
+    eMc_true, bMo_true : ndarray, shape (4, 4)
+        The optical frame in the end effector, the board in the robot base.
+    """
+
+    bMe: np.ndarray
+    cMo_true: np.ndarray
+    cMo: np.ndarray
+    eMc_true: np.ndarray
+    bMo_true: np.ndarray
+
+
+def simulate_board_views(bMe_true: np.ndarray, eMc_nominal: np.ndarray, bMo_nominal: np.ndarray,
+                         prior_std: np.ndarray, robot_noise, rng: np.random.Generator,
+                         board_covariances: np.ndarray | None = None) -> BoardViewSimulation:
+    """Eye-in-hand board views taken with the robot at ``bMe_true`` (N, 4, 4, the plan's stops).
+
+    In this order: the true camera ``eMc_nominal @ exp(xi)``, ``xi ~ N(0, diag(prior_std^2))``
+    (``prior_std`` (6,), m and rad); the true board ``bMo_nominal @ exp(eta)`` with
+    :data:`BOARD_POSE_STD`; the recorded robot poses ``bMe_true @ exp(d_e)`` with
+    ``robot_noise`` (a :class:`camtip.model.RobotPoseNoise`); then, when
+    ``board_covariances`` (N, 6, 6) are given, the detected board poses
+    ``cMo_true @ exp(d_o)``, ``d_o ~ N(0, C_k)``.
+    """
+    bMe_true = np.asarray(bMe_true, dtype=float).reshape(-1, 4, 4)
+    count = len(bMe_true)
+    eMc_true = eMc_nominal @ se3.exp_se3(rng.normal(size=6) * np.asarray(prior_std, dtype=float))
+    board_std = np.array([BOARD_POSE_STD[0]] * 3 + [BOARD_POSE_STD[1]] * 3)
+    bMo_true = bMo_nominal @ se3.exp_se3(rng.normal(size=6) * board_std)
+    sigma = np.array([robot_noise.translation_m] * 3 + [robot_noise.rotation_rad] * 3)
+    bMe = bMe_true @ se3.exp_se3(rng.normal(size=(count, 6)) * sigma)
+    cMo_true = se3.inverse(bMe_true @ eMc_true) @ bMo_true
+    cMo = cMo_true.copy()
+    if board_covariances is not None:
+        twists = np.einsum("nij,nj->ni", np.linalg.cholesky(board_covariances), rng.normal(size=(count, 6)))
+        cMo = cMo_true @ se3.exp_se3(twists)
+    return BoardViewSimulation(bMe, cMo_true, cMo, eMc_true, bMo_true)

@@ -471,7 +471,14 @@ def setup_to_dict(setup: Setup) -> dict:
     return document
 
 
-def write_setup(path: str | Path, setup: Setup, *, header: str = "") -> None:
-    """Write a setup YAML atomically; :func:`read_setup` reads it back to the same values."""
+def write_setup(path: str | Path, setup: Setup, *, header: str = "", keys: tuple[str, ...] | None = None) -> None:
+    """Write a setup YAML atomically; :func:`read_setup` reads it back to the same values.
+
+    ``keys``: write only these top-level keys (e.g. the hand-eye ones: ``camera_nominal``,
+    ``prior_std``, ``robot_pose_noise``); all by default.
+    """
+    document = setup_to_dict(setup)
+    if keys is not None:
+        document = {key: value for key, value in document.items() if key in keys}
     comment = "".join(f"# {row}\n" for row in comment_rows(header))
-    atomic_write_text(path, comment + yaml.safe_dump(setup_to_dict(setup), sort_keys=False))
+    atomic_write_text(path, comment + yaml.safe_dump(document, sort_keys=False))

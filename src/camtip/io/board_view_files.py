@@ -1,0 +1,229 @@
+"""The JSON of ``camtip plan --board-views N --json``, written and read back (``camtip simulate --plan``).
+
+Keys (CONTRACT.md): ``kind`` (``"board_views"``), ``configurations`` (N joint vectors in
+the order of ``joint_names``, rad, m for a prismatic joint), ``joint_names``,
+``predicted_std`` (``camera_rotation_rad``, ``camera_translation_m``: per axis of the
+camera's optical frame), and what a rehearsal needs without the robot model:
+``end_effector_in_base`` (N ``{translation, quaternion_xyzw}``, the forward kinematics of
+the configurations, URDF root frame, m), ``board``, ``camera_intrinsics``,
+``camera_in_end_effector`` (the nominal optical frame), ``board_in_base``, ``prior_std``,
+``robot_pose_noise``, ``corner_noise_px``; per stop ``stops`` (viewpoint, pixel box, depth,
+largest joint move) and ``files`` (the names ``camtip handeye`` reads).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import se3
+from ..errors import InputError
+from .files import atomic_write_text, read_text
+
+KIND = "board_views"
+
+
+def _pose(aMb: np.ndarray) -> dict:
+    return {"translation": aMb[:3, 3].tolist(), "quaternion_xyzw": se3.matrix_to_quaternion(aMb[:3, :3]).tolist()}
+
+
+def _std(predicted) -> dict:
+    return {"camera_rotation_rad": predicted.rotation_std_rad.tolist(),
+            "camera_translation_m": predicted.translation_std_m.tolist(),
+            "camera_rotation_total_rad": predicted.rotation_total_rad,
+            "camera_translation_total_m": predicted.translation_total_m}
+
+
+def _board(board) -> dict:
+    return {"kind": board.kind, "size": f"{board.columns}x{board.rows}", "square_m": board.square_m,
+            "marker_m": board.marker_m, "dictionary": board.dictionary}
+
+
+def _intrinsics(intrinsics) -> dict:
+    K = intrinsics.K
+    return {"fx": float(K[0, 0]), "fy": float(K[1, 1]), "cx": float(K[0, 2]), "cy": float(K[1, 2]),
+            "distortion": intrinsics.distortion.tolist(), "width": intrinsics.width, "height": intrinsics.height,
+            "file": intrinsics.source}
+
+
+def board_view_plan_to_dict(plan, handeye_command: str) -> dict:
+    """The plan JSON of a :class:`camtip.robot.board_views.BoardViewPlan`."""
+    geometry, setup = plan.geometry, plan.setup
+    random = plan.random
+    return {
+        "kind": KIND,
+        "configurations": plan.configurations.tolist(),
+        "joint_names": list(plan.joint_names),
+        "start_configuration": plan.start.tolist(),
+        "end_effector_in_base": [_pose(m) for m in plan.bMe],
+        "predicted_std": _std(plan.predicted),
+        "random_views": None if random is None else {
+            "predicted_std": _std(random.predicted), "description": random.description, "draws": random.draws,
+            "seed": random.seed, "camera_rotation_total_rad": {
+                "median": float(np.median(random.rotation_totals_rad)),
+                "min": float(np.min(random.rotation_totals_rad)), "max": float(np.max(random.rotation_totals_rad))}},
+        "improvement_over_random": None if random is None else plan.improvement,
+        "frame": "predicted_std per axis of the camera's optical frame (rad, m); poses: end effector in the URDF "
+                 "root frame; configurations in the order of joint_names (rad, m for a prismatic joint)",
+        "covariance_xi": plan.predicted.covariance.tolist(),
+        "stops": [{"number": s.number, "distance_m": s.distance_m, "tilt_deg": float(np.degrees(s.tilt_rad)),
+                   "azimuth_deg": float(np.degrees(s.azimuth_rad)), "roll_deg": float(np.degrees(s.roll_rad)),
+                   "pixel_box": list(s.pixel_box), "depth_range_m": list(s.depth_range_m), "ik_start": s.ik_start,
+                   "largest_joint_move_rad": s.largest_joint_move_rad, "largest_joint": s.largest_joint}
+                  for s in plan.stops],
+        "files": [{"number": s.number, "image": s.image, "robot_pose": s.robot_pose} for s in plan.stops],
+        "handeye_command": handeye_command,
+        "joint_travel_rad": plan.joint_travel_rad,
+        "candidates": plan.candidates,
+        "refused": list(plan.refused),
+        "board": _board(geometry.board),
+        "camera_intrinsics": _intrinsics(geometry.intrinsics),
+        "camera_in_end_effector": _pose(geometry.eMc),
+        "board_in_base": _pose(geometry.bMo),
+        "image_margin_px": geometry.margin_px,
+        "prior_std": {"translation_m": setup.prior_std_translation_m, "rotation_rad": setup.prior_std_rotation_rad},
+        "robot_pose_noise": {"translation_m": geometry.robot_noise.translation_m,
+                             "rotation_rad": geometry.robot_noise.rotation_rad},
+        "corner_noise_px": geometry.corner_noise_px,
+        "warnings": list(plan.warnings),
+    }
+
+
+def write_board_view_plan_json(path: str | Path, plan, handeye_command: str) -> None:
+    """Write :func:`board_view_plan_to_dict` atomically."""
+    atomic_write_text(path, json.dumps(board_view_plan_to_dict(plan, handeye_command), indent=2) + "\n")
+
+
+@dataclass
+class BoardViewPlanFile:
+    """What ``camtip simulate --plan`` takes from a board-view plan JSON.
+
+    Attributes
+    ----------
+    path : str
+    bMe : ndarray, shape (N, 4, 4)
+        The stops' end effector in the robot base, m.
+    numbers : list of int
+        The stops' file numbers.
+    board : camtip.vision.boards.BoardSpec
+    intrinsics : camtip.io.camera_model.CameraIntrinsics
+    eMc : ndarray, shape (4, 4)
+        The nominal optical frame in the end effector.
+    bMo : ndarray, shape (4, 4)
+        The rough board pose in the robot base.
+    prior_std : ndarray, shape (6,)
+        1-sigma of ``xi`` of ``eMc`` (m, m, m, rad, rad, rad).
+    robot_pose_noise : camtip.model.RobotPoseNoise
+    corner_noise_px : float
+    """
+
+    path: str
+    bMe: np.ndarray
+    numbers: list[int]
+    board: object
+    intrinsics: object
+    eMc: np.ndarray
+    bMo: np.ndarray
+    prior_std: np.ndarray
+    robot_pose_noise: object
+    corner_noise_px: float
+
+
+def read_plan_document(path: str | Path) -> dict:
+    """A plan JSON as a mapping (any kind); InputError when it is not JSON or not a mapping."""
+    text = read_text(path, InputError)
+    try:
+        document = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"not a JSON file: {exc.msg}", path=str(path), line=exc.lineno,
+                         expected="a plan JSON of camtip plan --json") from exc
+    if not isinstance(document, dict):
+        raise InputError("not a plan JSON", path=str(path), expected="a JSON object with configurations",
+                         found=type(document).__name__)
+    return document
+
+
+def _get(document: dict, path: str, *keys: str):
+    value = document
+    for key in keys:
+        if not isinstance(value, dict) or key not in value:
+            raise InputError(f"the board-view plan lacks {'.'.join(keys)}", path=path,
+                             expected=f"a plan JSON of camtip plan --board-views with {'.'.join(keys)}",
+                             found="no such key")
+        value = value[key]
+    return value
+
+
+def _array(document: dict, path: str, shape: tuple, *keys: str) -> np.ndarray:
+    value = _get(document, path, *keys)
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.shape != shape or not np.all(np.isfinite(array)):
+        raise InputError(f"bad {'.'.join(keys)} in the board-view plan", path=path,
+                         expected=f"finite numbers of shape {shape}", found=repr(value)[:60])
+    return array
+
+
+def _pose_of(document: dict, path: str, *keys: str) -> np.ndarray:
+    translation = _array(document, path, (3,), *keys, "translation")
+    quaternion = _array(document, path, (4,), *keys, "quaternion_xyzw")
+    norm = float(np.linalg.norm(quaternion))
+    if abs(norm - 1.0) > 1e-6:
+        raise InputError(f"{'.'.join(keys)}: not a unit quaternion", path=path, expected="|q| = 1",
+                         found=f"|q| = {norm:.6g}")
+    return se3.pose_from_translation_quaternion(translation, quaternion / norm)
+
+
+def read_board_view_plan(path: str | Path, document: dict | None = None) -> BoardViewPlanFile:
+    """Read a board-view plan JSON (:func:`board_view_plan_to_dict`).
+
+    Raises
+    ------
+    InputError
+        Naming the file and the key that is missing or malformed.
+    """
+    from ..model import RobotPoseNoise
+    from ..vision.boards import make_board
+    from .camera_model import CameraIntrinsics
+
+    path = str(path)
+    document = read_plan_document(path) if document is None else document
+    stops = _get(document, path, "end_effector_in_base")
+    if not isinstance(stops, list) or not stops:
+        raise InputError("the board-view plan has no stop", path=path, expected="end_effector_in_base: N poses",
+                         found=repr(stops)[:60])
+    bMe = np.array([_pose_of({"s": s}, path, "s") for s in stops])
+    files = _get(document, path, "files")
+    numbers = [f.get("number") for f in files if isinstance(f, dict)] if isinstance(files, list) else []
+    if len(numbers) != len(bMe) or not all(isinstance(n, int) and n >= 0 for n in numbers) \
+            or len(set(numbers)) != len(numbers):
+        raise InputError("the board-view plan's files do not match its stops", path=path,
+                         expected=f"{len(bMe)} entries {{number: N, image: image-N.png, robot_pose: "
+                                  "pose_fPe_N.yaml}, distinct numbers N >= 0", found=repr(files)[:60])
+    board = _get(document, path, "board")
+    try:
+        spec = make_board(_get(document, path, "board", "kind"), _get(document, path, "board", "size"),
+                          _get(document, path, "board", "square_m"), marker_m=board.get("marker_m"),
+                          dictionary=board.get("dictionary"))
+        camera = _get(document, path, "camera_intrinsics")
+        intrinsics = CameraIntrinsics.from_values(*(float(_get(camera, path, k)) for k in ("fx", "fy", "cx", "cy")),
+                                                  camera.get("distortion") or (), width=int(camera["width"]),
+                                                  height=int(camera["height"]), source=path)
+    except InputError:
+        raise
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"bad board or camera_intrinsics in the board-view plan: {exc}", path=path,
+                         expected="as camtip plan --board-views writes them") from exc
+    prior = _array(document, path, (), "prior_std", "translation_m"), _array(document, path, (), "prior_std",
+                                                                             "rotation_rad")
+    noise = RobotPoseNoise(float(_array(document, path, (), "robot_pose_noise", "translation_m")),
+                           float(_array(document, path, (), "robot_pose_noise", "rotation_rad")))
+    return BoardViewPlanFile(path, bMe, numbers, spec, intrinsics, _pose_of(document, path, "camera_in_end_effector"),
+                             _pose_of(document, path, "board_in_base"),
+                             np.array([float(prior[0])] * 3 + [float(prior[1])] * 3), noise,
+                             float(_array(document, path, (), "corner_noise_px")))

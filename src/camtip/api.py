@@ -596,7 +596,7 @@ def handeye_command(board, folder: str = "DIR") -> str:
 
 
 def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: str | Path | None = None,
-                     out_path: str | Path | None = None, seed: int = 0, feasible=None):
+                     out_path: str | Path | None = None, seed: int = 0, feasible=None, random_draws: int | None = None):
     """Plan the stops of an eye-in-hand hand-eye calibration: ``views`` views of the board.
 
     See :mod:`camtip.robot.board_views` and ``docs/plan-board-views.md``.
@@ -615,6 +615,9 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
         The same inputs and seed give the same plan.
     feasible : callable, optional
         ``feasible(q) -> str | None`` on every configuration (default: the URDF's joint limits).
+    random_draws : int, optional
+        Draws of random views for the comparison (default
+        :data:`camtip.robot.board_views.RANDOM_DRAWS`; 0: none).
 
     Returns
     -------
@@ -630,6 +633,7 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
     from .io.board_view_files import write_board_view_plan_json
     from .io.camera_model import read_intrinsics
     from .io.robot_poses import write_configurations_csv
+    from .robot.board_views import RANDOM_DRAWS
     from .robot.board_views import plan_board_views as plan
 
     if not MIN_POSES <= views <= MAX_BOARD_VIEWS:
@@ -648,7 +652,8 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
                          expected="two different output files")
     check_output_files(json_path, out_path)
     intrinsics = read_intrinsics(intrinsics_path)
-    result = plan(setup, board, intrinsics, views, seed=seed, feasible=feasible)
+    result = plan(setup, board, intrinsics, views, seed=seed, feasible=feasible,
+                  random_draws=RANDOM_DRAWS if random_draws is None else random_draws)
     if out_path is not None:
         header = (f"camtip plan --board-views {views}: joint values (rad; m for a prismatic joint), one row per "
                   f"stop, in order\nat stop N (from {result.stops[0].number}) save image-N.png and pose_fPe_N.yaml\n"
@@ -667,8 +672,11 @@ def board_view_plan_text(result, **paths) -> str:
 
 RENDER_BLUR_PX = 1.0
 """Gaussian blur of the images ``camtip simulate --plan`` renders, pixels (bench/handeye_images.py's)."""
-RENDER_NOISE_GREY = 8.0
-"""Image noise of those images, grey levels: with the blur, corners of about 0.06 px RMS."""
+RENDER_GREY_PER_PX = 135.0
+"""Image noise (grey levels) per pixel of the plan's ``corner_noise_px``: with the blur, the detected corners
+of the 12 stops of the example's plan had 0.054, 0.22, 0.26 and 0.33 px of noise at 8, 30, 34 and 40 grey levels."""
+RENDER_MAX_GREY = 40.0
+"""The image noise is capped here (above it the detector's corners stop following the noise)."""
 
 
 def simulate_plan_to_directory(plan_path: str | Path, out: str | Path, *, seed: int = 0,
@@ -708,7 +716,8 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
     base, with the plan's robot noise), ``pose_cPo_N.yaml`` (the board pose with the noise
     its corners give, for ``camtip handeye`` without ``--board``) and, unless ``images`` is
     False, ``image-N.png`` (the board rendered at the true pose, blurred by
-    :data:`RENDER_BLUR_PX` and with :data:`RENDER_NOISE_GREY` of noise). Once:
+    :data:`RENDER_BLUR_PX`, with image noise that gives corners of about the plan's
+    ``corner_noise_px``: :data:`RENDER_GREY_PER_PX`, at most :data:`RENDER_MAX_GREY`). Once:
     ``camera.xml`` (the plan's intrinsics), ``setup.yaml`` (the nominal optical frame as
     ``camera_nominal`` with the plan's ``prior_std`` and ``robot_pose_noise``: what the
     prediction assumed) and ``truth.json`` (``camera_in_end_effector``, ``target_in_base``).
@@ -745,12 +754,13 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
         from .vision.render import render_board
 
         cv2 = require("cv2", "images")
+        grey = min(RENDER_GREY_PER_PX * plan.corner_noise_px, RENDER_MAX_GREY)
     for k, number in enumerate(plan.numbers):
         write_pose_vector(out / ROBOT_POSE_NAME.format(number), simulation.bMe[k], header=header)
         write_pose_vector(out / f"pose_cPo_{number}.yaml", simulation.cMo[k], header=header)
         if images:
             image = render_board(plan.board, simulation.cMo_true[k], plan.intrinsics, blur_sigma_px=RENDER_BLUR_PX,
-                                 noise_std=RENDER_NOISE_GREY, rng=rng)
+                                 noise_std=grey, rng=rng)
             cv2.imwrite(str(out / IMAGE_NAME.format(number)), image)
     write_visp_camera_xml(out / "camera.xml", plan.intrinsics)
     setup = Setup(hole_in_part=np.full(3, np.nan), tooltip_nominal=np.full(3, np.nan), eMc_nominal=plan.eMc,

@@ -182,7 +182,8 @@ class BoardViews:
     max_roll_rad : float
         Largest turn of the camera about its line of sight (from the board's rows along the image rows).
     corner_noise_px : float
-        1-sigma noise of a detected corner per image coordinate, pixels (for the prediction).
+        1-sigma noise of a detected corner per image coordinate, pixels (for the prediction);
+        by default 0.25, that of the UR10e cell's 23 images (0.34 px RMS corner residual, FACTS.md).
     line : int or None
         Line of the section in the setup file (for messages).
     """
@@ -195,7 +196,7 @@ class BoardViews:
     distances_m: np.ndarray = field(default_factory=lambda: np.array([0.4, 0.55, 0.7]))
     max_tilt_rad: float = float(np.deg2rad(35.0))
     max_roll_rad: float = float(np.deg2rad(90.0))
-    corner_noise_px: float = 0.1
+    corner_noise_px: float = 0.25
     line: int | None = None
 
 

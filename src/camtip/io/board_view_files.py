@@ -62,6 +62,7 @@ def board_view_plan_to_dict(plan, handeye_command: str) -> dict:
         "predicted_std": _std(plan.predicted),
         "random_views": None if random is None else {
             "predicted_std": _std(random.predicted), "description": random.description, "draws": random.draws,
+            "end_effector_in_base": [_pose(m) for m in random.bMe],
             "seed": random.seed, "camera_rotation_total_rad": {
                 "median": float(np.median(random.rotation_totals_rad)),
                 "min": float(np.min(random.rotation_totals_rad)), "max": float(np.max(random.rotation_totals_rad))}},

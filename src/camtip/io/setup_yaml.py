@@ -28,7 +28,7 @@
       distance_range_m: [0.4, 0.7]         # optional: or distances_m: [0.4, 0.55, 0.7]
       max_tilt_deg: 35                     # optional: line of sight vs board normal
       max_roll_deg: 90                     # optional: camera turn about the line of sight
-      corner_noise_px: 0.1                 # optional: corner noise for the prediction
+      corner_noise_px: 0.25                # optional: corner noise for the prediction, px
 """
 
 from __future__ import annotations
@@ -277,8 +277,6 @@ def _plan_poses(top: _Section) -> PlanPoses:
                      _start_configuration(section), top.line("plan_poses"))
 
 
-BOARD_VIEW_KEYS = {"board_in_base", "camera_intrinsics", "optical_frame", "start_configuration", "image_margin_px",
-                   "distance_range_m", "distances_m", "max_tilt_deg", "max_roll_deg", "corner_noise_px"}
 DISTANCES_IN_RANGE = 3
 """``board_views.distance_range_m: [near, far]`` gives candidates at this many distances, evenly spaced."""
 
@@ -310,7 +308,9 @@ def _board_views(top: _Section) -> BoardViews:
     """The ``board_views`` section (``camtip plan --board-views``); it needs a ``robot_model``."""
     section = top.section("board_views")
     _needs_robot_model(top, "board_views")
-    section.check_keys(BOARD_VIEW_KEYS, {"board_in_base", "camera_intrinsics"})
+    section.check_keys({"board_in_base", "camera_intrinsics", "optical_frame", "start_configuration",
+                        "image_margin_px", "distance_range_m", "distances_m", "max_tilt_deg", "max_roll_deg",
+                        "corner_noise_px"}, {"board_in_base", "camera_intrinsics"})
     intrinsics = section.mapping["camera_intrinsics"]
     if not isinstance(intrinsics, str) or not intrinsics.strip():
         raise SetupError("board_views.camera_intrinsics is not a file name", path=top.path,

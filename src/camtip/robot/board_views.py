@@ -254,12 +254,15 @@ class RandomViews:
         That of the draw of median camera-rotation uncertainty.
     rotation_totals_rad : ndarray, shape (draws,)
         ``sqrt(trace)`` of the camera-rotation covariance of every complete draw.
+    bMe : ndarray, shape (N, 4, 4)
+        The end-effector poses of the median draw (robot base, m).
     seed : int
     description : str
     """
 
     predicted: design.ViewPrediction
     rotation_totals_rad: np.ndarray
+    bMe: np.ndarray
     seed: int
     description: str
 
@@ -406,14 +409,14 @@ def _stops(geometry: ViewGeometry, chain: Chain, points: Viewpoints, configurati
 
 
 def _random_comparison(geometry: ViewGeometry, chain: Chain, count: int, seed: int, start: np.ndarray,
-                       feasible: Feasible) -> RandomViews | None:
-    """:data:`RANDOM_DRAWS` draws of ``count`` random viewpoints that see the board and are reached feasibly
+                       feasible: Feasible, draws_wanted: int) -> RandomViews | None:
+    """``draws_wanted`` draws of ``count`` random viewpoints that see the board and are reached feasibly
     (inverse kinematics from the start configuration, the neutral one and the middle of the limits)."""
     rng = np.random.default_rng(seed)
     centre, radius = reach(chain)
-    predictions = []
-    for _ in range(RANDOM_DRAWS):
-        infos = []
+    predictions, draws = [], []
+    for _ in range(draws_wanted):
+        infos, poses = [], []
         for _ in range(RANDOM_TRIES * count):
             if len(infos) == count:
                 break
@@ -426,22 +429,24 @@ def _random_comparison(geometry: ViewGeometry, chain: Chain, count: int, seed: i
             solution, refused = _reach_feasibly(chain, target, start, rng, feasible, random_starts=0)
             if refused is None:
                 infos.append(geometry.informations(target[None])[0])
+                poses.append(chain.forward(solution.joints))
         if len(infos) == count:
             predictions.append(design.predict(np.array(infos), geometry.prior_information))
+            draws.append(np.array(poses))
     if not predictions:
         return None
     totals = np.array([p.rotation_total_rad for p in predictions])
-    median = predictions[int(np.argsort(totals)[len(totals) // 2])]
+    median = int(np.argsort(totals)[len(totals) // 2])
     description = (f"{count} views drawn uniformly (distance {np.min(geometry.distances_m):g}-"
                    f"{np.max(geometry.distances_m):g} m, within {np.degrees(geometry.max_tilt_rad):.0f} deg of the "
                    f"board's normal, roll within +-{np.degrees(geometry.max_roll_rad):.0f} deg) that see the whole "
                    f"board and are reached feasibly; the draw of median camera-rotation uncertainty among "
                    f"{len(predictions)} (seed {seed})")
-    return RandomViews(median, totals, seed, description)
+    return RandomViews(predictions[median], totals, draws[median], seed, description)
 
 
 def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int = 0,
-                     feasible: Feasible | None = None) -> BoardViewPlan:
+                     feasible: Feasible | None = None, random_draws: int = RANDOM_DRAWS) -> BoardViewPlan:
     """Propose ``count`` board views (joint configurations) for an eye-in-hand hand-eye calibration.
 
     Parameters
@@ -458,6 +463,8 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
         random comparison: the same inputs give the same plan.
     feasible : callable, optional
         :data:`Feasible`, called on every configuration found; the URDF's joint limits by default.
+    random_draws : int
+        Draws of random views for the comparison (0: none, ``random`` is then None).
 
     Returns
     -------
@@ -519,8 +526,8 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
     if len(np.unique(choice)) < len(choice):
         warnings.append(f"the design repeats {len(choice) - len(np.unique(choice))} view(s): a repeated stop is taken "
                         "twice (independent robot and corner noise); fewer views lose little")
-    random = _random_comparison(geometry, chain, count, seed + 1, start, feasible)
-    if random is None:
+    random = _random_comparison(geometry, chain, count, seed + 1, start, feasible, random_draws)
+    if random is None and random_draws:
         warnings.append("no draw of random views was complete: no comparison with random views")
     bMe = np.array([chain.forward(q) for q in configurations])
     predicted = design.predict(geometry.informations(bMe), geometry.prior_information)

@@ -1,0 +1,145 @@
+"""Planned board views against random ones: predicted and Monte Carlo camera accuracy (camtip plan --board-views).
+
+On the example cell (examples/robot/setup.yaml, its ``board_views``: a 9x6 chessboard of
+27 mm squares on the table, the D435 colour camera, 640 x 480), with a plan of N views:
+
+- the time of ``camtip plan --board-views N`` (the command, start-up included, and the
+  library call);
+- per row, ``trials`` seeded rehearsals: ``camtip simulate --plan`` (rendered images, the
+  plan's robot noise, the true camera drawn from the prior, the true board within 5 mm and
+  10 mrad of its rough pose) followed by ``camtip handeye --board ... --setup DIR/setup.yaml``
+  (library calls, the same as the commands), and the camera's rotation and translation
+  error against the truth;
+- rows: "plan" (the planned stops) and "random" (the stops of the plan JSON's
+  ``random_views``: the draw of median predicted rotation uncertainty among the seeded
+  draws of random reachable views that see the board).
+
+Columns: the predicted rotation ± (root of the summed variances), the Monte Carlo RMS of
+the rotation error (the norm of ``w`` in ``eMc_true = eMc_est exp([v, w])``), their ratio,
+the same for the translation (mm), the mean number of images used, the mean NEES of the
+6-vector (6 if the reported covariance is honest), and the seconds the row took.
+``--fast`` replaces the images by the pose files' board poses with the corner noise's
+covariance (in-process, no rendering: many more trials).
+
+    PYTHONPATH=src python bench/plan_board_views.py [--views 12] [--trials 30] [--seed 0] [--fast]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from camtip import se3
+from camtip.api import handeye, load_handeye_setup, make_board, plan_board_views, simulate_plan_to_directory
+from camtip.calibration import calibrate
+from camtip.io.board_view_files import board_view_plan_to_dict, read_board_view_plan
+from camtip.io.visp_yaml import read_handeye_folder
+from camtip.model import Measurements
+from camtip.vision.pnp import projection_jacobian
+
+ROOT = Path(__file__).resolve().parents[1]
+SETUP = ROOT / "examples" / "robot" / "setup.yaml"
+BOARD = ("chessboard", "9x6", 0.027)
+
+
+def cli_seconds(views: int, seed: int) -> float:
+    """Wall time of the command ``camtip plan --board-views`` (start-up included)."""
+    command = [sys.executable, "-m", "camtip", "plan", "--setup", str(SETUP), "--board-views", str(views),
+               "--board", BOARD[0], "--board-size", BOARD[1], "--square", str(BOARD[2]), "--seed", str(seed)]
+    start = time.perf_counter()
+    subprocess.run(command, check=True, capture_output=True, env={"PYTHONPATH": str(ROOT / "src"),
+                                                                 "OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"})
+    return time.perf_counter() - start
+
+
+def random_plan(document: dict) -> dict:
+    """The plan JSON with the stops of its median random draw."""
+    poses = document["random_views"]["end_effector_in_base"]
+    files = [{"number": k, "image": f"image-{k}.png", "robot_pose": f"pose_fPe_{k}.yaml"}
+             for k in range(1, len(poses) + 1)]
+    return {**document, "end_effector_in_base": poses, "files": files}
+
+
+def error_of(result, truth_eMc: np.ndarray) -> tuple[np.ndarray, float]:
+    """``xi`` (6,) of ``eMc_true = eMc_est exp(xi)`` and its NEES under the reported covariance."""
+    xi = se3.log_se3(se3.inverse(result.camera.aMb) @ truth_eMc)
+    return xi, float(xi @ np.linalg.solve(result.camera.covariance, xi))
+
+
+def trial_images(plan_path: Path, seed: int, board, scratch: Path):
+    folder = scratch / f"run{seed}"
+    truth = json.loads(simulate_plan_to_directory(plan_path, folder, seed=seed).read_text())
+    result = handeye(folder, setup_path=folder / "setup.yaml", board=board)
+    return result, _pose(truth["camera_in_end_effector"])
+
+
+def _pose(entry: dict) -> np.ndarray:
+    return se3.pose_from_translation_quaternion(np.array(entry["translation"]), np.array(entry["quaternion_xyzw"]))
+
+
+def trial_fast(plan_path: Path, seed: int, board, scratch: Path):
+    """The pose files of the rehearsal (no images), each board pose with the corner-noise covariance."""
+    folder = scratch / f"run{seed}"
+    truth = json.loads(simulate_plan_to_directory(plan_path, folder, seed=seed, images=False).read_text())
+    plan = read_board_view_plan(plan_path)
+    data = read_handeye_folder(folder)
+    points = plan.board.object_points()
+    covariances = np.array([plan.corner_noise_px**2 * np.linalg.inv(j.T @ j) for j in
+                            (projection_jacobian(m, points, plan.intrinsics) for m in data.cMo)])
+    measurements = Measurements(None, data.cMo, [(f, k) for f, k in zip(data.camera_files, data.indices)],
+                                bMe=data.bMe, cMo_covariance=covariances, numbers=list(data.indices))
+    return calibrate(measurements, load_handeye_setup(folder / "setup.yaml")), _pose(truth["camera_in_end_effector"])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--views", type=int, default=12)
+    parser.add_argument("--trials", type=int, default=30)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--fast", action="store_true", help="pose files instead of rendered images")
+    args = parser.parse_args()
+    board = make_board(*BOARD)
+    start = time.perf_counter()
+    plan = plan_board_views(SETUP, args.views, board, seed=args.seed)
+    library = time.perf_counter() - start
+    print(f"camtip plan --board-views {args.views} on {SETUP.relative_to(ROOT)}: {cli_seconds(args.views, args.seed):.1f} s "
+          f"(the command), {library:.1f} s (the library call); {plan.candidates} candidates; predicted rotation "
+          f"{np.degrees(plan.predicted.rotation_total_rad):.4f} deg, random {np.degrees(plan.random.predicted.rotation_total_rad):.4f} deg "
+          f"(x {plan.improvement:.2f})")
+    document = board_view_plan_to_dict(plan, "")
+    trial = trial_fast if args.fast else trial_images
+    print(f"{args.trials} trials per row ({'pose files, corner-noise covariance' if args.fast else 'rendered images'}), "
+          f"seed {args.seed}")
+    print("| views  | rot pred [deg] | rot MC [deg] | MC/pred | tr pred [mm] | tr MC [mm] | MC/pred | images | NEES | s |")
+    print("|--------|---------------:|-------------:|--------:|-------------:|-----------:|--------:|-------:|-----:|--:|")
+    with tempfile.TemporaryDirectory() as scratch:
+        for name, doc, predicted in (("plan", document, plan.predicted),
+                                     ("random", random_plan(document), plan.random.predicted)):
+            plan_path = Path(scratch) / f"{name}.json"
+            plan_path.write_text(json.dumps(doc))
+            start = time.perf_counter()
+            errors, nees, used = [], [], []
+            for k in range(args.trials):
+                result, truth = trial(plan_path, args.seed * 1000 + k, board, Path(scratch))
+                xi, value = error_of(result, truth)
+                errors.append(xi)
+                nees.append(value)
+                used.append(len(result.measurements))
+            errors = np.array(errors)
+            rot = float(np.sqrt(np.mean(np.sum(errors[:, 3:] ** 2, axis=1))))
+            tr = float(np.sqrt(np.mean(np.sum(errors[:, :3] ** 2, axis=1))))
+            print(f"| {name:6s} | {np.degrees(predicted.rotation_total_rad):14.4f} | {np.degrees(rot):12.4f} | "
+                  f"{rot / predicted.rotation_total_rad:7.2f} | {1e3 * predicted.translation_total_m:12.3f} | "
+                  f"{1e3 * tr:10.3f} | {tr / predicted.translation_total_m:7.2f} | {np.mean(used):6.1f} | "
+                  f"{np.mean(nees):4.1f} | {time.perf_counter() - start:3.0f} |")
+
+
+if __name__ == "__main__":
+    main()

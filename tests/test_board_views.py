@@ -1,0 +1,208 @@
+"""camtip plan --board-views: the setup section, the view design, the planner's stops, the plan JSON and its
+rehearsal (camtip simulate --plan, then camtip handeye --board). The Monte Carlo at 12 views is bench/plan_board_views.py."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from camtip import se3
+from camtip.api import load_setup, make_board, plan_board_views
+from camtip.calibration import calibrate
+from camtip.cli import main
+from camtip.errors import SetupError
+from camtip.estimation import view_design
+from camtip.io.board_view_files import read_board_view_plan
+from camtip.io.camera_model import read_intrinsics
+from camtip.io.setup_yaml import read_setup
+from camtip.model import Measurements, Setup
+from camtip.robot import board_views
+from camtip.simulate import simulate_board_views
+
+pytest.importorskip("pinocchio")
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "robot"
+BOARD_FLAGS = ["--board", "chessboard", "--board-size", "9x6", "--square", "0.027"]
+VIEWS = 6
+
+
+@pytest.fixture(scope="module")
+def board():
+    return make_board("chessboard", "9x6", 0.027)
+
+
+@pytest.fixture(scope="module")
+def plan(board, tmp_path_factory):
+    """A 6-view plan of the example cell, with its JSON."""
+    folder = tmp_path_factory.mktemp("plan")
+    result = plan_board_views(EXAMPLE / "setup.yaml", VIEWS, board, json_path=folder / "plan.json",
+                              out_path=folder / "configurations.csv", seed=0)
+    result.json_path = folder / "plan.json"
+    return result
+
+
+def _setup_with(tmp_path: Path, section: str) -> Path:
+    """The example setup with its board_views section replaced by ``section`` (YAML text), beside the URDF."""
+    for name in ("cell.urdf", "part.urdf", "part.srdf", "camera.xml"):
+        shutil.copy(EXAMPLE / name, tmp_path / name)
+    text = (EXAMPLE / "setup.yaml").read_text()
+    text = text[:text.index("board_views:")] + section
+    (tmp_path / "setup.yaml").write_text(text)
+    return tmp_path / "setup.yaml"
+
+
+# ------------------------------------------------------------------ the setup section
+
+def test_the_example_section_is_read_with_its_defaults():
+    views = read_setup(EXAMPLE / "setup.yaml").board_views
+    assert views.optical_frame == "camera_color_optical_frame" and views.image_margin_px == 40
+    assert np.allclose(views.distances_m, [0.4, 0.55, 0.7]) and Path(views.camera_intrinsics).is_file()
+    assert np.isclose(views.max_tilt_rad, np.radians(35)) and views.corner_noise_px == 0.25
+
+
+@pytest.mark.parametrize("section, words", [
+    ("board_views:\n  camera_intrinsics: camera.xml\n", "missing key 'board_views.board_in_base'"),
+    ("board_views:\n  board_in_base: {translation_m: [0.6, 0.1, 0.81], rpy: [3.14159, 0, 0]}\n"
+     "  camera_intrinsics: camera.xml\n  distance_range_m: [0.7, 0.4]\n", "not [near, far]"),
+    ("board_views:\n  board_in_base: {translation_m: [0.6, 0.1, 0.81], rpy: [3.14159, 0, 0]}\n"
+     "  camera_intrinsics: camera.xml\n  max_tilt_degs: 30\n", "did you mean 'max_tilt_deg'"),
+])
+def test_a_bad_section_names_the_line_and_the_key(tmp_path, section, words):
+    path = _setup_with(tmp_path, section)
+    with pytest.raises(SetupError) as caught:
+        read_setup(path)
+    assert words in str(caught.value) and caught.value.line is not None
+
+
+def test_an_unknown_optical_frame_is_refused_with_the_close_names(tmp_path, board):
+    path = _setup_with(tmp_path, "board_views:\n  board_in_base: {translation_m: [0.6, 0.1, 0.81], "
+                                 "rpy: [3.14159, 0, 0]}\n  camera_intrinsics: camera.xml\n"
+                                 "  optical_frame: camera_colour_optical_frame\n")
+    with pytest.raises(SetupError, match="camera_color_optical_frame"):
+        board_views.optical_frame_in_end_effector(load_setup(path))
+
+
+# ------------------------------------------------------------------ the design (pure math)
+
+def test_the_design_has_no_repeats_and_beats_its_greedy_start_and_random_subsets():
+    rng = np.random.default_rng(5)
+    factors = rng.normal(size=(40, 6, 12))
+    infos = np.einsum("kji,kjl->kil", factors, factors)  # rank-6 views, like one board pose each
+    prior = np.eye(6)
+    choice = view_design.choose_views(infos, 8, prior, seed=0)
+    assert len(set(choice.tolist())) == 8
+    cost = lambda c: float(view_design.d_cost(view_design._base(prior, False) + infos[c].sum(axis=0)))  # noqa: E731
+    from camtip.estimation.exchange import greedy
+
+    start = greedy(infos, 8, view_design._base(prior, True), view_design.d_cost, distinct=True)
+    assert cost(choice) <= cost(start) + 1e-9
+    assert all(cost(choice) < cost(rng.choice(40, 8, replace=False)) for _ in range(20))
+
+
+# ------------------------------------------------------------------ the planner
+
+def test_every_stop_sees_the_whole_board_within_the_limits(plan, board):
+    geometry = plan.geometry
+    chain = board_views.load_chain(plan.setup.robot.spec.urdf, plan.setup.robot.spec.end_effector_frame)
+    for stop, q, bMe in zip(plan.stops, plan.configurations, plan.bMe):
+        assert chain.within_limits(q) and np.allclose(chain.forward(q), bMe)
+        view = geometry.view(geometry.board_in_camera(bMe))
+        assert view.sees_all, view.reason
+        assert min(view.pixel_box[:2]) >= geometry.margin_px - 0.5
+    assert len({(s.distance_m, s.tilt_rad, s.azimuth_rad, s.roll_rad) for s in plan.stops}) == VIEWS
+    assert [s.number for s in plan.stops] == list(range(1, VIEWS + 1))
+
+
+def test_the_plan_is_more_precise_than_random_views(plan):
+    assert plan.random is not None and plan.random.draws >= 10
+    assert plan.improvement > 1.4, plan.improvement
+    assert plan.predicted.rotation_total_rad < np.min(plan.random.rotation_totals_rad)
+
+
+def test_a_refused_configuration_is_replaced(board):
+    """The call point: a feasible() that refuses wrist 3 beyond +-1 rad gives stops that keep within it."""
+    calls = []
+
+    def feasible(q):
+        calls.append(q)
+        return None if abs(q[5]) <= 1.0 else "wrist_3_joint beyond the cell's +-1 rad"
+
+    result = plan_board_views(EXAMPLE / "setup.yaml", 4, board, seed=0, feasible=feasible, random_draws=0)
+    assert calls and np.all(np.abs(result.configurations[:, 5]) <= 1.0)
+    assert any("cell's +-1 rad" in r for r in result.refused)
+
+
+def test_the_plan_json_has_the_contract_keys_and_reads_back(plan):
+    document = json.loads(plan.json_path.read_text())
+    assert document["kind"] == "board_views" and len(document["configurations"]) == VIEWS
+    assert document["joint_names"] == plan.joint_names
+    assert set(document["predicted_std"]) >= {"camera_rotation_rad", "camera_translation_m"}
+    assert [f["image"] for f in document["files"]] == [f"image-{k}.png" for k in range(1, VIEWS + 1)]
+    back = read_board_view_plan(plan.json_path)
+    assert np.allclose(back.bMe, plan.bMe, atol=1e-12) and np.allclose(back.eMc, plan.geometry.eMc, atol=1e-12)
+    header = (plan.json_path.parent / "configurations.csv").read_text().splitlines()
+    assert header[-VIEWS - 1] == ",".join(plan.joint_names)
+
+
+# ------------------------------------------------------------------ the prediction against the estimator
+
+def test_the_predicted_rotation_matches_a_seeded_monte_carlo(plan):
+    """15 seeded hand-eye calibrations at the plan's stops (board poses with the corner-noise covariance, the
+    robot noise and prior the prediction assumes): the RMS rotation error within 35 % of the prediction."""
+    geometry, setup = plan.geometry, plan.setup
+    covariances = geometry.board_covariances(geometry.board_in_camera(plan.bMe))
+    prior_std = np.array([setup.prior_std_translation_m] * 3 + [setup.prior_std_rotation_rad] * 3)
+    handeye_setup = Setup(np.full(3, np.nan), np.full(3, np.nan), geometry.eMc, setup.prior_std_translation_m,
+                          setup.prior_std_rotation_rad, robot_pose_noise=geometry.robot_noise,
+                          robot_pose_noise_given=True)
+    rng, errors = np.random.default_rng(11), []
+    for _ in range(15):
+        sim = simulate_board_views(plan.bMe, geometry.eMc, geometry.bMo, prior_std, geometry.robot_noise, rng,
+                                   covariances)
+        measurements = Measurements(None, sim.cMo, [("sim", k) for k in range(VIEWS)], bMe=sim.bMe,
+                                    cMo_covariance=covariances, numbers=list(range(VIEWS)))
+        result = calibrate(measurements, handeye_setup)
+        errors.append(se3.log_so3(result.camera.aMb[:3, :3].T @ sim.eMc_true[:3, :3]))
+    ratio = np.sqrt(np.mean(np.sum(np.square(errors), axis=1))) / plan.predicted.rotation_total_rad
+    assert 0.65 < ratio < 1.35, ratio
+
+
+# ------------------------------------------------------------------ the rehearsal, end to end
+
+def test_simulate_plan_writes_a_folder_handeye_reads(plan, tmp_path, capsys):
+    pytest.importorskip("cv2")
+    folder = tmp_path / "run"
+    assert main(["simulate", "--plan", str(plan.json_path), "--out", str(folder), "--seed", "2"]) == 0
+    names = {p.name for p in folder.iterdir()}
+    assert {f"image-{k}.png" for k in range(1, VIEWS + 1)} | {"camera.xml", "setup.yaml", "truth.json"} <= names
+    out = tmp_path / "result.json"
+    assert main(["handeye", str(folder), *BOARD_FLAGS, "--setup", str(folder / "setup.yaml"),
+                 "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    truth = json.loads((folder / "truth.json").read_text())["camera_in_end_effector"]
+    assert all(image["used"] for image in result["images"]) and len(result["images"]) == VIEWS
+    error = np.linalg.norm(np.array(result["camera_in_end_effector"]["translation"]) - truth["translation"])
+    assert error < 5 * 1e-3 * np.linalg.norm(plan.predicted.translation_std_m) + 1e-3
+
+
+def test_simulate_plan_refuses_a_plan_of_another_kind(tmp_path, capsys):
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps({"kind": "something_else", "configurations": []}))
+    assert main(["simulate", "--plan", str(path), "--out", str(tmp_path / "run")]) == 2
+    assert "does not simulate this plan" in capsys.readouterr().err
+
+
+def test_plan_board_views_needs_the_board(capsys):
+    assert main(["plan", "--setup", str(EXAMPLE / "setup.yaml"), "--board-views", "6"]) == 2
+    assert "--board-views needs the board" in capsys.readouterr().err
+
+
+def test_intrinsics_are_read_relative_to_the_setup():
+    setup = load_setup(EXAMPLE / "setup.yaml")
+    intrinsics = read_intrinsics(setup.board_views.camera_intrinsics)
+    assert (intrinsics.width, intrinsics.height) == (640, 480)

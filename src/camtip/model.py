@@ -183,7 +183,7 @@ class BoardViews:
         Largest turn of the camera about its line of sight (from the board's rows along the image rows).
     corner_noise_px : float
         1-sigma noise of a detected corner per image coordinate, pixels (for the prediction);
-        by default 0.25, that of the UR10e cell's 23 images (0.34 px RMS corner residual, FACTS.md).
+        by default 0.25, that of the UR10e cell's 23 public demo images (0.34 px RMS corner residual).
     line : int or None
         Line of the section in the setup file (for messages).
     """

@@ -129,8 +129,9 @@ def choose_views(infos: np.ndarray, count: int, prior_information: np.ndarray, *
                  allowed: np.ndarray | None = None, seed: int = 0) -> np.ndarray:
     """The D-optimal ``count`` distinct views among the candidates (indices), greedy then exchange.
 
-    No view is chosen twice: the robot's error at one pose repeats when the pose does (FACTS:
-    it is mostly systematic), so a second image from the same stop adds little.
+    No view is chosen twice: the robot's error at one pose repeats when the pose does (on the
+    UR10e cell's public data it is mostly systematic), so a second image from the same stop
+    adds little.
 
     Parameters
     ----------

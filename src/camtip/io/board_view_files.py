@@ -1,6 +1,6 @@
 """The JSON of ``camtip plan --board-views N --json``, written and read back (``camtip simulate --plan``).
 
-Keys (CONTRACT.md): ``kind`` (``"board_views"``), ``configurations`` (N joint vectors in
+Keys (the stable surface): ``kind`` (``"board_views"``), ``configurations`` (N joint vectors in
 the order of ``joint_names``, rad, m for a prismatic joint), ``joint_names``,
 ``predicted_std`` (``camera_rotation_rad``, ``camera_translation_m``: per axis of the
 camera's optical frame), and what a rehearsal needs without the robot model:

@@ -173,6 +173,8 @@ def candidate_viewpoints(geometry: ViewGeometry) -> Viewpoints:
     tilts = geometry.max_tilt_rad * np.arange(1, TILT_STEPS + 1) / TILT_STEPS
     azimuths = 2 * np.pi * np.arange(AZIMUTHS) / AZIMUTHS
     rolls = geometry.max_roll_rad * np.arange(-ROLL_STEPS, ROLL_STEPS + 1) / ROLL_STEPS
+    if geometry.max_roll_rad >= np.pi - 1e-9:
+        rolls = rolls[:-1]  # a roll of +pi is the view of -pi
     directions = [(0.0, 0.0)] + [(t, a) for t in tilts for a in azimuths] if geometry.max_tilt_rad > 0 \
         else [(0.0, 0.0)]
     grid = np.array([(d, t, a, r) for d in geometry.distances_m for t, a in directions for r in np.unique(rolls)])

@@ -17,7 +17,10 @@ On the example cell (examples/robot/setup.yaml, its ``board_views``: a 9x6 chess
 Columns: the predicted rotation ± (root of the summed variances), the Monte Carlo RMS of
 the rotation error (the norm of ``w`` in ``eMc_true = eMc_est exp([v, w])``), their ratio,
 the same for the translation (mm), the mean number of images used, the mean NEES of the
-6-vector (6 if the reported covariance is honest), and the seconds the row took.
+6-vector (6 if the reported covariance is honest), the trials in which every image was
+used (the errors, ratios and NEES are over those: the prediction is for every view), the
+rehearsals that failed (fewer than 3 images with the board: the true camera, drawn from
+the prior, put the board out of view), and the seconds the row took.
 ``--fast`` replaces the images by the pose files' board poses with the corner noise's
 covariance (in-process, no rendering: many more trials).
 
@@ -39,6 +42,7 @@ import numpy as np
 from camtip import se3
 from camtip.api import handeye, load_handeye_setup, make_board, plan_board_views, simulate_plan_to_directory
 from camtip.calibration import calibrate
+from camtip.errors import InputError
 from camtip.io.board_view_files import board_view_plan_to_dict, read_board_view_plan
 from camtip.io.visp_yaml import read_handeye_folder
 from camtip.model import Measurements
@@ -117,28 +121,35 @@ def main() -> None:
     trial = trial_fast if args.fast else trial_images
     print(f"{args.trials} trials per row ({'pose files, corner-noise covariance' if args.fast else 'rendered images'}), "
           f"seed {args.seed}")
-    print("| views  | rot pred [deg] | rot MC [deg] | MC/pred | tr pred [mm] | tr MC [mm] | MC/pred | images | NEES | s |")
-    print("|--------|---------------:|-------------:|--------:|-------------:|-----------:|--------:|-------:|-----:|--:|")
+    print("| views  | rot pred [deg] | rot MC [deg] | MC/pred | tr pred [mm] | tr MC [mm] | MC/pred | images | NEES | "
+          "all | failed | s |")
+    print("|--------|---------------:|-------------:|--------:|-------------:|-----------:|--------:|-------:|-----:|"
+          "----:|-------:|--:|")
     with tempfile.TemporaryDirectory() as scratch:
         for name, doc, predicted in (("plan", document, plan.predicted),
                                      ("random", random_plan(document), plan.random.predicted)):
             plan_path = Path(scratch) / f"{name}.json"
             plan_path.write_text(json.dumps(doc))
             start = time.perf_counter()
-            errors, nees, used = [], [], []
+            errors, nees, used, failed = [], [], [], 0
             for k in range(args.trials):
-                result, truth = trial(plan_path, args.seed * 1000 + k, board, Path(scratch))
-                xi, value = error_of(result, truth)
-                errors.append(xi)
-                nees.append(value)
+                try:
+                    result, truth = trial(plan_path, args.seed * 1000 + k, board, Path(scratch))
+                except InputError:  # fewer than 3 images with the board: the rehearsal fails
+                    failed += 1
+                    continue
                 used.append(len(result.measurements))
+                if used[-1] == args.views:  # the prediction is for every view used
+                    xi, value = error_of(result, truth)
+                    errors.append(xi)
+                    nees.append(value)
             errors = np.array(errors)
             rot = float(np.sqrt(np.mean(np.sum(errors[:, 3:] ** 2, axis=1))))
             tr = float(np.sqrt(np.mean(np.sum(errors[:, :3] ** 2, axis=1))))
             print(f"| {name:6s} | {np.degrees(predicted.rotation_total_rad):14.4f} | {np.degrees(rot):12.4f} | "
                   f"{rot / predicted.rotation_total_rad:7.2f} | {1e3 * predicted.translation_total_m:12.3f} | "
                   f"{1e3 * tr:10.3f} | {tr / predicted.translation_total_m:7.2f} | {np.mean(used):6.1f} | "
-                  f"{np.mean(nees):4.1f} | {time.perf_counter() - start:3.0f} |")
+                  f"{np.mean(nees):4.1f} | {len(errors):4d} | {failed:6d} | {time.perf_counter() - start:3.0f} |")
 
 
 if __name__ == "__main__":

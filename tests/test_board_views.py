@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -60,7 +61,7 @@ def _setup_with(tmp_path: Path, section: str) -> Path:
 
 def test_the_example_section_is_read_with_its_defaults():
     views = read_setup(EXAMPLE / "setup.yaml").board_views
-    assert views.optical_frame == "camera_color_optical_frame" and views.image_margin_px == 40
+    assert views.optical_frame == "camera_color_optical_frame" and views.image_margin_px == 50
     assert np.allclose(views.distances_m, [0.4, 0.55, 0.7]) and Path(views.camera_intrinsics).is_file()
     assert np.isclose(views.max_tilt_rad, np.radians(35)) and views.corner_noise_px == 0.25
 
@@ -116,6 +117,22 @@ def test_every_stop_sees_the_whole_board_within_the_limits(plan, board):
         assert min(view.pixel_box[:2]) >= geometry.margin_px - 0.5
     assert len({(s.distance_m, s.tilt_rad, s.azimuth_rad, s.roll_rad) for s in plan.stops}) == VIEWS
     assert [s.number for s in plan.stops] == list(range(1, VIEWS + 1))
+
+
+def test_candidates_that_would_cut_the_board_are_dropped(plan):
+    """Near the board with a wide margin, part of the grid cuts it: only the viewpoints that see it all remain."""
+    geometry = replace(plan.geometry, distances_m=np.array([0.3, 0.4]), margin_px=60.0)
+    candidates = board_views.candidate_viewpoints(geometry)
+    grid = 2 * (1 + board_views.TILT_STEPS * board_views.AZIMUTHS) * (2 * board_views.ROLL_STEPS + 1)
+    assert 0 < len(candidates) < grid
+    assert all(geometry.view(se3.inverse(m)).sees_all for m in candidates.oMc)
+
+
+def test_a_margin_smaller_than_the_mounting_tolerance_is_warned_about(plan):
+    """fx 606.6 px x 0.035 rad = 21 px per sigma: 50 px covers two sigma, 30 px does not."""
+    assert not board_views._margin_warnings(plan.geometry)
+    (warning,) = board_views._margin_warnings(replace(plan.geometry, margin_px=30.0))
+    assert "raise it to 43 px" in warning
 
 
 def test_the_plan_is_more_precise_than_random_views(plan):

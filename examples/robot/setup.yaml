@@ -31,5 +31,5 @@ board_views:                                 # camtip plan --board-views N: wher
   camera_intrinsics: camera.xml              # the D435 colour stream, 640 x 480
   optical_frame: camera_color_optical_frame  # the frame of the images
   start_configuration: [3.14159, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]
-  image_margin_px: 40                        # covers the mounting tolerance (2 deg is ~21 px)
+  image_margin_px: 50                        # covers the mounting tolerance (2 deg is ~21 px, 1 sigma)
   distance_range_m: [0.4, 0.7]

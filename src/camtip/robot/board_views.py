@@ -391,6 +391,21 @@ def _reach_feasibly(chain: Chain, target: np.ndarray, previous: np.ndarray, rng:
     return solution, feasible(solution.joints)
 
 
+MARGIN_SIGMAS = 2.0
+"""The image margin should cover this many sigma of the image shift the camera's mounting tolerance gives."""
+
+
+def _margin_warnings(geometry: ViewGeometry) -> list[str]:
+    """A warning when the margin covers less than :data:`MARGIN_SIGMAS` of the shift of the board in the image
+    that the prior's rotation tolerance gives (``fx * prior rotation std``, pixels)."""
+    shift = float(geometry.intrinsics.K[0, 0] / np.sqrt(geometry.prior_information[3, 3]))
+    if geometry.margin_px >= MARGIN_SIGMAS * shift:
+        return []
+    return [f"board_views.image_margin_px ({geometry.margin_px:g} px) covers less than {MARGIN_SIGMAS:g} sigma of the "
+            f"camera's mounting tolerance ({shift:.0f} px of image shift per sigma): on the robot, corners may fall "
+            f"outside the image and views be lost; raise it to {np.ceil(MARGIN_SIGMAS * shift):.0f} px"]
+
+
 def _describe(points: Viewpoints, k: int) -> str:
     return (f"{points.distance_m[k]:.2f} m, tilt {np.degrees(points.tilt_rad[k]):.0f} deg towards "
             f"{np.degrees(points.azimuth_rad[k]):.0f} deg, roll {np.degrees(points.roll_rad[k]):+.0f} deg")
@@ -520,7 +535,7 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
             break
     configurations = np.array([s.joints for s in solutions])
     chosen = points.subset(choice)
-    warnings = list(setup.warnings)
+    warnings = list(setup.warnings) + _margin_warnings(geometry)
     if len(refused):
         warnings.append(f"{len(refused)} viewpoint(s) that see the board were not used (other viewpoints were "
                         "chosen instead): " + "; ".join(refused[:3]) + (f"; and {len(refused) - 3} more"

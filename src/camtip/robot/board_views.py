@@ -41,7 +41,7 @@ from ..model import Setup
 from ..vision.pnp import projection_jacobian
 from ..vision.render import look_at
 from ..vision.visibility import view_of
-from .inverse_kinematics import Chain, IkSolution, default_starts, load_chain, reach, solve
+from .inverse_kinematics import RANDOM_STARTS, Chain, IkSolution, default_starts, load_chain, reach, solve
 
 Feasible = Callable[[np.ndarray], "str | None"]
 """``feasible(q)``: why the configuration ``q`` (nv,) cannot be used, or None when it can."""
@@ -381,11 +381,10 @@ def _sequence(bMe: np.ndarray, home: np.ndarray) -> np.ndarray:
 
 
 def _reach_feasibly(chain: Chain, target: np.ndarray, previous: np.ndarray, rng: np.random.Generator,
-                    feasible: Feasible, random_starts: int | None = None) -> tuple[IkSolution, str | None]:
+                    feasible: Feasible, random_starts: int = RANDOM_STARTS) -> tuple[IkSolution, str | None]:
     """The inverse kinematics from ``previous`` first, and why its configuration is refused (None: it is not)."""
-    starts = default_starts(chain, rng, previous) if random_starts is None \
-        else default_starts(chain, rng, previous, random_starts=random_starts)
-    solution = solve(chain, target, starts, reference=previous)
+    solution = solve(chain, target, default_starts(chain, rng, previous, random_starts=random_starts),
+                     reference=previous)
     if not solution.reached:
         return solution, f"not reached within the joint limits ({solution.attempts} starts, best {solution.error:.3g})"
     return solution, feasible(solution.joints)

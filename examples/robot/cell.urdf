@@ -1,10 +1,14 @@
 <?xml version="1.0"?>
 <!-- A UR10e pointing cell like the public UR10e pointing demo's, as `xacro` expands it: the arm, the
      camera mount on wrist_3_link, a RealSense D435 below ref_camera_link and the tooltip.
+     Collision geometry: cylinders around the links (a coarse stand-in for the UR meshes), the
+     camera's box and the tool's cylinder, for the checks of camtip plan.
      camtip edits only the <origin> of ref_camera_joint and of ur10e_tooltip_joint. -->
 <robot name="ur10e_pointing_cell">
   <link name="world"/>
-  <link name="base_link"/>
+  <link name="base_link">
+    <collision><origin xyz="0 0 0.085" rpy="0 0 0"/><geometry><cylinder radius="0.095" length="0.17"/></geometry></collision>
+  </link>
   <joint name="world_joint" type="fixed">
     <parent link="world"/>
     <child link="base_link"/>
@@ -13,21 +17,27 @@
 
   <!-- UR10e, kinematic constants d1 0.1807, a2 -0.6127, a3 -0.57155, d4 0.17415, d5 0.11985, d6 0.11655 -->
   <link name="shoulder_link">
+    <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><cylinder radius="0.09" length="0.18"/></geometry></collision>
     <inertial><mass value="7.369"/><origin xyz="0 0 0"/><inertia ixx="0.0315" ixy="0" ixz="0" iyy="0.0315" iyz="0" izz="0.0219"/></inertial>
   </link>
   <link name="upper_arm_link">
+    <collision><origin xyz="-0.306 0 0.175" rpy="0 1.5708 0"/><geometry><cylinder radius="0.06" length="0.5"/></geometry></collision>
     <inertial><mass value="13.051"/><origin xyz="-0.306 0 0.175"/><inertia ixx="0.4218" ixy="0" ixz="0" iyy="0.4218" iyz="0" izz="0.0366"/></inertial>
   </link>
   <link name="forearm_link">
+    <collision><origin xyz="-0.286 0 0.049" rpy="0 1.5708 0"/><geometry><cylinder radius="0.05" length="0.45"/></geometry></collision>
     <inertial><mass value="3.989"/><origin xyz="-0.286 0 0.049"/><inertia ixx="0.1110" ixy="0" ixz="0" iyy="0.1110" iyz="0" izz="0.0109"/></inertial>
   </link>
   <link name="wrist_1_link">
+    <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><cylinder radius="0.045" length="0.1"/></geometry></collision>
     <inertial><mass value="2.1"/><origin xyz="0 0 0"/><inertia ixx="0.0056" ixy="0" ixz="0" iyy="0.0056" iyz="0" izz="0.0040"/></inertial>
   </link>
   <link name="wrist_2_link">
+    <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><cylinder radius="0.045" length="0.1"/></geometry></collision>
     <inertial><mass value="1.98"/><origin xyz="0 0 0"/><inertia ixx="0.0053" ixy="0" ixz="0" iyy="0.0053" iyz="0" izz="0.0040"/></inertial>
   </link>
   <link name="wrist_3_link">
+    <collision><origin xyz="0 0 -0.03" rpy="0 0 0"/><geometry><cylinder radius="0.045" length="0.04"/></geometry></collision>
     <inertial><mass value="0.615"/><origin xyz="0 0 -0.026"/><inertia ixx="0.0005" ixy="0" ixz="0" iyy="0.0005" iyz="0" izz="0.0006"/></inertial>
   </link>
   <joint name="shoulder_pan_joint" type="revolute">
@@ -93,6 +103,7 @@
        (0.011, 0.033, 0.013) with quaternion (-0.5, 0.5, -0.5, 0.5) -->
   <link name="camera_link">
     <visual><geometry><box size="0.025 0.09 0.025"/></geometry></visual>
+    <collision><geometry><box size="0.025 0.09 0.025"/></geometry></collision>
   </link>
   <joint name="camera_joint" type="fixed">
     <parent link="ref_camera_link"/>
@@ -127,6 +138,7 @@
   <!-- The tooltip: (tip_offset_x, tip_offset_y, 0.25 + tip_offset_z) in the mount link -->
   <link name="ur10e_tool_link">
     <visual><geometry><cylinder radius="0.004" length="0.25"/></geometry><origin xyz="0 0 0.125"/></visual>
+    <collision><origin xyz="0 0 0.125"/><geometry><cylinder radius="0.004" length="0.25"/></geometry></collision>
   </link>
   <joint name="ur10e_tool_joint" type="fixed">
     <parent link="ur10e_d435_mount_link"/>

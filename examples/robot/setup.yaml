@@ -24,3 +24,16 @@ plan_poses:                                  # camtip plan --poses N: where the 
   approach_in_part: [0, 0, -1]               # the tooltip enters the hole down the part's z
   max_tilt_deg: 25                           # largest angle between the tooltip axis and the approach
   start_configuration: [3.14159, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]   # first start of the IK
+cell:                                        # what every stop and waypoint of a plan is checked against
+  camera_intrinsics: camera_info.yaml        # the D435 colour stream: the part must be in its image
+  optical_frame: camera_color_optical_frame  # the frame of that image in the URDF
+  part_points: [[0.1075, 0.0, 1.32], [0.0075, -0.1, 1.3], [0.2075, 0.1, 1.3]]   # the hole and two plate corners
+  image_margin_px: 20
+  depth_range_m: [0.15, 1.5]
+  joint_limits:                              # the controller's, tighter than the URDF's +-2 pi
+    shoulder_pan_joint: [-3.5, 3.5]
+    wrist_3_joint: [-2.5, 2.5]
+  obstacles:                                 # boxes in the robot base frame (the URDF root)
+    - {name: wall, centre_m: [-0.6, 0.0, 1.0], size_m: [0.1, 2.0, 2.0]}
+  max_joint_step_rad: 1.5
+  standoff_m: 0.05

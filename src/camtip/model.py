@@ -157,6 +157,83 @@ class PlanPoses:
 
 
 @dataclass
+class Obstacle:
+    """A box in the robot base (``cell.obstacles``): a table, a wall, a fence.
+
+    Attributes
+    ----------
+    name : str
+    bMx : ndarray, shape (4, 4)
+        Pose of the box's centre frame ``x`` in the robot base (the URDF root), m.
+    size_m : ndarray, shape (3,)
+        Edge lengths along the axes of ``x``, m.
+    """
+
+    name: str
+    bMx: np.ndarray
+    size_m: np.ndarray
+
+
+DEFAULT_MAX_JOINT_STEP_RAD = 1.5
+"""``cell.max_joint_step_rad`` by default: a larger move of one joint between stops is warned about."""
+DEFAULT_STANDOFF_M = 0.05
+"""``cell.standoff_m`` by default: the retreat along the tool axis before and after each stop."""
+DEFAULT_MIN_CLEARANCE_M = 0.005
+"""``cell.min_clearance_m`` by default: the smallest distance a waypoint keeps to obstacles and the part's plane."""
+
+
+@dataclass
+class Cell:
+    """The setup's ``cell`` section: what a plan's stops and motion must respect.
+
+    Attributes
+    ----------
+    intrinsics : camtip.io.camera_model.CameraIntrinsics or None
+        The camera (``camera_intrinsics``); None: the view of the part is not checked.
+    optical_frame : str or None
+        The URDF frame of the image (OpenCV's optical frame: z forward, x right, y down); None:
+        the setup's camera frame is that frame.
+    part_points : ndarray, shape (M, 3), or None
+        Points in the part frame the localisation must see, m; None: the hole.
+    image_margin_px : float
+    depth_range_m : tuple of 2 floats
+        Nearest and farthest depth (optical axis) of the part points, m.
+    joint_limits : dict of str to (float, float)
+        Per joint name, ``[lower, upper]`` (rad, m) replacing the URDF's.
+    obstacles : list of Obstacle
+    package_dirs : list of str
+        Folders for ``package://`` meshes, resolved against the setup file.
+    max_joint_step_rad : float
+    standoff_m : float
+    min_clearance_m : float
+    part_radius_m : float
+        The part's plane is checked within this distance of the hole, m (the rest of the
+        plane is no part).
+    joint_speed_rad_s : float
+        Speed of the joint-space moves (URScript ``v``, trajectory timing), rad/s.
+    tool_speed_m_s : float
+        Speed of the moves along the tool axis, m/s.
+    line : int or None
+    """
+
+    intrinsics: object | None = None
+    optical_frame: str | None = None
+    part_points: np.ndarray | None = None
+    image_margin_px: float = 0.0
+    depth_range_m: tuple[float, float] = (0.0, float("inf"))
+    joint_limits: dict = field(default_factory=dict)
+    obstacles: list = field(default_factory=list)
+    package_dirs: list = field(default_factory=list)
+    max_joint_step_rad: float = DEFAULT_MAX_JOINT_STEP_RAD
+    standoff_m: float = DEFAULT_STANDOFF_M
+    min_clearance_m: float = DEFAULT_MIN_CLEARANCE_M
+    part_radius_m: float = 0.5
+    joint_speed_rad_s: float = 0.5
+    tool_speed_m_s: float = 0.05
+    line: int | None = None
+
+
+@dataclass
 class Setup:
     """What a calibration needs besides the measurements.
 
@@ -188,6 +265,8 @@ class Setup:
         That model once resolved by :func:`camtip.api.load_setup` (pinocchio forward kinematics).
     plan_poses : PlanPoses or None
         The ``plan_poses`` section (``camtip plan --poses``), when the setup has one.
+    cell : Cell
+        The ``cell`` section (the checks of a plan's stops and motion); defaults when absent.
     hole_in_part_std_m, tooltip_nominal_std_m : float or None
         1-sigma drawing tolerance (per axis, m) of ``hole_in_part`` and ``tooltip_nominal``: when
         given, that point is an unknown with this prior, estimated with the camera; None: a
@@ -208,6 +287,7 @@ class Setup:
     warnings: list[str] = field(default_factory=list)
     robot: object | None = None
     plan_poses: PlanPoses | None = None
+    cell: Cell = field(default_factory=Cell)
     hole_in_part_std_m: float | None = None
     tooltip_nominal_std_m: float | None = None
 

@@ -19,6 +19,21 @@
       approach_in_part: [0, 0, -1]         # optional (this default): the tooltip enters along it
       max_tilt_deg: 25                     # optional (this default): tooltip axis vs approach
       start_configuration: [q1, ..., qn]   # optional: the inverse kinematics' first start
+    cell:                                  # optional: the checks of every stop and waypoint
+      camera_intrinsics: camera_info.yaml  # ViSP XML, ROS camera_info or OpenCV file: check the view
+      optical_frame: camera_color_optical_frame   # the URDF frame of the image (default: the camera frame)
+      part_points: [[x, y, z], ...]        # part frame, m: what the localisation must see (default: the hole)
+      image_margin_px: 20                  # how far inside the image border
+      depth_range_m: [0.2, 1.5]            # along the optical axis
+      joint_limits: {shoulder_pan_joint: [-2.5, 2.5], ...}   # replace the URDF's
+      obstacles: [{name: table, centre_m: [x, y, z], size_m: [sx, sy, sz], rpy: [r, p, y]}]  # base frame
+      package_dirs: [meshes]               # for package:// meshes of the collision geometry
+      max_joint_step_rad: 1.5              # a larger joint move between stops is warned about
+      standoff_m: 0.05                     # retreat along the tool axis around each stop
+      min_clearance_m: 0.005               # to the obstacles, the part's plane and between links
+      part_radius_m: 0.5                   # the part's plane is checked within this of the hole
+      joint_speed_rad_s: 0.5               # joint moves (URScript, trajectory times)
+      tool_speed_m_s: 0.05                 # moves along the tool axis
 """
 
 from __future__ import annotations
@@ -33,8 +48,9 @@ import yaml
 
 from .. import se3
 from ..errors import SetupError
-from ..model import (DEFAULT_OFFSET_RESOLUTION_M, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
-                     DEFAULT_ROBOT_ROTATION_RAD, DEFAULT_ROBOT_TRANSLATION_M, LocalizationNoise,
+from ..model import (DEFAULT_MAX_JOINT_STEP_RAD, DEFAULT_MIN_CLEARANCE_M, DEFAULT_OFFSET_RESOLUTION_M,
+                     DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M, DEFAULT_ROBOT_ROTATION_RAD,
+                     DEFAULT_ROBOT_TRANSLATION_M, DEFAULT_STANDOFF_M, Cell, LocalizationNoise, Obstacle,
                      PlanPoses, RobotPoseNoise, Setup)
 from ..robot.spec import REQUIRED_KEYS as ROBOT_MODEL_REQUIRED_KEYS
 from .files import atomic_write_text, comment_rows, read_text
@@ -50,7 +66,11 @@ MIN_POSITIVE = 1e-12
 
 TOP_LEVEL_KEYS = {"hole_in_part", "tooltip_nominal", "camera_nominal", "prior_std",
                   "localization_noise", "offset_resolution_m", "robot_model", "robot_pose_noise", "plan_poses",
-                  "hole_in_part_std_m", "tooltip_nominal_std_m"}
+                  "hole_in_part_std_m", "tooltip_nominal_std_m", "cell"}
+
+CELL_KEYS = {"camera_intrinsics", "optical_frame", "part_points", "image_margin_px", "depth_range_m",
+             "joint_limits", "obstacles", "package_dirs", "max_joint_step_rad", "standoff_m", "min_clearance_m",
+             "part_radius_m", "joint_speed_rad_s", "tool_speed_m_s"}
 
 DEFAULT_APPROACH_IN_PART = (0.0, 0.0, -1.0)
 """``plan_poses.approach_in_part`` by default: the tooltip enters the hole down the part's z axis."""
@@ -258,6 +278,94 @@ def _plan_poses(top: _Section) -> PlanPoses:
                      top.line("plan_poses"))
 
 
+def _wrong(section: _Section, key: str, expected: str, value: Any = None) -> SetupError:
+    """The error of a ``cell`` key of the wrong form."""
+    return SetupError(f"{section.label(key)} has the wrong form", path=section.path, line=section.line(key),
+                      expected=expected, found=_found(section.mapping[key] if value is None else value))
+
+
+def _points(section: _Section, key: str) -> np.ndarray:
+    """A list of points ``[[x, y, z], ...]`` (M, 3), m."""
+    value = section.mapping[key]
+    if (not isinstance(value, list) or not value or not all(isinstance(p, list) and len(p) == 3 for p in value)
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for p in value for v in p)):
+        raise _wrong(section, key, "a list of points [[x, y, z], ...] (m)")
+    return np.array([[section._finite(key, v, value) for v in p] for p in value], dtype=float)
+
+
+def _range(section: _Section, key: str) -> tuple[float, float]:
+    """``[lower, upper]`` with lower < upper."""
+    lower, upper = section.vector(key, 2)
+    if not lower < upper:
+        raise _wrong(section, key, "[lower, upper] with lower < upper")
+    return float(lower), float(upper)
+
+
+def _joint_limits(section: _Section) -> dict[str, tuple[float, float]]:
+    limits = section.section("joint_limits")
+    return {str(name): _range(limits, name) for name in limits.mapping}
+
+
+def _obstacle(section: _Section, index: int, value: Any) -> Obstacle:
+    item = _Section(value, f"{section.label('obstacles')}[{index}]", section.path, section.line("obstacles"))
+    item.check_keys({"name", "centre_m", "size_m", "quaternion_xyzw", "rpy"}, {"centre_m", "size_m"})
+    size = item.vector("size_m", 3)
+    if np.any(size <= 0):
+        raise _wrong(item, "size_m", "three edge lengths > 0 (m)")
+    pose = {k: v for k, v in item.mapping.items() if k in ("centre_m", "quaternion_xyzw", "rpy")}
+    if "quaternion_xyzw" not in pose and "rpy" not in pose:
+        pose["rpy"] = [0.0, 0.0, 0.0]
+    pose = _LineDict(pose)
+    pose.lines, pose.line = item.mapping.lines, item.mapping.line
+    bMx = _pose_section(_Section(pose, item.name, item.path, item.header_line), "centre_m")
+    return Obstacle(str(item.mapping.get("name", f"obstacle {index + 1}")), bMx, size)
+
+
+def _cell(top: _Section) -> Cell:
+    """The ``cell`` section (the checks of a plan's stops and motion)."""
+    section = top.section("cell")
+    section.check_keys(CELL_KEYS)
+    get = section.mapping.get
+    base = Path(top.path).parent
+    cell = Cell(line=top.line("cell"))
+    if "camera_intrinsics" in section.mapping:
+        from .camera_model import read_intrinsics  # here: only a cell with a camera reads it
+
+        if not isinstance(get("camera_intrinsics"), str):
+            raise _wrong(section, "camera_intrinsics", "a file name (ViSP XML, ROS camera_info YAML, OpenCV)")
+        cell.intrinsics = read_intrinsics(base / get("camera_intrinsics"))
+        if not cell.intrinsics.width or not cell.intrinsics.height:
+            raise _wrong(section, "camera_intrinsics", "intrinsics with the image size (width, height)",
+                         cell.intrinsics.describe())
+    if "optical_frame" in section.mapping:
+        if not isinstance(get("optical_frame"), str):
+            raise _wrong(section, "optical_frame", "a frame name of the URDF")
+        cell.optical_frame = get("optical_frame")
+    if "part_points" in section.mapping:
+        cell.part_points = _points(section, "part_points")
+    if "depth_range_m" in section.mapping:
+        cell.depth_range_m = _range(section, "depth_range_m")
+    if "joint_limits" in section.mapping:
+        cell.joint_limits = _joint_limits(section)
+    if "obstacles" in section.mapping:
+        if not isinstance(get("obstacles"), list):
+            raise _wrong(section, "obstacles", "a list of boxes {name, centre_m, size_m, rpy | quaternion_xyzw}")
+        cell.obstacles = [_obstacle(section, i, v) for i, v in enumerate(get("obstacles"))]
+    if "package_dirs" in section.mapping:
+        dirs = get("package_dirs")
+        if not isinstance(dirs, list) or not all(isinstance(d, str) for d in dirs):
+            raise _wrong(section, "package_dirs", "a list of folder names")
+        cell.package_dirs = [str(base / d) for d in dirs]
+    cell.image_margin_px = section.non_negative("image_margin_px", 0.0)
+    cell.max_joint_step_rad = section.positive("max_joint_step_rad", DEFAULT_MAX_JOINT_STEP_RAD)
+    cell.standoff_m = section.non_negative("standoff_m", DEFAULT_STANDOFF_M)
+    cell.min_clearance_m = section.non_negative("min_clearance_m", DEFAULT_MIN_CLEARANCE_M)
+    cell.part_radius_m = section.positive("part_radius_m", cell.part_radius_m)
+    cell.joint_speed_rad_s = section.positive("joint_speed_rad_s", cell.joint_speed_rad_s)
+    cell.tool_speed_m_s = section.positive("tool_speed_m_s", cell.tool_speed_m_s)
+    return cell
+
+
 def _robot_model(top: _Section) -> _LineDict:
     """The ``robot_model`` mapping (its keys checked by :func:`camtip.robot.spec.parse_spec`), refused
     here when it lacks a required key: the nominal values would otherwise be left unset (NaN)."""
@@ -357,6 +465,8 @@ def read_setup(path: str | Path, *, purpose: str = "solve") -> Setup:
         setup.robot_pose_noise_given = True
     if "plan_poses" in top.mapping:
         setup.plan_poses = _plan_poses(top)
+    if "cell" in top.mapping:
+        setup.cell = _cell(top)
     for key in ("hole_in_part_std_m", "tooltip_nominal_std_m"):
         if key in top.mapping:
             setattr(setup, key, top.positive(key, None))

@@ -27,7 +27,7 @@ plan_poses:                                  # camtip plan --poses N: where the 
 cell:                                        # what every stop and waypoint of a plan is checked against
   camera_intrinsics: camera_info.yaml        # the D435 colour stream: the part must be in its image
   optical_frame: camera_color_optical_frame  # the frame of that image in the URDF
-  part_points: [[0.1075, 0.0, 1.32], [0.0075, -0.1, 1.3], [0.2075, 0.1, 1.3]]   # the hole and two plate corners
+  part_points: [[0.1075, 0.0, 1.32], [0.0575, -0.04, 1.3], [0.1575, 0.04, 1.3]]   # the hole and two points of the plate
   image_margin_px: 20
   depth_range_m: [0.15, 1.5]
   joint_limits:                              # the controller's, tighter than the URDF's +-2 pi
@@ -37,3 +37,4 @@ cell:                                        # what every stop and waypoint of a
     - {name: wall, centre_m: [-0.6, 0.0, 1.0], size_m: [0.1, 2.0, 2.0]}
   max_joint_step_rad: 1.5
   standoff_m: 0.05
+  part_radius_m: 0.2                         # the plate around the hole: the arm stays above it

@@ -304,3 +304,27 @@ def solve(chain: Chain, bMe_target: np.ndarray, starts: list[tuple[str, np.ndarr
             x = nearest_turns(chain, x, np.zeros(chain.nv) if reference is None else reference)
             return IkSolution(x, float(np.linalg.norm(_log_error(chain, x, target)[0])), label, attempt)
     return IkSolution(None, float(best), "none", len(starts))
+
+
+def solve_all(chain: Chain, bMe_target: np.ndarray, starts: list[tuple[str, np.ndarray]], *,
+              reference: np.ndarray, tolerance: float = TOLERANCE,
+              max_iterations: int = MAX_ITERATIONS) -> list[IkSolution]:
+    """Every distinct solution (within the limits) the ``starts`` converge to, nearest ``reference`` first.
+
+    Distinct: no two within 1e-6 of each other in every joint. Each is moved by whole
+    turns nearest ``reference`` (:func:`nearest_turns`); they are sorted by their largest
+    joint move from ``reference``, so the first stays on the branch of ``reference``
+    wherever a solution there exists. Empty when no start converges.
+    """
+    pin = require("pinocchio", "robot")
+
+    target = pin.SE3(np.asarray(bMe_target, dtype=float))
+    found: list[IkSolution] = []
+    for attempt, (label, x0) in enumerate(starts, start=1):
+        x, norm = _descend(chain, x0, target, tolerance=tolerance, max_iterations=max_iterations)
+        if not (norm < tolerance and chain.within_limits(x)):
+            continue
+        x = nearest_turns(chain, x, reference)
+        if not any(np.all(np.abs(x - s.joints) < 1e-6) for s in found):
+            found.append(IkSolution(x, float(np.linalg.norm(_log_error(chain, x, target)[0])), label, attempt))
+    return sorted(found, key=lambda s: float(np.max(np.abs(s.joints - reference))))

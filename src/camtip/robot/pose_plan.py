@@ -10,17 +10,23 @@ fused uncertainty, exchange); the inverse kinematics is
 3. the chosen poses put in a short sequence (each the nearest orientation to the one
    before, from the start configuration's orientation) and solved by inverse kinematics,
    each starting from the previous pose's configuration first;
-4. a pose that no start reaches within the joint limits is recorded as unreachable, its
-   candidate removed, and step 2 runs again (from the design so far), until every chosen
-   pose is reached.
+   keeping the arm on one branch: the solution from the previous stop is kept when it passes
+   the checks and no joint moves more than ``cell.max_joint_step_rad``; else every start is
+   tried and the passing solution of the smallest largest joint move is kept;
+4. every stop is checked (:mod:`camtip.robot.cell`: joint limits, the camera's view of the
+   part, the part's plane, obstacles, collisions) and the motion through the stops
+   (:mod:`camtip.robot.motion`) too;
+5. a pose that no start reaches, or that fails a check, or whose motion does, is recorded,
+   its candidate removed, and step 2 runs again (from the design so far), until every
+   chosen pose passes.
 
 The poses reported are the forward kinematics of the configurations found (not the
-targets): what the robot will do. No collision is checked.
+targets): what the robot will do.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -28,8 +34,10 @@ from .. import se3
 from ..errors import SetupError
 from ..estimation import pose_design as design
 from ..model import Setup
-from .inverse_kinematics import Chain, IkSolution, default_starts, load_chain, reach, solve
+from .cell import CellModel, StopCheck, load_cell, with_joint_limits
+from .inverse_kinematics import Chain, IkSolution, default_starts, load_chain, reach, solve, solve_all
 from .kinematics import urdf_path_of
+from .motion import Motion, plan_motion
 
 RANDOM_DRAWS = 25
 """Seeded draws of random orientations for the comparison; their median is reported."""
@@ -50,9 +58,17 @@ class Unreachable:
     """Smallest ``|log6|`` reached (m and rad mixed); infinite when beyond the arm's length."""
     attempts: int
     """Starts tried (0: beyond the arm's length, :func:`camtip.robot.inverse_kinematics.reach`)."""
+    reason: str | None = None
+    """The check it failed once reached (:mod:`camtip.robot.cell`, :mod:`camtip.robot.motion`), or None."""
+
+    @property
+    def failed(self) -> str:
+        """What stopped it, in a word or two: ``out of reach`` or the check (``camera view``, ...)."""
+        return "out of reach" if self.reason is None else self.reason.split(":")[0]
 
     def describe(self) -> str:
-        why = (f"best of {self.attempts} starts missed by {self.error:.3g}" if self.attempts
+        why = (self.reason if self.reason is not None
+               else f"best of {self.attempts} starts missed by {self.error:.3g}" if self.attempts
                else "beyond the arm's length")
         return (f"tilt {np.degrees(self.tilt_rad):.1f} deg about azimuth {np.degrees(self.azimuth_rad):.0f} deg, "
                 f"turn {np.degrees(self.turn_rad):+.0f} deg ({why})")
@@ -113,6 +129,12 @@ class PosePlan:
     candidates : int
     geometry : camtip.estimation.pose_design.Geometry
     setup : Setup
+    checks : list of camtip.robot.cell.StopCheck
+        Per stop: the part's pixel box and depth, the clearance, the largest joint move from
+        the stop before (the first: from the start configuration).
+    motion : camtip.robot.motion.Motion or None
+        The checked motion from the start through every stop and back.
+    cell : camtip.robot.cell.CellModel or None
     warnings : list of str
     """
 
@@ -131,6 +153,9 @@ class PosePlan:
     candidates: int
     geometry: design.Geometry
     setup: Setup
+    checks: list[StopCheck] = field(default_factory=list)
+    motion: Motion | None = None
+    cell: CellModel | None = None
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -183,16 +208,83 @@ def _sequence(bRe: np.ndarray, home: np.ndarray) -> np.ndarray:
     return np.array(order, dtype=int)
 
 
-def _solve_sequence(chain: Chain, targets: np.ndarray, start: np.ndarray | None,
-                    rng: np.random.Generator) -> list[IkSolution]:
-    solutions, previous = [], start
-    for target in targets:
-        solution = solve(chain, target, default_starts(chain, rng, previous),
-                         reference=np.zeros(chain.nv) if previous is None else previous)
-        solutions.append(solution)
+def _stop_solution(chain: Chain, cell: CellModel, target: np.ndarray, previous: np.ndarray | None,
+                   rng: np.random.Generator, strict: bool,
+                   home: np.ndarray | None = None) -> tuple[IkSolution, StopCheck | None]:
+    """The configuration of one stop on the branch of ``previous`` (see the module docstring) and its check.
+
+    Tried in turn, the first that passes the checks is kept: the descent from ``previous``
+    (the same branch), the descent from ``home`` (the pose's solution on the start
+    configuration's branch, :func:`_screen`), then every start of
+    :func:`~camtip.robot.inverse_kinematics.default_starts`, nearest ``previous`` first; with
+    ``strict`` one of these last moves no joint by more than ``cell.max_joint_step_rad`` (a
+    change of branch is refused). Returns the solution (``joints`` None when none passed)
+    and the check that failed (None when no start reached the pose).
+    """
+    bound = cell.cell.max_joint_step_rad
+    starts = default_starts(chain, rng, previous)
+    reference = np.zeros(chain.nv) if previous is None else previous
+    failed = None
+    for label, x0 in ([] if previous is None else starts[:1]) + ([] if home is None else [("the start's branch", home)]):
+        solution = solve(chain, target, [(label, x0)], reference=reference)
+        if solution.reached:
+            check = cell.check(solution.joints, previous)
+            if check.passed:
+                return solution, check
+            failed = failed or check
+    found = solve_all(chain, target, starts, reference=reference)
+    if not found:
+        return solve(chain, target, starts[:1], reference=reference), failed
+    checks = [cell.check(s.joints, previous) for s in found]
+    for solution, check in zip(found, checks):
+        if check.passed and (not strict or check.largest_move_rad is None or check.largest_move_rad <= bound):
+            return solution, check
+    check = failed or (_too_far(checks[0], bound) if checks[0].passed else checks[0])
+    return IkSolution(None, found[0].error, "none", len(starts)), check
+
+
+def _too_far(check: StopCheck, bound: float) -> StopCheck:
+    """``check`` failed for its largest joint move above ``bound`` (rad)."""
+    return replace(check, passed=False, reason=f"joint step: {check.largest_move_joint} moves "
+                                               f"{check.largest_move_rad:.2f} rad (more than "
+                                               f"cell.max_joint_step_rad {bound:g})")
+
+
+def _joint_sequence(configurations: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """An order of configurations (N, nv) from ``start`` of small joint steps.
+
+    The greedy nearest (largest joint move) first, then 2-opt reversals while they lower the
+    sum of the squared largest joint moves (which splits one long move into shorter ones).
+    """
+    left, order, current = list(range(len(configurations))), [], start
+    while left:
+        k = left.pop(int(np.argmin([np.max(np.abs(configurations[k] - current)) for k in left])))
+        order.append(k)
+        current = configurations[k]
+    path = np.vstack([start, configurations])
+    cost = lambda o: float(np.sum(np.max(np.abs(np.diff(path[[0] + [k + 1 for k in o]], axis=0)), axis=1) ** 2))  # noqa: E731
+    best, improved = cost(order), len(order) <= 30  # 2-opt only for short plans (quadratic passes)
+    while improved:
+        improved = False
+        for i in range(len(order) - 1):
+            for j in range(i + 1, len(order)):
+                trial = order[:i] + order[i:j + 1][::-1] + order[j + 1:]
+                value = cost(trial)
+                if value < best - 1e-12:
+                    order, best, improved = trial, value, True
+    return np.array(order, dtype=int)
+
+
+def _solve_sequence(chain: Chain, cell: CellModel, targets: np.ndarray, start: np.ndarray | None,
+                    rng: np.random.Generator, strict: bool,
+                    homes: list) -> list[tuple[IkSolution, StopCheck | None]]:
+    solved, previous = [], start
+    for target, home in zip(targets, homes):
+        solution, check = _stop_solution(chain, cell, target, previous, rng, strict, home)
+        solved.append((solution, check))
         if solution.reached:
             previous = solution.joints
-    return solutions
+    return solved
 
 
 def _reached_well(geometry: design.Geometry, chain: Chain, solution: IkSolution) -> bool:
@@ -250,6 +342,80 @@ def _nothing_reached(setup: Setup, geometry: design.Geometry, centre: np.ndarray
         found=f"the approach pointing {way}, every candidate out of reach")
 
 
+def _nothing_passed(setup: Setup, geometry: design.Geometry, centre: np.ndarray, radius: float,
+                    rejected: list[Unreachable]) -> SetupError:
+    """The error when no candidate passes: :func:`_nothing_reached` when none was reached, else what failed."""
+    checked = [u for u in rejected if u.reason is not None]
+    if not checked:
+        return _nothing_reached(setup, geometry, centre, radius, len(rejected))
+    tally: dict[str, int] = {}
+    for u in rejected:
+        tally[u.failed] = tally.get(u.failed, 0) + 1
+    counts = ", ".join(f"{n} {what}" for what, n in sorted(tally.items(), key=lambda t: -t[1]))
+    return SetupError(f"no candidate pose passes the cell's checks ({len(rejected)} tried: {counts}); for example "
+                      + "; ".join(u.describe() for u in checked[:3]), path=setup.path, line=setup.plan_poses.line,
+                      expected="a part placement, approach and cell (limits, camera, obstacles) that leave poses "
+                               "the robot can reach and the camera sees from", found=counts)
+
+
+def _unseen(cell: CellModel, candidates, targets: np.ndarray, allowed: np.ndarray) -> list[Unreachable]:
+    """The allowed candidates from whose pose the camera does not see the part points, disallowed.
+
+    The view depends on the end-effector pose only: it is checked before any inverse kinematics.
+    """
+    if cell.cell.intrinsics is None:
+        return []
+    rejected = []
+    for k in np.flatnonzero(allowed):
+        seen = cell.view(targets[k], cell.bMo, cell.part_points)
+        if not seen.sees_all:
+            allowed[k] = False
+            rejected.append(Unreachable(float(candidates.tilt_rad[k]), float(candidates.azimuth_rad[k]),
+                                        float(candidates.turn_rad[k]), 0.0, 0, f"camera view: {seen.reason}"))
+    return rejected
+
+
+def _screen(cell: CellModel, candidates, targets: np.ndarray, allowed: np.ndarray,
+            start: np.ndarray | None) -> tuple[dict, list[Unreachable]]:
+    """Each allowed candidate's solution on the branch of the start configuration, checked.
+
+    One descent from ``start`` per candidate; a candidate it reaches whose solution fails a
+    check (the part's plane, a collision) is disallowed: its other solutions are on other
+    branches, far from the start. Returns ``{candidate: joints}`` of the passing ones and
+    the rejected. Nothing without a start configuration.
+    """
+    if start is None:
+        return {}, []
+    homes, rejected = {}, []
+    for k in np.flatnonzero(allowed):
+        solution = solve(cell.chain, targets[k], [("the start configuration", start)], reference=start)
+        if not solution.reached:
+            continue
+        check = cell.check(solution.joints, view=False)
+        if check.passed:
+            homes[int(k)] = solution.joints
+        else:
+            allowed[k] = False
+            rejected.append(Unreachable(float(candidates.tilt_rad[k]), float(candidates.azimuth_rad[k]),
+                                        float(candidates.turn_rad[k]), solution.error, 1, check.reason))
+    return homes, rejected
+
+
+def _step_warnings(chain: Chain, cell: CellModel, configurations: np.ndarray, start: np.ndarray | None) -> list[str]:
+    """A warning per move between consecutive stops (from the start first) of a joint by more than the bound."""
+    bound = cell.cell.max_joint_step_rad
+    path = configurations if start is None else np.vstack([start, configurations])
+    first = 1 if start is None else 0
+    warnings = []
+    for k, (a, b) in enumerate(zip(path, path[1:])):
+        for name, step in zip(chain.joint_names, np.abs(b - a)):
+            if step > bound:
+                where = f"from stop {k + first} to stop {k + first + 1}" if k + first else "from the start to stop 1"
+                warnings.append(f"{name} moves {step:.2f} rad {where}, more than cell.max_joint_step_rad {bound:g} "
+                                "(no passing order or solution keeps it smaller)")
+    return warnings
+
+
 def _random_comparison(geometry, noise, count, seed, turn_range_rad, home) -> RandomComparison:
     rng = np.random.default_rng(seed)
     predictions = []
@@ -264,6 +430,61 @@ def _random_comparison(geometry, noise, count, seed, turn_range_rad, home) -> Ra
                       if turn_range_rad > 0 else ", not turned")
                    + f"; the draw of median camera-rotation uncertainty among {RANDOM_DRAWS} (seed {seed})")
     return RandomComparison(median, totals, turn_range_rad, seed, description)
+
+
+@dataclass
+class _Search:
+    """The loop of the module docstring's steps 2-5 over the candidates of one plan."""
+
+    setup: Setup
+    geometry: design.Geometry
+    chain: Chain
+    cell: CellModel
+    candidates: object
+    targets: np.ndarray
+    infos: np.ndarray
+    noise: design.Noise
+    count: int
+    start: np.ndarray | None
+    home: np.ndarray
+    seed: int
+    rejected_before: list = field(default_factory=list)
+    homes: dict = field(default_factory=dict)
+
+    def run(self, allowed: np.ndarray, *, strict: bool, rng: np.random.Generator):
+        """Choose, solve, check until every stop and the motion pass: ``(choice, solved, motion, rejected)``.
+
+        ``allowed`` (candidates,) is updated; ``strict``: joint steps above the bound fail too.
+        """
+        candidates, rejected, choice = self.candidates, [], None
+        while True:
+            if not allowed.any():
+                centre, radius = reach(self.chain)
+                raise _nothing_passed(self.setup, self.geometry, centre, radius, self.rejected_before + rejected)
+            choice = design.choose_poses(self.infos, self.count, self.noise.prior_information, allowed=allowed,
+                                         start=choice, seed=self.seed)
+            homes = [self.homes.get(int(k)) for k in choice]
+            if self.start is not None and all(h is not None for h in homes):
+                choice = choice[_joint_sequence(np.array(homes), self.start)]
+            else:
+                choice = choice[_sequence(candidates.bRe[choice], self.home)]
+            solved = _solve_sequence(self.chain, self.cell, self.targets[choice], self.start, rng, strict,
+                                     [self.homes.get(int(k)) for k in choice])
+            failed = {i: (None if c is None else c.reason) for i, (s, c) in enumerate(solved)
+                      if not _reached_well(self.geometry, self.chain, s)}
+            motion = None
+            if not failed:
+                motion = plan_motion(self.cell, np.array([s.joints for s, _ in solved]), self.start)
+                failed = {k: why for k, why in motion.failures if k >= 0}
+            if not failed:
+                return choice, solved, motion, rejected
+            for i, why in failed.items():
+                k = choice[i]
+                if allowed[k]:
+                    allowed[k] = False
+                    rejected.append(Unreachable(float(candidates.tilt_rad[k]), float(candidates.azimuth_rad[k]),
+                                                float(candidates.turn_rad[k]), solved[i][0].error,
+                                                solved[i][0].attempts, why))
 
 
 def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
@@ -302,8 +523,15 @@ def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
         urdf, frame = setup.robot.spec.urdf, setup.robot.spec.end_effector_frame
     else:  # a setup built in code: robot_model with urdf and end_effector_frame only
         urdf, frame = urdf_path_of(setup)
-    chain = load_chain(urdf, frame)
+    chain = with_joint_limits(load_chain(urdf, frame), setup)
     start = _start_configuration(setup, chain, urdf)
+    cell = load_cell(setup, chain, urdf, geometry.bMo)
+    inside = cell.hole_inside()
+    if inside is not None:
+        raise SetupError(f"the hole {np.round(geometry.hole_in_base, 3).tolist()} m (robot base) lies inside {inside}: "
+                         "no pose can put the tooltip there", path=setup.path, line=setup.plan_poses.line,
+                         expected="plan_poses.part_in_base placing the hole in free space in front of the robot",
+                         found=f"the hole inside {inside}")
     home = chain.forward(np.zeros(chain.nv) if start is None else start)[:3, :3]
     candidates = design.candidate_orientations(geometry, home)
     targets = design.poses_at_hole(geometry, candidates.bRe)
@@ -312,32 +540,27 @@ def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
     allowed = np.linalg.norm(targets[:, :3, 3] - centre, axis=1) <= radius  # the others cannot be reached
     unreachable = [Unreachable(float(candidates.tilt_rad[k]), float(candidates.azimuth_rad[k]),
                                float(candidates.turn_rad[k]), float("inf"), 0) for k in np.flatnonzero(~allowed)]
+    unreachable += _unseen(cell, candidates, targets, allowed)
+    homes, rejected = _screen(cell, candidates, targets, allowed, start)
+    unreachable += rejected
     rng = np.random.default_rng(seed)
-    choice = None
-    while True:
-        if not allowed.any():
-            raise _nothing_reached(setup, geometry, centre, radius, len(unreachable))
-        choice = design.choose_poses(infos, count, noise.prior_information, allowed=allowed, start=choice, seed=seed)
-        choice = choice[_sequence(candidates.bRe[choice], home)]
-        solutions = _solve_sequence(chain, targets[choice], start, rng)
-        failed = [i for i, s in enumerate(solutions) if not _reached_well(geometry, chain, s)]
-        if not failed:
-            break
-        for i in failed:
-            k = choice[i]
-            if allowed[k]:
-                allowed[k] = False
-                unreachable.append(Unreachable(float(candidates.tilt_rad[k]), float(candidates.azimuth_rad[k]),
-                                               float(candidates.turn_rad[k]), solutions[i].error,
-                                               solutions[i].attempts))
+    search = _Search(setup, geometry, chain, cell, candidates, targets, infos, noise, count, start, home, seed,
+                     unreachable, homes)
+    try:
+        choice, solved, motion, rejected = search.run(allowed.copy(), strict=True, rng=rng)
+    except SetupError:  # every choice moves a joint too far somewhere: allow it, with a warning
+        choice, solved, motion, rejected = search.run(allowed.copy(), strict=False, rng=rng)
+    unreachable += rejected
+    solutions = [s for s, _ in solved]
     configurations = np.array([s.joints for s in solutions])
     bMe = np.array([chain.forward(q) for q in configurations])
-    warnings = list(setup.warnings)
+    warnings = list(setup.warnings) + cell.warnings + _step_warnings(chain, cell, configurations, start)
+    warnings += [f"the motion: {why}" for k, why in motion.failures if k < 0]
     if unreachable:
         warnings.append(f"{len(unreachable)} candidate pose(s) could not be reached within the joint limits "
                         "(inverse kinematics from the previous pose's configuration, the neutral one, the middle "
-                        "of the limits and random ones within them); other candidates were chosen: "
-                        + "; ".join(u.describe() for u in unreachable[:5])
+                        "of the limits and random ones within them) or failed the cell's checks; other candidates "
+                        "were chosen: " + "; ".join(u.describe() for u in unreachable[:5])
                         + (f"; and {len(unreachable) - 5} more" if len(unreachable) > 5 else ""))
     chosen = candidates.subset(choice)
     return PosePlan(
@@ -347,4 +570,5 @@ def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
         predicted=design.predict(geometry, bMe, noise),
         random=_random_comparison(geometry, noise, count, seed + 1, 0.0, home),
         random_turned=_random_comparison(geometry, noise, count, seed + 2, SIMULATE_TURN_RAD, home),
-        unreachable=unreachable, candidates=len(candidates), geometry=geometry, setup=setup, warnings=warnings)
+        unreachable=unreachable, candidates=len(candidates), geometry=geometry, setup=setup,
+        checks=[c for _, c in solved], motion=motion, cell=cell, warnings=warnings)

@@ -520,7 +520,8 @@ MAX_PLANNED_POSES = 200
 
 
 def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | None = None,
-               out_path: str | Path | None = None, seed: int = 0):
+               out_path: str | Path | None = None, seed: int = 0, urscript_path: str | Path | None = None,
+               trajectory_path: str | Path | None = None, waypoints_path: str | Path | None = None):
     """Plan the robot poses of a fused calibration: ``poses`` orientations in front of the hole.
 
     See :mod:`camtip.robot.pose_plan` and ``docs/plan-poses.md``.
@@ -538,6 +539,9 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
         Write the configurations CSV (header: joint names; one row per pose, rad) there.
     seed : int
         The same inputs and seed give the same plan.
+    urscript_path, trajectory_path, waypoints_path : path, optional
+        Write the motion through the stops (:mod:`camtip.io.motion_files`) there: a UR
+        program, a ROS ``trajectory_msgs/JointTrajectory`` YAML, a waypoints CSV.
 
     Returns
     -------
@@ -564,10 +568,15 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
                          found="no such key")
     inputs = [setup_path] + [p for p in (setup.robot.spec.urdf, setup.robot.spec.srdf, setup.robot.spec.part_urdf)
                              if p is not None]
-    refuse_overwriting_inputs([json_path, out_path], inputs)
-    if json_path is not None and out_path is not None and Path(json_path).resolve() == Path(out_path).resolve():
-        raise InputError("--json and --out name the same file", path=str(out_path),
-                         expected="two different output files")
+    outputs = {"--json": json_path, "--out": out_path, "--urscript": urscript_path, "--trajectory": trajectory_path,
+               "--waypoints": waypoints_path}
+    refuse_overwriting_inputs(list(outputs.values()), inputs)
+    given = [(option, Path(path).resolve()) for option, path in outputs.items() if path is not None]
+    for i, (option, path) in enumerate(given):
+        for other, other_path in given[i + 1:]:
+            if path == other_path:
+                raise InputError(f"{option} and {other} name the same file", path=str(path),
+                                 expected="different output files")
     if setup.localization_noise is None:
         setup.localization_noise = CELL_LOCALIZATION_NOISE
         setup.warnings.append("the setup gives no localization_noise: the UR10e cell's (3, 1, 1 mm along the "
@@ -580,6 +589,14 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
         write_configurations_csv(out_path, result.joint_names, result.configurations, header)
     if json_path is not None:
         write_pose_plan_json(json_path, result)
+    if result.motion is not None and any(p is not None for p in (urscript_path, trajectory_path, waypoints_path)):
+        from .io.motion_files import write_motion_files
+
+        write_motion_files(result.motion, urscript=urscript_path, trajectory=trajectory_path,
+                           waypoints=waypoints_path, joint_speed_rad_s=setup.cell.joint_speed_rad_s,
+                           tool_speed_m_s=setup.cell.tool_speed_m_s,
+                           header=f"camtip plan --poses {poses}: the motion from the start through every stop and "
+                                  f"back (setup {Path(setup_path).name})")
     return result
 
 

@@ -260,7 +260,9 @@ robot poses (--poses N; the setup needs robot_model and plan_poses):
      plan_poses.max_tilt_deg and turned about the tooltip axis, chosen for the
      smallest predicted camera uncertainty; each reached by joint values within
      the URDF's limits (configurations.csv: joint names, then one row per pose, rad).
-  2. Run the configurations on the robot, in order (no collision was checked).
+  2. Run the motion on the robot (--urscript, --trajectory or --waypoints: from
+     the start through every stop and back, checked against the setup's cell:
+     limits, camera view, the part's plane, obstacles, collisions).
   3. At each, align the tooltip with the hole with the widget and save one line.
   4. camtip solve LINES.csv --setup SETUP --robot-poses plan.json
      (or --robot-poses configurations.csv): line i was taken at pose i.
@@ -287,6 +289,12 @@ def _add_plan(subparsers) -> None:
     parser.add_argument("--tilt-deg", type=float, default=None, help="tilt of the tool at each measurement "
                                                                      "(default 25)")
     parser.add_argument("--json", dest="json_path", help="write the plan JSON here")
+    parser.add_argument("--urscript", metavar="FILE", help="with --poses: write the motion as a UR program "
+                                                          "(movej/movel, a popup at each stop)")
+    parser.add_argument("--trajectory", metavar="FILE", help="with --poses: write the motion as a ROS "
+                                                            "trajectory_msgs/JointTrajectory (YAML)")
+    parser.add_argument("--waypoints", metavar="FILE", help="with --poses: write the motion's waypoints (CSV: "
+                                                           "joint names, kind, stop, move, time_s)")
     parser.add_argument("--csv", dest="csv_path", help="write the operator's CSV (slider values, mm) here")
     parser.add_argument("--seed", type=int, default=0, help="with --poses: seed of the random starts and of the "
                                                             "random comparison (default 0)")
@@ -308,15 +316,19 @@ def _run_plan(args) -> int:
                              "setup's plan_poses.max_tilt_deg)", found=" ".join(offset_options))
         from .api import plan_poses, pose_plan_text
 
-        result = plan_poses(args.setup, args.poses, json_path=args.json_path, out_path=args.out_path, seed=args.seed)
+        result = plan_poses(args.setup, args.poses, json_path=args.json_path, out_path=args.out_path, seed=args.seed,
+                            urscript_path=args.urscript, trajectory_path=args.trajectory,
+                            waypoints_path=args.waypoints)
         print(pose_plan_text(result, json_path=args.json_path, out_path=args.out_path))
-        for path in (args.json_path, args.out_path):
+        for path in (args.json_path, args.out_path, args.urscript, args.trajectory, args.waypoints):
             if path:
                 print(f"wrote {path}")
         return 0
-    if args.out_path is not None:
-        raise InputError("--out writes the configurations of a pose plan", expected="--poses N with --out",
-                         found="--out without --poses")
+    for option, value in (("--out", args.out_path), ("--urscript", args.urscript), ("--trajectory", args.trajectory),
+                          ("--waypoints", args.waypoints)):
+        if value is not None:
+            raise InputError(f"{option} writes a file of a pose plan", expected=f"--poses N with {option}",
+                             found=f"{option} without --poses")
     from .api import plan, plan_text
 
     result = plan(args.setup, measurements=args.measurements, offsets_path=args.offsets,

@@ -6,8 +6,11 @@ kinematics of the configurations, URDF root frame, m), ``offsets`` (N x 3, m, en
 frame), ``predicted_std`` (``camera_rotation_rad``, ``camera_translation_m``, ``tooltip_m``:
 per axis of the end-effector frame), ``random_orientations`` and
 ``random_turned_orientations`` (the same prediction for random orientations, with how they
-were drawn), and the details: orientations, inverse-kinematics starts, unreachable
-candidates, the geometry assumed, the camera covariance, warnings.
+were drawn), ``stops`` (per stop, :mod:`camtip.robot.cell`: ``pixel_box``, ``depth_m``,
+``clearance_m``, ``nearest``, ``largest_joint_move`` and its joint), ``motion`` (the
+waypoints from the start through every stop and back, :mod:`camtip.robot.motion`), and the
+details: orientations, inverse-kinematics starts, unreachable candidates, the geometry
+assumed, the camera covariance, warnings.
 """
 
 from __future__ import annotations
@@ -69,8 +72,28 @@ def pose_plan_to_dict(plan) -> dict:
         "covariance_xi": plan.predicted.covariance.tolist(),
         "unobservable": [{"kind": d.kind, "twist": d.twist.tolist(), "description": d.description,
                           "information_ratio": d.information_ratio} for d in plan.predicted.unobservable],
+        "stops": [_check(c) for c in plan.checks],
+        "motion": None if plan.motion is None else _motion(plan.motion),
         "warnings": list(plan.warnings),
     }
+
+
+def _check(check) -> dict:
+    """The per-stop checks: the part's pixel box (u_min, v_min, u_max, v_max; null without intrinsics) and depth,
+    the clearance and what it is to, the largest joint move from the stop before."""
+    return {"passed": check.passed, "pixel_box": None if check.pixel_box is None else list(check.pixel_box),
+            "depth_m": None if check.depth_m is None else list(check.depth_m),
+            "clearance_m": check.clearance_m if np.isfinite(check.clearance_m) else None,
+            "nearest": check.nearest, "largest_joint_move": check.largest_move_rad,
+            "largest_joint_move_joint": check.largest_move_joint}
+
+
+def _motion(motion) -> dict:
+    return {"waypoints": [{"kind": w.kind, "stop": w.stop, "move": w.move, "time_s": w.time_s,
+                           "positions": w.joints.tolist()} for w in motion.waypoints],
+            "samples_checked": motion.samples,
+            "clearance_m": motion.clearance_m if np.isfinite(motion.clearance_m) else None,
+            "nearest": motion.nearest}
 
 
 def write_pose_plan_json(path: str | Path, plan) -> None:

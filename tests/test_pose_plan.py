@@ -50,6 +50,8 @@ def _copy_example(tmp_path: Path, *, wrist_limit: float | None = None, translati
     setup = folder / "setup.yaml"
     text = setup.read_text()
     text = re.sub(r"\n  start_configuration:.*", "", text)  # the tight cell cannot start there
+    if wrist_limit is not None:  # the URDF's limit, not the cell's
+        text = re.sub(r"\n    wrist_3_joint: .*", "", text)
     if translation is not None:
         text = text.replace("translation_m: [0.7, 0.1, -0.4]", f"translation_m: {translation}")
     setup.write_text(text)

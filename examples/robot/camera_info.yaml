@@ -1,4 +1,4 @@
-# The RealSense D435 colour stream of the UR10e pointing cell (FACTS.md: its camera_info,
+# The RealSense D435 colour stream of the UR10e pointing cell (its published camera_info,
 # distortion not recorded), as ROS camera_calibration writes it.
 image_width: 640
 image_height: 480

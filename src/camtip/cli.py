@@ -260,9 +260,10 @@ robot poses (--poses N; the setup needs robot_model and plan_poses):
      plan_poses.max_tilt_deg and turned about the tooltip axis, chosen for the
      smallest predicted camera uncertainty; each reached by joint values within
      the URDF's limits (configurations.csv: joint names, then one row per pose, rad).
-  2. Run the motion on the robot (--urscript, --trajectory or --waypoints: from
-     the start through every stop and back, checked against the setup's cell:
-     limits, camera view, the part's plane, obstacles, collisions).
+  2. Run the configurations on the robot, in order: --urscript, --trajectory or
+     --waypoints write the motion from the start through every stop and back,
+     checked against the setup's cell (limits, camera view, the part's plane,
+     obstacles, collisions).
   3. At each, align the tooltip with the hole with the widget and save one line.
   4. camtip solve LINES.csv --setup SETUP --robot-poses plan.json
      (or --robot-poses configurations.csv): line i was taken at pose i.

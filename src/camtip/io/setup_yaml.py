@@ -68,9 +68,6 @@ TOP_LEVEL_KEYS = {"hole_in_part", "tooltip_nominal", "camera_nominal", "prior_st
                   "localization_noise", "offset_resolution_m", "robot_model", "robot_pose_noise", "plan_poses",
                   "hole_in_part_std_m", "tooltip_nominal_std_m", "cell"}
 
-CELL_KEYS = {"camera_intrinsics", "optical_frame", "part_points", "image_margin_px", "depth_range_m",
-             "joint_limits", "obstacles", "package_dirs", "max_joint_step_rad", "standoff_m", "min_clearance_m",
-             "part_radius_m", "joint_speed_rad_s", "tool_speed_m_s"}
 
 DEFAULT_APPROACH_IN_PART = (0.0, 0.0, -1.0)
 """``plan_poses.approach_in_part`` by default: the tooltip enters the hole down the part's z axis."""
@@ -324,7 +321,9 @@ def _obstacle(section: _Section, index: int, value: Any) -> Obstacle:
 def _cell(top: _Section) -> Cell:
     """The ``cell`` section (the checks of a plan's stops and motion)."""
     section = top.section("cell")
-    section.check_keys(CELL_KEYS)
+    section.check_keys({"camera_intrinsics", "optical_frame", "part_points", "image_margin_px", "depth_range_m",
+                        "joint_limits", "obstacles", "package_dirs", "max_joint_step_rad", "standoff_m",
+                        "min_clearance_m", "part_radius_m", "joint_speed_rad_s", "tool_speed_m_s"})
     get = section.mapping.get
     base = Path(top.path).parent
     cell = Cell(line=top.line("cell"))

@@ -234,7 +234,8 @@ def _stop_solution(chain: Chain, cell: CellModel, target: np.ndarray, previous: 
             failed = failed or check
     found = solve_all(chain, target, starts, reference=reference)
     if not found:
-        return solve(chain, target, starts[:1], reference=reference), failed
+        return IkSolution(None, solve(chain, target, starts[:1], reference=reference).error, "none",
+                          len(starts)), failed
     checks = [cell.check(s.joints, previous) for s in found]
     for solution, check in zip(found, checks):
         if check.passed and (not strict or check.largest_move_rad is None or check.largest_move_rad <= bound):
@@ -375,6 +376,22 @@ def _unseen(cell: CellModel, candidates, targets: np.ndarray, allowed: np.ndarra
     return rejected
 
 
+def _branch_of(cell: CellModel, candidates, targets: np.ndarray, allowed: np.ndarray, *,
+               rng_seed: int) -> np.ndarray | None:
+    """Without a start configuration, the branch to keep: the passing solution of the least tilted, least
+    turned allowed candidate nearest the neutral configuration (None when it has none)."""
+    allowed_k = np.flatnonzero(allowed)
+    if not len(allowed_k):
+        return None
+    k = allowed_k[np.lexsort((np.abs(candidates.turn_rad[allowed_k]), candidates.tilt_rad[allowed_k]))[0]]
+    rng = np.random.default_rng(rng_seed)
+    chain = cell.chain
+    for solution in solve_all(chain, targets[k], default_starts(chain, rng), reference=np.zeros(chain.nv)):
+        if cell.check(solution.joints, view=False).passed:
+            return solution.joints
+    return None
+
+
 def _screen(cell: CellModel, candidates, targets: np.ndarray, allowed: np.ndarray,
             start: np.ndarray | None) -> tuple[dict, list[Unreachable]]:
     """Each allowed candidate's solution on the branch of the start configuration, checked.
@@ -450,6 +467,8 @@ class _Search:
     seed: int
     rejected_before: list = field(default_factory=list)
     homes: dict = field(default_factory=dict)
+    branch: np.ndarray | None = None
+    """The configuration whose branch the stops keep: the start, or :func:`_branch_of`."""
 
     def run(self, allowed: np.ndarray, *, strict: bool, rng: np.random.Generator):
         """Choose, solve, check until every stop and the motion pass: ``(choice, solved, motion, rejected)``.
@@ -464,11 +483,11 @@ class _Search:
             choice = design.choose_poses(self.infos, self.count, self.noise.prior_information, allowed=allowed,
                                          start=choice, seed=self.seed)
             homes = [self.homes.get(int(k)) for k in choice]
-            if self.start is not None and all(h is not None for h in homes):
-                choice = choice[_joint_sequence(np.array(homes), self.start)]
+            if self.branch is not None and all(h is not None for h in homes):
+                choice = choice[_joint_sequence(np.array(homes), self.branch)]
             else:
                 choice = choice[_sequence(candidates.bRe[choice], self.home)]
-            solved = _solve_sequence(self.chain, self.cell, self.targets[choice], self.start, rng, strict,
+            solved = _solve_sequence(self.chain, self.cell, self.targets[choice], self.branch, rng, strict,
                                      [self.homes.get(int(k)) for k in choice])
             failed = {i: (None if c is None else c.reason) for i, (s, c) in enumerate(solved)
                       if not _reached_well(self.geometry, self.chain, s)}
@@ -477,6 +496,8 @@ class _Search:
                 motion = plan_motion(self.cell, np.array([s.joints for s, _ in solved]), self.start)
                 failed = {k: why for k, why in motion.failures if k >= 0}
             if not failed:
+                if self.start is None and solved:  # the first stop's move was from the branch, not a start
+                    solved[0] = (solved[0][0], replace(solved[0][1], largest_move_rad=None, largest_move_joint=None))
                 return choice, solved, motion, rejected
             for i, why in failed.items():
                 k = choice[i]
@@ -541,11 +562,12 @@ def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
     unreachable = [Unreachable(float(candidates.tilt_rad[k]), float(candidates.azimuth_rad[k]),
                                float(candidates.turn_rad[k]), float("inf"), 0) for k in np.flatnonzero(~allowed)]
     unreachable += _unseen(cell, candidates, targets, allowed)
-    homes, rejected = _screen(cell, candidates, targets, allowed, start)
+    branch = start if start is not None else _branch_of(cell, candidates, targets, allowed, rng_seed=seed)
+    homes, rejected = _screen(cell, candidates, targets, allowed, branch)
     unreachable += rejected
     rng = np.random.default_rng(seed)
     search = _Search(setup, geometry, chain, cell, candidates, targets, infos, noise, count, start, home, seed,
-                     unreachable, homes)
+                     unreachable, homes, branch)
     try:
         choice, solved, motion, rejected = search.run(allowed.copy(), strict=True, rng=rng)
     except SetupError:  # every choice moves a joint too far somewhere: allow it, with a warning

@@ -16,12 +16,21 @@ the trials where every measurement was kept (the prediction is for those), their
 the same for the translation (mm) and the tooltip (mm), the trials with a rejection, and
 the planned rotation RMS over the row's.
 
-    PYTHONPATH=src python bench/plan_poses.py [--trials 150] [--seed 0] [--poses 4 6]
+    PYTHONPATH=src python bench/plan_poses.py [--trials 150] [--seed 0] [--poses 4 6] [--timing 4 8]
+
+``--timing N ...`` first times ``camtip plan --setup examples/robot/setup.yaml --poses N``
+with the motion files (a fresh process each: start-up, the design, the inverse kinematics
+and every check of the cell), best of ``--repeat`` runs, and prints what was checked;
+``--trials 0`` skips the Monte Carlo.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -44,12 +53,41 @@ def rows(plan, count):
         geometry, pd.random_orientations(geometry, count, rng, turn_range_rad=np.pi / 4).bRe)
 
 
+def timing(counts: list[int], repeat: int, seed: int) -> None:
+    """The table of ``camtip plan --poses N`` wall-clock times (a fresh process each, best of ``repeat``)."""
+    print(f"camtip plan --poses N on {SETUP.parent.name}/{SETUP.name} with --json --urscript --trajectory --waypoints "
+          f"(best of {repeat}, seed {seed})")
+    print("| N | wall [s] | candidates rejected | waypoints | configurations checked | motion clearance [mm] |")
+    print("|---|---|---|---|---|---|")
+    for count in counts:
+        best = np.inf
+        with tempfile.TemporaryDirectory() as folder:
+            out = Path(folder)
+            command = [sys.executable, "-m", "camtip", "plan", "--setup", str(SETUP), "--poses", str(count),
+                       "--seed", str(seed), "--json", str(out / "plan.json"), "--urscript", str(out / "plan.script"),
+                       "--trajectory", str(out / "trajectory.yaml"), "--waypoints", str(out / "waypoints.csv")]
+            for _ in range(repeat):
+                start = time.perf_counter()
+                subprocess.run(command, check=True, capture_output=True)
+                best = min(best, time.perf_counter() - start)
+            plan = json.loads((out / "plan.json").read_text())
+        motion = plan["motion"]
+        print(f"| {count} | {best:.1f} | {len(plan['unreachable'])} | {len(motion['waypoints'])} | "
+              f"{motion['samples_checked']} | {1e3 * motion['clearance_m']:.0f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=150)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--poses", type=int, nargs="+", default=[4, 6])
+    parser.add_argument("--timing", type=int, nargs="*", default=[], metavar="N")
+    parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
+    if args.timing:
+        timing(args.timing, args.repeat, args.seed)
+    if args.trials <= 0:
+        return
     print(f"{args.trials} simulated fused calibrations per row, seed {args.seed}; setup {SETUP.name} of examples/robot")
     header = (f"| {'N':>2s} | {'poses':22s} | {'rot pred':>8s} | {'rot MC':>7s} | {'MC kept':>7s} | {'kept/pred':>9s} "
               f"| {'tr pred':>7s} | {'tr MC':>6s} | {'tip pred':>8s} | {'tip MC':>6s} | {'rejected':>8s} | "

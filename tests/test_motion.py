@@ -89,3 +89,24 @@ def test_the_approach_is_the_standoff_back_along_the_tool_axis(files):
 
 def test_the_motion_files_need_poses(tmp_path):
     assert main(["plan", "--setup", str(SETUP), "--urscript", str(tmp_path / "p.script")]) == 2
+
+
+def test_simulate_plan_rehearses_a_touch_plan_end_to_end(files, tmp_path):
+    """simulate --plan writes the lines at the plan's configurations; solve --robot-poses finds the truth."""
+    out = tmp_path / "rehearsal"
+    assert main(["simulate", "--plan", str(files["plan.json"]), "--out", str(out), "--seed", "4"]) == 0
+    truth = json.loads((out / "truth.json").read_text())
+    assert main(["solve", str(out / "measurements.csv"), "--setup", str(SETUP), "--robot-poses", str(files["plan.json"]),
+                 "--json", str(tmp_path / "result.json")]) == 0
+    result = json.loads((tmp_path / "result.json").read_text())["camera_in_end_effector"]
+    error = np.array(result["translation"]) - np.array(truth["camera_in_end_effector"]["translation"])
+    assert np.all(np.abs(error) <= 4 * np.sqrt(np.diag(result["covariance"]))[:3])
+    lines = [line for line in (out / "measurements.csv").read_text().splitlines() if line.startswith("offsets,")]
+    assert len(lines) == len(json.loads(files["plan.json"].read_text())["configurations"])
+
+
+def test_simulate_plan_refuses_a_kind_it_does_not_know(files, tmp_path):
+    document = json.loads(files["plan.json"].read_text())
+    document["kind"] = "something_else"
+    (tmp_path / "plan.json").write_text(json.dumps(document))
+    assert main(["simulate", "--plan", str(tmp_path / "plan.json"), "--out", str(tmp_path / "out")]) == 2

@@ -383,6 +383,67 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
     return files
 
 
+SIMULATED_PART_STD = (0.0005, 0.0005)
+"""``simulate --plan``: the true part is the plan's nominal one moved by this 1-sigma (m, rad) per axis."""
+
+
+def simulate_plan(plan_path: str | Path, out: str | Path, *, seed: int = 0) -> SimulatedFiles:
+    """Rehearse a plan: the data it would give, with the truth (``camtip simulate --plan``).
+
+    A touch plan (``kind: "touch"``, ``camtip plan --poses``): the widget's plain lines taken
+    at the plan's configurations (:func:`camtip.simulate.simulate_at_poses`; the true part
+    within :data:`SIMULATED_PART_STD` of the nominal one, the true camera drawn from the
+    prior), ``measurements.csv`` that ``camtip solve OUT/measurements.csv --setup SETUP
+    --robot-poses PLAN.json`` reads, and ``truth.json``. The setup is the plan JSON's
+    ``setup``. Other kinds are refused here (their branch is added with their planner).
+
+    Raises
+    ------
+    InputError
+        An unreadable plan, an unknown kind, a setup that is gone or whose robot does not match.
+    """
+    from .io.pose_plan_files import read_plan_document
+
+    document = read_plan_document(plan_path)
+    kind = document["kind"]
+    simulate_kind = {"touch": _simulate_touch_plan}.get(kind)
+    if simulate_kind is None:
+        raise InputError(f"simulate --plan cannot rehearse a {kind!r} plan yet", path=str(plan_path),
+                         expected="a plan of camtip plan --poses (kind touch)", found=f"kind {kind!r}")
+    return simulate_kind(document, plan_path, out, seed)
+
+
+def _simulate_touch_plan(document: dict, plan_path, out, seed: int) -> SimulatedFiles:
+    import json
+
+    from .io.robot_poses import read_robot_poses
+    from .robot.kinematics import end_effector_poses
+    from .simulate import CELL_LOCALIZATION_NOISE, simulate_at_poses
+
+    setup_path = document.get("setup")
+    if not isinstance(setup_path, str) or not Path(setup_path).is_file():
+        raise InputError("the plan's setup file is not found", path=str(plan_path),
+                         expected="the setup named by the plan JSON's setup key", found=repr(setup_path))
+    setup = load_setup(setup_path)
+    poses = read_robot_poses(plan_path)
+    spec = setup.robot.spec
+    bMe = end_effector_poses(spec.urdf, spec.end_effector_frame, poses.joints)
+    if setup.localization_noise is None:
+        setup.localization_noise = CELL_LOCALIZATION_NOISE
+    rng = np.random.default_rng(seed)
+    std = np.repeat(SIMULATED_PART_STD, 3)
+    part = setup.plan_poses.bMo @ se3.exp_se3(rng.normal(size=6) * std)
+    simulation = simulate_at_poses(bMe, setup, part, rng)
+    out = prepare_output_folder(out)
+    files = SimulatedFiles(out / "measurements.csv", Path(setup_path), out / "truth.json")
+    m = simulation.measurements
+    write_measurements(files.measurements, Measurements(m.offsets, m.cMo),
+                       header=f"camtip simulate --plan {Path(plan_path).name} --seed {seed}: line i taken at "
+                              f"configuration i of the plan; solve with --robot-poses {Path(plan_path).name}")
+    atomic_write_text(files.truth, json.dumps(truth_to_dict(simulation), indent=2) + "\n")
+    return files
+
+
 def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: int = 12,
                                       tilt_rad: float = np.deg2rad(30.0)) -> Path:
     """Simulate eye-to-hand board data (:func:`camtip.simulate.simulate_eye_to_hand`) and write its files.

@@ -94,6 +94,9 @@ def _add_simulate(subparsers) -> None:
                         help="write eye-to-hand pose files instead (camera fixed in the cell, board on the flange): "
                              "pose_fPe_N.yaml, pose_cPo_N.yaml and truth.json, --measurements poses tilted by up to "
                              "--tilt-deg (the other options do not apply)")
+    parser.add_argument("--plan", metavar="PLAN.json",
+                        help="rehearse a plan instead: the widget lines at a touch plan's configurations "
+                             "(camtip plan --poses --json), measurements.csv and truth.json")
     parser.set_defaults(run=_run_simulate)
 
 
@@ -237,6 +240,13 @@ def _run_simulate(args) -> int:
     if not (args.resolution >= 0 and args.spread >= 0):  # also refuses nan
         raise InputError("bad simulation parameters", expected="--resolution >= 0 and --spread >= 0",
                          found=f"{args.resolution} and {args.spread}")
+    if args.plan is not None:
+        from .api import simulate_plan
+
+        files = simulate_plan(args.plan, args.out, seed=args.seed)
+        print(f"wrote {files.measurements} and {files.truth}; then camtip solve {files.measurements} --setup "
+              f"{files.setup} --robot-poses {args.plan}")
+        return 0
     if args.eye_to_hand:
         from .api import simulate_eye_to_hand_to_directory
 

@@ -1,6 +1,7 @@
 """The JSON of ``camtip plan --poses N --json`` (the configurations CSV is in :mod:`camtip.io.robot_poses`).
 
-Keys: ``configurations`` (N joint vectors, rad/m, the order of ``joint_names``),
+Keys: ``kind`` (``"touch"``: a plan of tooltip touches; ``camtip simulate --plan``
+dispatches on it), ``setup`` (the setup file's absolute path), ``configurations`` (N joint vectors, rad/m, the order of ``joint_names``),
 ``joint_names``, ``end_effector_in_base`` (N ``{translation, quaternion_xyzw}``: the forward
 kinematics of the configurations, URDF root frame, m), ``offsets`` (N x 3, m, end-effector
 frame), ``predicted_std`` (``camera_rotation_rad``, ``camera_translation_m``, ``tooltip_m``:
@@ -46,6 +47,8 @@ def pose_plan_to_dict(plan) -> dict:
     """The plan JSON of a :class:`camtip.robot.pose_plan.PosePlan`."""
     geometry = plan.geometry
     return {
+        "kind": "touch",
+        "setup": None if plan.setup.path is None else str(Path(plan.setup.path).resolve()),
         "configurations": plan.configurations.tolist(),
         "joint_names": list(plan.joint_names),
         "end_effector_in_base": [_pose(m) for m in plan.bMe],
@@ -99,3 +102,27 @@ def _motion(motion) -> dict:
 def write_pose_plan_json(path: str | Path, plan) -> None:
     """Write :func:`pose_plan_to_dict` atomically."""
     atomic_write_text(path, json.dumps(pose_plan_to_dict(plan), indent=2) + "\n")
+
+
+def read_plan_document(path: str | Path) -> dict:
+    """The mapping of a plan JSON (``camtip simulate --plan``), ``kind`` defaulting to ``"touch"``.
+
+    Raises
+    ------
+    InputError
+        When the file cannot be read or is not a JSON object.
+    """
+    from ..errors import InputError
+    from .files import read_text
+
+    text = read_text(path, InputError)
+    try:
+        document = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"not JSON ({exc.msg})", path=str(path), line=exc.lineno,
+                         expected="the JSON of camtip plan --json") from exc
+    if not isinstance(document, dict):
+        raise InputError("not a plan JSON", path=str(path), expected="a JSON object with configurations",
+                         found=type(document).__name__)
+    document.setdefault("kind", "touch")
+    return document

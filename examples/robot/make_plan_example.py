@@ -29,6 +29,9 @@ HERE = Path(__file__).resolve().parent
 
 def main() -> None:
     plan = plan_poses(HERE / "setup.yaml", 4, json_path=HERE / "plan.json", out_path=HERE / "plan_configurations.csv")
+    document = json.loads((HERE / "plan.json").read_text())
+    document["setup"] = "setup.yaml"  # relative to the plan: the folder can move
+    (HERE / "plan.json").write_text(json.dumps(document, indent=2) + "\n")
     rng = np.random.default_rng(12)
     part = plan.geometry.bMo @ se3.exp_se3(np.array([0.0005, -0.0003, 0.0002, 0.0002, -0.0001, 0.0003]))
     simulation = simulate_at_poses(plan.bMe, plan.setup, part, rng)

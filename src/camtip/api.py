@@ -421,6 +421,8 @@ def _simulate_touch_plan(document: dict, plan_path, out, seed: int) -> Simulated
     from .simulate import CELL_LOCALIZATION_NOISE, simulate_at_poses
 
     setup_path = document.get("setup")
+    if isinstance(setup_path, str):  # a relative path is relative to the plan JSON
+        setup_path = str(Path(plan_path).parent / setup_path)
     if not isinstance(setup_path, str) or not Path(setup_path).is_file():
         raise InputError("the plan's setup file is not found", path=str(plan_path),
                          expected="the setup named by the plan JSON's setup key", found=repr(setup_path))

@@ -84,7 +84,7 @@ def with_joint_limits(chain: Chain, setup: Setup) -> Chain:
     Raises
     ------
     SetupError
-        When a limit names no joint of the chain, or is not revolute-sized for a revolute joint.
+        When a limit names no joint of the chain (the closest name suggested).
     """
     limits = setup.cell.joint_limits
     if not limits:

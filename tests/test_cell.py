@@ -157,3 +157,9 @@ def test_a_hole_inside_the_robot_base_exits_2(tmp_path):
                              capture_output=True, text=True, timeout=120)
     assert process.returncode == 2, process.stderr
     assert "lies inside the robot's base_link" in process.stderr and "Traceback" not in process.stderr
+
+
+def test_when_no_candidate_passes_the_message_counts_why(tmp_path):
+    setup = _copy(tmp_path, lambda t: t.replace("depth_range_m: [0.15, 1.5]", "depth_range_m: [2.0, 3.0]"))
+    with pytest.raises(SetupError, match=r"no candidate pose passes the cell's checks \(204 tried: 204 camera view\)"):
+        plan_poses(setup, 2)

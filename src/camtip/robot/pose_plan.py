@@ -473,11 +473,19 @@ class _Search:
     def run(self, allowed: np.ndarray, *, strict: bool, rng: np.random.Generator):
         """Choose, solve, check until every stop and the motion pass: ``(choice, solved, motion, rejected)``.
 
-        ``allowed`` (candidates,) is updated; ``strict``: joint steps above the bound fail too.
+        ``allowed`` (candidates,) is updated; ``strict``: joint steps above the bound fail too
+        (None when only that left no candidate).
+
+        Raises
+        ------
+        SetupError
+            When no candidate passes (:func:`_nothing_passed`).
         """
         candidates, rejected, choice = self.candidates, [], None
         while True:
             if not allowed.any():
+                if strict and any(u.failed == "joint step" for u in rejected):
+                    return None  # the caller runs again allowing steps above the bound
                 centre, radius = reach(self.chain)
                 raise _nothing_passed(self.setup, self.geometry, centre, radius, self.rejected_before + rejected)
             choice = design.choose_poses(self.infos, self.count, self.noise.prior_information, allowed=allowed,
@@ -529,7 +537,8 @@ def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
     Raises
     ------
     SetupError
-        When no candidate pose can be reached within the joint limits, or the start
+        When no candidate pose can be reached within the joint limits or passes the cell's
+        checks, the hole lies inside an obstacle or the robot's base, or the start
         configuration does not fit the model.
     RobotModelError
         When the URDF or its end-effector frame cannot be used.
@@ -568,10 +577,10 @@ def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
     rng = np.random.default_rng(seed)
     search = _Search(setup, geometry, chain, cell, candidates, targets, infos, noise, count, start, home, seed,
                      unreachable, homes, branch)
-    try:
-        choice, solved, motion, rejected = search.run(allowed.copy(), strict=True, rng=rng)
-    except SetupError:  # every choice moves a joint too far somewhere: allow it, with a warning
-        choice, solved, motion, rejected = search.run(allowed.copy(), strict=False, rng=rng)
+    found = search.run(allowed.copy(), strict=True, rng=rng)
+    if found is None:  # every choice moves a joint too far somewhere: allow it, with a warning
+        found = search.run(allowed.copy(), strict=False, rng=rng)
+    choice, solved, motion, rejected = found
     unreachable += rejected
     solutions = [s for s, _ in solved]
     configurations = np.array([s.joints for s in solutions])

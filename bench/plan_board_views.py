@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from camtip import se3
-from camtip.api import handeye, load_handeye_setup, make_board, plan_board_views, simulate_plan_to_directory
+from camtip.api import handeye, load_handeye_setup, make_board, plan_board_views, simulate_board_view_plan_to_directory
 from camtip.calibration import calibrate
 from camtip.errors import InputError
 from camtip.io.board_view_files import board_view_plan_to_dict, read_board_view_plan
@@ -79,7 +79,7 @@ def error_of(result, truth_eMc: np.ndarray) -> tuple[np.ndarray, float]:
 
 def trial_images(plan_path: Path, seed: int, board, scratch: Path):
     folder = scratch / f"run{seed}"
-    truth = json.loads(simulate_plan_to_directory(plan_path, folder, seed=seed).read_text())
+    truth = json.loads(simulate_board_view_plan_to_directory(plan_path, folder, seed=seed).read_text())
     result = handeye(folder, setup_path=folder / "setup.yaml", board=board)
     return result, _pose(truth["camera_in_end_effector"])
 
@@ -91,7 +91,7 @@ def _pose(entry: dict) -> np.ndarray:
 def trial_fast(plan_path: Path, seed: int, board, scratch: Path):
     """The pose files of the rehearsal (no images), each board pose with the corner-noise covariance."""
     folder = scratch / f"run{seed}"
-    truth = json.loads(simulate_plan_to_directory(plan_path, folder, seed=seed, images=False).read_text())
+    truth = json.loads(simulate_board_view_plan_to_directory(plan_path, folder, seed=seed, images=False).read_text())
     plan = read_board_view_plan(plan_path)
     data = read_handeye_folder(folder)
     points = plan.board.object_points()

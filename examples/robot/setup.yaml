@@ -33,3 +33,17 @@ board_views:                                 # camtip plan --board-views N: wher
   start_configuration: [3.14159, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]
   image_margin_px: 50                        # covers the mounting tolerance (2 deg is ~21 px, 1 sigma)
   distance_range_m: [0.4, 0.7]
+cell:                                        # what every stop and waypoint of a plan is checked against
+  camera_intrinsics: camera_info.yaml        # the D435 colour stream: the part must be in its image
+  optical_frame: camera_color_optical_frame  # the frame of that image in the URDF
+  part_points: [[0.1075, 0.0, 1.32], [0.0575, -0.04, 1.3], [0.1575, 0.04, 1.3]]   # the hole and two points of the plate
+  image_margin_px: 20
+  depth_range_m: [0.15, 1.5]
+  joint_limits:                              # the controller's, tighter than the URDF's +-2 pi
+    shoulder_pan_joint: [-3.5, 3.5]
+    wrist_3_joint: [-2.5, 2.5]
+  obstacles:                                 # boxes in the robot base frame (the URDF root)
+    - {name: wall, centre_m: [-0.6, 0.0, 1.0], size_m: [0.1, 2.0, 2.0]}
+  max_joint_step_rad: 1.5
+  standoff_m: 0.05
+  part_radius_m: 0.2                         # the plate around the hole: the arm stays above it

@@ -410,6 +410,88 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
     return files
 
 
+SIMULATED_PART_STD = (0.0005, 0.0005)
+"""``simulate --plan``: the true part is the plan's nominal one moved by this 1-sigma (m, rad) per axis."""
+
+
+def simulate_plan(plan_path: str | Path, out: str | Path, *, seed: int = 0) -> SimulatedFiles | Path:
+    """Rehearse a plan: the data it would give, with the truth (``camtip simulate --plan``).
+
+    A touch plan (``kind: "touch"``, ``camtip plan --poses``): the widget's plain lines taken
+    at the plan's configurations (:func:`camtip.simulate.simulate_at_poses`; the true part
+    within :data:`SIMULATED_PART_STD` of the nominal one, the true camera drawn from the
+    prior), ``measurements.csv`` that ``camtip solve OUT/measurements.csv --setup SETUP
+    --robot-poses PLAN.json`` reads, and ``truth.json``; the setup is the plan JSON's
+    ``setup``. A board-view plan (``kind: "board_views"``, ``camtip plan --board-views``):
+    :func:`simulate_board_view_plan_to_directory`.
+
+    Returns
+    -------
+    SimulatedFiles or Path
+        The touch plan's files; the board-view plan's ``truth.json``.
+
+    Raises
+    ------
+    InputError
+        An unreadable plan, an unknown kind, a setup that is gone or whose robot does not match.
+    """
+    from .io.pose_plan_files import read_plan_document
+
+    document = read_plan_document(plan_path)
+    kind = document["kind"]
+    simulators = {"touch": _simulate_touch_plan, "board_views": _simulate_board_view_plan}
+    if kind not in simulators:
+        raise InputError("camtip simulate --plan does not simulate this plan", path=str(plan_path),
+                         expected="a plan JSON with kind " + " or ".join(f'"{k}"' for k in simulators),
+                         found=f"kind {kind!r}")
+    return simulators[kind](document, plan_path, out, seed)
+
+
+def simulated_plan_text(result: SimulatedFiles | Path, plan_path: str | Path) -> str:
+    """What ``camtip simulate --plan`` prints: the files written and the command that reads them."""
+    if isinstance(result, SimulatedFiles):
+        return (f"wrote {result.measurements} and {result.truth}; then camtip solve {result.measurements} "
+                f"--setup {result.setup} --robot-poses {plan_path}")
+    return f"wrote the data of {plan_path} into {result.parent}, with {result}"
+
+
+def _simulate_board_view_plan(document: dict, plan_path, out, seed: int) -> Path:
+    return simulate_board_view_plan_to_directory(plan_path, out, seed=seed, document=document)
+
+
+def _simulate_touch_plan(document: dict, plan_path, out, seed: int) -> SimulatedFiles:
+    import json
+
+    from .io.robot_poses import read_robot_poses
+    from .robot.kinematics import end_effector_poses
+    from .simulate import CELL_LOCALIZATION_NOISE, simulate_at_poses
+
+    setup_path = document.get("setup")
+    if isinstance(setup_path, str):  # a relative path is relative to the plan JSON
+        setup_path = str(Path(plan_path).parent / setup_path)
+    if not isinstance(setup_path, str) or not Path(setup_path).is_file():
+        raise InputError("the plan's setup file is not found", path=str(plan_path),
+                         expected="the setup named by the plan JSON's setup key", found=repr(setup_path))
+    setup = load_setup(setup_path)
+    poses = read_robot_poses(plan_path)
+    spec = setup.robot.spec
+    bMe = end_effector_poses(spec.urdf, spec.end_effector_frame, poses.joints)
+    if setup.localization_noise is None:
+        setup.localization_noise = CELL_LOCALIZATION_NOISE
+    rng = np.random.default_rng(seed)
+    std = np.repeat(SIMULATED_PART_STD, 3)
+    part = setup.plan_poses.bMo @ se3.exp_se3(rng.normal(size=6) * std)
+    simulation = simulate_at_poses(bMe, setup, part, rng)
+    out = prepare_output_folder(out)
+    files = SimulatedFiles(out / "measurements.csv", Path(setup_path), out / "truth.json")
+    m = simulation.measurements
+    write_measurements(files.measurements, Measurements(m.offsets, m.cMo),
+                       header=f"camtip simulate --plan {Path(plan_path).name} --seed {seed}: line i taken at "
+                              f"configuration i of the plan; solve with --robot-poses {Path(plan_path).name}")
+    atomic_write_text(files.truth, json.dumps(truth_to_dict(simulation), indent=2) + "\n")
+    return files
+
+
 def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: int = 12,
                                       tilt_rad: float = np.deg2rad(30.0), images: bool = False) -> Path:
     """Simulate eye-to-hand board data (:func:`camtip.simulate.simulate_eye_to_hand`) and write its files.
@@ -592,7 +674,8 @@ MAX_PLANNED_POSES = 200
 
 
 def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | None = None,
-               out_path: str | Path | None = None, seed: int = 0):
+               out_path: str | Path | None = None, seed: int = 0, urscript_path: str | Path | None = None,
+               trajectory_path: str | Path | None = None, waypoints_path: str | Path | None = None):
     """Plan the robot poses of a fused calibration: ``poses`` orientations in front of the hole.
 
     See :mod:`camtip.robot.pose_plan` and ``docs/plan-poses.md``.
@@ -610,6 +693,9 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
         Write the configurations CSV (header: joint names; one row per pose, rad) there.
     seed : int
         The same inputs and seed give the same plan.
+    urscript_path, trajectory_path, waypoints_path : path, optional
+        Write the motion through the stops (:mod:`camtip.io.motion_files`) there: a UR
+        program, a ROS ``trajectory_msgs/JointTrajectory`` YAML, a waypoints CSV.
 
     Returns
     -------
@@ -636,10 +722,15 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
                          found="no such key")
     inputs = [setup_path] + [p for p in (setup.robot.spec.urdf, setup.robot.spec.srdf, setup.robot.spec.part_urdf)
                              if p is not None]
-    refuse_overwriting_inputs([json_path, out_path], inputs)
-    if json_path is not None and out_path is not None and Path(json_path).resolve() == Path(out_path).resolve():
-        raise InputError("--json and --out name the same file", path=str(out_path),
-                         expected="two different output files")
+    outputs = {"--json": json_path, "--out": out_path, "--urscript": urscript_path, "--trajectory": trajectory_path,
+               "--waypoints": waypoints_path}
+    refuse_overwriting_inputs(list(outputs.values()), inputs)
+    given = [(option, Path(path).resolve()) for option, path in outputs.items() if path is not None]
+    for i, (option, path) in enumerate(given):
+        for other, other_path in given[i + 1:]:
+            if path == other_path:
+                raise InputError(f"{option} and {other} name the same file", path=str(path),
+                                 expected="different output files")
     if setup.localization_noise is None:
         setup.localization_noise = CELL_LOCALIZATION_NOISE
         setup.warnings.append("the setup gives no localization_noise: the UR10e cell's (3, 1, 1 mm along the "
@@ -652,6 +743,14 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
         write_configurations_csv(out_path, result.joint_names, result.configurations, header)
     if json_path is not None:
         write_pose_plan_json(json_path, result)
+    if result.motion is not None and any(p is not None for p in (urscript_path, trajectory_path, waypoints_path)):
+        from .io.motion_files import write_motion_files
+
+        write_motion_files(result.motion, urscript=urscript_path, trajectory=trajectory_path,
+                           waypoints=waypoints_path, joint_speed_rad_s=setup.cell.joint_speed_rad_s,
+                           tool_speed_m_s=setup.cell.tool_speed_m_s,
+                           header=f"camtip plan --poses {poses}: the motion from the start through every stop and "
+                                  f"back (setup {Path(setup_path).name})")
     return result
 
 
@@ -749,35 +848,6 @@ RENDER_GREY_PER_PX = 135.0
 of the 12 stops of the example's plan had 0.054, 0.22, 0.26 and 0.33 px of noise at 8, 30, 34 and 40 grey levels."""
 RENDER_MAX_GREY = 40.0
 """The image noise is capped here (above it the detector's corners stop following the noise)."""
-
-
-def simulate_plan_to_directory(plan_path: str | Path, out: str | Path, *, seed: int = 0,
-                               images: bool = True) -> Path:
-    """Rehearse a plan: the data it would give, with the truth (``camtip simulate --plan``).
-
-    Dispatches on the plan's ``kind``: a board-view plan (``"board_views"``,
-    :func:`simulate_board_view_plan_to_directory`).
-
-    Returns
-    -------
-    Path
-        The ``truth.json`` written.
-
-    Raises
-    ------
-    InputError
-        For a plan that cannot be read or whose kind is not simulated.
-    """
-    from .io.board_view_files import read_plan_document
-
-    document = read_plan_document(plan_path)
-    kind = document.get("kind")
-    simulators = {"board_views": simulate_board_view_plan_to_directory}
-    if kind not in simulators:
-        raise InputError("camtip simulate --plan does not simulate this plan", path=str(plan_path),
-                         expected="a plan JSON with kind " + " or ".join(f'"{k}"' for k in simulators),
-                         found=f"kind {kind!r}")
-    return simulators[kind](plan_path, out, seed=seed, images=images, document=document)
 
 
 def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path, *, seed: int = 0,

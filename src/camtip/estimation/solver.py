@@ -543,6 +543,7 @@ def robust_solve(
     max_rounds: int = 20,
     seed: int = 0,
     warm_start: Values | None = None,
+    warm_inliers: np.ndarray | None = None,
 ) -> RobustFit:
     """Fit the unknowns and reject the measurements that the noise model cannot explain.
 
@@ -564,6 +565,8 @@ def robust_solve(
     warm_start : dict of str to ndarray, optional
         Unknowns of an earlier robust fit of the same data (with another noise model): the
         gating starts from their refit instead of the MSAC hypotheses.
+    warm_inliers : ndarray of bool, shape (N,), optional
+        The measurements that earlier fit kept: the refit of ``warm_start`` uses only them.
 
     Returns
     -------
@@ -576,7 +579,10 @@ def robust_solve(
     if warm_start is None:
         fit = _msac_start(blocks, weights, guess, priors, threshold, hypotheses, seed)
     else:
-        fit = gauss_newton(blocks, weights, warm_start, priors)
+        # Refitted on the earlier inliers only: a refit on every measurement, the rejected ones
+        # included, can be pulled so far by a gross one that the gating then keeps it.
+        kept = np.flatnonzero(np.ones(count, dtype=bool) if warm_inliers is None else warm_inliers)
+        fit = gauss_newton(blocks.subset(kept), weights[kept], warm_start, priors)
     inliers = np.ones(count, dtype=bool)
     if count > 1:
         inliers = mahalanobis2(blocks.residuals(fit.values), weights) < threshold
@@ -760,7 +766,8 @@ def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], g
         total = {g: float(np.clip(total[g] * scales[g], *NOISE_SCALE_RANGE)) for g in total}
         blocks = start.with_noise_scales(total)
         previous = robust.fit.values
-        robust = robust_solve(blocks, previous, priors, alpha=alpha, warm_start=previous)
+        robust = robust_solve(blocks, previous, priors, alpha=alpha, warm_start=previous,
+                              warm_inliers=robust.inliers)
         step = difference(robust.fit.values, previous, layout)
         moved2 = float(step @ pinv_solve(robust.fit.full_covariance, step))
         if max(abs(np.log(s)) for s in scales.values()) < NOISE_SCALE_TOLERANCE and moved2 < 1e-3:

@@ -21,7 +21,8 @@ import numpy as np
 
 from .. import se3
 from ..errors import InputError
-from .files import atomic_write_text, read_text
+from .files import atomic_write_text
+from .pose_plan_files import read_plan_document
 
 KIND = "board_views"
 
@@ -131,20 +132,6 @@ class BoardViewPlanFile:
     prior_std: np.ndarray
     robot_pose_noise: object
     corner_noise_px: float
-
-
-def read_plan_document(path: str | Path) -> dict:
-    """A plan JSON as a mapping (any kind); InputError when it is not JSON or not a mapping."""
-    text = read_text(path, InputError)
-    try:
-        document = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"not a JSON file: {exc.msg}", path=str(path), line=exc.lineno,
-                         expected="a plan JSON of camtip plan --json") from exc
-    if not isinstance(document, dict):
-        raise InputError("not a plan JSON", path=str(path), expected="a JSON object with configurations",
-                         found=type(document).__name__)
-    return document
 
 
 def _get(document: dict, path: str, *keys: str):

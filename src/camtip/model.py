@@ -197,6 +197,10 @@ class BoardViews:
     max_tilt_rad: float = float(np.deg2rad(35.0))
     max_roll_rad: float = float(np.deg2rad(90.0))
     corner_noise_px: float = 0.25
+    line: int | None = None
+
+
+@dataclass
 class Obstacle:
     """A box in the robot base (``cell.obstacles``): a table, a wall, a fence.
 

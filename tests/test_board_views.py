@@ -142,16 +142,16 @@ def test_the_plan_is_more_precise_than_random_views(plan):
 
 
 def test_a_refused_configuration_is_replaced(board):
-    """The call point: a feasible() that refuses wrist 3 beyond +-1 rad gives stops that keep within it."""
+    """The call point: a feasible() that refuses wrist 3 beyond +-0.3 rad gives stops that keep within it."""
     calls = []
 
     def feasible(q):
         calls.append(q)
-        return None if abs(q[5]) <= 1.0 else "wrist_3_joint beyond the cell's +-1 rad"
+        return None if abs(q[5]) <= 0.3 else "wrist_3_joint beyond the cell's +-0.3 rad"
 
     result = plan_board_views(EXAMPLE / "setup.yaml", 4, board, seed=0, feasible=feasible, random_draws=0)
-    assert calls and np.all(np.abs(result.configurations[:, 5]) <= 1.0)
-    assert any("cell's +-1 rad" in r for r in result.refused)
+    assert calls and np.all(np.abs(result.configurations[:, 5]) <= 0.3)
+    assert any("cell's +-0.3 rad" in r for r in result.refused)
 
 
 def test_the_plan_json_has_the_contract_keys_and_reads_back(plan):
@@ -223,3 +223,27 @@ def test_intrinsics_are_read_relative_to_the_setup():
     setup = load_setup(EXAMPLE / "setup.yaml")
     intrinsics = read_intrinsics(setup.board_views.camera_intrinsics)
     assert (intrinsics.width, intrinsics.height) == (640, 480)
+
+
+def test_the_cell_limits_hold_and_the_motion_files_carry_every_stop(board, tmp_path, capsys):
+    """The setup's cell.joint_limits replace the URDF's in the default check; the motion runs through every stop."""
+    for name in ("cell.urdf", "part.urdf", "part.srdf", "camera.xml", "camera_info.yaml"):
+        shutil.copy(EXAMPLE / name, tmp_path / name)
+    text = (EXAMPLE / "setup.yaml").read_text()
+    assert "wrist_3_joint: [-2.5, 2.5]" in text
+    (tmp_path / "setup.yaml").write_text(text.replace("wrist_3_joint: [-2.5, 2.5]", "wrist_3_joint: [-1.0, 1.0]"))
+    paths = {name: tmp_path / name for name in ("plan.json", "plan.script", "trajectory.yaml")}
+    assert main(["plan", "--setup", str(tmp_path / "setup.yaml"), "--board-views", "4", *BOARD_FLAGS,
+                 "--json", str(paths["plan.json"]), "--urscript", str(paths["plan.script"]),
+                 "--trajectory", str(paths["trajectory.yaml"])]) == 0
+    plan = json.loads(paths["plan.json"].read_text())
+    stops = np.array(plan["configurations"])
+    assert np.all(np.abs(stops[:, plan["joint_names"].index("wrist_3_joint")]) <= 1.0 + 1e-9)
+    import yaml
+
+    trajectory = yaml.safe_load(paths["trajectory.yaml"].read_text())
+    assert trajectory["joint_names"] == plan["joint_names"]
+    positions = np.array([p["positions"] for p in trajectory["points"]])
+    assert all(np.min(np.abs(positions - stop).max(axis=1)) < 1e-9 for stop in stops)
+    np.testing.assert_allclose(positions[0], positions[-1])  # from the start and back
+    assert paths["plan.script"].read_text().count("popup(") == len(stops)

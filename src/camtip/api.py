@@ -722,15 +722,8 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
                          found="no such key")
     inputs = [setup_path] + [p for p in (setup.robot.spec.urdf, setup.robot.spec.srdf, setup.robot.spec.part_urdf)
                              if p is not None]
-    outputs = {"--json": json_path, "--out": out_path, "--urscript": urscript_path, "--trajectory": trajectory_path,
-               "--waypoints": waypoints_path}
-    refuse_overwriting_inputs(list(outputs.values()), inputs)
-    given = [(option, Path(path).resolve()) for option, path in outputs.items() if path is not None]
-    for i, (option, path) in enumerate(given):
-        for other, other_path in given[i + 1:]:
-            if path == other_path:
-                raise InputError(f"{option} and {other} name the same file", path=str(path),
-                                 expected="different output files")
+    _check_plan_outputs({"--json": json_path, "--out": out_path, "--urscript": urscript_path,
+                         "--trajectory": trajectory_path, "--waypoints": waypoints_path}, inputs)
     if setup.localization_noise is None:
         setup.localization_noise = CELL_LOCALIZATION_NOISE
         setup.warnings.append("the setup gives no localization_noise: the UR10e cell's (3, 1, 1 mm along the "
@@ -743,15 +736,32 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
         write_configurations_csv(out_path, result.joint_names, result.configurations, header)
     if json_path is not None:
         write_pose_plan_json(json_path, result)
-    if result.motion is not None and any(p is not None for p in (urscript_path, trajectory_path, waypoints_path)):
-        from .io.motion_files import write_motion_files
-
-        write_motion_files(result.motion, urscript=urscript_path, trajectory=trajectory_path,
-                           waypoints=waypoints_path, joint_speed_rad_s=setup.cell.joint_speed_rad_s,
-                           tool_speed_m_s=setup.cell.tool_speed_m_s,
-                           header=f"camtip plan --poses {poses}: the motion from the start through every stop and "
-                                  f"back (setup {Path(setup_path).name})")
+    _write_motion(result.motion, setup, urscript_path, trajectory_path, waypoints_path,
+                  f"camtip plan --poses {poses}: the motion from the start through every stop and back "
+                  f"(setup {Path(setup_path).name})")
     return result
+
+
+def _check_plan_outputs(outputs: dict, inputs: list) -> None:
+    """Refuse a plan's output file (by option) that names an input or another output."""
+    refuse_overwriting_inputs(list(outputs.values()), inputs)
+    given = [(option, Path(path).resolve()) for option, path in outputs.items() if path is not None]
+    for i, (option, path) in enumerate(given):
+        for other, other_path in given[i + 1:]:
+            if path == other_path:
+                raise InputError(f"{option} and {other} name the same file", path=str(path),
+                                 expected="different output files")
+
+
+def _write_motion(motion, setup: Setup, urscript_path, trajectory_path, waypoints_path, header: str) -> None:
+    """The motion files asked for (:mod:`camtip.io.motion_files`)."""
+    if motion is None or all(p is None for p in (urscript_path, trajectory_path, waypoints_path)):
+        return
+    from .io.motion_files import write_motion_files
+
+    write_motion_files(motion, urscript=urscript_path, trajectory=trajectory_path, waypoints=waypoints_path,
+                       joint_speed_rad_s=setup.cell.joint_speed_rad_s, tool_speed_m_s=setup.cell.tool_speed_m_s,
+                       header=header)
 
 
 MAX_BOARD_VIEWS = 100
@@ -767,7 +777,9 @@ def handeye_command(board, folder: str = "DIR") -> str:
 
 
 def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: str | Path | None = None,
-                     out_path: str | Path | None = None, seed: int = 0, feasible=None, random_draws: int | None = None):
+                     out_path: str | Path | None = None, seed: int = 0, feasible=None, random_draws: int | None = None,
+                     urscript_path: str | Path | None = None, trajectory_path: str | Path | None = None,
+                     waypoints_path: str | Path | None = None):
     """Plan the stops of an eye-in-hand hand-eye calibration: ``views`` views of the board.
 
     See :mod:`camtip.robot.board_views` and ``docs/plan-board-views.md``.
@@ -789,6 +801,8 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
     random_draws : int, optional
         Draws of random views for the comparison (default
         :data:`camtip.robot.board_views.RANDOM_DRAWS`; 0: none).
+    urscript_path, trajectory_path, waypoints_path : path, optional
+        Write the motion through the stops there (as :func:`plan_poses`).
 
     Returns
     -------
@@ -816,12 +830,10 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
                          expected="board_views: {board_in_base: {translation_m: [x, y, z], quaternion_xyzw: "
                                   "[qx, qy, qz, qw]}, camera_intrinsics: camera.xml}", found="no such key")
     intrinsics_path = setup.board_views.camera_intrinsics
-    inputs = [setup_path, intrinsics_path, setup.robot.spec.urdf]
-    refuse_overwriting_inputs([json_path, out_path], inputs)
-    if json_path is not None and out_path is not None and Path(json_path).resolve() == Path(out_path).resolve():
-        raise InputError("--json and --out name the same file", path=str(out_path),
-                         expected="two different output files")
-    check_output_files(json_path, out_path)
+    outputs = {"--json": json_path, "--out": out_path, "--urscript": urscript_path, "--trajectory": trajectory_path,
+               "--waypoints": waypoints_path}
+    _check_plan_outputs(outputs, [setup_path, intrinsics_path, setup.robot.spec.urdf])
+    check_output_files(*outputs.values())
     intrinsics = read_intrinsics(intrinsics_path)
     result = plan(setup, board, intrinsics, views, seed=seed, feasible=feasible,
                   random_draws=RANDOM_DRAWS if random_draws is None else random_draws)
@@ -832,6 +844,9 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
         write_configurations_csv(out_path, result.joint_names, result.configurations, header)
     if json_path is not None:
         write_board_view_plan_json(json_path, result, handeye_command(board))
+    _write_motion(result.motion, setup, urscript_path, trajectory_path, waypoints_path,
+                  f"camtip plan --board-views {views}: the motion from the start through every stop and back "
+                  f"(setup {Path(setup_path).name})")
     return result
 
 

@@ -386,11 +386,11 @@ def _add_plan(subparsers) -> None:
     parser.add_argument("--tilt-deg", type=float, default=None, help="tilt of the tool at each measurement "
                                                                      "(default 25)")
     parser.add_argument("--json", dest="json_path", help="write the plan JSON here")
-    parser.add_argument("--urscript", metavar="FILE", help="with --poses: write the motion as a UR program "
+    parser.add_argument("--urscript", metavar="FILE", help="with --poses or --board-views: write the motion as a UR program "
                                                           "(movej/movel, a popup at each stop)")
-    parser.add_argument("--trajectory", metavar="FILE", help="with --poses: write the motion as a ROS "
+    parser.add_argument("--trajectory", metavar="FILE", help="with --poses or --board-views: write the motion as a ROS "
                                                             "trajectory_msgs/JointTrajectory (YAML)")
-    parser.add_argument("--waypoints", metavar="FILE", help="with --poses: write the motion's waypoints (CSV: "
+    parser.add_argument("--waypoints", metavar="FILE", help="with --poses or --board-views: write the motion's waypoints (CSV: "
                                                            "joint names, kind, stop, move, time_s)")
     parser.add_argument("--csv", dest="csv_path", help="write the operator's CSV (slider values, mm) here")
     parser.add_argument("--seed", type=int, default=0, help="with --poses: seed of the random starts and of the "
@@ -410,9 +410,17 @@ def _run_board_views(args) -> int:
                                                                    "0.027 (as camtip handeye --board)",
                          found="no --board")
     result = plan_board_views(args.setup, args.board_views, board, json_path=args.json_path,
-                              out_path=args.out_path, seed=args.seed)
+                              out_path=args.out_path, seed=args.seed, urscript_path=args.urscript,
+                              trajectory_path=args.trajectory, waypoints_path=args.waypoints)
     print(board_view_plan_text(result, json_path=args.json_path, out_path=args.out_path))
+    _print_written(args.urscript, args.trajectory, args.waypoints)
     return 0
+
+
+def _print_written(*paths) -> None:
+    for path in paths:
+        if path:
+            print(f"wrote {path}")
 
 
 def _offset_options(args) -> list[str]:
@@ -449,15 +457,13 @@ def _run_plan(args) -> int:
                             urscript_path=args.urscript, trajectory_path=args.trajectory,
                             waypoints_path=args.waypoints)
         print(pose_plan_text(result, json_path=args.json_path, out_path=args.out_path))
-        for path in (args.json_path, args.out_path, args.urscript, args.trajectory, args.waypoints):
-            if path:
-                print(f"wrote {path}")
+        _print_written(args.json_path, args.out_path, args.urscript, args.trajectory, args.waypoints)
         return 0
     for option, value in (("--out", args.out_path), ("--urscript", args.urscript), ("--trajectory", args.trajectory),
                           ("--waypoints", args.waypoints)):
         if value is not None:
-            raise InputError(f"{option} writes a file of a pose plan", expected=f"--poses N with {option}",
-                             found=f"{option} without --poses")
+            raise InputError(f"{option} writes a file of a robot plan", expected=f"--poses N or --board-views N "
+                             f"with {option}", found=f"{option} without --poses or --board-views")
     from .api import plan, plan_text
 
     result = plan(args.setup, measurements=args.measurements, offsets_path=args.offsets,

@@ -566,25 +566,35 @@ def robust_solve(
         Unknowns of an earlier robust fit of the same data (with another noise model): the
         gating starts from their refit instead of the MSAC hypotheses.
     warm_inliers : ndarray of bool, shape (N,), optional
-        The measurements that earlier fit kept: the refit of ``warm_start`` uses only them.
+        The measurements that earlier fit kept: the gating also starts from a refit on them
+        alone, and the result of lower truncated cost ``sum(min(d2, threshold))`` is kept.
 
     Returns
     -------
     RobustFit
     """
-    count = len(blocks)
     threshold = chi2_quantile(1.0 - alpha, blocks.residual_size)
     covariances = blocks.covariances(blocks.start(guess) if warm_start is None else warm_start)
     weights = np.linalg.inv(covariances)
     if warm_start is None:
         fit = _msac_start(blocks, weights, guess, priors, threshold, hypotheses, seed)
-    else:
-        # Refitted on the earlier inliers only: a refit on every measurement, the rejected ones
-        # included, can be pulled so far by a gross one that the gating then keeps it.
-        kept = np.flatnonzero(np.ones(count, dtype=bool) if warm_inliers is None else warm_inliers)
-        fit = gauss_newton(blocks.subset(kept), weights[kept], warm_start, priors)
-    inliers = np.ones(count, dtype=bool)
-    if count > 1:
+        return _gate(blocks, fit, covariances, priors, threshold, max_rounds)
+    # Two refits of the warm start: on every measurement (it brings back those a too small noise
+    # rejected), and on the earlier inliers only (a gross measurement can pull the first so far
+    # that the gating keeps it). The one the truncated cost prefers is kept.
+    subsets = [np.arange(len(blocks))]
+    if warm_inliers is not None and not warm_inliers.all():
+        subsets.append(np.flatnonzero(warm_inliers))
+    gated = [_gate(blocks, gauss_newton(blocks.subset(kept), weights[kept], warm_start, priors), covariances,
+                   priors, threshold, max_rounds) for kept in subsets]
+    return min(gated, key=lambda robust: float(np.minimum(robust.mahalanobis2, threshold).sum()))
+
+
+def _gate(blocks, fit: Fit, covariances: np.ndarray, priors, threshold: float, max_rounds: int) -> RobustFit:
+    """Test every measurement against ``fit`` and refit on those kept, until the set settles."""
+    weights = np.linalg.inv(covariances)
+    inliers = np.ones(len(blocks), dtype=bool)
+    if len(blocks) > 1:
         inliers = mahalanobis2(blocks.residuals(fit.values), weights) < threshold
         if not inliers.any():
             inliers[:] = True

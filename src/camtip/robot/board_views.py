@@ -23,8 +23,12 @@ joins them:
 
 The stops reported are the forward kinematics of the configurations found. The check of a
 configuration is one call, ``feasible(q) -> str | None`` (the reason it is refused, or
-None), by default the URDF's joint limits (:func:`limits_check`): the cell's own checks
-(collisions, obstacles) plug in there.
+None), by default the setup's ``cell`` checks (:meth:`camtip.robot.cell.CellModel.check`
+without the part's view: the joint limits, ``cell.joint_limits`` replacing the URDF's, the
+obstacle boxes, the part's plane when ``plan_poses`` places the part, and collisions when the
+URDF has collision geometry). The motion through the stops (joint moves, no approach along
+the tool axis) is :func:`camtip.robot.motion.plan_motion`, checked the same way; a stop whose
+move fails a check is warned about.
 """
 
 from __future__ import annotations
@@ -41,6 +45,8 @@ from ..model import Setup
 from ..vision.pnp import projection_jacobian
 from ..vision.render import look_at
 from ..vision.visibility import view_of
+from .cell import load_cell, with_joint_limits
+from .motion import Motion, plan_motion
 from .inverse_kinematics import RANDOM_STARTS, Chain, IkSolution, default_starts, load_chain, reach, solve
 
 Feasible = Callable[[np.ndarray], "str | None"]
@@ -299,6 +305,9 @@ class BoardViewPlan:
     geometry : ViewGeometry
     setup : Setup
     warnings : list of str
+    motion : camtip.robot.motion.Motion or None
+        From the start through every stop and back (``--urscript``, ``--trajectory``,
+        ``--waypoints``).
     """
 
     joint_names: list[str]
@@ -313,6 +322,7 @@ class BoardViewPlan:
     geometry: ViewGeometry
     setup: Setup
     warnings: list[str] = field(default_factory=list)
+    motion: Motion | None = None
 
     @property
     def improvement(self) -> float:
@@ -478,7 +488,7 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
         Seeds the design's random starts, the inverse kinematics' random starts and the
         random comparison: the same inputs give the same plan.
     feasible : callable, optional
-        :data:`Feasible`, called on every configuration found; the URDF's joint limits by default.
+        :data:`Feasible`, called on every configuration found; the cell's checks by default.
     random_draws : int
         Draws of random views for the comparison (0: none, ``random`` is then None).
 
@@ -495,8 +505,12 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
         When the URDF or its end-effector frame cannot be used.
     """
     geometry = geometry_of(setup, board, intrinsics)
-    chain = load_chain(setup.robot.spec.urdf, setup.robot.spec.end_effector_frame)
-    feasible = limits_check(chain) if feasible is None else feasible
+    chain = with_joint_limits(load_chain(setup.robot.spec.urdf, setup.robot.spec.end_effector_frame), setup)
+    cell = load_cell(setup, chain, setup.robot.spec.urdf,
+                     setup.plan_poses.bMo if setup.plan_poses is not None else setup.board_views.bMo)
+    if feasible is None:
+        def feasible(q: np.ndarray) -> str | None:
+            return cell.check(q, view=False).reason
     start = _start_configuration(setup, chain)
     points = candidate_viewpoints(geometry)
     where = dict(path=setup.path, line=setup.board_views.line)
@@ -547,6 +561,8 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
         warnings.append("no draw of random views was complete: no comparison with random views")
     bMe = np.array([chain.forward(q) for q in configurations])
     predicted = design.predict(geometry.informations(bMe), geometry.prior_information)
+    motion = plan_motion(cell, configurations, start, approach_lines=False)
+    warnings += cell.warnings + [f"the motion to stop {k + 1}: {why}" for k, why in motion.failures]
     return BoardViewPlan(list(chain.joint_names), start, configurations, bMe,
                          _stops(geometry, chain, chosen, configurations, solutions, start), predicted, random,
-                         len(points), refused, geometry, setup, warnings)
+                         len(points), refused, geometry, setup, warnings, motion)

@@ -134,8 +134,12 @@ class _Checker:
         return all(self(a + t * (b - a), stop, what) for t in np.linspace(0.0, 1.0, count + 1)[1:])
 
 
-def plan_motion(cell: CellModel, stops: np.ndarray, start: np.ndarray | None) -> Motion:
+def plan_motion(cell: CellModel, stops: np.ndarray, start: np.ndarray | None, *,
+                approach_lines: bool = True) -> Motion:
     """The motion through ``stops`` (N, nv) from ``start`` (nv,) and back, checked.
+
+    With ``approach_lines`` (touch stops) each stop is entered and left along the tool axis
+    from the standoff; without (board views) the robot moves in joint space from stop to stop.
 
     Returns
     -------
@@ -146,16 +150,21 @@ def plan_motion(cell: CellModel, stops: np.ndarray, start: np.ndarray | None) ->
     check = _Checker(cell, motion)
     lines = []
     for k, q in enumerate(stops):
-        line = _line(cell, q)
+        line = _line(cell, q) if approach_lines else []
         if line is None:
             motion.failures.append((k, "the straight line along the tool axis leaves the joint limits"))
         lines.append(line if line is not None else [q])
     if motion.failures:
         return motion
-    here = lines[0][-1] if start is None else np.asarray(start, dtype=float)
+    here = (lines[0] or [stops[0]])[-1] if start is None else np.asarray(start, dtype=float)
     motion.waypoints.append(Waypoint("start", None, here, "none"))
     check(here, -1, "the start")
     for k, (q, line) in enumerate(zip(stops, lines)):
+        if not line:
+            check.joint_move(here, q, k, f"the move to stop {k + 1}")
+            motion.waypoints.append(Waypoint("stop", k, q, "joint"))
+            here = q
+            continue
         approach = line[-1]
         check.joint_move(here, approach, k, f"the move to the approach of stop {k + 1}")
         for sample in line[::-1][1:] + [q] + line:

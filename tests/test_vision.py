@@ -74,13 +74,13 @@ def test_board_options_are_validated_with_clear_messages():
         make_board("chesboard", "9x6", 0.027)
     with pytest.raises(BoardError, match="marker must be smaller"):
         make_board("charuco", "7x5", 0.04, marker_m=0.04, dictionary="DICT_5X5_100")
-    with pytest.raises(BoardError, match="needs its marker size"):
+    with pytest.raises(BoardError, match="charuco needs --marker-size, --dictionary"):
         make_board("charuco", "7x5", 0.04)
     with pytest.raises(BoardError, match="has only 50"):
         make_board("charuco", "11x11", 0.02, marker_m=0.015, dictionary="DICT_4X4_50")
     with pytest.raises(BoardError, match="square side"):
         make_board("chessboard", "9x6", 27)
-    with pytest.raises(BoardError, match="no markers"):
+    with pytest.raises(BoardError, match="--dictionary does not apply to --board chessboard"):
         make_board("chessboard", "9x6", 0.027, dictionary="DICT_5X5_100")
     assert BoardSpec.chessboard(8, 6, 0.03).half_turn_symmetric and not CHESSBOARD.half_turn_symmetric
 

@@ -16,6 +16,26 @@
   between them, refined to sub-pixel); the marker ids name the corners, so a partial
   view counts when it has at least ``min_corners`` corners (default
   :data:`MIN_CHARUCO_CORNERS`) that do not all lie on one line.
+- **circles**: ``cv2.findCirclesGrid`` (its blob detector: dark discs on a light
+  background; symmetric or ``CALIB_CB_ASYMMETRIC_GRID``), each centre then refined to the
+  centroid of the disc's ink in a window around it (the blob detector's centres are those
+  of thresholded blobs, noisier). The whole grid must be found. The order OpenCV gives is
+  then checked against the board: of the grid's symmetries (half turn, mirror, and for a
+  square grid the quarter turns), the one whose homography from the board fits the centres
+  and keeps ``z`` into the board is kept; an asymmetric grid with an odd number of rows
+  has one, a symmetric grid (or an even number of rows) two that fit equally: OpenCV's
+  order then, and the frame may flip by half a turn between views (as for a chessboard
+  with both counts odd or even).
+- **aprilgrid**, **marker**: ``cv2.aruco.ArucoDetector`` with the dictionary (AprilGrid:
+  AprilTag 36h11 with Kalibr's 2-bit border), corners refined to sub-pixel
+  (``CORNER_REFINE_SUBPIX``). OpenCV >= 5 gives an AprilTag's corners in the ArUco order
+  (top-left, top-right, bottom-right, bottom-left of the tag as printed by the AprilTag
+  project); OpenCV 4 generated and detected its AprilTags turned by half a turn
+  (opencv/opencv pull request 28823), undone here (:func:`marker_image_turns`). The
+  AprilGrid's tags name its corners (Kalibr's ids, :meth:`BoardSpec.tag_corner_ids`):
+  a partial view counts with at least :data:`MIN_APRILGRID_TAGS` tags; a tag id beyond
+  the grid or seen twice (a tag that is not the grid's) is left out with the rest of the
+  view counted. A marker: exactly one marker of the dictionary (or of the id asked for).
 """
 
 from __future__ import annotations
@@ -29,6 +49,9 @@ from .boards import BoardSpec
 
 MIN_CHARUCO_CORNERS = 6
 """Fewest ChArUco corners for a pose: 4 determine it; 6 leave 6 degrees of freedom to check it."""
+
+MIN_APRILGRID_TAGS = 2
+"""Fewest AprilGrid tags for a pose: 8 corners, not on one line."""
 
 METHODS = ("auto", "classic", "sb")
 
@@ -48,6 +71,10 @@ class Detection:
         Corner ids (:meth:`BoardSpec.object_points` rows).
     reason : str
         Why the board was not found ("" when found).
+    circle_radius_m : float
+        Circle grids: the circles' radius, m (their image is an ellipse whose centre is not
+        the image of the circle's centre: :func:`camtip.vision.pnp.board_pose` models it);
+        0 for corners.
     """
 
     found: bool
@@ -55,6 +82,7 @@ class Detection:
     object_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     reason: str = ""
+    circle_radius_m: float = 0.0
 
     @classmethod
     def not_found(cls, reason: str) -> Detection:
@@ -90,6 +118,12 @@ def detect_board(image: np.ndarray, board: BoardSpec, *, method: str = "auto",
         if method not in METHODS:
             raise ValueError(f"unknown chessboard detector {method!r}: expected one of {METHODS}")
         return _detect_chessboard(gray, board, method)
+    if board.kind == "circles":
+        return _detect_circles(gray, board)
+    if board.kind == "aprilgrid":
+        return _detect_aprilgrid(gray, board)
+    if board.kind == "marker":
+        return _detect_marker(gray, board)
     return _detect_charuco(gray, board, max(int(min_corners), 4))
 
 
@@ -294,3 +328,238 @@ def _detect_charuco(gray: np.ndarray, board: BoardSpec, min_corners: int) -> Det
     if spread[-1] < 0.5 * board.square_m:
         return Detection.not_found(f"the {count} ChArUco corners found lie on one line: the pose is not determined")
     return Detection(True, points, object_points, ids)
+
+
+# --- circle grids -----------------------------------------------------------------------
+
+def _detect_circles(gray: np.ndarray, board: BoardSpec) -> Detection:
+    cv2 = require("cv2", "images")
+
+    flags = cv2.CALIB_CB_ASYMMETRIC_GRID if board.asymmetric else cv2.CALIB_CB_SYMMETRIC_GRID
+    found, centres = cv2.findCirclesGrid(gray, (board.columns, board.rows), flags=flags)
+    if not found or centres is None or len(centres) != board.corner_count:
+        kind = "asymmetric" if board.asymmetric else "symmetric"
+        return Detection.not_found(
+            f"no complete {kind} {board.columns}x{board.rows} grid of circles (the board is absent, partly hidden "
+            "or out of the image, or too blurred; CxR counts circles per row x rows)")
+    points = centres.reshape(-1, 2).astype(np.float64)
+    order = _grid_order(points, board)
+    if order is None:
+        return Detection.not_found("the circles found do not fit the board's grid (a wrong --board-size or "
+                                   "--asymmetric?)")
+    points = _refine_centroids(gray, points[order])
+    ids = np.arange(board.corner_count)
+    return Detection(True, points, board.object_points(), ids, circle_radius_m=board.circle_radius_m)
+
+
+def _grid_symmetries(columns: int, rows: int) -> list[np.ndarray]:
+    """Permutations of the row-major grid ids by the grid's symmetries, the identity first."""
+    grid = np.arange(columns * rows).reshape(rows, columns)
+    shapes = [grid, grid[::-1, ::-1], grid[:, ::-1], grid[::-1, :]]
+    if columns == rows:
+        shapes += [np.rot90(grid, 1), np.rot90(grid, 3), grid.T, grid.T[::-1, ::-1]]
+    return [shape.ravel() for shape in shapes]
+
+
+def _homography_fit(source_xy: np.ndarray, target_px: np.ndarray) -> tuple[float, float]:
+    """The DLT homography from board points to pixels: (RMS misfit in px, sign of its Jacobian's determinant)."""
+    centre, scale = target_px.mean(axis=0), np.linalg.norm(target_px - target_px.mean(axis=0), axis=1).mean()
+    origin, unit = source_xy.mean(axis=0), np.linalg.norm(source_xy - source_xy.mean(axis=0), axis=1).mean()
+    x, y = ((source_xy - origin) / unit).T
+    H = _dlt(x[None], y[None], ((target_px - centre) / scale)[None])[0]
+    mapped = np.column_stack([x, y, np.ones_like(x)]) @ H.T
+    predicted = mapped[:, :2] / mapped[:, 2:] * scale + centre
+    jacobian = (H[:2, :2] * H[2, 2] - np.outer(H[:2, 2], H[2, :2])) / H[2, 2] ** 2  # at the points' centroid
+    return float(np.sqrt(np.mean(np.sum((predicted - target_px) ** 2, axis=1)))), float(np.sign(np.linalg.det(jacobian)))
+
+
+def _grid_order(points: np.ndarray, board: BoardSpec) -> np.ndarray | None:
+    """Indices into ``points`` (OpenCV's order) giving the board's ids, or None when no symmetry fits.
+
+    A symmetry fits when its homography misfits by less than a tenth of the smallest circle
+    spacing seen in the image (a wrong pairing misses by about a spacing) and maps the board's
+    ``x, y`` onto the image with ``z`` away from the camera (orientation-preserving, the image's
+    ``v`` axis pointing down).
+    """
+    object_xy = board.object_points()[:, :2]
+    spacing = np.min(np.linalg.norm(points[:, None] - points[None], axis=-1) + 1e9 * np.eye(len(points)))
+    for order in _grid_symmetries(board.columns, board.rows):
+        misfit, orientation = _homography_fit(object_xy, points[order])
+        if misfit < 0.1 * spacing and orientation > 0:
+            return order
+    return None
+
+
+def _refine_centroids(gray: np.ndarray, centres: np.ndarray, passes: int = 3) -> np.ndarray:
+    """Each disc's centre as the centroid of its ink in a window around it.
+
+    The ink of a pixel is how much darker than the paper it is, less a quarter of the disc's
+    contrast (paper: the window's 90th grey percentile, disc: its 2nd), clipped at 0: the
+    paper's noise then adds nothing, and a threshold that is the same all round keeps the
+    centroid of a symmetric blurred disc at its centre. The window is a square of half-side
+    half the distance to the nearest other centre at first; then 1.6 times the radius of the
+    disc its ink shows plus 3 px of blur, at most the first (a window that reached the
+    board's edge would take the background for ink). Iterated ``passes`` times, each window
+    re-centred on the last centroid.
+    """
+    image = gray.astype(np.float64)
+    distance = np.linalg.norm(centres[:, None] - centres[None], axis=-1) + 1e9 * np.eye(len(centres))
+    widest = np.clip(0.5 * distance.min(axis=1), 2.0, 60.0)
+    half = widest.copy()
+    refined = centres.copy()
+    height, width = image.shape
+    for _ in range(passes):
+        for k, (u, v) in enumerate(refined):
+            u0, u1 = int(max(np.floor(u - half[k]), 0)), int(min(np.ceil(u + half[k]), width - 1))
+            v0, v1 = int(max(np.floor(v - half[k]), 0)), int(min(np.ceil(v + half[k]), height - 1))
+            window = image[v0:v1 + 1, u0:u1 + 1]
+            paper, disc = np.percentile(window, [90, 2])
+            ink = np.clip(paper - window - 0.25 * (paper - disc), 0.0, None)
+            total = ink.sum()
+            if total > 0:
+                vv, uu = np.mgrid[v0:v1 + 1, u0:u1 + 1]
+                refined[k] = [(ink * uu).sum() / total, (ink * vv).sum() / total]
+                radius = np.sqrt(total / (0.75 * max(paper - disc, 1.0)) / np.pi)  # ink ~ 0.75 contrast inside
+                half[k] = min(widest[k], 1.6 * radius + 3.0)
+    return refined
+
+
+# --- markers: AprilGrid and single markers ----------------------------------------------
+
+def aruco_dictionary(name: str):
+    """OpenCV's predefined ArUco dictionary ``name`` (e.g. ``DICT_APRILTAG_36h11``)."""
+    cv2 = require("cv2", "images")
+
+    return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name))
+
+
+def marker_image_turns(dictionary: str) -> int:
+    """Quarter turns (``numpy.rot90``) from OpenCV's generated marker image to the marker as printed.
+
+    2 for an AprilTag dictionary before OpenCV 5 (its images and corners were turned by
+    half a turn from the AprilTag project's), else 0.
+    """
+    cv2 = require("cv2", "images")
+
+    major = int(cv2.__version__.split(".")[0])
+    return 2 if dictionary.startswith("DICT_APRILTAG") and major < 5 else 0
+
+
+def _detect_markers(gray: np.ndarray, board: BoardSpec) -> tuple[list[np.ndarray], np.ndarray]:
+    """Corners (each (4, 2), top-left first as printed) and ids of the markers of ``board.dictionary``."""
+    cv2 = require("cv2", "images")
+
+    parameters = cv2.aruco.DetectorParameters()
+    parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    parameters.markerBorderBits = board.border_bits
+    dictionary = aruco_dictionary(board.dictionary)
+    detector = cv2.aruco.ArucoDetector(dictionary, parameters)
+    corners, ids, _ = detector.detectMarkers(gray)
+    if ids is None or not len(ids):
+        return [], np.zeros(0, dtype=int)
+    shift = marker_image_turns(board.dictionary)  # rot90 turns counter-clockwise: corner order rolls by as many
+    quads = np.array([np.roll(c.reshape(4, 2).astype(np.float64), -shift, axis=0) for c in corners])
+    border = board.border_bits / (dictionary.markerSize + 2 * board.border_bits)  # of the marker side
+    return list(refine_marker_corners(gray, quads, border)), ids.reshape(-1).astype(int)
+
+
+def refine_marker_corners(gray: np.ndarray, quads: np.ndarray, border_share: float, passes: int = 2) -> np.ndarray:
+    """Marker corners as the intersections of the lines fitted to its four outer edges, sub-pixel.
+
+    OpenCV's corner refinements (``cornerSubPix`` on a corner that is not a chessboard's
+    saddle, the contour's lines) leave 0.2-0.5 px errors on rendered markers: the data bits
+    inside the window pull them, and the ink of a convex corner is rounded by the blur. Here
+    each side is sampled at 24 points between 15 and 85 % of its length (away from the
+    corners), across the edge over +-``w`` pixels (``w`` 60 % of the black border, 1.5 to 6
+    px); the edge is where the grey crosses the mean of the two ends of the profile (a
+    blurred straight edge crosses it there whatever the blur), and the corners are the
+    intersections of the straight lines fitted through neighbouring sides' edge points.
+
+    Parameters
+    ----------
+    gray : ndarray of uint8, shape (H, W)
+    quads : ndarray, shape (N, 4, 2)
+        The markers' corners in order round the marker, pixels.
+    border_share : float
+        The black border's width over the marker's side.
+    passes : int
+        Refinements, each sampling around the last lines.
+
+    Returns
+    -------
+    ndarray, shape (N, 4, 2)
+    """
+    cv2 = require("cv2", "images")
+
+    image = gray.astype(np.float32)
+    quads = np.asarray(quads, dtype=np.float64).copy()
+    along = np.linspace(0.15, 0.85, 24)
+    for _ in range(passes):
+        start, end = quads, np.roll(quads, -1, axis=1)  # side k from corner k to corner k+1
+        direction = end - start
+        length = np.linalg.norm(direction, axis=-1, keepdims=True)
+        direction = direction / length
+        normal = np.stack([direction[..., 1], -direction[..., 0]], axis=-1)
+        centre = quads.mean(axis=1, keepdims=True)
+        outward = np.sign(np.sum(normal * (0.5 * (start + end) - centre), axis=-1, keepdims=True))
+        normal = normal * outward
+        width = np.clip(0.6 * border_share * length, 1.5, 6.0)  # (N, 4, 1)
+        offsets = np.linspace(-1.0, 1.0, 33)
+        base = start[:, :, None] + along[None, None, :, None] * (end - start)[:, :, None]  # (N, 4, S, 2)
+        samples = base[..., None, :] + (width[..., None, None] * offsets[:, None]) * normal[:, :, None, None]
+        grey = cv2.remap(image, samples[..., 0].reshape(-1, len(offsets)).astype(np.float32),
+                         samples[..., 1].reshape(-1, len(offsets)).astype(np.float32),
+                         cv2.INTER_LINEAR).reshape(samples.shape[:-1])
+        middle = 0.5 * (grey[..., :1] + grey[..., -1:])
+        above = grey - middle  # paper outside (offsets > 0): above > 0 there
+        crossing = np.argmax(above[..., 1:] * above[..., :-1] <= 0, axis=-1)  # first sign change, inside to outside
+        index = crossing[..., None]
+        g0, g1 = np.take_along_axis(above, index, -1)[..., 0], np.take_along_axis(above, index + 1, -1)[..., 0]
+        fraction = np.where(g1 != g0, -g0 / np.where(g1 != g0, g1 - g0, 1.0), 0.5)
+        step = offsets[1] - offsets[0]
+        shift = (offsets[crossing] + np.clip(fraction, 0.0, 1.0) * step) * width[..., 0, None]  # (N, 4, S) px
+        points = base + shift[..., None] * normal[:, :, None]
+        quads = _intersect_sides(points)
+    return quads
+
+
+def _intersect_sides(points: np.ndarray) -> np.ndarray:
+    """Corners (N, 4, 2) from edge points (N, 4, S, 2) of sides k (corner k to k+1): corner k is where the
+    lines of sides k-1 and k meet (each line the total-least-squares fit of its points)."""
+    mean = points.mean(axis=2)
+    centred = points - mean[:, :, None]
+    scatter = np.einsum("nksi,nksj->nkij", centred, centred)
+    direction = np.linalg.eigh(scatter)[1][..., -1]  # (N, 4, 2) the main axis of each side's points
+    previous_mean, previous_direction = np.roll(mean, 1, axis=1), np.roll(direction, 1, axis=1)
+    # mean + a direction = previous_mean + b previous_direction
+    system = np.stack([direction, -previous_direction], axis=-1)  # (N, 4, 2, 2)
+    a = np.linalg.solve(system, (previous_mean - mean)[..., None])[..., 0, 0]
+    return mean + a[..., None] * direction
+
+
+def _detect_aprilgrid(gray: np.ndarray, board: BoardSpec) -> Detection:
+    corners, ids = _detect_markers(gray, board)
+    tags = board.columns * board.rows
+    counts = np.bincount(ids[ids < tags], minlength=tags) if len(ids) else np.zeros(tags, dtype=int)
+    keep = [k for k, tag in enumerate(ids) if tag < tags and counts[tag] == 1]
+    if len(keep) < MIN_APRILGRID_TAGS:
+        return Detection.not_found(f"{len(keep)} tags of the AprilGrid found ({len(ids)} AprilTag 36h11 markers "
+                                   f"in all), fewer than {MIN_APRILGRID_TAGS}")
+    keep.sort(key=lambda k: ids[k])
+    corner_ids = board.tag_corner_ids()
+    point_ids = np.concatenate([corner_ids[ids[k]] for k in keep])
+    points = np.concatenate([corners[k] for k in keep])
+    order = np.argsort(point_ids)
+    return Detection(True, points[order], board.object_points()[point_ids[order]], point_ids[order])
+
+
+def _detect_marker(gray: np.ndarray, board: BoardSpec) -> Detection:
+    corners, ids = _detect_markers(gray, board)
+    wanted = [k for k, marker in enumerate(ids) if board.marker_id is None or marker == board.marker_id]
+    if len(wanted) != 1:
+        which = f"id {board.marker_id}" if board.marker_id is not None else "any id"
+        seen = ", ".join(map(str, sorted(ids))) or "none"
+        hint = "; give --marker-id" if len(wanted) > 1 and board.marker_id is None else ""
+        return Detection.not_found(f"{len(wanted)} markers of {board.dictionary} ({which}) found, not one "
+                                   f"(ids seen: {seen}){hint}")
+    return Detection(True, corners[wanted[0]], board.object_points(), np.arange(4))

@@ -17,6 +17,13 @@ with ``sigma^2 = sum(r^2) / (2M - 6)`` from the residuals ``r`` when not given. 
 analytic: ``d p_c / d d = R [I, -[p_o]x]``, then the pinhole and OpenCV's distortion
 model (:func:`projection_jacobian`). A board seen face-on is far less certain along the
 optical axis (its distance rests on the board's apparent size) than across it.
+
+Circles: the image of a circle is an ellipse whose centre is not the image of the circle's
+centre (by about ``f (r / Z)^2 tan(tilt)``: hundredths of a pixel, as much as the noise
+of a centroid). The predicted feature is then the centre of the projected ellipse
+(:func:`ellipse_centres`): the fit subtracts the offset (ellipse centre minus projected
+centre) at the last pose from the detected centres and solves again, three times (the
+offset changes by a fraction of itself per pose change; the Jacobian is the point's).
 """
 
 from __future__ import annotations
@@ -113,6 +120,37 @@ def _project(cMo, object_points, intrinsics):
     return pixels, p_c, normalised, d_distort
 
 
+def ellipse_centres(cMo: np.ndarray, object_points: np.ndarray, radius_m: float, intrinsics) -> np.ndarray:
+    """Pixel centres (M, 2) of the images of circles of ``radius_m`` centred at ``object_points`` (plane z = 0).
+
+    The circle's conic ``Q`` on the board plane maps through the plane's homography
+    ``H = [r1 r2 t]`` to the image's, whose centre is the pole of the line at infinity:
+    ``H Q^-1 H^T (0, 0, 1)`` in normalised coordinates, then OpenCV's distortion and ``K``
+    (applied to the centre: the distortion's curvature over an ellipse is neglected).
+    """
+    cMo = np.asarray(cMo, dtype=float)
+    centres = np.asarray(object_points, dtype=float)[:, :2]
+    count = len(centres)
+    conic = np.zeros((count, 3, 3))
+    conic[:, 0, 0] = conic[:, 1, 1] = 1.0
+    conic[:, :2, 2] = conic[:, 2, :2] = -centres
+    conic[:, 2, 2] = np.sum(centres**2, axis=1) - float(radius_m) ** 2
+    plane = cMo[:3][:, [0, 1, 3]]
+    pole = plane @ np.linalg.inv(conic) @ plane.T @ np.array([0.0, 0.0, 1.0])  # (M, 3)
+    normalised = pole[:, :2] / pole[:, 2:]
+    distorted, _ = _distort(normalised, intrinsics.distortion)
+    K = intrinsics.K
+    return distorted * np.array([K[0, 0], K[1, 1]]) + np.array([K[0, 2], K[1, 2]])
+
+
+def predicted_features(cMo: np.ndarray, detection: Detection, intrinsics) -> np.ndarray:
+    """Where the detection's features should be seen at ``cMo`` (M, 2), pixels: corners projected, or the
+    centres of the circles' ellipses."""
+    if detection.circle_radius_m > 0:
+        return ellipse_centres(cMo, detection.object_points, detection.circle_radius_m, intrinsics)
+    return project_points(cMo, detection.object_points, intrinsics)
+
+
 def projection_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) -> np.ndarray:
     """Jacobian (2M, 6) of :func:`project_points` w.r.t. the right twist ``d`` of ``cMo @ exp(d)``.
 
@@ -163,11 +201,15 @@ def board_pose(detection: Detection, intrinsics, *, pixel_sigma: float | None = 
     if not ok:
         raise ValueError("OpenCV found no pose for the corners")
     criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-12)
-    rvec, tvec = cv2.solvePnPRefineLM(object_points, image_points, K, distortion, rvec, tvec, criteria=criteria)
-    cMo = se3.make_pose(se3.exp_so3(rvec.reshape(3)), tvec.reshape(3))
+    targets = image_points
+    for _ in range(3 if detection.circle_radius_m > 0 else 1):
+        rvec, tvec = cv2.solvePnPRefineLM(object_points, targets, K, distortion, rvec, tvec, criteria=criteria)
+        cMo = se3.make_pose(se3.exp_so3(rvec.reshape(3)), tvec.reshape(3))
+        offset = predicted_features(cMo, detection, intrinsics) - project_points(cMo, object_points, intrinsics)
+        targets = np.ascontiguousarray(image_points - offset)
     if np.any(se3.transform_points(cMo, object_points)[:, 2] <= 0):
         raise ValueError("the pose OpenCV found puts the board behind the camera")
-    residuals = image_points - project_points(cMo, object_points, intrinsics)
+    residuals = image_points - predicted_features(cMo, detection, intrinsics)
     jacobian = projection_jacobian(cMo, object_points, intrinsics)
     information = jacobian.T @ jacobian
     freedom = 2 * len(image_points) - 6

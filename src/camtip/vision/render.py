@@ -28,43 +28,115 @@ BACKGROUND = 120
 
 
 def board_texture(board: BoardSpec, pixels_per_square: int = 64) -> tuple[np.ndarray, np.ndarray]:
-    """The printed board as an 8-bit image, with the map from its pixels to the board frame.
+    """The printed target as an 8-bit image, with the map from its pixels to the board frame.
 
-    A white margin of half a square surrounds the squares.
+    A white margin surrounds the pattern (half a square; a circle spacing; a tenth of the
+    tag or marker side plus the tag's white ring). ``pixels_per_square`` is the
+    resolution per ``board.square_m`` (square, circle spacing, tag or marker side).
 
     Returns
     -------
     texture : ndarray of uint8, shape (H, W)
     texture_to_board : ndarray, shape (3, 3)
-        Homogeneous map of texture pixel coordinates ``(tx, ty, 1)`` to board-frame
-        coordinates ``(x, y, 1)`` (m) on the plane ``z = 0`` of ``o``.
+        Homogeneous map of texture pixel coordinates ``(tx, ty, 1)`` (pixel centres at
+        integers, ``ty`` down the image) to board-frame coordinates ``(x, y, 1)`` (m) on the
+        plane ``z = 0`` of ``o``.
     """
-    n = int(pixels_per_square)
-    margin = n // 2
-    low, _ = board.extent()
-    if board.kind == "chessboard":
-        squares_x, squares_y = board.columns + 1, board.rows + 1
-        i = np.arange(squares_x * n) // n
-        j = np.arange(squares_y * n) // n
-        black = (i[None, :] + j[:, None]) % 2 == 0
-        squares = np.where(black, INK, PAPER).astype(np.uint8)
-        texture = np.full((squares_y * n + 2 * margin, squares_x * n + 2 * margin), PAPER, dtype=np.uint8)
-        texture[margin:margin + squares_y * n, margin:margin + squares_x * n] = squares
-    else:
-        texture = _charuco_image(board, n, margin)
+    n = _texture_resolution(board, int(pixels_per_square))
+    painter = {"chessboard": _chessboard_image, "charuco": _charuco_image, "circles": _circles_image,
+               "aprilgrid": _aprilgrid_image, "marker": _marker_image}[board.kind]
+    texture, origin_px, y_up = painter(board, n)
     scale = board.square_m / n
-    texture_to_board = np.array([[scale, 0.0, (0.5 - margin) * scale + low[0]],
-                                 [0.0, scale, (0.5 - margin) * scale + low[1]],
+    sign = -1.0 if y_up else 1.0
+    texture_to_board = np.array([[scale, 0.0, -(origin_px[0] - 0.5) * scale],
+                                 [0.0, sign * scale, -sign * (origin_px[1] - 0.5) * scale],
                                  [0.0, 0.0, 1.0]])
     return texture, texture_to_board
 
 
-def _charuco_image(board: BoardSpec, n: int, margin: int) -> np.ndarray:
+def _texture_resolution(board: BoardSpec, n: int) -> int:
+    """``n``, or for an AprilGrid the next resolution that puts the tags a whole number of pixels apart."""
+    if board.kind != "aprilgrid":
+        return n
+    for candidate in range(n, n + 1000):
+        pitch = (1.0 + board.spacing_ratio) * candidate
+        if abs(pitch - round(pitch)) < 1e-6 * pitch:
+            return candidate
+    raise ValueError(f"no texture resolution places the tags {board.spacing_ratio} tag sides apart on whole pixels")
+
+
+def _chessboard_image(board: BoardSpec, n: int):
+    """The texture, where the board origin falls in it (texture pixel edges, px), and whether ``y`` is up."""
+    margin = n // 2
+    squares_x, squares_y = board.columns + 1, board.rows + 1
+    i = np.arange(squares_x * n) // n
+    j = np.arange(squares_y * n) // n
+    black = (i[None, :] + j[:, None]) % 2 == 0
+    texture = np.full((squares_y * n + 2 * margin, squares_x * n + 2 * margin), PAPER, dtype=np.uint8)
+    texture[margin:margin + squares_y * n, margin:margin + squares_x * n] = np.where(black, INK, PAPER)
+    return texture, (margin + n, margin + n), False
+
+
+def _charuco_image(board: BoardSpec, n: int):
     from .detect import charuco_board
 
+    margin = n // 2
     size = (board.columns * n + 2 * margin, board.rows * n + 2 * margin)
     image = charuco_board(board).generateImage(size, marginSize=margin, borderBits=1)
+    return np.where(image > 127, PAPER, INK).astype(np.uint8), (margin, margin), False
+
+
+def _circles_image(board: BoardSpec, n: int):
+    """Dark discs, anti-aliased by their exact distance (each texture pixel's ink is the disc's share of a
+    one-pixel ramp across the rim)."""
+    low, high = board.extent()
+    width, height = (np.ceil((high - low) / board.square_m * n)).astype(int)
+    texture = np.full((height, width), float(PAPER), dtype=np.float32)
+    origin = -low / board.square_m * n  # the board origin in texture pixel edges
+    radius = board.circle_radius_m / board.square_m * n
+    reach = int(np.ceil(radius)) + 2
+    for x, y in board.object_points()[:, :2] / board.square_m * n + origin:
+        cu, cv = x - 0.5, y - 0.5  # the centre in pixel-centre coordinates
+        u0, v0 = int(np.floor(cu)) - reach, int(np.floor(cv)) - reach
+        v, u = np.mgrid[v0:v0 + 2 * reach + 2, u0:u0 + 2 * reach + 2]
+        ink = np.clip(radius - np.hypot(u - cu, v - cv) + 0.5, 0.0, 1.0)
+        patch = texture[v0:v0 + ink.shape[0], u0:u0 + ink.shape[1]]
+        patch -= ink[:patch.shape[0], :patch.shape[1]] * (PAPER - INK)
+    return np.clip(np.rint(texture), 0, 255).astype(np.uint8), tuple(origin), False
+
+
+def _marker_cells(board: BoardSpec, marker_id: int, side_px: int) -> np.ndarray:
+    """One marker (its black border included) as INK/PAPER, ``side_px`` square, upright as printed."""
+    from .detect import aruco_dictionary, marker_image_turns
+
+    cv2 = require("cv2", "images")
+
+    image = cv2.aruco.generateImageMarker(aruco_dictionary(board.dictionary), int(marker_id), int(side_px),
+                                          borderBits=board.border_bits)
+    image = np.rot90(image, marker_image_turns(board.dictionary))
     return np.where(image > 127, PAPER, INK).astype(np.uint8)
+
+
+def _aprilgrid_image(board: BoardSpec, n: int):
+    """Kalibr's layout: tag ``t`` at column ``t % columns`` from the left, row ``t // columns`` from the bottom."""
+    pitch = int(round((1.0 + board.spacing_ratio) * n))
+    margin = max(n // 2, pitch - n)
+    width = board.columns * pitch - (pitch - n) + 2 * margin
+    height = board.rows * pitch - (pitch - n) + 2 * margin
+    texture = np.full((height, width), PAPER, dtype=np.uint8)
+    for tag in range(board.columns * board.rows):
+        left = margin + (tag % board.columns) * pitch
+        top = height - margin - (tag // board.columns) * pitch - n
+        texture[top:top + n, left:left + n] = _marker_cells(board, tag, n)
+    return texture, (margin, height - margin), True
+
+
+def _marker_image(board: BoardSpec, n: int):
+    margin = max(n // 4, 4)
+    texture = np.full((n + 2 * margin, n + 2 * margin), PAPER, dtype=np.uint8)
+    texture[margin:margin + n, margin:margin + n] = _marker_cells(board, board.marker_id or 0, n)
+    centre = margin + 0.5 * n
+    return texture, (centre, centre), True
 
 
 def render_board(board: BoardSpec, cMo: np.ndarray, intrinsics, *, size: tuple[int, int] | None = None,

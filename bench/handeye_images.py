@@ -18,8 +18,22 @@ The table: per image, the corner RMS, the pixel noise, and the error of the PnP 
 against the truth (board centre in mm, orientation in degrees, NEES of the 6-vector
 with the pooled-noise covariance: chi-square(6), mean 6, if the covariance is honest).
 
-Run:    PYTHONPATH=src /work/venv/bin/python bench/handeye_images.py [--poses 20] [--seed 0]
+Other targets (``--target``, :data:`TARGETS`): circle grids (symmetric 9 x 6 of 27 mm and
+asymmetric 6 x 9 of 18 mm, 54 circles each), a ChArUco board of 10 x 7 squares of 27 mm (54
+corners), Kalibr's AprilGrid of 4 x 3 tags of 44 mm (48 corners) and one 100 mm ArUco
+marker (4 corners). Every target is seen from the same viewpoints with the same robot
+poses and the same image noise (the views are drawn once, about the centre of the
+pattern, and each target placed there in its own frame), so that only the target differs.
+
+``--compare``: for each target over ``--seeds`` datasets, the mean board-pose NEES and
+the hand-eye result (``camtip.api.handeye`` on the images, no setup): RMS error of ``eMc``
+in translation (mm) and rotation (mrad) against the truth, and the mean NEES of ``eMc``
+with the covariance it reports; beside each target, the chessboard with as many corners
+(9 x 6 or 8 x 6 of 27 mm; none has 4).
+
+Run:    PYTHONPATH=src /work/venv/bin/python bench/handeye_images.py [--poses 20] [--seed 0] [--target circles]
 Write:  ... bench/handeye_images.py --write DIR   (image-%d.png, pose_fPe_%d.yaml, camera.xml, truth.json)
+Compare: ... bench/handeye_images.py --compare [--seeds 5]
 """
 
 from __future__ import annotations
@@ -43,87 +57,128 @@ from camtip.vision.render import look_at, render_board
 
 CAMERA = CameraIntrinsics.from_values(606.6, 605.5, 320.6, 243.5, width=640, height=480)
 BOARD = BoardSpec.chessboard(9, 6, 0.027)
+TARGETS = {
+    "chessboard": BOARD,
+    "circles": BoardSpec.circles(9, 6, 0.027),
+    "acircles": BoardSpec.circles(6, 9, 0.018, asymmetric=True),
+    "charuco": BoardSpec.charuco(10, 7, 0.027, 0.02, "DICT_5X5_100"),
+    "aprilgrid": BoardSpec.aprilgrid(4, 3, 0.044, 0.3),
+    "marker": BoardSpec.marker(0.1, "DICT_5X5_100", 7),
+}
+"""The targets of ``--target``: each with about the chessboard's size (a 216 x 135 mm corner span)."""
+
+SAME_COUNT = {54: BOARD, 48: BoardSpec.chessboard(8, 6, 0.027)}
+"""The chessboard with as many corners as a target (``--compare``)."""
 OPTICAL_IN_REFERENCE = se3.pose_from_translation_quaternion(np.array([0.011, 0.033, 0.013]),
                                                             np.array([-0.5, 0.5, -0.5, 0.5]))
 
 
+def centred(board: BoardSpec) -> np.ndarray:
+    """``qMo``: the board frame ``o`` in a frame ``q`` at the centre of its pattern, ``z`` into the board.
+
+    Every target is placed in the cell through ``q``, so that the same views see each one at
+    the same place; boards whose ``z`` points out of their face (Kalibr's, a marker's) are
+    turned by half a turn about ``x``.
+    """
+    low, high = board.extent()
+    qMo = se3.make_pose(np.eye(3), -np.r_[(low + high) / 2, 0.0])
+    if not board.faces_negative_z:
+        qMo = se3.make_pose(se3.exp_so3(np.array([np.pi, 0.0, 0.0])), np.zeros(3)) @ qMo
+    return qMo
+
+
 def truth(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """``eMc`` (the colour optical frame) and ``bMo`` (the board on the table, ``z`` down into it)."""
+    """``eMc`` (the colour optical frame) and ``bMq`` (the pattern's centre on the table, ``z`` down into it)."""
     eMc = se3.make_pose(se3.rpy_to_matrix(CELL_CAMERA_RPY), CELL_CAMERA_TRANSLATION) @ OPTICAL_IN_REFERENCE
     yaw = rng.uniform(-np.pi, np.pi)
-    bMo = se3.make_pose(se3.exp_so3(np.array([0.0, 0.0, yaw])) @ se3.exp_so3(np.array([np.pi, 0.0, 0.0])),
+    bMq = se3.make_pose(se3.exp_so3(np.array([0.0, 0.0, yaw])) @ se3.exp_so3(np.array([np.pi, 0.0, 0.0])),
                         np.array([0.75, rng.uniform(-0.2, 0.2), 0.02]))
-    return eMc, bMo
+    return eMc, bMq
 
 
-def viewpoints(count: int, rng: np.random.Generator, *, margin_px: float = 15.0) -> list[np.ndarray]:
-    """``count`` poses ``cMo`` that see every corner at least ``margin_px`` inside the image."""
-    low, high = BOARD.extent()
-    centre = np.r_[(low + high) / 2, 0.0]
+def viewpoints(count: int, rng: np.random.Generator, *, boards=(BOARD,), margin_px: float = 15.0) -> list[np.ndarray]:
+    """``count`` poses ``cMq`` that see every feature of each of ``boards`` at least ``margin_px`` inside the image."""
     views = []
     while len(views) < count:
         tilt, azimuth = rng.uniform(0.05, 1.0) * np.radians(30), rng.uniform(-np.pi, np.pi)
         direction = np.array([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), -np.cos(tilt)])
-        camera_o = centre + direction * rng.uniform(0.42, 0.58)
-        target = centre + np.r_[rng.normal(size=2) * 0.015, 0.0]
-        cMo = look_at(target, camera_o, rng.uniform(-1.0, 1.0) * np.radians(60))
-        corners = project_points(cMo, BOARD.object_points(), CAMERA)
-        if np.all((corners > margin_px) & (corners < np.array([640, 480]) - margin_px)):
-            views.append(cMo)
+        camera_q = direction * rng.uniform(0.42, 0.58)
+        target = np.r_[rng.normal(size=2) * 0.015, 0.0]
+        cMq = look_at(target, camera_q, rng.uniform(-1.0, 1.0) * np.radians(60))
+        inside = [np.all((corners > margin_px) & (corners < np.array([640, 480]) - margin_px))
+                  for corners in (project_points(cMq @ centred(b), b.object_points(), CAMERA) for b in boards)]
+        if all(inside):
+            views.append(cMq)
     return views
 
 
 def write_dataset(folder: Path, poses: int, seed: int, *, blur_px: float = 1.0, noise_grey: float = 8.0,
-                  robot_noise: tuple[float, float] = (0.0005, 0.0005), without_board=()) -> dict:
-    """Render the dataset into ``folder``; return its truth (also written as truth.json)."""
+                  robot_noise: tuple[float, float] = (0.0005, 0.0005), without_board=(), board: BoardSpec = BOARD,
+                  boards=None) -> dict:
+    """Render the dataset of ``board`` into ``folder``; return its truth (also written as truth.json).
+
+    ``boards`` (default ``[board]``): the targets the views must all see whole; the same
+    ``seed`` and ``boards`` give every target the same views, robot poses and image noise.
+    """
+    import cv2
+
     rng = np.random.default_rng(seed)
-    eMc, bMo = truth(rng)
+    eMc, bMq = truth(rng)
+    qMo = centred(board)
+    bMo = bMq @ qMo
     folder.mkdir(parents=True, exist_ok=True)
     cMo_true = {}
-    for k, cMo in enumerate(viewpoints(poses, rng), start=1):
-        import cv2
-
+    for k, cMq in enumerate(viewpoints(poses, rng, boards=boards or [board]), start=1):
+        cMo = cMq @ qMo
+        noise = np.random.default_rng([seed, k])  # the same image noise for every target
         if k in without_board:
             image = np.full((480, 640), 120, dtype=np.uint8)
         else:
-            image = render_board(BOARD, cMo, CAMERA, blur_sigma_px=blur_px, noise_std=noise_grey, rng=rng)
+            image = render_board(board, cMo, CAMERA, blur_sigma_px=blur_px, noise_std=noise_grey, rng=noise)
             cMo_true[k] = cMo
         cv2.imwrite(str(folder / f"image-{k}.png"), image)
-        bMe_true = bMo @ se3.inverse(cMo) @ se3.inverse(eMc)
+        bMe_true = bMq @ se3.inverse(cMq) @ se3.inverse(eMc)
         sigma = np.array([robot_noise[0]] * 3 + [robot_noise[1]] * 3)
         write_pose_vector(folder / f"pose_fPe_{k}.yaml", bMe_true @ se3.exp_se3(rng.normal(size=6) * sigma),
                           header="fPe: the end effector in the robot base (rendered by bench/handeye_images.py)")
     write_visp_camera_xml(folder / "camera.xml", CAMERA)
     record = {"eMc": eMc.tolist(), "bMo": bMo.tolist(), "cMo": {str(k): v.tolist() for k, v in cMo_true.items()},
               "eMc_translation": eMc[:3, 3].tolist(), "eMc_rpy": se3.matrix_to_rpy(eMc[:3, :3]).tolist(),
-              "board": BOARD.describe(), "seed": seed, "blur_px": blur_px, "noise_grey": noise_grey,
+              "board": board.describe(), "seed": seed, "blur_px": blur_px, "noise_grey": noise_grey,
               "robot_noise": list(robot_noise)}
     (folder / "truth.json").write_text(json.dumps(record, indent=2) + "\n")
     return record
 
 
-def table(folder: Path, record: dict) -> None:
+def board_nees(data, record: dict) -> list[float]:
+    """NEES of each image's board pose against the truth, with the pooled-noise covariance."""
+    nees = []
+    for view in data.views:
+        d = se3.log_se3(se3.inverse(view.cMo) @ np.array(record["cMo"][str(view.index)]))
+        nees.append(float(d @ np.linalg.solve(view.covariance, d)))
+    return nees
+
+
+def table(folder: Path, record: dict, board: BoardSpec = BOARD) -> None:
     start = time.perf_counter()
-    data = read_image_folder(folder, BOARD)
+    data = read_image_folder(folder, board)
     elapsed = time.perf_counter() - start
-    centre = np.r_[(BOARD.extent()[0] + BOARD.extent()[1]) / 2, 0.0][None]
+    centre = np.r_[(board.extent()[0] + board.extent()[1]) / 2, 0.0][None]
     print(f"{len(data.views)} of {len(data.records)} images used, pooled corner noise {data.pixel_sigma:.3f} px, "
           f"read + detected + solved in {elapsed:.2f} s")
     print("| image | corners | RMS (px) | own sigma (px) | centre error (mm) | 3-sigma depth (mm) | "
           "rotation error (deg) | NEES |")
     print("|------:|--------:|---------:|---------------:|------------------:|-------------------:|"
           "---------------------:|-----:|")
-    nees = []
-    for view in data.views:
+    nees = board_nees(data, record)
+    for view, value in zip(data.views, nees):
         cMo = np.array(record["cMo"][str(view.index)])
-        d = se3.log_se3(se3.inverse(view.cMo) @ cMo)
-        nees.append(float(d @ np.linalg.solve(view.covariance, d)))
         error = se3.transform_points(view.cMo, centre)[0] - se3.transform_points(cMo, centre)[0]
         lever = view.cMo[:3, :3] @ np.hstack([np.eye(3), -se3.skew(centre[0])])
         depth_std = np.sqrt((lever @ view.covariance @ lever.T)[2, 2])
         angle = np.degrees(se3.rotation_angle(view.cMo[:3, :3].T @ cMo[:3, :3]))
         print(f"| {view.index:5d} | {len(view.ids):7d} | {view.reprojection_rms_px:8.3f} | {view.own_sigma:14.3f} | "
-              f"{1e3 * np.linalg.norm(error):17.3f} | {3e3 * depth_std:18.3f} | {angle:20.4f} | {nees[-1]:4.1f} |")
+              f"{1e3 * np.linalg.norm(error):17.3f} | {3e3 * depth_std:18.3f} | {angle:20.4f} | {value:4.1f} |")
     for record_ in data.records:
         if not record_.used:
             print(f"| {record_.index:5d} | skipped: {record_.reason}")
@@ -132,10 +187,53 @@ def table(folder: Path, record: dict) -> None:
               f"+-{2 * np.sqrt(12 / len(nees)):.2f} at 2 sigma)")
 
 
+def handeye_errors(folder: Path, record: dict, board: BoardSpec) -> tuple[np.ndarray, float]:
+    """The hand-eye ``eMc`` error twist (6,) against the truth and its NEES with the reported covariance."""
+    from camtip.api import handeye
+
+    result = handeye(folder, board=board)
+    xi = se3.log_se3(se3.inverse(result.camera.aMb) @ np.array(record["eMc"]))
+    return xi, float(xi @ np.linalg.solve(result.camera.covariance, xi))
+
+
+def compare(seeds: int, poses: int, seed: int, **noise) -> None:
+    """The table of ``--compare`` (module notes)."""
+    targets = dict(TARGETS)
+    boards = list(targets.values())
+    rows = {}
+    for name, board in [*targets.items(), *((f"chessboard {b.columns}x{b.rows}", b) for b in SAME_COUNT.values()
+                                             if b is not BOARD)]:
+        nees, errors, camera_nees = [], [], []
+        for trial in range(seeds):
+            with tempfile.TemporaryDirectory() as scratch:
+                record = write_dataset(Path(scratch), poses, seed + trial, board=board, boards=boards, **noise)
+                nees += board_nees(read_image_folder(Path(scratch), board), record)
+                xi, value = handeye_errors(Path(scratch), record, board)
+                errors.append(xi)
+                camera_nees.append(value)
+        errors = np.array(errors)
+        rows[name] = (board, np.mean(nees), len(nees), 1e3 * np.sqrt(np.mean(np.sum(errors[:, :3]**2, axis=1))),
+                      1e3 * np.sqrt(np.mean(np.sum(errors[:, 3:]**2, axis=1))), np.mean(camera_nees))
+    print(f"{seeds} datasets of {poses} poses per target (seeds {seed}..{seed + seeds - 1}), robot noise "
+          f"{1e3 * noise['robot_noise'][0]:g} mm / {1e3 * noise['robot_noise'][1]:g} mrad")
+    print("| target | features | board-pose NEES (images) | eMc error mm | eMc error mrad | eMc NEES | "
+          "chessboard, same features: mm, mrad |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for name, (board, nees, images, mm, mrad, camera) in rows.items():
+        same = SAME_COUNT.get(board.corner_count)
+        reference = next((r for r in rows.values() if r[0] is same), None)
+        versus = "-" if reference is None or same is board else f"{reference[3]:.3f}, {reference[4]:.3f}"
+        print(f"| {board.describe()} | {board.corner_count} | {nees:.2f} ({images}) | {mm:.3f} | {mrad:.3f} | "
+              f"{camera:.2f} | {versus} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--target", choices=list(TARGETS), default="chessboard", help="the target in the images")
+    parser.add_argument("--compare", action="store_true", help="every target, hand-eye results (module notes)")
+    parser.add_argument("--seeds", type=int, default=5, help="--compare: datasets per target")
     parser.add_argument("--blur", type=float, default=1.0, help="Gaussian blur sigma, px")
     parser.add_argument("--noise", type=float, default=8.0, help="image noise sigma, grey levels")
     parser.add_argument("--robot-noise", type=float, nargs=2, default=(0.0005, 0.0005), metavar=("M", "RAD"))
@@ -143,13 +241,18 @@ def main() -> None:
                         help="pose numbers whose image shows no board")
     parser.add_argument("--write", type=Path, help="write the dataset here (kept)")
     args = parser.parse_args()
+    noise = {"blur_px": args.blur, "noise_grey": args.noise, "robot_noise": tuple(args.robot_noise)}
+    if args.compare:
+        compare(args.seeds, args.poses, args.seed, **noise)
+        return
+    board = TARGETS[args.target]
     with tempfile.TemporaryDirectory() as scratch:
         folder = args.write or Path(scratch)
-        record = write_dataset(folder, args.poses, args.seed, blur_px=args.blur, noise_grey=args.noise,
-                               robot_noise=tuple(args.robot_noise), without_board=set(args.without_board))
+        record = write_dataset(folder, args.poses, args.seed, without_board=set(args.without_board), board=board,
+                               **noise)
         if args.write:
             print(f"wrote {args.poses} images, pose_fPe files, camera.xml and truth.json to {folder}")
-        table(folder, record)
+        table(folder, record, board)
 
 
 if __name__ == "__main__":

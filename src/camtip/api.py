@@ -856,11 +856,43 @@ def extract_text(result) -> str:
     return format_extract(result)
 
 
-def make_board(kind: str, size: str, square_m: float, *, marker_m=None, dictionary=None):
-    """The board of ``camtip handeye --board`` (:func:`camtip.vision.boards.make_board`)."""
+def make_board(kind: str, size: str | None = None, square_m: float | None = None, *, marker_m=None, dictionary=None,
+               spacing_m=None, asymmetric: bool = False, marker_id=None, target_path=None):
+    """The target of ``camtip handeye --board`` (:func:`camtip.vision.boards.make_board`).
+
+    With ``target_path``, the target is read from a Kalibr-style YAML
+    (:func:`camtip.io.target_yaml.read_target`) whose ``target_type`` must be ``kind``, and
+    no other geometry option may be given. Without it, ``aprilgrid`` is refused (its
+    geometry comes from the file). A single marker's pose is less certain than a board's:
+    :data:`camtip.vision.boards.MARKER_WARNING` says so in the result's warnings.
+
+    Raises
+    ------
+    InputError
+        Naming the option (or the file, line and key) that is wrong.
+    """
     from .vision.boards import make_board as make
 
-    return make(kind, size, square_m, marker_m=marker_m, dictionary=dictionary)
+    options = {"--board-size": size, "--square": square_m, "--marker-size": marker_m, "--dictionary": dictionary,
+               "--spacing": spacing_m, "--asymmetric": asymmetric or None, "--marker-id": marker_id}
+    if target_path is None:
+        if kind == "aprilgrid":
+            raise InputError("--board aprilgrid needs its target file", expected="--target FILE, Kalibr's "
+                             "aprilgrid YAML (target_type, tagCols, tagRows, tagSize, tagSpacing)", found="no --target")
+        return make(kind, size, square_m, marker_m=marker_m, dictionary=dictionary, spacing_m=spacing_m,
+                    asymmetric=asymmetric, marker_id=marker_id)
+    from .io.target_yaml import read_target
+
+    given = [name for name, value in options.items() if value is not None]
+    if given or kind not in ("aprilgrid", "charuco"):
+        raise InputError(f"--target with --board {kind}" + (f" and {', '.join(given)}" if given else ""),
+                         path=str(target_path), expected="--board aprilgrid or charuco with --target FILE alone "
+                         "(the file gives the geometry)", found=", ".join([f"--board {kind}", *given]))
+    board = read_target(target_path)
+    if board.kind != kind:
+        raise InputError("the target file describes another target", path=str(target_path),
+                         expected=f"target_type: {kind} (--board {kind})", found=f"target_type: {board.kind}")
+    return board
 
 
 def simulation_inputs(measurements: int, spread_m: float, layout: str, tilt_rad: float, gross_errors: int, *,

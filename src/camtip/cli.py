@@ -109,12 +109,21 @@ def _add_handeye(subparsers) -> None:
                              "the robot base (bMc) and the board on the end effector (eMo); pose files only")
     images = parser.add_argument_group("from the images (image-%%d.png paired with the robot pose files; "
                                        "pose_cPo files are then ignored)")
-    images.add_argument("--board", choices=["chessboard", "charuco"], help="detect this board in the images")
-    images.add_argument("--board-size", metavar="CxR", help="inner corners (chessboard) or squares (charuco), "
-                                                             "e.g. 9x6")
-    images.add_argument("--square", type=float, metavar="M", help="square side, m (e.g. 0.027)")
-    images.add_argument("--marker", type=float, metavar="M", help="charuco: marker side, m")
-    images.add_argument("--dictionary", help="charuco: OpenCV's dictionary name, e.g. DICT_5X5_100")
+    images.add_argument("--board", choices=["chessboard", "charuco", "circles", "aprilgrid", "marker"],
+                        help="detect this target in the images")
+    images.add_argument("--board-size", metavar="CxR", help="inner corners (chessboard), squares (charuco) or "
+                                                             "circles per row x rows (circles), e.g. 9x6")
+    images.add_argument("--square", type=float, metavar="M", help="chessboard, charuco: square side, m (e.g. 0.027)")
+    images.add_argument("--spacing", type=float, metavar="M", help="circles: the grid spacing, m (asymmetric: "
+                                                                    "between rows; a row's circles are 2 M apart)")
+    images.add_argument("--asymmetric", action="store_true", help="circles: OpenCV's asymmetric circle grid")
+    images.add_argument("--marker-size", "--marker", dest="marker", type=float, metavar="M",
+                        help="charuco: marker side; marker: the marker's side, m")
+    images.add_argument("--dictionary", help="charuco, marker: OpenCV's dictionary name, e.g. DICT_5X5_100")
+    images.add_argument("--marker-id", type=int, metavar="K", help="marker: the id of the marker (default: the "
+                                                                   "one marker of the dictionary in each image)")
+    images.add_argument("--target", metavar="FILE", help="aprilgrid (or charuco): Kalibr's target YAML "
+                                                         "(target_type, tagCols, tagRows, tagSize, tagSpacing)")
     images.add_argument("--camera", dest="camera_path", metavar="FILE",
                         help="intrinsics: ViSP camera XML, ROS camera_info YAML or OpenCV YAML "
                              "(default FOLDER/camera.xml, else FOLDER/camera_info.yaml)")
@@ -122,23 +131,24 @@ def _add_handeye(subparsers) -> None:
 
 
 def _board_from_args(args):
-    """The board of ``--board``, or None; options given without it are refused."""
+    """The target of ``--board``, or None; options given without it are refused."""
     from .errors import InputError
 
-    board_options = {"--board-size": args.board_size, "--square": args.square, "--marker": args.marker,
-                     "--dictionary": args.dictionary, "--camera": args.camera_path}
+    board_options = {"--board-size": args.board_size, "--square": args.square, "--spacing": args.spacing,
+                     "--asymmetric": args.asymmetric or None, "--marker-size": args.marker,
+                     "--dictionary": args.dictionary, "--marker-id": args.marker_id, "--target": args.target,
+                     "--camera": args.camera_path}
     if args.board is None:
         given = [name for name, value in board_options.items() if value is not None]
         if given:
-            raise InputError(f"{', '.join(given)} without --board", expected="--board chessboard or charuco",
-                             found="no --board")
+            raise InputError(f"{', '.join(given)} without --board",
+                             expected="--board chessboard, charuco, circles, aprilgrid or marker", found="no --board")
         return None
-    if args.board_size is None or args.square is None:
-        raise InputError("--board needs the board's geometry", expected="--board-size CxR and --square M",
-                         found=f"--board-size {args.board_size}, --square {args.square}")
     from .api import make_board
 
-    return make_board(args.board, args.board_size, args.square, marker_m=args.marker, dictionary=args.dictionary)
+    return make_board(args.board, args.board_size, args.square, marker_m=args.marker, dictionary=args.dictionary,
+                      spacing_m=args.spacing, asymmetric=args.asymmetric, marker_id=args.marker_id,
+                      target_path=args.target)
 
 
 def _run_handeye(args) -> int:

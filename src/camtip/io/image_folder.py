@@ -9,6 +9,10 @@ The layout ViSP's and the cell's grabbers write, one pose per number ``k``::
 Numbers may have gaps; ``pose_cPo_k.yaml`` files (poses ViSP computed from the images)
 are ignored, and so is any other file. Images are read with ``cv2.imread`` in grayscale.
 
+The target is any :class:`camtip.vision.boards.BoardSpec` (chessboard, ChArUco, circle
+grid, AprilGrid, single marker: its features are corners or circle centres); a single
+marker adds a warning on its accuracy.
+
 Each image is skipped, with a warning naming the file, when it cannot be read, its size
 is not the intrinsics', the board is not (wholly) found in it, or no robot pose file has
 its number; a robot pose file without an image is a warning too. The others give a
@@ -280,6 +284,10 @@ def read_image_folder(folder: str | Path, board: BoardSpec, *, intrinsics: Camer
     noise = _noise_mode(pixel_sigma)
     camera = _intrinsics(folder, intrinsics)
     images, robot, frame, warnings = _list_files(folder)
+    if board.kind == "marker":
+        from ..vision.boards import MARKER_WARNING
+
+        warnings.insert(0, MARKER_WARNING)
     if not images:
         raise ImageFolderError("no images in the folder", path=str(folder),
                                expected="image-%d.png (or .jpg) files paired by number with pose_fPe_%d.yaml",

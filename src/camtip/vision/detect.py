@@ -23,9 +23,10 @@
   then checked against the board: of the grid's symmetries (half turn, mirror, and for a
   square grid the quarter turns), the one whose homography from the board fits the centres
   and keeps ``z`` into the board is kept; an asymmetric grid with an odd number of rows
-  has one, a symmetric grid (or an even number of rows) two that fit equally: OpenCV's
-  order then, and the frame may flip by half a turn between views (as for a chessboard
-  with both counts odd or even).
+  has one, a symmetric grid (or an even number of rows) two (four for a square grid) that
+  fit equally: the one whose ``x`` axis points most to the right in the image, so that the
+  frame flips by half a turn between two views whose rolls about the optical axis differ
+  by more than a quarter turn (as for a chessboard with both counts odd or even).
 - **aprilgrid**, **marker**: ``cv2.aruco.ArucoDetector`` with the dictionary (AprilGrid:
   AprilTag 36h11 with Kalibr's 2-bit border), corners refined to sub-pixel
   (``CORNER_REFINE_SUBPIX``). OpenCV >= 5 gives an AprilTag's corners in the ArUco order
@@ -75,6 +76,11 @@ class Detection:
         Circle grids: the circles' radius, m (their image is an ellipse whose centre is not
         the image of the circle's centre: :func:`camtip.vision.pnp.board_pose` models it);
         0 for corners.
+    feature_covariance : ndarray, shape (2M, 2M), or None
+        The shape of the features' noise covariance, rows ``u_0, v_0, u_1, ...`` (for a unit
+        noise of the measurements they are computed from; :mod:`camtip.vision.pnp` scales
+        it): marker corners are intersections of fitted lines, so the corners of one marker
+        are correlated (:func:`refine_marker_corners`). None: independent, isotropic.
     """
 
     found: bool
@@ -83,6 +89,7 @@ class Detection:
     ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     reason: str = ""
     circle_radius_m: float = 0.0
+    feature_covariance: np.ndarray | None = None
 
     @classmethod
     def not_found(cls, reason: str) -> Detection:
@@ -361,8 +368,9 @@ def _grid_symmetries(columns: int, rows: int) -> list[np.ndarray]:
     return [shape.ravel() for shape in shapes]
 
 
-def _homography_fit(source_xy: np.ndarray, target_px: np.ndarray) -> tuple[float, float]:
-    """The DLT homography from board points to pixels: (RMS misfit in px, sign of its Jacobian's determinant)."""
+def _homography_fit(source_xy: np.ndarray, target_px: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """The DLT homography from board points to pixels: RMS misfit (px), the sign of its Jacobian's
+    determinant, and the image direction (2,) of the board's ``x`` axis, both at the points' centroid."""
     centre, scale = target_px.mean(axis=0), np.linalg.norm(target_px - target_px.mean(axis=0), axis=1).mean()
     origin, unit = source_xy.mean(axis=0), np.linalg.norm(source_xy - source_xy.mean(axis=0), axis=1).mean()
     x, y = ((source_xy - origin) / unit).T
@@ -370,7 +378,8 @@ def _homography_fit(source_xy: np.ndarray, target_px: np.ndarray) -> tuple[float
     mapped = np.column_stack([x, y, np.ones_like(x)]) @ H.T
     predicted = mapped[:, :2] / mapped[:, 2:] * scale + centre
     jacobian = (H[:2, :2] * H[2, 2] - np.outer(H[:2, 2], H[2, :2])) / H[2, 2] ** 2  # at the points' centroid
-    return float(np.sqrt(np.mean(np.sum((predicted - target_px) ** 2, axis=1)))), float(np.sign(np.linalg.det(jacobian)))
+    misfit = float(np.sqrt(np.mean(np.sum((predicted - target_px) ** 2, axis=1))))
+    return misfit, float(np.sign(np.linalg.det(jacobian))), jacobian[:, 0] / np.linalg.norm(jacobian[:, 0])
 
 
 def _grid_order(points: np.ndarray, board: BoardSpec) -> np.ndarray | None:
@@ -379,15 +388,17 @@ def _grid_order(points: np.ndarray, board: BoardSpec) -> np.ndarray | None:
     A symmetry fits when its homography misfits by less than a tenth of the smallest circle
     spacing seen in the image (a wrong pairing misses by about a spacing) and maps the board's
     ``x, y`` onto the image with ``z`` away from the camera (orientation-preserving, the image's
-    ``v`` axis pointing down).
+    ``v`` axis pointing down). Of several that fit (a pattern symmetric under a half or a quarter
+    turn), the one whose ``x`` axis points most along the image's ``u``.
     """
     object_xy = board.object_points()[:, :2]
     spacing = np.min(np.linalg.norm(points[:, None] - points[None], axis=-1) + 1e9 * np.eye(len(points)))
+    best, best_u = None, -np.inf
     for order in _grid_symmetries(board.columns, board.rows):
-        misfit, orientation = _homography_fit(object_xy, points[order])
-        if misfit < 0.1 * spacing and orientation > 0:
-            return order
-    return None
+        misfit, orientation, x_axis = _homography_fit(object_xy, points[order])
+        if misfit < 0.1 * spacing and orientation > 0 and x_axis[0] > best_u + 1e-9:
+            best, best_u = order, x_axis[0]
+    return best
 
 
 def _refine_centroids(gray: np.ndarray, centres: np.ndarray, passes: int = 3) -> np.ndarray:
@@ -445,8 +456,9 @@ def marker_image_turns(dictionary: str) -> int:
     return 2 if dictionary.startswith("DICT_APRILTAG") and major < 5 else 0
 
 
-def _detect_markers(gray: np.ndarray, board: BoardSpec) -> tuple[list[np.ndarray], np.ndarray]:
-    """Corners (each (4, 2), top-left first as printed) and ids of the markers of ``board.dictionary``."""
+def _detect_markers(gray: np.ndarray, board: BoardSpec) -> tuple[list[np.ndarray], np.ndarray, list[np.ndarray]]:
+    """Corners (each (4, 2), top-left first as printed), ids and corner covariances (each (8, 8),
+    :func:`refine_marker_corners`) of the markers of ``board.dictionary``."""
     cv2 = require("cv2", "images")
 
     parameters = cv2.aruco.DetectorParameters()
@@ -456,11 +468,12 @@ def _detect_markers(gray: np.ndarray, board: BoardSpec) -> tuple[list[np.ndarray
     detector = cv2.aruco.ArucoDetector(dictionary, parameters)
     corners, ids, _ = detector.detectMarkers(gray)
     if ids is None or not len(ids):
-        return [], np.zeros(0, dtype=int)
+        return [], np.zeros(0, dtype=int), []
     shift = marker_image_turns(board.dictionary)  # rot90 turns counter-clockwise: corner order rolls by as many
     quads = np.array([np.roll(c.reshape(4, 2).astype(np.float64), -shift, axis=0) for c in corners])
     border = board.border_bits / (dictionary.markerSize + 2 * board.border_bits)  # of the marker side
-    return list(refine_marker_corners(gray, quads, border)), ids.reshape(-1).astype(int)
+    quads, covariances = refine_marker_corners(gray, quads, border)
+    return list(quads), ids.reshape(-1).astype(int), list(covariances)
 
 
 def refine_marker_corners(gray: np.ndarray, quads: np.ndarray, border_share: float, passes: int = 2) -> np.ndarray:
@@ -470,9 +483,11 @@ def refine_marker_corners(gray: np.ndarray, quads: np.ndarray, border_share: flo
     saddle, the contour's lines) leave 0.2-0.5 px errors on rendered markers: the data bits
     inside the window pull them, and the ink of a convex corner is rounded by the blur. Here
     each side is sampled at 24 points between 15 and 85 % of its length (away from the
-    corners), across the edge over +-``w`` pixels (``w`` 60 % of the black border, 1.5 to 6
-    px); the edge is where the grey crosses the mean of the two ends of the profile (a
-    blurred straight edge crosses it there whatever the blur), and the corners are the
+    corners), across the edge over +-``w`` pixels (``w`` 60 % of the black border, 2 to 5
+    px, bicubic interpolation); the edge's offset ``e`` is read from the area under the
+    profile scaled from its inner to its outer grey, ``w - e`` for a step at ``e`` whatever
+    its (symmetric) blur and however the pixels sample it, unlike the crossing of the
+    middle grey, biased by up to 0.07 px on edges along the pixel rows. The corners are the
     intersections of the straight lines fitted through neighbouring sides' edge points.
 
     Parameters
@@ -487,7 +502,10 @@ def refine_marker_corners(gray: np.ndarray, quads: np.ndarray, border_share: flo
 
     Returns
     -------
-    ndarray, shape (N, 4, 2)
+    corners : ndarray, shape (N, 4, 2)
+    covariances : ndarray, shape (N, 8, 8)
+        Of each marker's corners (rows ``u_0, v_0, ..., v_3``) for edge offsets of unit
+        variance, independent (:func:`_corner_covariance`).
     """
     cv2 = require("cv2", "images")
 
@@ -503,24 +521,51 @@ def refine_marker_corners(gray: np.ndarray, quads: np.ndarray, border_share: flo
         centre = quads.mean(axis=1, keepdims=True)
         outward = np.sign(np.sum(normal * (0.5 * (start + end) - centre), axis=-1, keepdims=True))
         normal = normal * outward
-        width = np.clip(0.6 * border_share * length, 1.5, 6.0)  # (N, 4, 1)
+        width = np.clip(0.6 * border_share * length, 2.0, 5.0)  # (N, 4, 1)
         offsets = np.linspace(-1.0, 1.0, 33)
         base = start[:, :, None] + along[None, None, :, None] * (end - start)[:, :, None]  # (N, 4, S, 2)
         samples = base[..., None, :] + (width[..., None, None] * offsets[:, None]) * normal[:, :, None, None]
         grey = cv2.remap(image, samples[..., 0].reshape(-1, len(offsets)).astype(np.float32),
                          samples[..., 1].reshape(-1, len(offsets)).astype(np.float32),
-                         cv2.INTER_LINEAR).reshape(samples.shape[:-1])
-        middle = 0.5 * (grey[..., :1] + grey[..., -1:])
-        above = grey - middle  # paper outside (offsets > 0): above > 0 there
-        crossing = np.argmax(above[..., 1:] * above[..., :-1] <= 0, axis=-1)  # first sign change, inside to outside
-        index = crossing[..., None]
-        g0, g1 = np.take_along_axis(above, index, -1)[..., 0], np.take_along_axis(above, index + 1, -1)[..., 0]
-        fraction = np.where(g1 != g0, -g0 / np.where(g1 != g0, g1 - g0, 1.0), 0.5)
-        step = offsets[1] - offsets[0]
-        shift = (offsets[crossing] + np.clip(fraction, 0.0, 1.0) * step) * width[..., 0, None]  # (N, 4, S) px
+                         cv2.INTER_CUBIC).reshape(samples.shape[:-1])
+        inner, outer = grey[..., :3].mean(axis=-1, keepdims=True), grey[..., -3:].mean(axis=-1, keepdims=True)
+        rise = (grey - inner) / np.where(np.abs(outer - inner) > 1e-6, outer - inner, 1.0)
+        area = np.sum(0.5 * (rise[..., 1:] + rise[..., :-1]), axis=-1) * (offsets[1] - offsets[0])  # in units of w
+        shift = (1.0 - area) * width[..., 0, None]  # a step at e has area w - e over [-w, w]
         points = base + shift[..., None] * normal[:, :, None]
         quads = _intersect_sides(points)
-    return quads
+    return quads, _corner_covariance(quads, along)
+
+
+def _corner_covariance(quads: np.ndarray, along: np.ndarray) -> np.ndarray:
+    """The covariance (N, 8, 8) of the corners of each quad (N, 4, 2) found as intersections of lines fitted
+    to edge offsets of unit variance sampled at fractions ``along`` of each side.
+
+    Side ``k`` (corner ``k`` to ``k + 1``) is the line ``offset = a_k + b_k (s - mean s)`` along
+    its normal ``n_k``; its fit gives ``var a_k = 1 / S`` and ``var b_k = 1 / sum (s - mean s)^2``,
+    independent. Corner ``k`` solves ``n_{k-1} . dc = offset_{k-1}(s at the corner)`` and
+    ``n_k . dc = offset_k(s at the corner)``: a linear map of the four sides' ``(a, b)``.
+    """
+    count = len(quads)
+    start, end = quads, np.roll(quads, -1, axis=1)
+    length = np.linalg.norm(end - start, axis=-1)  # (N, 4) px
+    direction = (end - start) / length[..., None]
+    normal = np.stack([direction[..., 1], -direction[..., 0]], axis=-1)
+    positions = along[None, None, :] * length[..., None]
+    mean = positions.mean(axis=-1)
+    spread = np.sum((positions - mean[..., None]) ** 2, axis=-1)
+    line_variance = np.stack([np.full_like(spread, 1.0 / len(along)), 1.0 / spread], axis=-1).reshape(count, 8)
+    mapping = np.zeros((count, 8, 8))  # corner coordinates <- (a_0, b_0, a_1, b_1, ...)
+    for k in range(4):
+        before = (k - 1) % 4
+        # corner k is at s = length (the end) of side k-1 and at s = 0 (the start) of side k
+        rows = np.stack([normal[:, before], normal[:, k]], axis=1)  # (N, 2, 2)
+        solve = np.linalg.inv(rows)  # dc = solve @ [offset_before, offset_k]
+        lever = np.stack([length[:, before] - mean[:, before], -mean[:, k]], axis=-1)  # (N, 2)
+        for j, side in enumerate((before, k)):
+            mapping[:, 2 * k:2 * k + 2, 2 * side] += solve[:, :, j]
+            mapping[:, 2 * k:2 * k + 2, 2 * side + 1] += solve[:, :, j] * lever[:, j, None]
+    return np.einsum("nij,nj,nkj->nik", mapping, line_variance, mapping)
 
 
 def _intersect_sides(points: np.ndarray) -> np.ndarray:
@@ -537,8 +582,18 @@ def _intersect_sides(points: np.ndarray) -> np.ndarray:
     return mean + a[..., None] * direction
 
 
+def _block_diagonal(blocks: list[np.ndarray]) -> np.ndarray:
+    size = sum(len(block) for block in blocks)
+    matrix = np.zeros((size, size))
+    at = 0
+    for block in blocks:
+        matrix[at:at + len(block), at:at + len(block)] = block
+        at += len(block)
+    return matrix
+
+
 def _detect_aprilgrid(gray: np.ndarray, board: BoardSpec) -> Detection:
-    corners, ids = _detect_markers(gray, board)
+    corners, ids, covariances = _detect_markers(gray, board)
     tags = board.columns * board.rows
     counts = np.bincount(ids[ids < tags], minlength=tags) if len(ids) else np.zeros(tags, dtype=int)
     keep = [k for k, tag in enumerate(ids) if tag < tags and counts[tag] == 1]
@@ -550,11 +605,14 @@ def _detect_aprilgrid(gray: np.ndarray, board: BoardSpec) -> Detection:
     point_ids = np.concatenate([corner_ids[ids[k]] for k in keep])
     points = np.concatenate([corners[k] for k in keep])
     order = np.argsort(point_ids)
-    return Detection(True, points[order], board.object_points()[point_ids[order]], point_ids[order])
+    rows = np.column_stack([2 * order, 2 * order + 1]).ravel()  # (u, v) of each corner, in id order
+    covariance = _block_diagonal([covariances[k] for k in keep])[np.ix_(rows, rows)]
+    return Detection(True, points[order], board.object_points()[point_ids[order]], point_ids[order],
+                     feature_covariance=covariance)
 
 
 def _detect_marker(gray: np.ndarray, board: BoardSpec) -> Detection:
-    corners, ids = _detect_markers(gray, board)
+    corners, ids, covariances = _detect_markers(gray, board)
     wanted = [k for k, marker in enumerate(ids) if board.marker_id is None or marker == board.marker_id]
     if len(wanted) != 1:
         which = f"id {board.marker_id}" if board.marker_id is not None else "any id"
@@ -562,4 +620,5 @@ def _detect_marker(gray: np.ndarray, board: BoardSpec) -> Detection:
         hint = "; give --marker-id" if len(wanted) > 1 and board.marker_id is None else ""
         return Detection.not_found(f"{len(wanted)} markers of {board.dictionary} ({which}) found, not one "
                                    f"(ids seen: {seen}){hint}")
-    return Detection(True, corners[wanted[0]], board.object_points(), np.arange(4))
+    return Detection(True, corners[wanted[0]], board.object_points(), np.arange(4),
+                     feature_covariance=covariances[wanted[0]])

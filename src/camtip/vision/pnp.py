@@ -13,7 +13,12 @@ least-squares fit gives
 
     Cov(d) = sigma^2 (J^T J)^-1,
 
-with ``sigma^2 = sum(r^2) / (2M - 6)`` from the residuals ``r`` when not given. ``J`` is
+with ``sigma^2 = sum(r^2) / (2M - 6)`` from the residuals ``r`` when not given. Features
+whose noise is correlated (marker corners, intersections of fitted edge lines:
+``Detection.feature_covariance = S``, the shape of their covariance ``sigma^2 S``) give
+the least-squares pose the covariance ``sigma^2 (J^T J)^-1 J^T S J (J^T J)^-1`` and
+``sigma^2 = sum(r^2) / tr((I - P) S)``, ``P = J (J^T J)^-1 J^T`` (the residuals' expected
+square is ``sigma^2 tr((I - P) S)``); with ``S = I`` these are the formulas above. ``J`` is
 analytic: ``d p_c / d d = R [I, -[p_o]x]``, then the pinhole and OpenCV's distortion
 model (:func:`projection_jacobian`). A board seen face-on is far less certain along the
 optical axis (its distance rests on the board's apparent size) than across it.
@@ -57,7 +62,11 @@ class BoardPose:
     pixel_sigma : float
         The corner noise (pixels, per coordinate) the covariance assumes.
     information : ndarray, shape (6, 6)
-        ``J^T J`` (px^2 per unit twist): ``covariance = pixel_sigma^2 * inv(information)``.
+        ``J^T J`` (px^2 per unit twist), or with correlated features the inverse of the
+        sandwich (module notes): ``covariance = pixel_sigma^2 * inv(information)``.
+    freedom : float
+        What the residuals leave to estimate the noise: ``2M - 6``, or ``tr((I - P) S)``
+        with correlated features.
     """
 
     cMo: np.ndarray
@@ -66,11 +75,12 @@ class BoardPose:
     residuals_px: np.ndarray
     pixel_sigma: float
     information: np.ndarray
+    freedom: float
 
     @property
-    def degrees_of_freedom(self) -> int:
-        """``2M - 6``: what the residuals leave to estimate the noise."""
-        return 2 * len(self.residuals_px) - 6
+    def degrees_of_freedom(self) -> float:
+        """``2M - 6`` (or ``tr((I - P) S)``): what the residuals leave to estimate the noise."""
+        return self.freedom
 
     def with_pixel_sigma(self, pixel_sigma: float) -> BoardPose:
         """The same pose with the covariance of another corner noise (pixels)."""
@@ -211,10 +221,25 @@ def board_pose(detection: Detection, intrinsics, *, pixel_sigma: float | None = 
         raise ValueError("the pose OpenCV found puts the board behind the camera")
     residuals = image_points - predicted_features(cMo, detection, intrinsics)
     jacobian = projection_jacobian(cMo, object_points, intrinsics)
-    information = jacobian.T @ jacobian
-    freedom = 2 * len(image_points) - 6
+    information, freedom = _information(jacobian, detection.feature_covariance)
     if pixel_sigma is None:
         pixel_sigma = float(np.sqrt(np.sum(residuals**2) / freedom)) if freedom > 0 else float("nan")
     rms = float(np.sqrt(np.mean(np.sum(residuals**2, axis=1))))
     sigma = float(pixel_sigma)
-    return BoardPose(cMo, sigma**2 * np.linalg.inv(information), rms, residuals, sigma, information)
+    return BoardPose(cMo, sigma**2 * np.linalg.inv(information), rms, residuals, sigma, information, float(freedom))
+
+
+def _information(jacobian: np.ndarray, shape: np.ndarray | None) -> tuple[np.ndarray, float]:
+    """The pose's information per unit feature noise (6, 6) and the residuals' degrees of freedom.
+
+    Independent features: ``J^T J`` and ``2M - 6``. Features of covariance ``sigma^2 S``: the
+    least-squares pose's covariance is ``sigma^2 (J^T J)^-1 J^T S J (J^T J)^-1`` (returned
+    inverted), and ``E |r|^2 = sigma^2 tr((I - P) S)`` with ``P = J (J^T J)^-1 J^T``.
+    """
+    normal = jacobian.T @ jacobian
+    if shape is None:
+        return normal, float(len(jacobian) - 6)
+    inverse = np.linalg.inv(normal)
+    sandwich = inverse @ jacobian.T @ shape @ jacobian @ inverse
+    projector = jacobian @ inverse @ jacobian.T
+    return np.linalg.inv(sandwich), float(np.trace(shape) - np.trace(projector @ shape))

@@ -472,8 +472,9 @@ def _detect_markers(gray: np.ndarray, board: BoardSpec) -> tuple[list[np.ndarray
     shift = marker_image_turns(board.dictionary)  # rot90 turns counter-clockwise: corner order rolls by as many
     quads = np.array([np.roll(c.reshape(4, 2).astype(np.float64), -shift, axis=0) for c in corners])
     border = board.border_bits / (dictionary.markerSize + 2 * board.border_bits)  # of the marker side
-    quads, covariances = refine_marker_corners(gray, quads, border)
-    return list(quads), ids.reshape(-1).astype(int), list(covariances)
+    quads, covariances, whole = refine_marker_corners(gray, quads, border)
+    ids = ids.reshape(-1).astype(int)[whole]
+    return list(quads[whole]), ids, list(covariances[whole])
 
 
 def refine_marker_corners(gray: np.ndarray, quads: np.ndarray, border_share: float, passes: int = 2) -> np.ndarray:
@@ -506,6 +507,11 @@ def refine_marker_corners(gray: np.ndarray, quads: np.ndarray, border_share: flo
     covariances : ndarray, shape (N, 8, 8)
         Of each marker's corners (rows ``u_0, v_0, ..., v_3``) for edge offsets of unit
         variance, independent (:func:`_corner_covariance`).
+    whole : ndarray of bool, shape (N,)
+        False for a marker one of whose sides shows less than 3/4 of the contrast of its
+        best side (median over the side of outer minus inner grey): its border is partly
+        hidden (the marker can still be decoded), and that side's line would be the edge of
+        what hides it, pixels off.
     """
     cv2 = require("cv2", "images")
 
@@ -534,7 +540,9 @@ def refine_marker_corners(gray: np.ndarray, quads: np.ndarray, border_share: flo
         shift = (1.0 - area) * width[..., 0, None]  # a step at e has area w - e over [-w, w]
         points = base + shift[..., None] * normal[:, :, None]
         quads = _intersect_sides(points)
-    return quads, _corner_covariance(quads, along)
+    contrast = np.median((outer - inner)[..., 0], axis=-1)  # (N, 4)
+    whole = contrast.min(axis=1) >= 0.75 * contrast.max(axis=1)
+    return quads, _corner_covariance(quads, along), whole
 
 
 def _corner_covariance(quads: np.ndarray, along: np.ndarray) -> np.ndarray:
@@ -598,8 +606,8 @@ def _detect_aprilgrid(gray: np.ndarray, board: BoardSpec) -> Detection:
     counts = np.bincount(ids[ids < tags], minlength=tags) if len(ids) else np.zeros(tags, dtype=int)
     keep = [k for k, tag in enumerate(ids) if tag < tags and counts[tag] == 1]
     if len(keep) < MIN_APRILGRID_TAGS:
-        return Detection.not_found(f"{len(keep)} tags of the AprilGrid found ({len(ids)} AprilTag 36h11 markers "
-                                   f"in all), fewer than {MIN_APRILGRID_TAGS}")
+        return Detection.not_found(f"{len(keep)} tags of the AprilGrid found ({len(ids)} whole AprilTag 36h11 "
+                                   f"markers in all), fewer than {MIN_APRILGRID_TAGS}")
     keep.sort(key=lambda k: ids[k])
     corner_ids = board.tag_corner_ids()
     point_ids = np.concatenate([corner_ids[ids[k]] for k in keep])
@@ -619,6 +627,6 @@ def _detect_marker(gray: np.ndarray, board: BoardSpec) -> Detection:
         seen = ", ".join(map(str, sorted(ids))) or "none"
         hint = "; give --marker-id" if len(wanted) > 1 and board.marker_id is None else ""
         return Detection.not_found(f"{len(wanted)} markers of {board.dictionary} ({which}) found, not one "
-                                   f"(ids seen: {seen}){hint}")
+                                   f"(ids seen: {seen}; a marker whose border is partly hidden is left out){hint}")
     return Detection(True, corners[wanted[0]], board.object_points(), np.arange(4),
                      feature_covariance=covariances[wanted[0]])

@@ -319,3 +319,13 @@ def test_bad_target_options_exit_2(tmp_path, flags, message, capsys):
     assert main(["handeye", str(tmp_path), *flags]) == 2
     error = capsys.readouterr().err
     assert len(error.strip().splitlines()) == 1 and message in error
+
+
+def test_report_figure_names_the_features():
+    from camtip.report.images import worst_image_figure
+
+    points = np.array([[10.0, 20.0], [30.0, 40.0]])
+    figure = worst_image_figure(np.zeros((60, 80), dtype=np.uint8), points, points + 0.1, features="circle centres")
+    axes = figure.axes[0]
+    assert "detected circle centres" in [text.get_text() for text in axes.get_legend().get_texts()]
+    assert "circle centre error RMS" in axes.get_title()

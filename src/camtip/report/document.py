@@ -243,6 +243,7 @@ def _image_figures(result, directory: Path) -> dict[str, Path]:
     if worst is not None:
         view, predicted, _ = worst
         files["worst_image"] = worst_image_figure(view.image_file, view.image_points, predicted,
+                                                  features=result.images.board.feature_name,
                                                   path=directory / "worst_image.png")
     return files
 

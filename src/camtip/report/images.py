@@ -1,7 +1,7 @@
 """Figures of a hand-eye calibration from images (PNG, matplotlib's Agg canvas, imported here only).
 
-- :func:`worst_image_figure`: one image with its detected corners and the corners the
-  calibration predicts (``pi(inverse(bMe eMc) bMo p_o)``, the caller computes them, e.g.
+- :func:`worst_image_figure`: one image with its detected features (corners, or circle
+  centres) and those the calibration predicts (``pi(inverse(bMe eMc) bMo p_o)``, the caller computes them, e.g.
   with :func:`camtip.vision.pnp.project_points`), joined by their error magnified.
 - :func:`reprojection_rms_figure`: the corner reprojection RMS of every image file, the
   skipped ones marked.
@@ -35,20 +35,23 @@ def _image(image) -> np.ndarray:
 
 
 def worst_image_figure(image, detected_px: np.ndarray, predicted_px: np.ndarray, *, title: str | None = None,
-                       magnify: float | None = None, path: str | Path | None = None):
-    """An image with its detected and predicted corners.
+                       magnify: float | None = None, features: str = "corners", path: str | Path | None = None):
+    """An image with its detected and predicted features.
 
     Parameters
     ----------
     image : str, Path or ndarray (H, W)
         The image file (read in grayscale) or the image.
     detected_px, predicted_px : ndarray, shape (M, 2)
-        Corners found in the image and corners the calibration predicts, pixels.
+        Features found in the image and those the calibration predicts, pixels.
     title : str, optional
-        By default "<file>: corner error RMS ... px, max ... px".
+        By default "<file>: <feature> error RMS ... px, max ... px".
     magnify : float, optional
         The error vectors are drawn this many times longer; by default so that the RMS
         error is drawn about 15 px long (never shorter than true).
+    features : str
+        What the points are, for the legend and title: ``"corners"`` (chessboard, ChArUco,
+        AprilGrid, marker) or ``"circle centres"`` (circle grids, ``BoardSpec.feature_name``).
     path : str or Path, optional
         Write a PNG there (atomically) and return the path.
 
@@ -70,7 +73,7 @@ def worst_image_figure(image, detected_px: np.ndarray, predicted_px: np.ndarray,
     for start, end in zip(predicted, tips):
         ax.plot([start[0], end[0]], [start[1], end[1]], color=OUTLIER_COLOUR, linewidth=1.2)
     ax.plot(detected[:, 0], detected[:, 1], "+", color=DETECTED_COLOUR, markersize=9, markeredgewidth=1.5,
-            label="detected corners")
+            label=f"detected {features}")
     ax.plot(predicted[:, 0], predicted[:, 1], "o", markerfacecolor="none", color=OUTLIER_COLOUR, markersize=7,
             label="predicted by the calibration")
     ax.plot([], [], color=OUTLIER_COLOUR, label=f"error × {magnify:.3g}")
@@ -80,7 +83,8 @@ def worst_image_figure(image, detected_px: np.ndarray, predicted_px: np.ndarray,
     ax.set_ylabel("v [px]")
     ax.legend(loc="lower right", fontsize=9, framealpha=0.85)
     name = Path(image).name if isinstance(image, (str, Path)) else "image"
-    ax.set_title(title or f"{name}: corner error RMS {rms:.2f} px, max {error.max(initial=0.0):.2f} px",
+    singular = "circle centre" if features == "circle centres" else features.rstrip("s")
+    ax.set_title(title or f"{name}: {singular} error RMS {rms:.2f} px, max {error.max(initial=0.0):.2f} px",
                  fontsize=11)
     return save_png(figure, path) if path is not None else figure
 

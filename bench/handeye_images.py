@@ -33,7 +33,7 @@ with the covariance it reports; beside each target, the chessboard with as many 
 
 Run:    PYTHONPATH=src /work/venv/bin/python bench/handeye_images.py [--poses 20] [--seed 0] [--target circles]
 Write:  ... bench/handeye_images.py --write DIR   (image-%d.png, pose_fPe_%d.yaml, camera.xml, truth.json)
-Compare: ... bench/handeye_images.py --compare [--seeds 5]
+Compare: ... bench/handeye_images.py --compare [--seeds 5] [--robot-noise M RAD] [--known-robot-noise]
 """
 
 from __future__ import annotations
@@ -187,16 +187,26 @@ def table(folder: Path, record: dict, board: BoardSpec = BOARD) -> None:
               f"+-{2 * np.sqrt(12 / len(nees)):.2f} at 2 sigma)")
 
 
-def handeye_errors(folder: Path, record: dict, board: BoardSpec) -> tuple[np.ndarray, float]:
-    """The hand-eye ``eMc`` error twist (6,) against the truth and its NEES with the reported covariance."""
+def handeye_errors(folder: Path, record: dict, board: BoardSpec, *, known_noise: bool = False
+                   ) -> tuple[np.ndarray, float]:
+    """The hand-eye ``eMc`` error twist (6,) against the truth and its NEES with the reported covariance.
+
+    ``known_noise``: a setup gives the simulated robot noise (``robot_pose_noise``); else
+    every noise is estimated from the data (what a user without a setup gets).
+    """
     from camtip.api import handeye
 
-    result = handeye(folder, board=board)
+    setup = None
+    if known_noise:
+        setup = folder / "setup.yaml"
+        translation, rotation = record["robot_noise"]
+        setup.write_text(f"robot_pose_noise:\n  translation_m: {translation}\n  rotation_rad: {rotation}\n")
+    result = handeye(folder, board=board, setup_path=setup)
     xi = se3.log_se3(se3.inverse(result.camera.aMb) @ np.array(record["eMc"]))
     return xi, float(xi @ np.linalg.solve(result.camera.covariance, xi))
 
 
-def compare(seeds: int, poses: int, seed: int, **noise) -> None:
+def compare(seeds: int, poses: int, seed: int, known_noise: bool = False, **noise) -> None:
     """The table of ``--compare`` (module notes)."""
     targets = dict(TARGETS)
     boards = list(targets.values())
@@ -208,14 +218,15 @@ def compare(seeds: int, poses: int, seed: int, **noise) -> None:
             with tempfile.TemporaryDirectory() as scratch:
                 record = write_dataset(Path(scratch), poses, seed + trial, board=board, boards=boards, **noise)
                 nees += board_nees(read_image_folder(Path(scratch), board), record)
-                xi, value = handeye_errors(Path(scratch), record, board)
+                xi, value = handeye_errors(Path(scratch), record, board, known_noise=known_noise)
                 errors.append(xi)
                 camera_nees.append(value)
         errors = np.array(errors)
         rows[name] = (board, np.mean(nees), len(nees), 1e3 * np.sqrt(np.mean(np.sum(errors[:, :3]**2, axis=1))),
                       1e3 * np.sqrt(np.mean(np.sum(errors[:, 3:]**2, axis=1))), np.mean(camera_nees))
     print(f"{seeds} datasets of {poses} poses per target (seeds {seed}..{seed + seeds - 1}), robot noise "
-          f"{1e3 * noise['robot_noise'][0]:g} mm / {1e3 * noise['robot_noise'][1]:g} mrad")
+          f"{1e3 * noise['robot_noise'][0]:g} mm / {1e3 * noise['robot_noise'][1]:g} mrad "
+          + ("given in a setup" if known_noise else "estimated with the rest"))
     print("| target | features | board-pose NEES (images) | eMc error mm | eMc error mrad | eMc NEES | "
           "chessboard, same features: mm, mrad |")
     print("|---|---:|---:|---:|---:|---:|---:|")
@@ -234,6 +245,8 @@ def main() -> None:
     parser.add_argument("--target", choices=list(TARGETS), default="chessboard", help="the target in the images")
     parser.add_argument("--compare", action="store_true", help="every target, hand-eye results (module notes)")
     parser.add_argument("--seeds", type=int, default=5, help="--compare: datasets per target")
+    parser.add_argument("--known-robot-noise", action="store_true",
+                        help="--compare: give the robot noise in a setup (default: estimated from the data)")
     parser.add_argument("--blur", type=float, default=1.0, help="Gaussian blur sigma, px")
     parser.add_argument("--noise", type=float, default=8.0, help="image noise sigma, grey levels")
     parser.add_argument("--robot-noise", type=float, nargs=2, default=(0.0005, 0.0005), metavar=("M", "RAD"))
@@ -243,7 +256,7 @@ def main() -> None:
     args = parser.parse_args()
     noise = {"blur_px": args.blur, "noise_grey": args.noise, "robot_noise": tuple(args.robot_noise)}
     if args.compare:
-        compare(args.seeds, args.poses, args.seed, **noise)
+        compare(args.seeds, args.poses, args.seed, known_noise=args.known_robot_noise, **noise)
         return
     board = TARGETS[args.target]
     with tempfile.TemporaryDirectory() as scratch:

@@ -89,16 +89,18 @@ def test_target_options_are_validated_with_clear_messages():
 
 # --- rendered images: detection and pose ----------------------------------------------
 
-@pytest.mark.parametrize("board, roll", [(CIRCLES, 0.4), (ACIRCLES, 2.5), (APRILGRID, -2.0), (MARKER, 1.0)])
-def test_rendered_target_gives_back_its_pose(rng, board, roll):
+@pytest.mark.parametrize("board, roll, blur", [(CIRCLES, 0.4, 1.0), (ACIRCLES, 2.5, 1.0), (APRILGRID, -2.0, 1.0),
+                                               (APRILGRID, 0.7, 2.0), (MARKER, 1.0, 1.0)])
+def test_rendered_target_gives_back_its_pose(rng, board, roll, blur):
     """Features unbiased (mean error below 0.02 px), the pose within the 99.9 % ellipsoid of its covariance.
 
     The asymmetric grid is seen turned by 143 degrees: its frame must still be the board's (a
     frame turned by half a turn would be centimetres off); a symmetric grid has two frames
-    that fit, and the one nearer the image's axes is taken.
+    that fit, and the one nearer the image's axes is taken. A blur of 2 px: the marker corners'
+    edge profiles are then wider than their window.
     """
     cMo = _view(board, roll=roll)
-    image = render_board(board, cMo, CAMERA, blur_sigma_px=1.0, noise_std=4.0, rng=rng, supersample=3)
+    image = render_board(board, cMo, CAMERA, blur_sigma_px=blur, noise_std=4.0, rng=rng, supersample=3)
     detection = detect_board(image, board)
     assert detection.found, detection.reason
     assert len(detection.ids) == board.corner_count

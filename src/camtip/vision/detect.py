@@ -477,18 +477,22 @@ def _detect_markers(gray: np.ndarray, board: BoardSpec) -> tuple[list[np.ndarray
     return list(quads[whole]), ids, list(covariances[whole])
 
 
-def refine_marker_corners(gray: np.ndarray, quads: np.ndarray, border_share: float, passes: int = 2) -> np.ndarray:
+def refine_marker_corners(gray: np.ndarray, quads: np.ndarray, border_share: float, passes: int = 6):
     """Marker corners as the intersections of the lines fitted to its four outer edges, sub-pixel.
 
     OpenCV's corner refinements (``cornerSubPix`` on a corner that is not a chessboard's
     saddle, the contour's lines) leave 0.2-0.5 px errors on rendered markers: the data bits
     inside the window pull them, and the ink of a convex corner is rounded by the blur. Here
     each side is sampled at 24 points between 15 and 85 % of its length (away from the
-    corners), across the edge over +-``w`` pixels (``w`` 60 % of the black border, 2 to 5
+    corners), across the edge over +-``w`` pixels (``w`` 60 % of the black border, 2 to 3
     px, bicubic interpolation); the edge's offset ``e`` is read from the area under the
     profile scaled from its inner to its outer grey, ``w - e`` for a step at ``e`` whatever
     its (symmetric) blur and however the pixels sample it, unlike the crossing of the
-    middle grey, biased by up to 0.07 px on edges along the pixel rows. The corners are the
+    middle grey, biased by up to 0.07 px on edges along the pixel rows. A profile centred on
+    the edge is antisymmetric about it even where the blur is wider than ``w``, so the
+    passes, each centred on the last lines, converge to the edge, if more slowly (a blur of
+    2 px leaves about half of the offset per pass: 6 passes); a narrow ``w`` keeps the
+    noise of the area low. The corners are the
     intersections of the straight lines fitted through neighbouring sides' edge points.
 
     Parameters
@@ -527,7 +531,7 @@ def refine_marker_corners(gray: np.ndarray, quads: np.ndarray, border_share: flo
         centre = quads.mean(axis=1, keepdims=True)
         outward = np.sign(np.sum(normal * (0.5 * (start + end) - centre), axis=-1, keepdims=True))
         normal = normal * outward
-        width = np.clip(0.6 * border_share * length, 2.0, 5.0)  # (N, 4, 1)
+        width = np.clip(0.6 * border_share * length, 2.0, 3.0)  # (N, 4, 1)
         offsets = np.linspace(-1.0, 1.0, 33)
         base = start[:, :, None] + along[None, None, :, None] * (end - start)[:, :, None]  # (N, 4, S, 2)
         samples = base[..., None, :] + (width[..., None, None] * offsets[:, None]) * normal[:, :, None, None]

@@ -139,6 +139,7 @@ def test_partial_aprilgrid_and_too_few_tags(rng):
     d = _pose_error(board_pose(partial, CAMERA).cMo, cMo)
     assert np.linalg.norm(d[:3]) < 5e-3
     one = render_board(APRILGRID, cMo, CAMERA, supersample=2, occlusion=(corners[9, 0] + 3, 0, 640, 480))
+    one[:int(corners[[8, 9], 1].min()) - 3] = 120  # only tag 0 left
     detection = detect_board(one, APRILGRID)
     assert not detection.found and "1 tags of the AprilGrid found" in detection.reason
 

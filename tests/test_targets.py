@@ -285,10 +285,10 @@ def _folder(tmp_path, board: BoardSpec, rng, poses=5):
 
 
 def test_handeye_from_a_kalibr_aprilgrid(tmp_path, rng, capsys):
-    board = BoardSpec.aprilgrid(4, 3, 0.03, 0.3)
+    board = BoardSpec.aprilgrid(4, 3, 0.045, 0.3)  # 3.4 px per bit: OpenCV misses smaller tags among Kalibr's squares
     eMc = _folder(tmp_path, board, rng)
     target = tmp_path / "april.yaml"
-    target.write_text(KALIBR.replace("0.044", "0.03"))
+    target.write_text(KALIBR.replace("0.044", "0.045"))
     result = tmp_path / "result.json"
     assert main(["handeye", str(tmp_path), "--board", "aprilgrid", "--target", str(target), "--json",
                  str(result)]) == 0

@@ -49,7 +49,9 @@ Two kinds of board, as OpenCV knows them:
   ``r * 2 columns + c`` at ``((c // 2)(1 + spacing_ratio) + c % 2, (r // 2)(1 +
   spacing_ratio) + r % 2, 0) * square_m``; tag ``t``'s corners bottom-left, bottom-right,
   top-right, top-left are points ``b, b + 1, b + 2 columns + 1, b + 2 columns`` with
-  ``b = (t // columns) 4 columns + 2 (t % columns)``.
+  ``b = (t // columns) 4 columns + 2 (t % columns)``. Kalibr's print adds a black square
+  of the gap's side at every crossing of the gaps, touching the tags' corners
+  (:func:`camtip.vision.render.board_texture` draws them).
 - **marker**: one ArUco (or AprilTag) marker of side ``square_m`` from ``dictionary``, id
   ``marker_id`` (any single marker of the dictionary when None). OpenCV's frame of a
   marker (``SOLVEPNP_IPPE_SQUARE``, ``aruco_ros``): origin at its centre, ``x`` to the
@@ -271,8 +273,9 @@ class BoardSpec:
             points = self.object_points()[:, :2]
             spacing = self.square_m
             return points.min(axis=0) - spacing, points.max(axis=0) + spacing
-        if self.kind == "aprilgrid":
-            return np.zeros(2), self.object_points()[:, :2].max(axis=0)
+        if self.kind == "aprilgrid":  # with the black squares at the gaps' crossings
+            gap = self.spacing_ratio * self.square_m
+            return np.full(2, -gap), self.object_points()[:, :2].max(axis=0) + gap
         half = 0.5 * self.square_m
         return np.array([-half, -half]), np.array([half, half])
 

@@ -28,8 +28,9 @@
   frame flips by half a turn between two views whose rolls about the optical axis differ
   by more than a quarter turn (as for a chessboard with both counts odd or even).
 - **aprilgrid**, **marker**: ``cv2.aruco.ArucoDetector`` with the dictionary (AprilGrid:
-  AprilTag 36h11 with Kalibr's 2-bit border), corners refined to sub-pixel
-  (``CORNER_REFINE_SUBPIX``). OpenCV >= 5 gives an AprilTag's corners in the ArUco order
+  AprilTag 36h11 with Kalibr's 2-bit border, and a second pass with a higher threshold
+  constant for the tags whose corners merge with Kalibr's black squares,
+  :data:`THRESHOLD_CONSTANTS`), then the corners refined (:func:`refine_marker_corners`). OpenCV >= 5 gives an AprilTag's corners in the ArUco order
   (top-left, top-right, bottom-right, bottom-left of the tag as printed by the AprilTag
   project); OpenCV 4 generated and detected its AprilTags turned by half a turn
   (opencv/opencv pull request 28823), undone here (:func:`marker_image_turns`). The
@@ -53,6 +54,11 @@ MIN_CHARUCO_CORNERS = 6
 
 MIN_APRILGRID_TAGS = 2
 """Fewest AprilGrid tags for a pose: 8 corners, not on one line."""
+
+THRESHOLD_CONSTANTS = (7, 25)
+"""``adaptiveThreshConstant`` of OpenCV's marker detector, one pass each (AprilGrid: both; markers: the
+first, OpenCV's default). Kalibr's black squares touch the tags' corners: at OpenCV's 7 grey levels
+the thresholded tag and squares merge and half the tags of a rendered grid are missed; at 25 none."""
 
 METHODS = ("auto", "classic", "sb")
 
@@ -461,19 +467,27 @@ def _detect_markers(gray: np.ndarray, board: BoardSpec) -> tuple[list[np.ndarray
     :func:`refine_marker_corners`) of the markers of ``board.dictionary``."""
     cv2 = require("cv2", "images")
 
-    parameters = cv2.aruco.DetectorParameters()
-    parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
-    parameters.markerBorderBits = board.border_bits
     dictionary = aruco_dictionary(board.dictionary)
-    detector = cv2.aruco.ArucoDetector(dictionary, parameters)
-    corners, ids, _ = detector.detectMarkers(gray)
-    if ids is None or not len(ids):
+    corners, ids = [], []
+    for constant in THRESHOLD_CONSTANTS if board.kind == "aprilgrid" else THRESHOLD_CONSTANTS[:1]:
+        parameters = cv2.aruco.DetectorParameters()
+        parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+        parameters.markerBorderBits = board.border_bits
+        parameters.adaptiveThreshConstant = constant
+        found, found_ids, _ = cv2.aruco.ArucoDetector(dictionary, parameters).detectMarkers(gray)
+        seen = set(ids)
+        for quad, marker in zip(found, [] if found_ids is None else found_ids.reshape(-1).tolist()):
+            if marker not in seen:  # a later pass adds the markers the earlier ones missed
+                corners.append(quad)
+                ids.append(marker)
+    if not ids:
         return [], np.zeros(0, dtype=int), []
+    ids = np.array(ids)
     shift = marker_image_turns(board.dictionary)  # rot90 turns counter-clockwise: corner order rolls by as many
     quads = np.array([np.roll(c.reshape(4, 2).astype(np.float64), -shift, axis=0) for c in corners])
     border = board.border_bits / (dictionary.markerSize + 2 * board.border_bits)  # of the marker side
     quads, covariances, whole = refine_marker_corners(gray, quads, border)
-    ids = ids.reshape(-1).astype(int)[whole]
+    ids = ids.astype(int)[whole]
     return list(quads[whole]), ids, list(covariances[whole])
 
 

@@ -118,16 +118,24 @@ def _marker_cells(board: BoardSpec, marker_id: int, side_px: int) -> np.ndarray:
 
 
 def _aprilgrid_image(board: BoardSpec, n: int):
-    """Kalibr's layout: tag ``t`` at column ``t % columns`` from the left, row ``t // columns`` from the bottom."""
+    """Kalibr's print: tag ``t`` at column ``t % columns`` from the left, row ``t // columns`` from the bottom,
+    and a black square of the gap's side at every crossing of the gaps (outer ones too), touching the
+    tags' corners (``kalibr_create_target_pdf``; it makes each tag corner a chessboard-like crossing)."""
     pitch = int(round((1.0 + board.spacing_ratio) * n))
-    margin = max(n // 2, pitch - n)
-    width = board.columns * pitch - (pitch - n) + 2 * margin
-    height = board.rows * pitch - (pitch - n) + 2 * margin
+    gap = pitch - n
+    margin = max(n // 2, 2 * gap)
+    width = board.columns * pitch - gap + 2 * margin
+    height = board.rows * pitch - gap + 2 * margin
     texture = np.full((height, width), PAPER, dtype=np.uint8)
     for tag in range(board.columns * board.rows):
         left = margin + (tag % board.columns) * pitch
         top = height - margin - (tag // board.columns) * pitch - n
         texture[top:top + n, left:left + n] = _marker_cells(board, tag, n)
+    for column in range(board.columns + 1):
+        for row in range(board.rows + 1):
+            left = margin + column * pitch - gap
+            top = height - margin - row * pitch
+            texture[top:top + gap, left:left + gap] = INK
     return texture, (margin, height - margin), True
 
 

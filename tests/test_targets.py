@@ -254,6 +254,8 @@ def test_kalibr_aprilgrid_and_charuco_yaml(tmp_path):
                                                "tagCols, tagRows, tagSize, tagSpacing (did you mean tagSpacing?)"),
     (KALIBR.replace("tagSize: 0.044", "tagSize: -1"), "line 4: bad tagSize; expected a length in metres"),
     (KALIBR.replace("tagRows: 3", "tagRows: 2.5"), "line 3: bad tagRows; expected a whole number"),
+    (KALIBR.replace("tagRows: 3", "tagRows: .inf"), "line 3: bad tagRows; expected a whole number"),
+    (KALIBR.replace("tagSize: 0.044", "tagSize: .nan"), "line 4: bad tagSize"),
     (KALIBR.replace("tagCols: 4\n", ""), "target_type aprilgrid lacks tagCols"),
     (KALIBR.replace("'aprilgrid'", "checkerboard"), "line 1: unknown target_type"),
     ("tagCols: [4\n", "YAML error"),

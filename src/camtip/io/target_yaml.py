@@ -25,6 +25,7 @@ and what was found (:class:`TargetFileError`, exit status 2).
 from __future__ import annotations
 
 import difflib
+import math
 from pathlib import Path
 
 import yaml
@@ -45,7 +46,7 @@ TARGET_KEYS: dict[str, dict[str, str]] = {
 }
 """The keys of each ``target_type`` besides ``target_type`` itself, and what each holds."""
 
-_EXPECTED = {"count": "a whole number >= 1", "length": "a length in metres > 0 (e.g. 0.088)",
+_EXPECTED = {"count": "a whole number from 1 to 10000", "length": "a length in metres > 0 (e.g. 0.088)",
              "ratio": "a ratio > 0 (e.g. 0.3)", "name": "an OpenCV dictionary name such as DICT_5X5_100"}
 
 
@@ -75,10 +76,10 @@ def _value(path: str, lines: dict[str, int], key: str, value, kind: str):
         try:
             number = float(value)
         except (TypeError, ValueError):
-            number = None
-        if kind == "count" and number is not None and number == int(number) and number >= 1:
+            number = math.nan
+        if math.isfinite(number) and kind == "count" and number == int(number) and 1 <= number <= 10000:
             return int(number)
-        if kind != "count" and number is not None and number > 0 and number != float("inf"):
+        if math.isfinite(number) and kind != "count" and number > 0:
             return number
     raise TargetFileError(f"bad {key}", path=path, line=lines.get(key), expected=_EXPECTED[kind],
                           found=repr(value)[:60])

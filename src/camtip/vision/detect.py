@@ -16,6 +16,28 @@
   between them, refined to sub-pixel); the marker ids name the corners, so a partial
   view counts when it has at least ``min_corners`` corners (default
   :data:`MIN_CHARUCO_CORNERS`) that do not all lie on one line.
+- **circles**: ``cv2.findCirclesGrid`` (its blob detector: dark discs on a light
+  background; symmetric or ``CALIB_CB_ASYMMETRIC_GRID``), each centre then refined to the
+  centroid of the disc's ink in a window around it (the blob detector's centres are those
+  of thresholded blobs, noisier). The whole grid must be found. The order OpenCV gives is
+  then checked against the board: of the grid's symmetries (half turn, mirror, and for a
+  square grid the quarter turns), the one whose homography from the board fits the centres
+  and keeps ``z`` into the board is kept; an asymmetric grid with an odd number of rows
+  has one, a symmetric grid (or an even number of rows) two (four for a square grid) that
+  fit equally: the one whose ``x`` axis points most to the right in the image, so that the
+  frame flips by half a turn between two views whose rolls about the optical axis differ
+  by more than a quarter turn (as for a chessboard with both counts odd or even).
+- **aprilgrid**, **marker**: ``cv2.aruco.ArucoDetector`` with the dictionary (AprilGrid:
+  AprilTag 36h11 with Kalibr's 2-bit border, and a second pass with a higher threshold
+  constant for the tags whose corners merge with Kalibr's black squares,
+  :data:`THRESHOLD_CONSTANTS`), then the corners refined (:func:`refine_marker_corners`). OpenCV >= 5 gives an AprilTag's corners in the ArUco order
+  (top-left, top-right, bottom-right, bottom-left of the tag as printed by the AprilTag
+  project); OpenCV 4 generated and detected its AprilTags turned by half a turn
+  (opencv/opencv pull request 28823), undone here (:func:`marker_image_turns`). The
+  AprilGrid's tags name its corners (Kalibr's ids, :meth:`BoardSpec.tag_corner_ids`):
+  a partial view counts with at least :data:`MIN_APRILGRID_TAGS` tags; a tag id beyond
+  the grid or seen twice (a tag that is not the grid's) is left out with the rest of the
+  view counted. A marker: exactly one marker of the dictionary (or of the id asked for).
 """
 
 from __future__ import annotations
@@ -29,6 +51,14 @@ from .boards import BoardSpec
 
 MIN_CHARUCO_CORNERS = 6
 """Fewest ChArUco corners for a pose: 4 determine it; 6 leave 6 degrees of freedom to check it."""
+
+MIN_APRILGRID_TAGS = 2
+"""Fewest AprilGrid tags for a pose: 8 corners, not on one line."""
+
+THRESHOLD_CONSTANTS = (7, 25)
+"""``adaptiveThreshConstant`` of OpenCV's marker detector, one pass each (AprilGrid: both; markers: the
+first, OpenCV's default). Kalibr's black squares touch the tags' corners: at OpenCV's 7 grey levels
+the thresholded tag and squares merge and half the tags of a rendered grid are missed; at 25 none."""
 
 METHODS = ("auto", "classic", "sb")
 
@@ -48,6 +78,15 @@ class Detection:
         Corner ids (:meth:`BoardSpec.object_points` rows).
     reason : str
         Why the board was not found ("" when found).
+    circle_radius_m : float
+        Circle grids: the circles' radius, m (their image is an ellipse whose centre is not
+        the image of the circle's centre: :func:`camtip.vision.pnp.board_pose` models it);
+        0 for corners.
+    feature_covariance : ndarray, shape (2M, 2M), or None
+        The shape of the features' noise covariance, rows ``u_0, v_0, u_1, ...`` (for a unit
+        noise of the measurements they are computed from; :mod:`camtip.vision.pnp` scales
+        it): marker corners are intersections of fitted lines, so the corners of one marker
+        are correlated (:func:`refine_marker_corners`). None: independent, isotropic.
     """
 
     found: bool
@@ -55,6 +94,8 @@ class Detection:
     object_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     reason: str = ""
+    circle_radius_m: float = 0.0
+    feature_covariance: np.ndarray | None = None
 
     @classmethod
     def not_found(cls, reason: str) -> Detection:
@@ -90,6 +131,12 @@ def detect_board(image: np.ndarray, board: BoardSpec, *, method: str = "auto",
         if method not in METHODS:
             raise ValueError(f"unknown chessboard detector {method!r}: expected one of {METHODS}")
         return _detect_chessboard(gray, board, method)
+    if board.kind == "circles":
+        return _detect_circles(gray, board)
+    if board.kind == "aprilgrid":
+        return _detect_aprilgrid(gray, board)
+    if board.kind == "marker":
+        return _detect_marker(gray, board)
     return _detect_charuco(gray, board, max(int(min_corners), 4))
 
 
@@ -294,3 +341,310 @@ def _detect_charuco(gray: np.ndarray, board: BoardSpec, min_corners: int) -> Det
     if spread[-1] < 0.5 * board.square_m:
         return Detection.not_found(f"the {count} ChArUco corners found lie on one line: the pose is not determined")
     return Detection(True, points, object_points, ids)
+
+
+# --- circle grids -----------------------------------------------------------------------
+
+def _detect_circles(gray: np.ndarray, board: BoardSpec) -> Detection:
+    cv2 = require("cv2", "images")
+
+    flags = cv2.CALIB_CB_ASYMMETRIC_GRID if board.asymmetric else cv2.CALIB_CB_SYMMETRIC_GRID
+    found, centres = cv2.findCirclesGrid(gray, (board.columns, board.rows), flags=flags)
+    if not found or centres is None or len(centres) != board.corner_count:
+        kind = "asymmetric" if board.asymmetric else "symmetric"
+        return Detection.not_found(
+            f"no complete {kind} {board.columns}x{board.rows} grid of circles (the board is absent, partly hidden "
+            "or out of the image, or too blurred; CxR counts circles per row x rows)")
+    points = centres.reshape(-1, 2).astype(np.float64)
+    order = _grid_order(points, board)
+    if order is None:
+        return Detection.not_found("the circles found do not fit the board's grid (a wrong --board-size or "
+                                   "--asymmetric?)")
+    points = _refine_centroids(gray, points[order])
+    ids = np.arange(board.corner_count)
+    return Detection(True, points, board.object_points(), ids, circle_radius_m=board.circle_radius_m)
+
+
+def _grid_symmetries(columns: int, rows: int) -> list[np.ndarray]:
+    """Permutations of the row-major grid ids by the grid's symmetries, the identity first."""
+    grid = np.arange(columns * rows).reshape(rows, columns)
+    shapes = [grid, grid[::-1, ::-1], grid[:, ::-1], grid[::-1, :]]
+    if columns == rows:
+        shapes += [np.rot90(grid, 1), np.rot90(grid, 3), grid.T, grid.T[::-1, ::-1]]
+    return [shape.ravel() for shape in shapes]
+
+
+def _homography_fit(source_xy: np.ndarray, target_px: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """The DLT homography from board points to pixels: RMS misfit (px), the sign of its Jacobian's
+    determinant, and the image direction (2,) of the board's ``x`` axis, both at the points' centroid."""
+    centre, scale = target_px.mean(axis=0), np.linalg.norm(target_px - target_px.mean(axis=0), axis=1).mean()
+    origin, unit = source_xy.mean(axis=0), np.linalg.norm(source_xy - source_xy.mean(axis=0), axis=1).mean()
+    x, y = ((source_xy - origin) / unit).T
+    H = _dlt(x[None], y[None], ((target_px - centre) / scale)[None])[0]
+    mapped = np.column_stack([x, y, np.ones_like(x)]) @ H.T
+    predicted = mapped[:, :2] / mapped[:, 2:] * scale + centre
+    jacobian = (H[:2, :2] * H[2, 2] - np.outer(H[:2, 2], H[2, :2])) / H[2, 2] ** 2  # at the points' centroid
+    misfit = float(np.sqrt(np.mean(np.sum((predicted - target_px) ** 2, axis=1))))
+    return misfit, float(np.sign(np.linalg.det(jacobian))), jacobian[:, 0] / np.linalg.norm(jacobian[:, 0])
+
+
+def _grid_order(points: np.ndarray, board: BoardSpec) -> np.ndarray | None:
+    """Indices into ``points`` (OpenCV's order) giving the board's ids, or None when no symmetry fits.
+
+    A symmetry fits when its homography misfits by less than a tenth of the smallest circle
+    spacing seen in the image (a wrong pairing misses by about a spacing) and maps the board's
+    ``x, y`` onto the image with ``z`` away from the camera (orientation-preserving, the image's
+    ``v`` axis pointing down). Of several that fit (a pattern symmetric under a half or a quarter
+    turn), the one whose ``x`` axis points most along the image's ``u``.
+    """
+    object_xy = board.object_points()[:, :2]
+    spacing = np.min(np.linalg.norm(points[:, None] - points[None], axis=-1) + 1e9 * np.eye(len(points)))
+    best, best_u = None, -np.inf
+    for order in _grid_symmetries(board.columns, board.rows):
+        misfit, orientation, x_axis = _homography_fit(object_xy, points[order])
+        if misfit < 0.1 * spacing and orientation > 0 and x_axis[0] > best_u + 1e-9:
+            best, best_u = order, x_axis[0]
+    return best
+
+
+def _refine_centroids(gray: np.ndarray, centres: np.ndarray, passes: int = 3) -> np.ndarray:
+    """Each disc's centre as the centroid of its ink in a window around it.
+
+    The ink of a pixel is how much darker than the paper it is, less a quarter of the disc's
+    contrast (paper: the window's 90th grey percentile, disc: its 2nd), clipped at 0: the
+    paper's noise then adds nothing, and a threshold that is the same all round keeps the
+    centroid of a symmetric blurred disc at its centre. The window is a square of half-side
+    half the distance to the nearest other centre at first; then 1.6 times the radius of the
+    disc its ink shows plus 3 px of blur, at most the first (a window that reached the
+    board's edge would take the background for ink). Iterated ``passes`` times, each window
+    re-centred on the last centroid.
+    """
+    image = gray.astype(np.float64)
+    distance = np.linalg.norm(centres[:, None] - centres[None], axis=-1) + 1e9 * np.eye(len(centres))
+    widest = np.clip(0.5 * distance.min(axis=1), 2.0, 60.0)
+    half = widest.copy()
+    refined = centres.copy()
+    height, width = image.shape
+    for _ in range(passes):
+        for k, (u, v) in enumerate(refined):
+            u0, u1 = int(max(np.floor(u - half[k]), 0)), int(min(np.ceil(u + half[k]), width - 1))
+            v0, v1 = int(max(np.floor(v - half[k]), 0)), int(min(np.ceil(v + half[k]), height - 1))
+            window = image[v0:v1 + 1, u0:u1 + 1]
+            paper, disc = np.percentile(window, [90, 2])
+            ink = np.clip(paper - window - 0.25 * (paper - disc), 0.0, None)
+            total = ink.sum()
+            if total > 0:
+                vv, uu = np.mgrid[v0:v1 + 1, u0:u1 + 1]
+                refined[k] = [(ink * uu).sum() / total, (ink * vv).sum() / total]
+                radius = np.sqrt(total / (0.75 * max(paper - disc, 1.0)) / np.pi)  # ink ~ 0.75 contrast inside
+                half[k] = min(widest[k], 1.6 * radius + 3.0)
+    return refined
+
+
+# --- markers: AprilGrid and single markers ----------------------------------------------
+
+def aruco_dictionary(name: str):
+    """OpenCV's predefined ArUco dictionary ``name`` (e.g. ``DICT_APRILTAG_36h11``)."""
+    cv2 = require("cv2", "images")
+
+    return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name))
+
+
+def marker_image_turns(dictionary: str) -> int:
+    """Quarter turns (``numpy.rot90``) from OpenCV's generated marker image to the marker as printed.
+
+    2 for an AprilTag dictionary before OpenCV 5 (its images and corners were turned by
+    half a turn from the AprilTag project's), else 0.
+    """
+    cv2 = require("cv2", "images")
+
+    major = int(cv2.__version__.split(".")[0])
+    return 2 if dictionary.startswith("DICT_APRILTAG") and major < 5 else 0
+
+
+def _detect_markers(gray: np.ndarray, board: BoardSpec) -> tuple[list[np.ndarray], np.ndarray, list[np.ndarray]]:
+    """Corners (each (4, 2), top-left first as printed), ids and corner covariances (each (8, 8),
+    :func:`refine_marker_corners`) of the markers of ``board.dictionary``."""
+    cv2 = require("cv2", "images")
+
+    dictionary = aruco_dictionary(board.dictionary)
+    corners, ids = [], []
+    for constant in THRESHOLD_CONSTANTS if board.kind == "aprilgrid" else THRESHOLD_CONSTANTS[:1]:
+        parameters = cv2.aruco.DetectorParameters()
+        parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+        parameters.markerBorderBits = board.border_bits
+        parameters.adaptiveThreshConstant = constant
+        found, found_ids, _ = cv2.aruco.ArucoDetector(dictionary, parameters).detectMarkers(gray)
+        seen = set(ids)
+        for quad, marker in zip(found, [] if found_ids is None else found_ids.reshape(-1).tolist()):
+            if marker not in seen:  # a later pass adds the markers the earlier ones missed
+                corners.append(quad)
+                ids.append(marker)
+    if not ids:
+        return [], np.zeros(0, dtype=int), []
+    ids = np.array(ids)
+    shift = marker_image_turns(board.dictionary)  # rot90 turns counter-clockwise: corner order rolls by as many
+    quads = np.array([np.roll(c.reshape(4, 2).astype(np.float64), -shift, axis=0) for c in corners])
+    border = board.border_bits / (dictionary.markerSize + 2 * board.border_bits)  # of the marker side
+    quads, covariances, whole = refine_marker_corners(gray, quads, border)
+    ids = ids.astype(int)[whole]
+    return list(quads[whole]), ids, list(covariances[whole])
+
+
+def refine_marker_corners(gray: np.ndarray, quads: np.ndarray, border_share: float, passes: int = 6):
+    """Marker corners as the intersections of the lines fitted to its four outer edges, sub-pixel.
+
+    OpenCV's corner refinements (``cornerSubPix`` on a corner that is not a chessboard's
+    saddle, the contour's lines) leave 0.2-0.5 px errors on rendered markers: the data bits
+    inside the window pull them, and the ink of a convex corner is rounded by the blur. Here
+    each side is sampled at 24 points between 15 and 85 % of its length (away from the
+    corners), across the edge over +-``w`` pixels (``w`` 60 % of the black border, 2 to 3
+    px, bicubic interpolation); the edge's offset ``e`` is read from the area under the
+    profile scaled from its inner to its outer grey, ``w - e`` for a step at ``e`` whatever
+    its (symmetric) blur and however the pixels sample it, unlike the crossing of the
+    middle grey, biased by up to 0.07 px on edges along the pixel rows. A profile centred on
+    the edge is antisymmetric about it even where the blur is wider than ``w``, so the
+    passes, each centred on the last lines, converge to the edge, if more slowly (a blur of
+    2 px leaves about half of the offset per pass: 6 passes); a narrow ``w`` keeps the
+    noise of the area low. The corners are the
+    intersections of the straight lines fitted through neighbouring sides' edge points.
+
+    Parameters
+    ----------
+    gray : ndarray of uint8, shape (H, W)
+    quads : ndarray, shape (N, 4, 2)
+        The markers' corners in order round the marker, pixels.
+    border_share : float
+        The black border's width over the marker's side.
+    passes : int
+        Refinements, each sampling around the last lines.
+
+    Returns
+    -------
+    corners : ndarray, shape (N, 4, 2)
+    covariances : ndarray, shape (N, 8, 8)
+        Of each marker's corners (rows ``u_0, v_0, ..., v_3``) for edge offsets of unit
+        variance, independent (:func:`_corner_covariance`).
+    whole : ndarray of bool, shape (N,)
+        False for a marker one of whose sides shows less than 3/4 of the contrast of its
+        best side (median over the side of outer minus inner grey): its border is partly
+        hidden (the marker can still be decoded), and that side's line would be the edge of
+        what hides it, pixels off.
+    """
+    cv2 = require("cv2", "images")
+
+    image = gray.astype(np.float32)
+    quads = np.asarray(quads, dtype=np.float64).copy()
+    along = np.linspace(0.15, 0.85, 24)
+    for _ in range(passes):
+        start, end = quads, np.roll(quads, -1, axis=1)  # side k from corner k to corner k+1
+        direction = end - start
+        length = np.linalg.norm(direction, axis=-1, keepdims=True)
+        direction = direction / length
+        normal = np.stack([direction[..., 1], -direction[..., 0]], axis=-1)
+        centre = quads.mean(axis=1, keepdims=True)
+        outward = np.sign(np.sum(normal * (0.5 * (start + end) - centre), axis=-1, keepdims=True))
+        normal = normal * outward
+        width = np.clip(0.6 * border_share * length, 2.0, 3.0)  # (N, 4, 1)
+        offsets = np.linspace(-1.0, 1.0, 33)
+        base = start[:, :, None] + along[None, None, :, None] * (end - start)[:, :, None]  # (N, 4, S, 2)
+        samples = base[..., None, :] + (width[..., None, None] * offsets[:, None]) * normal[:, :, None, None]
+        grey = cv2.remap(image, samples[..., 0].reshape(-1, len(offsets)).astype(np.float32),
+                         samples[..., 1].reshape(-1, len(offsets)).astype(np.float32),
+                         cv2.INTER_CUBIC).reshape(samples.shape[:-1])
+        inner, outer = grey[..., :3].mean(axis=-1, keepdims=True), grey[..., -3:].mean(axis=-1, keepdims=True)
+        rise = (grey - inner) / np.where(np.abs(outer - inner) > 1e-6, outer - inner, 1.0)
+        area = np.sum(0.5 * (rise[..., 1:] + rise[..., :-1]), axis=-1) * (offsets[1] - offsets[0])  # in units of w
+        shift = (1.0 - area) * width[..., 0, None]  # a step at e has area w - e over [-w, w]
+        points = base + shift[..., None] * normal[:, :, None]
+        quads = _intersect_sides(points)
+    contrast = np.median((outer - inner)[..., 0], axis=-1)  # (N, 4)
+    whole = contrast.min(axis=1) >= 0.75 * contrast.max(axis=1)
+    return quads, _corner_covariance(quads, along), whole
+
+
+def _corner_covariance(quads: np.ndarray, along: np.ndarray) -> np.ndarray:
+    """The covariance (N, 8, 8) of the corners of each quad (N, 4, 2) found as intersections of lines fitted
+    to edge offsets of unit variance sampled at fractions ``along`` of each side.
+
+    Side ``k`` (corner ``k`` to ``k + 1``) is the line ``offset = a_k + b_k (s - mean s)`` along
+    its normal ``n_k``; its fit gives ``var a_k = 1 / S`` and ``var b_k = 1 / sum (s - mean s)^2``,
+    independent. Corner ``k`` solves ``n_{k-1} . dc = offset_{k-1}(s at the corner)`` and
+    ``n_k . dc = offset_k(s at the corner)``: a linear map of the four sides' ``(a, b)``.
+    """
+    count = len(quads)
+    start, end = quads, np.roll(quads, -1, axis=1)
+    length = np.linalg.norm(end - start, axis=-1)  # (N, 4) px
+    direction = (end - start) / length[..., None]
+    normal = np.stack([direction[..., 1], -direction[..., 0]], axis=-1)
+    positions = along[None, None, :] * length[..., None]
+    mean = positions.mean(axis=-1)
+    spread = np.sum((positions - mean[..., None]) ** 2, axis=-1)
+    line_variance = np.stack([np.full_like(spread, 1.0 / len(along)), 1.0 / spread], axis=-1).reshape(count, 8)
+    mapping = np.zeros((count, 8, 8))  # corner coordinates <- (a_0, b_0, a_1, b_1, ...)
+    for k in range(4):
+        before = (k - 1) % 4
+        # corner k is at s = length (the end) of side k-1 and at s = 0 (the start) of side k
+        rows = np.stack([normal[:, before], normal[:, k]], axis=1)  # (N, 2, 2)
+        solve = np.linalg.inv(rows)  # dc = solve @ [offset_before, offset_k]
+        lever = np.stack([length[:, before] - mean[:, before], -mean[:, k]], axis=-1)  # (N, 2)
+        for j, side in enumerate((before, k)):
+            mapping[:, 2 * k:2 * k + 2, 2 * side] += solve[:, :, j]
+            mapping[:, 2 * k:2 * k + 2, 2 * side + 1] += solve[:, :, j] * lever[:, j, None]
+    return np.einsum("nij,nj,nkj->nik", mapping, line_variance, mapping)
+
+
+def _intersect_sides(points: np.ndarray) -> np.ndarray:
+    """Corners (N, 4, 2) from edge points (N, 4, S, 2) of sides k (corner k to k+1): corner k is where the
+    lines of sides k-1 and k meet (each line the total-least-squares fit of its points)."""
+    mean = points.mean(axis=2)
+    centred = points - mean[:, :, None]
+    scatter = np.einsum("nksi,nksj->nkij", centred, centred)
+    direction = np.linalg.eigh(scatter)[1][..., -1]  # (N, 4, 2) the main axis of each side's points
+    previous_mean, previous_direction = np.roll(mean, 1, axis=1), np.roll(direction, 1, axis=1)
+    # mean + a direction = previous_mean + b previous_direction
+    system = np.stack([direction, -previous_direction], axis=-1)  # (N, 4, 2, 2)
+    a = np.linalg.solve(system, (previous_mean - mean)[..., None])[..., 0, 0]
+    return mean + a[..., None] * direction
+
+
+def _block_diagonal(blocks: list[np.ndarray]) -> np.ndarray:
+    size = sum(len(block) for block in blocks)
+    matrix = np.zeros((size, size))
+    at = 0
+    for block in blocks:
+        matrix[at:at + len(block), at:at + len(block)] = block
+        at += len(block)
+    return matrix
+
+
+def _detect_aprilgrid(gray: np.ndarray, board: BoardSpec) -> Detection:
+    corners, ids, covariances = _detect_markers(gray, board)
+    tags = board.columns * board.rows
+    counts = np.bincount(ids[ids < tags], minlength=tags) if len(ids) else np.zeros(tags, dtype=int)
+    keep = [k for k, tag in enumerate(ids) if tag < tags and counts[tag] == 1]
+    if len(keep) < MIN_APRILGRID_TAGS:
+        return Detection.not_found(f"{len(keep)} tags of the AprilGrid found ({len(ids)} whole AprilTag 36h11 "
+                                   f"markers in all), fewer than {MIN_APRILGRID_TAGS}")
+    keep.sort(key=lambda k: ids[k])
+    corner_ids = board.tag_corner_ids()
+    point_ids = np.concatenate([corner_ids[ids[k]] for k in keep])
+    points = np.concatenate([corners[k] for k in keep])
+    order = np.argsort(point_ids)
+    rows = np.column_stack([2 * order, 2 * order + 1]).ravel()  # (u, v) of each corner, in id order
+    covariance = _block_diagonal([covariances[k] for k in keep])[np.ix_(rows, rows)]
+    return Detection(True, points[order], board.object_points()[point_ids[order]], point_ids[order],
+                     feature_covariance=covariance)
+
+
+def _detect_marker(gray: np.ndarray, board: BoardSpec) -> Detection:
+    corners, ids, covariances = _detect_markers(gray, board)
+    wanted = [k for k, marker in enumerate(ids) if board.marker_id is None or marker == board.marker_id]
+    if len(wanted) != 1:
+        which = f"id {board.marker_id}" if board.marker_id is not None else "any id"
+        seen = ", ".join(map(str, sorted(ids))) or "none"
+        hint = "; give --marker-id" if len(wanted) > 1 and board.marker_id is None else ""
+        return Detection.not_found(f"{len(wanted)} markers of {board.dictionary} ({which}) found, not one "
+                                   f"(ids seen: {seen}; a marker whose border is partly hidden is left out){hint}")
+    return Detection(True, corners[wanted[0]], board.object_points(), np.arange(4),
+                     feature_covariance=covariances[wanted[0]])

@@ -150,7 +150,7 @@ def test_handeye_with_too_few_images_to_calibrate_the_intrinsics_exits_2(folder,
 
 @pytest.mark.parametrize("flags, message", [
     ([], "needs the board"),
-    (BOARD_FLAGS[:2], "--board needs the board's geometry"),
+    (BOARD_FLAGS[:2], "--board chessboard needs --board-size, --square"),
 ])
 def test_bad_options_exit_2(folder, tmp_path, flags, message, capsys):
     assert main(["intrinsics", str(folder), "--out", str(tmp_path / "o"), *flags]) == 2

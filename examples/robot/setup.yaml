@@ -31,7 +31,7 @@ board_views:                                 # camtip plan --board-views N: wher
   camera_intrinsics: camera.xml              # the D435 colour stream, 640 x 480
   optical_frame: camera_color_optical_frame  # the frame of the images
   start_configuration: [3.14159, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]
-  image_margin_px: 50                        # covers the mounting tolerance (2 deg is ~21 px, 1 sigma)
+  image_margin_px: 70                        # covers 2.5 sigma of the mounting tolerance (2 deg, 1 cm: 26 px at 0.4 m)
   distance_range_m: [0.4, 0.7]
 cell:                                        # what every stop and waypoint of a plan is checked against
   camera_intrinsics: camera_info.yaml        # the D435 colour stream: the part must be in its image

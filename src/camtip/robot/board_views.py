@@ -42,7 +42,8 @@ from .. import se3
 from ..errors import SetupError
 from ..estimation import view_design as design
 from ..model import Setup
-from ..vision.pnp import projection_jacobian
+from ..vision.detect import subpixel_half_window_px
+from ..vision.pnp import project_points, projection_jacobian
 from ..vision.render import look_at
 from ..vision.visibility import view_of
 from .cell import load_cell, with_joint_limits
@@ -115,8 +116,25 @@ class ViewGeometry:
         return self.bMo @ oMc @ se3.inverse(self.eMc)
 
     def view(self, cMo: np.ndarray):
-        """:func:`camtip.vision.visibility.view_of` of the board's corners at ``cMo``."""
-        return view_of(cMo, self.board.object_points(), self.intrinsics, margin_px=self.margin_px)
+        """:func:`camtip.vision.visibility.view_of` of the board's corners at ``cMo``: each corner at least
+        ``margin_px`` plus :meth:`detector_border_px` inside the image."""
+        return view_of(cMo, self.board.object_points(), self.intrinsics,
+                       margin_px=self.margin_px + self.detector_border_px(cMo))
+
+    def detector_border_px(self, cMo: np.ndarray) -> float:
+        """What the detector needs between a corner and the image border at ``cMo``, pixels.
+
+        Its sub-pixel window (:func:`camtip.vision.detect.subpixel_half_window_px` of the
+        closest corners' spacing) and one pixel: measured on rendered images (tilt 34 deg,
+        28 px squares), the grid is found with the corners 8 px from the border and missed at
+        3.5 px (a 9 px window); 0 when a corner is behind the camera (the view fails anyway).
+        """
+        columns, rows = self.board.corner_grid
+        depths = se3.transform_points(np.asarray(cMo, dtype=float), self.board.object_points())[:, 2]
+        if np.any(depths <= 1e-9):
+            return 0.0
+        grid = project_points(cMo, self.board.object_points(), self.intrinsics).reshape(rows, columns, 2)
+        return float(subpixel_half_window_px(grid) + 1)
 
     def board_covariances(self, cMo: np.ndarray) -> np.ndarray:
         """Covariance (K, 6, 6) of each board pose ``cMo`` (K, 4, 4) from the corner noise (board frame)."""
@@ -400,19 +418,27 @@ def _reach_feasibly(chain: Chain, target: np.ndarray, previous: np.ndarray, rng:
     return solution, feasible(solution.joints)
 
 
-MARGIN_SIGMAS = 2.0
+MARGIN_SIGMAS = 2.5
 """The image margin should cover this many sigma of the image shift the camera's mounting tolerance gives."""
 
 
+def mounting_shift_px(geometry: ViewGeometry) -> float:
+    """1 sigma of the board's shift in the image (pixels, per image axis) that the prior on the camera gives
+    at the nearest distance: ``fx * sqrt(rotation std^2 + (translation std / distance)^2)``."""
+    covariance = np.linalg.inv(geometry.prior_information)
+    rotation, translation = np.sqrt(covariance[3, 3]), np.sqrt(covariance[0, 0])
+    return float(geometry.intrinsics.K[0, 0] * np.hypot(rotation, translation / np.min(geometry.distances_m)))
+
+
 def _margin_warnings(geometry: ViewGeometry) -> list[str]:
-    """A warning when the margin covers less than :data:`MARGIN_SIGMAS` of the shift of the board in the image
-    that the prior's rotation tolerance gives (``fx * prior rotation std``, pixels)."""
-    shift = float(geometry.intrinsics.K[0, 0] / np.sqrt(geometry.prior_information[3, 3]))
+    """A warning when the margin covers less than :data:`MARGIN_SIGMAS` of :func:`mounting_shift_px`."""
+    shift = mounting_shift_px(geometry)
     if geometry.margin_px >= MARGIN_SIGMAS * shift:
         return []
     return [f"board_views.image_margin_px ({geometry.margin_px:g} px) covers less than {MARGIN_SIGMAS:g} sigma of the "
-            f"camera's mounting tolerance ({shift:.0f} px of image shift per sigma): on the robot, corners may fall "
-            f"outside the image and views be lost; raise it to {np.ceil(MARGIN_SIGMAS * shift):.0f} px"]
+            f"camera's mounting tolerance ({shift:.0f} px of image shift per sigma at "
+            f"{np.min(geometry.distances_m):g} m): on the robot, corners may fall outside the image and views be "
+            f"lost; raise it to {np.ceil(MARGIN_SIGMAS * shift):.0f} px"]
 
 
 def _describe(points: Viewpoints, k: int) -> str:

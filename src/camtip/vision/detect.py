@@ -155,6 +155,18 @@ def chessboard_size_in(image: np.ndarray) -> tuple[int, int] | None:
     return max(meta.shape), min(meta.shape)
 
 
+def subpixel_half_window_px(grid: np.ndarray) -> int:
+    """Half-width (pixels) of the sub-pixel window for a chessboard's corners ``grid`` (rows, columns, 2), pixels.
+
+    A third of the closest corners' spacing, 2 to 11 pixels (:func:`_refine_classic`). A
+    corner nearer the image border than this plus one pixel has its window cut by the
+    border: OpenCV then misses the grid or refines the corner off its place.
+    """
+    spacing = min(np.linalg.norm(np.diff(grid, axis=1), axis=-1).min(),
+                  np.linalg.norm(np.diff(grid, axis=0), axis=-1).min())
+    return int(np.clip(spacing / 3.0, 2, 11))
+
+
 def _refine_classic(gray: np.ndarray, grid: np.ndarray) -> np.ndarray:
     """``cv2.cornerSubPix`` with a half-window of a third of the corner spacing, 2 to 11 pixels.
 
@@ -164,9 +176,7 @@ def _refine_classic(gray: np.ndarray, grid: np.ndarray) -> np.ndarray:
     """
     cv2 = require("cv2", "images")
 
-    spacing = min(np.linalg.norm(np.diff(grid, axis=1), axis=-1).min(),
-                  np.linalg.norm(np.diff(grid, axis=0), axis=-1).min())
-    half = int(np.clip(spacing / 3.0, 2, 11))  # a window of 2*half+1 pixels
+    half = subpixel_half_window_px(grid)  # a window of 2*half+1 pixels
     criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 50, 1e-4)
     refined = cv2.cornerSubPix(gray, grid.reshape(-1, 1, 2).astype(np.float32), (half, half), (-1, -1), criteria)
     return refined.reshape(grid.shape).astype(np.float64)

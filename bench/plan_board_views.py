@@ -22,9 +22,14 @@ used (the errors, ratios and NEES are over those: the prediction is for every vi
 rehearsals that failed (fewer than 3 images with the board: the true camera, drawn from
 the prior, put the board out of view), and the seconds the row took.
 ``--fast`` replaces the images by the pose files' board poses with the corner noise's
-covariance (in-process, no rendering: many more trials).
+covariance (in-process, no rendering: many more trials). ``--corners`` measures, per stop
+of both rows, the detector on images rendered at the nominal pose: the closest corners'
+spacing, the corners' bias on a noise-free image, their noise (``trials`` noisy images,
+the render of ``simulate --plan``), the board pose's rotation error on the noise-free
+image and the RMS over the noisy ones against the rotation 1 sigma of the board-pose
+covariance the prediction uses.
 
-    PYTHONPATH=src python bench/plan_board_views.py [--views 12] [--trials 30] [--seed 0] [--fast]
+    PYTHONPATH=src python bench/plan_board_views.py [--views 12] [--trials 30] [--seed 0] [--fast | --corners]
 """
 
 from __future__ import annotations
@@ -102,12 +107,44 @@ def trial_fast(plan_path: Path, seed: int, board, scratch: Path):
     return calibrate(measurements, load_handeye_setup(folder / "setup.yaml")), _pose(truth["camera_in_end_effector"])
 
 
+def corner_study(plan_path: Path, board, trials: int) -> None:
+    """The detector at every stop of a plan JSON, on images rendered at the nominal board pose (module notes)."""
+    from camtip.api import RENDER_BLUR_PX, RENDER_GREY_PER_PX
+    from camtip.vision.detect import detect_board
+    from camtip.vision.pnp import board_pose, project_points
+    from camtip.vision.render import render_board
+
+    plan = read_board_view_plan(plan_path)
+    points, rng = plan.board.object_points(), np.random.default_rng(0)
+    print("| stop | tilt [deg] | spacing [px] | bias [px] | noise [px] | rot, no noise [deg] | rot MC / pred |")
+    print("|-----:|-----------:|-------------:|----------:|-----------:|--------------------:|--------------:|")
+    for k, cMo in enumerate(se3.inverse(plan.bMe @ plan.eMc) @ plan.bMo):
+        jacobian = projection_jacobian(cMo, points, plan.intrinsics)
+        predicted = plan.corner_noise_px * np.sqrt(np.trace(np.linalg.inv(jacobian.T @ jacobian)[3:, 3:]))
+        truth = project_points(cMo, points, plan.intrinsics)
+
+        def detected(noise):
+            image = render_board(board, cMo, plan.intrinsics, blur_sigma_px=RENDER_BLUR_PX, noise_std=noise, rng=rng)
+            found = detect_board(image, board)
+            rotation = se3.log_se3(se3.inverse(board_pose(found, plan.intrinsics).cMo) @ cMo)[3:]
+            return found.image_points - truth, float(np.linalg.norm(rotation))
+
+        bias, rotation0 = detected(0.0)
+        noisy = [detected(RENDER_GREY_PER_PX * plan.corner_noise_px) for _ in range(trials)]
+        errors = np.array([e for e, _ in noisy])
+        spacing = np.linalg.norm(np.diff(truth.reshape(board.rows, board.columns, 2), axis=1), axis=-1).min()
+        print(f"| {k + 1:4d} | {np.degrees(np.arccos(abs(cMo[2, 2]))):10.1f} | {spacing:12.1f} | "
+              f"{np.sqrt(np.mean(bias**2)):9.3f} | {np.sqrt(np.mean((errors - errors.mean(axis=0))**2)):10.3f} | "
+              f"{np.degrees(rotation0):19.4f} | {np.sqrt(np.mean([r**2 for _, r in noisy])) / predicted:13.2f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--views", type=int, default=12)
     parser.add_argument("--trials", type=int, default=30)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--fast", action="store_true", help="pose files instead of rendered images")
+    parser.add_argument("--corners", action="store_true", help="the detector at every stop (module notes)")
     args = parser.parse_args()
     board = make_board(*BOARD)
     start = time.perf_counter()
@@ -118,6 +155,13 @@ def main() -> None:
           f"{np.degrees(plan.predicted.rotation_total_rad):.4f} deg, random {np.degrees(plan.random.predicted.rotation_total_rad):.4f} deg "
           f"(x {plan.improvement:.2f})")
     document = board_view_plan_to_dict(plan, "")
+    if args.corners:
+        with tempfile.TemporaryDirectory() as scratch:
+            for name, doc in (("plan", document), ("random", random_plan(document))):
+                print(f"{name}: the detector at each stop, {args.trials} noisy images each")
+                (Path(scratch) / "plan.json").write_text(json.dumps(doc))
+                corner_study(Path(scratch) / "plan.json", board, args.trials)
+        return
     trial = trial_fast if args.fast else trial_images
     print(f"{args.trials} trials per row ({'pose files, corner-noise covariance' if args.fast else 'rendered images'}), "
           f"seed {args.seed}")

@@ -61,7 +61,7 @@ def _setup_with(tmp_path: Path, section: str) -> Path:
 
 def test_the_example_section_is_read_with_its_defaults():
     views = read_setup(EXAMPLE / "setup.yaml").board_views
-    assert views.optical_frame == "camera_color_optical_frame" and views.image_margin_px == 50
+    assert views.optical_frame == "camera_color_optical_frame" and views.image_margin_px == 70
     assert np.allclose(views.distances_m, [0.4, 0.55, 0.7]) and Path(views.camera_intrinsics).is_file()
     assert np.isclose(views.max_tilt_rad, np.radians(35)) and views.corner_noise_px == 0.25
 
@@ -129,10 +129,34 @@ def test_candidates_that_would_cut_the_board_are_dropped(plan):
 
 
 def test_a_margin_smaller_than_the_mounting_tolerance_is_warned_about(plan):
-    """fx 606.6 px x 0.035 rad = 21 px per sigma: 50 px covers two sigma, 30 px does not."""
+    """fx 606.6 px x hypot(0.035 rad, 0.01 m / 0.4 m) = 26.1 px per sigma: 70 px covers 2.5 sigma, 50 px does not."""
     assert not board_views._margin_warnings(plan.geometry)
-    (warning,) = board_views._margin_warnings(replace(plan.geometry, margin_px=30.0))
-    assert "raise it to 43 px" in warning
+    (warning,) = board_views._margin_warnings(replace(plan.geometry, margin_px=50.0))
+    assert "raise it to 66 px" in warning and "26 px of image shift per sigma at 0.4 m" in warning
+
+
+def test_a_corner_in_the_detectors_window_from_the_border_is_not_a_view(plan, board):
+    """The margin is counted beyond the sub-pixel window: a board OpenCV misses (corners 4 px from the top,
+    a 9 px window) is no view at margin 0, one whose corners clear the window is."""
+    pytest.importorskip("cv2")
+    from camtip.vision.detect import detect_board
+    from camtip.vision.pnp import project_points
+    from camtip.vision.render import look_at, render_board
+
+    geometry = replace(plan.geometry, margin_px=0.0)
+    centre = geometry.centre_o
+    cMo = look_at(centre, centre + 0.45 * np.array([0.0, np.sin(0.6), -np.cos(0.6)]))
+    found = {}
+    for top in (4.0, 20.0):  # turn the camera about its x axis until the corners' top is there
+        angle = [a for a in np.linspace(0, 0.4, 2001) if project_points(
+            se3.make_pose(se3.exp_so3(np.array([a, 0.0, 0.0])), np.zeros(3)) @ cMo, board.object_points(),
+            geometry.intrinsics)[:, 1].min() <= top][0]
+        m = se3.make_pose(se3.exp_so3(np.array([angle, 0.0, 0.0])), np.zeros(3)) @ cMo
+        assert geometry.detector_border_px(m) == 10.0  # 28 px squares: a half-window of 9 px, and 1
+        image = render_board(board, m, geometry.intrinsics, blur_sigma_px=1.0, noise_std=8.0,
+                             rng=np.random.default_rng(0))
+        found[top] = (detect_board(image, board).found, geometry.view(m).sees_all)
+    assert found == {4.0: (False, False), 20.0: (True, True)}
 
 
 def test_the_plan_is_more_precise_than_random_views(plan):

@@ -387,3 +387,20 @@ def test_verify_refuses_an_eye_to_hand_result(tmp_path, capsys):
     code = main(["verify", str(tmp_path / "checks.csv"), "--result", str(out), "--setup", str(tmp_path / "setup.yaml")])
     error = capsys.readouterr().err
     assert code == 2 and "eye-to-hand result" in error and len(error.strip().splitlines()) == 1
+
+
+def test_a_misdetected_board_is_named_when_a_refit_on_every_pose_is_pulled_by_it(bench):
+    """Trial 24 of bench/handeye.py's eye-to-hand misdetection run (seed 1): the noise loop's refit on
+    every pose, the bad one included, was pulled so far that no pose passed, and the gating kept them
+    all (the bad board went unnamed); it now goes on from the poses the earlier fit kept."""
+    rng = np.random.default_rng(1)
+    for _ in range(25):
+        sim = bench.EYE_TO_HAND.simulate(20, rng)
+        bad = int(rng.integers(20))
+        direction = rng.normal(size=3)
+        kick = np.concatenate([0.05 * direction / np.linalg.norm(direction),
+                               np.deg2rad(5.0) * se3.exp_so3(rng.normal(size=3)) @ [1.0, 0.0, 0.0]])
+    cMo = sim.cMo.copy()
+    cMo[bad] = cMo[bad] @ se3.exp_se3(kick)
+    result = bench.EYE_TO_HAND.calibrate(sim.bMe, cMo)
+    assert result.outlier_numbers == [bad + 1]

@@ -566,8 +566,9 @@ def robust_solve(
         Unknowns of an earlier robust fit of the same data (with another noise model): the
         gating starts from their refit instead of the MSAC hypotheses.
     warm_inliers : ndarray of bool, shape (N,), optional
-        The measurements that earlier fit kept: the gating also starts from a refit on them
-        alone, and the result of lower truncated cost ``sum(min(d2, threshold))`` is kept.
+        The measurements that earlier fit kept: the gating goes on from them when the refit of
+        ``warm_start`` on every measurement leaves none that passes and they reject few
+        (:data:`FEW_REJECTED`).
 
     Returns
     -------
@@ -579,19 +580,27 @@ def robust_solve(
     if warm_start is None:
         fit = _msac_start(blocks, weights, guess, priors, threshold, hypotheses, seed)
         return _gate(blocks, fit, covariances, priors, threshold, max_rounds)
-    # Two refits of the warm start: on every measurement (it brings back those a too small noise
-    # rejected), and on the earlier inliers only (a gross measurement can pull the first so far
-    # that the gating keeps it). The one the truncated cost prefers is kept.
-    subsets = [np.arange(len(blocks))]
-    if warm_inliers is not None and not warm_inliers.all():
-        subsets.append(np.flatnonzero(warm_inliers))
-    gated = [_gate(blocks, gauss_newton(blocks.subset(kept), weights[kept], warm_start, priors), covariances,
-                   priors, threshold, max_rounds) for kept in subsets]
-    return min(gated, key=lambda robust: float(np.minimum(robust.mahalanobis2, threshold).sum()))
+    fit = gauss_newton(blocks, weights, warm_start, priors)
+    return _gate(blocks, fit, covariances, priors, threshold, max_rounds, fallback=warm_inliers)
 
 
-def _gate(blocks, fit: Fit, covariances: np.ndarray, priors, threshold: float, max_rounds: int) -> RobustFit:
-    """Test every measurement against ``fit`` and refit on those kept, until the set settles."""
+FEW_REJECTED = 0.1
+"""A warm start's inliers are a fallback for the gating when it rejected at most this share (and one)."""
+
+
+def _few_rejected(inliers: np.ndarray | None) -> bool:
+    if inliers is None or not inliers.any():
+        return False
+    return int(np.sum(~inliers)) <= max(1, int(FEW_REJECTED * len(inliers)))
+
+
+def _gate(blocks, fit: Fit, covariances: np.ndarray, priors, threshold: float, max_rounds: int,
+          fallback: np.ndarray | None = None) -> RobustFit:
+    """Test every measurement against ``fit`` and refit on those kept, until the set settles.
+
+    When no measurement passes, the gating goes on from ``fallback`` (once) if it rejected few
+    (:data:`FEW_REJECTED`), else keeps the set.
+    """
     weights = np.linalg.inv(covariances)
     inliers = np.ones(len(blocks), dtype=bool)
     if len(blocks) > 1:
@@ -610,6 +619,11 @@ def _gate(blocks, fit: Fit, covariances: np.ndarray, priors, threshold: float, m
         if settled:
             break
         new_inliers = d2 < threshold
+        if not new_inliers.any() and _few_rejected(fallback):
+            # A gross measurement pulled the fit so far that none passes (a warm start refitted on
+            # all): go on from the measurements the earlier fit kept. Not when it rejected many: the
+            # noise was then too small, and keeping them all lets its estimate grow.
+            new_inliers, fallback = fallback.copy(), None
         if not new_inliers.any() or np.array_equal(new_inliers, inliers):
             break
         if new_inliers.tobytes() in seen:

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from camtip import se3
-from camtip.estimation.solver import (POINT, POSE, Layout, Prior, difference, gauss_newton, retract,
-                                      schur_complement)
+from camtip.estimation.solver import (POINT, POSE, Layout, Prior, difference, gauss_newton, kind_of, retract,
+                                      schur_complement, tangent_size, vector_kind)
 
 
 class PointsInPose:
@@ -57,6 +57,22 @@ def test_layout_places_each_key_by_its_kind():
     assert layout.size == 15
     assert (layout.slice("T"), layout.slice("p"), layout.slice("U")) == (slice(0, 6), slice(6, 9), slice(9, 15))
     np.testing.assert_array_equal(layout.indices(["U", "p"]), [9, 10, 11, 12, 13, 14, 6, 7, 8])
+
+
+def test_a_vector_key_takes_its_own_size_and_an_additive_step(rng):
+    layout = Layout(("T", "k", "p"), (POSE, vector_kind(5), POINT))
+    assert layout.size == 14 and layout.slice("k") == slice(6, 11) and layout.slice("p") == slice(11, 14)
+    assert kind_of(np.zeros(5)) == vector_kind(5) and tangent_size(vector_kind(1)) == 1
+    values = {"T": se3.exp_se3(rng.normal(size=6)), "k": rng.normal(size=5), "p": rng.normal(size=3)}
+    step = rng.normal(size=14) * 0.2
+    moved = retract(values, layout, step)
+    np.testing.assert_allclose(moved["k"], values["k"] + step[6:11])
+    np.testing.assert_allclose(difference(moved, values, layout), step, atol=1e-12)
+    prior = Prior("k", values["k"], np.eye(5))
+    np.testing.assert_allclose(prior.error(moved["k"]), step[6:11])
+    np.testing.assert_array_equal(prior.jacobian(step[6:11]), np.eye(5))
+    with pytest.raises(ValueError, match="vector"):
+        tangent_size("vectorx")
 
 
 def test_retract_and_difference_are_inverse(rng):
@@ -123,4 +139,4 @@ def test_the_solver_names_no_frame():
 
 def test_an_unknown_key_kind_is_refused():
     with pytest.raises(ValueError, match="shape"):
-        Prior("x", np.zeros(2), np.eye(2)).kind
+        Prior("x", np.zeros((2, 2)), np.eye(2)).kind

@@ -4,7 +4,8 @@ Every estimator of camtip is a :class:`BlockSet` over this solver, as a set of f
 over GTSAM's or a problem's residual blocks over Ceres':
 
 - the unknowns are values under keys (:data:`Values`): poses ``T`` (4x4), perturbed on the
-  right, ``T @ exp(d)``, ``d = [v, w]`` (6), or points ``p`` (3,), perturbed ``p + d`` (3);
+  right, ``T @ exp(d)``, ``d = [v, w]`` (6), points ``p`` (3,), perturbed ``p + d`` (3), or
+  plain vectors ``x`` (n,) of any other size, perturbed ``x + d`` (n) (:func:`vector_kind`);
   the parameter vector stacks the perturbations of the block set's ``keys`` (:class:`Layout`);
 - measurement ``i`` has a residual ``r_i`` (the block set's ``residual_size`` rows), its
   Jacobian ``J_i`` with respect to the stacked perturbations, and a covariance ``S_i``
@@ -53,20 +54,41 @@ POSE = "pose"
 """An SE(3) unknown (4x4), perturbed on the right: ``T @ exp(d)``, ``d = [v, w]`` (6)."""
 POINT = "point"
 """An R^3 unknown (3,), perturbed additively: ``p + d`` (3)."""
+VECTOR = "vector"
+"""The prefix of the kind of an R^n unknown (n,), perturbed additively: ``x + d`` (n); see :func:`vector_kind`."""
 TANGENT_SIZE = {POSE: 6, POINT: 3}
 
+
+def vector_kind(size: int) -> str:
+    """The kind of a plain vector unknown of ``size`` parameters, e.g. ``"vector9"``."""
+    if int(size) < 1:
+        raise ValueError(f"expected a vector of at least one parameter, got size {size}")
+    return f"{VECTOR}{int(size)}"
+
+
+def tangent_size(kind: str) -> int:
+    """Parameters of a perturbation of ``kind``: 6 for a pose, 3 for a point, n for a vector of n."""
+    if kind in TANGENT_SIZE:
+        return TANGENT_SIZE[kind]
+    if kind.startswith(VECTOR) and kind[len(VECTOR):].isdigit():
+        return int(kind[len(VECTOR):])
+    raise ValueError(f"expected a kind among {sorted(TANGENT_SIZE)} or {VECTOR}<n>, got {kind!r}")
+
+
 Values = dict[str, np.ndarray]
-"""The unknowns under their keys: a 4x4 pose or a (3,) point each."""
+"""The unknowns under their keys: a 4x4 pose, a (3,) point or an (n,) vector each."""
 
 
 def kind_of(value: np.ndarray) -> str:
-    """:data:`POSE` for a 4x4 array, :data:`POINT` for a (3,) one."""
+    """:data:`POSE` for a 4x4 array, :data:`POINT` for a (3,) one, :func:`vector_kind` for another (n,)."""
     shape = np.shape(value)
     if shape == (4, 4):
         return POSE
     if shape == (3,):
         return POINT
-    raise ValueError(f"expected a 4x4 pose or a (3,) point, got an array of shape {shape}")
+    if len(shape) == 1 and shape[0] > 0:
+        return vector_kind(shape[0])
+    raise ValueError(f"expected a 4x4 pose, a (3,) point or an (n,) vector, got an array of shape {shape}")
 
 
 @dataclass(frozen=True)
@@ -78,7 +100,7 @@ class Layout:
     keys : tuple of str
         The unknowns in column order (a block set's ``keys``).
     kinds : tuple of str
-        :data:`POSE` or :data:`POINT` per key.
+        :data:`POSE`, :data:`POINT` or a :func:`vector_kind` per key.
     """
 
     keys: tuple[str, ...]
@@ -89,17 +111,17 @@ class Layout:
         offsets, at = {}, 0
         for key, kind in zip(self.keys, self.kinds):
             offsets[key] = at
-            at += TANGENT_SIZE[kind]
+            at += tangent_size(kind)
         return offsets
 
     @property
     def size(self) -> int:
-        return sum(TANGENT_SIZE[kind] for kind in self.kinds)
+        return sum(tangent_size(kind) for kind in self.kinds)
 
     def slice(self, key: str) -> slice:
         """The columns of ``key``'s perturbation."""
         at = self._offsets[key]
-        return slice(at, at + TANGENT_SIZE[self.kinds[self.keys.index(key)]])
+        return slice(at, at + tangent_size(self.kinds[self.keys.index(key)]))
 
     def indices(self, keys) -> np.ndarray:
         """The columns of several keys, in the order given."""
@@ -107,7 +129,7 @@ class Layout:
 
 
 def retract(values: Values, layout: Layout, step: np.ndarray) -> Values:
-    """Each unknown moved by its part of ``step``: ``T @ exp(d)`` for a pose, ``p + d`` for a point."""
+    """Each unknown moved by its part of ``step``: ``T @ exp(d)`` for a pose, ``x + d`` for a point or a vector."""
     moved = dict(values)
     for key, kind in zip(layout.keys, layout.kinds):
         d = step[layout.slice(key)]
@@ -120,7 +142,8 @@ class Prior:
     """A Gaussian prior block on one unknown: ``value = mean (+) d``, ``d ~ N(0, inv(information))``.
 
     For a pose the error is ``log(inverse(mean) @ T)`` (right twist, m and rad), for a point
-    ``p - mean`` (m). A mounting tolerance, a drawing tolerance or a rough pose are all priors.
+    or a vector ``x - mean`` (its units). A mounting tolerance, a drawing tolerance, a rough
+    pose or a calibration's parameters with their covariance are all priors.
     """
 
     key: str
@@ -136,14 +159,14 @@ class Prior:
         return se3.inverse(self.mean)
 
     def error(self, value: np.ndarray) -> np.ndarray:
-        """The error (6,) of a pose or (3,) of a point."""
+        """The error (6,) of a pose, (3,) of a point, (n,) of a vector."""
         if self.kind == POSE:
             return se3.log_se3(self._mean_inverse @ value)
         return np.asarray(value, dtype=float) - self.mean
 
     def jacobian(self, error: np.ndarray) -> np.ndarray:
-        """d error / d perturbation at ``error``: ``Jr^-1(error)`` for a pose, ``I`` for a point."""
-        return se3.right_jacobian_inverse(error) if self.kind == POSE else np.eye(3)
+        """d error / d perturbation at ``error``: ``Jr^-1(error)`` for a pose, ``I`` for a point or a vector."""
+        return se3.right_jacobian_inverse(error) if self.kind == POSE else np.eye(len(error))
 
 
 class BlockSet(Protocol):

@@ -131,6 +131,61 @@ def projection_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) 
     return (focal * d_distort @ d_normalised @ d_point).reshape(2 * count, 6)
 
 
+MAX_DISTORTION = 12
+"""Distortion coefficients :func:`intrinsics_jacobian` differentiates: ``k1 k2 p1 p2 k3 k4 k5 k6 s1 s2 s3 s4``."""
+
+
+def _distortion_coefficient_jacobian(normalised: np.ndarray, distortion: np.ndarray) -> np.ndarray:
+    """d (distorted point) / d (coefficients), (M, 2, n), of OpenCV's model at normalised points (M, 2)."""
+    count = distortion.size
+    if count == 0:
+        return np.zeros((len(normalised), 2, 0))
+    d = np.zeros(MAX_DISTORTION)
+    d[:count] = distortion
+    k1, k2, _, _, k3, k4, k5, k6 = d[:8]
+    x, y = normalised[:, 0], normalised[:, 1]
+    r2 = x * x + y * y
+    powers = np.stack([r2, r2 * r2, r2**3])  # r^2, r^4, r^6
+    numerator = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    denominator = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
+    d_radial = np.concatenate([powers / denominator, -numerator * powers / denominator**2])  # k1 k2 k3, k4 k5 k6
+    zero = np.zeros_like(x)
+    columns = [
+        (x * d_radial[0], y * d_radial[0]), (x * d_radial[1], y * d_radial[1]),  # k1, k2
+        (2 * x * y, r2 + 2 * y * y), (r2 + 2 * x * x, 2 * x * y),  # p1, p2
+        (x * d_radial[2], y * d_radial[2]),  # k3
+        *((x * d_radial[j], y * d_radial[j]) for j in (3, 4, 5)),  # k4, k5, k6
+        (r2, zero), (r2 * r2, zero), (zero, r2), (zero, r2 * r2),  # s1, s2, s3, s4
+    ]
+    return np.stack([np.stack(pair, axis=1) for pair in columns[:count]], axis=2)
+
+
+def intrinsics_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) -> np.ndarray:
+    """Jacobian (2M, 4 + n) of :func:`project_points` w.r.t. ``[fx, fy, cx, cy, d_1 .. d_n]``.
+
+    Rows ``2k, 2k+1`` are ``u_k, v_k`` (pixels); columns the focal lengths and principal
+    point (pixels) and the ``n`` distortion coefficients of ``intrinsics`` (OpenCV's order,
+    unitless), ``n <= 12``.
+
+    Raises
+    ------
+    ValueError
+        For more than :data:`MAX_DISTORTION` distortion coefficients.
+    """
+    distortion = np.asarray(intrinsics.distortion, dtype=float).reshape(-1)
+    if distortion.size > MAX_DISTORTION:
+        raise ValueError(f"expected at most {MAX_DISTORTION} distortion coefficients, got {distortion.size}")
+    _, _, normalised, _ = _project(cMo, object_points, intrinsics)
+    distorted, _ = _distort(normalised, distortion)
+    count = len(normalised)
+    out = np.zeros((count, 2, 4 + distortion.size))
+    out[:, 0, 0], out[:, 1, 1] = distorted[:, 0], distorted[:, 1]
+    out[:, 0, 2] = out[:, 1, 3] = 1.0
+    focal = np.array([intrinsics.K[0, 0], intrinsics.K[1, 1]])[None, :, None]
+    out[:, :, 4:] = focal * _distortion_coefficient_jacobian(normalised, distortion)
+    return out.reshape(2 * count, 4 + distortion.size)
+
+
 def board_pose(detection: Detection, intrinsics, *, pixel_sigma: float | None = None) -> BoardPose:
     """The pose ``cMo`` of a detected board and its covariance (module notes).
 

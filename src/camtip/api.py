@@ -292,7 +292,8 @@ def load_handeye_setup(setup_path: str | Path | None, configuration: str = "eye_
 
 
 def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=None,
-            camera_path: str | Path | None = None, configuration: str = "eye_in_hand") -> CalibrationResult:
+            camera_path: str | Path | None = None, configuration: str = "eye_in_hand",
+            refine_intrinsics: bool = False) -> CalibrationResult:
     """Eye-in-hand calibration from a folder of chessboard data: ViSP pose files or the images.
 
     Without ``board``: reads ``pose_fPe_%d.yaml`` (or ``pose_rPe_%d.yaml``) with
@@ -321,6 +322,13 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
         ``"eye_in_hand"`` (default) or ``"eye_to_hand"``: the camera fixed in the cell, the board
         on the end effector (from pose files or images alike; the result's camera is then
         ``bMc`` and its target ``eMo``, see :func:`camtip.calibrate`).
+    refine_intrinsics : bool
+        With ``board``, eye-in-hand: estimate the intrinsics (``fx fy cx cy`` and the distortion
+        coefficients of those given or calibrated first) jointly with the hand-eye from every
+        image's corners (:func:`camtip.calibration.calibrate_hand_eye_with_intrinsics`); the
+        intrinsics given are the start, not a prior (the files hold no covariance), and those
+        calibrated from the same images are the start only (their corners would count twice).
+        The result's ``intrinsics`` holds them with their covariance.
 
     Returns
     -------
@@ -338,13 +346,18 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     from .estimation.handeye import MIN_POSES
     from .io.visp_yaml import HandEyeFileError
 
+    if refine_intrinsics:
+        _check_refinable(board, configuration)
     setup = load_handeye_setup(setup_path, configuration)
     measurements, images, tally = _handeye_measurements(folder, board, camera_path)
     if len(measurements) < MIN_POSES:
         raise HandEyeFileError("too few usable poses", path=str(folder),
                                expected=f"at least {MIN_POSES} pose pairs (robot pose and board pose)",
                                found=f"{len(measurements)}: {tally()}")
-    result = calibrate(measurements, setup, configuration=configuration)
+    if refine_intrinsics:
+        result = _refined_hand_eye(measurements, setup, images, folder)
+    else:
+        result = calibrate(measurements, setup, configuration=configuration)
     result.images = images
     if configuration == "eye_to_hand" and setup is not None and setup.robot is not None and result.determined:
         robot_outputs(result)  # the camera joint from the base: the summary and the JSON print it
@@ -370,6 +383,75 @@ def _handeye_measurements(folder, board, camera_path):
     return Measurements(None, images.cMo, [(v.image_file, v.index) for v in views], warnings + list(images.warnings),
                         bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices), images, \
         images.tally
+
+
+def _check_refinable(board, configuration: str) -> None:
+    """``--refine-intrinsics`` takes the images of a camera on the end effector."""
+    if board is None:
+        raise InputError("--refine-intrinsics needs the images", expected="--board with --board-size and --square",
+                         found="no --board")
+    if configuration != "eye_in_hand":
+        raise InputError("--refine-intrinsics is for a camera on the end effector",
+                         expected="no --eye-to-hand with --refine-intrinsics", found="--eye-to-hand")
+
+
+def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> CalibrationResult:
+    """The hand-eye of an image folder with its intrinsics refined on every corner."""
+    from .calibration import calibrate_hand_eye_with_intrinsics
+    from .estimation.reprojection import CornerData
+
+    views = images.views
+    counts = sorted({len(view.image_points) for view in views})
+    if len(counts) > 1:
+        raise InputError("--refine-intrinsics needs the whole board in every image", path=str(folder),
+                         expected="the same number of corners in every used image",
+                         found=f"{counts[0]} to {counts[-1]} corners")
+    corners = CornerData(np.stack([view.bMe for view in views]), np.stack([view.image_points for view in views]),
+                         np.stack([view.object_points for view in views]))
+    camera = images.intrinsics
+    pixel_sigma = float(np.sqrt(np.mean([view.pixel_sigma**2 for view in views])))
+    return calibrate_hand_eye_with_intrinsics(measurements, setup, corners, camera.K, camera.distortion, pixel_sigma,
+                                              source=camera.source or str(folder))
+
+
+def check_refined_intrinsics_output(out: str | Path) -> None:
+    """Refuse, before any work, an ``--out-intrinsics`` folder that cannot be written."""
+    from .io.files import check_output_folder
+
+    check_output_folder(out, "the --out-intrinsics folder")
+
+
+def write_refined_intrinsics(result: CalibrationResult, out: str | Path) -> list[Path]:
+    """Write the intrinsics of ``handeye --refine-intrinsics`` into ``out``, as ``camtip intrinsics`` writes them.
+
+    ``camera_info.yaml`` (ROS) and ``camera_opencv.yaml`` (with ``parameter_std``,
+    ``pixel_sigma_px``, ``reprojection_rms_px``), and ``camera.xml`` (ViSP) when ViSP's model
+    holds the distortion (none or ``k1`` only).
+
+    Raises
+    ------
+    InputError
+        When the result has no refined intrinsics.
+    """
+    from .io.camera_model import CameraIntrinsics, write_opencv_yaml, write_ros_camera_info, write_visp_camera_xml
+
+    refined = result.intrinsics
+    if refined is None:
+        raise InputError("no refined intrinsics to write", expected="--refine-intrinsics", found="none")
+    images = result.images
+    width, height = (images.intrinsics.width, images.intrinsics.height) if images is not None else (None, None)
+    camera = CameraIntrinsics(refined.K, refined.distortion, width, height, refined.source,
+                              "camtip handeye --refine-intrinsics")
+    out = prepare_output_folder(out, "the --out-intrinsics folder")
+    paths = [out / INTRINSICS_FILES[0], out / INTRINSICS_FILES[2]]
+    write_ros_camera_info(paths[0], camera)
+    write_opencv_yaml(paths[1], camera, scalars={"pixel_sigma_px": refined.pixel_sigma,
+                                                 "reprojection_rms_px": refined.rms_px},
+                      matrices={"parameter_std": refined.std.reshape(1, -1)})
+    if not np.any(refined.distortion[1:] != 0.0):
+        paths.append(out / INTRINSICS_FILES[1])
+        write_visp_camera_xml(paths[-1], camera)
+    return paths
 
 
 def _has_intrinsics_file(folder) -> bool:

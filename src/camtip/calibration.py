@@ -748,3 +748,126 @@ def _noise_text(noise: FusedNoise) -> str:
         return text + f"; target covariance x {noise.target_scale:.2f}"
     t = ", ".join(f"{1e3 * v:.2f}" for v in noise.localization.translation_m)
     return text + f"; target {t} mm, {1e3 * noise.localization.rotation_rad:.2f} mrad"
+
+
+# --- hand-eye with the intrinsics refined: every corner on the keyed core ------------------
+
+
+def _joint_noise(plain: CalibrationResult, pixel_sigma: float, setup: Setup | None):
+    """The start of the joint fit's noise (the board-pose fit's robot noise, the images' corner noise) and the
+    groups to estimate: those the board-pose fit estimated (its board-pose scale becomes the corners')."""
+    from .estimation.reprojection import CORNER_GROUP, CornerNoise
+
+    noise = plain.diagnostics.noise
+    groups = noise.get("estimated_groups", [])
+    estimated = ([CORNER_GROUP] if "target" in groups else []) + [g for g in groups if g.startswith("robot")]
+    robot = RobotPoseNoise(noise["robot_translation_m"], noise["robot_rotation_rad"])
+    return CornerNoise(float(pixel_sigma), robot), estimated
+
+
+def _joint_ladder(estimated: list[str]) -> list[list[tuple[str, ...]]]:
+    """Every group on its own, then the robot's tied, then one scale."""
+    robot = tuple(g for g in estimated if g.startswith("robot"))
+    rest = [(g,) for g in estimated if g not in robot]
+    return [[(g,) for g in estimated], rest + ([robot] if robot else []), [tuple(estimated)]]
+
+
+def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup | None, corners, K: np.ndarray,
+                                       distortion: np.ndarray, pixel_sigma: float, *,
+                                       intrinsics_covariance: np.ndarray | None = None, source: str = "",
+                                       alpha: float = DEFAULT_ALPHA) -> CalibrationResult:
+    """Eye-in-hand calibration with the camera's intrinsics estimated jointly, from every image's corners.
+
+    First the hand-eye of the board poses (:func:`calibrate`, the start and the noise's start);
+    then :class:`camtip.estimation.reprojection.ReprojectionModel` over the robust solver:
+    unknowns ``eMc``, ``bMo`` and ``[fx, fy, cx, cy, d_1 .. d_n]``, residuals the corners of every
+    image reprojected through ``cMo_i = inverse(eMc) inverse(bMe_i) bMo``, the robot's noise in
+    each image's covariance; the noise groups the first fit estimated are estimated again.
+
+    Parameters
+    ----------
+    measurements : Measurements
+        The board poses ``cMo_i`` (computed with ``K``, ``distortion``) and robot poses ``bMe_i``.
+    setup : Setup or None
+    corners : camtip.estimation.reprojection.CornerData
+        The same images' corners (pixels, and in the board frame, m) and ``bMe_i``, in the same order.
+    K : ndarray, shape (3, 3)
+        The intrinsics to start from, pixels.
+    distortion : ndarray, shape (n,)
+        Their distortion coefficients (OpenCV's order, all refined).
+    pixel_sigma : float
+        The corner noise to start from, pixels per coordinate.
+    intrinsics_covariance : ndarray, shape (4 + n, 4 + n), optional
+        Of ``[fx, fy, cx, cy, d]`` from an independent calibration: ``K, distortion`` then enter as a
+        prior. None: the images alone decide (right when the intrinsics came from the same images,
+        whose corners would otherwise count twice).
+    source : str
+        Where the start intrinsics came from (for the result).
+    alpha : float
+
+    Returns
+    -------
+    CalibrationResult
+        As :func:`calibrate` for hand-eye, with ``intrinsics`` (an IntrinsicsEstimate), the
+        camera and the board from the joint fit, its gross-error test (per image, 2M dof) and noise.
+    """
+    from .estimation.handeye import spread
+    from .estimation.reprojection import INTRINSIC_NAMES, INTRINSICS, ReprojectionModel, intrinsics_vector
+    from .result import IntrinsicsEstimate
+
+    plain = calibrate(measurements, setup, alpha=alpha)
+    start_intrinsics = intrinsics_vector(K, distortion)
+    noise_start, estimated = _joint_noise(plain, pixel_sigma, setup)
+    model = ReprojectionModel(corners, noise_start, start_intrinsics.size)
+    prior, reference = _hand_eye_prior(setup, CAMERA)
+    priors = [prior] if prior else []
+    if intrinsics_covariance is not None:
+        priors.append(Prior(INTRINSICS, start_intrinsics, np.linalg.inv(intrinsics_covariance)))
+    start = {CAMERA: plain.camera.aMb, TARGET: plain.target.aMb, INTRINSICS: start_intrinsics}
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        noise = robust_solve_estimating_noise(model, estimated, start, priors, alpha=alpha,
+                                              ladder=_joint_ladder(estimated))
+    robust = noise.robust
+    _check_finite(robust)
+    fit, camera = robust.fit, robust.fit.values[CAMERA]
+    warnings = [w for w in plain.diagnostics.warnings if w.code in ("input", "setup", "configuration")]
+    rms = lambda i: f"{np.sqrt(np.mean(robust.residuals[i] ** 2) * 2):.2f} px RMS"  # noqa: E731
+    warnings += _fit_warnings(robust, measurements, alpha, rms)
+    used = robust.residuals[robust.inliers]
+    joint_noise = noise.blocks.noise
+    if estimated:
+        warnings.append(CalibrationWarning(
+            "noise_estimated", f"no noise model given for {', '.join(estimated)}: estimated from the corners "
+                               f"(corners {joint_noise.pixel_sigma:.3f} px, robot "
+                               f"{1e3 * joint_noise.robot.translation_m:.2f} mm, "
+                               f"{1e3 * joint_noise.robot.rotation_rad:.2f} mrad)"))
+    test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, CAMERA)
+    unobservable = unobservable_directions(fit.data_information_on(CAMERA), reference, camera, np.zeros((1, 3)))
+    warnings += mismatch + [CalibrationWarning("unobservable", d.description) for d in unobservable]
+    warnings += _camera_warnings(fit.covariance(CAMERA), np.zeros(6), bool(unobservable))
+    names = INTRINSIC_NAMES + _distortion_names(start_intrinsics.size - 4)
+    refined = IntrinsicsEstimate(names, start_intrinsics, fit.values[INTRINSICS].copy(), fit.covariance(INTRINSICS),
+                                 intrinsics_covariance is not None, float(joint_noise.pixel_sigma),
+                                 float(np.sqrt(np.mean(used ** 2) * 2)), source)
+    noise_info = {"estimated": bool(estimated), "estimated_groups": estimated,
+                  "robot_translation_m": float(joint_noise.robot.translation_m),
+                  "robot_rotation_rad": float(joint_noise.robot.rotation_rad),
+                  "corner_sigma_px": float(joint_noise.pixel_sigma), **_test_dict(test)}
+    diagnostics = replace(plain.diagnostics, mahalanobis2=robust.mahalanobis2, outlier_threshold=robust.threshold,
+                          outlier_dof=model.residual_size,
+                          outliers=[int(i) for i in np.flatnonzero(~robust.inliers)], unobservable=unobservable,
+                          warnings=warnings, iterations=fit.iterations, converged=fit.converged,
+                          data_information=fit.data_information_on(CAMERA), prior_information=reference,
+                          noise=noise_info, fit_rejected=rejected)
+    bMo = fit.values[TARGET]
+    return replace(plain, camera=PoseEstimate(camera, fit.covariance(CAMERA), "end_effector", "camera"),
+                   target=PoseEstimate(bMo, fit.covariance(TARGET), "base", "target"), diagnostics=diagnostics,
+                   spread=spread(measurements.bMe, camera, measurements.cMo, bMo), intrinsics=refined)
+
+
+DISTORTION_NAMES = ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6", "s1", "s2", "s3", "s4")
+"""OpenCV's distortion coefficients in their order."""
+
+
+def _distortion_names(count: int) -> tuple[str, ...]:
+    return DISTORTION_NAMES[:count]

@@ -142,6 +142,12 @@ def _add_handeye(subparsers) -> None:
     images.add_argument("--camera", dest="camera_path", metavar="FILE",
                         help="intrinsics: ViSP camera XML, ROS camera_info YAML or OpenCV YAML (default "
                              "FOLDER/camera.xml, else FOLDER/camera_info.yaml, else calibrated from the images)")
+    images.add_argument("--refine-intrinsics", action="store_true",
+                        help="estimate the intrinsics (fx fy cx cy and the distortion of those given or calibrated "
+                             "first) jointly with the hand-eye from every image's corners")
+    images.add_argument("--out-intrinsics", metavar="DIR",
+                        help="with --refine-intrinsics: write them into DIR (camera_info.yaml, camera_opencv.yaml, "
+                             "and camera.xml when ViSP's model holds the distortion)")
     parser.set_defaults(run=_run_handeye)
 
 
@@ -203,9 +209,11 @@ def _board_from_args(args):
 def _run_handeye(args) -> int:
     from pathlib import Path
 
-    from .api import check_output_files, check_report_folder, handeye, refuse_overwriting_inputs, write_result
+    from .api import (check_output_files, check_report_folder, handeye, refuse_overwriting_inputs,
+                      write_refined_intrinsics, write_result)
     from .errors import InputError
 
+    _check_out_intrinsics(args)
     if args.json_path and Path(args.json_path).resolve().parent == Path(args.folder).resolve() \
             and Path(args.json_path).name.startswith("pose_"):
         raise InputError("refusing to write the result over a pose file", path=args.json_path,
@@ -217,12 +225,28 @@ def _run_handeye(args) -> int:
     refuse_overwriting_inputs(outputs, [args.setup] if args.setup else [])
     check_output_files(*files)
     result = handeye(args.folder, setup_path=args.setup, board=_board_from_args(args), camera_path=args.camera_path,
-                     configuration=configuration)
+                     configuration=configuration, refine_intrinsics=args.refine_intrinsics)
     # before the JSON: a bad robot option leaves no result file; nothing when not determined
     written = _write_robot_files(args, result) if result.determined and any(robot_files) else []
+    if args.out_intrinsics and result.determined:
+        written += write_refined_intrinsics(result, args.out_intrinsics)
     if args.json_path:  # files first, as for solve
         write_result(args.json_path, result)
     return _finish(args, result, written)
+
+
+def _check_out_intrinsics(args) -> None:
+    """``--out-intrinsics`` only with ``--refine-intrinsics``, into a folder that can be written."""
+    from .errors import InputError
+
+    if args.out_intrinsics is None:
+        return
+    if not args.refine_intrinsics:
+        raise InputError("--out-intrinsics writes the refined intrinsics", expected="--refine-intrinsics with it",
+                         found="--out-intrinsics alone")
+    from .api import check_refined_intrinsics_output
+
+    check_refined_intrinsics_output(args.out_intrinsics)
 
 
 def _check_handeye_robot_files(args) -> list:

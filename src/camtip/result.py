@@ -117,6 +117,56 @@ class PoseEstimate:
 
 
 @dataclass
+class IntrinsicsEstimate:
+    """The camera's intrinsics estimated jointly with the hand-eye (``camtip handeye --refine-intrinsics``).
+
+    Attributes
+    ----------
+    names : tuple of str
+        ``fx fy cx cy`` then the distortion coefficients ``k1 k2 p1 p2 k3 ...`` (OpenCV's order).
+    start : ndarray, shape (p,)
+        The intrinsics the refinement started from (the file's, or those calibrated first).
+    value : ndarray, shape (p,)
+        The estimate: pixels for the first four, unitless for the distortion.
+    covariance : ndarray, shape (p, p)
+        Of ``value`` (``true = value + d``).
+    prior : bool
+        Whether ``start`` with its covariance entered as a prior (else the images alone decide).
+    pixel_sigma : float
+        The corner noise of the joint fit, pixels per coordinate.
+    rms_px : float
+        RMS distance between the detected and the reprojected corners of the images used, pixels.
+    source : str
+        Where ``start`` came from.
+    """
+
+    names: tuple
+    start: np.ndarray
+    value: np.ndarray
+    covariance: np.ndarray
+    prior: bool
+    pixel_sigma: float
+    rms_px: float
+    source: str
+
+    @property
+    def std(self) -> np.ndarray:
+        """1-sigma per parameter (p,)."""
+        return np.sqrt(np.diag(self.covariance))
+
+    @property
+    def K(self) -> np.ndarray:
+        """The refined camera matrix (3, 3), pixels."""
+        fx, fy, cx, cy = self.value[:4]
+        return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+
+    @property
+    def distortion(self) -> np.ndarray:
+        """The refined distortion coefficients (n,)."""
+        return self.value[4:].copy()
+
+
+@dataclass
 class PointEstimate:
     """A setup point estimated with the camera, given a drawing tolerance in the setup.
 
@@ -278,6 +328,8 @@ class CalibrationResult:
     robot_outputs : camtip.robot.outputs.RobotOutputs or None
         The joint origins for the setup's robot model, filled by :mod:`camtip.api` when the
         setup has one and the result is :attr:`determined`.
+    intrinsics : IntrinsicsEstimate or None
+        ``camtip handeye --board --refine-intrinsics``: the intrinsics estimated with the camera.
     """
 
     kind: str
@@ -293,6 +345,7 @@ class CalibrationResult:
     images: object | None = None
     setup_points: list[PointEstimate] = field(default_factory=list)
     robot_outputs: object | None = None
+    intrinsics: IntrinsicsEstimate | None = None
 
     @property
     def undetermined_reasons(self) -> list[str]:

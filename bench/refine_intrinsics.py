@@ -8,7 +8,9 @@ calibrated four ways through :func:`camtip.api.handeye` (noise estimated, no set
 - ``plain, off``: the board poses from intrinsics off by ``--focal-error`` (relative, fx up,
   fy down) and ``--centre-error`` px (cx up, cy down);
 - ``refined, off``: the same wrong intrinsics as the start of ``--refine-intrinsics``;
-- ``refined, exact``: the true intrinsics as the start of ``--refine-intrinsics``.
+- ``refined, exact``: the true intrinsics as the start of ``--refine-intrinsics``;
+- ``refined, exact with its ± as prior``: the true intrinsics in an OpenCV YAML with a
+  ``parameter_std`` of 1 px each (as ``camtip intrinsics`` writes it), a prior.
 
 The table: per way, the RMS over seeds of the camera's position and rotation error
 against the truth, its mean NEES (chi-square(6): 6 if the covariance is honest), the share
@@ -32,10 +34,13 @@ sys.path.insert(0, str(Path(__file__).parent))
 from handeye_images import BOARD, CAMERA, write_dataset  # noqa: E402
 
 from camtip import api, se3  # noqa: E402
-from camtip.io.camera_model import CameraIntrinsics, write_visp_camera_xml  # noqa: E402
+from camtip.io.camera_model import CameraIntrinsics, write_opencv_yaml, write_visp_camera_xml  # noqa: E402
 
-WAYS = (("plain, exact", False, False), ("plain, off", True, False), ("refined, off", True, True),
-        ("refined, exact", False, True))
+WAYS = (("plain, exact", None, False), ("plain, off", "wrong.xml", False), ("refined, off", "wrong.xml", True),
+        ("refined, exact", None, True), ("refined, exact with its ± as prior", "exact_opencv.yaml", True))
+"""Name, intrinsics file (None: the folder's true camera.xml), --refine-intrinsics."""
+PRIOR_STD = (1.0, 1.0, 1.0, 1.0)
+"""The ``parameter_std`` (px) of the exact intrinsics' file: about what camtip intrinsics gives from 15 views."""
 
 
 def wrong_camera(focal_error: float, centre_error_px: float) -> CameraIntrinsics:
@@ -62,12 +67,14 @@ def intrinsics_nees(result) -> float:
 def run_seed(seed: int, poses: int, wrong: CameraIntrinsics, folder: Path) -> dict:
     record = write_dataset(folder / "images", poses, seed)
     write_visp_camera_xml(folder / "wrong.xml", wrong)
+    write_opencv_yaml(folder / "exact_opencv.yaml", CAMERA, matrices={"parameter_std": np.array([PRIOR_STD])})
     eMc_true = np.array(record["eMc"])
     rows = {}
-    for name, off, refine in WAYS:
-        result = api.handeye(folder / "images", board=BOARD, camera_path=folder / "wrong.xml" if off else None,
+    for name, camera, refine in WAYS:
+        result = api.handeye(folder / "images", board=BOARD, camera_path=camera and folder / camera,
                              refine_intrinsics=refine)
-        rows[name] = (*camera_errors(result, eMc_true), intrinsics_nees(result) if refine else float("nan"))
+        rows[name] = (*camera_errors(result, eMc_true), intrinsics_nees(result) if refine else float("nan"),
+                      len(result.diagnostics.outliers))
     return rows
 
 
@@ -88,14 +95,15 @@ def main() -> None:
     elapsed = (time.perf_counter() - start) / args.seeds
     print(f"{args.seeds} seeds, {args.poses} poses, intrinsics off by fx +{100 * args.focal_error:g} %, "
           f"fy -{100 * args.focal_error:g} %, cx +{args.centre_error:g} px, cy -{args.centre_error:g} px; "
-          f"{elapsed:.1f} s per seed (4 calibrations)")
-    print("| way | position RMS (mm) | rotation RMS (deg) | mean NEES (6) | within 3 sigma | NEES fx fy cx cy (4) |")
-    print("|---|---:|---:|---:|---:|---:|")
+          f"{elapsed:.1f} s per seed ({len(WAYS)} calibrations)")
+    print("| way | position RMS (mm) | rotation RMS (deg) | mean NEES (6) | within 3 sigma | NEES fx fy cx cy (4) "
+          "| images rejected |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for name, rows in table.items():
         rows = np.array(rows)
         print(f"| {name} | {np.sqrt(np.mean(rows[:, 0] ** 2)):.3f} | {np.sqrt(np.mean(rows[:, 1] ** 2)):.4f} | "
               f"{np.mean(rows[:, 2]):.2f} | {np.mean(rows[:, 2] < 20.06):.0%} | "
-              + ("" if np.isnan(rows[0, 3]) else f"{np.mean(rows[:, 3]):.2f}") + " |")
+              + ("" if np.isnan(rows[0, 3]) else f"{np.mean(rows[:, 3]):.2f}") + f" | {np.mean(rows[:, 4]):.2f} |")
 
 
 if __name__ == "__main__":

@@ -325,10 +325,11 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     refine_intrinsics : bool
         With ``board``, eye-in-hand: estimate the intrinsics (``fx fy cx cy`` and the distortion
         coefficients of those given or calibrated first) jointly with the hand-eye from every
-        image's corners (:func:`camtip.calibration.calibrate_hand_eye_with_intrinsics`); the
-        intrinsics given are the start, not a prior (the files hold no covariance), and those
-        calibrated from the same images are the start only (their corners would count twice).
-        The result's ``intrinsics`` holds them with their covariance.
+        image's corners (:func:`camtip.calibration.calibrate_hand_eye_with_intrinsics`). The
+        intrinsics given are the start, and a prior when the file holds their ``parameter_std``
+        (``camtip intrinsics``' ``camera_opencv.yaml``: a diagonal covariance); those calibrated
+        from the same images are the start only (their corners would count twice). The
+        result's ``intrinsics`` holds them with their covariance.
 
     Returns
     -------
@@ -410,8 +411,14 @@ def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> Cali
                          np.stack([view.object_points for view in views]))
     camera = images.intrinsics
     pixel_sigma = float(np.sqrt(np.mean([view.pixel_sigma**2 for view in views])))
+    covariance = None
+    if camera.source is not None and Path(camera.source).is_file():
+        from .io.camera_model import read_parameter_std
+
+        std = read_parameter_std(camera.source, 4 + camera.distortion.size)
+        covariance = None if std is None else np.diag(std**2)
     return calibrate_hand_eye_with_intrinsics(measurements, setup, corners, camera.K, camera.distortion, pixel_sigma,
-                                              source=camera.source or str(folder))
+                                              intrinsics_covariance=covariance, source=camera.source or str(folder))
 
 
 def check_refined_intrinsics_output(out: str | Path) -> None:

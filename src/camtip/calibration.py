@@ -762,7 +762,7 @@ def _joint_noise(plain: CalibrationResult, pixel_sigma: float, setup: Setup | No
     groups = noise.get("estimated_groups", [])
     estimated = ([CORNER_GROUP] if "target" in groups else []) + [g for g in groups if g.startswith("robot")]
     robot = RobotPoseNoise(noise["robot_translation_m"], noise["robot_rotation_rad"])
-    return CornerNoise(float(pixel_sigma), robot), estimated
+    return CornerNoise(np.asarray(pixel_sigma, dtype=float), robot), estimated
 
 
 def _joint_ladder(estimated: list[str]) -> list[list[tuple[str, ...]]]:
@@ -770,6 +770,25 @@ def _joint_ladder(estimated: list[str]) -> list[list[tuple[str, ...]]]:
     robot = tuple(g for g in estimated if g.startswith("robot"))
     rest = [(g,) for g in estimated if g not in robot]
     return [[(g,) for g in estimated], rest + ([robot] if robot else []), [tuple(estimated)]]
+
+
+def _joint_fit(corners, noise_start, estimated: list[str], start: dict, priors: list[Prior],
+               alpha: float) -> NoiseEstimate:
+    """The joint fit twice: with the corner noise given, then with each image's own noise at the intrinsics
+    found (:func:`camtip.estimation.reprojection.image_noise`) as the corner group's shape (module notes there)."""
+    from .estimation.reprojection import CORNER_GROUP, INTRINSICS, ReprojectionModel, image_noise
+
+    size = start[INTRINSICS].size
+    ladder = _joint_ladder(estimated)
+    first = robust_solve_estimating_noise(ReprojectionModel(corners, noise_start, size), estimated, start, priors,
+                                          alpha=alpha, ladder=ladder)
+    values, blocks = first.robust.fit.values, first.blocks
+    sigmas = image_noise(corners, values[INTRINSICS], blocks.board_poses(values))
+    if CORNER_GROUP not in estimated:  # a given corner noise keeps its level, each image its own shape
+        sigmas *= np.sqrt(np.mean(noise_start.pixel_sigma**2) / np.mean(sigmas**2))
+    noise = replace(blocks.noise, pixel_sigma=sigmas)
+    return robust_solve_estimating_noise(ReprojectionModel(corners, noise, size), estimated, values, priors,
+                                         alpha=alpha, ladder=ladder)
 
 
 def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup | None, corners, K: np.ndarray,
@@ -795,8 +814,8 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
         The intrinsics to start from, pixels.
     distortion : ndarray, shape (n,)
         Their distortion coefficients (OpenCV's order, all refined).
-    pixel_sigma : float
-        The corner noise to start from, pixels per coordinate.
+    pixel_sigma : float or ndarray, shape (N,)
+        The corner noise to start from, pixels per coordinate (per image, or one for all).
     intrinsics_covariance : ndarray, shape (4 + n, 4 + n), optional
         Of ``[fx, fy, cx, cy, d]`` from an independent calibration: ``K, distortion`` then enter as a
         prior. None: the images alone decide (right when the intrinsics came from the same images,
@@ -812,21 +831,19 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
         camera and the board from the joint fit, its gross-error test (per image, 2M dof) and noise.
     """
     from .estimation.handeye import spread
-    from .estimation.reprojection import INTRINSIC_NAMES, INTRINSICS, ReprojectionModel, intrinsics_vector
+    from .estimation.reprojection import INTRINSIC_NAMES, INTRINSICS, intrinsics_vector
     from .result import IntrinsicsEstimate
 
     plain = calibrate(measurements, setup, alpha=alpha)
     start_intrinsics = intrinsics_vector(K, distortion)
-    noise_start, estimated = _joint_noise(plain, pixel_sigma, setup)
-    model = ReprojectionModel(corners, noise_start, start_intrinsics.size)
+    noise_start, estimated = _joint_noise(plain, np.broadcast_to(pixel_sigma, (len(corners),)), setup)
     prior, reference = _hand_eye_prior(setup, CAMERA)
     priors = [prior] if prior else []
     if intrinsics_covariance is not None:
         priors.append(Prior(INTRINSICS, start_intrinsics, np.linalg.inv(intrinsics_covariance)))
     start = {CAMERA: plain.camera.aMb, TARGET: plain.target.aMb, INTRINSICS: start_intrinsics}
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        noise = robust_solve_estimating_noise(model, estimated, start, priors, alpha=alpha,
-                                              ladder=_joint_ladder(estimated))
+        noise = _joint_fit(corners, noise_start, estimated, start, priors, alpha)
     robust = noise.robust
     _check_finite(robust)
     fit, camera = robust.fit, robust.fit.values[CAMERA]
@@ -835,10 +852,11 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
     warnings += _fit_warnings(robust, measurements, alpha, rms)
     used = robust.residuals[robust.inliers]
     joint_noise = noise.blocks.noise
+    corner_sigma = float(np.sqrt(np.mean(joint_noise.pixel_sigma**2)))
     if estimated:
         warnings.append(CalibrationWarning(
             "noise_estimated", f"no noise model given for {', '.join(estimated)}: estimated from the corners "
-                               f"(corners {joint_noise.pixel_sigma:.3f} px, robot "
+                               f"(corners {corner_sigma:.3f} px RMS over the images, robot "
                                f"{1e3 * joint_noise.robot.translation_m:.2f} mm, "
                                f"{1e3 * joint_noise.robot.rotation_rad:.2f} mrad)"))
     test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, CAMERA)
@@ -847,14 +865,14 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
     warnings += _camera_warnings(fit.covariance(CAMERA), np.zeros(6), bool(unobservable))
     names = INTRINSIC_NAMES + _distortion_names(start_intrinsics.size - 4)
     refined = IntrinsicsEstimate(names, start_intrinsics, fit.values[INTRINSICS].copy(), fit.covariance(INTRINSICS),
-                                 intrinsics_covariance is not None, float(joint_noise.pixel_sigma),
+                                 intrinsics_covariance is not None, corner_sigma,
                                  float(np.sqrt(np.mean(used ** 2) * 2)), source)
     noise_info = {"estimated": bool(estimated), "estimated_groups": estimated,
                   "robot_translation_m": float(joint_noise.robot.translation_m),
                   "robot_rotation_rad": float(joint_noise.robot.rotation_rad),
-                  "corner_sigma_px": float(joint_noise.pixel_sigma), **_test_dict(test)}
+                  "corner_sigma_px": corner_sigma, **_test_dict(test)}
     diagnostics = replace(plain.diagnostics, mahalanobis2=robust.mahalanobis2, outlier_threshold=robust.threshold,
-                          outlier_dof=model.residual_size,
+                          outlier_dof=noise.blocks.residual_size,
                           outliers=[int(i) for i in np.flatnonzero(~robust.inliers)], unobservable=unobservable,
                           warnings=warnings, iterations=fit.iterations, converged=fit.converged,
                           data_information=fit.data_information_on(CAMERA), prior_information=reference,

@@ -27,8 +27,16 @@ unknown per image (to first order the two are the same estimate; this keeps the 
 
     S_i = sigma^2 I + G_i diag(s_t^2 I, s_r^2 I) G_i^T,    G_i = J_i Ad(oMe_i).
 
+The corner noise differs between images (blur and foreshortening of oblique views: on
+bench/refine_intrinsics.py's rendered images from 0.034 to 0.052 px in one dataset, far
+beyond the 7 % scatter of an estimate from 102 residuals), and one pooled ``sigma`` made the
+gross-error test reject the noisier good images. So ``sigma_i`` is per image: the shape of
+the corner group is each image's own noise (:func:`image_noise`, its corners' residual after
+a fit of its own pose with the intrinsics at hand, so that neither a robot pose nor the
+hand-eye enters it), with one common scale estimated.
+
 Noise groups (for :func:`camtip.estimation.solver.robust_solve_estimating_noise`):
-``corners`` (``sigma^2 I``), ``robot_translation`` and ``robot_rotation``. Every image must
+``corners`` (``sigma_i^2 I``), ``robot_translation`` and ``robot_rotation``. Every image must
 have the same ``M`` corners (a chessboard found whole).
 """
 
@@ -99,12 +107,15 @@ class CornerData:
         return CornerData(self.bMe[indices], self.image_points[indices], self.object_points[indices])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CornerNoise:
-    """Corner noise ``pixel_sigma`` (pixels per coordinate) and the robot's pose noise."""
+    """Each image's corner noise ``pixel_sigma`` (N,) (pixels per coordinate) and the robot's pose noise."""
 
-    pixel_sigma: float
+    pixel_sigma: np.ndarray
     robot: RobotPoseNoise
+
+    def subset(self, indices) -> "CornerNoise":
+        return replace(self, pixel_sigma=np.asarray(self.pixel_sigma)[indices])
 
     def scaled(self, scales: dict[str, float]) -> "CornerNoise":
         """This noise with each group's variance multiplied by ``scales[group]`` (default 1)."""
@@ -135,7 +146,7 @@ class ReprojectionModel:
         return len(self.data)
 
     def subset(self, indices) -> "ReprojectionModel":
-        return ReprojectionModel(self.data.subset(indices), self.noise, self.parameter_count)
+        return ReprojectionModel(self.data.subset(indices), self.noise.subset(indices), self.parameter_count)
 
     def start(self, guess):
         return dict(guess)
@@ -169,7 +180,8 @@ class ReprojectionModel:
         """The corners' and the robot's shares (N, 2M, 2M) of each image's residual covariance."""
         robot_noise = self._pose_jacobians(values) @ se3.adjoint(se3.inverse(values[TARGET]) @ self.data.bMe)
         count, size = len(self), self.residual_size
-        groups = {CORNER_GROUP: np.broadcast_to(self.noise.pixel_sigma**2 * np.eye(size), (count, size, size))}
+        variances = np.broadcast_to(np.asarray(self.noise.pixel_sigma, dtype=float) ** 2, (count,))
+        groups = {CORNER_GROUP: variances[:, None, None] * np.eye(size)}
         for name, columns, std in (("robot_translation", slice(0, 3), self.noise.robot.translation_m),
                                    ("robot_rotation", slice(3, 6), self.noise.robot.rotation_rad)):
             part = robot_noise[:, :, columns]
@@ -181,3 +193,33 @@ class ReprojectionModel:
 
     def with_noise_scales(self, scales: dict[str, float]) -> "ReprojectionModel":
         return ReprojectionModel(self.data, self.noise.scaled(scales), self.parameter_count)
+
+
+POSE_ITERATIONS = 10
+"""Gauss-Newton iterations of :func:`image_noise`'s pose fits (they start within a fraction of a pixel)."""
+
+
+def image_noise(data: CornerData, intrinsics: np.ndarray, cMo: np.ndarray) -> np.ndarray:
+    """Each image's corner noise (N,), pixels per coordinate: ``sqrt(sum |r|^2 / (2M - 6))`` after a fit of its pose.
+
+    Parameters
+    ----------
+    data : CornerData
+    intrinsics : ndarray, shape (4 + n,)
+        ``[fx, fy, cx, cy, d]`` to project with.
+    cMo : ndarray, shape (N, 4, 4)
+        Each image's board pose to start from (e.g. :meth:`ReprojectionModel.board_poses`).
+    """
+    camera = Pinhole.from_vector(intrinsics)
+    sigmas = []
+    for pose, points, detected in zip(cMo, data.object_points, data.image_points):
+        for _ in range(POSE_ITERATIONS):
+            residual = (project_points(pose, points, camera) - detected).reshape(-1)
+            jacobian = projection_jacobian(pose, points, camera)
+            step = np.linalg.lstsq(jacobian, -residual, rcond=None)[0]
+            pose = pose @ se3.exp_se3(step)
+            if np.linalg.norm(step) < 1e-12:
+                break
+        residual = project_points(pose, points, camera) - detected
+        sigmas.append(np.sqrt(np.sum(residual**2) / (residual.size - 6)))
+    return np.array(sigmas)

@@ -213,6 +213,30 @@ def read_intrinsics(path: str | Path, *, camera_name: str | None = None,
     return _from_mapping(document, path, kind)
 
 
+def read_parameter_std(path: str | Path, count: int) -> np.ndarray | None:
+    """The ``parameter_std`` (1-sigma of ``fx fy cx cy`` and the distortion) of ``camtip intrinsics``' OpenCV YAML.
+
+    None when the file is not a YAML file or holds no ``parameter_std``.
+
+    Raises
+    ------
+    CameraModelError
+        When it holds one of another length than ``count``, or not positive and finite.
+    """
+    text = read_text(path, CameraModelError)
+    if text.lstrip().startswith("<"):
+        return None
+    document = _parse_yaml(text, str(path))
+    if "parameter_std" not in document:
+        return None
+    std = _matrix(document["parameter_std"], "parameter_std", str(path), None).reshape(-1)
+    if std.size != count or not np.all(np.isfinite(std) & (std > 0)):
+        raise CameraModelError("bad parameter_std", path=str(path),
+                               expected=f"{count} positive numbers (fx fy cx cy and each distortion coefficient)",
+                               found=_short(std))
+    return std
+
+
 # --- ViSP XML ---------------------------------------------------------------------------
 
 def _parse_xml(text: str, path: str) -> ElementTree.Element:

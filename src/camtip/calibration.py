@@ -775,15 +775,16 @@ def _joint_ladder(estimated: list[str]) -> list[list[tuple[str, ...]]]:
 def _joint_fit(corners, noise_start, estimated: list[str], start: dict, priors: list[Prior],
                alpha: float) -> NoiseEstimate:
     """The joint fit twice: with the corner noise given, then with each image's own noise at the intrinsics
-    found (:func:`camtip.estimation.reprojection.image_noise`) as the corner group's shape (module notes there)."""
-    from .estimation.reprojection import CORNER_GROUP, INTRINSICS, ReprojectionModel, image_noise
+    found (:func:`camtip.estimation.reprojection.refit_board_poses`) as the corner group's shape (module notes
+    there)."""
+    from .estimation.reprojection import CORNER_GROUP, INTRINSICS, ReprojectionModel, refit_board_poses
 
     size = start[INTRINSICS].size
     ladder = _joint_ladder(estimated)
     first = robust_solve_estimating_noise(ReprojectionModel(corners, noise_start, size), estimated, start, priors,
                                           alpha=alpha, ladder=ladder)
     values, blocks = first.robust.fit.values, first.blocks
-    sigmas = image_noise(corners, values[INTRINSICS], blocks.board_poses(values))
+    sigmas = refit_board_poses(corners, values[INTRINSICS], blocks.board_poses(values))[1]
     if CORNER_GROUP not in estimated:  # a given corner noise keeps its level, each image its own shape
         sigmas *= np.sqrt(np.mean(noise_start.pixel_sigma**2) / np.mean(sigmas**2))
     noise = replace(blocks.noise, pixel_sigma=sigmas)
@@ -831,7 +832,7 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
         camera and the board from the joint fit, its gross-error test (per image, 2M dof) and noise.
     """
     from .estimation.handeye import spread
-    from .estimation.reprojection import INTRINSIC_NAMES, INTRINSICS, intrinsics_vector
+    from .estimation.reprojection import INTRINSIC_NAMES, INTRINSICS, intrinsics_vector, refit_board_poses
     from .result import IntrinsicsEstimate
 
     plain = calibrate(measurements, setup, alpha=alpha)
@@ -878,9 +879,10 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
                           data_information=fit.data_information_on(CAMERA), prior_information=reference,
                           noise=noise_info, fit_rejected=rejected)
     bMo = fit.values[TARGET]
+    cMo = refit_board_poses(corners, refined.value, noise.blocks.board_poses(fit.values))[0]  # at the intrinsics found
     return replace(plain, camera=PoseEstimate(camera, fit.covariance(CAMERA), "end_effector", "camera"),
                    target=PoseEstimate(bMo, fit.covariance(TARGET), "base", "target"), diagnostics=diagnostics,
-                   spread=spread(measurements.bMe, camera, measurements.cMo, bMo), intrinsics=refined)
+                   spread=spread(measurements.bMe, camera, cMo, bMo), intrinsics=refined)
 
 
 DISTORTION_NAMES = ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6", "s1", "s2", "s3", "s4")

@@ -31,9 +31,9 @@ The corner noise differs between images (blur and foreshortening of oblique view
 bench/refine_intrinsics.py's rendered images from 0.034 to 0.052 px in one dataset, far
 beyond the 7 % scatter of an estimate from 102 residuals), and one pooled ``sigma`` made the
 gross-error test reject the noisier good images. So ``sigma_i`` is per image: the shape of
-the corner group is each image's own noise (:func:`image_noise`, its corners' residual after
+the corner group is each image's own noise (its corners' residual after
 a fit of its own pose with the intrinsics at hand, so that neither a robot pose nor the
-hand-eye enters it), with one common scale estimated.
+hand-eye enters it, :func:`refit_board_poses`), with one common scale estimated.
 
 Noise groups (for :func:`camtip.estimation.solver.robust_solve_estimating_noise`):
 ``corners`` (``sigma_i^2 I``), ``robot_translation`` and ``robot_rotation``. Every image must
@@ -196,11 +196,11 @@ class ReprojectionModel:
 
 
 POSE_ITERATIONS = 10
-"""Gauss-Newton iterations of :func:`image_noise`'s pose fits (they start within a fraction of a pixel)."""
+"""Gauss-Newton iterations of :func:`refit_board_poses` (its fits start within a fraction of a pixel)."""
 
 
-def image_noise(data: CornerData, intrinsics: np.ndarray, cMo: np.ndarray) -> np.ndarray:
-    """Each image's corner noise (N,), pixels per coordinate: ``sqrt(sum |r|^2 / (2M - 6))`` after a fit of its pose.
+def refit_board_poses(data: CornerData, intrinsics: np.ndarray, cMo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each image's board pose fitted to its own corners through ``intrinsics``, and its corner noise.
 
     Parameters
     ----------
@@ -209,17 +209,24 @@ def image_noise(data: CornerData, intrinsics: np.ndarray, cMo: np.ndarray) -> np
         ``[fx, fy, cx, cy, d]`` to project with.
     cMo : ndarray, shape (N, 4, 4)
         Each image's board pose to start from (e.g. :meth:`ReprojectionModel.board_poses`).
+
+    Returns
+    -------
+    cMo : ndarray, shape (N, 4, 4)
+        The board in the camera's optical frame, m (Gauss-Newton on the right twist).
+    sigma : ndarray, shape (N,)
+        ``sqrt(sum |r|^2 / (2M - 6))`` of each image's corner residuals at its pose, pixels.
     """
     camera = Pinhole.from_vector(intrinsics)
-    sigmas = []
+    poses, sigmas = [], []
     for pose, points, detected in zip(cMo, data.object_points, data.image_points):
         for _ in range(POSE_ITERATIONS):
             residual = (project_points(pose, points, camera) - detected).reshape(-1)
-            jacobian = projection_jacobian(pose, points, camera)
-            step = np.linalg.lstsq(jacobian, -residual, rcond=None)[0]
+            step = np.linalg.lstsq(projection_jacobian(pose, points, camera), -residual, rcond=None)[0]
             pose = pose @ se3.exp_se3(step)
             if np.linalg.norm(step) < 1e-12:
                 break
         residual = project_points(pose, points, camera) - detected
+        poses.append(pose)
         sigmas.append(np.sqrt(np.sum(residual**2) / (residual.size - 6)))
-    return np.array(sigmas)
+    return np.array(poses), np.array(sigmas)

@@ -112,6 +112,13 @@ def _setup_points(points) -> dict:
                                       "prior_std_m": p.prior_std_m} for p in points}}
 
 
+def _intrinsics(refined) -> dict:
+    """``intrinsics``: those estimated with the camera (``handeye --refine-intrinsics``), by name (px; unitless)."""
+    return {"names": list(refined.names), "value": refined.value.tolist(), "std": refined.std.tolist(),
+            "covariance": refined.covariance.tolist(), "start": refined.start.tolist(), "prior": refined.prior,
+            "corner_sigma_px": refined.pixel_sigma, "reprojection_rms_px": refined.rms_px, "source": refined.source}
+
+
 def _robot_model(result) -> dict:
     """The joint origins for the robot model; only when the data determine the answer."""
     if not result.determined:
@@ -140,6 +147,8 @@ def _sections(result) -> dict:
     if result.images is not None:
         document["images"] = [record.as_dict() for record in result.images.records]
         document["pixel_sigma_px"] = result.images.pixel_sigma
+    if result.intrinsics is not None:
+        document["intrinsics"] = _intrinsics(result.intrinsics)
     if result.cross_validation is not None:
         from .verify_json import cross_validation_to_dict
 

@@ -47,7 +47,7 @@ def format_summary(result) -> str:
     """Multi-line text: the verdict, the estimates with ±, outliers, warnings, the robot-model lines."""
     lines = [_headline(result)]
     for section in (_verdict_lines, _camera_lines, _tooltip_lines, _setup_point_lines, _target_lines,
-                    _spread_lines, _outlier_lines, _noise_lines, _warning_lines, _cross_validation_lines,
+                    _intrinsics_lines, _spread_lines, _outlier_lines, _noise_lines, _warning_lines, _cross_validation_lines,
                     robot_model_lines):
         lines += section(result)
     return "\n".join(lines)
@@ -115,6 +115,20 @@ def _setup_point_lines(result) -> list[str]:
     return lines
 
 
+def _intrinsics_lines(result) -> list[str]:
+    """The intrinsics estimated with the camera (``--refine-intrinsics``): estimate ± 1 sigma, and the start."""
+    refined = result.intrinsics
+    if refined is None:
+        return []
+    how = "with their start as a prior" if refined.prior else "from the images alone, started"
+    lines = ["", f"Intrinsics estimated with the camera ({how} from {refined.source}; corners "
+                 f"{refined.pixel_sigma:.3f} px, reprojection RMS {refined.rms_px:.3f} px)"]
+    for name, value, std, start in zip(refined.names, refined.value, refined.std, refined.start):
+        unit = " px" if name in ("fx", "fy", "cx", "cy") else ""
+        lines.append(f"  {name:<3} {value:+.6g} ± {std:.2g}{unit}   (start {start:+.6g}{unit})")
+    return lines
+
+
 def _target_lines(result) -> list[str]:
     target = result.target
     if target is None:
@@ -178,6 +192,8 @@ def _noise_lines(result) -> list[str]:
         parts.append(f"isotropic {1e3 * noise['isotropic_sigma_m']:.2f} mm")
     if "robot_translation_m" in noise:
         parts.append(f"robot {1e3 * noise['robot_translation_m']:.2f} mm, {1e3 * noise['robot_rotation_rad']:.2f} mrad")
+    if "corner_sigma_px" in noise:
+        parts.append(f"corners {noise['corner_sigma_px']:.3f} px")
     return ["", "Noise estimated from the data: " + "; ".join(parts)]
 
 

@@ -772,24 +772,26 @@ def _joint_ladder(estimated: list[str]) -> list[list[tuple[str, ...]]]:
     return [[(g,) for g in estimated], rest + ([robot] if robot else []), [tuple(estimated)]]
 
 
-def _joint_fit(corners, noise_start, estimated: list[str], start: dict, priors: list[Prior],
-               alpha: float) -> NoiseEstimate:
-    """The joint fit twice: with the corner noise given, then with each image's own noise at the intrinsics
-    found (:func:`camtip.estimation.reprojection.refit_board_poses`) as the corner group's shape (module notes
-    there)."""
+def _joint_fit(corners, noise_start, estimated: list[str], start: dict, priors: list[Prior], alpha: float,
+               inliers: np.ndarray) -> NoiseEstimate:
+    """The joint fit, the corner group's shape each image's own noise at the intrinsics found
+    (:func:`camtip.estimation.reprojection.refit_board_poses`; module notes there).
+
+    Those intrinsics come from a first plain fit on the board-pose fit's ``inliers`` with the noise given.
+    """
     from .estimation.reprojection import CORNER_GROUP, INTRINSICS, ReprojectionModel, refit_board_poses
 
     size = start[INTRINSICS].size
-    ladder = _joint_ladder(estimated)
-    first = robust_solve_estimating_noise(ReprojectionModel(corners, noise_start, size), estimated, start, priors,
-                                          alpha=alpha, ladder=ladder)
-    values, blocks = first.robust.fit.values, first.blocks
-    sigmas = refit_board_poses(corners, values[INTRINSICS], blocks.board_poses(values))[1]
+    first = ReprojectionModel(corners, noise_start, size)
+    kept = np.flatnonzero(inliers)
+    weights = np.linalg.inv(first.covariances(start)[kept])
+    values = gauss_newton(first.subset(kept), weights, start, priors).values
+    sigmas = refit_board_poses(corners, values[INTRINSICS], first.board_poses(values))[1]
     if CORNER_GROUP not in estimated:  # a given corner noise keeps its level, each image its own shape
         sigmas *= np.sqrt(np.mean(noise_start.pixel_sigma**2) / np.mean(sigmas**2))
-    noise = replace(blocks.noise, pixel_sigma=sigmas)
-    return robust_solve_estimating_noise(ReprojectionModel(corners, noise, size), estimated, values, priors,
-                                         alpha=alpha, ladder=ladder)
+    model = ReprojectionModel(corners, replace(noise_start, pixel_sigma=sigmas), size)
+    return robust_solve_estimating_noise(model, estimated, values, priors, alpha=alpha,
+                                         ladder=_joint_ladder(estimated))
 
 
 def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup | None, corners, K: np.ndarray,
@@ -844,7 +846,7 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
         priors.append(Prior(INTRINSICS, start_intrinsics, np.linalg.inv(intrinsics_covariance)))
     start = {CAMERA: plain.camera.aMb, TARGET: plain.target.aMb, INTRINSICS: start_intrinsics}
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        noise = _joint_fit(corners, noise_start, estimated, start, priors, alpha)
+        noise = _joint_fit(corners, noise_start, estimated, start, priors, alpha, plain.inliers)
     robust = noise.robust
     _check_finite(robust)
     fit, camera = robust.fit, robust.fit.values[CAMERA]

@@ -159,21 +159,18 @@ class ReprojectionModel:
         return se3.inverse(values[CAMERA]) @ se3.inverse(self.data.bMe) @ values[TARGET]
 
     def residuals(self, values) -> np.ndarray:
-        camera = Pinhole.from_vector(values[INTRINSICS])
-        cMo = self.board_poses(values)
-        predicted = np.stack([project_points(m, p, camera) for m, p in zip(cMo, self.data.object_points)])
+        predicted = project_points(self.board_poses(values), self.data.object_points,
+                                   Pinhole.from_vector(values[INTRINSICS]))
         return (predicted - self.data.image_points).reshape(len(self), -1)
 
     def _pose_jacobians(self, values) -> np.ndarray:
-        camera = Pinhole.from_vector(values[INTRINSICS])
-        return np.stack([projection_jacobian(m, p, camera)
-                         for m, p in zip(self.board_poses(values), self.data.object_points)])
+        return projection_jacobian(self.board_poses(values), self.data.object_points,
+                                   Pinhole.from_vector(values[INTRINSICS]))
 
     def jacobians(self, values, residuals: np.ndarray) -> np.ndarray:
-        camera = Pinhole.from_vector(values[INTRINSICS])
         cMo = self.board_poses(values)
         pose = self._pose_jacobians(values)
-        by_intrinsics = np.stack([intrinsics_jacobian(m, p, camera) for m, p in zip(cMo, self.data.object_points)])
+        by_intrinsics = intrinsics_jacobian(cMo, self.data.object_points, Pinhole.from_vector(values[INTRINSICS]))
         return np.concatenate([-pose @ se3.adjoint(se3.inverse(cMo)), pose, by_intrinsics], axis=2)
 
     def group_covariances(self, values) -> dict[str, np.ndarray]:

@@ -72,11 +72,11 @@ class BoardPose:
 
 
 def _distort(normalised: np.ndarray, distortion: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """OpenCV's distortion of normalised points (M, 2): distorted points and their 2x2 Jacobians (M, 2, 2)."""
+    """OpenCV's distortion of normalised points (..., 2): distorted points and their 2x2 Jacobians (..., 2, 2)."""
     d = np.zeros(12)
     d[:min(distortion.size, 12)] = distortion[:12]
     k1, k2, p1, p2, k3, k4, k5, k6, s1, s2, s3, s4 = d
-    x, y = normalised[:, 0], normalised[:, 1]
+    x, y = normalised[..., 0], normalised[..., 1]
     r2 = x * x + y * y
     numerator = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
     denominator = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
@@ -86,27 +86,30 @@ def _distort(normalised: np.ndarray, distortion: np.ndarray) -> tuple[np.ndarray
     xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x) + s1 * r2 + s2 * r2 * r2
     yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y + s3 * r2 + s4 * r2 * r2
     prism_x, prism_y = s1 + 2 * s2 * r2, s3 + 2 * s4 * r2
-    jacobian = np.empty((len(x), 2, 2))
-    jacobian[:, 0, 0] = radial + 2 * x * x * d_radial + 2 * p1 * y + 6 * p2 * x + 2 * x * prism_x
-    jacobian[:, 0, 1] = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y + 2 * y * prism_x
-    jacobian[:, 1, 0] = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y + 2 * x * prism_y
-    jacobian[:, 1, 1] = radial + 2 * y * y * d_radial + 6 * p1 * y + 2 * p2 * x + 2 * y * prism_y
-    return np.column_stack([xd, yd]), jacobian
+    jacobian = np.empty(x.shape + (2, 2))
+    jacobian[..., 0, 0] = radial + 2 * x * x * d_radial + 2 * p1 * y + 6 * p2 * x + 2 * x * prism_x
+    jacobian[..., 0, 1] = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y + 2 * y * prism_x
+    jacobian[..., 1, 0] = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y + 2 * x * prism_y
+    jacobian[..., 1, 1] = radial + 2 * y * y * d_radial + 6 * p1 * y + 2 * p2 * x + 2 * y * prism_y
+    return np.stack([xd, yd], axis=-1), jacobian
 
 
 def project_points(cMo: np.ndarray, object_points: np.ndarray, intrinsics) -> np.ndarray:
-    """Pixel positions (M, 2) of board points (M, 3) (frame ``o``, m) seen at ``cMo``.
+    """Pixel positions (M, 2) of board points (M, 3) (frame ``o``, m) seen at ``cMo`` (4, 4).
 
     The same model as ``cv2.projectPoints`` (pinhole, OpenCV's distortion up to 12
-    coefficients).
+    coefficients). Several views at once: ``cMo`` (N, 4, 4) and points (N, M, 3) give (N, M, 2).
     """
     return _project(cMo, object_points, intrinsics)[0]
 
 
 def _project(cMo, object_points, intrinsics):
-    p_c = se3.transform_points(np.asarray(cMo, dtype=float), np.asarray(object_points, dtype=float))
-    z = p_c[:, 2]
-    normalised = p_c[:, :2] / z[:, None]
+    cMo = np.asarray(cMo, dtype=float)
+    object_points = np.asarray(object_points, dtype=float)
+    pose = cMo if cMo.ndim == 2 else cMo[..., None, :, :]  # one pose per view, broadcast over its points
+    p_c = se3.transform_points(pose, object_points)
+    z = p_c[..., 2]
+    normalised = p_c[..., :2] / z[..., None]
     distorted, d_distort = _distort(normalised, intrinsics.distortion)
     K = intrinsics.K
     pixels = distorted * np.array([K[0, 0], K[1, 1]]) + np.array([K[0, 2], K[1, 2]])
@@ -116,19 +119,21 @@ def _project(cMo, object_points, intrinsics):
 def projection_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) -> np.ndarray:
     """Jacobian (2M, 6) of :func:`project_points` w.r.t. the right twist ``d`` of ``cMo @ exp(d)``.
 
-    Rows ``2k, 2k+1`` are ``u_k, v_k``; columns ``[v, w]`` (board frame, m and rad).
+    Rows ``2k, 2k+1`` are ``u_k, v_k``; columns ``[v, w]`` (board frame, m and rad). Several
+    views at once (``cMo`` (N, 4, 4), points (N, M, 3)): (N, 2M, 6).
     """
     object_points = np.asarray(object_points, dtype=float)
     _, p_c, normalised, d_distort = _project(cMo, object_points, intrinsics)
-    rotation = np.asarray(cMo, dtype=float)[:3, :3]
-    count = len(object_points)
+    cMo = np.asarray(cMo, dtype=float)
+    rotation = cMo[:3, :3] if cMo.ndim == 2 else cMo[..., None, :3, :3]
     d_point = se3.point_jacobian(rotation, object_points)  # d p_c / d d = R [I, -[p_o]x]
-    z = p_c[:, 2]
-    d_normalised = np.zeros((count, 2, 3))
-    d_normalised[:, 0, 0] = d_normalised[:, 1, 1] = 1.0 / z
-    d_normalised[:, :, 2] = -normalised / z[:, None]
-    focal = np.array([intrinsics.K[0, 0], intrinsics.K[1, 1]])[None, :, None]
-    return (focal * d_distort @ d_normalised @ d_point).reshape(2 * count, 6)
+    z = p_c[..., 2]
+    d_normalised = np.zeros(z.shape + (2, 3))
+    d_normalised[..., 0, 0] = d_normalised[..., 1, 1] = 1.0 / z
+    d_normalised[..., :, 2] = -normalised / z[..., None]
+    focal = np.array([intrinsics.K[0, 0], intrinsics.K[1, 1]])[:, None]
+    jacobian = focal * d_distort @ d_normalised @ d_point
+    return jacobian.reshape(z.shape[:-1] + (2 * z.shape[-1], 6))
 
 
 MAX_DISTORTION = 12
@@ -136,14 +141,14 @@ MAX_DISTORTION = 12
 
 
 def _distortion_coefficient_jacobian(normalised: np.ndarray, distortion: np.ndarray) -> np.ndarray:
-    """d (distorted point) / d (coefficients), (M, 2, n), of OpenCV's model at normalised points (M, 2)."""
+    """d (distorted point) / d (coefficients), (..., 2, n), of OpenCV's model at normalised points (..., 2)."""
     count = distortion.size
     if count == 0:
-        return np.zeros((len(normalised), 2, 0))
+        return np.zeros(normalised.shape[:-1] + (2, 0))
     d = np.zeros(MAX_DISTORTION)
     d[:count] = distortion
     k1, k2, _, _, k3, k4, k5, k6 = d[:8]
-    x, y = normalised[:, 0], normalised[:, 1]
+    x, y = normalised[..., 0], normalised[..., 1]
     r2 = x * x + y * y
     powers = np.stack([r2, r2 * r2, r2**3])  # r^2, r^4, r^6
     numerator = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
@@ -157,7 +162,7 @@ def _distortion_coefficient_jacobian(normalised: np.ndarray, distortion: np.ndar
         *((x * d_radial[j], y * d_radial[j]) for j in (3, 4, 5)),  # k4, k5, k6
         (r2, zero), (r2 * r2, zero), (zero, r2), (zero, r2 * r2),  # s1, s2, s3, s4
     ]
-    return np.stack([np.stack(pair, axis=1) for pair in columns[:count]], axis=2)
+    return np.stack([np.stack(pair, axis=-1) for pair in columns[:count]], axis=-1)
 
 
 def intrinsics_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) -> np.ndarray:
@@ -165,7 +170,8 @@ def intrinsics_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) 
 
     Rows ``2k, 2k+1`` are ``u_k, v_k`` (pixels); columns the focal lengths and principal
     point (pixels) and the ``n`` distortion coefficients of ``intrinsics`` (OpenCV's order,
-    unitless), ``n <= 12``.
+    unitless), ``n <= 12``. Several views at once (``cMo`` (N, 4, 4), points (N, M, 3)):
+    (N, 2M, 4 + n).
 
     Raises
     ------
@@ -177,13 +183,13 @@ def intrinsics_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) 
         raise ValueError(f"expected at most {MAX_DISTORTION} distortion coefficients, got {distortion.size}")
     _, _, normalised, _ = _project(cMo, object_points, intrinsics)
     distorted, _ = _distort(normalised, distortion)
-    count = len(normalised)
-    out = np.zeros((count, 2, 4 + distortion.size))
-    out[:, 0, 0], out[:, 1, 1] = distorted[:, 0], distorted[:, 1]
-    out[:, 0, 2] = out[:, 1, 3] = 1.0
-    focal = np.array([intrinsics.K[0, 0], intrinsics.K[1, 1]])[None, :, None]
-    out[:, :, 4:] = focal * _distortion_coefficient_jacobian(normalised, distortion)
-    return out.reshape(2 * count, 4 + distortion.size)
+    lead, count = normalised.shape[:-2], normalised.shape[-2]
+    out = np.zeros(normalised.shape[:-1] + (2, 4 + distortion.size))
+    out[..., 0, 0], out[..., 1, 1] = distorted[..., 0], distorted[..., 1]
+    out[..., 0, 2] = out[..., 1, 3] = 1.0
+    focal = np.array([intrinsics.K[0, 0], intrinsics.K[1, 1]])[:, None]
+    out[..., 4:] = focal * _distortion_coefficient_jacobian(normalised, distortion)
+    return out.reshape(lead + (2 * count, 4 + distortion.size))
 
 
 def board_pose(detection: Detection, intrinsics, *, pixel_sigma: float | None = None) -> BoardPose:

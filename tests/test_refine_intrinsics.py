@@ -11,7 +11,7 @@ from camtip import se3
 from camtip.calibration import calibrate, calibrate_hand_eye_with_intrinsics
 from camtip.cli import main
 from camtip.estimation.reprojection import (INTRINSICS, CornerData, CornerNoise, Pinhole, ReprojectionModel,
-                                            intrinsics_vector, refit_board_poses)
+                                            refit_board_poses)
 from camtip.estimation.solver import layout_of, retract
 from camtip.io.camera_model import CameraIntrinsics, read_intrinsics, write_visp_camera_xml
 from camtip.io.visp_yaml import read_pose_vector, write_pose_vector
@@ -184,6 +184,12 @@ def test_refine_intrinsics_end_to_end_writes_them(rendered, tmp_path, capsys):
     camera_document = document["camera_in_end_effector"]
     xi = se3.log_se3(se3.inverse(np.array(camera_document["matrix"])) @ eMc)
     assert xi @ np.linalg.solve(np.array(camera_document["covariance"]), xi) < 22.5
+    from test_docs_keys import FORMATS, documented, section
+
+    manual = section(FORMATS, "Hand-eye JSON")
+    assert "corner_sigma_px" in document["noise"]
+    missing = [key for key in ["intrinsics", *refined, "corner_sigma_px"] if not documented(key, manual)]
+    assert not missing, f"docs/formats.md#hand-eye-json lacks {missing}"
     back = read_intrinsics(written / "camera_info.yaml")
     np.testing.assert_allclose([back.K[0, 0], back.K[1, 1], back.K[0, 2], back.K[1, 2]], refined["value"][:4])
     assert "parameter_std" in (written / "camera_opencv.yaml").read_text() and (written / "camera.xml").exists()

@@ -400,6 +400,7 @@ def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> Cali
     """The hand-eye of an image folder with its intrinsics refined on every corner."""
     from .calibration import calibrate_hand_eye_with_intrinsics
     from .estimation.reprojection import CornerData
+    from .vision.pnp import MAX_DISTORTION
 
     views = images.views
     counts = sorted({len(view.image_points) for view in views})
@@ -410,6 +411,10 @@ def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> Cali
     corners = CornerData(np.stack([view.bMe for view in views]), np.stack([view.image_points for view in views]),
                          np.stack([view.object_points for view in views]))
     camera = images.intrinsics
+    if camera.distortion.size > MAX_DISTORTION:
+        raise InputError("--refine-intrinsics cannot refine the tilt of a 14-coefficient distortion",
+                         path=camera.source, expected=f"at most {MAX_DISTORTION} distortion coefficients",
+                         found=f"{camera.distortion.size}")
     pixel_sigma = float(np.sqrt(np.mean([view.pixel_sigma**2 for view in views])))
     covariance = None
     if camera.source is not None and Path(camera.source).is_file():

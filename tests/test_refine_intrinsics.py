@@ -24,7 +24,7 @@ TRUE = np.array([606.6, 605.5, 320.6, 243.5, 0.04, -0.08, 0.0005, -0.0004, 0.01]
 """fx fy cx cy (px) and plumb_bob's k1 k2 p1 p2 k3."""
 OFF = np.array([606.6 * 1.01, 605.5 * 0.99, 325.6, 238.5, 0.0, 0.0, 0.0, 0.0, 0.0])
 """1 % in the focal lengths, 5 px in the principal point, no distortion."""
-BOARD = BoardSpec.chessboard(7, 5, 0.03)
+BOARD = BoardSpec.chessboard(5, 4, 0.04)
 
 
 def test_several_views_project_at_once_as_one_by_one(rng):
@@ -58,7 +58,7 @@ def test_the_intrinsics_jacobian_is_the_derivative_of_the_projection(rng, count)
     np.testing.assert_allclose(analytic, numeric, atol=1e-5 * np.abs(numeric).max())
 
 
-def _cell(rng, views: int = 10, pixel_sigma: float = 0.05, robot=(0.0005, 0.0005)):
+def _cell(rng, views: int = 8, pixel_sigma: float = 0.05, robot=(0.0005, 0.0005)):
     """Corners projected through the true intrinsics with noise, the robot poses with noise (no images)."""
     eMc = se3.make_pose(se3.exp_so3(np.array([0.1, -0.2, 1.5])), np.array([0.03, 0.11, 0.02]))
     bMo = se3.make_pose(se3.exp_so3(np.array([np.pi, 0.0, 0.7])), np.array([0.7, -0.1, 0.0]))
@@ -121,18 +121,11 @@ def test_wrong_intrinsics_are_refined_and_the_camera_is_recovered(rng):
     np.testing.assert_array_equal(estimate.start, OFF)
 
 
-def test_a_noisier_image_is_weighted_down_not_rejected(rng):
-    """One image with four times the corner noise of the others: each image's own noise is its weight."""
-    _, corners = _cell(rng)
-    corners.image_points[3] += 0.15 * rng.normal(size=corners.image_points[3].shape)
-    measurements = _measurements(corners, TRUE)
-    refined = calibrate_hand_eye_with_intrinsics(measurements, None, corners, Pinhole.from_vector(TRUE).K, TRUE[4:],
-                                                 0.05)
-    assert refined.diagnostics.outliers == []
-
-
-def test_a_wrong_robot_pose_is_still_rejected(rng):
+def test_a_wrong_robot_pose_is_rejected_and_a_noisier_image_weighted_down(rng):
+    """Image 6's robot pose 1 cm / 1 deg off: rejected, the camera within its ±. Image 3 with four times
+    the corner noise of the others: kept (each image's own noise is its weight; one pooled sigma rejects it)."""
     eMc, corners = _cell(rng)
+    corners.image_points[3] += 0.2 * rng.normal(size=corners.image_points[3].shape)
     corners.bMe[6] = corners.bMe[6] @ se3.exp_se3(np.array([0.01, 0.0, 0.0, 0.0, 0.02, 0.0]))
     refined = calibrate_hand_eye_with_intrinsics(_measurements(corners, TRUE), None, corners,
                                                  Pinhole.from_vector(TRUE).K, TRUE[4:], 0.05)

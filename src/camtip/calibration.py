@@ -28,7 +28,7 @@ from .estimation.observability import (describe_direction, format_vector, undete
                                        unobservable_directions)
 from .estimation.points import HoleInCamera
 from .estimation.solver import (DEFAULT_ALPHA, NoiseEstimate, Prior, RobustFit, gauss_newton, mahalanobis2,
-                                robust_solve_estimating_noise)
+                                robust_solve, robust_solve_estimating_noise)
 from .estimation.stats import chi2_quantile, chi2_survival
 from .estimation.tooltip import TooltipEstimate, estimate_tooltip
 from .estimation.unknowns import (CAMERA, CAMERA_IN_BASE, HOLE, SETUP_POINTS, TARGET, TARGET_ON_END_EFFECTOR, TOOLTIP,
@@ -753,14 +753,15 @@ def _noise_text(noise: FusedNoise) -> str:
 # --- hand-eye with the intrinsics refined: every corner on the keyed core ------------------
 
 
-def _joint_noise(plain: CalibrationResult, pixel_sigma: float, setup: Setup | None):
+def _joint_noise(plain: CalibrationResult, pixel_sigma: np.ndarray):
     """The start of the joint fit's noise (the board-pose fit's robot noise, the images' corner noise) and the
-    groups to estimate: those the board-pose fit estimated (its board-pose scale becomes the corners')."""
+    groups to estimate: the corners' scale always (the corner noise comes from the residuals), the robot's
+    when the board-pose fit estimated it (no robot_pose_noise in the setup)."""
     from .estimation.reprojection import CORNER_GROUP, CornerNoise
 
     noise = plain.diagnostics.noise
     groups = noise.get("estimated_groups", [])
-    estimated = ([CORNER_GROUP] if "target" in groups else []) + [g for g in groups if g.startswith("robot")]
+    estimated = [CORNER_GROUP] + [g for g in groups if g.startswith("robot")]
     robot = RobotPoseNoise(noise["robot_translation_m"], noise["robot_rotation_rad"])
     return CornerNoise(np.asarray(pixel_sigma, dtype=float), robot), estimated
 
@@ -772,23 +773,20 @@ def _joint_ladder(estimated: list[str]) -> list[list[tuple[str, ...]]]:
     return [[(g,) for g in estimated], rest + ([robot] if robot else []), [tuple(estimated)]]
 
 
-def _joint_fit(corners, noise_start, estimated: list[str], start: dict, priors: list[Prior], alpha: float,
-               inliers: np.ndarray) -> NoiseEstimate:
+def _joint_fit(corners, noise_start, estimated: list[str], start: dict, priors: list[Prior],
+               alpha: float) -> NoiseEstimate:
     """The joint fit, the corner group's shape each image's own noise at the intrinsics found
     (:func:`camtip.estimation.reprojection.refit_board_poses`; module notes there).
 
-    Those intrinsics come from a first plain fit on the board-pose fit's ``inliers`` with the noise given.
+    Those intrinsics come from a first robust fit with the noise given (not on the board-pose fit's inliers
+    alone: with wrong intrinsics that fit rejects good images, up to 10 of 15 on bench/refine_intrinsics.py).
     """
-    from .estimation.reprojection import CORNER_GROUP, INTRINSICS, ReprojectionModel, refit_board_poses
+    from .estimation.reprojection import INTRINSICS, ReprojectionModel, refit_board_poses
 
     size = start[INTRINSICS].size
     first = ReprojectionModel(corners, noise_start, size)
-    kept = np.flatnonzero(inliers)
-    weights = np.linalg.inv(first.covariances(start)[kept])
-    values = gauss_newton(first.subset(kept), weights, start, priors).values
+    values = robust_solve(first, start, priors, alpha=alpha).fit.values
     sigmas = refit_board_poses(corners, values[INTRINSICS], first.board_poses(values))[1]
-    if CORNER_GROUP not in estimated:  # a given corner noise keeps its level, each image its own shape
-        sigmas *= np.sqrt(np.mean(noise_start.pixel_sigma**2) / np.mean(sigmas**2))
     model = ReprojectionModel(corners, replace(noise_start, pixel_sigma=sigmas), size)
     return robust_solve_estimating_noise(model, estimated, values, priors, alpha=alpha,
                                          ladder=_joint_ladder(estimated))
@@ -804,7 +802,8 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
     then :class:`camtip.estimation.reprojection.ReprojectionModel` over the robust solver:
     unknowns ``eMc``, ``bMo`` and ``[fx, fy, cx, cy, d_1 .. d_n]``, residuals the corners of every
     image reprojected through ``cMo_i = inverse(eMc) inverse(bMe_i) bMo``, the robot's noise in
-    each image's covariance; the noise groups the first fit estimated are estimated again.
+    each image's covariance, each image's own corner noise (one scale estimated), the robot's noise
+    estimated when the first fit estimated it.
 
     Parameters
     ----------
@@ -839,14 +838,14 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
 
     plain = calibrate(measurements, setup, alpha=alpha)
     start_intrinsics = intrinsics_vector(K, distortion)
-    noise_start, estimated = _joint_noise(plain, np.broadcast_to(pixel_sigma, (len(corners),)), setup)
+    noise_start, estimated = _joint_noise(plain, np.broadcast_to(pixel_sigma, (len(corners),)))
     prior, reference = _hand_eye_prior(setup, CAMERA)
     priors = [prior] if prior else []
     if intrinsics_covariance is not None:
         priors.append(Prior(INTRINSICS, start_intrinsics, np.linalg.inv(intrinsics_covariance)))
     start = {CAMERA: plain.camera.aMb, TARGET: plain.target.aMb, INTRINSICS: start_intrinsics}
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        noise = _joint_fit(corners, noise_start, estimated, start, priors, alpha, plain.inliers)
+        noise = _joint_fit(corners, noise_start, estimated, start, priors, alpha)
     robust = noise.robust
     _check_finite(robust)
     fit, camera = robust.fit, robust.fit.values[CAMERA]

@@ -11,7 +11,8 @@ measurement: its ``M`` corners, residual (2M,)
 with ``pi`` the pinhole with OpenCV's distortion (:func:`camtip.vision.pnp.project_points`)
 and ``u_i`` the detected corners (pixels). With ``J_i`` (2M, 6) the projection's Jacobian
 w.r.t. the right twist of ``cMo_i`` (:func:`camtip.vision.pnp.projection_jacobian`) and
-``K_i`` (2M, 4 + n) w.r.t. ``k`` (:func:`camtip.vision.pnp.intrinsics_jacobian`):
+``K_i`` (2M, 4 + n) w.r.t. ``k`` (:func:`camtip.vision.pnp.intrinsics_jacobian`; both at once by
+:func:`camtip.vision.pnp.projection_jacobians`):
 
     d r_i / d xi = -J_i Ad(inverse(cMo_i)),    d r_i / d eta = J_i,    d r_i / d k = K_i
 
@@ -48,7 +49,7 @@ import numpy as np
 
 from .. import se3
 from ..model import RobotPoseNoise
-from ..vision.pnp import intrinsics_jacobian, project_points, projection_jacobian
+from ..vision.pnp import project_points, projection_jacobian, projection_jacobians
 from .solver import POSE, vector_kind
 from .unknowns import CAMERA, TARGET
 
@@ -169,8 +170,8 @@ class ReprojectionModel:
 
     def jacobians(self, values, residuals: np.ndarray) -> np.ndarray:
         cMo = self.board_poses(values)
-        pose = self._pose_jacobians(values)
-        by_intrinsics = intrinsics_jacobian(cMo, self.data.object_points, Pinhole.from_vector(values[INTRINSICS]))
+        pose, by_intrinsics = projection_jacobians(cMo, self.data.object_points,
+                                                   Pinhole.from_vector(values[INTRINSICS]))
         return np.concatenate([-pose @ se3.adjoint(se3.inverse(cMo)), pose, by_intrinsics], axis=2)
 
     def group_covariances(self, values) -> dict[str, np.ndarray]:

@@ -113,7 +113,7 @@ def _project(cMo, object_points, intrinsics):
     distorted, d_distort = _distort(normalised, intrinsics.distortion)
     K = intrinsics.K
     pixels = distorted * np.array([K[0, 0], K[1, 1]]) + np.array([K[0, 2], K[1, 2]])
-    return pixels, p_c, normalised, d_distort
+    return pixels, p_c, normalised, d_distort, distorted
 
 
 def projection_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) -> np.ndarray:
@@ -122,11 +122,14 @@ def projection_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) 
     Rows ``2k, 2k+1`` are ``u_k, v_k``; columns ``[v, w]`` (board frame, m and rad). Several
     views at once (``cMo`` (N, 4, 4), points (N, M, 3)): (N, 2M, 6).
     """
-    object_points = np.asarray(object_points, dtype=float)
-    _, p_c, normalised, d_distort = _project(cMo, object_points, intrinsics)
+    return _pose_jacobian(cMo, object_points, intrinsics, _project(cMo, object_points, intrinsics))
+
+
+def _pose_jacobian(cMo, object_points, intrinsics, projected) -> np.ndarray:
+    _, p_c, normalised, d_distort, _ = projected
     cMo = np.asarray(cMo, dtype=float)
     rotation = cMo[:3, :3] if cMo.ndim == 2 else cMo[..., None, :3, :3]
-    d_point = se3.point_jacobian(rotation, object_points)  # d p_c / d d = R [I, -[p_o]x]
+    d_point = se3.point_jacobian(rotation, np.asarray(object_points, dtype=float))  # d p_c / d d = R [I, -[p_o]x]
     z = p_c[..., 2]
     d_normalised = np.zeros(z.shape + (2, 3))
     d_normalised[..., 0, 0] = d_normalised[..., 1, 1] = 1.0 / z
@@ -134,6 +137,13 @@ def projection_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) 
     focal = np.array([intrinsics.K[0, 0], intrinsics.K[1, 1]])[:, None]
     jacobian = focal * d_distort @ d_normalised @ d_point
     return jacobian.reshape(z.shape[:-1] + (2 * z.shape[-1], 6))
+
+
+def projection_jacobians(cMo: np.ndarray, object_points: np.ndarray, intrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`projection_jacobian` and :func:`intrinsics_jacobian` at once (one projection)."""
+    projected = _project(cMo, object_points, intrinsics)
+    return (_pose_jacobian(cMo, object_points, intrinsics, projected),
+            _intrinsics_jacobian(intrinsics, projected[2], projected[4]))
 
 
 MAX_DISTORTION = 12
@@ -178,11 +188,14 @@ def intrinsics_jacobian(cMo: np.ndarray, object_points: np.ndarray, intrinsics) 
     ValueError
         For more than :data:`MAX_DISTORTION` distortion coefficients.
     """
+    projected = _project(cMo, object_points, intrinsics)
+    return _intrinsics_jacobian(intrinsics, projected[2], projected[4])
+
+
+def _intrinsics_jacobian(intrinsics, normalised: np.ndarray, distorted: np.ndarray) -> np.ndarray:
     distortion = np.asarray(intrinsics.distortion, dtype=float).reshape(-1)
     if distortion.size > MAX_DISTORTION:
         raise ValueError(f"expected at most {MAX_DISTORTION} distortion coefficients, got {distortion.size}")
-    _, _, normalised, _ = _project(cMo, object_points, intrinsics)
-    distorted, _ = _distort(normalised, distortion)
     lead, count = normalised.shape[:-2], normalised.shape[-2]
     out = np.zeros(normalised.shape[:-1] + (2, 4 + distortion.size))
     out[..., 0, 0], out[..., 1, 1] = distorted[..., 0], distorted[..., 1]

@@ -12,8 +12,8 @@ calibrated four ways through :func:`camtip.api.handeye` (noise estimated, no set
 - ``refined, exact with its ± as prior``: the true intrinsics in an OpenCV YAML with a
   ``parameter_std`` of 1 px each (as ``camtip intrinsics`` writes it), a prior.
 
-The table: per way, the RMS over seeds of the camera's position and rotation error
-against the truth, its mean NEES (chi-square(6): 6 if the covariance is honest), the share
+The table: per way, the RMS over seeds of the camera's position error against the truth
+and of the error its covariance predicts (the root of the trace), of its rotation error, its mean NEES (chi-square(6): 6 if the covariance is honest), the share
 of seeds within 3 sigma (chi-square(6) < 20.06) and, refined, the mean NEES of
 ``fx fy cx cy`` (chi-square(4): 4).
 
@@ -50,12 +50,16 @@ def wrong_camera(focal_error: float, centre_error_px: float) -> CameraIntrinsics
                                         K[0, 2] + centre_error_px, K[1, 2] - centre_error_px, width=640, height=480)
 
 
-def camera_errors(result, eMc_true: np.ndarray) -> tuple[float, float, float]:
-    """Position error (mm), rotation error (deg) and NEES of the camera against the truth."""
+def camera_errors(result, eMc_true: np.ndarray) -> tuple[float, float, float, float]:
+    """Position error (mm), rotation error (deg), NEES of the camera against the truth, and its predicted
+    position error (mm, ``sqrt`` of the trace of the position covariance)."""
     xi = se3.log_se3(se3.inverse(result.camera.aMb) @ eMc_true)
-    nees = float(xi @ np.linalg.solve(result.camera.covariance, xi))
+    covariance = result.camera.covariance
+    nees = float(xi @ np.linalg.solve(covariance, xi))
+    rotation = result.camera.aMb[:3, :3]
+    predicted = np.sqrt(np.trace(rotation @ covariance[:3, :3] @ rotation.T))
     return 1e3 * float(np.linalg.norm(result.camera.aMb[:3, 3] - eMc_true[:3, 3])), \
-        float(np.degrees(np.linalg.norm(xi[3:]))), nees
+        float(np.degrees(np.linalg.norm(xi[3:]))), nees, 1e3 * float(predicted)
 
 
 def intrinsics_nees(result) -> float:
@@ -74,7 +78,7 @@ def run_seed(seed: int, poses: int, wrong: CameraIntrinsics, folder: Path) -> di
         result = api.handeye(folder / "images", board=BOARD, camera_path=camera and folder / camera,
                              refine_intrinsics=refine)
         rows[name] = (*camera_errors(result, eMc_true), intrinsics_nees(result) if refine else float("nan"),
-                      len(result.diagnostics.outliers))
+                      len(result.diagnostics.outliers))  # position, rotation, NEES, predicted, NEES k, rejected
     return rows
 
 
@@ -96,14 +100,14 @@ def main() -> None:
     print(f"{args.seeds} seeds, {args.poses} poses, intrinsics off by fx +{100 * args.focal_error:g} %, "
           f"fy -{100 * args.focal_error:g} %, cx +{args.centre_error:g} px, cy -{args.centre_error:g} px; "
           f"{elapsed:.1f} s per seed ({len(WAYS)} calibrations)")
-    print("| way | position RMS (mm) | rotation RMS (deg) | mean NEES (6) | within 3 sigma | NEES fx fy cx cy (4) "
-          "| images rejected |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print("| way | position RMS (mm) | predicted (mm) | rotation RMS (deg) | mean NEES (6) | within 3 sigma | "
+          "NEES fx fy cx cy (4) | images rejected |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for name, rows in table.items():
         rows = np.array(rows)
-        print(f"| {name} | {np.sqrt(np.mean(rows[:, 0] ** 2)):.3f} | {np.sqrt(np.mean(rows[:, 1] ** 2)):.4f} | "
-              f"{np.mean(rows[:, 2]):.2f} | {np.mean(rows[:, 2] < 20.06):.0%} | "
-              + ("" if np.isnan(rows[0, 3]) else f"{np.mean(rows[:, 3]):.2f}") + f" | {np.mean(rows[:, 4]):.2f} |")
+        print(f"| {name} | {np.sqrt(np.mean(rows[:, 0] ** 2)):.3f} | {np.sqrt(np.mean(rows[:, 3] ** 2)):.3f} | "
+              f"{np.sqrt(np.mean(rows[:, 1] ** 2)):.4f} | {np.mean(rows[:, 2]):.2f} | {np.mean(rows[:, 2] < 20.06):.0%} | "
+              + ("" if np.isnan(rows[0, 4]) else f"{np.mean(rows[:, 4]):.2f}") + f" | {np.mean(rows[:, 5]):.2f} |")
 
 
 if __name__ == "__main__":

@@ -792,6 +792,36 @@ def _joint_fit(corners, noise_start, estimated: list[str], start: dict, priors: 
                                          ladder=_joint_ladder(estimated))
 
 
+def _corner_rms(residuals: np.ndarray) -> float:
+    """RMS distance (px) between detected and reprojected corners of residual rows (..., 2M)."""
+    return float(np.sqrt(2.0 * np.mean(residuals**2)))
+
+
+def _joint_warnings(plain: CalibrationResult, robust: RobustFit, measurements: Measurements, alpha: float,
+                    estimated: list[str], noise) -> list[CalibrationWarning]:
+    """The board-pose fit's warnings on its input, the joint fit's on its images and its noise estimate."""
+    warnings = [w for w in plain.diagnostics.warnings if w.code in ("input", "setup", "configuration")]
+    warnings += _fit_warnings(robust, measurements, alpha,
+                              lambda i: f"{_corner_rms(robust.residuals[i]):.2f} px RMS")
+    if estimated:
+        warnings.append(CalibrationWarning(
+            "noise_estimated", f"no noise model given for {', '.join(estimated)}: estimated from the corners "
+                               f"(corners {np.sqrt(np.mean(noise.pixel_sigma**2)):.3f} px RMS over the images, "
+                               f"robot {1e3 * noise.robot.translation_m:.2f} mm, "
+                               f"{1e3 * noise.robot.rotation_rad:.2f} mrad)"))
+    return warnings
+
+
+def _refined_intrinsics(robust: RobustFit, start: np.ndarray, prior: bool, corner_sigma: float, source: str):
+    from .estimation.reprojection import INTRINSICS, parameter_names
+    from .result import IntrinsicsEstimate
+
+    fit = robust.fit
+    return IntrinsicsEstimate(parameter_names(start.size), start, fit.values[INTRINSICS].copy(),
+                              fit.covariance(INTRINSICS), prior, corner_sigma,
+                              _corner_rms(robust.residuals[robust.inliers]), source)
+
+
 def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup | None, corners, K: np.ndarray,
                                        distortion: np.ndarray, pixel_sigma: float, *,
                                        intrinsics_covariance: np.ndarray | None = None, source: str = "",
@@ -833,8 +863,7 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
         camera and the board from the joint fit, its gross-error test (per image, 2M dof) and noise.
     """
     from .estimation.handeye import spread
-    from .estimation.reprojection import INTRINSIC_NAMES, INTRINSICS, intrinsics_vector, refit_board_poses
-    from .result import IntrinsicsEstimate
+    from .estimation.reprojection import INTRINSICS, intrinsics_vector, refit_board_poses
 
     plain = calibrate(measurements, setup, alpha=alpha)
     start_intrinsics = intrinsics_vector(K, distortion)
@@ -849,26 +878,14 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
     robust = noise.robust
     _check_finite(robust)
     fit, camera = robust.fit, robust.fit.values[CAMERA]
-    warnings = [w for w in plain.diagnostics.warnings if w.code in ("input", "setup", "configuration")]
-    rms = lambda i: f"{np.sqrt(np.mean(robust.residuals[i] ** 2) * 2):.2f} px RMS"  # noqa: E731
-    warnings += _fit_warnings(robust, measurements, alpha, rms)
-    used = robust.residuals[robust.inliers]
     joint_noise = noise.blocks.noise
     corner_sigma = float(np.sqrt(np.mean(joint_noise.pixel_sigma**2)))
-    if estimated:
-        warnings.append(CalibrationWarning(
-            "noise_estimated", f"no noise model given for {', '.join(estimated)}: estimated from the corners "
-                               f"(corners {corner_sigma:.3f} px RMS over the images, robot "
-                               f"{1e3 * joint_noise.robot.translation_m:.2f} mm, "
-                               f"{1e3 * joint_noise.robot.rotation_rad:.2f} mrad)"))
+    warnings = _joint_warnings(plain, robust, measurements, alpha, estimated, joint_noise)
     test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, CAMERA)
     unobservable = unobservable_directions(fit.data_information_on(CAMERA), reference, camera, np.zeros((1, 3)))
     warnings += mismatch + [CalibrationWarning("unobservable", d.description) for d in unobservable]
     warnings += _camera_warnings(fit.covariance(CAMERA), np.zeros(6), bool(unobservable))
-    names = INTRINSIC_NAMES + _distortion_names(start_intrinsics.size - 4)
-    refined = IntrinsicsEstimate(names, start_intrinsics, fit.values[INTRINSICS].copy(), fit.covariance(INTRINSICS),
-                                 intrinsics_covariance is not None, corner_sigma,
-                                 float(np.sqrt(np.mean(used ** 2) * 2)), source)
+    refined = _refined_intrinsics(robust, start_intrinsics, intrinsics_covariance is not None, corner_sigma, source)
     noise_info = {"estimated": bool(estimated), "estimated_groups": estimated,
                   "robot_translation_m": float(joint_noise.robot.translation_m),
                   "robot_rotation_rad": float(joint_noise.robot.rotation_rad),
@@ -885,10 +902,3 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
                    target=PoseEstimate(bMo, fit.covariance(TARGET), "base", "target"), diagnostics=diagnostics,
                    spread=spread(measurements.bMe, camera, cMo, bMo), intrinsics=refined)
 
-
-DISTORTION_NAMES = ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6", "s1", "s2", "s3", "s4")
-"""OpenCV's distortion coefficients in their order."""
-
-
-def _distortion_names(count: int) -> tuple[str, ...]:
-    return DISTORTION_NAMES[:count]

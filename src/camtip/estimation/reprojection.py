@@ -57,7 +57,14 @@ INTRINSICS = "intrinsics"
 """The key of the camera's intrinsics ``[fx, fy, cx, cy, d_1 .. d_n]`` (pixels, then unitless)."""
 INTRINSIC_NAMES = ("fx", "fy", "cx", "cy")
 """The first four entries of the intrinsics vector; the distortion coefficients follow."""
+DISTORTION_NAMES = ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6", "s1", "s2", "s3", "s4")
+"""OpenCV's distortion coefficients in their order."""
 CORNER_GROUP = "corners"
+
+
+def parameter_names(size: int) -> tuple[str, ...]:
+    """The names of an intrinsics vector of ``size`` entries: :data:`INTRINSIC_NAMES` then the distortion's."""
+    return INTRINSIC_NAMES + DISTORTION_NAMES[:size - 4]
 
 
 @dataclass(frozen=True, eq=False)

@@ -188,6 +188,22 @@ def test_refine_intrinsics_end_to_end_writes_them(rendered, tmp_path, capsys):
     assert "parameter_std" in (written / "camera_opencv.yaml").read_text() and (written / "camera.xml").exists()
 
 
+def test_a_parameter_std_in_the_intrinsics_file_is_a_prior(rendered, tmp_path, capsys):
+    from test_handeye_images import BOARD, BOARD_FLAGS
+
+    from camtip import api
+    from camtip.io.camera_model import write_opencv_yaml
+
+    folder, _, _, camera = rendered
+    good, bad = tmp_path / "good.yaml", tmp_path / "bad.yaml"
+    write_opencv_yaml(good, camera, matrices={"parameter_std": np.array([[0.05, 0.05, 0.05, 0.05]])})
+    write_opencv_yaml(bad, camera, matrices={"parameter_std": np.array([[0.05, 0.05, 0.05]])})
+    result = api.handeye(folder, board=BOARD, camera_path=good, refine_intrinsics=True)
+    assert result.intrinsics.prior and np.all(result.intrinsics.std < 0.05)
+    assert main(["handeye", str(folder), *BOARD_FLAGS, "--camera", str(bad), "--refine-intrinsics"]) == 2
+    assert "bad parameter_std" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("flags, message", [
     (["--refine-intrinsics"], "--refine-intrinsics needs the images"),
     (["--board", "chessboard", "--board-size", "9x6", "--square", "0.027", "--refine-intrinsics", "--eye-to-hand"],

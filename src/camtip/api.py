@@ -350,7 +350,7 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     if refine_intrinsics:
         _check_refinable(board, configuration)
     setup = load_handeye_setup(setup_path, configuration)
-    measurements, images, tally = _handeye_measurements(folder, board, camera_path)
+    measurements, images, tally = _handeye_measurements(folder, board, camera_path, refine_intrinsics)
     if len(measurements) < MIN_POSES:
         raise HandEyeFileError("too few usable poses", path=str(folder),
                                expected=f"at least {MIN_POSES} pose pairs (robot pose and board pose)",
@@ -365,7 +365,7 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     return result
 
 
-def _handeye_measurements(folder, board, camera_path):
+def _handeye_measurements(folder, board, camera_path, refine: bool = False):
     """The pose pairs of a hand-eye folder as measurements (no offsets), the image folder if any, and a
     function that says what the folder held (for a message)."""
     if board is None:
@@ -378,7 +378,7 @@ def _handeye_measurements(folder, board, camera_path):
 
     warnings = []
     if camera_path is None and not _has_intrinsics_file(folder):
-        camera_path, warnings = _self_calibrated_intrinsics(folder, board)
+        camera_path, warnings = _self_calibrated_intrinsics(folder, board, refine)
     images = read_image_folder(folder, board, intrinsics=camera_path)
     views = images.views
     return Measurements(None, images.cMo, [(v.image_file, v.index) for v in views], warnings + list(images.warnings),
@@ -1205,7 +1205,7 @@ def intrinsics_text(result: IntrinsicsResult) -> str:
     return format_intrinsics(result)
 
 
-def _self_calibrated_intrinsics(folder, board):
+def _self_calibrated_intrinsics(folder, board, refine: bool = False):
     """The intrinsics of a hand-eye image folder without an intrinsics file, from its own images, and a warning.
 
     Raises
@@ -1235,8 +1235,10 @@ def _self_calibrated_intrinsics(folder, board):
     std = dict(zip(fit.names, fit.std))
     warning = (f"no intrinsics file in {folder} (camera.xml, camera_info.yaml) nor --camera: the intrinsics were "
                f"calibrated from the same {len(fit.used)} images first ({result.camera.describe()}; ± fx "
-               f"{std['fx']:.2f}, fy {std['fy']:.2f}, cx {std['cx']:.2f}, cy {std['cy']:.2f} px), and the board "
-               "poses' covariances do not include their uncertainty; camtip intrinsics writes them to a file")
+               f"{std['fx']:.2f}, fy {std['fy']:.2f}, cx {std['cx']:.2f}, cy {std['cy']:.2f} px), "
+               + ("the start of --refine-intrinsics" if refine else
+                  "and the board poses' covariances do not include their uncertainty; camtip intrinsics writes them "
+                  "to a file"))
     return result.camera, [warning] + _intrinsics_warnings(fit)
 
 

@@ -25,7 +25,7 @@
       camera_intrinsics: camera.xml        # ViSP XML, ROS camera_info or OpenCV YAML
       optical_frame: camera_color_optical_frame   # optional: the URDF frame of the images
       start_configuration: [q1, ..., qn]   # optional: where the robot starts
-      image_margin_px: 20                  # optional: corners this far inside the image
+      image_margin_px: 20                  # optional: corners this far inside the image (and the detector window)
       distance_range_m: [0.4, 0.7]         # optional: or distances_m: [0.4, 0.55, 0.7]
       max_tilt_deg: 35                     # optional: line of sight vs board normal
       max_roll_deg: 90                     # optional: camera turn about the line of sight

@@ -271,3 +271,18 @@ def test_the_cell_limits_hold_and_the_motion_files_carry_every_stop(board, tmp_p
     assert all(np.min(np.abs(positions - stop).max(axis=1)) < 1e-9 for stop in stops)
     np.testing.assert_allclose(positions[0], positions[-1])  # from the start and back
     assert paths["plan.script"].read_text().count("popup(") == len(stops)
+
+
+def test_the_camera_of_the_board_views_defaults_to_the_cells(tmp_path):
+    """Without board_views.camera_intrinsics and optical_frame, the cell section's are taken; with neither, exit 2."""
+    for name in ("cell.urdf", "part.urdf", "part.srdf", "camera.xml", "camera_info.yaml"):
+        shutil.copy(EXAMPLE / name, tmp_path / name)
+    text = "".join(line for line in (EXAMPLE / "setup.yaml").read_text().splitlines(True)
+                   if not line.startswith("  camera_intrinsics: camera.xml") and "# the frame of the images" not in line)
+    (tmp_path / "setup.yaml").write_text(text)
+    views = read_setup(tmp_path / "setup.yaml").board_views
+    assert Path(views.camera_intrinsics) == tmp_path / "camera_info.yaml"
+    assert views.optical_frame == "camera_color_optical_frame"
+    (tmp_path / "setup.yaml").write_text(text.replace("  camera_intrinsics: camera_info.yaml", ""))
+    with pytest.raises(SetupError, match="board_views has no camera_intrinsics"):
+        read_setup(tmp_path / "setup.yaml")

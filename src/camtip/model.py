@@ -167,12 +167,12 @@ class BoardViews:
         robot base (the URDF root frame), m.
     camera_intrinsics : str
         The intrinsics file (ViSP XML, ROS ``camera_info`` YAML or OpenCV YAML), resolved
-        against the setup file's folder.
+        against the setup file's folder; by default ``cell.camera_intrinsics``.
     start_configuration : ndarray, shape (nv,), or None
         Joint values (rad, m; the model's joint order) the robot starts from.
     optical_frame : str or None
         The URDF frame the images are taken in (the camera's optical frame: ``z`` forward,
-        ``x`` right, ``y`` down); None: ``robot_model.camera_frame``.
+        ``x`` right, ``y`` down); by default ``cell.optical_frame``; None: ``robot_model.camera_frame``.
     image_margin_px : float
         Every board corner must be at least this far inside the image, pixels.
     distances_m : ndarray, shape (D,)
@@ -189,7 +189,7 @@ class BoardViews:
     """
 
     bMo: np.ndarray
-    camera_intrinsics: str
+    camera_intrinsics: str | None
     start_configuration: np.ndarray | None = None
     optical_frame: str | None = None
     image_margin_px: float = 20.0

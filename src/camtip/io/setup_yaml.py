@@ -22,8 +22,8 @@
       start_configuration: [q1, ..., qn]   # optional: the inverse kinematics' first start
     board_views:                           # optional, needs robot_model: camtip plan --board-views
       board_in_base: {translation_m: [x, y, z], quaternion_xyzw: [qx, qy, qz, qw]}  # or rpy
-      camera_intrinsics: camera.xml        # ViSP XML, ROS camera_info or OpenCV YAML
-      optical_frame: camera_color_optical_frame   # optional: the URDF frame of the images
+      camera_intrinsics: camera.xml        # ViSP XML, ROS camera_info or OpenCV YAML (default: cell's)
+      optical_frame: camera_color_optical_frame   # optional: the URDF frame of the images (default: cell's)
       start_configuration: [q1, ..., qn]   # optional: where the robot starts
       image_margin_px: 20                  # optional: corners this far inside the image (and the detector window)
       distance_range_m: [0.4, 0.7]         # optional: or distances_m: [0.4, 0.55, 0.7]
@@ -328,17 +328,17 @@ def _board_views(top: _Section) -> BoardViews:
     _needs_robot_model(top, "board_views")
     section.check_keys({"board_in_base", "camera_intrinsics", "optical_frame", "start_configuration",
                         "image_margin_px", "distance_range_m", "distances_m", "max_tilt_deg", "max_roll_deg",
-                        "corner_noise_px"}, {"board_in_base", "camera_intrinsics"})
-    intrinsics = section.mapping["camera_intrinsics"]
-    if not isinstance(intrinsics, str) or not intrinsics.strip():
+                        "corner_noise_px"}, {"board_in_base"})
+    intrinsics = section.mapping.get("camera_intrinsics")
+    if intrinsics is not None and (not isinstance(intrinsics, str) or not intrinsics.strip()):
         raise SetupError("board_views.camera_intrinsics is not a file name", path=top.path,
                          line=section.line("camera_intrinsics"),
                          expected="a path (relative to the setup file) to camera.xml, camera_info.yaml or an "
                                   "OpenCV YAML", found=_found(intrinsics))
     values: dict[str, Any] = dict(
         bMo=_pose_section(section.section("board_in_base"), "translation_m"),
-        camera_intrinsics=str(Path(top.path).parent / intrinsics), start_configuration=_start_configuration(section),
-        line=top.line("board_views"))
+        camera_intrinsics=None if intrinsics is None else str(Path(top.path).parent / intrinsics),
+        start_configuration=_start_configuration(section), line=top.line("board_views"))
     if "optical_frame" in section.mapping:
         values["optical_frame"] = str(section.mapping["optical_frame"])
     for key, name in (("image_margin_px", "image_margin_px"), ("corner_noise_px", "corner_noise_px")):
@@ -355,6 +355,18 @@ def _board_views(top: _Section) -> BoardViews:
     if distances is not None:
         values["distances_m"] = distances
     return BoardViews(**values)
+
+
+def _board_views_from_cell(views: BoardViews, cell: Cell, top: _Section) -> None:
+    """``board_views.camera_intrinsics`` and ``optical_frame`` default to the ``cell`` section's."""
+    if views.camera_intrinsics is None:
+        if cell.intrinsics is None:
+            raise SetupError("board_views has no camera_intrinsics", path=top.path, line=top.line("board_views"),
+                             expected="board_views.camera_intrinsics or cell.camera_intrinsics (a camera.xml, "
+                                      "camera_info.yaml or OpenCV YAML)", found="neither")
+        views.camera_intrinsics = cell.intrinsics.source
+    if views.optical_frame is None:
+        views.optical_frame = cell.optical_frame
 
 
 def _wrong(section: _Section, key: str, expected: str, value: Any = None) -> SetupError:
@@ -552,6 +564,8 @@ def read_setup(path: str | Path, *, purpose: str = "solve") -> Setup:
         setup.board_views = _board_views(top)
     if "cell" in top.mapping:
         setup.cell = _cell(top)
+    if setup.board_views is not None:
+        _board_views_from_cell(setup.board_views, setup.cell, top)
     for key in ("hole_in_part_std_m", "tooltip_nominal_std_m"):
         if key in top.mapping:
             setattr(setup, key, top.positive(key, None))

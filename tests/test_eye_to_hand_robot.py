@@ -124,7 +124,8 @@ def test_a_camera_joint_not_hanging_from_the_base_is_refused(tmp_path, keys, mes
     assert not out.exists()
 
 
-def test_robot_outputs_without_eye_to_hand_are_refused_before_solving(tmp_path, capsys):
+def test_a_fixed_camera_without_eye_to_hand_is_refused_before_solving(tmp_path, capsys):
+    """Eye-in-hand handeye writes the camera joint under the end effector: a camera on a stand is refused (exit 2)."""
     folder, setup, _, _ = _cell(tmp_path, "stand_camera_link")
     assert main(["handeye", str(folder), "--setup", str(setup), "--write-urdf", str(tmp_path / "x.urdf")]) == 2
     assert "--eye-to-hand" in capsys.readouterr().err

@@ -129,15 +129,20 @@ def verify(check_paths: list[str | Path] | str | Path, result_path: str | Path, 
     return verification
 
 
+HANDEYE_KINDS = ("handeye", "eye_to_hand")
+"""The result kinds of ``camtip handeye``: their robot outputs are the camera joint and the board."""
+
+
 def robot_outputs(result: CalibrationResult):
     """The joint origins and snippets that put ``result`` into the setup's robot model.
 
     Returns
     -------
-    camtip.robot.outputs.RobotOutputs or camtip.robot.outputs.FixedCameraOutputs
+    camtip.robot.outputs.RobotOutputs or camtip.robot.outputs.HandEyeOutputs
         ``camera_origin``/``tooltip_origin`` (new joint origins, parent link -> child link),
-        ``urdf_bytes()``, ``camera_yaml()``, ``xacro_args()``, ``tf_command()``; eye-to-hand: the
-        camera joint from the base or world link, ``board_snippet()`` (``eMo``), no tooltip.
+        ``urdf_bytes()``, ``camera_yaml()``, ``xacro_args()``, ``tf_command()``; ``camtip handeye``:
+        the camera joint from the end effector (eye-in-hand) or from the base or world link
+        (eye-to-hand), ``board_snippet()`` (``bMo`` or ``eMo``), no tooltip.
 
     Raises
     ------
@@ -154,10 +159,11 @@ def robot_outputs(result: CalibrationResult):
     if not result.determined:
         raise NotDeterminedError("the data do not determine the answer, so nothing is written to the robot model: "
                                  + "; ".join(result.undetermined_reasons))
-    if result.robot_outputs is None and result.kind == "eye_to_hand":
-        from .robot.outputs import fixed_camera_outputs
+    if result.robot_outputs is None and result.kind in HANDEYE_KINDS:
+        from .robot.outputs import handeye_outputs
 
-        result.robot_outputs = fixed_camera_outputs(setup.robot, result.camera.aMb, result.target.aMb)
+        result.robot_outputs = handeye_outputs(setup.robot, result.camera.aMb, result.target.aMb,
+                                               eye_to_hand=result.kind == "eye_to_hand")
     elif result.robot_outputs is None:
         from .robot.outputs import robot_outputs as compute
 
@@ -224,18 +230,19 @@ def write_robot_snippets(result: CalibrationResult, *, camera_yaml: str | Path |
     ``xacro_args``: ``tip_offset_x:=.. tip_offset_y:=.. tip_offset_z:=..`` relative to the
     model's nominal tooltip (not for eye-to-hand, which calibrates no tooltip); ``tf_command``: one
     ``ros2 run tf2_ros static_transform_publisher`` line (the camera joint's parent to its child);
-    ``board_snippet`` (eye-to-hand only): the URDF joint of the board on the end effector. Each is
-    written atomically; returns the paths written.
+    ``board_snippet`` (``camtip handeye`` only): the URDF joint of the board, fixed to the base link
+    (eye-in-hand) or on the end effector (eye-to-hand). Each is written atomically; returns the paths
+    written.
 
     Raises
     ------
     InputError
-        ``xacro_args`` for eye-to-hand, ``board_snippet`` for a camera on the end effector.
+        ``xacro_args`` for a hand-eye result, ``board_snippet`` for a ``camtip solve`` result.
     """
-    fixed = result.kind == "eye_to_hand"
-    for path, given, option, why in ((xacro_args, fixed, "--write-xacro-args", "eye-to-hand calibrates no tooltip"),
-                                     (board_snippet, not fixed, "--write-board-snippet",
-                                      "the board is on the flange only with --eye-to-hand")):
+    handeye_kind = result.kind in HANDEYE_KINDS
+    for path, given, option, why in ((xacro_args, handeye_kind, "--write-xacro-args", "hand-eye calibrates no tooltip"),
+                                     (board_snippet, not handeye_kind, "--write-board-snippet",
+                                      "only camtip handeye estimates a board")):
         if path is not None and given:
             raise InputError(f"{option}: {why}", path=str(path), expected="the outputs of this configuration "
                              "(docs/handeye.md)", found=option)
@@ -278,8 +285,9 @@ def truth_to_dict(simulation) -> dict:
 def load_handeye_setup(setup_path: str | Path | None, configuration: str = "eye_in_hand") -> Setup | None:
     """The optional setup of ``camtip handeye``: noise model and camera prior, every key optional.
 
-    With a ``robot_model`` the camera nominal comes from it: ``eMc`` for ``"eye_in_hand"``, ``bMc``
-    (the camera joint hanging from the base or world link) for ``"eye_to_hand"``.
+    With a ``robot_model`` the camera nominal comes from it: ``eMc`` (the camera joint hanging from the
+    end effector) for ``"eye_in_hand"``, ``bMc`` (the camera joint hanging from the base or world link)
+    for ``"eye_to_hand"``; ``camera_joint`` may be omitted (found above ``camera_frame``).
     """
     if setup_path is None:
         return None
@@ -287,7 +295,7 @@ def load_handeye_setup(setup_path: str | Path | None, configuration: str = "eye_
     if setup.robot_model is not None:
         from .robot.model import resolve_setup
 
-        resolve_setup(setup, configuration)
+        resolve_setup(setup, configuration, purpose="handeye")
     return setup
 
 
@@ -360,8 +368,8 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     else:
         result = calibrate(measurements, setup, configuration=configuration)
     result.images = images
-    if configuration == "eye_to_hand" and setup is not None and setup.robot is not None and result.determined:
-        robot_outputs(result)  # the camera joint from the base: the summary and the JSON print it
+    if setup is not None and setup.robot is not None and result.determined:
+        robot_outputs(result)  # the model's camera joint: the summary and the JSON print it
     return result
 
 

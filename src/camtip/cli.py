@@ -30,20 +30,23 @@ def _add_solve(subparsers) -> None:
     parser.set_defaults(run=_run_solve)
 
 
-def _add_robot_flags(parser, eye_to_hand: bool = False) -> None:
+def _add_robot_flags(parser, handeye: bool = False) -> None:
     group = parser.add_argument_group("robot model out (the setup needs a robot_model section"
-                                      + ("; camtip handeye: with --eye-to-hand)" if eye_to_hand else ")"))
-    group.add_argument("--write-urdf", metavar="OUT", help="a copy of the URDF with the camera and tooltip "
-                       "joint origins calibrated (nothing else changes)")
+                                      + ("; the camera joint hangs from the end effector, with --eye-to-hand from "
+                                         "the base or world link)" if handeye else ")"))
+    group.add_argument("--write-urdf", metavar="OUT", help="a copy of the URDF with the camera "
+                       + ("joint origin" if handeye else "and tooltip joint origins") + " calibrated (nothing else changes)")
     group.add_argument("--in-place", action="store_true", help="write the URDF over the input, keeping a .bak")
     group.add_argument("--write-camera-yaml", metavar="OUT", help="camera: {x, y, z, roll, pitch, yaw} of the camera joint")
-    if not eye_to_hand:  # eye-to-hand calibrates no tooltip
+    if not handeye:  # hand-eye calibrates no tooltip
         group.add_argument("--write-xacro-args", metavar="OUT", help="tip_offset_x/y/z:=.. relative to the model's "
                                                                      "tooltip")
-    group.add_argument("--write-tf-command", metavar="OUT", help="a ROS 2 static_transform_publisher command line")
-    if eye_to_hand:
+    group.add_argument("--write-tf-command", metavar="OUT", help="a ROS 2 static_transform_publisher command line "
+                       "(the camera joint's parent to its child)")
+    if handeye:
         group.add_argument("--write-board-snippet", metavar="OUT",
-                           help="the URDF joint of the board on the end effector (eMo)")
+                           help="the URDF joint of the board: fixed to the robot base (bMo), with --eye-to-hand on "
+                                "the end effector (eMo)")
 
 
 def _robot_files(args) -> list:
@@ -143,7 +146,7 @@ def _add_handeye(subparsers) -> None:
                         help="the camera fixed in the cell, the board on the end effector: estimate the camera in "
                              "the robot base (bMc) and the board on the end effector (eMo), from pose files or "
                              "images (--board)")
-    _add_robot_flags(parser, eye_to_hand=True)
+    _add_robot_flags(parser, handeye=True)
     images = parser.add_argument_group("from the images (image-%%d.png paired with the robot pose files; "
                                        "pose_cPo files are then ignored)")
     _add_board_flags(images)
@@ -259,7 +262,7 @@ def _check_out_intrinsics(args) -> None:
 
 
 def _check_handeye_robot_files(args) -> list:
-    """The robot-model outputs of ``camtip handeye``, refused without --eye-to-hand."""
+    """The robot-model outputs of ``camtip handeye``; refused (before solving) without a robot_model in the setup."""
     from .errors import InputError
 
     robot_files = [args.write_urdf, args.write_camera_yaml, args.write_tf_command, args.write_board_snippet]
@@ -267,10 +270,9 @@ def _check_handeye_robot_files(args) -> list:
                                       ("--write-camera-yaml", args.write_camera_yaml),
                                       ("--write-tf-command", args.write_tf_command),
                                       ("--write-board-snippet", args.write_board_snippet)) if value]
-    if asked and not args.eye_to_hand:
-        raise InputError(f"{', '.join(asked)}: camtip handeye writes the robot model with --eye-to-hand (the camera "
-                         "fixed in the cell)", expected="--eye-to-hand, or camtip solve's robot outputs for a camera "
-                         "on the end effector", found=" ".join(asked))
+    if asked and not args.setup:
+        raise InputError(f"{', '.join(asked)}: the robot model to write into is named by the setup",
+                         expected="--setup SETUP.yaml with a robot_model section", found="no --setup")
     return robot_files
 
 

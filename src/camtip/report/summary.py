@@ -215,7 +215,7 @@ def robot_model_lines(result) -> list[str]:
     """The calibrated joint origins and snippets (6 decimals); a sentence when not determined."""
     if not result.determined:
         return ["", "Nothing for the robot model: the data do not determine the answer (see NOT DETERMINED above)."]
-    if result.camera.parent == "base":
+    if result.camera.parent == "base" or hasattr(result.robot_outputs, "board_snippet"):  # camtip handeye's outputs
         return _fixed_camera_lines(result)
     if result.robot_outputs is None:
         lines = ["", "For the robot model:",
@@ -244,11 +244,14 @@ def robot_model_lines(result) -> list[str]:
 
 def _fixed_camera_lines(result) -> list[str]:
     """Eye-to-hand: the camera joint from the robot base (the model's, with a robot_model), the board on the
-    flange, and a static tf line from the base to the camera."""
+    flange, and a static tf line from the base to the camera; eye-in-hand ``camtip handeye`` with a robot_model:
+    the model's camera joint from the end effector, the board fixed to the base, the tf line."""
     from ..se3 import matrix_to_quaternion
 
     board = f"  board on the flange (parent: end effector, child: target)  {urdf_origin(result.target.aMb)}"
     outputs = result.robot_outputs
+    if result.camera.parent != "base":
+        board = f"  board fixed to the base (parent: robot base, child: target)  {urdf_origin(result.target.aMb)}"
     if outputs is not None:
         joint = outputs.camera_joint
         return ["", f"For the robot model {outputs.model.spec.urdf.name} (files written by --write-* carry full "

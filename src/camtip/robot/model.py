@@ -126,14 +126,15 @@ def _check_names(spec: RobotModelSpec, document: UrdfDocument) -> None:
                              found=f'type="{joint.type}"')
 
 
-def _rigid_path(spec: RobotModelSpec, document: UrdfDocument, key: str) -> None:
+def _rigid_path(spec: RobotModelSpec, document: UrdfDocument, key: str,
+                expected: str = "only fixed joints between the two frames") -> None:
     """The frame ``key`` and the end effector must be linked by fixed joints only."""
     a, b = spec.end_effector_frame, getattr(spec, key)
     moving = _moving_between(document, a, b)
     if moving:
         raise spec.error(key, f"{b!r} is not rigidly attached to the end effector {a!r}: joint(s) "
                          + ", ".join(f"{j.name!r} ({j.type})" for j in moving) + " move between them",
-                         expected="only fixed joints between the two frames")
+                         expected=expected)
 
 
 def _check_below(spec: RobotModelSpec, document: UrdfDocument, frame_key: str, joint_key: str) -> None:
@@ -194,37 +195,46 @@ def _hole_from_srdf(spec: RobotModelSpec) -> np.ndarray:
     return se3.transform_points(oMl, handle.position)
 
 
+def _camera_joint(spec: RobotModelSpec, document: UrdfDocument, parents: tuple[str, ...], what: str) -> str:
+    """The fixed joint above the camera frame whose parent is one of ``parents`` (a link name; ``what`` names them).
+
+    Given as ``camera_joint``, it is checked; omitted, it is the first joint above ``camera_frame`` whose
+    parent is one of ``parents`` (the caller has checked that only fixed joints lie on that path), and
+    ``spec.camera_joint`` is set to it. Eye-to-hand: the base or world link; eye-in-hand ``camtip
+    handeye``: the end effector. Raises RobotModelError otherwise.
+    """
+    chain = document.joints_above(spec.camera_frame)
+    if spec.camera_joint is None:
+        found = next((j for j in chain if j.parent in parents), None)
+        if found is None:
+            raise spec.error("camera_frame", f"no joint above {spec.camera_frame!r} has {what} as its parent",
+                             expected="robot_model.camera_joint: <the fixed joint that holds the camera>",
+                             found=" <- ".join([spec.camera_frame] + [j.parent for j in chain]))
+        spec.camera_joint = found.name
+        return found.name
+    joint = document.joints[spec.camera_joint]
+    if joint.parent not in parents:
+        raise spec.error("camera_joint", f"the parent of {joint.name!r} is {joint.parent!r}, not {what}: its origin "
+                         "is not the camera's pose there", expected=f"a fixed joint whose parent is {what}",
+                         found=f"parent {joint.parent!r} ({document.path.name}, line {joint.line})")
+    return joint.name
+
+
 def _fixed_camera_joint(spec: RobotModelSpec, document: UrdfDocument) -> str:
     """Eye-to-hand: the fixed joint above the camera frame whose parent is the base (or world) link.
 
-    Given as ``camera_joint``, it is checked; omitted, it is the first joint above ``camera_frame`` whose
-    parent is the base or the root, through fixed joints only. Raises RobotModelError otherwise.
+    Only fixed joints may lie between the base and the camera frame; then :func:`_camera_joint`.
     """
     base, root = spec.base_frame or document.root, document.root
-    anchors = {base, root}
-    chain = document.joints_above(spec.camera_frame)
     moving = _moving_between(document, base, spec.camera_frame)
     if moving:
+        chain = document.joints_above(spec.camera_frame)
         raise spec.error("camera_frame", f"{spec.camera_frame!r} moves with the robot: joint(s) "
                          + ", ".join(f"{j.name!r} ({j.type})" for j in moving) + f" lie between it and the base {base!r}",
                          expected="a camera fixed in the cell (only fixed joints from the base to the camera frame); "
                                   "a camera on the end effector is calibrated without --eye-to-hand",
                          found=" <- ".join([spec.camera_frame] + [j.parent for j in chain][:6]))
-    if spec.camera_joint is None:
-        found = next((j for j in chain if j.parent in anchors), None)
-        if found is None:
-            raise spec.error("camera_frame", f"no joint above {spec.camera_frame!r} has the base {base!r} or the "
-                             f"world {root!r} as its parent", expected="robot_model.camera_joint: <the fixed joint "
-                             "that holds the camera>", found=" <- ".join([spec.camera_frame] + [j.parent for j in chain]))
-        spec.camera_joint = found.name
-        return found.name
-    joint = document.joints[spec.camera_joint]
-    if joint.parent not in anchors:
-        raise spec.error("camera_joint", f"the parent of {joint.name!r} is {joint.parent!r}, not the base {base!r} "
-                         f"or the world {root!r}: its origin is not the camera's pose in the cell",
-                         expected="a fixed joint whose parent is the base or world link",
-                         found=f"parent {joint.parent!r} ({document.path.name}, line {joint.line})")
-    return joint.name
+    return _camera_joint(spec, document, (base, root), f"the base {base!r} or the world {root!r}")
 
 
 def _moving_between(document: UrdfDocument, a: str, b: str) -> list:
@@ -241,12 +251,24 @@ def _check_fixed_camera(spec: RobotModelSpec, document: UrdfDocument) -> None:
     _refuse_moving(spec, document, "camera_joint", ("end_effector_frame", "base_frame"))
 
 
-def load_robot_model(spec: RobotModelSpec, configuration: str = "eye_in_hand") -> RobotModel:
+def _check_hand_camera(spec: RobotModelSpec, document: UrdfDocument) -> None:
+    """Eye-in-hand ``camtip handeye``: the camera joint hangs from the end effector and moves neither it nor the
+    tooltip; only fixed joints between the end effector and the camera frame."""
+    _rigid_path(spec, document, "camera_frame", expected="a camera on the end effector (only fixed joints between "
+                "the two frames); a camera fixed in the cell is calibrated with --eye-to-hand")
+    _camera_joint(spec, document, (spec.end_effector_frame,), f"the end effector {spec.end_effector_frame!r}")
+    _check_below(spec, document, "camera_frame", "camera_joint")
+    _refuse_moving(spec, document, "camera_joint", ("end_effector_frame", "tooltip_frame"))
+
+
+def load_robot_model(spec: RobotModelSpec, configuration: str = "eye_in_hand", purpose: str = "solve") -> RobotModel:
     """Read and check the URDF (and SRDF) that a setup names.
 
     With ``configuration="eye_to_hand"`` the camera is fixed in the cell: its joint (found above
     ``camera_frame`` when the setup names none) must hang from the base or world link, with
-    only fixed joints from the base to the camera.
+    only fixed joints from the base to the camera. With ``purpose="handeye"`` (eye-in-hand) only the
+    camera is checked: its joint (found above ``camera_frame`` when the setup names none) must hang
+    from the end effector; no tooltip or SRDF is read.
 
     Raises
     ------
@@ -259,8 +281,8 @@ def load_robot_model(spec: RobotModelSpec, configuration: str = "eye_in_hand") -
     """
     document = read_urdf(spec.urdf)
     _check_names(spec, document)
-    if configuration == "eye_to_hand":
-        _check_fixed_camera(spec, document)
+    if configuration == "eye_to_hand" or purpose == "handeye":
+        (_check_fixed_camera if configuration == "eye_to_hand" else _check_hand_camera)(spec, document)
         return RobotModel(spec, document, link_placements(document))
     _check_tree(spec, document)
     model = RobotModel(spec, document, link_placements(document))
@@ -285,22 +307,23 @@ def _camera_nominal(setup, aMc: np.ndarray, where: str) -> None:
         f"{1e3 * np.linalg.norm(gap[:3, 3]):.2f} mm and {np.degrees(se3.rotation_angle(gap[:3, :3])):.3f} deg"))
 
 
-def resolve_setup(setup, configuration: str = "eye_in_hand") -> RobotModel:
+def resolve_setup(setup, configuration: str = "eye_in_hand", purpose: str = "solve") -> RobotModel:
     """Fill a setup's missing nominal values from its ``robot_model`` and attach the model.
 
     ``setup.eMc_nominal``, ``setup.tooltip_nominal`` and ``setup.hole_in_part`` that are NaN
     (absent from the file) are taken from the model; explicit ones win, with a warning
     appended to ``setup.warnings``. Sets ``setup.robot``. With ``configuration="eye_to_hand"``
     the camera nominal is ``bMc``, the camera frame in the base link (:attr:`RobotModel.bMc_nominal`),
-    and no tooltip or hole is read.
+    and no tooltip or hole is read. With ``purpose="handeye"`` (eye-in-hand) likewise only the camera
+    nominal ``eMc`` is taken (no tooltip or hole: hand-eye calibrates neither).
 
     Raises
     ------
     RobotModelError, SetupError
         As :func:`load_robot_model`; or a value that neither the setup nor the model gives.
     """
-    if configuration == "eye_to_hand":
-        return _resolve_fixed_camera(setup)
+    if configuration == "eye_to_hand" or purpose == "handeye":
+        return _resolve_camera_only(setup, configuration)
     from ..errors import SetupError
 
     spec = parse_spec(setup.robot_model, setup.path)
@@ -324,15 +347,19 @@ def resolve_setup(setup, configuration: str = "eye_in_hand") -> RobotModel:
 
 
 
-def _resolve_fixed_camera(setup) -> RobotModel:
-    """Eye-to-hand: ``camera_nominal`` (``bMc``) from the model unless the setup gives it; ``setup.robot`` set."""
+def _resolve_camera_only(setup, configuration: str) -> RobotModel:
+    """``camtip handeye``: ``camera_nominal`` from the model unless the setup gives it (``bMc`` eye-to-hand, ``eMc``
+    eye-in-hand); ``camera_joint`` may be omitted (found in the model); ``setup.robot`` set."""
     from .spec import REQUIRED_KEYS
 
     spec = parse_spec(setup.robot_model, setup.path, required=tuple(k for k in REQUIRED_KEYS if k != "camera_joint"))
-    model = load_robot_model(spec, "eye_to_hand")
-    _camera_nominal(setup, model.bMc_nominal, f"{spec.camera_frame} in {model.base_frame}")
+    model = load_robot_model(spec, configuration, purpose="handeye")
+    if configuration == "eye_to_hand":
+        _camera_nominal(setup, model.bMc_nominal, f"{spec.camera_frame} in {model.base_frame}")
+    else:
+        _camera_nominal(setup, model.eMc_nominal, f"{spec.camera_frame} in {spec.end_effector_frame}")
     if spec.tooltip_joint is not None:
-        setup.warnings.append(f"robot_model.tooltip_joint {spec.tooltip_joint!r} is left as it is: eye-to-hand "
+        setup.warnings.append(f"robot_model.tooltip_joint {spec.tooltip_joint!r} is left as it is: hand-eye "
                               "calibrates no tooltip")
     setup.robot = model
     return model

@@ -10,9 +10,11 @@ every other transform taken from the model, so that ``k`` lands where the calibr
 and nothing else moves. For the tooltip only a position is calibrated: the joint keeps its
 rotation ``aRr`` and its translation becomes ``inverse(eMa) @ e_t - aRr @ r_t``.
 
-Eye-to-hand (:class:`FixedCameraOutputs`): the camera is fixed in the cell, its joint hangs from the
-base or world link ``a``, and the calibration is ``bMc`` in the base link ``b``:
-``aMr_new = inverse(bMa) @ bMc @ inverse(rMc)``; the board on the flange (``eMo``) is a snippet.
+``camtip handeye`` (:class:`HandEyeOutputs`, :func:`handeye_outputs`): the same formula with the
+frame the camera is calibrated in. Eye-in-hand, the camera joint hangs from the end effector and
+the board fixed to the base link (``bMo``) is a snippet. Eye-to-hand, the camera is fixed in the
+cell, its joint hangs from the base or world link ``a``, and the calibration is ``bMc`` in the base
+link ``b``: ``aMr_new = inverse(bMa) @ bMc @ inverse(rMc)``; the board on the flange (``eMo``) is a snippet.
 """
 
 from __future__ import annotations
@@ -164,48 +166,64 @@ class RobotOutputs(CameraJointOutputs):
 
 
 @dataclass
-class FixedCameraOutputs(CameraJointOutputs):
-    """Eye-to-hand: the camera joint from the base (or world) link, and the board on the flange.
+class HandEyeOutputs(CameraJointOutputs):
+    """``camtip handeye``: the camera joint under the frame the camera is calibrated in, and the board as a snippet.
+
+    Eye-in-hand: the camera joint hangs from the end effector (``aMc`` is ``eMc``) and the board is fixed
+    to the base link (``board_pose`` is ``bMo``). Eye-to-hand: the camera joint hangs from the base or
+    world link (``aMc`` is ``bMc``, in the base link) and the board is on the end effector (``eMo``).
 
     Attributes
     ----------
     model : RobotModel
     camera_origin : ndarray, shape (4, 4)
-        New origin ``aMr`` of the camera joint, whose parent ``a`` is the base or world link (m).
-    bMc : ndarray, shape (4, 4)
-        The calibrated camera frame in the base link (:attr:`RobotModel.base_frame`), m.
-    eMo : ndarray, shape (4, 4)
-        The calibrated board in the end-effector frame, m.
+        New origin ``aMr`` of the camera joint (child link in parent link, m).
+    reference : str
+        The link ``aMc`` is in: the end effector, or the base link (:attr:`RobotModel.base_frame`).
+    aMc : ndarray, shape (4, 4)
+        The calibrated camera frame in ``reference``, m.
+    board_parent : str
+        The link the board is fixed to: the base link (eye-in-hand) or the end effector (eye-to-hand).
+    board_pose : ndarray, shape (4, 4)
+        The calibrated board in ``board_parent``, m.
     """
 
-    bMc: np.ndarray
-    eMo: np.ndarray
+    reference: str
+    aMc: np.ndarray
+    board_parent: str
+    board_pose: np.ndarray
+
+    @property
+    def eye_to_hand(self) -> bool:
+        """True when the camera is fixed in the cell (its reference is not the end effector)."""
+        return self.reference != self.model.spec.end_effector_frame
 
     def placement_error(self, placements: dict[str, np.ndarray]) -> float:
-        """The gap (m, rad) of the camera frame of ``placements`` (in the base link) from the calibration."""
-        b = se3.inverse(placements[self.model.base_frame])
-        return float(np.abs(se3.inverse(self.bMc) @ b @ placements[self.model.spec.camera_frame] - np.eye(4)).max())
+        """The gap (m, rad) of the camera frame of ``placements`` (in ``reference``) from the calibration."""
+        a = se3.inverse(placements[self.reference])
+        return float(np.abs(se3.inverse(self.aMc) @ a @ placements[self.model.spec.camera_frame] - np.eye(4)).max())
 
     def board_snippet(self, name: str = "calibration_board") -> str:
-        """A URDF fixed joint (and its link) putting the board on the end effector: ``eMo`` (m, URDF rpy)."""
+        """A URDF fixed joint (and its link) putting the board in ``board_parent`` (m, URDF rpy)."""
         from .urdf_text import origin_attributes
 
-        xyz, rpy = origin_attributes(self.eMo)
-        end_effector = self.model.spec.end_effector_frame
-        return (f"<!-- camtip: the calibration board on the end effector (eMo); m, rad -->\n"
+        xyz, rpy = origin_attributes(self.board_pose)
+        where = "on the end effector (eMo)" if self.eye_to_hand else "fixed to the robot base (bMo)"
+        return (f"<!-- camtip: the calibration board {where}; m, rad -->\n"
                 f'<link name="{name}_link"/>\n<joint name="{name}_joint" type="fixed">\n'
-                f'  <parent link="{end_effector}"/>\n  <child link="{name}_link"/>\n'
+                f'  <parent link="{self.board_parent}"/>\n  <child link="{name}_link"/>\n'
                 f'  <origin xyz="{xyz}" rpy="{rpy}"/>\n</joint>\n')
 
     def to_dict(self) -> dict:
         """Keys of the result JSON: ``camera_joint_origin``, ``board_joint`` and ``robot_model``."""
         spec = self.model.spec
+        parent = "base or world link (eye-to-hand)" if self.eye_to_hand else "end effector (eye-in-hand)"
         return {
             "camera_joint_origin": self._origin_text(),
             "board_joint": self.board_snippet(),
             "robot_model": {
-                "description": "new origin (child link in parent link) of the camera joint, whose parent is the "
-                               "base or world link (eye-to-hand)",
+                "description": f"new origin (child link in parent link) of the camera joint, whose parent is the "
+                               f"{parent}",
                 "urdf": str(spec.urdf), "base_frame": self.model.base_frame, "camera_frame": spec.camera_frame,
                 "end_effector_frame": spec.end_effector_frame, "joints": self._joint_dicts(),
                 "static_transform_publisher": self.tf_command(),
@@ -256,11 +274,17 @@ def robot_outputs(model: RobotModel, eMc: np.ndarray, tooltip_e: np.ndarray, too
                         {f"tip_offset_{axis}": float(v) for axis, v in zip("xyz", offsets)})
 
 
-def fixed_camera_outputs(model: RobotModel, bMc: np.ndarray, eMo: np.ndarray) -> FixedCameraOutputs:
-    """Eye-to-hand: the camera joint's origin that puts the camera frame at ``bMc`` in the base link (4x4, m),
-    ``aMr_new = inverse(bMa) @ bMc @ inverse(rMc)``; ``eMo`` (4x4, m) the board on the end effector."""
-    origin = calibrated_joint_origin(model, model.spec.camera_joint, bMc, model.spec.camera_frame, model.base_frame)
-    return FixedCameraOutputs(model, origin, np.asarray(bMc), np.asarray(eMo))
+def handeye_outputs(model: RobotModel, aMc: np.ndarray, board_pose: np.ndarray, eye_to_hand: bool) -> HandEyeOutputs:
+    """``camtip handeye``: the camera joint's origin that puts the camera frame at ``aMc`` (4x4, m), and the board.
+
+    Eye-in-hand: ``aMc`` is ``eMc`` in the end effector and ``board_pose`` is ``bMo`` in the base link;
+    eye-to-hand: ``aMc`` is ``bMc`` in the base link and ``board_pose`` is ``eMo`` on the end effector.
+    The joint's new origin is ``inverse(eMa) @ aMc @ inverse(rMc)`` with ``e`` that reference frame.
+    """
+    end_effector, base = model.spec.end_effector_frame, model.base_frame
+    reference, board_parent = (base, end_effector) if eye_to_hand else (end_effector, base)
+    origin = calibrated_joint_origin(model, model.spec.camera_joint, aMc, model.spec.camera_frame, reference)
+    return HandEyeOutputs(model, origin, reference, np.asarray(aMc), board_parent, np.asarray(board_pose))
 
 
 def verify_urdf(outputs: CameraJointOutputs, data: bytes) -> None:

@@ -33,11 +33,12 @@ def _pose(entry: dict) -> np.ndarray:
     return se3.pose_from_translation_quaternion(np.array(entry["translation"]), np.array(entry["quaternion_xyzw"]))
 
 
-def _cell(tmp_path, frame: str, bMe=None, seed: int = 5, **keys):
-    """Eye-in-hand pose files with the board poses in ``frame`` (ref_camera_link or the optical frame below it);
-    the URDF's camera joint is the published nominal, the truth off it by the mounting tolerance."""
+def _cell(tmp_path, frame: str, bMe=None, seed: int = 5, poses_in: str | None = None, **keys):
+    """Eye-in-hand pose files with the board poses in ``poses_in`` (default ``frame``: ref_camera_link or the optical
+    frame below it); the URDF's camera joint is the published nominal, the truth off it by the mounting tolerance."""
     (tmp_path / "cell.urdf").write_text(fx.cell_urdf())
-    rMk = se3.inverse(_placements(fx.cell_urdf())["ref_camera_link"]) @ _placements(fx.cell_urdf())[frame]
+    placements = _placements(fx.cell_urdf())
+    rMk = se3.inverse(placements["ref_camera_link"]) @ placements[poses_in or frame]
     rng = np.random.default_rng(seed)
     simulation = simulate_hand_eye(12, rng)
     if bMe is None:
@@ -69,6 +70,7 @@ def test_the_patched_urdf_puts_the_camera_where_the_calibration_says(tmp_path, f
     printed = capsys.readouterr().out
     assert f"joint ref_camera_joint (ref_camera_link in {END_EFFECTOR})" in printed
     document = json.loads(result.read_text())
+    assert not [w for w in document["warnings"] if "turned" in w]
     eMc = _pose(document["camera_in_end_effector"])
     after, before = _placements(out.read_text()), _placements((tmp_path / "cell.urdf").read_text())
     assert np.abs(se3.inverse(after[END_EFFECTOR]) @ after[frame] - eMc).max() < EXACT
@@ -143,3 +145,14 @@ def test_robot_outputs_without_a_setup_are_refused(tmp_path, capsys):
     out = tmp_path / "board.urdf"
     assert main(["handeye", str(folder), "--write-board-snippet", str(out)]) == 2
     assert "robot_model" in capsys.readouterr().err and not out.exists()
+
+
+def test_board_poses_in_another_frame_than_camera_frame_are_warned(tmp_path, capsys):
+    """Board poses in the optical frame (as images give them) with camera_frame the camera link: the estimate is
+    turned 120 deg from the model's camera frame, and the warning says which frame the poses must be in."""
+    folder, setup, _, _ = _cell(tmp_path, "ref_camera_link", poses_in="camera_color_optical_frame")
+    result = tmp_path / "r.json"
+    assert main(["handeye", str(folder), "--setup", str(setup), "--json", str(result)]) == 0
+    assert "turned 120." in capsys.readouterr().out
+    [warning] = [w for w in json.loads(result.read_text())["warnings"] if "turned" in w]
+    assert "'ref_camera_link'" in warning and "optical frame as camera_frame" in warning

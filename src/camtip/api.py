@@ -369,8 +369,22 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
         result = calibrate(measurements, setup, configuration=configuration)
     result.images = images
     if setup is not None and setup.robot is not None and result.determined:
-        robot_outputs(result)  # the model's camera joint: the summary and the JSON print it
+        _warn_camera_frame(result, robot_outputs(result))  # the summary and the JSON print it
     return result
+
+
+def _warn_camera_frame(result: CalibrationResult, outputs) -> None:
+    """A warning when the calibrated camera frame is turned far from the model's: the board poses are likely in
+    another frame than ``robot_model.camera_frame`` (images: the optical frame)."""
+    from .robot.outputs import FRAME_MIXUP_ROTATION_RAD
+
+    angle = outputs.rotation_from_model()
+    if angle > FRAME_MIXUP_ROTATION_RAD:
+        frame = outputs.model.spec.camera_frame
+        result.add_warning("camera_frame", f"the calibrated camera frame is turned {np.rad2deg(angle):.1f} deg from "
+                           f"the model's robot_model.camera_frame {frame!r}: the board poses are likely in another "
+                           "frame (pose_cPo files must be in that frame; with images, name the camera's optical "
+                           f"frame as camera_frame); the robot outputs put {frame!r} at the estimate")
 
 
 def _handeye_measurements(folder, board, camera_path, refine: bool = False):

@@ -27,7 +27,7 @@ class CalibrationWarning(str):
     ``input`` (the readers), ``setup``, ``gross_errors``, ``outlier_share``,
     ``few_measurements``, ``iteration_cap``, ``noise_estimated``, ``noise_model``,
     ``camera_shift``, ``tooltip_disagreement``, ``tooltip_spread``, ``unobservable``,
-    ``camera_uncertain``, ``start_far``, ``images``.
+    ``camera_uncertain``, ``start_far``, ``images``, ``camera_frame``.
     """
 
     code: str

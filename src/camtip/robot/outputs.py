@@ -31,6 +31,10 @@ from .urdf_text import edit_joint_origins, format_number
 VERIFY_TOLERANCE_M = 1e-9
 """A written URDF must place the calibrated frames this close (m, and rad for rotations)."""
 
+FRAME_MIXUP_ROTATION_RAD = np.deg2rad(45.0)
+"""``camtip handeye``: a camera frame turned this far from the model's is likely another frame (the board poses
+of images are in the optical frame; a camera link differs from it by 90 deg or more), not a mounting error."""
+
 
 @dataclass
 class CameraJointOutputs:
@@ -197,6 +201,11 @@ class HandEyeOutputs(CameraJointOutputs):
     def eye_to_hand(self) -> bool:
         """True when the camera is fixed in the cell (its reference is not the end effector)."""
         return self.reference != self.model.spec.end_effector_frame
+
+    def rotation_from_model(self) -> float:
+        """The angle (rad) between the calibrated camera frame and the model's (both in ``reference``)."""
+        aMc_model = self.model.pose(self.reference, self.model.spec.camera_frame)
+        return float(se3.rotation_angle(aMc_model[:3, :3].T @ self.aMc[:3, :3]))
 
     def placement_error(self, placements: dict[str, np.ndarray]) -> float:
         """The gap (m, rad) of the camera frame of ``placements`` (in ``reference``) from the calibration."""

@@ -39,7 +39,7 @@ Eye-to-hand (``--eye-to-hand --seeds 20``): ``camtip simulate --eye-to-hand --im
 robot's given (its true 0.5 mm / 0.5 mrad): the mean NEES of the camera in the base and the fraction of
 seeds whose camera lies within 3 sigma (chi-square(6) below 20.06, its 0.9973 quantile).
 
-Compare: ... bench/handeye_images.py --compare [--seeds 5] [--robot-noise M RAD] [--known-robot-noise]
+Compare: ... bench/handeye_images.py --compare [--seeds 5] [--robot-noise M RAD] [--known-robot-noise] [--only aprilgrid chessboard8x6]
 """
 
 from __future__ import annotations
@@ -222,8 +222,8 @@ def eye_to_hand_rows(seeds: int, poses: int) -> None:
 
 
 def handeye_errors(folder: Path, record: dict, board: BoardSpec, *, known_noise: bool = False
-                   ) -> tuple[np.ndarray, float]:
-    """The hand-eye ``eMc`` error twist (6,) against the truth and its NEES with the reported covariance.
+                   ) -> tuple[np.ndarray, float, np.ndarray]:
+    """The hand-eye ``eMc`` error twist (6,) against the truth, its NEES and the reported covariance (6, 6).
 
     ``known_noise``: a setup gives the simulated robot noise (``robot_pose_noise``); else
     every noise is estimated from the data (what a user without a setup gets).
@@ -237,39 +237,66 @@ def handeye_errors(folder: Path, record: dict, board: BoardSpec, *, known_noise:
         setup.write_text(f"robot_pose_noise:\n  translation_m: {translation}\n  rotation_rad: {rotation}\n")
     result = handeye(folder, board=board, setup_path=setup)
     xi = se3.log_se3(se3.inverse(result.camera.aMb) @ np.array(record["eMc"]))
-    return xi, float(xi @ np.linalg.solve(result.camera.covariance, xi))
+    return xi, float(xi @ np.linalg.solve(result.camera.covariance, xi)), result.camera.covariance
 
 
-def compare(seeds: int, poses: int, seed: int, known_noise: bool = False, **noise) -> None:
-    """The table of ``--compare`` (module notes)."""
+def view_figures(data, board: BoardSpec) -> np.ndarray:
+    """Per view (V, 4): the features' RMS distance from their centroid (px), the board pose's standard
+    deviation along the optical axis at the pattern's centre (mm) and of its tilt (mrad, the largest
+    across the axis), and the pixel noise (px)."""
+    centre = np.r_[(board.extent()[0] + board.extent()[1]) / 2, 0.0]
+    figures = []
+    for view in data.views:
+        spread = np.sqrt(np.mean(np.sum((view.image_points - view.image_points.mean(axis=0))**2, axis=1)))
+        lever = view.cMo[:3, :3] @ np.hstack([np.eye(3), -se3.skew(centre)])
+        depth = np.sqrt((lever @ view.covariance @ lever.T)[2, 2])
+        turn = view.cMo[:3, :3] @ view.covariance[3:, 3:] @ view.cMo[:3, :3].T
+        figures.append([spread, 1e3 * depth, 1e3 * np.sqrt(np.linalg.eigvalsh(turn[:2, :2])[-1]), view.pixel_sigma])
+    return np.array(figures)
+
+
+def compare(seeds: int, poses: int, seed: int, known_noise: bool = False, only=None, **noise) -> None:
+    """The table of ``--compare`` (module notes); ``only``: the targets to run (names of
+    :data:`TARGETS` or ``chessboard8x6``), the views still drawn to see every target whole."""
     targets = dict(TARGETS)
     boards = list(targets.values())
     rows = {}
-    for name, board in [*targets.items(), *((f"chessboard {b.columns}x{b.rows}", b) for b in SAME_COUNT.values()
-                                             if b is not BOARD)]:
-        nees, errors, camera_nees = [], [], []
+    candidates = [*targets.items(), *((f"chessboard{b.columns}x{b.rows}", b) for b in SAME_COUNT.values()
+                                      if b is not BOARD)]
+    for name, board in (c for c in candidates if only is None or c[0] in only):
+        nees, errors, camera_nees, predicted, figures = [], [], [], [], []
         for trial in range(seeds):
             with tempfile.TemporaryDirectory() as scratch:
                 record = write_dataset(Path(scratch), poses, seed + trial, board=board, boards=boards, **noise)
-                nees += board_nees(read_image_folder(Path(scratch), board), record)
-                xi, value = handeye_errors(Path(scratch), record, board, known_noise=known_noise)
+                data = read_image_folder(Path(scratch), board)
+                nees += board_nees(data, record)
+                figures.append(view_figures(data, board))
+                xi, value, covariance = handeye_errors(Path(scratch), record, board, known_noise=known_noise)
                 errors.append(xi)
                 camera_nees.append(value)
+                predicted.append([np.trace(covariance[:3, :3]), np.trace(covariance[3:, 3:])])
         errors = np.array(errors)
         rows[name] = (board, np.mean(nees), len(nees), 1e3 * np.sqrt(np.mean(np.sum(errors[:, :3]**2, axis=1))),
-                      1e3 * np.sqrt(np.mean(np.sum(errors[:, 3:]**2, axis=1))), np.mean(camera_nees))
+                      1e3 * np.sqrt(np.mean(np.sum(errors[:, 3:]**2, axis=1))), np.mean(camera_nees),
+                      1e3 * np.sqrt(np.mean(predicted, axis=0)), np.concatenate(figures).mean(axis=0))
     print(f"{seeds} datasets of {poses} poses per target (seeds {seed}..{seed + seeds - 1}), robot noise "
           f"{1e3 * noise['robot_noise'][0]:g} mm / {1e3 * noise['robot_noise'][1]:g} mrad "
           + ("given in a setup" if known_noise else "estimated with the rest"))
     print("| target | features | board-pose NEES (images) | eMc error mm | eMc error mrad | eMc NEES | "
           "chessboard, same features: mm, mrad |")
     print("|---|---:|---:|---:|---:|---:|---:|")
-    for name, (board, nees, images, mm, mrad, camera) in rows.items():
+    for name, (board, nees, images, mm, mrad, camera, _, _) in rows.items():
         same = SAME_COUNT.get(board.corner_count)
         reference = next((r for r in rows.values() if r[0] is same), None)
         versus = "-" if reference is None or same is board else f"{reference[3]:.3f}, {reference[4]:.3f}"
         print(f"| {board.describe()} | {board.corner_count} | {nees:.2f} ({images}) | {mm:.3f} | {mrad:.3f} | "
               f"{camera:.2f} | {versus} |")
+    print("\nThe same, as the covariances predict (means over the views and datasets):\n")
+    print("| target | feature spread (px) | pixel noise (px) | board depth sigma (mm) | board tilt sigma (mrad) | "
+          "eMc sigma mm | eMc sigma mrad |\n|---|---:|---:|---:|---:|---:|---:|")
+    for name, (board, *_, (mm, mrad), (spread, depth, tilt, sigma)) in rows.items():
+        print(f"| {board.describe()} | {spread:.1f} | {sigma:.3f} | {depth:.3f} | {tilt:.3f} | {mm:.3f} | "
+              f"{mrad:.3f} |")
 
 
 def main() -> None:
@@ -280,6 +307,8 @@ def main() -> None:
     parser.add_argument("--compare", action="store_true", help="every target, hand-eye results (module notes)")
     parser.add_argument("--seeds", type=int, help="--compare: datasets per target (default 5); --eye-to-hand: "
                                                   "datasets per row (default 20)")
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="--compare: just these targets (names of "
+                        "--target, or chessboard8x6)")
     parser.add_argument("--known-robot-noise", action="store_true",
                         help="--compare: give the robot noise in a setup (default: estimated from the data)")
     parser.add_argument("--blur", type=float, default=1.0, help="Gaussian blur sigma, px")
@@ -295,7 +324,8 @@ def main() -> None:
         return
     noise = {"blur_px": args.blur, "noise_grey": args.noise, "robot_noise": tuple(args.robot_noise)}
     if args.compare:
-        compare(args.seeds or 5, args.poses, args.seed, known_noise=args.known_robot_noise, **noise)
+        compare(args.seeds or 5, args.poses, args.seed, known_noise=args.known_robot_noise, only=args.only,
+                **noise)
         return
     board = TARGETS[args.target]
     with tempfile.TemporaryDirectory() as scratch:

@@ -15,10 +15,13 @@ least-squares fit gives
 
 with ``sigma^2 = sum(r^2) / (2M - 6)`` from the residuals ``r`` when not given. Features
 whose noise is correlated (marker corners, intersections of fitted edge lines:
-``Detection.feature_covariance = S``, the shape of their covariance ``sigma^2 S``) give
-the least-squares pose the covariance ``sigma^2 (J^T J)^-1 J^T S J (J^T J)^-1`` and
-``sigma^2 = sum(r^2) / tr((I - P) S)``, ``P = J (J^T J)^-1 J^T`` (the residuals' expected
-square is ``sigma^2 tr((I - P) S)``); with ``S = I`` these are the formulas above. ``J`` is
+``Detection.feature_covariance = S``, the shape of their covariance ``sigma^2 S``) are
+fitted by weighted least squares, ``min r^T S^-1 r`` (Gauss-Newton from OpenCV's pose,
+:func:`_weighted_refinement`): the best linear estimate, of covariance
+``sigma^2 (J^T S^-1 J)^-1``; the plain least-squares pose (OpenCV's) would have the larger
+``sigma^2 (J^T J)^-1 J^T S J (J^T J)^-1`` (on the AprilGrid's views about 1.4 times in
+depth, bench/handeye_images.py). Then ``sigma^2 = sum(r^2) / (tr S - tr(J (J^T S^-1 J)^-1 J^T))``,
+the residuals' expected square over ``sigma^2``; with ``S = I`` these are the formulas above. ``J`` is
 analytic: ``d p_c / d d = R [I, -[p_o]x]``, then the pinhole and OpenCV's distortion
 model (:func:`projection_jacobian`). A board seen face-on is far less certain along the
 optical axis (its distance rests on the board's apparent size) than across it.
@@ -62,11 +65,11 @@ class BoardPose:
     pixel_sigma : float
         The corner noise (pixels, per coordinate) the covariance assumes.
     information : ndarray, shape (6, 6)
-        ``J^T J`` (px^2 per unit twist), or with correlated features the inverse of the
-        sandwich (module notes): ``covariance = pixel_sigma^2 * inv(information)``.
+        ``J^T J`` (px^2 per unit twist), or with correlated features ``J^T S^-1 J`` (module
+        notes): ``covariance = pixel_sigma^2 * inv(information)``.
     freedom : float
-        What the residuals leave to estimate the noise: ``2M - 6``, or ``tr((I - P) S)``
-        with correlated features.
+        What the residuals leave to estimate the noise: ``2M - 6``, or
+        ``tr S - tr(J (J^T S^-1 J)^-1 J^T)`` with correlated features.
     """
 
     cMo: np.ndarray
@@ -79,7 +82,7 @@ class BoardPose:
 
     @property
     def degrees_of_freedom(self) -> float:
-        """``2M - 6`` (or ``tr((I - P) S)``): what the residuals leave to estimate the noise."""
+        """``2M - 6`` (or its correlated features' analogue): what the residuals leave to estimate the noise."""
         return self.freedom
 
     def with_pixel_sigma(self, pixel_sigma: float) -> BoardPose:
@@ -291,6 +294,8 @@ def board_pose(detection: Detection, intrinsics, *, pixel_sigma: float | None = 
         cMo = se3.make_pose(se3.exp_so3(rvec.reshape(3)), tvec.reshape(3))
         offset = predicted_features(cMo, detection, intrinsics) - project_points(cMo, object_points, intrinsics)
         targets = np.ascontiguousarray(image_points - offset)
+    if detection.feature_covariance is not None:
+        cMo = _weighted_refinement(cMo, detection, intrinsics)
     if np.any(se3.transform_points(cMo, object_points)[:, 2] <= 0):
         raise ValueError("the pose OpenCV found puts the board behind the camera")
     residuals = image_points - predicted_features(cMo, detection, intrinsics)
@@ -303,17 +308,30 @@ def board_pose(detection: Detection, intrinsics, *, pixel_sigma: float | None = 
     return BoardPose(cMo, sigma**2 * np.linalg.inv(information), rms, residuals, sigma, information, float(freedom))
 
 
+def _weighted_refinement(cMo: np.ndarray, detection: Detection, intrinsics, iterations: int = 10) -> np.ndarray:
+    """``cMo`` (4, 4) moved to the minimum of ``r^T S^-1 r`` (``S`` the detection's feature covariance shape,
+    ``r`` the detected minus the predicted features, pixels) by Gauss-Newton on the right twist, from
+    OpenCV's plain least-squares pose (which it moves by a fraction of its uncertainty)."""
+    weight = np.linalg.inv(detection.feature_covariance)
+    points = np.asarray(detection.object_points, dtype=float)
+    for _ in range(iterations):
+        residuals = (detection.image_points - predicted_features(cMo, detection, intrinsics)).reshape(-1)
+        jacobian = projection_jacobian(cMo, points, intrinsics)
+        step = np.linalg.solve(jacobian.T @ weight @ jacobian, jacobian.T @ weight @ residuals)
+        cMo = cMo @ se3.exp_se3(step)
+        if np.linalg.norm(step) < 1e-12:
+            break
+    return cMo
+
+
 def _information(jacobian: np.ndarray, shape: np.ndarray | None) -> tuple[np.ndarray, float]:
     """The pose's information per unit feature noise (6, 6) and the residuals' degrees of freedom.
 
-    Independent features: ``J^T J`` and ``2M - 6``. Features of covariance ``sigma^2 S``: the
-    least-squares pose's covariance is ``sigma^2 (J^T J)^-1 J^T S J (J^T J)^-1`` (returned
-    inverted), and ``E |r|^2 = sigma^2 tr((I - P) S)`` with ``P = J (J^T J)^-1 J^T``.
+    Independent features: ``J^T J`` and ``2M - 6``. Features of covariance ``sigma^2 S``, fitted by
+    weighted least squares: ``J^T S^-1 J`` and ``E |r|^2 / sigma^2 = tr S - tr(J (J^T S^-1 J)^-1 J^T)``
+    (the residuals' covariance is ``sigma^2 (S - J (J^T S^-1 J)^-1 J^T)``).
     """
-    normal = jacobian.T @ jacobian
     if shape is None:
-        return normal, float(len(jacobian) - 6)
-    inverse = np.linalg.inv(normal)
-    sandwich = inverse @ jacobian.T @ shape @ jacobian @ inverse
-    projector = jacobian @ inverse @ jacobian.T
-    return np.linalg.inv(sandwich), float(np.trace(shape) - np.trace(projector @ shape))
+        return jacobian.T @ jacobian, float(len(jacobian) - 6)
+    information = jacobian.T @ np.linalg.solve(shape, jacobian)
+    return information, float(np.trace(shape) - np.trace(jacobian @ np.linalg.solve(information, jacobian.T)))

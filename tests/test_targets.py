@@ -234,6 +234,43 @@ def test_pose_covariance_with_correlated_features(rng):
         assert (abs(np.mean(nees) - 6) < band) == modelled, (modelled, np.mean(nees))
 
 
+def _aprilgrid_shape(cMo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The AprilGrid's corners seen at ``cMo`` (48, 2), px, by id, and their covariance shape (96, 96) from the
+    tags' line fits, as :func:`detect_board` gives them."""
+    ids = APRILGRID.tag_corner_ids()
+    quads = project_points(cMo, APRILGRID.object_points(), CAMERA)[ids]
+    blocks = detect_module._corner_covariance(quads, np.linspace(0.15, 0.85, 24))
+    order = np.argsort(ids.reshape(-1))
+    rows = np.column_stack([2 * order, 2 * order + 1]).ravel()
+    return quads.reshape(-1, 2)[order], detect_module._block_diagonal(list(blocks))[np.ix_(rows, rows)]
+
+
+def test_correlated_features_are_weighted_by_their_covariance(rng):
+    """AprilGrid corners drawn from sigma^2 S: the pose minimises r^T S^-1 r (the best linear estimate);
+    its errors over 300 draws have the covariance it reports (mean NEES within its 99.9 % band of 6 with
+    sigma given), and are smaller than plain least squares' (its sandwich covariance, the larger)."""
+    cMo = _view(APRILGRID, offset=(0.15, 0.1), roll=0.5)
+    truth, shape = _aprilgrid_shape(cMo)
+    root = np.linalg.cholesky(shape)
+    nees, plain = [], []
+    for _ in range(300):
+        points = truth + (root @ rng.normal(size=96)).reshape(-1, 2) * 0.3
+        detection = Detection(True, points, APRILGRID.object_points(), np.arange(48), feature_covariance=shape)
+        pose = board_pose(detection, CAMERA, pixel_sigma=0.3)
+        d = _pose_error(pose.cMo, cMo)
+        nees.append(d @ np.linalg.solve(pose.covariance, d))
+        unweighted = board_pose(Detection(True, points, APRILGRID.object_points(), np.arange(48)), CAMERA)
+        plain.append(_pose_error(unweighted.cMo, cMo))
+    assert abs(np.mean(nees) - 6) < stats.norm.ppf(0.9995) * np.sqrt(12 / 300)
+    jacobian = projection_jacobian(cMo, APRILGRID.object_points(), CAMERA)
+    inverse = np.linalg.inv(jacobian.T @ jacobian)
+    sandwich = inverse @ jacobian.T @ shape @ jacobian @ inverse
+    weighted = np.linalg.inv(jacobian.T @ np.linalg.solve(shape, jacobian))
+    assert np.trace(weighted[:3, :3]) < 0.9 * np.trace(sandwich[:3, :3])
+    plain_nees = [d @ np.linalg.solve(0.09 * weighted, d) for d in plain]
+    assert np.mean(plain_nees) > 6 + stats.norm.ppf(0.9995) * np.sqrt(12 / 300)
+
+
 # --- the target YAML ------------------------------------------------------------------
 
 KALIBR = "target_type: 'aprilgrid' #gridtype\ntagCols: 4\ntagRows: 3\ntagSize: 0.044\ntagSpacing: 0.3\n"

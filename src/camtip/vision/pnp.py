@@ -19,8 +19,8 @@ whose noise is correlated (marker corners, intersections of fitted edge lines:
 fitted by weighted least squares, ``min r^T S^-1 r`` (Gauss-Newton from OpenCV's pose,
 :func:`_weighted_refinement`): the best linear estimate, of covariance
 ``sigma^2 (J^T S^-1 J)^-1``; the plain least-squares pose (OpenCV's) would have the larger
-``sigma^2 (J^T J)^-1 J^T S J (J^T J)^-1`` (on the AprilGrid's views about 1.4 times in
-depth, bench/handeye_images.py). Then ``sigma^2 = sum(r^2) / (tr S - tr(J (J^T S^-1 J)^-1 J^T))``,
+``sigma^2 (J^T J)^-1 J^T S J (J^T J)^-1`` (on the AprilGrid's views of
+bench/handeye_images.py, 1.4 times the variance in tilt). Then ``sigma^2 = sum(r^2) / (tr S - tr(J (J^T S^-1 J)^-1 J^T))``,
 the residuals' expected square over ``sigma^2``; with ``S = I`` these are the formulas above. ``J`` is
 analytic: ``d p_c / d d = R [I, -[p_o]x]``, then the pinhole and OpenCV's distortion
 model (:func:`projection_jacobian`). A board seen face-on is far less certain along the

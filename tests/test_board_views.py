@@ -270,7 +270,8 @@ def test_the_cell_limits_hold_and_the_motion_files_carry_every_stop(board, tmp_p
     positions = np.array([p["positions"] for p in trajectory["points"]])
     assert all(np.min(np.abs(positions - stop).max(axis=1)) < 1e-9 for stop in stops)
     np.testing.assert_allclose(positions[0], positions[-1])  # from the start and back
-    assert paths["plan.script"].read_text().count("popup(") == len(stops)
+    script = paths["plan.script"].read_text()
+    assert script.count("popup(") == script.count("save the image") == len(stops) and "tooltip" not in script
 
 
 def test_the_camera_of_the_board_views_defaults_to_the_cells(tmp_path):
@@ -286,3 +287,12 @@ def test_the_camera_of_the_board_views_defaults_to_the_cells(tmp_path):
     (tmp_path / "setup.yaml").write_text(text.replace("  camera_intrinsics: camera_info.yaml", ""))
     with pytest.raises(SetupError, match="board_views has no camera_intrinsics"):
         read_setup(tmp_path / "setup.yaml")
+
+
+def test_a_joint_step_above_the_cells_bound_is_warned_naming_the_joint(plan):
+    bound = plan.setup.cell.max_joint_step_rad
+    large = [stop for stop in plan.stops if stop.largest_joint_move_rad > bound]
+    warned = [w for w in plan.warnings if "above cell.max_joint_step_rad" in w]
+    assert len(warned) == len(large)
+    for stop, warning in zip(large, warned):
+        assert warning.startswith(f"stop {stop.number}: {stop.largest_joint} moves")

@@ -869,15 +869,16 @@ def _check_plan_outputs(outputs: dict, inputs: list) -> None:
                                  expected="different output files")
 
 
-def _write_motion(motion, setup: Setup, urscript_path, trajectory_path, waypoints_path, header: str) -> None:
+def _write_motion(motion, setup: Setup, urscript_path, trajectory_path, waypoints_path, header: str,
+                  board_views: bool = False) -> None:
     """The motion files asked for (:mod:`camtip.io.motion_files`)."""
     if motion is None or all(p is None for p in (urscript_path, trajectory_path, waypoints_path)):
         return
-    from .io.motion_files import write_motion_files
+    from .io.motion_files import BOARD_VIEW_STOP_TASK, TOUCH_STOP_TASK, write_motion_files
 
     write_motion_files(motion, urscript=urscript_path, trajectory=trajectory_path, waypoints=waypoints_path,
                        joint_speed_rad_s=setup.cell.joint_speed_rad_s, tool_speed_m_s=setup.cell.tool_speed_m_s,
-                       header=header)
+                       header=header, stop_task=BOARD_VIEW_STOP_TASK if board_views else TOUCH_STOP_TASK)
 
 
 MAX_BOARD_VIEWS = 100
@@ -962,7 +963,7 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
         write_board_view_plan_json(json_path, result, handeye_command(board))
     _write_motion(result.motion, setup, urscript_path, trajectory_path, waypoints_path,
                   f"camtip plan --board-views {views}: the motion from the start through every stop and back "
-                  f"(setup {Path(setup_path).name})")
+                  f"(setup {Path(setup_path).name})", board_views=True)
     return result
 
 

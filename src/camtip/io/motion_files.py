@@ -35,8 +35,15 @@ def _joints(values) -> str:
     return "[" + ", ".join(f"{v:.6f}" for v in values) + "]"
 
 
-def format_urscript(motion, *, joint_speed_rad_s: float, tool_speed_m_s: float, header: str = "") -> str:
-    """The URScript program of a motion (see the module docstring)."""
+TOUCH_STOP_TASK = "align the tooltip with the hole with the widget, save the line"
+"""What the operator does at a stop of a touch plan (the URScript popup)."""
+BOARD_VIEW_STOP_TASK = "save the image (image-N.png) and the robot pose (pose_fPe_N.yaml)"
+"""What the operator does at a stop of a board-view plan."""
+
+
+def format_urscript(motion, *, joint_speed_rad_s: float, tool_speed_m_s: float, header: str = "",
+                    stop_task: str = TOUCH_STOP_TASK) -> str:
+    """The URScript program of a motion (see the module docstring); ``stop_task`` is the popup's request."""
     stops = sum(w.kind == "stop" for w in motion.waypoints)
     lines = [f"# {row}" for row in header.splitlines()] if header else []
     lines += ["def camtip_plan():", f"  # joints: {', '.join(motion.joint_names)} (rad)"]
@@ -49,8 +56,8 @@ def format_urscript(motion, *, joint_speed_rad_s: float, tool_speed_m_s: float, 
             lines.append(f"  movej({_joints(w.joints)}, a={URSCRIPT_JOINT_ACCELERATION:g}, v={joint_speed_rad_s:g})"
                          f"  # {label}")
         if w.kind == "stop":
-            lines.append(f'  popup("camtip stop {w.stop + 1} of {stops}: align the tooltip with the hole with the '
-                         f'widget, save the line, then Continue", title="camtip plan", blocking=True)')
+            lines.append(f'  popup("camtip stop {w.stop + 1} of {stops}: {stop_task}, then Continue", '
+                         f'title="camtip plan", blocking=True)')
     lines.append("end")
     return "\n".join(lines) + "\n"
 
@@ -77,12 +84,13 @@ def format_waypoints_csv(motion, header: str = "") -> str:
 
 def write_motion_files(motion, *, urscript: str | Path | None = None, trajectory: str | Path | None = None,
                        waypoints: str | Path | None = None, joint_speed_rad_s: float, tool_speed_m_s: float,
-                       header: str = "") -> list[str]:
+                       header: str = "", stop_task: str = TOUCH_STOP_TASK) -> list[str]:
     """Write the files asked for (atomically); returns their paths."""
     written = []
     if urscript is not None:
         atomic_write_text(urscript, format_urscript(motion, joint_speed_rad_s=joint_speed_rad_s,
-                                                    tool_speed_m_s=tool_speed_m_s, header=header))
+                                                    tool_speed_m_s=tool_speed_m_s, header=header,
+                                                    stop_task=stop_task))
         written.append(str(urscript))
     if trajectory is not None:
         comment = "".join(f"# {row}\n" for row in header.splitlines()) if header else ""

@@ -589,6 +589,10 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
     predicted = design.predict(geometry.informations(bMe), geometry.prior_information)
     motion = plan_motion(cell, configurations, start, approach_lines=False)
     warnings += cell.warnings + [f"the motion to stop {k + 1}: {why}" for k, why in motion.failures]
-    return BoardViewPlan(list(chain.joint_names), start, configurations, bMe,
-                         _stops(geometry, chain, chosen, configurations, solutions, start), predicted, random,
+    stops = _stops(geometry, chain, chosen, configurations, solutions, start)
+    bound = setup.cell.max_joint_step_rad
+    warnings += [f"stop {stop.number}: {stop.largest_joint} moves {stop.largest_joint_move_rad:.2f} rad from the "
+                 f"stop before (above cell.max_joint_step_rad {bound:g}: the arm may change its IK branch there)"
+                 for stop in stops if stop.largest_joint_move_rad > bound]
+    return BoardViewPlan(list(chain.joint_names), start, configurations, bMe, stops, predicted, random,
                          len(points), refused, geometry, setup, warnings, motion)

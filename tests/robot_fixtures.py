@@ -101,3 +101,23 @@ def part_srdf() -> str:
         '    <link name="part/base_link"/>', "  </handle>",
         '  <handle name="part/hole" clearance="0.005">', f'    <position xyz="{_fmt(HANDLE_XYZ)}" rpy="0 1.2 0"/>',
         '    <link name="part/plate_link"/>', "  </handle>", "</robot>", ""])
+
+
+def tf_line_and_camera_yaml(tf_path, yaml_path):
+    """What ``--write-tf-command`` and ``--write-camera-yaml`` wrote: the tf line's words, its flags
+    (``--x`` ... ``--child-frame-id``), the joint origin (4, 4) it carries and the one the YAML carries."""
+    import shlex
+
+    import numpy as np
+    import yaml
+
+    from camtip import se3
+
+    words = shlex.split(tf_path.read_text())
+    flags = dict(zip(words[4::2], words[5::2]))
+    origin = se3.pose_from_translation_quaternion(np.array([float(flags[f"--{k}"]) for k in "xyz"]),
+                                                  np.array([float(flags[f"--q{k}"]) for k in "xyzw"]))
+    values = yaml.safe_load(yaml_path.read_text())["camera"]
+    from_yaml = se3.make_pose(se3.rpy_to_matrix(np.array([values[k] for k in ("roll", "pitch", "yaw")])),
+                              np.array([values[k] for k in "xyz"]))
+    return words, flags, origin, from_yaml

@@ -4,7 +4,6 @@ with pinocchio; the board fixed to the base as a snippet."""
 from __future__ import annotations
 
 import json
-import shlex
 
 import numpy as np
 import pytest
@@ -87,17 +86,9 @@ def test_the_snippets_the_tf_line_and_the_board_in_the_base(tmp_path, capsys):
     assert main(["handeye", str(folder), "--setup", str(setup), "--write-camera-yaml", str(yaml_out),
                  "--write-tf-command", str(tf_out), "--write-board-snippet", str(board_out)]) == 0
     capsys.readouterr()
-    words = shlex.split(tf_out.read_text())
+    words, flags, origin, from_yaml = fx.tf_line_and_camera_yaml(tf_out, yaml_out)
     assert words[:4] == ["ros2", "run", "tf2_ros", "static_transform_publisher"]
-    flags = dict(zip(words[4::2], words[5::2]))
     assert flags["--frame-id"] == END_EFFECTOR and flags["--child-frame-id"] == "ref_camera_link"
-    origin = se3.pose_from_translation_quaternion(np.array([float(flags[f"--{k}"]) for k in "xyz"]),
-                                                  np.array([float(flags[f"--q{k}"]) for k in "xyzw"]))
-    import yaml
-
-    values = yaml.safe_load(yaml_out.read_text())["camera"]
-    from_yaml = se3.make_pose(se3.rpy_to_matrix(np.array([values[k] for k in ("roll", "pitch", "yaw")])),
-                              np.array([values[k] for k in "xyz"]))
     assert np.abs(from_yaml - origin).max() < 1e-9  # the YAML and the tf line carry the same joint origin
     board = board_out.read_text()
     assert '<parent link="base_link"/>' in board

@@ -56,7 +56,7 @@ from camtip import se3
 from camtip.io.camera_model import CameraIntrinsics, write_visp_camera_xml
 from camtip.io.image_folder import read_image_folder
 from camtip.io.visp_yaml import write_pose_vector
-from camtip.simulate import CELL_CAMERA_RPY, CELL_CAMERA_TRANSLATION
+from camtip.simulate import CELL_CAMERA_RPY, CELL_CAMERA_TRANSLATION, OPTICAL_IN_REFERENCE
 from camtip.vision.boards import BoardSpec
 from camtip.vision.pnp import project_points
 from camtip.vision.render import look_at, render_board
@@ -75,8 +75,6 @@ TARGETS = {
 
 SAME_COUNT = {54: BOARD, 48: BoardSpec.chessboard(8, 6, 0.027)}
 """The chessboard with as many corners as a target (``--compare``)."""
-OPTICAL_IN_REFERENCE = se3.pose_from_translation_quaternion(np.array([0.011, 0.033, 0.013]),
-                                                            np.array([-0.5, 0.5, -0.5, 0.5]))
 
 
 def centred(board: BoardSpec) -> np.ndarray:

@@ -168,7 +168,6 @@ class RobotOutputs(CameraJointOutputs):
         return " ".join(f"{k}:={text(v)}" for k, v in self.tip_offsets.items())
 
 
-
 @dataclass
 class HandEyeOutputs(CameraJointOutputs):
     """``camtip handeye``: the camera joint under the frame the camera is calibrated in, and the board as a snippet.

@@ -467,7 +467,7 @@ def write_refined_intrinsics(result: CalibrationResult, out: str | Path) -> list
     InputError
         When the result has no refined intrinsics.
     """
-    from .io.camera_model import CameraIntrinsics, write_opencv_yaml, write_ros_camera_info, write_visp_camera_xml
+    from .io.camera_model import CameraIntrinsics, write_visp_camera_xml
 
     refined = result.intrinsics
     if refined is None:
@@ -478,10 +478,7 @@ def write_refined_intrinsics(result: CalibrationResult, out: str | Path) -> list
                               "camtip handeye --refine-intrinsics")
     out = prepare_output_folder(out, "the --out-intrinsics folder")
     paths = [out / INTRINSICS_FILES[0], out / INTRINSICS_FILES[2]]
-    write_ros_camera_info(paths[0], camera)
-    write_opencv_yaml(paths[1], camera, scalars={"pixel_sigma_px": refined.pixel_sigma,
-                                                 "reprojection_rms_px": refined.rms_px},
-                      matrices={"parameter_std": refined.std.reshape(1, -1)})
+    _write_ros_and_opencv(paths[0], paths[1], camera, refined.pixel_sigma, refined.rms_px, refined.std)
     if not np.any(refined.distortion[1:] != 0.0):
         paths.append(out / INTRINSICS_FILES[1])
         write_visp_camera_xml(paths[-1], camera)
@@ -1163,17 +1160,26 @@ def write_intrinsics(result: IntrinsicsResult, out: str | Path) -> list[Path]:
     The OpenCV YAML also holds ``parameter_std`` (the 1-sigma of ``fx fy cx cy`` and the
     distortion coefficients), ``pixel_sigma_px`` and ``reprojection_rms_px``.
     """
-    from .io.camera_model import write_opencv_yaml, write_ros_camera_info, write_visp_camera_xml
+    from .io.camera_model import write_visp_camera_xml
 
     out = prepare_output_folder(out, "the --out folder")
     paths = [out / name for name in INTRINSICS_FILES]
-    write_ros_camera_info(paths[0], result.camera)
+    _write_ros_and_opencv(paths[0], paths[2], result.camera, result.fit.pixel_sigma, result.fit.rms_px,
+                          result.fit.std)
     write_visp_camera_xml(paths[1], result.visp_with, without_distortion=result.visp_without)
-    write_opencv_yaml(paths[2], result.camera, scalars={"pixel_sigma_px": result.fit.pixel_sigma,
-                                                        "reprojection_rms_px": result.fit.rms_px},
-                      matrices={"parameter_std": result.fit.std.reshape(1, -1)})
     result.files += paths
     return paths
+
+
+def _write_ros_and_opencv(ros_path: Path, opencv_path: Path, camera, pixel_sigma: float, rms_px: float,
+                          std: np.ndarray) -> None:
+    """``camera_info.yaml`` and ``camera_opencv.yaml`` (with ``parameter_std``, ``pixel_sigma_px``,
+    ``reprojection_rms_px``) of calibrated intrinsics."""
+    from .io.camera_model import write_opencv_yaml, write_ros_camera_info
+
+    write_ros_camera_info(ros_path, camera)
+    write_opencv_yaml(opencv_path, camera, scalars={"pixel_sigma_px": pixel_sigma, "reprojection_rms_px": rms_px},
+                      matrices={"parameter_std": np.asarray(std).reshape(1, -1)})
 
 
 def check_intrinsics_outputs(out: str | Path, report: str | Path | None = None, json_path=None) -> None:

@@ -114,9 +114,20 @@ class SerialArm:
     def joint_jacobian(self, q: np.ndarray) -> np.ndarray:
         """Right-twist Jacobians of ``bMe`` w.r.t. the joint values: (n,) -> (6, n), (N, n) -> (N, 6, n).
 
-        ``bMe(q + dq) = bMe(q) @ exp(J dq)``: the twist in the end-effector frame (rows ``[v, w]``).
+        ``bMe(q + dq) = bMe(q) @ exp(J dq)``, rows ``[v, w]`` in the end-effector frame: joint
+        ``k``'s column is ``Ad(eMb @ F_k) [0, axis_k]``, ``F_k`` the chain up to its rotation
+        (the zero-offset columns of :func:`correction_jacobian`, without the placement factors).
         """
-        return correction_jacobian(self, np.zeros(self.dof * PARAMETERS_PER_JOINT), q)[..., 0::PARAMETERS_PER_JOINT]
+        configurations = self._configurations(q)
+        pose = np.broadcast_to(np.eye(4), (len(configurations), 4, 4))
+        frames = []
+        for k, joint in enumerate(self.joints):
+            pose = pose @ joint.parentMjoint @ _rotation_pose(joint.axis, configurations[:, k] + self.zero_offsets[k])
+            frames.append(pose)
+        eMb = se3.inverse(pose @ self.lastMe)
+        out = np.stack([se3.adjoint(eMb @ frame) @ _rotation_twist(joint.axis)
+                        for frame, joint in zip(frames, self.joints)], axis=-1)
+        return out[0] if np.ndim(q) == 1 else out
 
     def _configurations(self, q: np.ndarray) -> np.ndarray:
         q = np.atleast_2d(np.asarray(q, dtype=float))
@@ -125,9 +136,14 @@ class SerialArm:
         return q
 
 
-def _rotation_pose(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Poses (N, 4, 4) of rotations by ``angles`` (N,) about the unit ``axes`` (3,)."""
-    return se3.make_pose(se3.exp_so3(np.asarray(angles, dtype=float)[:, None] * axes), np.zeros(3))
+def _rotation_pose(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Poses (N, 4, 4) of rotations by ``angles`` (N,) about the unit ``axis`` (3,) (Rodrigues)."""
+    angles = np.asarray(angles, dtype=float)
+    k = se3.skew(axis)
+    out = np.zeros((len(angles), 4, 4))
+    out[:, :3, :3] = np.eye(3) + np.sin(angles)[:, None, None] * k + (1.0 - np.cos(angles))[:, None, None] * (k @ k)
+    out[:, 3, 3] = 1.0
+    return out
 
 
 def perpendicular_axes(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -182,6 +198,22 @@ def perturbed(arm: SerialArm, errors: KinematicErrors) -> SerialArm:
     return replace(arm, joints=joints, zero_offsets=arm.zero_offsets + errors.zero_offsets)
 
 
+def pose_error_covariance(arm: SerialArm, q: np.ndarray, *,
+                          translation_m: float = DEFAULT_PLACEMENT_TRANSLATION_M,
+                          rotation_rad: float = DEFAULT_PLACEMENT_ROTATION_RAD,
+                          zero_offset_rad: float = DEFAULT_ZERO_OFFSET_RAD) -> np.ndarray:
+    """First-order covariance (N, 6, 6) of ``log(inverse(bMe_nominal) @ bMe_true)`` at ``q`` (N, n).
+
+    Of the errors :func:`draw_kinematic_errors` draws with these sizes (the end-effector
+    frame, ``[v, w]``, m and rad): ``J S J^T`` with ``J`` :func:`correction_jacobian` at 0,
+    whose columns per joint are the placement twist's translations, its rotations about
+    ``u, v`` and (the zero offset's column) about the axis, which the zero offset adds to.
+    """
+    per_joint = np.array([zero_offset_rad**2 + rotation_rad**2] + [translation_m**2] * 3 + [rotation_rad**2] * 2)
+    jacobian = correction_jacobian(arm, np.zeros(arm.dof * PARAMETERS_PER_JOINT), np.atleast_2d(q))
+    return jacobian @ (np.tile(per_joint, arm.dof)[:, None] * np.swapaxes(jacobian, -1, -2))
+
+
 # --- the correction a calibration fits -------------------------------------------------------
 
 
@@ -196,6 +228,24 @@ def corrected(arm: SerialArm, theta: np.ndarray) -> SerialArm:
     joints = tuple(replace(joint, parentMjoint=_corrected_origin(joint, values)[0][0])
                    for joint, values in zip(arm.joints, theta))
     return replace(arm, joints=joints, zero_offsets=arm.zero_offsets + theta[:, 0])
+
+
+def correction_of(arm: SerialArm, errors: KinematicErrors) -> np.ndarray:
+    """The correction ``theta`` (6n,) with ``corrected(arm, theta)`` the same arm as ``perturbed(arm, errors)``.
+
+    Exact: joint ``j``'s placement error ``exp(xi_j) = T(t) R`` with ``R = Rot(u, a) Rot(v, b)
+    Rot(axis, c)`` (Euler angles about ``u, v, axis``), and ``Rot(axis, c)`` commutes with the
+    joint's rotation: it adds ``c`` to the zero offset. (The decomposition needs ``|b| < pi/2``,
+    true of any error a calibration meets.)
+    """
+    theta = np.zeros((arm.dof, PARAMETERS_PER_JOINT))
+    for k, (joint, twist) in enumerate(zip(arm.joints, np.asarray(errors.placement_twists, dtype=float))):
+        error = se3.exp_se3(twist)
+        basis = np.column_stack([*perpendicular_axes(joint.axis), joint.axis])
+        r = basis.T @ error[:3, :3] @ basis  # = Rx(a) Ry(b) Rz(c) in the (u, v, axis) coordinates
+        a, b, c = np.arctan2(-r[1, 2], r[2, 2]), np.arcsin(np.clip(r[0, 2], -1, 1)), np.arctan2(-r[0, 1], r[0, 0])
+        theta[k] = [errors.zero_offsets[k] + c, *error[:3, 3], a, b]
+    return theta.reshape(-1)
 
 
 def _corrected_origin(joint: RevoluteJoint, values: np.ndarray, pose: np.ndarray | None = None):

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -38,10 +39,26 @@ def board_covariances(cMo: np.ndarray) -> np.ndarray:
     return geometry.board_covariances(cMo)
 
 
-def simulated_cell(count: int, seed: int) -> Cell:
-    """``count`` views of the UR10e cell (camtip.arm.simulate_arm_views), board poses with corner noise."""
+@lru_cache(maxsize=8)
+def _views(count: int, seed: int) -> arm.ArmViews:
+    return arm.simulate_arm_views(count, np.random.default_rng(seed))
+
+
+def simulated_cell(count: int, seed: int, *, views_seed: int | None = None) -> Cell:
+    """``count`` views of the UR10e cell, board poses with corner noise.
+
+    The configurations, the board and the camera are :func:`camtip.arm.simulate_arm_views`'
+    with ``views_seed`` (``seed`` by default; cached: its inverse kinematics is the slow part);
+    the arm's kinematic errors (issue 30's 0.5 mm / 2 mrad) and the corner noise are drawn
+    afresh from ``seed``.
+    """
+    views = _views(count, seed if views_seed is None else views_seed)
     rng = np.random.default_rng(seed)
-    views = arm.simulate_arm_views(count, rng)
+    errors = arm.draw_kinematic_errors(views.nominal.dof, rng)
+    true_arm = arm.perturbed(views.nominal, errors)
+    bMe_true = true_arm.forward(views.configurations)
+    views = replace(views, bMe_true=bMe_true, cMo_true=se3.inverse(bMe_true @ views.eMc_true) @ views.bMo_true,
+                    true_arm=true_arm, errors=errors)
     cMo_true = se3.inverse(OPTICAL_IN_REFERENCE) @ views.cMo_true
     covariances = board_covariances(cMo_true)
     noise = np.einsum("nij,nj->ni", np.linalg.cholesky(covariances), rng.normal(size=(count, 6)))

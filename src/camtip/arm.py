@@ -311,7 +311,7 @@ UR10E_JOINT_NAMES = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
 _HALF_PI = 0.5 * np.pi
 # The joint origins (xyz, rpy) of ur_description's UR10e (Universal_Robots_ROS2_Description,
 # config/ur10e/default_kinematics.yaml, as its generated ur10e URDF writes them; the
-# constants of FACTS.md: d1 0.1807, a2 -0.6127, a3 -0.57155, d4 0.17415, d5 0.11985,
+# public UR10e constants: d1 0.1807, a2 -0.6127, a3 -0.57155, d4 0.17415, d5 0.11985,
 # d6 0.11655). The yaml's rounded 1.570796327 and its ~2e-11 m z terms are written exactly
 # (pi/2, 0) here.
 _UR10E_ORIGINS = (
@@ -323,7 +323,7 @@ _UR10E_ORIGINS = (
     ((0.0, 0.11655, 0.0), (_HALF_PI, np.pi, np.pi)),
 )
 UR10E_MOUNT_IN_WRIST_3 = se3.make_pose(se3.rpy_to_matrix(np.array([0.0, 0.0, np.pi])), np.zeros(3))
-"""The cell's end effector ``ur10e_d435_mount_link`` on ``wrist_3_link``: rotated pi about z (FACTS.md)."""
+"""The cell's end effector ``ur10e_d435_mount_link`` on ``wrist_3_link``: rotated pi about z (the public cell model)."""
 UR10E_HOME = np.array([0.0, -_HALF_PI, _HALF_PI, -_HALF_PI, -_HALF_PI, 0.0])
 """A configuration with the flange pointing down, elbow up: the start of :func:`inverse_kinematics`."""
 

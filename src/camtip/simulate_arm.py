@@ -4,7 +4,7 @@ Pure math. :func:`camtip.arm.simulate_arm_views` gives the configurations, the t
 recorded end-effector poses and the board in ``ref_camera_link``; here the camera is the
 D435 colour optical frame ``k`` below it (:data:`camtip.simulate.OPTICAL_IN_REFERENCE`), the
 board the cell's 9 x 6 chessboard of 27 mm, and each detected board pose gets the noise its
-54 corners give at ``corner_noise_px`` (the RealSense colour intrinsics of FACTS.md):
+54 corners give at ``corner_noise_px`` (the RealSense colour camera_info of the public cell data):
 ``cMo = cMo_true @ exp(d)``, ``d ~ N(0, C)``, ``C = sigma^2 (J^T J)^-1`` with ``J`` the
 projection's Jacobian (:func:`camtip.vision.pnp.projection_jacobian`, board frame).
 """
@@ -24,7 +24,7 @@ from .vision.boards import BoardSpec
 from .vision.pnp import projection_jacobian
 
 CORNER_NOISE_PX = 0.3
-"""The real cell's corner residual (FACTS.md: 0.34 px RMS), per coordinate."""
+"""The real cell's corner residual (0.34 px RMS on the public cell data), per coordinate."""
 CELL_BOARD = BoardSpec.chessboard(9, 6, 0.027)
 D435_COLOUR = CameraIntrinsics(np.array([[606.6, 0.0, 320.6], [0.0, 605.5, 243.5], [0.0, 0.0, 1.0]]), np.zeros(5),
                                640, 480)

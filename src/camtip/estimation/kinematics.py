@@ -61,7 +61,7 @@ REPEATABILITY = RobotPoseNoise(0.00005, 0.00005)
 IDENTIFIABLE_SHARE = 0.25
 """A parameter whose data information (given the parameters before it) is below this share of its
 prior's is not identifiable: the data alone would leave it more than twice as uncertain as the prior
-(the rule of the camera's ``unobservable`` directions in CONTRACT.md)."""
+(the rule of the camera's ``unobservable`` directions, docs/formats.md)."""
 NAMED_SHARE = 0.3
 """Confounders named in a description: those explaining at least this share of the largest's part."""
 LEVER_M = 1.0
@@ -74,7 +74,7 @@ class KinematicsPrior:
 
     Defaults: the prototype of issue 30 (2 mm, 5 mrad), which covers a UR's nominal model
     against the real arm (0.5 mm / 2 mrad per joint in the simulated cells, about 1.7 mm /
-    3.4 mrad of pose disagreement on the real cell, FACTS.md).
+    3.4 mrad of pose disagreement on the real cell, issue 30).
     """
 
     translation_m: float = 0.002

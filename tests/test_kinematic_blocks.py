@@ -90,6 +90,8 @@ def test_the_ur10e_keeps_the_minimal_number_of_parameters(cell):
 def test_the_undetermined_parameters_are_named_in_words(cell):
     descriptions = [u.description for u in _identifiability(cell).undetermined]
     assert "the zero of shoulder_pan_joint is confounded with the board's rotation about the base z" in descriptions
+    assert ("the x translation of shoulder_pan_joint's placement is confounded with the board's translation "
+            "along the base x") in descriptions  # the board's yaw on the table is random: words in the base frame
     assert "the zero of wrist_3_joint is confounded with the camera's rotation about the end-effector z" in descriptions
     assert ("the z translation of wrist_3_joint's placement is confounded with the camera's translation along "
             "the end-effector z") in descriptions
@@ -132,3 +134,15 @@ def test_parameter_names():
     assert kin.parameter_name(ur, 6 + 3) == "the z translation of shoulder_lift_joint's placement"
     assert kin.parameter_name(ur, 12 + 4) == "the rotation of elbow_joint's placement about its x axis"
     assert kin.parameter_key(ur, 35) == "wrist_3_joint.rv"
+
+
+def test_the_joint_fit_carries_the_kinematic_prior_and_leaves_the_undetermined_at_nominal(cell):
+    blocks = kin.ArmPoseModel(cell.views.nominal, cell.views.configurations, cell.cMo, cell.covariances)
+    prior = kin.KinematicsPrior(translation_m=0.003, rotation_rad=0.004, joint_offset_rad=0.006)
+    fit = kin.fit_kinematics(blocks, cell.camera_prior, prior=prior)
+    free = fit.identifiability.free
+    assert np.allclose(fit.fit.prior_information_on(kin.KINEMATICS), np.diag(1.0 / prior.std(6)[free] ** 2))
+    undetermined = [u.index for u in fit.identifiability.undetermined]
+    assert np.all(fit.theta[undetermined] == 0.0) and np.any(fit.theta[free] != 0.0)
+    assert np.abs(fit.arm.forward(cell.views.configurations)
+                  - arm.corrected(cell.views.nominal, fit.theta).forward(cell.views.configurations)).max() < 1e-15

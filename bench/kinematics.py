@@ -12,7 +12,11 @@ kinematics), both with the camera's mounting prior.
 Columns: the camera NEES against the identifiable camera (the undetermined last-joint zero and
 axial translation held at nominal, mean 6 if the covariance is honest); camera errors (mm, mrad,
 RMS) against it and against the true camera; the rigid fit's against the true camera; the board
-origin predicted in the held-out views (mm RMS); the fit's time (s, max).
+origin predicted in the held-out views (mm RMS); the fit's time (s, max). The camera of a fit with
+the true arm's kinematics known (issue 30's "MAP with the true kinematic model") against the true
+camera is the floor a perfectly known arm would give; the kinematic fit pays for its 18 parameters
+against the identifiable camera, and against the true one also for the last joint's zero and axial
+translation, which are the camera's.
 
 Run: PYTHONPATH=src OPENBLAS_NUM_THREADS=1 /work/venv/bin/python bench/kinematics.py [--sets 8] [--trials 8]
 """
@@ -48,8 +52,8 @@ def main() -> None:
             rows.append((count, run_trial(cell, count)))
     print(f"{len(rows)} trials, {args.sets} view sets of {', '.join(str(c) for c in VIEW_COUNTS[:args.sets])} views")
     print("| views | trials | NEES | camera vs identifiable mm / mrad | camera vs true mm / mrad "
-          "| rigid camera vs true mm / mrad | held-out mm | rigid held-out mm | fit s (max) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "| rigid camera vs true mm / mrad | true-arm camera vs true mm / mrad | held-out mm | rigid held-out mm | fit s (max) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     groups = [(str(c), [r for n, r in rows if n == c]) for c in sorted({n for n, _ in rows})]
     for label, group in groups + [("all", [r for _, r in rows])]:
         nees = np.array([r.nees for r in group])
@@ -59,6 +63,8 @@ def main() -> None:
               f"{1e3 * _rms([r.camera_true_error_rad for r in group]):.3f} "
               f"| {1e3 * _rms([r.rigid_camera_error_m for r in group]):.3f} / "
               f"{1e3 * _rms([r.rigid_camera_error_rad for r in group]):.3f} "
+              f"| {1e3 * _rms([r.true_arm_camera_error_m for r in group]):.3f} / "
+              f"{1e3 * _rms([r.true_arm_camera_error_rad for r in group]):.3f} "
               f"| {1e3 * _rms([r.held_out_m for r in group]):.3f} | {1e3 * _rms([r.rigid_held_out_m for r in group]):.3f} "
               f"| {max(r.seconds for r in group):.2f} |")
 

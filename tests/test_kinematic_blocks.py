@@ -146,3 +146,19 @@ def test_the_joint_fit_carries_the_kinematic_prior_and_leaves_the_undetermined_a
     assert np.all(fit.theta[undetermined] == 0.0) and np.any(fit.theta[free] != 0.0)
     assert np.abs(fit.arm.forward(cell.views.configurations)
                   - arm.corrected(cell.views.nominal, fit.theta).forward(cell.views.configurations)).max() < 1e-15
+
+
+def test_the_solvers_gating_finds_a_gross_error_with_the_kinematics_free():
+    from camtip.estimation.solver import robust_solve
+    from kinematics_fixtures import simulated_cell
+
+    cell = simulated_cell(20, seed=50)
+    cMo = cell.cMo.copy()
+    cMo[7] = cMo[7] @ se3.make_pose(se3.exp_so3(np.array([0.0, 0.0, 0.02])), np.array([0.01, 0.0, 0.0]))  # 1 cm, 20 mrad
+    blocks = kin.ArmPoseModel(cell.views.nominal, cell.views.configurations, cMo, cell.covariances,
+                              robot_noise=RobotPoseNoise(0.0, 0.0))
+    fit = kin.fit_kinematics(blocks, cell.camera_prior)
+    priors = [cell.camera_prior, kin.KinematicsPrior().prior(6, fit.identifiability.free)]
+    robust = robust_solve(fit.blocks, {}, priors, hypotheses=4)  # few hypotheses: one gross error in 20
+    assert robust.fit.converged
+    assert np.flatnonzero(~robust.inliers).tolist() == [7]

@@ -102,6 +102,8 @@ class KinematicTrial:
         The kinematic fit's camera against ``eMk_true``.
     rigid_camera_error_m, rigid_camera_error_rad : float
         The rigid-arm fit's camera against ``eMk_true``.
+    true_arm_camera_error_m, true_arm_camera_error_rad : float
+        The fit with the true arm's kinematics (known, not fitted) against ``eMk_true``.
     held_out_m, rigid_held_out_m : float
         RMS distance of the board origin predicted in the held-out views from its true place.
     free : int
@@ -120,6 +122,8 @@ class KinematicTrial:
     camera_true_error_rad: float
     rigid_camera_error_m: float
     rigid_camera_error_rad: float
+    true_arm_camera_error_m: float
+    true_arm_camera_error_rad: float
     held_out_m: float
     rigid_held_out_m: float
     free: int
@@ -160,7 +164,9 @@ def held_out_error_m(cell: ArmCell, arm_fit: arm.SerialArm, eMk: np.ndarray, bMo
 
 
 def run_trial(cell: ArmCell, fitted: int) -> KinematicTrial:
-    """Fit the first ``fitted`` views with the kinematics and with a rigid arm; predict the next :data:`HELD_OUT`.
+    """Fit the first ``fitted`` views with the kinematics, with a rigid arm and with the true arm known.
+
+    The kinematic and the rigid fits predict the next :data:`HELD_OUT` views.
 
     The model's white robot noise is zero, as the generator's (its arm has kinematic errors only).
     """
@@ -182,11 +188,16 @@ def run_trial(cell: ArmCell, fitted: int) -> KinematicTrial:
     rigid_blocks = blocks.with_free(np.array([], dtype=int))
     start = rigid_blocks.start({})
     rigid = gauss_newton(rigid_blocks, np.linalg.inv(rigid_blocks.covariances(start)), start, [cell.camera_prior])
+    known = kin.ArmPoseModel(cell.views.true_arm, blocks.configurations, blocks.cMo, blocks.board_covariances,
+                             free=np.array([], dtype=int), robot_noise=blocks.robot_noise)
+    start = known.start({})
+    known_fit = gauss_newton(known, np.linalg.inv(known.covariances(start)), start, [cell.camera_prior])
     return KinematicTrial(
         float(error @ np.linalg.solve(fit.camera_covariance(), error)), *_norms(error),
         *_norms(se3.log_se3(se3.inverse(cell.eMk_true) @ reference)),
         *_norms(se3.log_se3(se3.inverse(cell.eMk_true) @ fit.eMc)),
         *_norms(se3.log_se3(se3.inverse(cell.eMk_true) @ rigid.values[CAMERA])),
+        *_norms(se3.log_se3(se3.inverse(cell.eMk_true) @ known_fit.values[CAMERA])),
         held_out_error_m(cell, fit.arm, fit.eMc, fit.bMo, held),
         held_out_error_m(cell, cell.views.nominal, rigid.values[CAMERA], rigid.values[TARGET], held),
         len(fit.identifiability.free), seconds, bool(fit.fit.converged))

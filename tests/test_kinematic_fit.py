@@ -24,8 +24,8 @@ def trials():
 
 def test_the_camera_covariance_is_honest(trials):
     # The mean of 18 NEES of a 6-dof estimate is 6 +- 0.82 (chi2(6)/18) if the covariance is right;
-    # issue 30's band [4.5, 8] is -1.8 / +2.4 sigma of it. These seeds give 7.5; over 64 other trials
-    # (bench/kinematics.py, its defaults) the mean is 5.40 +- 0.35.
+    # issue 30's band [4.5, 8] is -1.8 / +2.4 sigma of it. These seeds give 5.5; over 64 other trials
+    # (bench/kinematics.py, its defaults) the mean is 6.48 +- 0.45.
     nees = np.mean([row.nees for row in trials])
     assert 4.5 <= nees <= 8.0, nees
     assert all(row.converged and row.free == 18 for row in trials)
@@ -34,10 +34,11 @@ def test_the_camera_covariance_is_honest(trials):
 def test_the_kinematics_reduce_the_held_out_error_against_a_rigid_arm(trials):
     held_out = np.sqrt(np.mean([row.held_out_m**2 for row in trials]))
     rigid = np.sqrt(np.mean([row.rigid_held_out_m**2 for row in trials]))
-    # measured on these seeds: 0.17 mm against 2.2 mm; asserted with a wide margin
+    # measured on these seeds: 0.12 mm against 2.3 mm; asserted with a wide margin
     assert held_out < 0.25 * rigid, (held_out, rigid)
     assert rigid > 0.001  # the rigid arm shows the gap: millimetres
-    # both against the true camera (the kinematic fit's then holds the undetermined last-joint errors)
+    # both against the true camera (the kinematic fit's then holds the undetermined last-joint errors):
+    # measured 0.67 mm against 2.4 mm
     camera = np.sqrt(np.mean([row.camera_true_error_m**2 for row in trials]))
     rigid_camera = np.sqrt(np.mean([row.rigid_camera_error_m**2 for row in trials]))
     assert camera < 0.5 * rigid_camera, (camera, rigid_camera)

@@ -3,7 +3,9 @@
 Pure math. :func:`camtip.arm.simulate_arm_views` gives the configurations, the true and the
 recorded end-effector poses and the board in ``ref_camera_link``; here the camera is the
 D435 colour optical frame ``k`` below it (:data:`camtip.simulate.OPTICAL_IN_REFERENCE`), the
-board the cell's 9 x 6 chessboard of 27 mm, and each detected board pose gets the noise its
+board the cell's 9 x 6 chessboard of 27 mm in its pattern frame (OpenCV's: origin at the first
+inner corner, z into the board; its centre where the generator's board frame is, as
+:func:`camtip.simulate.render_eye_to_hand` places it), and each detected board pose gets the noise its
 54 corners give at ``corner_noise_px`` (the RealSense colour camera_info of the public cell data):
 ``cMo = cMo_true @ exp(d)``, ``d ~ N(0, C)``, ``C = sigma^2 (J^T J)^-1`` with ``J`` the
 projection's Jacobian (:func:`camtip.vision.pnp.projection_jacobian`, board frame).
@@ -19,7 +21,7 @@ from . import arm, se3
 from .estimation.solver import Prior
 from .estimation.unknowns import CAMERA, TARGET
 from .io.camera_model import CameraIntrinsics
-from .simulate import OPTICAL_IN_REFERENCE, cell_setup
+from .simulate import OPTICAL_IN_REFERENCE, _pattern_in_board, cell_setup
 from .vision.boards import BoardSpec
 from .vision.pnp import projection_jacobian
 
@@ -37,11 +39,13 @@ class ArmCell:
     Attributes
     ----------
     views : camtip.arm.ArmViews
-        The configurations, the nominal and true arms, ``bMo_true``.
+        The configurations, the nominal and true arms (its board frame is the generator's).
     eMk_true : ndarray, shape (4, 4)
         The optical frame in the end effector.
+    bMo_true : ndarray, shape (4, 4)
+        The board's pattern frame in the base.
     cMo_true, cMo : ndarray, shape (N, 4, 4)
-        The board in the optical frame: true, and as detected (corner noise).
+        The pattern frame in the optical frame: true, and as detected (corner noise).
     covariances : ndarray, shape (N, 6, 6)
         Of each detected ``cMo`` (right twist, board frame, m and rad).
     camera_prior : camtip.estimation.solver.Prior
@@ -50,6 +54,7 @@ class ArmCell:
 
     views: arm.ArmViews
     eMk_true: np.ndarray
+    bMo_true: np.ndarray
     cMo_true: np.ndarray
     cMo: np.ndarray
     covariances: np.ndarray
@@ -72,14 +77,29 @@ def with_new_errors(views: arm.ArmViews, errors: arm.KinematicErrors) -> arm.Arm
 
 def arm_cell(views: arm.ArmViews, rng: np.random.Generator, *, corner_noise_px: float = CORNER_NOISE_PX) -> ArmCell:
     """The detected board poses of ``views`` with the noise of ``corner_noise_px`` corners, drawn from ``rng``."""
-    cMo_true = se3.inverse(OPTICAL_IN_REFERENCE) @ views.cMo_true
+    oMp = _pattern_in_board(CELL_BOARD)
+    cMo_true = se3.inverse(OPTICAL_IN_REFERENCE) @ views.cMo_true @ oMp
     covariances = board_pose_covariances(cMo_true, corner_noise_px)
     noise = np.einsum("nij,nj->ni", np.linalg.cholesky(covariances), rng.normal(size=(len(cMo_true), 6)))
     setup = cell_setup()
     std = np.array([setup.prior_std_translation_m] * 3 + [setup.prior_std_rotation_rad] * 3)
     prior = Prior(CAMERA, setup.eMc_nominal @ OPTICAL_IN_REFERENCE, np.diag(1.0 / std**2))
-    return ArmCell(views, views.eMc_true @ OPTICAL_IN_REFERENCE, cMo_true, cMo_true @ se3.exp_se3(noise),
-                   covariances, prior)
+    return ArmCell(views, views.eMc_true @ OPTICAL_IN_REFERENCE, views.bMo_true @ oMp, cMo_true,
+                   cMo_true @ se3.exp_se3(noise), covariances, prior)
+
+
+def render_images(cell: ArmCell, rng: np.random.Generator, *, blur_px: float = 0.8,
+                  noise_grey: float = 3.0) -> list[np.ndarray]:
+    """The cell's views as the camera's grayscale images (640 x 480, uint8), at the true board poses.
+
+    :func:`camtip.vision.render.render_board` of :data:`CELL_BOARD` at each ``cMo_true`` with
+    :data:`D435_COLOUR`, a Gaussian blur of ``blur_px`` and noise of ``noise_grey`` grey levels
+    (as :func:`camtip.simulate.render_eye_to_hand`). Needs OpenCV.
+    """
+    from .vision.render import render_board
+
+    return [render_board(CELL_BOARD, pose, D435_COLOUR, blur_sigma_px=blur_px, noise_std=noise_grey, rng=rng,
+                         supersample=2) for pose in cell.cMo_true]
 
 
 HELD_OUT = 5

@@ -31,6 +31,9 @@ from camtip import arm
 from camtip.simulate_arm import HELD_OUT, arm_cell, run_trial, with_new_errors
 
 VIEW_COUNTS = (15, 17, 19, 21, 23)
+CAMERA_COLUMNS = (("camera vs identifiable", "camera_error"), ("camera vs true", "camera_true_error"),
+                  ("rigid camera vs true", "rigid_camera_error"), ("true-arm camera vs true", "true_arm_camera_error"))
+"""(column title, KinematicTrial field without its _m / _rad) of the camera errors."""
 
 
 def _rms(values) -> float:
@@ -51,23 +54,18 @@ def main() -> None:
             cell = arm_cell(with_new_errors(views, arm.draw_kinematic_errors(6, rng)), rng)
             rows.append((count, run_trial(cell, count)))
     print(f"{len(rows)} trials, {args.sets} view sets of {', '.join(str(c) for c in VIEW_COUNTS[:args.sets])} views")
-    print("| views | trials | NEES | camera vs identifiable mm / mrad | camera vs true mm / mrad "
-          "| rigid camera vs true mm / mrad | true-arm camera vs true mm / mrad | held-out mm | rigid held-out mm | fit s (max) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| views | trials | NEES | " + " | ".join(f"{title} mm / mrad" for title, _ in CAMERA_COLUMNS)
+          + " | held-out mm | rigid held-out mm | fit s (max) |")
+    print("|---" * (6 + len(CAMERA_COLUMNS)) + "|")
     groups = [(str(c), [r for n, r in rows if n == c]) for c in sorted({n for n, _ in rows})]
     for label, group in groups + [("all", [r for _, r in rows])]:
         nees = np.array([r.nees for r in group])
-        print(f"| {label} | {len(group)} | {nees.mean():.2f} ± {nees.std() / np.sqrt(len(group)):.2f} "
-              f"| {1e3 * _rms([r.camera_error_m for r in group]):.3f} / {1e3 * _rms([r.camera_error_rad for r in group]):.3f} "
-              f"| {1e3 * _rms([r.camera_true_error_m for r in group]):.3f} / "
-              f"{1e3 * _rms([r.camera_true_error_rad for r in group]):.3f} "
-              f"| {1e3 * _rms([r.rigid_camera_error_m for r in group]):.3f} / "
-              f"{1e3 * _rms([r.rigid_camera_error_rad for r in group]):.3f} "
-              f"| {1e3 * _rms([r.true_arm_camera_error_m for r in group]):.3f} / "
-              f"{1e3 * _rms([r.true_arm_camera_error_rad for r in group]):.3f} "
-              f"| {1e3 * _rms([r.held_out_m for r in group]):.3f} | {1e3 * _rms([r.rigid_held_out_m for r in group]):.3f} "
-              f"| {max(r.seconds for r in group):.2f} |")
-
+        cameras = [f"{1e3 * _rms([getattr(r, field + '_m') for r in group]):.3f} / "
+                   f"{1e3 * _rms([getattr(r, field + '_rad') for r in group]):.3f}" for _, field in CAMERA_COLUMNS]
+        held_out = [f"{1e3 * _rms([getattr(r, field) for r in group]):.3f}"
+                    for field in ("held_out_m", "rigid_held_out_m")]
+        print(f"| {label} | {len(group)} | {nees.mean():.2f} ± {nees.std() / np.sqrt(len(group)):.2f} | "
+              + " | ".join(cameras + held_out) + f" | {max(r.seconds for r in group):.2f} |")
 
 if __name__ == "__main__":
     main()

@@ -154,7 +154,8 @@ def test_the_solvers_gating_finds_a_gross_error_with_the_kinematics_free():
 
     cell = simulated_cell(20, seed=50)
     cMo = cell.cMo.copy()
-    cMo[7] = cMo[7] @ se3.make_pose(se3.exp_so3(np.array([0.0, 0.0, 0.02])), np.array([0.01, 0.0, 0.0]))  # 1 cm, 20 mrad
+    gross = se3.make_pose(se3.exp_so3(np.array([0.0, 0.0, 0.02])), np.array([0.01, 0.0, 0.0]))  # 1 cm, 20 mrad
+    cMo[7] = cMo[7] @ gross
     blocks = kin.ArmPoseModel(cell.views.nominal, cell.views.configurations, cMo, cell.covariances,
                               robot_noise=RobotPoseNoise(0.0, 0.0))
     fit = kin.fit_kinematics(blocks, cell.camera_prior)

@@ -104,11 +104,7 @@ class SerialArm:
 
     def forward(self, q: np.ndarray) -> np.ndarray:
         """``bMe`` at joint values ``q`` (rad): (n,) -> (4, 4), (N, n) -> (N, 4, 4)."""
-        configurations = self._configurations(q)
-        pose = np.broadcast_to(np.eye(4), (len(configurations), 4, 4))
-        for k, joint in enumerate(self.joints):
-            pose = pose @ joint.parentMjoint @ _rotation_pose(joint.axis, configurations[:, k] + self.zero_offsets[k])
-        pose = pose @ self.lastMe
+        pose = self._joint_frames(self._configurations(q))[-1] @ self.lastMe
         return pose[0] if np.ndim(q) == 1 else pose
 
     def joint_jacobian(self, q: np.ndarray) -> np.ndarray:
@@ -118,16 +114,19 @@ class SerialArm:
         ``k``'s column is ``Ad(eMb @ F_k) [0, axis_k]``, ``F_k`` the chain up to its rotation
         (the zero-offset columns of :func:`correction_jacobian`, without the placement factors).
         """
-        configurations = self._configurations(q)
-        pose = np.broadcast_to(np.eye(4), (len(configurations), 4, 4))
-        frames = []
-        for k, joint in enumerate(self.joints):
-            pose = pose @ joint.parentMjoint @ _rotation_pose(joint.axis, configurations[:, k] + self.zero_offsets[k])
-            frames.append(pose)
-        eMb = se3.inverse(pose @ self.lastMe)
+        frames = self._joint_frames(self._configurations(q))
+        eMb = se3.inverse(frames[-1] @ self.lastMe)
         out = np.stack([se3.adjoint(eMb @ frame) @ _rotation_twist(joint.axis)
                         for frame, joint in zip(frames, self.joints)], axis=-1)
         return out[0] if np.ndim(q) == 1 else out
+
+    def _joint_frames(self, configurations: np.ndarray) -> list[np.ndarray]:
+        """Each joint's child frame in the base (N, 4, 4) at ``configurations`` (N, n), from the base out."""
+        pose, frames = np.broadcast_to(np.eye(4), (len(configurations), 4, 4)), []
+        for k, joint in enumerate(self.joints):
+            pose = pose @ joint.parentMjoint @ _rotation_pose(joint.axis, configurations[:, k] + self.zero_offsets[k])
+            frames.append(pose)
+        return frames
 
     def _configurations(self, q: np.ndarray) -> np.ndarray:
         q = np.atleast_2d(np.asarray(q, dtype=float))

@@ -286,7 +286,8 @@ def identifiable_parameters(information: np.ndarray, arm: arm_model.SerialArm, v
     size = arm.dof * arm_model.PARAMETERS_PER_JOINT
     information = np.asarray(information, dtype=float)
     if information.shape != (12 + size, 12 + size):
-        raise ValueError(f"expected the information on [eMc, bMo, theta] ({12 + size} columns), got {information.shape}")
+        raise ValueError(f"expected the information on [eMc, bMo, theta] ({12 + size} columns), "
+                         f"got {information.shape}")
     prior_information = 1.0 / prior.std(arm.dof) ** 2
     kept = list(range(6, 12)) + list(range(6))  # board first, then the camera
     free, undetermined = [], []

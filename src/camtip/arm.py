@@ -88,6 +88,8 @@ class SerialArm:
     end_effector_frame: str = "tool0"
 
     def __post_init__(self):
+        if not self.joints:
+            raise ValueError("expected a chain of at least one joint")
         offsets = np.zeros(len(self.joints)) if self.zero_offsets is None else np.asarray(self.zero_offsets, float)
         if offsets.shape != (len(self.joints),):
             raise ValueError(f"expected {len(self.joints)} zero offsets, got shape {offsets.shape}")

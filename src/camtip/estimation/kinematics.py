@@ -221,7 +221,8 @@ class Undetermined:
     information_share : float
         The data's information on it, given the parameters kept before it, over its prior's.
     confounded_with : list of str
-        What explains it: ``board``, ``camera`` or parameter keys, the largest first.
+        What explains it: ``board``, ``camera`` or parameter keys (those named in the description),
+        in the fixed order board, camera, then the chain from the base.
     description : str
         In words, e.g. "the zero of shoulder_pan_joint is confounded with the board's rotation
         about the base z".

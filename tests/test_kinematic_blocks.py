@@ -163,3 +163,36 @@ def test_the_solvers_gating_finds_a_gross_error_with_the_kinematics_free():
     robust = robust_solve(fit.blocks, {}, priors, hypotheses=4)  # few hypotheses: one gross error in 20
     assert robust.fit.converged
     assert np.flatnonzero(~robust.inliers).tolist() == [7]
+
+
+def test_a_parameter_is_kept_from_a_quarter_of_its_prior_information():
+    # one joint, the board and the camera seen perfectly, each kinematic parameter alone with its
+    # data information a given share of its prior's: the documented rule, 3 % either side of 1/4
+    joint = arm.RevoluteJoint("j_joint", np.eye(4))
+    chain = arm.SerialArm((joint,))
+    prior = kin.KinematicsPrior()
+    shares = np.array([0.2575, 0.2425, 1.0, 0.0, 0.2575, 0.2425])
+    information = np.diag(np.r_[np.full(12, 1e12), shares / prior.std(1) ** 2])
+    found = kin.identifiable_parameters(information, chain, {CAMERA: np.eye(4), TARGET: np.eye(4)}, prior=prior)
+    assert found.free.tolist() == [0, 2, 4]
+    assert [u.key for u in found.undetermined] == ["j_joint.tx", "j_joint.tz", "j_joint.rv"]
+    assert np.allclose([u.information_share for u in found.undetermined], [0.2425, 0.0, 0.2425])
+    assert found.undetermined[0].description == ("the x translation of j_joint's placement is too weakly seen by "
+                                                 "these views (24 % of its prior's information)")
+
+
+def test_a_confounding_twist_is_named_rotation_from_one_metre_of_lever():
+    # |w| * LEVER_M against |v|: 1 mrad about z with 0.97 mm (a rotation) or 1.03 mm (a translation)
+    rotation = kin._describe_pose_twist("the board", np.array([0.00097, 0, 0, 0, 0, 0.001]), "base")
+    translation = kin._describe_pose_twist("the board", np.array([0.00103, 0, 0, 0, 0, 0.001]), "base")
+    assert rotation == "the board's rotation about the base z"
+    assert translation == "the board's translation along the base x"
+    tilted = kin._describe_pose_twist("the camera", np.array([0, 0, 0, 0.6, 0.8, 0.0]), "end-effector")
+    assert tilted == "the camera's rotation about (0.60, 0.80, 0.00) in the end-effector frame"
+
+
+def test_the_residual_size_is_the_residuals(cell):
+    blocks = kin.ArmPoseModel(cell.views.nominal, cell.views.configurations, cell.cMo, cell.covariances)
+    values = blocks.start({})
+    assert blocks.residuals(values).shape == (len(blocks), blocks.residual_size)
+    assert blocks.covariances(values).shape == (len(blocks), blocks.residual_size, blocks.residual_size)

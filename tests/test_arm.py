@@ -131,3 +131,9 @@ def test_the_generator_stays_on_one_elbow_up_branch():
     views = arm.simulate_arm_views(20, np.random.default_rng(12))
     steps = (views.configurations[:, 1:4] - arm.UR10E_HOME[1:4] + np.pi) % (2 * np.pi) - np.pi
     assert np.all(np.abs(steps) < arm.BRANCH_RAD)
+
+
+def test_the_generator_says_when_the_arm_cannot_reach_the_views():
+    short = arm.SerialArm((arm.RevoluteJoint("j_joint", np.eye(4)),), se3.make_pose(np.eye(3), [0.1, 0.0, 0.0]))
+    with pytest.raises(ValueError, match=r"reached 0 of 3 views in 20 batches"):
+        arm.simulate_arm_views(3, np.random.default_rng(0), arm=short)

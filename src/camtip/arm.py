@@ -343,29 +343,41 @@ IK_TOLERANCE = 1e-12
 """Convergence of :func:`inverse_kinematics`: ``|log(inverse(bMe(q)) @ target)|`` below this."""
 IK_ITERATIONS = 100
 IK_DAMPING = 1e-6
+IK_STALL = 1e-3
+IK_STALL_AFTER = 20
+"""After this many iterations each must lower the error by ``IK_STALL`` (the generator's reachable
+views converge within about 10; far from the solution an undamped step may raise the error)."""
 
 
 def inverse_kinematics(arm: SerialArm, bMe_target: np.ndarray, start: np.ndarray) -> np.ndarray | None:
     """Joint values (n,) with ``arm.forward(q) == bMe_target`` from ``start``, or None.
 
     Damped least squares (Levenberg-Marquardt) on ``err = log(inverse(bMe(q)) @ target)``
-    with the right-twist joint Jacobian; deterministic, no joint limits. None when the
-    iteration does not reach :data:`IK_TOLERANCE`.
+    with the right-twist joint Jacobian; deterministic, no joint limits, angles wrapped to
+    ``[-pi, pi)``. None when the iteration does not reach :data:`IK_TOLERANCE` within
+    :data:`IK_ITERATIONS`, or stalls after :data:`IK_STALL_AFTER` iterations (one that does not
+    lower ``|err|`` by :data:`IK_STALL`: a target out of reach).
     """
     q = np.asarray(start, dtype=float).copy()
-    for _ in range(IK_ITERATIONS):
+    previous = np.inf
+    for iteration in range(IK_ITERATIONS):
         error = se3.log_se3(se3.inverse(arm.forward(q)) @ bMe_target)
-        if np.linalg.norm(error) < IK_TOLERANCE:
+        size = float(np.linalg.norm(error))
+        if size < IK_TOLERANCE:
             return (q + np.pi) % (2 * np.pi) - np.pi
+        if iteration >= IK_STALL_AFTER and size > (1.0 - IK_STALL) * previous:
+            return None
+        previous = size
         jacobian = arm.joint_jacobian(q)
         q = q + jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + IK_DAMPING * np.eye(6), error)
     return None
 
 
-def _start_towards(arm: SerialArm, bMe_target: np.ndarray) -> np.ndarray:
-    """:data:`UR10E_HOME` turned about the base z towards the target (one elbow-up, wrist-down branch)."""
+def _start_towards(arm: SerialArm, bMe_target: np.ndarray) -> np.ndarray | None:
+    """:data:`UR10E_HOME` turned about the base z towards the target (one elbow-up, wrist-down branch);
+    None for an arm that is not a 6-joint UR-like chain (its inverse kinematics then starts from 0)."""
     if arm.dof != len(UR10E_HOME):
-        return np.zeros(arm.dof)
+        return None
     start = UR10E_HOME.copy()
     home = arm.forward(UR10E_HOME)[:2, 3]
     start[0] += np.arctan2(bMe_target[1, 3], bMe_target[0, 3]) - np.arctan2(home[1], home[0])
@@ -373,12 +385,19 @@ def _start_towards(arm: SerialArm, bMe_target: np.ndarray) -> np.ndarray:
 
 
 BRANCH_RAD = 1.5
-"""A generated configuration's shoulder lift, elbow and wrist 1 stay within this of the start's."""
+"""A generated UR configuration's shoulder lift, elbow and wrist 1 stay within this of the start's."""
+MAX_BATCHES = 20
+"""Batches of ``count`` views :func:`simulate_arm_views` draws before it gives up."""
 
 
-def _same_branch(q: np.ndarray, start: np.ndarray) -> bool:
-    step = (q[1:4] - start[1:4] + np.pi) % (2 * np.pi) - np.pi if len(q) >= 4 else np.zeros(1)
-    return bool(np.all(np.abs(step) < BRANCH_RAD))
+def _reached(arm: SerialArm, bMe_target: np.ndarray) -> np.ndarray | None:
+    """The configuration reaching the target on the start's branch, or None."""
+    start = _start_towards(arm, bMe_target)
+    q = inverse_kinematics(arm, bMe_target, np.zeros(arm.dof) if start is None else start)
+    if q is None or start is None:
+        return q
+    step = (q[1:4] - start[1:4] + np.pi) % (2 * np.pi) - np.pi
+    return q if np.all(np.abs(step) < BRANCH_RAD) else None
 
 
 @dataclass
@@ -435,17 +454,19 @@ def simulate_arm_views(count: int, rng: np.random.Generator, *, arm: SerialArm |
     true_arm = perturbed(nominal, errors)
     exact = dict(noise=LocalizationNoise(np.zeros(3), 0.0), robot_noise=RobotPoseNoise(0.0, 0.0))
     configurations, eMc, bMo = [], eMc_true, None
-    while len(configurations) < count:
+    for _ in range(MAX_BATCHES):
         views = simulate_hand_eye(count, rng, tilt_rad=tilt_rad, eMc_true=eMc, **exact)
         eMc = views.eMc_true
         bMo = views.bMo_true if bMo is None else bMo
         # later batches keep the first batch's board: the targets are relative to it
-        targets = bMo @ se3.inverse(views.bMo_true) @ views.bMe
-        for target in targets:
-            start = _start_towards(nominal, target)
-            q = inverse_kinematics(nominal, target, start)
-            if q is not None and _same_branch(q, start) and len(configurations) < count:
+        for target in bMo @ se3.inverse(views.bMo_true) @ views.bMe:
+            q = _reached(nominal, target)
+            if q is not None and len(configurations) < count:
                 configurations.append(q)
+        if len(configurations) == count:
+            break
+    else:
+        raise ValueError(f"the arm reached {len(configurations)} of {count} views in {MAX_BATCHES} batches")
     configurations = np.array(configurations)
     bMe_true = true_arm.forward(configurations)
     return ArmViews(configurations, nominal.forward(configurations), bMe_true,

@@ -196,3 +196,20 @@ def test_the_residual_size_is_the_residuals(cell):
     values = blocks.start({})
     assert blocks.residuals(values).shape == (len(blocks), blocks.residual_size)
     assert blocks.covariances(values).shape == (len(blocks), blocks.residual_size, blocks.residual_size)
+
+
+def test_a_parameter_explained_by_a_kept_one_names_it():
+    # the x translation moves the residuals exactly as 0.1 m times the zero does: the zero (first) is
+    # kept, the translation named with it
+    chain = arm.SerialArm((arm.RevoluteJoint("j_joint", np.eye(4)),))
+    columns = np.zeros((30, 18))
+    columns[np.arange(12), np.arange(12)] = 1e6  # the board and the camera, seen apart
+    rng = np.random.default_rng(0)
+    columns[12:, 12] = rng.normal(size=18) * 1e3
+    columns[12:, 13] = 0.1 * columns[12:, 12]
+    columns[12:, 14:] = rng.normal(size=(18, 4)) * 1e3
+    found = kin.identifiable_parameters(columns.T @ columns, chain, {CAMERA: np.eye(4), TARGET: np.eye(4)})
+    assert found.free.tolist() == [0, 2, 3, 4, 5]
+    assert found.undetermined[0].confounded_with == ["j_joint.zero"]
+    assert found.undetermined[0].description == ("the x translation of j_joint's placement is confounded with "
+                                                 "the zero of j_joint")

@@ -18,17 +18,24 @@ camera is the floor a perfectly known arm would give; the kinematic fit pays for
 against the identifiable camera, and against the true one also for the last joint's zero and axial
 translation, which are the camera's.
 
-Run: PYTHONPATH=src OPENBLAS_NUM_THREADS=1 /work/venv/bin/python bench/kinematics.py [--sets 8] [--trials 8]
+``--images``: the views rendered (camtip.simulate_arm.render_images: 640 x 480, blur 0.8 px, noise
+3 grey levels), the board found by OpenCV and its pose and covariance from PnP on its corners
+(noise estimated per image), instead of the simulated 0.3 px corner noise; a view whose board is
+not found is dropped from the fit (the held-out views are predicted against the truth).
+
+Run: PYTHONPATH=src OPENBLAS_NUM_THREADS=1 /work/venv/bin/python bench/kinematics.py [--sets 8] [--trials 8] [--images]
 """
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 
 from camtip import arm
-from camtip.simulate_arm import HELD_OUT, arm_cell, run_trial, with_new_errors
+from camtip.simulate_arm import (HELD_OUT, ArmCell, arm_cell, detected_board_poses, render_images, run_trial,
+                                 with_new_errors)
 
 VIEW_COUNTS = (15, 17, 19, 21, 23)
 CAMERA_COLUMNS = (("camera vs identifiable", "camera_error"), ("camera vs true", "camera_true_error"),
@@ -40,19 +47,35 @@ def _rms(values) -> float:
     return float(np.sqrt(np.mean(np.square(values))))
 
 
+def _from_images(cell: ArmCell, count: int, rng: np.random.Generator) -> ArmCell:
+    """The cell's first ``count`` views with their board poses from rendered images (those found), then the held-out."""
+    found, cMo, covariances = detected_board_poses(render_images(cell.subset(np.arange(count)), rng))
+    kept = cell.subset(np.r_[found, np.arange(count, count + HELD_OUT)])
+    return replace(kept, cMo=np.concatenate([cMo, kept.cMo[len(found):]]),
+                   covariances=np.concatenate([covariances, kept.covariances[len(found):]]))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", type=int, default=8, help="view sets (seeds 200, 201, ...)")
     parser.add_argument("--trials", type=int, default=8, help="error and noise draws per view set")
+    parser.add_argument("--images", action="store_true", help="board poses from rendered images (needs OpenCV)")
     args = parser.parse_args()
-    rows = []
+    rows, dropped = [], 0
     for k in range(args.sets):
         count = VIEW_COUNTS[k % len(VIEW_COUNTS)]
         views = arm.simulate_arm_views(count + HELD_OUT, np.random.default_rng(200 + k))
         for trial in range(args.trials):
             rng = np.random.default_rng(10_000 * (200 + k) + trial)
             cell = arm_cell(with_new_errors(views, arm.draw_kinematic_errors(6, rng)), rng)
-            rows.append((count, run_trial(cell, count)))
+            fitted = count
+            if args.images:
+                cell = _from_images(cell, count, rng)
+                fitted = len(cell.cMo) - HELD_OUT
+                dropped += count - fitted
+            rows.append((count, run_trial(cell, fitted)))
+    if args.images:
+        print(f"board poses from rendered images; {dropped} views without the board found dropped")
     print(f"{len(rows)} trials, {args.sets} view sets of {', '.join(str(c) for c in VIEW_COUNTS[:args.sets])} views")
     print("| views | trials | NEES | " + " | ".join(f"{title} mm / mrad" for title, _ in CAMERA_COLUMNS)
           + " | held-out mm | rigid held-out mm | fit s (max) |")

@@ -33,14 +33,22 @@ def test_board_pose_covariances_are_the_corners_information(cell):
     assert np.allclose(cell.covariances[2], expected, rtol=1e-10)
 
 
-def test_the_rendered_image_shows_the_board_at_its_true_pose(cell):
+def test_the_rendered_images_show_the_board_at_its_true_pose(cell):
     pytest.importorskip("cv2")
-    from camtip.vision.detect import detect_board
-    from camtip.vision.pnp import board_pose
+    from camtip.simulate_arm import detected_board_poses
 
-    image = render_images(cell, np.random.default_rng(3))[0]
-    assert image.shape == (480, 640) and image.dtype == np.uint8
-    pose = board_pose(detect_board(image, CELL_BOARD), D435_COLOUR)
-    error = se3.log_se3(se3.inverse(cell.cMo_true[0]) @ pose.cMo)
+    images = render_images(cell.subset(np.arange(2)), np.random.default_rng(3))
+    assert images[0].shape == (480, 640) and images[0].dtype == np.uint8
+    found, cMo, covariances = detected_board_poses(images)
+    assert found.tolist() == [0, 1] and covariances.shape == (2, 6, 6)
+    error = se3.log_se3(se3.inverse(cell.cMo_true[:2]) @ cMo)
     # PnP on a rendered image: well under a millimetre and 5 mrad of the true pattern pose
-    assert np.linalg.norm(error[:3]) < 1e-3 and np.linalg.norm(error[3:]) < 5e-3
+    assert np.all(np.linalg.norm(error[:, :3], axis=1) < 1e-3) and np.all(np.linalg.norm(error[:, 3:], axis=1) < 5e-3)
+
+
+def test_a_subset_of_the_cell_keeps_its_views_together(cell):
+    part = cell.subset(np.array([4, 1]))
+    assert np.array_equal(part.views.configurations, cell.views.configurations[[4, 1]])
+    assert np.array_equal(part.cMo, cell.cMo[[4, 1]]) and np.array_equal(part.covariances, cell.covariances[[4, 1]])
+    seen = part.views.true_arm.forward(part.views.configurations) @ part.eMk_true @ part.cMo_true
+    assert np.abs(seen - part.bMo_true).max() < 1e-12

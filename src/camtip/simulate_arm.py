@@ -60,6 +60,14 @@ class ArmCell:
     covariances: np.ndarray
     camera_prior: Prior
 
+    def subset(self, indices: np.ndarray) -> "ArmCell":
+        """The views ``indices`` (in that order)."""
+        views = replace(self.views, configurations=self.views.configurations[indices],
+                        bMe_recorded=self.views.bMe_recorded[indices], bMe_true=self.views.bMe_true[indices],
+                        cMo_true=self.views.cMo_true[indices])
+        return replace(self, views=views, cMo_true=self.cMo_true[indices], cMo=self.cMo[indices],
+                       covariances=self.covariances[indices])
+
 
 def board_pose_covariances(cMo: np.ndarray, corner_noise_px: float = CORNER_NOISE_PX) -> np.ndarray:
     """Covariance (N, 6, 6) of each board pose ``cMo`` (N, 4, 4) from the cell board's corners."""
@@ -86,6 +94,25 @@ def arm_cell(views: arm.ArmViews, rng: np.random.Generator, *, corner_noise_px: 
     prior = Prior(CAMERA, setup.eMc_nominal @ OPTICAL_IN_REFERENCE, np.diag(1.0 / std**2))
     return ArmCell(views, views.eMc_true @ OPTICAL_IN_REFERENCE, views.bMo_true @ oMp, cMo_true,
                    cMo_true @ se3.exp_se3(noise), covariances, prior)
+
+
+def detected_board_poses(images: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The board found in each image (OpenCV's detector), its pose and covariance by PnP on its corners.
+
+    :func:`camtip.vision.pnp.board_pose` with the corner noise estimated from each image's own
+    residuals. Returns the indices of the images where the board was found (K,), the poses
+    ``cMo`` (K, 4, 4) and their covariances (K, 6, 6). Needs OpenCV.
+    """
+    from .vision.detect import detect_board
+    from .vision.pnp import board_pose
+
+    found, cMo, covariances = [], [], []
+    for index, image in enumerate(images):
+        detection = detect_board(image, CELL_BOARD)
+        if detection.found:
+            pose = board_pose(detection, D435_COLOUR)
+            found.append(index), cMo.append(pose.cMo), covariances.append(pose.covariance)
+    return np.array(found, dtype=int), np.array(cMo).reshape(-1, 4, 4), np.array(covariances).reshape(-1, 6, 6)
 
 
 def render_images(cell: ArmCell, rng: np.random.Generator, *, blur_px: float = 0.8,

@@ -51,7 +51,8 @@ from ..model import RobotPoseNoise
 from .fused import FusedData, FusedNoise, residual_covariances, residual_group_covariances, start_part_pose
 from .fused import jacobians as pose_pair_jacobians
 from .fused import residuals as pose_pair_residuals
-from .solver import POSE, Fit, Prior, gauss_newton, vector_kind
+from .handeye import closed_form
+from .solver import POSE, Fit, Prior, gauss_newton, normal_equations, vector_kind
 from .unknowns import CAMERA, TARGET
 
 KINEMATICS = "kinematics"
@@ -174,8 +175,6 @@ class ArmPoseModel:
 
     def start(self, guess):
         """``eMc`` from the guess (or the hand-eye closed form on the nominal arm), ``bMo`` the mean of the views."""
-        from .handeye import closed_form
-
         bMe = self.arm.forward(self.configurations)
         eMc = guess[CAMERA] if CAMERA in guess else closed_form(bMe, self.cMo)
         values = {CAMERA: eMc, TARGET: guess.get(TARGET, start_part_pose(FusedData(bMe, self.cMo), eMc))}
@@ -385,12 +384,23 @@ class KinematicFit:
 
 
 def fit_kinematics(blocks: ArmPoseModel, camera_prior: Prior | None = None, *,
-                   prior: KinematicsPrior = KinematicsPrior(), guess=None) -> KinematicFit:
-    """Fit ``eMc``, ``bMo`` and the identifiable kinematic parameters of ``blocks`` (all its parameters).
+                   prior: KinematicsPrior = KinematicsPrior(), guess: dict | None = None) -> KinematicFit:
+    """Fit ``eMc``, ``bMo`` and the identifiable kinematic parameters of the views of ``blocks``.
 
     1. The rigid-arm fit (no kinematic unknowns), for a start; 2. the data's information on
-    every parameter there, and :func:`identifiable_parameters`; 3. Gauss-Newton on the
+    all 6n parameters there, and :func:`identifiable_parameters`; 3. Gauss-Newton on the
     identifiable ones with the camera's prior (if any) and ``prior``; the undetermined stay at 0.
+    The weights are the residual covariances at the start (fixed, as in ``gauss_newton``).
+
+    Parameters
+    ----------
+    blocks : ArmPoseModel
+        The views (its ``free`` is not used: the data choose).
+    camera_prior : Prior, optional
+        On :data:`camtip.estimation.unknowns.CAMERA`, e.g. the mounting tolerance.
+    prior : KinematicsPrior
+    guess : dict, optional
+        Start values of ``eMc`` and ``bMo`` (by default the closed form on the nominal arm).
     """
     priors = [camera_prior] if camera_prior is not None else []
     rigid = blocks.with_free(np.array([], dtype=int))
@@ -399,8 +409,6 @@ def fit_kinematics(blocks: ArmPoseModel, camera_prior: Prior | None = None, *,
     rigid_fit = gauss_newton(rigid, weights, start, priors)
     everything = blocks.with_free(np.arange(blocks.arm.dof * arm_model.PARAMETERS_PER_JOINT))
     at = everything.start(rigid_fit.values)
-    from .solver import normal_equations
-
     information = normal_equations(everything, at, weights)[0]
     identifiability = identifiable_parameters(information, blocks.arm, at, prior=prior)
     chosen = blocks.with_free(identifiability.free)

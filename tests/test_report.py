@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import base64
 import struct
 import subprocess
 import sys
+from html.parser import HTMLParser
 from pathlib import Path
 
 import numpy as np
@@ -48,7 +50,70 @@ def test_every_figure_is_a_png_of_at_least_400x300(gross):
 def test_no_temporary_file_is_left_behind(gross):
     _, files = gross
     assert sorted(p.name for p in files.directory.iterdir()) == sorted(
-        [p.name for p in files.figures.values()] + ["report.md"])
+        [p.name for p in files.figures.values()] + ["report.md", "report.html"])
+
+
+class _Page(HTMLParser):
+    """What a browser would show of report.html: images (src), tables (rows of cell texts), links."""
+
+    def __init__(self):
+        super().__init__()
+        self.images, self.tables, self.links = [], [], []
+        self._row = self._cell = None
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "img":
+            self.images.append(attrs["src"])
+        elif tag in ("link", "script", "a") and (attrs.get("href") or attrs.get("src")):
+            self.links.append(attrs.get("href") or attrs.get("src"))
+        elif tag == "table":
+            self.tables.append([])
+        elif tag == "tr":
+            self._row = []
+        elif tag in ("td", "th"):
+            self._cell = ""
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell += data
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th"):
+            self._row.append(self._cell.strip())
+            self._cell = None
+        elif tag == "tr":
+            self.tables[-1].append(self._row)
+
+
+def parse_page(path: Path) -> _Page:
+    page = _Page()
+    page.feed(path.read_text(encoding="utf-8"))
+    page.close()
+    return page
+
+
+def test_html_page_embeds_every_figure_and_holds_the_tables(gross):
+    result, files = gross
+    page = parse_page(files.page)
+    prefix = "data:image/png;base64,"
+    assert all(src.startswith(prefix) for src in page.images) and not page.links  # nothing read from elsewhere
+    embedded = [base64.b64decode(src[len(prefix):]) for src in page.images]
+    assert embedded == [path.read_bytes() for path in files.figures.values()]  # each figure, in order
+    result_table, measurement_table = page.tables
+    x = 1e3 * result.camera.aMb[0, 3]
+    assert result_table[0][0] == "estimate (± 1σ)" and result_table[1][1].startswith(f"{x:+.2f} ± ")
+    assert len(measurement_table) == 1 + len(result.measurements)
+    for i, row in enumerate(measurement_table[1:]):
+        assert row[0] == str(result.numbers[i])
+        assert row[-1].startswith("rejected") if i in result.diagnostics.outliers else row[-1] == "used"
+
+
+def test_html_page_is_the_document_escaped(gross):
+    _, files = gross
+    text = files.page.read_text(encoding="utf-8")
+    assert "<origin xyz=" not in text and "&lt;origin xyz=" in text  # the URDF snippet is shown, not parsed
+    assert "**" not in text and "|---|" not in text and "![" not in text  # no Markdown left raw
 
 
 def test_document_names_the_figures_and_states_the_result_with_pm(gross):
@@ -102,8 +167,9 @@ def test_solve_report_from_the_command_line(tmp_path, capsys):
     files = simulate_to_directory(tmp_path / "data", seed=5, scenario=Scenario(measurements=6))
     report = tmp_path / "out" / "report"
     assert main(["solve", str(files.measurements), "--setup", str(files.setup), "--report", str(report)]) == 0
-    assert (report / "report.md").is_file()
-    assert f"wrote {report / 'report.md'}" in capsys.readouterr().out
+    assert (report / "report.md").is_file() and (report / "report.html").is_file()
+    out = capsys.readouterr().out
+    assert f"wrote {report / 'report.md'}" in out and f"wrote {report / 'report.html'}" in out
 
 
 def test_solve_with_a_bad_report_folder_exits_2_and_writes_nothing(tmp_path, capsys):

@@ -26,7 +26,7 @@ def _add_solve(subparsers) -> None:
                         help="the robot pose of each line, in order: a plan JSON (camtip plan --poses --json), "
                              "its configurations CSV, or an end-effector pose CSV (tx,ty,tz,qx,qy,qz,qw)")
     _add_robot_flags(parser)
-    parser.add_argument("--report", metavar="DIR", help="also write figures (PNG) and report.md into DIR")
+    parser.add_argument("--report", metavar="DIR", help="also write figures (PNG), report.md and report.html (self-contained) into DIR")
     parser.set_defaults(run=_run_solve)
 
 
@@ -141,7 +141,7 @@ def _add_handeye(subparsers) -> None:
     parser.add_argument("--setup", help="optional setup YAML: localization_noise, robot_pose_noise, camera_nominal "
                                         "+ prior_std or robot_model (without: no prior, noise estimated)")
     parser.add_argument("--json", dest="json_path", help="also write the result JSON here")
-    parser.add_argument("--report", metavar="DIR", help="also write figures (PNG) and report.md into DIR")
+    parser.add_argument("--report", metavar="DIR", help="also write figures (PNG), report.md and report.html (self-contained) into DIR")
     parser.add_argument("--eye-to-hand", action="store_true",
                         help="the camera fixed in the cell, the board on the end effector: estimate the camera in "
                              "the robot base (bMc) and the board on the end effector (eMo), from pose files or "
@@ -285,7 +285,8 @@ def _finish(args, result, written: list) -> int:
     from .api import summary_text, write_report
 
     if args.report:
-        written.append(write_report(result, args.report).document)
+        report = write_report(result, args.report)
+        written += [report.document, report.page]
     print(summary_text(result))
     for path in written:
         print(f"wrote {path}")

@@ -1,4 +1,5 @@
-"""The calibration report of every kind: PNG figures and a ``report.md`` that names them.
+"""The calibration report of every kind: PNG figures, a ``report.md`` that names them, and
+``report.html``, the same document with the figures embedded (one file a browser opens).
 
 ``report.md`` states the verdict (NOT DETERMINED, and why), the result with its 1-sigma,
 every warning, each measurement's verdict (used or rejected, with its chi-square), the
@@ -17,6 +18,7 @@ import numpy as np
 from .._extras import require
 from ..io.files import atomic_write_text, check_output_folder, prepare_output_folder
 from ..io.result_json import result_to_dict
+from .html import HTML_NAME, markdown_to_html
 from .summary import format_summary, residual_text, robot_model_lines
 
 DOCUMENT_NAME = "report.md"
@@ -31,12 +33,15 @@ class ReportFiles:
     directory : Path
     document : Path
         ``report.md``.
+    page : Path
+        ``report.html``: the document with every figure embedded.
     figures : dict of str to Path
         Figure name to PNG path, in the order the document shows them.
     """
 
     directory: Path
     document: Path
+    page: Path
     figures: dict[str, Path] = field(default_factory=dict)
 
 
@@ -81,7 +86,7 @@ FIGURES = (
 def report_paths(directory: str | Path) -> list[Path]:
     """Every file :func:`write_report` may write into ``directory`` (to check them before solving)."""
     directory = Path(directory)
-    return [directory / file for _, file, _, _ in FIGURES] + [directory / DOCUMENT_NAME]
+    return [directory / file for _, file, _, _ in FIGURES] + [directory / DOCUMENT_NAME, directory / HTML_NAME]
 
 
 REPORT_FOLDER = "the report folder"
@@ -254,7 +259,8 @@ def _image_figures(result, directory: Path) -> dict[str, Path]:
 
 
 def write_report(result, directory: str | Path) -> ReportFiles:
-    """Draw the figures and write ``report.md`` into ``directory`` (created if needed), atomically.
+    """Draw the figures and write ``report.md`` and ``report.html`` into ``directory`` (created if needed),
+    each atomically.
 
     Parameters
     ----------
@@ -267,8 +273,10 @@ def write_report(result, directory: str | Path) -> ReportFiles:
     ReportFiles
     """
     directory = prepare_report_folder(directory)
-    files = ReportFiles(directory, directory / DOCUMENT_NAME, _draw_figures(result, directory))
-    atomic_write_text(files.document, format_document(result, files.figures))
+    files = ReportFiles(directory, directory / DOCUMENT_NAME, directory / HTML_NAME, _draw_figures(result, directory))
+    document = format_document(result, files.figures)
+    atomic_write_text(files.page, markdown_to_html(document, directory, f"camtip calibration report ({result.kind})"))
+    atomic_write_text(files.document, document)
     return files
 
 

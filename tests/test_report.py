@@ -196,3 +196,84 @@ def test_solve_without_report_does_not_import_matplotlib(tmp_path):
     run = subprocess.run([sys.executable, "-c", code, str(files.measurements), str(files.setup)],
                          capture_output=True, text=True, env={"PYTHONPATH": str(SRC)}, check=True)
     assert run.stdout.strip().splitlines()[-1] == "MPL False 0"
+
+
+@pytest.fixture(scope="module")
+def eye_to_hand(tmp_path_factory):
+    """An eye-to-hand calibration from pose files, without a setup (no prior on the camera)."""
+    from camtip.api import handeye, simulate_eye_to_hand_to_directory
+
+    folder = tmp_path_factory.mktemp("e2h")
+    simulate_eye_to_hand_to_directory(folder, seed=6, poses=12)
+    return handeye(folder, configuration="eye_to_hand")
+
+
+def drawn(monkeypatch, draw, result, tmp_path):
+    """The matplotlib Figure that ``draw`` saves (rendered, so that text extents are known)."""
+    from camtip.report import figures
+
+    captured = []
+    monkeypatch.setattr(figures, "save_png", lambda figure, path: captured.append(figure) or Path(path))
+    draw(result, tmp_path / "figure.png")
+    (figure,) = captured
+    figure.canvas.draw()
+    return figure
+
+
+def texts(figure) -> list[str]:
+    return [t.get_text() for t in figure.findobj(lambda a: hasattr(a, "get_text") and a.get_visible())]
+
+
+def test_uncertainty_figure_of_a_hand_eye_marks_z_the_optical_depth(monkeypatch, eye_to_hand, tmp_path):
+    from camtip.report.figures import uncertainty_figure
+
+    figure = drawn(monkeypatch, uncertainty_figure, eye_to_hand, tmp_path)
+    ticks = [t.get_text() for ax in figure.axes[:2] for t in ax.get_xticklabels()]
+    assert ticks == ["x", "y", "z\n(depth)"] * 2  # the optical frame looks along z
+
+
+def test_uncertainty_figure_of_a_tooltip_calibration_marks_x_the_depth(monkeypatch, gross, tmp_path):
+    from camtip.report.figures import uncertainty_figure
+
+    figure = drawn(monkeypatch, uncertainty_figure, gross[0], tmp_path)
+    ticks = [t.get_text() for ax in figure.axes[:2] for t in ax.get_xticklabels()]
+    assert ticks == ["x\n(depth)", "y", "z"] * 2  # ref_camera_link looks along x
+    assert any("prior (mounting tolerance)" in t for t in texts(figure))  # the setup's prior is drawn
+    assert "eMc_true = eMc·exp(ξ)" in figure.get_suptitle()
+
+
+def test_uncertainty_figure_of_eye_to_hand_says_bMc_and_draws_no_prior_it_did_not_have(monkeypatch, eye_to_hand,
+                                                                                         tmp_path):
+    from camtip.report.figures import uncertainty_figure
+
+    figure = drawn(monkeypatch, uncertainty_figure, eye_to_hand, tmp_path)
+    assert "bMc_true = bMc·exp(ξ)" in figure.get_suptitle() and "no prior" in figure.get_suptitle()
+    words = texts(figure)
+    assert not any("prior (mounting tolerance)" in t for t in words)
+    directions = [t.get_text() for t in figure.axes[2].get_yticklabels()]
+    assert len(directions) == 6 and all(" b(" in d for d in directions)  # directions in the base frame
+
+
+@pytest.mark.parametrize("name", ["uncertainty_figure", "spread_figure", "outlier_test_figure"])
+def test_no_text_of_a_hand_eye_figure_is_clipped(monkeypatch, eye_to_hand, tmp_path, name):
+    from camtip.report import figures
+
+    figure = drawn(monkeypatch, getattr(figures, name), eye_to_hand, tmp_path)
+    renderer, frame = figure.canvas.get_renderer(), figure.bbox
+    labels = [figure._suptitle, *figure.texts]
+    for ax in figure.axes:
+        labels += [ax.title, ax.xaxis.label, ax.yaxis.label, *ax.texts]
+        labels += ax.get_legend().get_texts() if ax.get_legend() else []
+    for text in labels:  # tick labels are left out: matplotlib keeps those of ticks beyond the view
+        if text is not None and text.get_visible() and text.get_text().strip():
+            box = text.get_window_extent(renderer)
+            assert box.x0 >= frame.x0 - 1 and box.x1 <= frame.x1 + 1, f"{text.get_text()!r} leaves the figure"
+
+
+def test_document_without_a_prior_does_not_caption_one(eye_to_hand, gross):
+    from camtip.report.document import format_document
+
+    without = format_document(eye_to_hand, {"uncertainty": Path("uncertainty.png")})
+    assert "Posterior uncertainty" in without and "before (grey, the mounting tolerance)" not in without
+    with_prior = format_document(gross[0], {"uncertainty": Path("uncertainty.png")})
+    assert "Prior against posterior" in with_prior

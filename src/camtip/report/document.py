@@ -18,6 +18,7 @@ import numpy as np
 from .._extras import require
 from ..io.files import atomic_write_text, check_output_folder, prepare_output_folder
 from ..io.result_json import result_to_dict
+from .figures import has_prior
 from .html import HTML_NAME, markdown_to_html
 from .summary import format_summary, residual_text, robot_model_lines
 
@@ -81,6 +82,14 @@ FIGURES = (
      "vectors are magnified as the legend says. A few pixels is the robot's accuracy; tens of pixels "
      "mean a wrong pose pairing or a misdetected board."),
 )
+
+
+UNCERTAINTY_WITHOUT_PRIOR = (
+    "The 1σ of the camera pose error ξ after the calibration, per camera axis (no prior: the setup gave no "
+    "`camera_nominal`). Right: the same along the directions the data inform least, against the default "
+    "mounting tolerance (1 cm, 2°); a direction in orange is not determined by these data (they carry less "
+    "than a quarter of that tolerance's information along it).")
+"""The uncertainty figure's caption when the fit had no prior on the camera."""
 
 
 def report_paths(directory: str | Path) -> list[Path]:
@@ -195,6 +204,8 @@ def _figure_lines(result, figures: dict[str, Path]) -> list[str]:
     lines = []
     written = [entry for entry in FIGURES if entry[0] in figures]
     for number, (name, _, title, caption) in enumerate(written, start=1):
+        if name == "uncertainty" and not has_prior(result):
+            title, caption = "Posterior uncertainty", UNCERTAINTY_WITHOUT_PRIOR
         file = figures[name].name
         lines += [f"### Figure {number}: {title} (`{file}`)", "", f"![{title}]({file})", "",
                   caption.format(dof=result.diagnostics.outlier_dof, **CHAINS[result.camera.parent]), ""]

@@ -184,51 +184,88 @@ def _draw_camera(ax, eMc: np.ndarray, a: int, b: int, colour: str, label: str) -
                 arrowprops=dict(arrowstyle="->", color=colour, linewidth=1.5))
 
 
-def _direction_label(vector: np.ndarray, eMc: np.ndarray, prior_information: np.ndarray) -> str:
-    """'rotation about e(...)' or 'translation along e(...)' for an eigen-direction of xi."""
+POINT_KINDS = ("points", "fused")
+"""Result kinds whose camera frame is ``ref_camera_link`` (depth along x); hand-eye's is the optical frame (z)."""
+
+
+def depth_axis(result) -> int:
+    """The index (0, 1, 2) of the camera's depth axis: x of ``ref_camera_link``, z of an optical frame."""
+    return 0 if result.kind in POINT_KINDS else 2
+
+
+def camera_axis_names(result) -> list[str]:
+    """``["x", "y", "z"]`` with the depth axis marked, for the tick labels of the camera's axes."""
+    names = ["x", "y", "z"]
+    names[depth_axis(result)] += "\n(depth)"
+    return names
+
+
+def has_prior(result) -> bool:
+    """True when the fit had a prior on the camera pose (a setup with a finite ``camera_nominal``)."""
+    setup = result.setup
+    return setup is not None and bool(np.all(np.isfinite(setup.eMc_nominal)))
+
+
+def _direction_label(vector: np.ndarray, aMc: np.ndarray, prior_information: np.ndarray, frame: str) -> str:
+    """'rotation about e(...)' or 'translation along e(...)' for an eigen-direction of xi, in the camera's
+    parent frame ``frame`` (``e`` or ``b``)."""
     v, w = vector[:3], vector[3:]
     rotation_share = w @ prior_information[3:, 3:] @ w
     translation_share = v @ prior_information[:3, :3] @ v
-    eRc = eMc[:3, :3]
+    aRc = aMc[:3, :3]
     if rotation_share >= translation_share:
-        axis, kind = eRc @ w, "rotation about"
+        axis, kind = aRc @ w, "rotation about"
     else:
-        axis, kind = eRc @ v, "translation along"
+        axis, kind = aRc @ v, "translation along"
     axis = axis / np.linalg.norm(axis)
     axis = axis * np.sign(axis[np.argmax(np.abs(axis))])
-    return f"{kind} e({axis[0]:+.2f}, {axis[1]:+.2f}, {axis[2]:+.2f})"
+    return f"{kind} {frame}({axis[0]:+.2f}, {axis[1]:+.2f}, {axis[2]:+.2f})"
+
+
+def _std_panel(ax, part: slice, scale: float, prior_std: np.ndarray, posterior_std: np.ndarray, prior: bool) -> None:
+    """One panel of std per camera axis: prior (when there is one) and posterior bars, with the ratio or value."""
+    x = np.arange(3)
+    if prior:
+        ax.bar(x - 0.2, scale * prior_std[part], width=0.4, color="#bdbdbd", label="prior (mounting tolerance)")
+    ax.bar(x + 0.2 if prior else x, scale * posterior_std[part], width=0.4, color=INLIER_COLOUR,
+           label="posterior (this fit)")
+    for k in range(3):
+        text = f"×{posterior_std[part][k] / prior_std[part][k]:.2f}" if prior else f"{scale * posterior_std[part][k]:.3g}"
+        ax.annotate(text, (k + 0.2 if prior else k, scale * posterior_std[part][k]), textcoords="offset points",
+                    xytext=(0, 3), ha="center", fontsize=9)
+    top = max(prior_std[part].max() if prior else 0.0, posterior_std[part].max())
+    ax.set_ylim(top=1.4 * scale * top)
 
 
 def uncertainty_figure(result, path: str | Path) -> Path:
-    """Prior against posterior std per axis of ``xi``, and per eigen-direction with the undetermined ones."""
-    prior_cov = np.linalg.inv(result.diagnostics.prior_information)
-    prior_std = np.sqrt(np.diag(prior_cov))
+    """Prior against posterior std per axis of ``xi``, and per eigen-direction with the undetermined ones.
+
+    Without a prior (no ``camera_nominal``) only the posterior is drawn; the directions are then
+    compared with the default mounting tolerance that the undetermined-direction test uses.
+    """
+    prior = has_prior(result)
+    reference_std = np.sqrt(np.diag(np.linalg.inv(result.diagnostics.prior_information)))
     posterior_std = result.camera.std
+    frame = "b" if result.camera.parent == "base" else "e"
     figure = _figure(14.0, 5.6)
     grid = figure.add_gridspec(1, 3, width_ratios=[1, 1, 1.6])
     panels = [(slice(0, 3), 1e3, "translation std [mm]", "translation (v of ξ)"),
               (slice(3, 6), 180 / np.pi, "rotation std [deg]", "rotation (w of ξ)")]
-    x = np.arange(3)
     for column, (part, scale, ylabel, title) in enumerate(panels):
         ax = figure.add_subplot(grid[0, column])
-        ax.bar(x - 0.2, scale * prior_std[part], width=0.4, color="#bdbdbd", label="prior (mounting tolerance)")
-        ax.bar(x + 0.2, scale * posterior_std[part], width=0.4, color=INLIER_COLOUR, label="posterior (this fit)")
-        for k in range(3):
-            ratio = posterior_std[part][k] / prior_std[part][k]
-            ax.annotate(f"×{ratio:.2f}", (k + 0.2, scale * posterior_std[part][k]), textcoords="offset points",
-                        xytext=(0, 3), ha="center", fontsize=9)
-        ax.set_xticks(x, ["x\n(depth)", "y", "z"])
+        _std_panel(ax, part, scale, reference_std, posterior_std, prior)
+        ax.set_xticks(np.arange(3), camera_axis_names(result))
         ax.set_xlabel("camera axis")
         ax.set_ylabel(ylabel)
         ax.set_title(title)
-        ax.set_ylim(top=1.4 * scale * max(prior_std[part].max(), posterior_std[part].max()))
         ax.grid(True, axis="y", alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
     ax = figure.add_subplot(grid[0, 2])
     ratios, vectors = information_ratios(result.diagnostics.data_information, result.diagnostics.prior_information)
     shrink = 1.0 / np.sqrt(1.0 + np.maximum(ratios, 0.0))
     undetermined = ratios < UNOBSERVABLE_RATIO
-    labels = [_direction_label(vectors[:, k], result.camera.aMb, result.diagnostics.prior_information) for k in range(6)]
+    labels = [_direction_label(vectors[:, k], result.camera.aMb, result.diagnostics.prior_information, frame)
+              for k in range(6)]
     y = np.arange(6)
     ax.barh(y, shrink, color=np.where(undetermined, "#ff7f0e", INLIER_COLOUR))
     limit = 1.0 / np.sqrt(1.0 + UNOBSERVABLE_RATIO)
@@ -243,11 +280,14 @@ def uncertainty_figure(result, path: str | Path) -> Path:
     ax.set_yticks(y, labels, fontsize=9)
     ax.set_xlim(0, 1.35)
     ax.invert_yaxis()
-    ax.set_xlabel("posterior std / prior std along the direction")
+    against = "prior std" if prior else "reference std (1 cm, 2°)"
+    ax.set_xlabel(f"posterior std / {against}\nalong the direction")
     ax.set_title("What the data narrowed, weakest first")
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(True, axis="x", alpha=0.3)
-    figure.suptitle("Camera pose: prior against posterior 1-sigma of ξ (eMc_true = eMc·exp(ξ))", fontsize=12)
+    pose = f"{frame}Mc"
+    what = "prior against posterior" if prior else "posterior (no prior given)"
+    figure.suptitle(f"Camera pose: {what} 1-sigma of ξ ({pose}_true = {pose}·exp(ξ))", fontsize=12)
     return save_png(figure, path)
 
 
@@ -269,5 +309,5 @@ def spread_figure(result, path: str | Path) -> Path:
     bottom.set_xticks(positions, [str(k) for k in numbers], fontsize=8)
     bottom.set_xlabel("pose (file number); red: rejected")
     where = "on the end effector" if result.camera.parent == "base" else "in the base"
-    top.set_title(f"Target seen from each pose, away from the estimated target {where}", fontsize=11)
+    top.set_title(f"Target seen from each pose,\naway from the estimated target {where}", fontsize=11)
     return save_png(figure, path)

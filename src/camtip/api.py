@@ -565,7 +565,10 @@ def simulated_plan_text(result: SimulatedFiles | Path, plan_path: str | Path) ->
     if isinstance(result, SimulatedFiles):
         return (f"wrote {result.measurements} and {result.truth}; then camtip solve {result.measurements} "
                 f"--setup {result.setup} --robot-poses {plan_path}")
-    return f"wrote the data of {plan_path} into {result.parent}, with {result}"
+    import json
+
+    command = json.loads(Path(result).read_text(encoding="utf-8"))["handeye_command"]
+    return f"wrote the data of {plan_path} into {result.parent}, with {result}; then {command}"
 
 
 def _simulate_board_view_plan(document: dict, plan_path, out, seed: int) -> Path:
@@ -882,12 +885,99 @@ MAX_BOARD_VIEWS = 100
 """``camtip plan --board-views N`` accepts :data:`camtip.estimation.handeye.MIN_POSES` <= N <= this."""
 
 
-def handeye_command(board, folder: str = "DIR") -> str:
-    """The ``camtip handeye`` line that reads a board-view folder (images, robot poses, camera.xml, setup.yaml)."""
-    options = f"--board {board.kind} --board-size {board.columns}x{board.rows} --square {board.square_m:g}"
-    if board.kind == "charuco":
-        options += f" --marker {board.marker_m:g} --dictionary {board.dictionary}"
-    return f"camtip handeye {folder} {options} --setup {folder}/setup.yaml"
+def handeye_command(board, folder: str = "DIR", *, setup: str | Path | None = "DIR/setup.yaml",
+                    camera: str | Path | None = None, target: str | Path | None = None) -> str:
+    """The ``camtip handeye`` line that reads a board-view folder: every option the target needs.
+
+    Parameters
+    ----------
+    board : camtip.vision.boards.BoardSpec
+        Its options (:func:`camtip.vision.boards.board_options`) become ``--board-size``, ``--square``,
+        ``--spacing``, ``--asymmetric``, ... as ``camtip handeye --board`` takes them.
+    folder : str
+    setup, camera : path, optional
+        ``--setup`` and ``--camera`` (the intrinsics); left out when None.
+    target : path, optional
+        An AprilGrid's Kalibr target YAML (``--target``: its tag spacing has no option); required for one.
+    """
+    from .vision.boards import OPTIONS, board_options
+
+    if board.kind == "aprilgrid":
+        if target is None:
+            raise ValueError("an AprilGrid's handeye command needs its target file")
+        options = ["--target", str(target)]
+    else:
+        options = []
+        for name, value in board_options(board).items():
+            options += [OPTIONS[name]] if value is True else [OPTIONS[name], f"{value:g}" if isinstance(value, float)
+                                                              else str(value)]
+    words = ["camtip", "handeye", str(folder), "--board", board.kind, *options]
+    words += ["--camera", str(camera)] if camera is not None else []
+    words += ["--setup", str(setup)] if setup is not None else []
+    return " ".join(words)
+
+
+@dataclass
+class BoardViewCompanions:
+    """The files a board-view plan writes beside its JSON (or configurations CSV) for the real recording.
+
+    Attributes
+    ----------
+    setup : Path or None
+        ``PLAN.setup.yaml``: ``camera_nominal`` (the nominal optical frame), ``prior_std`` and
+        ``robot_pose_noise`` of the prediction. None when the plan writes no file.
+    target : Path or None
+        An AprilGrid's ``PLAN.target.yaml`` (Kalibr's format), else None.
+    camera : str or None
+        The intrinsics file the plan used (``--camera`` of the next command).
+    """
+
+    setup: Path | None
+    target: Path | None
+    camera: str | None
+
+    @classmethod
+    def of(cls, board, intrinsics_path, json_path=None, out_path=None) -> BoardViewCompanions:
+        plan_file = json_path if json_path is not None else out_path
+        if plan_file is None:
+            return cls(None, None, None if intrinsics_path is None else str(intrinsics_path))
+        plan_file = Path(plan_file)
+        target = plan_file.with_name(plan_file.stem + ".target.yaml") if board.kind == "aprilgrid" else None
+        return cls(plan_file.with_name(plan_file.stem + ".setup.yaml"), target,
+                   None if intrinsics_path is None else str(intrinsics_path))
+
+    def command(self, board, folder: str = "DIR") -> str:
+        """The next command; without companion files, ``SETUP.yaml`` (and ``TARGET.yaml``) stand for them."""
+        return handeye_command(board, folder, setup=self.setup or "SETUP.yaml", camera=self.camera,
+                               target=self.target or "TARGET.yaml")
+
+
+def _board_view_setup(eMc: np.ndarray, prior_std: tuple[float, float], robot_noise) -> Setup:
+    """The hand-eye setup of a board-view plan: the nominal optical frame, its prior and the robot noise."""
+    from .model import RobotPoseNoise
+
+    return Setup(hole_in_part=np.full(3, np.nan), tooltip_nominal=np.full(3, np.nan), eMc_nominal=eMc,
+                 prior_std_translation_m=float(prior_std[0]), prior_std_rotation_rad=float(prior_std[1]),
+                 robot_pose_noise=RobotPoseNoise(robot_noise.translation_m, robot_noise.rotation_rad))
+
+
+BOARD_VIEW_SETUP_KEYS = ("camera_nominal", "prior_std", "robot_pose_noise")
+"""The keys of the setup a board-view plan (and its rehearsal) writes for ``camtip handeye``."""
+
+
+def _write_board_view_companions(companions: BoardViewCompanions, result, header: str) -> None:
+    from .io.target_yaml import target_to_text
+
+    geometry, setup = result.geometry, result.setup
+    if companions.target is not None:
+        atomic_write_text(companions.target, target_to_text(geometry.board, header))
+    if companions.setup is not None:
+        board_setup = _board_view_setup(geometry.eMc, (setup.prior_std_translation_m, setup.prior_std_rotation_rad),
+                                        geometry.robot_noise)
+        write_setup(companions.setup, board_setup, keys=BOARD_VIEW_SETUP_KEYS,
+                    header=header + "\ncamera_nominal: the nominal optical frame in the end effector; prior_std and "
+                           "robot_pose_noise: what the plan's prediction assumed (give your robot's noise if known)"
+                           f"\nthe intrinsics: {companions.camera}")
 
 
 def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: str | Path | None = None,
@@ -944,30 +1034,39 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
                          expected="board_views: {board_in_base: {translation_m: [x, y, z], quaternion_xyzw: "
                                   "[qx, qy, qz, qw]}, camera_intrinsics: camera.xml}", found="no such key")
     intrinsics_path = setup.board_views.camera_intrinsics
+    companions = BoardViewCompanions.of(board, intrinsics_path, json_path, out_path)
     outputs = {"--json": json_path, "--out": out_path, "--urscript": urscript_path, "--trajectory": trajectory_path,
-               "--waypoints": waypoints_path}
+               "--waypoints": waypoints_path, "the setup beside the plan": companions.setup,
+               "the target beside the plan": companions.target}
     _check_plan_outputs(outputs, [setup_path, intrinsics_path, setup.robot.spec.urdf])
     check_output_files(*outputs.values())
     intrinsics = read_intrinsics(intrinsics_path)
     result = plan(setup, board, intrinsics, views, seed=seed, feasible=feasible,
                   random_draws=RANDOM_DRAWS if random_draws is None else random_draws)
+    command = companions.command(board)
+    _write_board_view_companions(companions, result, f"camtip plan --board-views {views} (setup "
+                                                     f"{Path(setup_path).name}): for {command}")
     if out_path is not None:
         header = (f"camtip plan --board-views {views}: joint values (rad; m for a prismatic joint), one row per "
                   f"stop, in order\nat stop N (from {result.stops[0].number}) save image-N.png and pose_fPe_N.yaml\n"
-                  f"then: {handeye_command(board)}")
+                  f"then: {command}")
         write_configurations_csv(out_path, result.joint_names, result.configurations, header)
     if json_path is not None:
-        write_board_view_plan_json(json_path, result, handeye_command(board))
+        write_board_view_plan_json(json_path, result, command)
     _write_motion(result.motion, setup, urscript_path, trajectory_path, waypoints_path,
                   f"camtip plan --board-views {views}: the motion from the start through every stop and back "
                   f"(setup {Path(setup_path).name})", board_views=True)
     return result
 
 
-def board_view_plan_text(result, **paths) -> str:
+def board_view_plan_text(result, *, json_path=None, out_path=None) -> str:
+    """What ``camtip plan --board-views`` prints: the stops, the prediction, the files and the next command."""
     from .report.board_view_plan import format_board_view_plan
 
-    return format_board_view_plan(result, handeye_command=handeye_command(result.geometry.board), **paths)
+    board = result.geometry.board
+    companions = BoardViewCompanions.of(board, result.geometry.intrinsics.source, json_path, out_path)
+    return format_board_view_plan(result, handeye_command=companions.command(board), json_path=json_path,
+                                  out_path=out_path, setup_path=companions.setup, target_path=companions.target)
 
 
 RENDER_BLUR_PX = 1.0
@@ -991,7 +1090,8 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
     ``corner_noise_px``: :data:`RENDER_GREY_PER_PX`, at most :data:`RENDER_MAX_GREY`). Once:
     ``camera.xml`` (the plan's intrinsics), ``setup.yaml`` (the nominal optical frame as
     ``camera_nominal`` with the plan's ``prior_std`` and ``robot_pose_noise``: what the
-    prediction assumed) and ``truth.json`` (``camera_in_end_effector``, ``target_in_base``).
+    prediction assumed), for an AprilGrid ``target.yaml`` (its Kalibr target file) and ``truth.json``
+    (``camera_in_end_effector``, ``target_in_base``, ``handeye_command``: the line that reads the folder).
     The truth is drawn by :func:`camtip.simulate.simulate_board_views`.
 
     Returns
@@ -1004,8 +1104,8 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
     from .io.board_view_files import read_board_view_plan
     from .io.camera_model import write_visp_camera_xml
     from .io.result_json import pose_to_dict
+    from .io.target_yaml import target_to_text
     from .io.visp_yaml import write_pose_vector
-    from .model import RobotPoseNoise
     from .robot.board_views import ROBOT_POSE_NAME, IMAGE_NAME
     from .simulate import simulate_board_views
     from .vision.pnp import projection_jacobian
@@ -1034,13 +1134,15 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
                                  noise_std=grey, rng=rng)
             cv2.imwrite(str(out / IMAGE_NAME.format(number)), image)
     write_visp_camera_xml(out / "camera.xml", plan.intrinsics)
-    setup = Setup(hole_in_part=np.full(3, np.nan), tooltip_nominal=np.full(3, np.nan), eMc_nominal=plan.eMc,
-                  prior_std_translation_m=float(plan.prior_std[0]), prior_std_rotation_rad=float(plan.prior_std[3]),
-                  robot_pose_noise=RobotPoseNoise(plan.robot_pose_noise.translation_m,
-                                                  plan.robot_pose_noise.rotation_rad))
-    write_setup(out / "setup.yaml", setup, header=header, keys=("camera_nominal", "prior_std", "robot_pose_noise"))
+    setup = _board_view_setup(plan.eMc, (plan.prior_std[0], plan.prior_std[3]), plan.robot_pose_noise)
+    write_setup(out / "setup.yaml", setup, header=header, keys=BOARD_VIEW_SETUP_KEYS)
+    target = None
+    if plan.board.kind == "aprilgrid":
+        target = out / "target.yaml"
+        atomic_write_text(target, target_to_text(plan.board, header))
     truth = {"camera_in_end_effector": pose_to_dict(simulation.eMc_true),
-             "target_in_base": pose_to_dict(simulation.bMo_true), "plan": str(plan_path), "seed": seed}
+             "target_in_base": pose_to_dict(simulation.bMo_true), "plan": str(plan_path), "seed": seed,
+             "handeye_command": handeye_command(plan.board, str(out), setup=out / "setup.yaml", target=target)}
     atomic_write_text(out / "truth.json", json.dumps(truth, indent=2) + "\n")
     return out / "truth.json"
 

@@ -39,8 +39,29 @@ def _std(predicted) -> dict:
 
 
 def _board(board) -> dict:
-    return {"kind": board.kind, "size": f"{board.columns}x{board.rows}", "square_m": board.square_m,
-            "marker_m": board.marker_m, "dictionary": board.dictionary}
+    """The kind and every option of :func:`camtip.vision.boards.make_board` that builds the board again."""
+    from ..vision.boards import board_options
+
+    return {"kind": board.kind, **board_options(board)}
+
+
+def _board_of(document: dict, path: str):
+    """The board of a plan JSON, built by :func:`camtip.vision.boards.make_board` from its stored options."""
+    from ..vision.boards import BoardError, make_board
+
+    board = _get(document, path, "board")
+    kind = _get(document, path, "board", "kind")
+    options = {key: value for key, value in board.items() if key != "kind" and value is not None}
+    try:
+        return make_board(kind, **options)
+    except BoardError as exc:
+        raise InputError(f"the board-view plan's board cannot be built: {exc.message}", path=path,
+                         expected=f"{exc.expected} in board (camtip plan --board-views writes them; plan again)",
+                         found=exc.found) from exc
+    except TypeError as exc:
+        raise InputError("the board-view plan's board has an unknown key", path=path,
+                         expected="board: {kind, size, square_m, spacing_m, asymmetric, marker_m, dictionary, "
+                                  "marker_id, spacing_ratio}", found=", ".join(sorted(options))) from exc
 
 
 def _intrinsics(intrinsics) -> dict:
@@ -176,7 +197,6 @@ def read_board_view_plan(path: str | Path, document: dict | None = None) -> Boar
         Naming the file and the key that is missing or malformed.
     """
     from ..model import RobotPoseNoise
-    from ..vision.boards import make_board
     from .camera_model import CameraIntrinsics
 
     path = str(path)
@@ -193,11 +213,8 @@ def read_board_view_plan(path: str | Path, document: dict | None = None) -> Boar
         raise InputError("the board-view plan's files do not match its stops", path=path,
                          expected=f"{len(bMe)} entries {{number: N, image: image-N.png, robot_pose: "
                                   "pose_fPe_N.yaml}, distinct numbers N >= 0", found=repr(files)[:60])
-    board = _get(document, path, "board")
+    spec = _board_of(document, path)
     try:
-        spec = make_board(_get(document, path, "board", "kind"), _get(document, path, "board", "size"),
-                          _get(document, path, "board", "square_m"), marker_m=board.get("marker_m"),
-                          dictionary=board.get("dictionary"))
         camera = _get(document, path, "camera_intrinsics")
         intrinsics = CameraIntrinsics.from_values(*(float(_get(camera, path, k)) for k in ("fx", "fy", "cx", "cy")),
                                                   camera.get("distortion") or (), width=int(camera["width"]),

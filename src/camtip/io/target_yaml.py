@@ -132,3 +132,20 @@ def read_target(path: str | Path) -> BoardSpec:
     except BoardError as exc:
         raise TargetFileError(exc.message, path=path, line=lines.get("target_type"), expected=exc.expected,
                               found=exc.found) from exc
+
+
+def target_to_text(board: BoardSpec, header: str = "") -> str:
+    """The target YAML of an ``aprilgrid`` or ``charuco`` board, which :func:`read_target` reads back to ``board``.
+
+    ``header``: comment lines above the keys.
+    """
+    if board.kind == "aprilgrid":
+        values = {"tagCols": board.columns, "tagRows": board.rows, "tagSize": board.square_m,
+                  "tagSpacing": board.spacing_ratio}
+    elif board.kind == "charuco":
+        values = {"squareCols": board.columns, "squareRows": board.rows, "squareSize": board.square_m,
+                  "markerSize": board.marker_m, "dictionary": board.dictionary}
+    else:
+        raise ValueError(f"no target YAML for a {board.kind}")
+    comment = "".join(f"# {row}\n" for row in header.splitlines())
+    return comment + yaml.safe_dump({"target_type": board.kind, **values}, sort_keys=False)

@@ -13,7 +13,8 @@ def _prediction_lines(predicted) -> list[str]:
             f"  camera translation  ± {translation} mm"]
 
 
-def format_board_view_plan(plan, *, handeye_command: str, json_path=None, out_path=None) -> str:
+def format_board_view_plan(plan, *, handeye_command: str, json_path=None, out_path=None, setup_path=None,
+                           target_path=None) -> str:
     """Multi-line text: the stops, what the camera sees there, the predicted ± against random views, what next."""
     geometry = plan.geometry
     lines = [f"camtip plan --board-views: {len(plan.stops)} views of the {geometry.board.describe()} at "
@@ -37,7 +38,11 @@ def format_board_view_plan(plan, *, handeye_command: str, json_path=None, out_pa
         lines += ["", "Warnings:"] + [f"  - {w}" for w in plan.warnings]
     lines += ["", "Next: at each stop, in order, save the image as image-N.png and the end effector in the base as "
                   "pose_fPe_N.yaml (N as listed), then", f"  {handeye_command}"]
-    for label, path in (("plan JSON", json_path), ("configurations", out_path)):
+    for label, path in (("plan JSON", json_path), ("configurations", out_path),
+                        ("the setup of the recording: the nominal optical frame, its prior, the robot noise",
+                         setup_path), ("the target file", target_path)):
         if path:
             lines.append(f"  ({label}: {path})")
+    if setup_path is None:
+        lines.append("  (SETUP.yaml: give --json or --out and the plan writes it beside them)")
     return "\n".join(lines)

@@ -186,8 +186,9 @@ def viewpoints(geometry: ViewGeometry, distance, tilt, azimuth, roll) -> Viewpoi
     the line of sight; arrays of one shape (K,)."""
     distance, tilt, azimuth, roll = (np.asarray(v, dtype=float).reshape(-1) for v in (distance, tilt, azimuth, roll))
     centre = geometry.centre_o
-    direction = np.column_stack([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), -np.cos(tilt)])
-    cameras = centre + distance[:, None] * direction  # the board's z points into it: the camera is on -z
+    front = -1.0 if geometry.board.faces_negative_z else 1.0  # the printed face: -z of a chessboard, +z of an AprilGrid
+    direction = np.column_stack([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), front * np.cos(tilt)])
+    cameras = centre + distance[:, None] * direction
     oMc = np.array([se3.inverse(look_at(centre, p, r)) for p, r in zip(cameras, roll)]).reshape(-1, 4, 4)
     return Viewpoints(oMc, distance, tilt, azimuth, roll)
 
@@ -555,7 +556,8 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
         if allowed.sum() < 3:
             raise SetupError(f"fewer than 3 of {len(points)} viewpoints that see the board can be reached feasibly",
                              **where, expected="board_views.board_in_base within the arm's reach, the board's "
-                                               "front (-z of its frame) towards the robot",
+                                               "printed face (-z of a chessboard's frame, +z of an AprilGrid's or "
+                                               "a marker's) towards the robot",
                              found="; ".join(refused[-3:]))
         choice = design.choose_views(infos, count, geometry.prior_information, allowed=allowed, seed=seed)
         choice = choice[_sequence(targets[choice], chain.forward(start))]

@@ -389,6 +389,21 @@ _TAKES = {"chessboard": (("size", "square_m"), ()),
 """Per kind: the parameters it needs and those it may take."""
 
 
+def board_options(board: BoardSpec) -> dict[str, object]:
+    """The :func:`make_board` parameters that give ``board`` back: ``make_board(board.kind, **board_options(board))``.
+
+    Only the parameters its kind takes (:data:`_TAKES`), e.g. ``{"size": "4x11", "spacing_m": 0.02,
+    "asymmetric": True}`` for an asymmetric circle grid; a plan stores them and prints them as options.
+    """
+    values = {"size": f"{board.columns}x{board.rows}", "square_m": board.square_m, "marker_m": board.marker_m,
+              "dictionary": board.dictionary, "spacing_m": board.square_m, "asymmetric": board.asymmetric,
+              "marker_id": board.marker_id, "spacing_ratio": board.spacing_ratio}
+    if board.kind == "marker":
+        values["marker_m"] = board.square_m  # a marker's side is its square
+    needed, optional = _TAKES[board.kind]
+    return {name: values[name] for name in needed + optional if values[name] not in (None, False)}
+
+
 def make_board(kind: str, size: str | tuple[int, int] | None = None, square_m: float | None = None, *,
                marker_m: float | None = None, dictionary: str | None = None, spacing_m: float | None = None,
                asymmetric: bool = False, marker_id: int | None = None,

@@ -355,11 +355,19 @@ def _detect_charuco(gray: np.ndarray, board: BoardSpec, min_corners: int) -> Det
 
 # --- circle grids -----------------------------------------------------------------------
 
+CIRCLE_RETRY_BLUR_PX = 1.0
+"""When no circle grid is found, it is looked for once more in the image blurred by this (Gaussian sigma, px):
+per-pixel noise of 40 grey levels (``camtip simulate --plan``'s images) hides every grid from the blob detector."""
+
+
 def _detect_circles(gray: np.ndarray, board: BoardSpec) -> Detection:
     cv2 = require("cv2", "images")
 
     flags = cv2.CALIB_CB_ASYMMETRIC_GRID if board.asymmetric else cv2.CALIB_CB_SYMMETRIC_GRID
     found, centres = cv2.findCirclesGrid(gray, (board.columns, board.rows), flags=flags)
+    if not found:  # pixel noise splits the blob detector's thresholded discs; the centroids below use the original
+        smoothed = cv2.GaussianBlur(gray, (0, 0), CIRCLE_RETRY_BLUR_PX)
+        found, centres = cv2.findCirclesGrid(smoothed, (board.columns, board.rows), flags=flags)
     if not found or centres is None or len(centres) != board.corner_count:
         kind = "asymmetric" if board.asymmetric else "symmetric"
         return Detection.not_found(

@@ -371,3 +371,18 @@ def test_report_figure_names_the_features():
     axes = figure.axes[0]
     assert "detected circle centres" in [text.get_text() for text in axes.get_legend().get_texts()]
     assert "circle centre error RMS" in axes.get_title()
+
+
+@pytest.mark.parametrize("board", [BoardSpec.chessboard(9, 6, 0.027), BoardSpec.charuco(7, 5, 0.04, 0.03, "DICT_5X5_100"),
+                                   BoardSpec.circles(4, 11, 0.02, asymmetric=True), BoardSpec.circles(5, 4, 0.03),
+                                   BoardSpec.aprilgrid(6, 6, 0.088, 0.3), BoardSpec.marker(0.1, "DICT_5X5_100", 7)],
+                         ids=lambda b: f"{b.kind}{'-asymmetric' if b.asymmetric else ''}")
+def test_board_options_build_the_same_board_and_the_target_file_reads_back(board, tmp_path):
+    from camtip.io.target_yaml import read_target, target_to_text
+    from camtip.vision.boards import board_options, make_board
+
+    assert make_board(board.kind, **board_options(board)) == board
+    if board.kind in ("aprilgrid", "charuco"):
+        path = tmp_path / "target.yaml"
+        path.write_text(target_to_text(board, "a header\nof two lines"))
+        assert read_target(path) == board

@@ -16,7 +16,7 @@ from .errors import MissingDependencyError
 USES = {
     "robot": "a robot model (robot_model in the setup)",
     "report": "drawing the figures of --report",
-    "images": "reading board images (handeye --board)",
+    "images": "reading or rendering board images",
     "bags": "reading ROS bags (camtip extract)",
 }
 """What each extra is for, in the words of the missing-extra message."""

@@ -88,17 +88,16 @@ def _add_simulate(subparsers) -> None:
     parser = subparsers.add_parser("simulate", help="write a simulated dataset with its ground truth")
     parser.add_argument("--out", required=True, help="folder for measurements.csv, setup.yaml, truth.json")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--measurements", type=int, default=12, help="number of measurements (default 12)")
-    parser.add_argument("--spread", type=float, default=0.06, help="offsets within +-SPREAD m (default 0.06)")
-    parser.add_argument("--layout", choices=["box", "plane", "line", "same"], default="box",
+    parser.add_argument("--measurements", type=int, help="number of measurements (default 12)")
+    parser.add_argument("--spread", type=float, help="offsets within +-SPREAD m (default 0.06)")
+    parser.add_argument("--layout", choices=["box", "plane", "line", "same"],
                         help="how the offsets are laid out (default box: 3D)")
-    parser.add_argument("--tilt-deg", type=float, default=25.0, help="tilt of each orientation (default 25)")
-    parser.add_argument("--gross-errors", type=int, default=0, help="measurements with a gross localisation error")
+    parser.add_argument("--tilt-deg", type=float, help="tilt of each orientation (default 25)")
+    parser.add_argument("--gross-errors", type=int, help="measurements with a gross localisation error (default 0)")
     parser.add_argument("--noise-translation", type=float, nargs=3, metavar=("X", "Y", "Z"),
-                        default=[0.003, 0.001, 0.001], help="1-sigma localisation noise along the camera axes, m")
-    parser.add_argument("--noise-rotation", type=float, default=0.0035, help="1-sigma localisation rotation noise, rad")
-    parser.add_argument("--resolution", type=float, default=0.001,
-                        help="slider step, m (default 0.001; 0: exact offsets)")
+                        help="1-sigma localisation noise along the camera axes, m (default 0.003 0.001 0.001)")
+    parser.add_argument("--noise-rotation", type=float, help="1-sigma localisation rotation noise, rad (default 0.0035)")
+    parser.add_argument("--resolution", type=float, help="slider step, m (default 0.001; 0: exact offsets)")
     parser.add_argument("--robot-poses", action="store_true",
                         help="also write the end-effector pose in the robot base (tag oMe) on every line")
     parser.add_argument("--eye-to-hand", action="store_true",
@@ -147,7 +146,7 @@ def _add_handeye(subparsers) -> None:
                              "the robot base (bMc) and the board on the end effector (eMo), from pose files or "
                              "images (--board)")
     _add_robot_flags(parser, handeye=True)
-    images = parser.add_argument_group("from the images (image-%%d.png paired with the robot pose files; "
+    images = parser.add_argument_group("from the images (image-%d.png paired with the robot pose files; "
                                        "pose_cPo files are then ignored)")
     _add_board_flags(images)
     images.add_argument("--camera", dest="camera_path", metavar="FILE",
@@ -339,12 +338,39 @@ def _run_verify(args) -> int:
     return INCONSISTENT_STATUS if args.strict and not verification.consistent else 0
 
 
+SIMULATION_DEFAULTS = {"measurements": 12, "spread": 0.06, "layout": "box", "tilt_deg": 25.0, "gross_errors": 0,
+                       "noise_translation": [0.003, 0.001, 0.001], "noise_rotation": 0.0035, "resolution": 0.001}
+"""``camtip simulate``'s scenario options when not given (None in the parser, so that ``--plan`` can refuse them)."""
+
+
+def _refuse_scenario_options_with_a_plan(args) -> None:
+    """``simulate --plan``: the plan fixes the stops and the noise; a scenario option would be ignored."""
+    from .errors import InputError
+
+    given = [f"--{name.replace('_', '-')}" for name in SIMULATION_DEFAULTS if getattr(args, name) is not None]
+    given += [flag for flag, on in (("--robot-poses", args.robot_poses), ("--eye-to-hand", args.eye_to_hand),
+                                    ("--images", args.images)) if on]
+    if given:
+        raise InputError(f"{', '.join(given)} do not apply to simulate --plan", path=args.plan,
+                         expected="simulate --plan PLAN.json --out DIR [--seed N] (the plan gives the stops and "
+                                  "the noise)", found=" ".join(given))
+
+
 def _run_simulate(args) -> int:
     import numpy as np
 
     from .api import simulate_to_directory, simulation_inputs
     from .errors import InputError
 
+    if args.plan is not None:
+        from .api import simulate_plan, simulated_plan_text
+
+        _refuse_scenario_options_with_a_plan(args)
+        print(simulated_plan_text(simulate_plan(args.plan, args.out, seed=args.seed), args.plan))
+        return 0
+    for name, value in SIMULATION_DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
     if args.measurements < 1 or not 0 <= args.gross_errors <= args.measurements:
         raise InputError("bad simulation size", expected="--measurements >= 1 and 0 <= --gross-errors <= it",
                          found=f"{args.measurements} and {args.gross_errors}")
@@ -354,11 +380,6 @@ def _run_simulate(args) -> int:
     if args.images and not args.eye_to_hand:
         raise InputError("--images renders eye-to-hand board images", expected="--eye-to-hand --images",
                          found="--images without --eye-to-hand")
-    if args.plan is not None:
-        from .api import simulate_plan, simulated_plan_text
-
-        print(simulated_plan_text(simulate_plan(args.plan, args.out, seed=args.seed), args.plan))
-        return 0
     if args.eye_to_hand:
         from .api import simulate_eye_to_hand_to_directory
 
@@ -557,8 +578,15 @@ def _run_extract(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage error in one line (the usage itself stays with ``--help``), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="camtip",
         description="Calibrate the pose of the camera (eMc: camera in the end-effector frame) and the "
                     "tooltip of a robot end effector from the calibration widget's measurements.")
@@ -591,11 +619,14 @@ def use_one_blas_thread() -> None:
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     use_one_blas_thread()
-    from .errors import CamtipError
+    from .errors import CamtipError, MissingDependencyError
 
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
+    except MissingDependencyError as exc:  # what needs the package is the command that runs (USES says what for)
+        print(f"camtip {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_status
     except CamtipError as exc:
         print(f"camtip: error: {exc}", file=sys.stderr)
         return exc.exit_status

@@ -1,0 +1,72 @@
+"""What camtip says: one line per usage error, the command that needs a missing package, options that would be
+ignored refused, help text as printed, the ± of every figure in one form."""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+
+from camtip.cli import main
+
+pytestmark = pytest.mark.unit
+
+
+def _error_line(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    return err
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["solve", "--bogus"], "camtip solve: error: "),
+    (["frobnicate"], "camtip: error: argument command: invalid choice"),
+    (["handeye", "x", "--board", "chessboard", "--square", "abc"], "invalid float value: 'abc'"),
+])
+def test_an_argparse_error_is_one_line_with_exit_2(argv, words, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    assert stop.value.code == 2
+    line = _error_line(capsys)
+    assert words in line and "--help" in line
+
+
+def test_handeye_help_shows_the_file_patterns_as_they_are_named(capsys):
+    with pytest.raises(SystemExit):
+        main(["handeye", "--help"])
+    text = capsys.readouterr().out
+    assert "image-%d.png" in text and "pose_fPe_%d.yaml" in text and "%%" not in text
+
+
+@pytest.mark.parametrize("argv", [
+    ["intrinsics", "DIR", "--board", "chessboard", "--board-size", "9x6", "--square", "0.027", "--out", "OUT"],
+    ["simulate", "--eye-to-hand", "--images", "--out", "OUT"],
+])
+def test_a_missing_opencv_names_the_command_that_needs_it(argv, monkeypatch, capsys, tmp_path):
+    for name in [m for m in sys.modules if m == "cv2" or m.startswith("cv2.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "cv2", None)
+    (tmp_path / "DIR").mkdir()
+    argv = [str(tmp_path / a) if a in ("DIR", "OUT") else a for a in argv]
+    assert main(argv) == 2
+    line = _error_line(capsys)
+    assert line.startswith(f"camtip {argv[0]}: error: ") and "handeye --board" not in line
+    assert "needs OpenCV: pip install 'camtip[images]'" in line
+
+
+@pytest.mark.parametrize("options", [["--measurements", "30", "--gross-errors", "3"], ["--measurements", "12"],
+                                     ["--eye-to-hand"], ["--layout", "box"]])
+def test_simulate_plan_refuses_the_scenario_options_it_would_ignore(options, tmp_path, capsys):
+    plan = tmp_path / "plan.json"
+    plan.write_text('{"kind": "board_views"}')
+    out = tmp_path / "run"
+    assert main(["simulate", "--plan", str(plan), "--out", str(out), *options]) == 2
+    line = _error_line(capsys)
+    assert "do not apply to simulate --plan" in line and str(plan) in line and options[0] in line
+    assert not out.exists()
+
+
+def test_simulate_without_a_plan_keeps_its_defaults(tmp_path, capsys):
+    assert main(["simulate", "--out", str(tmp_path / "run"), "--seed", "1"]) == 0
+    lines = (tmp_path / "run" / "measurements.csv").read_text().splitlines()
+    assert sum(line.startswith("offsets") for line in lines) == 12

@@ -70,3 +70,29 @@ def test_simulate_without_a_plan_keeps_its_defaults(tmp_path, capsys):
     assert main(["simulate", "--out", str(tmp_path / "run"), "--seed", "1"]) == 0
     lines = (tmp_path / "run" / "measurements.csv").read_text().splitlines()
     assert sum(line.startswith("offsets") for line in lines) == 12
+
+
+@pytest.fixture(scope="module")
+def pose_files(tmp_path_factory):
+    from camtip.api import simulate_eye_to_hand_to_directory
+
+    folder = tmp_path_factory.mktemp("e2h")
+    simulate_eye_to_hand_to_directory(folder, seed=4, poses=10)
+    setup = folder.parent / "robot-noise.yaml"
+    setup.write_text("robot_pose_noise: {translation_m: 0.0007, rotation_rad: 0.0004}\n")
+    return folder, setup
+
+
+def _noise_lines(text: str) -> list[str]:
+    return [line for line in text.splitlines() if line.startswith("Noise ")]
+
+
+def test_robot_noise_given_in_the_setup_is_not_printed_as_estimated(pose_files):
+    from camtip.api import handeye, summary_text
+
+    folder, setup = pose_files
+    lines = _noise_lines(summary_text(handeye(folder, setup_path=setup, configuration="eye_to_hand")))
+    assert "Noise given in the setup: robot 0.70 mm, 0.40 mrad" in lines
+    assert not any("robot" in line for line in lines if line.startswith("Noise estimated"))
+    lines = _noise_lines(summary_text(handeye(folder, configuration="eye_to_hand")))
+    assert len(lines) == 1 and lines[0].startswith("Noise estimated from the data: robot ")

@@ -184,17 +184,29 @@ def _outlier_lines(result) -> list[str]:
 
 
 def _noise_lines(result) -> list[str]:
+    """What noise the fit estimated, and (beside it) the robot noise the setup gave: never the latter as estimated."""
     noise = result.diagnostics.noise
     if not noise.get("estimated"):
         return []
-    parts = []
+    groups = noise.get("estimated_groups")  # None: the points fit, whose one noise is isotropic
+    estimated, given = [], []
     if noise.get("isotropic_sigma_m") is not None:
-        parts.append(f"isotropic {1e3 * noise['isotropic_sigma_m']:.2f} mm")
+        estimated.append(f"isotropic {1e3 * noise['isotropic_sigma_m']:.2f} mm")
     if "robot_translation_m" in noise:
-        parts.append(f"robot {1e3 * noise['robot_translation_m']:.2f} mm, {1e3 * noise['robot_rotation_rad']:.2f} mrad")
-    if "corner_sigma_px" in noise:
-        parts.append(f"corners {noise['corner_sigma_px']:.3f} px")
-    return ["", "Noise estimated from the data: " + "; ".join(parts)]
+        robot = f"robot {1e3 * noise['robot_translation_m']:.2f} mm, {1e3 * noise['robot_rotation_rad']:.2f} mrad"
+        (estimated if groups is None or any(g.startswith("robot") for g in groups) else given).append(robot)
+    target = groups is None or any(g.startswith("target") for g in groups)
+    if "corner_sigma_px" in noise and target:
+        estimated.append(f"corners {noise['corner_sigma_px']:.3f} px")
+    elif "target_covariance_scale" in noise and target:
+        estimated.append(f"board-pose covariance x {noise['target_covariance_scale']:.2f}")
+    elif "target_translation_m" in noise and target:
+        estimated.append("target " + ", ".join(f"{1e3 * v:.2f}" for v in noise["target_translation_m"])
+                         + f" mm, {1e3 * noise['target_rotation_rad']:.2f} mrad")
+    lines = ["", "Noise estimated from the data: " + "; ".join(estimated)] if estimated else []
+    if given:
+        lines += ([""] if not lines else []) + ["Noise given in the setup: " + "; ".join(given)]
+    return lines
 
 
 def _warning_lines(result) -> list[str]:

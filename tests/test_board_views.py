@@ -272,6 +272,9 @@ def test_the_cell_limits_hold_and_the_motion_files_carry_every_stop(board, tmp_p
     np.testing.assert_allclose(positions[0], positions[-1])  # from the start and back
     script = paths["plan.script"].read_text()
     assert script.count("popup(") == script.count("save the image") == len(stops) and "tooltip" not in script
+    popups = [line for line in script.splitlines() if "popup(" in line]
+    for popup, files in zip(popups, plan["files"], strict=True):  # the names of the stop's files, N substituted
+        assert f"({files['image']})" in popup and f"({files['robot_pose']})" in popup, popup
 
 
 def test_the_camera_of_the_board_views_defaults_to_the_cells(tmp_path):

@@ -37,8 +37,9 @@ def _joints(values) -> str:
 
 TOUCH_STOP_TASK = "align the tooltip with the hole with the widget, save the line"
 """What the operator does at a stop of a touch plan (the URScript popup)."""
-BOARD_VIEW_STOP_TASK = "save the image (image-N.png) and the robot pose (pose_fPe_N.yaml)"
-"""What the operator does at a stop of a board-view plan."""
+BOARD_VIEW_STOP_TASK = "save the image (image-{number}.png) and the robot pose (pose_fPe_{number}.yaml)"
+"""What the operator does at a stop of a board-view plan; ``{number}`` is the stop's number, from 1 as the plan's
+files are numbered (:data:`camtip.robot.board_views.FIRST_NUMBER`)."""
 
 
 def format_urscript(motion, *, joint_speed_rad_s: float, tool_speed_m_s: float, header: str = "",
@@ -56,7 +57,8 @@ def format_urscript(motion, *, joint_speed_rad_s: float, tool_speed_m_s: float, 
             lines.append(f"  movej({_joints(w.joints)}, a={URSCRIPT_JOINT_ACCELERATION:g}, v={joint_speed_rad_s:g})"
                          f"  # {label}")
         if w.kind == "stop":
-            lines.append(f'  popup("camtip stop {w.stop + 1} of {stops}: {stop_task}, then Continue", '
+            task = stop_task.format(number=w.stop + 1)
+            lines.append(f'  popup("camtip stop {w.stop + 1} of {stops}: {task}, then Continue", '
                          f'title="camtip plan", blocking=True)')
     lines.append("end")
     return "\n".join(lines) + "\n"

@@ -96,3 +96,21 @@ def test_robot_noise_given_in_the_setup_is_not_printed_as_estimated(pose_files):
     assert not any("robot" in line for line in lines if line.startswith("Noise estimated"))
     lines = _noise_lines(summary_text(handeye(folder, configuration="eye_to_hand")))
     assert len(lines) == 1 and lines[0].startswith("Noise estimated from the data: robot ")
+
+
+def test_a_rejected_pose_is_named_by_its_file_number_alone(tmp_path):
+    from camtip.api import handeye, simulate_eye_to_hand_to_directory
+    from camtip.io.visp_yaml import read_pose_vector, write_pose_vector
+
+    simulate_eye_to_hand_to_directory(tmp_path, seed=4, poses=14)
+    for k in range(3):  # the files start at 3: list position and file number differ by 3
+        (tmp_path / f"pose_fPe_{k}.yaml").unlink()
+        (tmp_path / f"pose_cPo_{k}.yaml").unlink()
+    bad = tmp_path / "pose_cPo_8.yaml"
+    cMo = read_pose_vector(bad)
+    cMo[:3, 3] += [0.05, -0.04, 0.03]  # a board pose off by 7 cm: a gross error
+    write_pose_vector(bad, cMo)
+    result = handeye(tmp_path, configuration="eye_to_hand")
+    assert result.outlier_numbers == [8]
+    warning = next(w for w in result.diagnostics.warnings if "rejected as gross errors" in w)
+    assert f"pose 8, {bad}: " in warning and "5 (pose 8" not in warning

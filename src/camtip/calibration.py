@@ -134,6 +134,14 @@ def _check_finite(robust: RobustFit) -> None:
                               "of the measurements and the setup")
 
 
+def _outlier_text(measurements: Measurements, index: int, residual: str) -> str:
+    """``pose 8, FILE: RESIDUAL`` where the measurements are numbered by their files (hand-eye: a position in
+    the list would read as a file number); ``6 (FILE, line 7: RESIDUAL)`` for the widget's lines (``#6``)."""
+    if measurements.numbers is not None:
+        return f"{measurements.describe(index)}: {residual}"
+    return f"{index} ({measurements.describe(index)}: {residual})"
+
+
 def _fit_warnings(robust: RobustFit, measurements: Measurements, alpha: float, describe_residual) -> list:
     warnings = []
     if not robust.fit.converged:
@@ -142,7 +150,7 @@ def _fit_warnings(robust: RobustFit, measurements: Measurements, alpha: float, d
     outliers = [int(i) for i in np.flatnonzero(~robust.inliers)]
     count = len(measurements)
     if outliers:
-        listed = ", ".join(f"{i} ({measurements.describe(i)}: {describe_residual(i)})" for i in outliers)
+        listed = ", ".join(_outlier_text(measurements, i, describe_residual(i)) for i in outliers)
         warnings.append(CalibrationWarning(
             "gross_errors", f"{len(outliers)} of {count} measurements rejected as gross errors (leave-one-out "
                             f"chi-square test, {robust.residuals.shape[1]} dof, at {alpha:g}): {listed}"))

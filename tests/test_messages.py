@@ -114,3 +114,19 @@ def test_a_rejected_pose_is_named_by_its_file_number_alone(tmp_path):
     assert result.outlier_numbers == [8]
     warning = next(w for w in result.diagnostics.warnings if "rejected as gross errors" in w)
     assert f"pose 8, {bad}: " in warning and "5 (pose 8" not in warning
+
+
+@pytest.mark.parametrize("layout, status_without_the_option", [("same", 3), ("box", 0)])
+def test_write_camera_yaml_without_a_robot_model_is_exit_2_determined_or_not(layout, status_without_the_option,
+                                                                            tmp_path, capsys):
+    from camtip.api import simulate_to_directory
+    from camtip.simulate import Scenario
+
+    files = simulate_to_directory(tmp_path / "data", seed=2, scenario=Scenario(layout=layout))
+    inputs = [str(files.measurements), "--setup", str(files.setup)]
+    assert main(["solve", *inputs]) == status_without_the_option  # "same": one hole, the camera undetermined
+    out, result = tmp_path / "camera.yaml", tmp_path / "result.json"
+    capsys.readouterr()
+    assert main(["solve", *inputs, "--write-camera-yaml", str(out), "--json", str(result)]) == 2
+    assert "the setup has no robot_model" in _error_line(capsys)
+    assert not out.exists() and not result.exists()

@@ -56,6 +56,19 @@ def _robot_files(args) -> list:
                                                             "write_tf_command", "write_board_snippet")]
 
 
+def _refuse_robot_files_without_a_model(args, result) -> None:
+    """Robot-model outputs need the setup's robot_model: refused (exit 2) whether or not the data determine the
+    answer, before any file is written."""
+    from .errors import InputError
+
+    asked = [path for path in _robot_files(args) if path]
+    if asked and (result.setup is None or result.setup.robot is None):
+        path = None if result.setup is None else result.setup.path
+        raise InputError("the robot-model outputs need a robot model: the setup has no robot_model", path=path,
+                         expected="a robot_model section in the setup (docs/solve.md), or no --write-* option",
+                         found=", ".join(map(str, asked)))
+
+
 def _write_robot_files(args, result) -> list:
     from .api import write_robot_model, write_robot_snippets
 
@@ -237,6 +250,7 @@ def _run_handeye(args) -> int:
     check_output_files(*files)
     result = handeye(args.folder, setup_path=args.setup, board=_board_from_args(args), camera_path=args.camera_path,
                      configuration=configuration, refine_intrinsics=args.refine_intrinsics)
+    _refuse_robot_files_without_a_model(args, result)
     # before the JSON: a bad robot option leaves no result file; nothing when not determined
     written = _write_robot_files(args, result) if result.determined and any(robot_files) else []
     if args.out_intrinsics and result.determined:
@@ -310,6 +324,7 @@ def _run_solve(args) -> int:
     check_output_files(*files)
     result = solve(args.measurements, args.setup, cross_validate=args.cross_validate,
                    robot_poses_path=args.robot_poses)
+    _refuse_robot_files_without_a_model(args, result)
     if args.report:  # created before any file is written: a folder refused now leaves nothing
         prepare_report_folder(args.report)
     # before the JSON: a bad robot option leaves no result file; nothing when not determined

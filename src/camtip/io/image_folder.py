@@ -30,6 +30,7 @@ image's own residuals; a number is taken as given.
 from __future__ import annotations
 
 import re
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -52,8 +53,9 @@ class ImageFolderError(InputError):
 _IMAGE = re.compile(r"^image-(\d+)\.(png|jpe?g)$", re.IGNORECASE)
 _ROBOT = re.compile(r"^pose_(fPe|rPe)_(\d+)\.ya?ml$")
 _PREFERENCE = {"png": 0, "jpg": 1, "jpeg": 2}
-SIZE_CHECKS = 3
-"""Images without a board searched for a chessboard of any size when too few are usable (0.3 s each)."""
+SIZE_CHECKS = 5
+"""Images without a board searched for a chessboard of any size when too few are usable (0.3 s each). The size
+most of them show is suggested: OpenCV's search sometimes takes the board's outer edge for one more row."""
 
 
 @dataclass
@@ -176,7 +178,10 @@ class ImageFolder:
         found = sum(record.found for record in self.records)
         text = (f"the board was found in {found} of {len(self.records)} images, {len(self.views)} of them used "
                 "(with a robot pose and a board pose)")
-        if self.board.kind != "chessboard" or found == len(self.records):
+        unusable = Counter(r.reason for r in self.records if not r.found and not _board_missed(r))
+        text += "".join(f"; {count} {'image' if count == 1 else 'images'}: {reason}"
+                        for reason, count in unusable.items())  # unreadable, or another size than the intrinsics
+        if self.board.kind != "chessboard" or not any(_board_missed(r) for r in self.records):
             return text
         given = f"{self.board.columns}x{self.board.rows}"
         text += (f"; --board-size {given} counts the INNER corners of a chessboard, columns x rows "
@@ -188,17 +193,19 @@ class ImageFolder:
         return text
 
     def _chessboard_size_shown(self, checks: int) -> tuple[int, int] | None:
-        """The inner corners (more, fewer) of the first of ``checks`` images without a board to show one."""
+        """The inner corners (more, fewer) that most of ``checks`` images without a board show (ties: the first
+        image's), or None when none shows a chessboard."""
         cv2 = require("cv2", "images")
 
         from ..vision.detect import chessboard_size_in
 
-        for record in [r for r in self.records if not r.found][:checks]:
+        sizes = []
+        for record in [r for r in self.records if _board_missed(r)][:checks]:
             image = cv2.imread(record.file, cv2.IMREAD_GRAYSCALE)
             size = None if image is None else chessboard_size_in(image)
             if size is not None:
-                return size
-        return None
+                sizes.append(size)
+        return max(sizes, key=sizes.count) if sizes else None
 
     @property
     def indices(self) -> list[int]:
@@ -299,7 +306,7 @@ def read_image_folder(folder: str | Path, board: BoardSpec, *, intrinsics: Camer
         detection = None
         if not reason:
             detection = detect_board(image, board, method=method)
-            reason = "" if detection.found else f"board not found: {detection.reason}"
+            reason = "" if detection.found else f"{BOARD_MISSED}: {detection.reason}"
         pose = None
         if detection is not None and detection.found:
             try:
@@ -343,6 +350,14 @@ def _intrinsics(folder: Path, intrinsics) -> CameraIntrinsics:
     if isinstance(intrinsics, CameraIntrinsics):
         return intrinsics
     return read_intrinsics(default_intrinsics_path(folder) if intrinsics is None else intrinsics)
+
+
+BOARD_MISSED = "board not found"
+"""How an image record's reason starts when the image was read but the board not detected in it."""
+
+
+def _board_missed(record: ImageRecord) -> bool:
+    return record.reason.startswith(BOARD_MISSED)
 
 
 def _unusable_image(image, camera: CameraIntrinsics) -> str:

@@ -130,3 +130,36 @@ def test_write_camera_yaml_without_a_robot_model_is_exit_2_determined_or_not(lay
     assert main(["solve", *inputs, "--write-camera-yaml", str(out), "--json", str(result)]) == 2
     assert "the setup has no robot_model" in _error_line(capsys)
     assert not out.exists() and not result.exists()
+
+
+PLUS_MINUS = r"[+-]?\d+\.\d+ ± \d+\.\d+"
+"""camtip's one form of a figure with its 1-sigma: fixed decimals on both sides, never an exponent."""
+
+
+def _every_plus_minus_has_the_one_form(text: str) -> int:
+    import re
+
+    figures = re.findall(r"\S+ ± \S+", text)  # a figure and its sigma (not the word "±" of a sentence)
+    figures = [f for f in figures if f[0].isdigit() or f[0] in "+-"]
+    assert all(re.fullmatch(PLUS_MINUS + r"[^\de.]*", f) for f in figures), figures  # no exponent after it
+    decimals = [[len(part.rstrip("px%,;)").split(".")[1]) for part in f.split(" ± ")] for f in figures]
+    assert all(a == b for a, b in decimals), figures  # the value and its sigma to the same decimal
+    return len(figures)
+
+
+def test_every_plus_minus_of_the_summaries_has_one_form(pose_files, tmp_path):
+    from types import SimpleNamespace
+
+    from camtip.api import handeye, simulate_to_directory, solve, summary_text
+    from camtip.report.summary import _intrinsics_lines
+
+    folder, setup = pose_files
+    assert _every_plus_minus_has_the_one_form(summary_text(handeye(folder, configuration="eye_to_hand"))) >= 12
+    files = simulate_to_directory(tmp_path / "data", seed=1)
+    assert _every_plus_minus_has_the_one_form(summary_text(solve([files.measurements], files.setup))) >= 9
+    refined = SimpleNamespace(prior=None, source="camera.xml", pixel_sigma=0.2, rms_px=1.9,
+                              names=["fx", "fy", "cx", "cy", "k1"], value=[598.1234, 597.9, 320.1, 243.2, -0.01234],
+                              std=[0.1, 0.12, 0.3, 0.25, 8.7e-05], start=[606.6, 605.5, 320.6, 243.5, 0.0])
+    lines = "\n".join(_intrinsics_lines(SimpleNamespace(intrinsics=refined)))
+    assert _every_plus_minus_has_the_one_form(lines) == 5
+    assert "fx    598.12 ± 0.10 px" in lines and "k1 -0.01234 ± 0.00009" in lines

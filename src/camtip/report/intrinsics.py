@@ -10,10 +10,17 @@ DIGITS = {"fx": 2, "fy": 2, "cx": 2, "cy": 2}
 """Decimals of the pinhole parameters (pixels); the distortion gets significant figures."""
 
 
-def _value(name: str, value: float, std: float) -> str:
+def intrinsic_text(name: str, value: float, std: float) -> str:
+    """``fx    598.12 ± 0.10 px`` or ``k1 -0.01234 ± 0.00009``: an intrinsic with its 1-sigma, fixed decimals (never
+    an exponent), as every summary prints it (``camtip intrinsics``, ``handeye --refine-intrinsics``)."""
     if name in DIGITS:
-        return f"{name} {value:9.{DIGITS[name]}f} ± {std:.2f} px"
+        return f"{name} {value:9.{DIGITS[name]}f} ± {std:.{DIGITS[name]}f} px"
     return f"{name} {value:+.5f} ± {std:.5f}"
+
+
+def intrinsic_value(name: str, value: float) -> str:
+    """The value alone, with the decimals of :func:`intrinsic_text` (and its unit)."""
+    return f"{value:.{DIGITS[name]}f} px" if name in DIGITS else f"{value:+.5f}"
 
 
 def format_intrinsics(result) -> str:
@@ -22,7 +29,7 @@ def format_intrinsics(result) -> str:
     width, height = fit.image_size
     lines = [f"Camera intrinsics from {len(fit.used)} of {len(result.images.files)} images "
              f"({width}x{height} px, {result.board.describe()}), model {fit.model}:"]
-    lines += ["  " + _value(n, v, s) for n, v, s in zip(fit.names, fit.values, fit.std)]
+    lines += ["  " + intrinsic_text(n, v, s) for n, v, s in zip(fit.names, fit.values, fit.std)]
     lines.append(f"  feature noise {fit.pixel_sigma:.3f} px per coordinate, reprojection RMS {fit.rms_px:.3f} px; "
                  f"coverage: {fit.coverage.describe()}")
     lines.append("Per image (reprojection RMS, px):")

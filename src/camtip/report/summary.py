@@ -123,9 +123,10 @@ def _intrinsics_lines(result) -> list[str]:
     how = "with their start as a prior" if refined.prior else "from the images alone, started"
     lines = ["", f"Intrinsics estimated with the camera ({how} from {refined.source}; corners "
                  f"{refined.pixel_sigma:.3f} px, reprojected through the robot poses {refined.rms_px:.3f} px RMS)"]
+    from .intrinsics import intrinsic_text, intrinsic_value
+
     for name, value, std, start in zip(refined.names, refined.value, refined.std, refined.start):
-        unit = " px" if name in ("fx", "fy", "cx", "cy") else ""
-        lines.append(f"  {name:<3} {value:+.6g} ± {std:.2g}{unit}   (start {start:+.6g}{unit})")
+        lines.append(f"  {intrinsic_text(name, value, std)}   (start {intrinsic_value(name, start)})")
     return lines
 
 

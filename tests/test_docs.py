@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -223,3 +224,59 @@ def test_nothing_cites_files_outside_the_repository():
             if OUTSIDE.search(line):
                 offenders.append(f"{path.relative_to(ROOT)}:{number}: {line.strip()[:80]}")
     assert offenders == []
+
+
+# ------------------------------------------------------------------ the quoted outputs, run again
+
+def _docs_outputs():
+    """bench/docs_outputs.py, the one code that checks and refreshes the pages' quoted outputs."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("docs_outputs", ROOT / "bench" / "docs_outputs.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+DOCS_OUTPUTS = _docs_outputs()
+CHECKED_PAGES = [page for page in PAGES if DOCS_OUTPUTS.marked_blocks(page)]
+
+
+def test_the_pages_that_quote_outputs_are_marked():
+    """The pages whose figures this branch regenerated; a marker that lost its block would raise above."""
+    names = {page.relative_to(ROOT).as_posix() for page in CHECKED_PAGES}
+    assert {"docs/handeye.md", "docs/solve.md", "docs/formats.md", "docs/verify.md", "docs/simulate.md"} <= names
+
+
+@pytest.mark.end_to_end
+@pytest.mark.parametrize("page", CHECKED_PAGES, ids=lambda p: p.name)
+def test_every_quoted_output_is_what_its_commands_print(page, tmp_path):
+    """The marked console blocks run in a scratch folder (the checkout's inputs linked in); every quoted line
+    must be printed again, figures included. Refresh: PYTHONPATH=src python bench/docs_outputs.py --write."""
+    _, _, differences = DOCS_OUTPUTS.check_page(page, DOCS_OUTPUTS.scratch_folder(tmp_path))
+    assert not differences, "\n".join(d.describe() for d in differences)
+
+
+def test_the_output_check_fails_on_a_changed_figure_and_write_refreshes_it(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text("Text.\n\n<!-- checked output -->\n```console\n$ printf 'a 1.25 mm\\nb\\nc\\nd 7\\n'\n"
+                    "a 1.24 mm\n...\nd 7\n```\nMore text.\n")
+    (tmp_path / "run").mkdir()
+    folder = DOCS_OUTPUTS.scratch_folder(tmp_path / "run")
+    blocks, expected, differences = DOCS_OUTPUTS.check_page(page, folder)
+    assert len(differences) == 1 and "1.24 mm" in differences[0].describe() and "1.25 mm" in differences[0].describe()
+    DOCS_OUTPUTS.rewrite_page(page, blocks, expected)
+    assert "a 1.25 mm\n...\nd 7\n```\nMore text.\n" in page.read_text()
+    assert not DOCS_OUTPUTS.check_page(page, folder)[2]
+
+
+@pytest.mark.parametrize("quoted, printed, same", [
+    ("x: -0.007294271023269052", "x: -0.007294271023269038", True),  # 17 digits: the machine's last ones
+    ("+1309.24 ± 1.63 mm", "+1309.15 ± 1.64 mm", False),  # a figure as printed must be the same
+    ("89c89", "99c99", False),
+    ("exit 2", "exit 3", False),
+    ("found in 3 images", "found in 3 image", False),
+])
+def test_a_quoted_line_says_the_same_within_the_digits_it_shows(quoted, printed, same):
+    assert DOCS_OUTPUTS.same_line(quoted, printed) is same

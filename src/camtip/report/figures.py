@@ -230,7 +230,7 @@ def _std_panel(ax, part: slice, scale: float, prior_std: np.ndarray, posterior_s
     ax.bar(x + 0.2 if prior else x, scale * posterior_std[part], width=0.4, color=INLIER_COLOUR,
            label="posterior (this fit)")
     for k in range(3):
-        text = f"×{posterior_std[part][k] / prior_std[part][k]:.2f}" if prior else f"{scale * posterior_std[part][k]:.3g}"
+        text = f"×{posterior_std[part][k] / prior_std[part][k]:.2f}" if prior else f"{scale * posterior_std[part][k]:.3f}"
         ax.annotate(text, (k + 0.2 if prior else k, scale * posterior_std[part][k]), textcoords="offset points",
                     xytext=(0, 3), ha="center", fontsize=9)
     top = max(prior_std[part].max() if prior else 0.0, posterior_std[part].max())
@@ -269,7 +269,8 @@ def uncertainty_figure(result, path: str | Path) -> Path:
     y = np.arange(6)
     ax.barh(y, shrink, color=np.where(undetermined, "#ff7f0e", INLIER_COLOUR))
     limit = 1.0 / np.sqrt(1.0 + UNOBSERVABLE_RATIO)
-    ax.axvline(limit, color="#ff7f0e", linestyle="--", label=f"undetermined above {limit:.2f} (data < ¼ prior)")
+    ax.axvline(limit, color="#ff7f0e", linestyle="--",
+               label=f"undetermined above {limit:.2f} (data < ¼ {'prior' if prior else 'reference'})")
     for k in range(6):
         if undetermined[k]:
             ax.text(shrink[k] / 2, k, f"undetermined ({shrink[k]:.2f})", ha="center", va="center",

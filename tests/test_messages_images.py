@@ -65,8 +65,14 @@ def test_unreadable_images_are_counted_in_the_one_line(rendered, tmp_path, capsy
     assert "--board-size" not in line
 
 
-def test_a_wrong_board_size_gets_the_size_most_images_show(rendered, tmp_path, capsys):
-    folder = _copy(rendered, tmp_path, range(3))  # image 0 alone would say 10x6 (the board's edge as a row)
-    assert main(["handeye", str(folder), *BOARD, "--board-size", "8x6"]) == 2
-    line = _error(capsys)
-    assert line.endswith("the images show 9x6 inner corners: try --board-size 9x6"), line
+def test_a_wrong_board_size_gets_the_size_most_images_show(rendered):
+    """The tally of a folder whose 8x6 board was found nowhere (the detection itself is the tests above')."""
+    from camtip.io.camera_model import read_intrinsics
+    from camtip.io.image_folder import ImageFolder, ImageRecord
+    from camtip.vision.boards import BoardSpec
+
+    records = [ImageRecord(str(rendered / f"image-{k}.png"), k, False, False, None, "board not found: no 8x6 grid")
+               for k in range(3)]  # image 0 alone would say 10x6 (the board's outer edge taken for a row)
+    folder = ImageFolder(str(rendered), BoardSpec.chessboard(8, 6, 0.04), read_intrinsics(rendered / "camera.xml"),
+                         [], records)
+    assert folder.tally().endswith("the images show 9x6 inner corners: try --board-size 9x6"), folder.tally()

@@ -68,6 +68,13 @@ def test_report_has_the_spread_the_reprojection_and_the_worst_image_predicted_th
     assert "# camtip calibration report (eye_to_hand)" in text and "camera in the robot base" in text
     assert "inverse(bMc)·bMe_i·eMo" in text and "inverse(bMe_i)·bMc·cMo_i" in text and "bMo" not in text
     assert text.count("| used |") + text.count("**rejected**") == POSES and "static_transform_publisher" in text
+    import base64
+    import re
+
+    page = (report / "report.html").read_text(encoding="utf-8")  # every figure embedded, in the document's order
+    embedded = [base64.b64decode(data) for data in re.findall(r'src="data:image/png;base64,([^"]+)"', page)]
+    order = re.findall(r"\]\(([a-z_]+\.png)\)", text)
+    assert embedded == [(report / name).read_bytes() for name in order] and len(order) == len(pngs)
 
 
 def test_the_worst_image_is_predicted_within_a_few_pixels_through_bMc_bMe_eMo(rendered):

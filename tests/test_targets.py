@@ -373,7 +373,8 @@ def test_report_figure_names_the_features():
     assert "circle centre error RMS" in axes.get_title()
 
 
-@pytest.mark.parametrize("board", [BoardSpec.chessboard(9, 6, 0.027), BoardSpec.charuco(7, 5, 0.04, 0.03, "DICT_5X5_100"),
+@pytest.mark.parametrize("board", [BoardSpec.chessboard(9, 6, 0.027),
+                                   BoardSpec.charuco(7, 5, 0.04, 0.03, "DICT_5X5_100"),
                                    BoardSpec.circles(4, 11, 0.02, asymmetric=True), BoardSpec.circles(5, 4, 0.03),
                                    BoardSpec.aprilgrid(6, 6, 0.088, 0.3), BoardSpec.marker(0.1, "DICT_5X5_100", 7)],
                          ids=lambda b: f"{b.kind}{'-asymmetric' if b.asymmetric else ''}")

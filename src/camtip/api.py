@@ -1148,7 +1148,8 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
 
 
 def write_report(result: CalibrationResult, directory: str | Path):
-    """Write the figures (PNG), ``report.md`` and ``report.html`` (figures embedded) of a calibration into ``directory``.
+    """Write the figures (PNG), ``report.md`` and ``report.html`` (figures embedded) of a calibration into
+    ``directory``.
 
     Returns
     -------

@@ -26,7 +26,8 @@ def _add_solve(subparsers) -> None:
                         help="the robot pose of each line, in order: a plan JSON (camtip plan --poses --json), "
                              "its configurations CSV, or an end-effector pose CSV (tx,ty,tz,qx,qy,qz,qw)")
     _add_robot_flags(parser)
-    parser.add_argument("--report", metavar="DIR", help="also write figures (PNG), report.md and report.html (self-contained) into DIR")
+    parser.add_argument("--report", metavar="DIR",
+                        help="also write figures (PNG), report.md and report.html (self-contained) into DIR")
     parser.set_defaults(run=_run_solve)
 
 
@@ -109,7 +110,8 @@ def _add_simulate(subparsers) -> None:
     parser.add_argument("--gross-errors", type=int, help="measurements with a gross localisation error (default 0)")
     parser.add_argument("--noise-translation", type=float, nargs=3, metavar=("X", "Y", "Z"),
                         help="1-sigma localisation noise along the camera axes, m (default 0.003 0.001 0.001)")
-    parser.add_argument("--noise-rotation", type=float, help="1-sigma localisation rotation noise, rad (default 0.0035)")
+    parser.add_argument("--noise-rotation", type=float,
+                        help="1-sigma localisation rotation noise, rad (default 0.0035)")
     parser.add_argument("--resolution", type=float, help="slider step, m (default 0.001; 0: exact offsets)")
     parser.add_argument("--robot-poses", action="store_true",
                         help="also write the end-effector pose in the robot base (tag oMe) on every line")
@@ -153,7 +155,8 @@ def _add_handeye(subparsers) -> None:
     parser.add_argument("--setup", help="optional setup YAML: localization_noise, robot_pose_noise, camera_nominal "
                                         "+ prior_std or robot_model (without: no prior, noise estimated)")
     parser.add_argument("--json", dest="json_path", help="also write the result JSON here")
-    parser.add_argument("--report", metavar="DIR", help="also write figures (PNG), report.md and report.html (self-contained) into DIR")
+    parser.add_argument("--report", metavar="DIR",
+                        help="also write figures (PNG), report.md and report.html (self-contained) into DIR")
     parser.add_argument("--eye-to-hand", action="store_true",
                         help="the camera fixed in the cell, the board on the end effector: estimate the camera in "
                              "the robot base (bMc) and the board on the end effector (eMo), from pose files or "

@@ -230,7 +230,8 @@ def _std_panel(ax, part: slice, scale: float, prior_std: np.ndarray, posterior_s
     ax.bar(x + 0.2 if prior else x, scale * posterior_std[part], width=0.4, color=INLIER_COLOUR,
            label="posterior (this fit)")
     for k in range(3):
-        text = f"×{posterior_std[part][k] / prior_std[part][k]:.2f}" if prior else f"{scale * posterior_std[part][k]:.3f}"
+        std = posterior_std[part][k]
+        text = f"×{std / prior_std[part][k]:.2f}" if prior else f"{scale * std:.3f}"
         ax.annotate(text, (k + 0.2 if prior else k, scale * posterior_std[part][k]), textcoords="offset points",
                     xytext=(0, 3), ha="center", fontsize=9)
     top = max(prior_std[part].max() if prior else 0.0, posterior_std[part].max())

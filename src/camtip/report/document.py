@@ -1,4 +1,5 @@
-"""The calibration report of every kind: PNG figures and a ``report.md`` that names them.
+"""The calibration report of every kind: PNG figures, a ``report.md`` that names them, and
+``report.html``, the same document with the figures embedded (one file a browser opens).
 
 ``report.md`` states the verdict (NOT DETERMINED, and why), the result with its 1-sigma,
 every warning, each measurement's verdict (used or rejected, with its chi-square), the
@@ -17,6 +18,8 @@ import numpy as np
 from .._extras import require
 from ..io.files import atomic_write_text, check_output_folder, prepare_output_folder
 from ..io.result_json import result_to_dict
+from .figures import has_prior
+from .html import HTML_NAME, markdown_to_html
 from .summary import format_summary, residual_text, robot_model_lines
 
 DOCUMENT_NAME = "report.md"
@@ -31,12 +34,15 @@ class ReportFiles:
     directory : Path
     document : Path
         ``report.md``.
+    page : Path
+        ``report.html``: the document with every figure embedded.
     figures : dict of str to Path
         Figure name to PNG path, in the order the document shows them.
     """
 
     directory: Path
     document: Path
+    page: Path
     figures: dict[str, Path] = field(default_factory=dict)
 
 
@@ -78,10 +84,18 @@ FIGURES = (
 )
 
 
+UNCERTAINTY_WITHOUT_PRIOR = (
+    "The 1σ of the camera pose error ξ after the calibration, per camera axis (no prior: the setup gave no "
+    "`camera_nominal`). Right: the same along the directions the data inform least, against the default "
+    "mounting tolerance (1 cm, 2°); a direction in orange is not determined by these data (they carry less "
+    "than a quarter of that tolerance's information along it).")
+"""The uncertainty figure's caption when the fit had no prior on the camera."""
+
+
 def report_paths(directory: str | Path) -> list[Path]:
     """Every file :func:`write_report` may write into ``directory`` (to check them before solving)."""
     directory = Path(directory)
-    return [directory / file for _, file, _, _ in FIGURES] + [directory / DOCUMENT_NAME]
+    return [directory / file for _, file, _, _ in FIGURES] + [directory / DOCUMENT_NAME, directory / HTML_NAME]
 
 
 REPORT_FOLDER = "the report folder"
@@ -190,6 +204,8 @@ def _figure_lines(result, figures: dict[str, Path]) -> list[str]:
     lines = []
     written = [entry for entry in FIGURES if entry[0] in figures]
     for number, (name, _, title, caption) in enumerate(written, start=1):
+        if name == "uncertainty" and not has_prior(result):
+            title, caption = "Posterior uncertainty", UNCERTAINTY_WITHOUT_PRIOR
         file = figures[name].name
         lines += [f"### Figure {number}: {title} (`{file}`)", "", f"![{title}]({file})", "",
                   caption.format(dof=result.diagnostics.outlier_dof, **CHAINS[result.camera.parent]), ""]
@@ -254,7 +270,8 @@ def _image_figures(result, directory: Path) -> dict[str, Path]:
 
 
 def write_report(result, directory: str | Path) -> ReportFiles:
-    """Draw the figures and write ``report.md`` into ``directory`` (created if needed), atomically.
+    """Draw the figures and write ``report.md`` and ``report.html`` into ``directory`` (created if needed),
+    each atomically.
 
     Parameters
     ----------
@@ -267,8 +284,10 @@ def write_report(result, directory: str | Path) -> ReportFiles:
     ReportFiles
     """
     directory = prepare_report_folder(directory)
-    files = ReportFiles(directory, directory / DOCUMENT_NAME, _draw_figures(result, directory))
-    atomic_write_text(files.document, format_document(result, files.figures))
+    files = ReportFiles(directory, directory / DOCUMENT_NAME, directory / HTML_NAME, _draw_figures(result, directory))
+    document = format_document(result, files.figures)
+    atomic_write_text(files.page, markdown_to_html(document, directory, f"camtip calibration report ({result.kind})"))
+    atomic_write_text(files.document, document)
     return files
 
 

@@ -178,5 +178,5 @@ def test_an_unwritable_simulate_folder_from_the_shell(tmp_path):
     run = subprocess.run([sys.executable, "-m", "camtip", "simulate", "--out", str(tmp_path / "blocker" / "sub")],
                          capture_output=True, text=True)
     assert run.returncode == 2 and "Traceback" not in run.stderr
-    assert run.stderr == f"camtip: error: {tmp_path / 'blocker' / 'sub'}: cannot create the output folder: " \
+    assert run.stderr == f"camtip: error: {tmp_path / 'blocker' / 'sub'}: cannot create the --out folder: " \
                          f"{tmp_path / 'blocker'} is a file; expected a folder path (created if needed)\n"

@@ -11,7 +11,7 @@ import pytest
 
 from camtip.errors import InputError, OutputError
 from camtip.io import files
-from camtip.io.files import atomic_write_text, comment_rows, keep_copy, read_text, refuse_overwriting_inputs
+from camtip.io.files import atomic_write_text, check_outputs, comment_rows, keep_copy, read_text
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "camtip"
 
@@ -108,12 +108,12 @@ def test_outputs_equal_to_inputs_are_refused(tmp_path):
     (tmp_path / "sub").mkdir()
     for same in (source, tmp_path / "sub" / ".." / "m.csv"):
         with pytest.raises(InputError, match="refusing to overwrite"):
-            refuse_overwriting_inputs([same], [source])
+            check_outputs({"--json": same}, [source])
     link = tmp_path / "link.csv"
     link.symlink_to(source)
     with pytest.raises(InputError, match="refusing to overwrite"):
-        refuse_overwriting_inputs([link], [source])
-    refuse_overwriting_inputs([tmp_path / "result.json", None], [source])
+        check_outputs({"--json": link}, [source])
+    check_outputs({"--json": tmp_path / "result.json", "--csv": None}, [source])
 
 
 def test_read_text_errors_name_the_line(tmp_path):

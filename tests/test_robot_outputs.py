@@ -157,7 +157,7 @@ def test_in_place_keeps_a_backup_and_refuses_without_the_flag(solved, capsys):
     original = urdf.read_bytes()
     solve = ["solve", str(files.measurements), "--setup", str(setup)]
     assert main(solve + ["--write-urdf", str(urdf)]) == 2
-    assert "refusing to overwrite the input URDF" in capsys.readouterr().err
+    assert "refusing to overwrite an input file with a result (--write-urdf)" in capsys.readouterr().err
     assert urdf.read_bytes() == original
     assert main(solve + ["--in-place"]) == 0
     assert (folder / "cell.urdf.bak").read_bytes() == original

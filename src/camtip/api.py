@@ -11,7 +11,7 @@ import numpy as np
 from . import se3
 from .calibration import CalibrationResult, calibrate
 from .errors import InputError, NotDeterminedError
-from .io.files import atomic_write_text, keep_copy, prepare_output_folder, refuse_overwriting_inputs
+from .io.files import atomic_write_text, keep_copy, prepare_output_folder, refuse_stale_dataset
 from .io.setup_yaml import read_setup, write_setup
 from .io.widget_csv import read_measurements, write_measurements
 from .model import LocalizationNoise, Measurements, Setup, StopCriteria  # the last: the CLI's options
@@ -210,7 +210,7 @@ def write_robot_model(result: CalibrationResult, out: str | Path | None = None, 
         if target.resolve() == urdf.resolve():
             raise InputError("refusing to overwrite the input URDF", path=str(target),
                              expected="another output path, or --in-place (keeps a .bak)")
-        refuse_overwriting_inputs([target], _model_inputs(result))
+        check_outputs({"--write-urdf": target}, _model_inputs(result))
     data = outputs.urdf_bytes()
     from .robot.outputs import verify_urdf
 
@@ -250,7 +250,7 @@ def write_robot_snippets(result: CalibrationResult, *, camera_yaml: str | Path |
     texts = {camera_yaml: outputs.camera_yaml, xacro_args: lambda: outputs.xacro_args() + "\n",
              tf_command: lambda: outputs.tf_command() + "\n", board_snippet: lambda: outputs.board_snippet()}
     targets = [Path(p) for p in texts if p is not None]
-    refuse_overwriting_inputs(targets, _model_inputs(result))
+    check_outputs({str(p): p for p in targets}, _model_inputs(result))
     for path, text in texts.items():
         if path is not None:
             atomic_write_text(path, text())
@@ -448,13 +448,6 @@ def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> Cali
                                               intrinsics_covariance=covariance, source=camera.source or str(folder))
 
 
-def check_refined_intrinsics_output(out: str | Path) -> None:
-    """Refuse, before any work, an ``--out-intrinsics`` folder that cannot be written."""
-    from .io.files import check_output_folder
-
-    check_output_folder(out, "the --out-intrinsics folder")
-
-
 def write_refined_intrinsics(result: CalibrationResult, out: str | Path) -> list[Path]:
     """Write the intrinsics of ``handeye --refine-intrinsics`` into ``out``, as ``camtip intrinsics`` writes them.
 
@@ -509,6 +502,7 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
     from .simulate import Scenario, simulate
 
     scenario = scenario if scenario is not None else Scenario()
+    _check_dataset_outputs(out, SIMULATED_FILES)
     simulation = simulate(scenario, np.random.default_rng(seed), setup)
     out = prepare_output_folder(out)
     files = SimulatedFiles(out / "measurements.csv", out / "setup.yaml", out / "truth.json")
@@ -521,6 +515,16 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
 
     atomic_write_text(files.truth, json.dumps(truth_to_dict(simulation), indent=2) + "\n")
     return files
+
+
+SIMULATED_FILES = ("measurements.csv", "setup.yaml", "truth.json")
+"""What ``camtip simulate`` writes into ``--out`` (a touch plan: the first and the last)."""
+
+
+def _check_dataset_outputs(out: str | Path, names: list[str] | tuple[str, ...], inputs=(), setups=()) -> None:
+    """The output rule for a folder of simulated data, and no file of an earlier dataset left beside it."""
+    check_outputs({}, inputs, setups=setups, folders={"--out": (out, names)})
+    refuse_stale_dataset(out, names)
 
 
 SIMULATED_PART_STD = (0.0005, 0.0005)
@@ -591,6 +595,7 @@ def _simulate_touch_plan(document: dict, plan_path, out, seed: int) -> Simulated
     bMe = end_effector_poses(spec.urdf, spec.end_effector_frame, poses.joints)
     if setup.localization_noise is None:
         setup.localization_noise = CELL_LOCALIZATION_NOISE
+    _check_dataset_outputs(out, (SIMULATED_FILES[0], SIMULATED_FILES[2]), [plan_path], setups=[setup_path])
     rng = np.random.default_rng(seed)
     std = np.repeat(SIMULATED_PART_STD, 3)
     part = setup.plan_poses.bMo @ se3.exp_se3(rng.normal(size=6) * std)
@@ -631,6 +636,10 @@ def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: 
     from .io.result_json import pose_to_dict
     from .io.visp_yaml import write_pose_vector
 
+    names = [f"pose_fPe_{k}.yaml" for k in range(poses)] + ["truth.json"]
+    names += [f"image-{k}.png" for k in range(poses)] + ["camera.xml"] if images else \
+        [f"pose_cPo_{k}.yaml" for k in range(poses)]
+    _check_dataset_outputs(out, names)
     rng = np.random.default_rng(seed)
     header = f"camtip simulate --eye-to-hand{' --images' if images else ''} --seed {seed}: {poses} poses"
     if images:
@@ -740,13 +749,10 @@ def plan(setup_path: str | Path, *, measurements: int | None = None, offsets_pat
     """
     from .estimation.design import DEFAULT_TILT_RAD, SLIDER_RANGE_M, d_optimal_design, predict
     from .errors import InputError
-    from .io.files import check_output_files, refuse_overwriting_inputs
     from .io.plan_files import read_offsets, slider_values, write_operator_csv, write_plan_json
     from .model import DEFAULT_LOCALIZATION_NOISE
 
-    inputs = [setup_path] + ([offsets_path] if offsets_path is not None else [])
-    refuse_overwriting_inputs([json_path, csv_path], inputs)
-    check_output_files(csv_path, json_path)  # both writable before either is written
+    check_outputs({"--json": json_path, "--csv": csv_path}, [offsets_path], setups=[setup_path])
     tilt_rad = DEFAULT_TILT_RAD if tilt_rad is None else float(tilt_rad)
     setup = load_setup(setup_path)
     warnings = list(setup.warnings)
@@ -833,10 +839,8 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
                          expected="plan_poses: {part_in_base: {translation_m: [x, y, z], quaternion_xyzw: "
                                   "[qx, qy, qz, qw]}, approach_in_part: [0, 0, -1], max_tilt_deg: 25}",
                          found="no such key")
-    inputs = [setup_path] + [p for p in (setup.robot.spec.urdf, setup.robot.spec.srdf, setup.robot.spec.part_urdf)
-                             if p is not None]
-    _check_plan_outputs({"--json": json_path, "--out": out_path, "--urscript": urscript_path,
-                         "--trajectory": trajectory_path, "--waypoints": waypoints_path}, inputs)
+    check_outputs({"--json": json_path, "--out": out_path, "--urscript": urscript_path,
+                   "--trajectory": trajectory_path, "--waypoints": waypoints_path}, setups=[setup_path])
     if setup.localization_noise is None:
         setup.localization_noise = CELL_LOCALIZATION_NOISE
         setup.warnings.append("the setup gives no localization_noise: the UR10e cell's (3, 1, 1 mm along the "
@@ -853,17 +857,6 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
                   f"camtip plan --poses {poses}: the motion from the start through every stop and back "
                   f"(setup {Path(setup_path).name})")
     return result
-
-
-def _check_plan_outputs(outputs: dict, inputs: list) -> None:
-    """Refuse a plan's output file (by option) that names an input or another output."""
-    refuse_overwriting_inputs(list(outputs.values()), inputs)
-    given = [(option, Path(path).resolve()) for option, path in outputs.items() if path is not None]
-    for i, (option, path) in enumerate(given):
-        for other, other_path in given[i + 1:]:
-            if path == other_path:
-                raise InputError(f"{option} and {other} name the same file", path=str(path),
-                                 expected="different output files")
 
 
 def _write_motion(motion, setup: Setup, urscript_path, trajectory_path, waypoints_path, header: str,
@@ -946,8 +939,7 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
     intrinsics_path = setup.board_views.camera_intrinsics
     outputs = {"--json": json_path, "--out": out_path, "--urscript": urscript_path, "--trajectory": trajectory_path,
                "--waypoints": waypoints_path}
-    _check_plan_outputs(outputs, [setup_path, intrinsics_path, setup.robot.spec.urdf])
-    check_output_files(*outputs.values())
+    check_outputs(outputs, [intrinsics_path], setups=[setup_path])
     intrinsics = read_intrinsics(intrinsics_path)
     result = plan(setup, board, intrinsics, views, seed=seed, feasible=feasible,
                   random_draws=RANDOM_DRAWS if random_draws is None else random_draws)
@@ -1011,6 +1003,9 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
     from .vision.pnp import projection_jacobian
 
     plan = read_board_view_plan(plan_path, document)
+    names = [name.format(number) for number in plan.numbers
+             for name in (ROBOT_POSE_NAME, "pose_cPo_{}.yaml") + ((IMAGE_NAME,) if images else ())]
+    _check_dataset_outputs(out, names + ["camera.xml", "setup.yaml", "truth.json"], [plan_path])
     rng = np.random.default_rng(seed)
     cMo_nominal = se3.inverse(plan.bMe @ plan.eMc) @ plan.bMo
     points = plan.board.object_points()
@@ -1180,16 +1175,6 @@ def _write_ros_and_opencv(ros_path: Path, opencv_path: Path, camera, pixel_sigma
     write_ros_camera_info(ros_path, camera)
     write_opencv_yaml(opencv_path, camera, scalars={"pixel_sigma_px": pixel_sigma, "reprojection_rms_px": rms_px},
                       matrices={"parameter_std": np.asarray(std).reshape(1, -1)})
-
-
-def check_intrinsics_outputs(out: str | Path, report: str | Path | None = None, json_path=None) -> None:
-    """Refuse, before any work, output folders (``--out``, ``--report``) and a JSON path that cannot be written."""
-    from .io.files import check_output_folder
-
-    check_output_folder(out, "the --out folder")
-    if report is not None:
-        check_output_folder(report, "the --report folder")
-    check_output_files(json_path)
 
 
 def intrinsics_to_dict(result: IntrinsicsResult) -> dict:
@@ -1501,11 +1486,17 @@ def _camera_info_to_write(info, images, warnings: list[str]):
 
 
 
-def check_output_files(*paths) -> None:
-    """Refuse, before any work, outputs that cannot be written (:func:`camtip.io.files.check_output_files`)."""
-    from .io.files import check_output_files as check
+def check_outputs(files: dict, inputs=(), *, setups=(), input_folders=(), folders: dict | None = None) -> None:
+    """The one rule of every command's outputs (:func:`camtip.io.files.check_outputs`), before the first is written.
 
-    check(*paths)
+    ``setups``: setup files read by the command; the files they name (robot model, intrinsics) count
+    as inputs too.
+    """
+    from .io.files import check_outputs as check
+    from .io.setup_yaml import referenced_files
+
+    check(files, [*inputs, *(file for setup in setups for file in referenced_files(setup))],
+          input_folders=input_folders, folders=folders)
 
 
 def write_result(path: str | Path, result: CalibrationResult) -> None:
@@ -1522,12 +1513,13 @@ def summary_text(result: CalibrationResult) -> str:
     return format_summary(result)
 
 
-def check_report_folder(folder: str | Path, *, with_paths: bool = False) -> list[Path]:
-    """Refuse a ``--report`` folder before any work; with ``with_paths`` the files it will hold."""
-    from .report.document import check_report_folder as check, report_paths
+def report_file_names(folder: str | Path) -> list[str]:
+    """The files a ``--report`` folder will hold (for :func:`check_outputs`); matplotlib checked first."""
+    from ._extras import require
+    from .report.document import report_paths
 
-    check(folder)
-    return list(report_paths(folder)) if with_paths else []
+    require("matplotlib", "report")
+    return [path.name for path in report_paths(folder)]
 
 
 def prepare_report_folder(folder: str | Path) -> None:

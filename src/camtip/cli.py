@@ -50,7 +50,7 @@ def _add_robot_flags(parser, handeye: bool = False) -> None:
 
 
 def _robot_files(args) -> list:
-    """The robot-model outputs asked for (``solve`` only; None where not asked)."""
+    """The robot-model outputs asked for (None where not asked; ``--in-place`` as words)."""
     urdf = getattr(args, "write_urdf", None) or (getattr(args, "in_place", False) and "the input URDF (--in-place)")
     return [urdf] + [getattr(args, name, None) for name in ("write_camera_yaml", "write_xacro_args",
                                                             "write_tf_command", "write_board_snippet")]
@@ -176,15 +176,16 @@ def _add_intrinsics(subparsers) -> None:
 
 
 def _run_intrinsics(args) -> int:
-    from .api import (check_intrinsics_outputs, intrinsics, intrinsics_text, write_intrinsics, write_intrinsics_json,
-                      write_intrinsics_report)
+    from .api import (INTRINSICS_FILES, check_outputs, intrinsics, intrinsics_text, write_intrinsics,
+                      write_intrinsics_json, write_intrinsics_report)
     from .errors import InputError
 
     board = _board_from_args(args)
     if board is None:
         raise InputError("camtip intrinsics needs the board", expected="--board chessboard or charuco, "
                          "--board-size CxR and --square M", found="no --board")
-    check_intrinsics_outputs(args.out, args.report, args.json_path)
+    check_outputs({"--json": args.json_path}, [args.target], input_folders=[args.folder],
+                  folders={"--out": (args.out, INTRINSICS_FILES), "--report": (args.report, ["coverage.png"])})
     result = intrinsics(args.folder, board, rational=args.rational)
     write_intrinsics(result, args.out)
     if args.report:
@@ -219,27 +220,21 @@ def _board_from_args(args):
 
 
 def _run_handeye(args) -> int:
-    from pathlib import Path
-
-    from .api import (check_output_files, check_report_folder, handeye, refuse_overwriting_inputs,
-                      write_refined_intrinsics, write_result)
+    from .api import INTRINSICS_FILES, check_outputs, handeye, write_refined_intrinsics, write_result
     from .errors import InputError
 
-    _check_out_intrinsics(args)
-    if args.json_path and Path(args.json_path).resolve().parent == Path(args.folder).resolve() \
-            and Path(args.json_path).name.startswith("pose_"):
-        raise InputError("refusing to write the result over a pose file", path=args.json_path,
-                         expected="an output path that is not an input")
+    if args.out_intrinsics is not None and not args.refine_intrinsics:
+        raise InputError("--out-intrinsics writes the refined intrinsics", expected="--refine-intrinsics with it",
+                         found="--out-intrinsics alone")
     configuration = "eye_to_hand" if args.eye_to_hand else "eye_in_hand"
-    robot_files = _check_handeye_robot_files(args)
-    files = [args.json_path, *robot_files]
-    outputs = list(files) + (check_report_folder(args.report, with_paths=True) if args.report else [])
-    refuse_overwriting_inputs(outputs, [args.setup] if args.setup else [])
-    check_output_files(*files)
+    _check_handeye_robot_files(args)
+    check_outputs(_output_files(args), [args.camera_path, args.target], setups=[args.setup],
+                  input_folders=[args.folder],
+                  folders={**_report_outputs(args), "--out-intrinsics": (args.out_intrinsics, INTRINSICS_FILES)})
     result = handeye(args.folder, setup_path=args.setup, board=_board_from_args(args), camera_path=args.camera_path,
                      configuration=configuration, refine_intrinsics=args.refine_intrinsics)
     # before the JSON: a bad robot option leaves no result file; nothing when not determined
-    written = _write_robot_files(args, result) if result.determined and any(robot_files) else []
+    written = _write_robot_files(args, result) if result.determined and any(_robot_files(args)) else []
     if args.out_intrinsics and result.determined:
         written += write_refined_intrinsics(result, args.out_intrinsics)
     if args.json_path:  # files first, as for solve
@@ -247,25 +242,29 @@ def _run_handeye(args) -> int:
     return _finish(args, result, written)
 
 
-def _check_out_intrinsics(args) -> None:
-    """``--out-intrinsics`` only with ``--refine-intrinsics``, into a folder that can be written."""
+OUTPUT_OPTIONS = ("json_path", "write_urdf", "write_camera_yaml", "write_xacro_args", "write_tf_command",
+                  "write_board_snippet")
+"""The output files of ``solve`` and ``handeye`` (attributes of the parsed arguments)."""
+
+
+def _output_files(args) -> dict:
+    """Option to output file, for :func:`camtip.api.check_outputs` (None where not given)."""
+    return {"--" + name.replace("_path", "").replace("_", "-"): getattr(args, name, None) for name in OUTPUT_OPTIONS}
+
+
+def _report_outputs(args) -> dict:
+    """The ``--report`` folder and the files it will hold, for :func:`camtip.api.check_outputs`."""
+    if not args.report:
+        return {}
+    from .api import report_file_names
+
+    return {"--report": (args.report, report_file_names(args.report))}
+
+
+def _check_handeye_robot_files(args) -> None:
+    """The robot-model outputs of ``camtip handeye`` are refused (before solving) without a setup."""
     from .errors import InputError
 
-    if args.out_intrinsics is None:
-        return
-    if not args.refine_intrinsics:
-        raise InputError("--out-intrinsics writes the refined intrinsics", expected="--refine-intrinsics with it",
-                         found="--out-intrinsics alone")
-    from .api import check_refined_intrinsics_output
-
-    check_refined_intrinsics_output(args.out_intrinsics)
-
-
-def _check_handeye_robot_files(args) -> list:
-    """The robot-model outputs of ``camtip handeye``; refused (before solving) without a robot_model in the setup."""
-    from .errors import InputError
-
-    robot_files = [args.write_urdf, args.write_camera_yaml, args.write_tf_command, args.write_board_snippet]
     asked = [name for name, value in (("--write-urdf", args.write_urdf), ("--in-place", args.in_place),
                                       ("--write-camera-yaml", args.write_camera_yaml),
                                       ("--write-tf-command", args.write_tf_command),
@@ -273,7 +272,6 @@ def _check_handeye_robot_files(args) -> list:
     if asked and not args.setup:
         raise InputError(f"{', '.join(asked)}: the robot model to write into is named by the setup",
                          expected="--setup SETUP.yaml with a robot_model section", found="no --setup")
-    return robot_files
 
 
 NOT_DETERMINED_STATUS = 3
@@ -298,16 +296,11 @@ def _finish(args, result, written: list) -> int:
 
 
 def _run_solve(args) -> int:
-    from .api import (check_output_files, check_report_folder, prepare_report_folder, refuse_overwriting_inputs,
-                      solve, write_result)
+    from .api import check_outputs, prepare_report_folder, solve, write_result
 
-    files = [args.json_path, args.write_urdf, args.write_camera_yaml, args.write_xacro_args, args.write_tf_command]
-    outputs = list(files)
-    if args.report:  # checked before solving: bad input must leave no result file behind
-        outputs += check_report_folder(args.report, with_paths=True)
-    inputs = [*args.measurements, args.setup] + ([args.robot_poses] if args.robot_poses else [])
-    refuse_overwriting_inputs(outputs, inputs)
-    check_output_files(*files)
+    # checked before solving: bad input must leave no result file behind
+    check_outputs(_output_files(args), [*args.measurements, args.robot_poses], setups=[args.setup],
+                  folders=_report_outputs(args))
     result = solve(args.measurements, args.setup, cross_validate=args.cross_validate,
                    robot_poses_path=args.robot_poses)
     if args.report:  # created before any file is written: a folder refused now leaves nothing
@@ -324,13 +317,12 @@ INCONSISTENT_STATUS = 3
 
 
 def _run_verify(args) -> int:
-    from .api import check_output_files, refuse_overwriting_inputs, verification_text, verify, write_verification
+    from .api import check_outputs, verification_text, verify, write_verification
     from .errors import InputError
 
     if args.level is not None and not 0.0 < args.level < 1.0:
         raise InputError("bad --level", expected="a probability strictly between 0 and 1", found=str(args.level))
-    refuse_overwriting_inputs([args.json_path], [*args.checks, args.result, args.setup])
-    check_output_files(args.json_path)
+    check_outputs({"--json": args.json_path}, [*args.checks, args.result], setups=[args.setup])
     verification = verify(args.checks, args.result, args.setup, level=args.level)
     if args.json_path:  # files first, as for solve
         write_verification(args.json_path, verification)

@@ -53,7 +53,7 @@ def check_output_folder(folder: str | Path, inputs: list[str | Path]) -> None:
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
         raise InputError("is not a folder", path=str(folder), expected="a folder for the extracted files")
-    refuse_overwriting_inputs([folder], inputs)
+    refuse_overwriting_inputs([("--out", folder)], inputs)
     taken = existing_outputs(folder)
     if taken:
         shown = ", ".join(taken[:5]) + (f", ... ({len(taken) - 5} more)" if len(taken) > 5 else "")

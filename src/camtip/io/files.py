@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import re
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from ..errors import InputError, OutputError
@@ -240,17 +242,90 @@ def keep_copy(path: str | Path) -> Path:
     return backup
 
 
-def refuse_overwriting_inputs(outputs: list[str | Path | None], inputs: list[str | Path]) -> None:
-    """Raise InputError when an output path names one of the input files."""
+INPUT_FOLDER_FILE = re.compile(
+    r"^(?:pose_(?:fPe|rPe|cPo)_\d+\.ya?ml|configuration_\d+|camera\.xml|camera_info\.yaml|camera_opencv\.yaml"
+    r"|.+\.(?:png|jpe?g|bmp|tiff?))$", re.IGNORECASE)
+"""The files of an input folder that camtip's folder readers read (hand-eye pose files, configurations,
+intrinsics, images): an output may be a new file in such a folder, never one of these."""
+
+
+def input_folder_files(folder: str | Path) -> list[Path]:
+    """The files of ``folder`` that a folder reader reads (:data:`INPUT_FOLDER_FILE`); [] for no folder."""
+    folder = Path(folder)
+    try:
+        return [entry for entry in folder.iterdir() if INPUT_FOLDER_FILE.match(entry.name) and entry.is_file()]
+    except OSError:
+        return []  # a missing folder is the reader's error, named there
+
+
+def check_outputs(files: Mapping[str, str | Path | None], inputs: Iterable[str | Path | None] = (), *,
+                  input_folders: Iterable[str | Path | None] = (),
+                  folders: Mapping[str, tuple[str | Path | None, Iterable[str]]] | None = None) -> None:
+    """The one rule of every command's outputs, checked before the first is written.
+
+    No output may be one of the command's input files (a file it reads, or a file of an input
+    folder that a folder reader reads: :func:`input_folder_files`; a new file into an input
+    folder is fine), no two outputs may be the same file, and each must be writable.
+
+    Parameters
+    ----------
+    files : mapping
+        Option (for the message, e.g. ``"--json"``) to an output file; None where not asked.
+    inputs : iterable of paths
+        The files the command reads (None skipped).
+    input_folders : iterable of paths
+        The folders the command reads files from (None skipped).
+    folders : mapping, optional
+        Option to ``(folder, names)``: an output folder (created if needed) and the names of the
+        files the command writes into it; None for a folder not asked.
+
+    Raises
+    ------
+    InputError
+        An output that names an input or another output.
+    OutputError
+        An output that cannot be written.
+    """
+    folders = {option: value for option, value in (folders or {}).items() if value[0] is not None}
+    targets = [(option, Path(path)) for option, path in files.items() if path is not None]
+    targets += [(f"{option} ({name})", Path(folder) / name) for option, (folder, names) in folders.items()
+                for name in names]
+    read = [Path(p) for p in inputs if p is not None]
+    read += [file for folder in input_folders if folder is not None for file in input_folder_files(folder)]
+    refuse_overwriting_inputs(targets, read)
+    _refuse_same_outputs(targets)
+    for option, path in targets:
+        if option in files:
+            check_output_file(path)
+    for option, (folder, _) in folders.items():
+        check_output_folder(folder, f"the {option} folder")
+
+
+def refuse_overwriting_inputs(outputs: Iterable[tuple[str, Path]], inputs: Iterable[str | Path]) -> None:
+    """Raise InputError when an output ``(option, path)`` names one of the input files (hard links included)."""
+    inputs = list(inputs)
     resolved = {Path(p).resolve() for p in inputs}
-    for output in outputs:
-        if output is not None and (Path(output).resolve() in resolved or _same_file(output, inputs)):
-            raise InputError("refusing to overwrite an input file with a result", path=str(output),
-                             expected="an output path that is not an input")
+    for option, output in outputs:
+        if Path(output).resolve() in resolved or _same_file(output, inputs):
+            hint = " (or --in-place, which keeps a .bak)" if option == "--write-urdf" else ""
+            raise InputError(f"refusing to overwrite an input file with a result ({option})", path=str(output),
+                             expected="an output path that is not an input of the command" + hint)
+
+
+def _refuse_same_outputs(outputs: list[tuple[str, Path]]) -> None:
+    seen: dict[Path, str] = {}
+    for option, path in outputs:
+        key = path.resolve()
+        if key in seen:
+            raise InputError(f"{seen[key]} and {option} name the same file", path=str(path),
+                             expected="a different file for each output")
+        seen[key] = option
 
 
 def _same_file(output: str | Path, inputs: list[str | Path]) -> bool:
     """True when ``output`` exists and is the same file as an input (hard links included)."""
+    if not os.path.exists(output):
+        return False
     for candidate in inputs:
         try:
             if os.path.samefile(output, candidate):
@@ -258,3 +333,23 @@ def _same_file(output: str | Path, inputs: list[str | Path]) -> bool:
         except OSError:
             continue
     return False
+
+
+def refuse_stale_dataset(folder: str | Path, names: Iterable[str], option: str = "--out") -> None:
+    """Refuse an output folder holding dataset files (:data:`INPUT_FOLDER_FILE`) that this run does not replace.
+
+    An earlier, larger dataset would otherwise leave its extra images and pose files beside the new
+    ones, and a reader of the folder would mix the two.
+
+    Raises
+    ------
+    InputError
+        Naming the folder and the first stale files.
+    """
+    names = set(names)
+    stale = sorted(entry.name for entry in input_folder_files(folder) if entry.name not in names)
+    if stale:
+        shown = ", ".join(stale[:5]) + (f", ... ({len(stale) - 5} more)" if len(stale) > 5 else "")
+        raise InputError(f"the {option} folder holds files of an earlier dataset that this run would not replace",
+                         path=str(folder), expected="an empty or new folder, or one this run overwrites exactly "
+                         "(the old files would mix with the new ones)", found=shown)

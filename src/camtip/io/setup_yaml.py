@@ -608,3 +608,28 @@ def write_setup(path: str | Path, setup: Setup, *, header: str = "", keys: tuple
         document = {key: value for key, value in document.items() if key in keys}
     comment = "".join(f"# {row}\n" for row in comment_rows(header))
     atomic_write_text(path, comment + yaml.safe_dump(document, sort_keys=False))
+
+
+def referenced_files(path: str | Path | None) -> list[Path]:
+    """The files a setup names (robot model URDF/SRDF, intrinsics), relative to its folder; the setup itself first.
+
+    For the check of a command's outputs against its inputs (:func:`camtip.io.files.check_outputs`),
+    before any work: a setup that cannot be read gives only itself (its reader names the error later).
+    """
+    if path is None:
+        return []
+    files = [Path(path)]
+    try:
+        document = load_yaml(path)
+    except SetupError:
+        return files
+    if not isinstance(document, dict):
+        return files
+    named = [(section, key) for section in ("robot_model",) for key in ("urdf", "srdf", "part_urdf")]
+    named += [(section, "camera_intrinsics") for section in ("board_views", "cell")]
+    for section, key in named:
+        value = document.get(section)
+        value = value.get(key) if isinstance(value, dict) else None
+        if isinstance(value, str) and value.strip():
+            files.append(Path(path).parent / value.strip())
+    return files

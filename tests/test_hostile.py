@@ -68,7 +68,7 @@ BAD_SETUPS = [
     ("setup_bad_bigint.yaml", 2, "plausible range"),
     ("setup_bad_deep.yaml", None, "nests too deeply"),
     ("setup_bad_binary.yaml", None, "not a text file"),
-    ("setup_bad_alias_bomb.yaml", 2, "wrong shape"),
+    ("setup_bad_alias_bomb.yaml", 2, "aliases expand to too many values"),
     ("setup_bad_robot_model_scalar.yaml", 30, "should be a mapping"),
     ("setup_bad_missing.yaml", None, "no such file"),
 ]

@@ -295,7 +295,7 @@ def test_kalibr_aprilgrid_and_charuco_yaml(tmp_path):
     (KALIBR.replace("tagSize: 0.044", "tagSize: .nan"), "line 4: bad tagSize"),
     (KALIBR.replace("tagCols: 4\n", ""), "target_type aprilgrid lacks tagCols"),
     (KALIBR.replace("'aprilgrid'", "checkerboard"), "line 1: unknown target_type"),
-    ("tagCols: [4\n", "YAML error"),
+    ("tagCols: [4\n", "YAML syntax error"),
 ])
 def test_bad_target_yaml_names_file_line_key(tmp_path, text, message):
     path = tmp_path / "target.yaml"

@@ -310,16 +310,12 @@ def _size(value, tag: str, path: str) -> int | None:
 # --- YAML (ROS, OpenCV) and OpenCV XML -------------------------------------------------
 
 def _parse_yaml(text: str, path: str):
-    import yaml
+    from . import safe_yaml
 
     lines = [line for line in text.splitlines() if not line.lstrip().startswith("%YAML")]
     text = "\n".join(lines).replace("!!opencv-matrix", "")
-    try:
-        documents = [d for d in yaml.safe_load_all(text) if d is not None]
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise CameraModelError("YAML syntax error", path=path, line=None if mark is None else mark.line + 1,
-                               expected=_EXPECTED) from exc
+    document = safe_yaml.parse(text, path, CameraModelError, expected=_EXPECTED, all_documents=True)
+    documents = [] if document is None else [document]
     if not documents or not isinstance(documents[0], dict):
         raise CameraModelError("not a camera file", path=path, expected=_EXPECTED,
                                found=type(documents[0]).__name__ if documents else "an empty file")

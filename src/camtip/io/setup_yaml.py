@@ -64,7 +64,9 @@ from ..model import (DEFAULT_MAX_JOINT_STEP_RAD, DEFAULT_MIN_CLEARANCE_M, DEFAUL
                      DEFAULT_ROBOT_TRANSLATION_M, DEFAULT_STANDOFF_M, BoardViews, Cell, LocalizationNoise, Obstacle,
                      PlanPoses, RobotPoseNoise, Setup)
 from ..robot.spec import REQUIRED_KEYS as ROBOT_MODEL_REQUIRED_KEYS
-from .files import atomic_write_text, comment_rows, read_text
+from . import safe_yaml
+from .files import atomic_write_text, comment_rows
+from .safe_yaml import LineDict
 
 QUATERNION_TOLERANCE = 1e-3
 """A setup quaternion must have a norm within this of 1 (it is typed by hand)."""
@@ -87,28 +89,13 @@ DEFAULT_MAX_TILT_DEG = 25.0
 """``plan_poses.max_tilt_deg`` by default (the tilt ``camtip simulate`` uses)."""
 
 
-class _LineDict(dict):
-    """A mapping that remembers the line of each key (1-based) and of itself."""
-
-    lines: dict[str, int]
-    line: int
-
-
-class _Loader(yaml.SafeLoader):
-    pass
-
-
-# YAML 1.1 (PyYAML) reads `1e-3` as a string: it wants a dot and a signed exponent. People
-# write 1e-3 for a millimetre; read it as the number it is (YAML 1.2 does).
-_Loader.add_implicit_resolver("tag:yaml.org,2002:float",
-                              re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
-                              list("-+0123456789."))
+_LineDict = LineDict  # the shared loader's line-aware mapping
 
 
 class _ShortRepr(reprlib.Repr):
     """``repr`` bounded in depth and length, also for the loader's mappings (aliases can nest deep)."""
 
-    def repr__LineDict(self, x, level):  # noqa: N802 - reprlib's naming scheme
+    def repr_LineDict(self, x, level):  # noqa: N802 - reprlib's naming scheme
         return self.repr_dict(x, level)
 
 
@@ -119,24 +106,6 @@ _short_repr.maxlevel, _short_repr.maxstring, _short_repr.maxother = 3, 50, 50
 def _found(value: Any) -> str:
     """What was found, for an error message: short whatever the value."""
     return _short_repr.repr(value)[:60]
-
-
-def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> _LineDict:
-    keys = {}
-    for key_node, _ in node.value:
-        if isinstance(key_node, yaml.ScalarNode) and key_node.value in keys:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key_node.value!r} (first on line {keys[key_node.value]})",
-                key_node.start_mark)
-        if isinstance(key_node, yaml.ScalarNode):
-            keys[key_node.value] = key_node.start_mark.line + 1
-    mapping = _LineDict(loader.construct_mapping(node, deep=True))
-    mapping.lines = {str(k.value): k.start_mark.line + 1 for k, _ in node.value}
-    mapping.line = node.start_mark.line + 1
-    return mapping
-
-
-_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
 class _Section:
@@ -474,19 +443,9 @@ def _robot_model(top: _Section, optional: tuple[str, ...] = ()) -> _LineDict:
 
 
 def load_yaml(path: str | Path) -> _LineDict:
-    """Parse a YAML file into mappings that remember their lines; SetupError on bad syntax."""
-    text = read_text(path, SetupError)
-    try:
-        document = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
-    except RecursionError as exc:
-        raise SetupError("the YAML nests too deeply", path=str(path), expected="a setup mapping",
-                         found="deeply nested brackets") from exc
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        syntax = isinstance(exc, (yaml.scanner.ScannerError, yaml.parser.ParserError))
-        kind = "YAML syntax error" if syntax else "YAML error"  # e.g. a duplicate key
-        raise SetupError(f"{kind}: {getattr(exc, 'problem', None) or exc}", path=str(path),
-                         line=None if mark is None else mark.line + 1, expected="valid YAML") from exc
+    """Parse a YAML file into mappings that remember their lines (:mod:`camtip.io.safe_yaml`); SetupError on bad
+    syntax, a duplicate key or an alias bomb."""
+    document = safe_yaml.load(path, SetupError)
     if document is None:
         raise SetupError("the setup file is empty", path=str(path), expected="a YAML mapping",
                          found="nothing")

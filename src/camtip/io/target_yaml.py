@@ -28,10 +28,9 @@ import difflib
 import math
 from pathlib import Path
 
-import yaml
-
 from ..errors import InputError
 from ..vision.boards import BoardError, BoardSpec
+from . import safe_yaml
 from .files import read_text
 
 
@@ -52,19 +51,12 @@ _EXPECTED = {"count": "a whole number from 1 to 10000", "length": "a length in m
 
 def _mapping_with_lines(path: str, text: str) -> tuple[dict, dict[str, int]]:
     """The YAML mapping of ``text`` and the line (1-based) of each of its keys."""
-    try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise TargetFileError(f"YAML error: {getattr(exc, 'problem', None) or exc}", path=path,
-                              line=None if mark is None else mark.line + 1, expected="valid YAML") from exc
-    if not isinstance(document, dict) or not isinstance(node, yaml.MappingNode):
+    document = safe_yaml.parse(text, path, TargetFileError)
+    if not isinstance(document, dict):
         raise TargetFileError("not a target description", path=path,
                               expected="a YAML mapping with target_type (aprilgrid or charuco) and its keys",
                               found=repr(document)[:60])
-    lines = {str(key.value): key.start_mark.line + 1 for key, _ in node.value}
-    return {str(key): value for key, value in document.items()}, lines
+    return {str(key): value for key, value in document.items()}, dict(document.lines)
 
 
 def _value(path: str, lines: dict[str, int], key: str, value, kind: str):

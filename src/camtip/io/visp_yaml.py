@@ -33,7 +33,9 @@ import numpy as np
 
 from .. import se3
 from ..errors import InputError
+from . import safe_yaml
 from .files import atomic_write_text, read_text
+from .setup_yaml import MAX_ABS_VALUE
 
 
 class HandEyeFileError(InputError):
@@ -77,18 +79,11 @@ def read_pose_vector(path: str | Path) -> np.ndarray:
     HandEyeFileError
         Naming the file, what was expected and what was found.
     """
-    import yaml
-
     path = str(path)
     text = read_text(path, HandEyeFileError)
     text = "\n".join(line for line in text.splitlines() if not line.lstrip().startswith("%YAML"))
-    text = text.replace("!!opencv-matrix", "")
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise HandEyeFileError("YAML syntax error", path=path, line=None if mark is None else mark.line + 1,
-                               expected="a ViSP pose vector (rows: 6, cols: 1, data: [...])") from exc
+    document = safe_yaml.parse(text.replace("!!opencv-matrix", ""), path, HandEyeFileError,
+                               expected="a ViSP pose vector (rows: 6, cols: 1, data: [...])")
     data, rows, cols = _find_data(document)
     expected = "a ViSP pose vector: rows: 6, cols: 1, data: [tx, ty, tz, tux, tuy, tuz]"
     if data is None:
@@ -105,6 +100,9 @@ def read_pose_vector(path: str | Path) -> np.ndarray:
     if not np.all(np.isfinite(vector)):
         raise HandEyeFileError("the pose vector is not finite", path=path, expected="finite numbers",
                                found=repr(values)[:80])
+    if np.any(np.abs(vector) > MAX_ABS_VALUE):
+        raise HandEyeFileError("the pose vector is out of any plausible range", path=path,
+                               expected=f"|value| <= {MAX_ABS_VALUE:g} (metres, radians)", found=repr(values)[:80])
     return se3.make_pose(se3.exp_so3(vector[3:]), vector[:3])
 
 

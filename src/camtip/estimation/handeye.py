@@ -55,8 +55,24 @@ class Spread:
         return float(np.sqrt(np.mean(self.rotation_rad**2)))
 
 
+MAX_ALL_PAIRS_POSES = 100
+"""Up to this many poses the closed form and the motion hint use every pair ``i < j`` (4950 pairs at 100)."""
+PAIR_STRIDES = 24
+"""Above :data:`MAX_ALL_PAIRS_POSES`, each pose is paired with this many others: time and memory linear in N."""
+
+
 def _pairs(count: int) -> tuple[np.ndarray, np.ndarray]:
-    return np.triu_indices(count, k=1)
+    """The pose pairs ``(i, j)`` of the relative motions: all pairs up to :data:`MAX_ALL_PAIRS_POSES` poses.
+
+    Beyond, every pose ``i`` with ``(i + s) mod N`` for :data:`PAIR_STRIDES` strides ``s`` spread
+    geometrically from 1 to N // 2: neighbours (small motions of a recording) and far poses (large
+    ones) alike, in a fixed order, ``PAIR_STRIDES * N`` pairs instead of N (N - 1) / 2.
+    """
+    if count <= MAX_ALL_PAIRS_POSES:
+        return np.triu_indices(count, k=1)
+    strides = np.unique(np.geomspace(1, count // 2, PAIR_STRIDES).round().astype(int))
+    first = np.tile(np.arange(count), len(strides))
+    return first, (first + np.repeat(strides, count)) % count
 
 
 def closed_form(bMe: np.ndarray, cMo: np.ndarray) -> np.ndarray:
@@ -106,9 +122,10 @@ def motion_axes(bMe: np.ndarray) -> tuple[int, np.ndarray]:
     if len(axes) == 0:
         return 0, np.full(3, np.nan)
     unit = axes / np.linalg.norm(axes, axis=1, keepdims=True)
-    _, values, vt = np.linalg.svd(unit)
+    _, values, vt = np.linalg.svd(unit, full_matrices=False)  # (P, 3): never the P x P basis
     second = values[1] / values[0] if len(values) > 1 else 0.0
-    return (1 if second < 0.1 else 2), vt[0]
+    axis = vt[0] * (1.0 if vt[0][np.argmax(np.abs(vt[0]))] > 0 else -1.0)  # the solver's sign is arbitrary
+    return (1 if second < 0.1 else 2), axis
 
 
 def describe_motion(bMe: np.ndarray, frame: str = "end-effector") -> str:

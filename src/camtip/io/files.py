@@ -302,14 +302,30 @@ def check_outputs(files: Mapping[str, str | Path | None], inputs: Iterable[str |
 
 
 def refuse_overwriting_inputs(outputs: Iterable[tuple[str, Path]], inputs: Iterable[str | Path]) -> None:
-    """Raise InputError when an output ``(option, path)`` names one of the input files (hard links included)."""
-    inputs = list(inputs)
-    resolved = {Path(p).resolve() for p in inputs}
-    for option, output in outputs:
-        if Path(output).resolve() in resolved or _same_file(output, inputs):
+    """Raise InputError when an output ``(option, path)`` is one of the input files.
+
+    Files are compared by identity (device and inode), so a relative path, ``..``, a symbolic or
+    a hard link to an input are caught; an output that does not exist yet is no input.
+    """
+    existing = [(option, output, _identity(output)) for option, output in outputs]
+    existing = [item for item in existing if item[2] is not None]
+    if not existing:
+        return
+    read = {_identity(path) for path in inputs}
+    for option, output, identity in existing:
+        if identity in read:
             hint = " (or --in-place, which keeps a .bak)" if option == "--write-urdf" else ""
             raise InputError(f"refusing to overwrite an input file with a result ({option})", path=str(output),
                              expected="an output path that is not an input of the command" + hint)
+
+
+def _identity(path: str | Path) -> tuple[int, int] | None:
+    """``(device, inode)`` of the file at ``path`` (links followed), None when there is none."""
+    try:
+        status = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    return status.st_dev, status.st_ino
 
 
 def _refuse_same_outputs(outputs: list[tuple[str, Path]]) -> None:
@@ -320,19 +336,6 @@ def _refuse_same_outputs(outputs: list[tuple[str, Path]]) -> None:
             raise InputError(f"{seen[key]} and {option} name the same file", path=str(path),
                              expected="a different file for each output")
         seen[key] = option
-
-
-def _same_file(output: str | Path, inputs: list[str | Path]) -> bool:
-    """True when ``output`` exists and is the same file as an input (hard links included)."""
-    if not os.path.exists(output):
-        return False
-    for candidate in inputs:
-        try:
-            if os.path.samefile(output, candidate):
-                return True
-        except OSError:
-            continue
-    return False
 
 
 def refuse_stale_dataset(folder: str | Path, names: Iterable[str], option: str = "--out") -> None:

@@ -47,6 +47,14 @@ CAMERA_PATTERN = "pose_cPo_"
 _NAME = re.compile(r"^(pose_(?:fPe|rPe|cPo))_(\d+)\.ya?ml$")
 
 
+_NUMBER = r"[-+]?(?:(?:0|[1-9][0-9]*)(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"  # no leading 0: YAML 1.1 octal
+_CANONICAL = re.compile(r"(?:[ \t]*#[^\n]*\n)*rows: 6\ncols: 1\ndata:\n" + "".join(
+    rf"[ \t]*-[ \t]*\[[ \t]*({_NUMBER})[ \t]*\][ \t]*\n" for _ in range(6)) + r"\s*\Z")
+"""A pose file exactly as :func:`write_pose_vector` (and ViSP) writes it: header comments, then the 6x1 matrix of
+plain numbers; its numbers read by ``float`` are those YAML (:mod:`camtip.io.safe_yaml`) reads. Anything else
+goes through the YAML loader."""
+
+
 def _flatten(value) -> list:
     if isinstance(value, list):
         return [x for item in value for x in _flatten(item)]
@@ -81,6 +89,9 @@ def read_pose_vector(path: str | Path) -> np.ndarray:
     """
     path = str(path)
     text = read_text(path, HandEyeFileError)
+    canonical = _CANONICAL.match(text)
+    if canonical:  # what ViSP and camtip write: read without the YAML machinery (thousands of files)
+        return _pose_from_vector([float(v) for v in canonical.groups()], path)
     text = "\n".join(line for line in text.splitlines() if not line.lstrip().startswith("%YAML"))
     document = safe_yaml.parse(text.replace("!!opencv-matrix", ""), path, HandEyeFileError,
                                expected="a ViSP pose vector (rows: 6, cols: 1, data: [...])")
@@ -96,6 +107,11 @@ def read_pose_vector(path: str | Path) -> np.ndarray:
     if len(values) != 6 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
         raise HandEyeFileError("the pose vector has the wrong size or type", path=path, expected=expected,
                                found=repr(values)[:80])
+    return _pose_from_vector(values, path)
+
+
+def _pose_from_vector(values: list, path: str) -> np.ndarray:
+    """The pose of a 6-vector (translation, theta-u), refused when not finite or beyond any plausible range."""
     vector = np.array(values, dtype=float)
     if not np.all(np.isfinite(vector)):
         raise HandEyeFileError("the pose vector is not finite", path=path, expected="finite numbers",

@@ -636,7 +636,8 @@ def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: 
     from .io.result_json import pose_to_dict
     from .io.visp_yaml import write_pose_vector
 
-    names = [f"pose_fPe_{k}.yaml" for k in range(poses)] + ["truth.json"]
+    # configuration_N too: CONTRACT has simulate write it beside view N
+    names = [name.format(k) for k in range(poses) for name in ("pose_fPe_{}.yaml", "configuration_{}")] + ["truth.json"]
     names += [f"image-{k}.png" for k in range(poses)] + ["camera.xml"] if images else \
         [f"pose_cPo_{k}.yaml" for k in range(poses)]
     _check_dataset_outputs(out, names)
@@ -1004,7 +1005,7 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
 
     plan = read_board_view_plan(plan_path, document)
     names = [name.format(number) for number in plan.numbers
-             for name in (ROBOT_POSE_NAME, "pose_cPo_{}.yaml") + ((IMAGE_NAME,) if images else ())]
+             for name in (ROBOT_POSE_NAME, "pose_cPo_{}.yaml", "configuration_{}") + ((IMAGE_NAME,) if images else ())]
     _check_dataset_outputs(out, names + ["camera.xml", "setup.yaml", "truth.json"], [plan_path])
     rng = np.random.default_rng(seed)
     cMo_nominal = se3.inverse(plan.bMe @ plan.eMc) @ plan.bMo

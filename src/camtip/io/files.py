@@ -338,8 +338,13 @@ def _refuse_same_outputs(outputs: list[tuple[str, Path]]) -> None:
         seen[key] = option
 
 
+DATASET_FILE = re.compile(r"^(?:pose_(?:fPe|rPe|cPo)_\d+\.ya?ml|configuration_\d+|image-\d+\.(?:png|jpe?g))$",
+                          re.IGNORECASE)
+"""The numbered files of a hand-eye dataset: a reader pairs them by number, so old ones mix with new ones."""
+
+
 def refuse_stale_dataset(folder: str | Path, names: Iterable[str], option: str = "--out") -> None:
-    """Refuse an output folder holding dataset files (:data:`INPUT_FOLDER_FILE`) that this run does not replace.
+    """Refuse an output folder holding numbered dataset files (:data:`DATASET_FILE`) that this run does not replace.
 
     An earlier, larger dataset would otherwise leave its extra images and pose files beside the new
     ones, and a reader of the folder would mix the two.
@@ -350,7 +355,11 @@ def refuse_stale_dataset(folder: str | Path, names: Iterable[str], option: str =
         Naming the folder and the first stale files.
     """
     names = set(names)
-    stale = sorted(entry.name for entry in input_folder_files(folder) if entry.name not in names)
+    try:
+        entries = [entry.name for entry in Path(folder).iterdir()]
+    except OSError:
+        return  # a new folder (or one the writer will name in its error)
+    stale = sorted(name for name in entries if DATASET_FILE.match(name) and name not in names)
     if stale:
         shown = ", ".join(stale[:5]) + (f", ... ({len(stale) - 5} more)" if len(stale) > 5 else "")
         raise InputError(f"the {option} folder holds files of an earlier dataset that this run would not replace",

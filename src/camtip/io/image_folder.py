@@ -39,7 +39,7 @@ import numpy as np
 from .._extras import require
 from ..errors import InputError
 from .camera_model import CameraIntrinsics, default_intrinsics_path, read_intrinsics
-from .visp_yaml import read_pose_vector
+from .visp_yaml import add_pose_file, read_pose_vector
 
 if TYPE_CHECKING:  # annotations only
     from ..vision.boards import BoardSpec
@@ -236,7 +236,7 @@ def _list_files(folder: Path) -> tuple[dict[int, Path], dict[int, Path], str, li
                 entry = kept
             images[k] = entry
         elif pose:
-            robot[pose.group(1)][int(pose.group(2))] = entry
+            add_pose_file(robot[pose.group(1)], int(pose.group(2)), entry)
     if robot["fPe"] and robot["rPe"]:
         raise ImageFolderError("both pose_fPe_*.yaml and pose_rPe_*.yaml files: which robot frame?",
                                path=str(folder), expected="one of the two", found="both")

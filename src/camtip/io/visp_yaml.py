@@ -187,7 +187,7 @@ def read_handeye_folder(folder: str | Path) -> HandEyeData:
     for entry in sorted(folder.iterdir()):
         match = _NAME.match(entry.name)
         if match:
-            found[match.group(1)][int(match.group(2))] = entry
+            add_pose_file(found[match.group(1)], int(match.group(2)), entry)
     if found["pose_fPe"] and found["pose_rPe"]:
         raise HandEyeFileError("both pose_fPe_*.yaml and pose_rPe_*.yaml files: which robot frame?",
                                path=str(folder), expected="one of the two", found="both")
@@ -209,6 +209,21 @@ def read_handeye_folder(folder: str | Path) -> HandEyeData:
     return HandEyeData(np.array([read_pose_vector(robot[k]) for k in indices]),
                        np.array([read_pose_vector(camera[k]) for k in indices]), indices,
                        [str(robot[k]) for k in indices], [str(camera[k]) for k in indices], skipped, warnings)
+
+
+def add_pose_file(files: dict[int, Path], number: int, entry: Path) -> None:
+    """``files[number] = entry``, refusing a second file of the same pose (``pose_fPe_3.yml`` beside ``.yaml``).
+
+    Raises
+    ------
+    HandEyeFileError
+        Naming both files: which one holds the pose is not for camtip to guess (a stale copy is likely).
+    """
+    if number in files:
+        raise HandEyeFileError(f"two files of pose {number}: {files[number].name} and {entry.name}",
+                               path=str(entry), expected="one pose file per number (remove the stale one)",
+                               found=f"{files[number]} too")
+    files[number] = entry
 
 
 def _numbers(files: dict[int, Path]) -> str:

@@ -147,3 +147,16 @@ def test_board_poses_in_another_frame_than_camera_frame_are_warned(tmp_path, cap
     assert "turned 120." in capsys.readouterr().out
     [warning] = [w for w in json.loads(result.read_text())["warnings"] if "turned" in w]
     assert "'ref_camera_link'" in warning and "optical frame as camera_frame" in warning
+
+
+def test_in_place_patches_the_urdf_and_keeps_a_backup(tmp_path, capsys):
+    """Issue 28: ``handeye ... --in-place`` used to exit 0 and leave the URDF as it was."""
+    folder, setup, eMk, _ = _cell(tmp_path, "ref_camera_link")
+    urdf = tmp_path / "cell.urdf"
+    original = urdf.read_bytes()
+    assert main(["handeye", str(folder), "--setup", str(setup), "--in-place"]) == 0
+    assert f"wrote {urdf}" in capsys.readouterr().out
+    assert (tmp_path / "cell.urdf.bak").read_bytes() == original
+    after = _placements(urdf.read_text())
+    eMc = se3.inverse(after[END_EFFECTOR]) @ after["ref_camera_link"]
+    assert np.linalg.norm(eMc[:3, 3] - eMk[:3, 3]) < 3e-3  # the calibrated camera, not the nominal one

@@ -49,7 +49,7 @@ def require(module: str, extra: str, use: str | None = None) -> ModuleType:
         (with the import's own reason when something else than the module itself is missing).
     """
     try:
-        return import_module(module)
+        imported = import_module(module)
     except ImportError as exc:
         top = module.partition(".")[0]
         package = PACKAGES.get(top, top)
@@ -57,3 +57,13 @@ def require(module: str, extra: str, use: str | None = None) -> ModuleType:
         reason = "" if missing == top else f" (it cannot be imported: {exc})"
         raise MissingDependencyError(
             f"{use or USES[extra]} needs {package}{reason}: pip install 'camtip[{extra}]'") from exc
+    if module == "cv2":
+        _silence_opencv(imported)
+    return imported
+
+
+def _silence_opencv(cv2: ModuleType) -> None:
+    """No OpenCV log lines (``[ERROR] readHeader`` for every corrupt image): camtip says what went wrong, once."""
+    logging = getattr(getattr(cv2, "utils", None), "logging", None)
+    if logging is not None and hasattr(logging, "LOG_LEVEL_SILENT"):
+        logging.setLogLevel(logging.LOG_LEVEL_SILENT)

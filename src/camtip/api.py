@@ -1028,7 +1028,7 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
         if images:
             image = render_board(plan.board, simulation.cMo_true[k], plan.intrinsics, blur_sigma_px=RENDER_BLUR_PX,
                                  noise_std=grey, rng=rng)
-            cv2.imwrite(str(out / IMAGE_NAME.format(number)), image)
+            _write_png(cv2, out / IMAGE_NAME.format(number), image)
     write_visp_camera_xml(out / "camera.xml", plan.intrinsics)
     setup = Setup(hole_in_part=np.full(3, np.nan), tooltip_nominal=np.full(3, np.nan), eMc_nominal=plan.eMc,
                   prior_std_translation_m=float(plan.prior_std[0]), prior_std_rotation_rad=float(plan.prior_std[3]),

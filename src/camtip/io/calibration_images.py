@@ -3,8 +3,8 @@
 Every file of the folder whose name ends in ``.png``, ``.jpg``, ``.jpeg``, ``.bmp``,
 ``.tif`` or ``.tiff`` (any case) is an image, taken in natural order (``image-2`` before
 ``image-10``); other files are ignored, so a hand-eye folder (``image-%d.png`` with its
-pose files) serves as it is. Images are read with ``cv2.imread`` in grayscale; all must
-have the size of the first. The board is found by
+pose files) serves as it is. Images are read in grayscale
+(:func:`camtip.io.image_files.read_grey_image`); all must have the size of the first. The board is found by
 :func:`camtip.vision.detect.detect_board`: an image without it is named in a warning and
 skipped.
 """
@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .._extras import require
+from .image_files import read_grey_image
 from ..errors import InputError
 
 if TYPE_CHECKING:  # annotations only
@@ -95,7 +96,7 @@ def read_calibration_images(folder: str | Path, board: BoardSpec, *, method: str
     CalibrationImagesError
         For a missing or empty folder, or an image whose size is not the first one's.
     """
-    cv2 = require("cv2", "images")
+    require("cv2", "images")  # a missing OpenCV is said before any file is read
 
     from ..vision.detect import detect_board
     from ..vision.intrinsics import CalibrationView
@@ -103,7 +104,7 @@ def read_calibration_images(folder: str | Path, board: BoardSpec, *, method: str
     files = image_files(folder)
     size, views, warnings = None, [], []
     for path in files:
-        image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        image = read_grey_image(path)
         if image is None:
             warnings.append(f"{path}: cannot be read as an image; skipped")
             continue

@@ -7,7 +7,7 @@ The layout ViSP's and the cell's grabbers write, one pose per number ``k``::
     camera.xml / camera_info.yaml    the intrinsics (see camtip.io.camera_model)
 
 Numbers may have gaps; ``pose_cPo_k.yaml`` files (poses ViSP computed from the images)
-are ignored, and so is any other file. Images are read with ``cv2.imread`` in grayscale.
+are ignored, and so is any other file. Images are read in grayscale (:func:`camtip.io.image_files.read_grey_image`).
 
 The target is any :class:`camtip.vision.boards.BoardSpec` (chessboard, ChArUco, circle
 grid, AprilGrid, single marker: its features are corners or circle centres); a single
@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .._extras import require
+from .image_files import read_grey_image
 from ..errors import InputError
 from .camera_model import CameraIntrinsics, default_intrinsics_path, read_intrinsics
 from .visp_yaml import add_pose_file, read_pose_vector
@@ -189,12 +190,12 @@ class ImageFolder:
 
     def _chessboard_size_shown(self, checks: int) -> tuple[int, int] | None:
         """The inner corners (more, fewer) of the first of ``checks`` images without a board to show one."""
-        cv2 = require("cv2", "images")
+        require("cv2", "images")  # a missing OpenCV is said before any file is read
 
         from ..vision.detect import chessboard_size_in
 
         for record in [r for r in self.records if not r.found][:checks]:
-            image = cv2.imread(record.file, cv2.IMREAD_GRAYSCALE)
+            image = read_grey_image(record.file)
             size = None if image is None else chessboard_size_in(image)
             if size is not None:
                 return size
@@ -273,7 +274,7 @@ def read_image_folder(folder: str | Path, board: BoardSpec, *, intrinsics: Camer
     camtip.io.camera_model.CameraModelError, camtip.io.visp_yaml.HandEyeFileError
         For a bad intrinsics file or robot pose file.
     """
-    cv2 = require("cv2", "images")
+    require("cv2", "images")  # a missing OpenCV is said before any file is read
 
     from ..vision.detect import detect_board
     from ..vision.pnp import board_pose
@@ -294,7 +295,7 @@ def read_image_folder(folder: str | Path, board: BoardSpec, *, intrinsics: Camer
                                found="none")
     poses, records = [], []
     for k, path in sorted(images.items()):
-        image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        image = read_grey_image(path)
         reason = _unusable_image(image, camera)
         detection = None
         if not reason:
@@ -346,7 +347,7 @@ def _intrinsics(folder: Path, intrinsics) -> CameraIntrinsics:
 
 
 def _unusable_image(image, camera: CameraIntrinsics) -> str:
-    """Why an image read by ``cv2.imread`` cannot be used, or ""."""
+    """Why an image read by :func:`read_grey_image` cannot be used, or ""."""
     if image is None:
         return "cannot be read as an image"
     height, width = image.shape[:2]

@@ -16,18 +16,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .._extras import require
 from .figures import INLIER_COLOUR, NOMINAL_COLOUR, OUTLIER_COLOUR, _figure, save_png
 
 DETECTED_COLOUR = "#2ca02c"
 
 
 def _image(image) -> np.ndarray:
-    """A grayscale image array from an array or a file path (``cv2.imread``)."""
+    """A grayscale image array from an array or a file path (:func:`camtip.io.image_files.read_grey_image`)."""
     if isinstance(image, (str, Path)):
-        cv2 = require("cv2", "images")
+        from ..io.image_files import read_grey_image
 
-        array = cv2.imread(str(image), cv2.IMREAD_GRAYSCALE)
+        array = read_grey_image(image)
         if array is None:
             raise ValueError(f"{image}: cannot be read as an image")
         return array

@@ -12,7 +12,7 @@ from . import se3
 from .calibration import CalibrationResult, calibrate
 from .errors import InputError, NotDeterminedError
 from .io.files import atomic_write_text, keep_copy, prepare_output_folder, refuse_stale_dataset
-from .io.setup_yaml import read_setup, write_setup
+from .io.setup_yaml import check_image_margin, read_setup, write_setup
 from .io.widget_csv import read_measurements, write_measurements
 from .model import LocalizationNoise, Measurements, Setup, StopCriteria  # the last: the CLI's options
 
@@ -942,6 +942,8 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
                "--waypoints": waypoints_path}
     check_outputs(outputs, [intrinsics_path], setups=[setup_path])
     intrinsics = read_intrinsics(intrinsics_path)
+    check_image_margin(setup.board_views.image_margin_px, intrinsics, "board_views.image_margin_px", setup_path,
+                       setup.board_views.line)
     result = plan(setup, board, intrinsics, views, seed=seed, feasible=feasible,
                   random_draws=RANDOM_DRAWS if random_draws is None else random_draws)
     if out_path is not None:

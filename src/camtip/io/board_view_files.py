@@ -199,19 +199,38 @@ def read_board_view_plan(path: str | Path, document: dict | None = None) -> Boar
                           _get(document, path, "board", "square_m"), marker_m=board.get("marker_m"),
                           dictionary=board.get("dictionary"))
         camera = _get(document, path, "camera_intrinsics")
+        width, height = (_image_side(camera, path, key) for key in ("width", "height"))
         intrinsics = CameraIntrinsics.from_values(*(float(_get(camera, path, k)) for k in ("fx", "fy", "cx", "cy")),
-                                                  camera.get("distortion") or (), width=int(camera["width"]),
-                                                  height=int(camera["height"]), source=path)
+                                                  camera.get("distortion") or (), width=width, height=height,
+                                                  source=path)
     except InputError:
         raise
     except (KeyError, TypeError, ValueError) as exc:
         raise InputError(f"bad board or camera_intrinsics in the board-view plan: {exc}", path=path,
                          expected="as camtip plan --board-views writes them") from exc
-    prior = _array(document, path, (), "prior_std", "translation_m"), _array(document, path, (), "prior_std",
-                                                                             "rotation_rad")
-    noise = RobotPoseNoise(float(_array(document, path, (), "robot_pose_noise", "translation_m")),
-                           float(_array(document, path, (), "robot_pose_noise", "rotation_rad")))
+    prior = [_positive(document, path, "prior_std", key) for key in ("translation_m", "rotation_rad")]
+    noise = RobotPoseNoise(*(_positive(document, path, "robot_pose_noise", key)
+                             for key in ("translation_m", "rotation_rad")))
     return BoardViewPlanFile(path, bMe, numbers, spec, intrinsics, _pose_of(document, path, "camera_in_end_effector"),
-                             _pose_of(document, path, "board_in_base"),
-                             np.array([float(prior[0])] * 3 + [float(prior[1])] * 3), noise,
-                             float(_array(document, path, (), "corner_noise_px")))
+                             _pose_of(document, path, "board_in_base"), np.repeat(prior, 3), noise,
+                             _positive(document, path, "corner_noise_px"))
+
+
+def _positive(document: dict, path: str, *keys: str) -> float:
+    """A standard deviation of the plan: a number of at least :data:`camtip.io.setup_yaml.MIN_POSITIVE`."""
+    from .setup_yaml import MIN_POSITIVE
+
+    value = float(_array(document, path, (), *keys))
+    if not value >= MIN_POSITIVE:
+        raise InputError(f"bad {'.'.join(keys)} in the board-view plan: a standard deviation", path=path,
+                         expected=f"a number >= {MIN_POSITIVE:g}", found=f"{value:g}")
+    return value
+
+
+def _image_side(camera: dict, path: str, key: str) -> int:
+    """``camera_intrinsics.width`` or ``height``: a whole number of pixels > 0 (images are rendered at that size)."""
+    value = _get(camera, path, key)
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 < value <= 100_000:
+        raise InputError(f"bad camera_intrinsics.{key} in the board-view plan", path=path,
+                         expected="a whole number of pixels from 1 to 100000", found=repr(value)[:40])
+    return value

@@ -353,9 +353,9 @@ def _points(section: _Section, key: str) -> np.ndarray:
     return np.array([[section._finite(key, v, value) for v in p] for p in value], dtype=float)
 
 
-def _range(section: _Section, key: str) -> tuple[float, float]:
-    """``[lower, upper]`` with lower < upper."""
-    lower, upper = section.vector(key, 2)
+def _range(section: _Section, key: str, positive: bool = False) -> tuple[float, float]:
+    """``[lower, upper]`` with lower < upper (and ``positive``: 0 <= lower)."""
+    lower, upper = section.vector(key, 2, positive=positive)
     if not lower < upper:
         raise _wrong(section, key, "[lower, upper] with lower < upper")
     return float(lower), float(upper)
@@ -406,7 +406,7 @@ def _cell(top: _Section) -> Cell:
     if "part_points" in section.mapping:
         cell.part_points = _points(section, "part_points")
     if "depth_range_m" in section.mapping:
-        cell.depth_range_m = _range(section, "depth_range_m")
+        cell.depth_range_m = _range(section, "depth_range_m", positive=True)  # a depth is in front of the camera
     if "joint_limits" in section.mapping:
         cell.joint_limits = _joint_limits(section)
     if "obstacles" in section.mapping:
@@ -419,6 +419,8 @@ def _cell(top: _Section) -> Cell:
             raise _wrong(section, "package_dirs", "a list of folder names")
         cell.package_dirs = [str(base / d) for d in dirs]
     cell.image_margin_px = section.non_negative("image_margin_px", 0.0)
+    check_image_margin(cell.image_margin_px, cell.intrinsics, "cell.image_margin_px", top.path,
+                       section.line("image_margin_px"))
     cell.max_joint_step_rad = section.positive("max_joint_step_rad", DEFAULT_MAX_JOINT_STEP_RAD)
     cell.standoff_m = section.non_negative("standoff_m", DEFAULT_STANDOFF_M)
     cell.min_clearance_m = section.non_negative("min_clearance_m", DEFAULT_MIN_CLEARANCE_M)
@@ -592,3 +594,18 @@ def referenced_files(path: str | Path | None) -> list[Path]:
         if isinstance(value, str) and value.strip():
             files.append(Path(path).parent / value.strip())
     return files
+
+
+def check_image_margin(margin_px: float, intrinsics, label: str, path: str | Path | None, line: int | None) -> None:
+    """Refuse an image margin (pixels) that leaves no image of ``intrinsics`` (None: not known yet, not checked).
+
+    Raises
+    ------
+    SetupError
+        Naming the setup file, the line and the largest margin the image allows.
+    """
+    sizes = [size for size in (getattr(intrinsics, "width", None), getattr(intrinsics, "height", None)) if size]
+    if len(sizes) == 2 and 2 * margin_px >= min(sizes):
+        raise SetupError(f"{label} leaves no image", path=None if path is None else str(path), line=line,
+                         expected=f"a margin below half the image's smaller side ({min(sizes) / 2:g} px of "
+                                  f"{sizes[0]}x{sizes[1]})", found=f"{margin_px:g} px")

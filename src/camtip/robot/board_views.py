@@ -133,7 +133,9 @@ class ViewGeometry:
         depths = se3.transform_points(np.asarray(cMo, dtype=float), self.board.object_points())[:, 2]
         if np.any(depths <= 1e-9):
             return 0.0
-        grid = project_points(cMo, self.board.object_points(), self.intrinsics).reshape(rows, columns, 2)
+        pixels = project_points(cMo, self.board.object_points(), self.intrinsics)
+        # a single marker's 4 corners (its corner_grid is 1 x 1) go round it: neighbours along one row
+        grid = pixels.reshape(rows, columns, 2) if rows * columns == len(pixels) else pixels.reshape(1, -1, 2)
         return float(subpixel_half_window_px(grid) + 1)
 
     def board_covariances(self, cMo: np.ndarray) -> np.ndarray:
@@ -497,6 +499,18 @@ def _random_comparison(geometry: ViewGeometry, chain: Chain, count: int, seed: i
     return RandomViews(predictions[median], totals, draws[median], seed, description)
 
 
+def _refuse_board_inside(cell, geometry: ViewGeometry, where: dict) -> None:
+    """No plan for a board whose frame or centre lies inside an obstacle or the robot (as ``--poses`` refuses a hole
+    there): no view could see it."""
+    for name, point_o in (("board_in_base", np.zeros(3)), ("the board's centre", geometry.centre_o)):
+        point_b = se3.transform_points(geometry.bMo, point_o)
+        inside = cell.point_inside(point_b)
+        if inside is not None:
+            raise SetupError(f"{name} {np.round(point_b, 3).tolist()} m (robot base) lies inside {inside}",
+                             **where, expected="board_views.board_in_base in free space in front of the robot",
+                             found=f"the board inside {inside}")
+
+
 def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int = 0,
                      feasible: Feasible | None = None, random_draws: int = RANDOM_DRAWS) -> BoardViewPlan:
     """Propose ``count`` board views (joint configurations) for an eye-in-hand hand-eye calibration.
@@ -540,6 +554,7 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
     start = _start_configuration(setup, chain)
     points = candidate_viewpoints(geometry)
     where = dict(path=setup.path, line=setup.board_views.line)
+    _refuse_board_inside(cell, geometry, where)
     if len(points) == 0:
         raise SetupError("no candidate viewpoint sees the whole board with the margin", **where,
                          expected=f"board_views distances ({geometry.distances_m.tolist()} m) at which the board "
@@ -588,7 +603,12 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
     bMe = np.array([chain.forward(q) for q in configurations])
     predicted = design.predict(geometry.informations(bMe), geometry.prior_information)
     motion = plan_motion(cell, configurations, start, approach_lines=False)
-    warnings += cell.warnings + [f"the motion to stop {k + 1}: {why}" for k, why in motion.failures]
+    if motion.failures:  # a program that drives the arm into the cell is not written, not even with a warning
+        raise SetupError("the motion through the board views fails the cell's checks", **where,
+                         expected="a motion from the start through every stop and back that passes them (move the "
+                                  "start_configuration, the board or the obstacles)",
+                         found="; ".join(why for _, why in motion.failures[:3]))
+    warnings += cell.warnings
     stops = _stops(geometry, chain, chosen, configurations, solutions, start)
     bound = setup.cell.max_joint_step_rad
     warnings += [f"stop {stop.number}: {stop.largest_joint} moves {stop.largest_joint_move_rad:.2f} rad from the "

@@ -289,15 +289,21 @@ class CellModel:
 
     def hole_inside(self) -> str | None:
         """What fixed part of the cell the hole lies in (an obstacle, a geometry fixed to the base), or None."""
+        return self.point_inside(self.hole_in_base)
+
+    def point_inside(self, point_b: np.ndarray) -> str | None:
+        """What fixed part of the cell the point (3,), robot base, m, lies in (an obstacle, a geometry fixed to the
+        base), or None."""
+        point_b = np.asarray(point_b, dtype=float)
         for obstacle in self.cell.obstacles:
-            if _box_distance(self.hole_in_base[None], obstacle.bMx, obstacle.size_m)[0] <= 0:
+            if _box_distance(point_b[None], obstacle.bMx, obstacle.size_m)[0] <= 0:
                 return f"obstacle {obstacle.name}"
         if self.geometry is None:
             return None
         pin = require("pinocchio", "robot")
         coal = require("coal", "robot")
 
-        probe = coal.CollisionObject(coal.Sphere(1e-4), np.eye(3), self.hole_in_base)
+        probe = coal.CollisionObject(coal.Sphere(1e-4), np.eye(3), point_b)
         fixed = [i for i, o in enumerate(self.geometry.geometryObjects)
                  if o.parentJoint == 0 or (self._skeleton_joints and o.parentJoint == self._skeleton_joints[0])]
         pin.framesForwardKinematics(self.chain.model, self.chain.data, self.chain.neutral)

@@ -209,8 +209,7 @@ def subpixel_half_window_px(grid: np.ndarray) -> int:
     corner nearer the image border than this plus one pixel has its window cut by the
     border: OpenCV then misses the grid or refines the corner off its place.
     """
-    spacing = min(np.linalg.norm(np.diff(grid, axis=1), axis=-1).min(),
-                  np.linalg.norm(np.diff(grid, axis=0), axis=-1).min())
+    spacing = min(np.linalg.norm(np.diff(grid, axis=axis), axis=-1).min() for axis in (0, 1) if grid.shape[axis] > 1)
     return int(np.clip(spacing / 3.0, 2, 11))
 
 

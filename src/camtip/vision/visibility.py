@@ -74,14 +74,11 @@ def view_of(cMp: np.ndarray, points_p: np.ndarray, intrinsics, *, margin_px: flo
     Raises
     ------
     ValueError
-        When the intrinsics give no image size, or the margin leaves no image.
+        When the intrinsics give no image size.
     """
     if not intrinsics.width or not intrinsics.height:
         raise ValueError(f"expected intrinsics with an image size (width, height), got {intrinsics.describe()}")
-    width, height = float(intrinsics.width), float(intrinsics.height)
-    if 2 * margin_px >= min(width, height):
-        raise ValueError(f"expected an image margin below half the image ({min(width, height) / 2:g} px), "
-                         f"got {margin_px:g} px")
+    width, height = float(intrinsics.width), float(intrinsics.height)  # a margin over half the image: none inside
     points_p = np.asarray(points_p, dtype=float).reshape(-1, 3)
     depths = se3.transform_points(np.asarray(cMp, dtype=float), points_p)[:, 2]
     front = depths > 1e-9

@@ -603,12 +603,12 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
     bMe = np.array([chain.forward(q) for q in configurations])
     predicted = design.predict(geometry.informations(bMe), geometry.prior_information)
     motion = plan_motion(cell, configurations, start, approach_lines=False)
-    if motion.failures:  # a program that drives the arm into the cell is not written, not even with a warning
-        raise SetupError("the motion through the board views fails the cell's checks", **where,
-                         expected="a motion from the start through every stop and back that passes them (move the "
-                                  "start_configuration, the board or the obstacles)",
+    if motion.failures and motion.clearance_m <= 0:  # a program that drives the arm into the cell: not written
+        raise SetupError("the motion through the board views collides", **where,
+                         expected="a motion from the start through every stop and back that collides with nothing "
+                                  "(move the start_configuration, the board or the obstacles)",
                          found="; ".join(why for _, why in motion.failures[:3]))
-    warnings += cell.warnings
+    warnings += cell.warnings + [f"the motion to stop {k + 1}: {why}" for k, why in motion.failures]
     stops = _stops(geometry, chain, chosen, configurations, solutions, start)
     bound = setup.cell.max_joint_step_rad
     warnings += [f"stop {stop.number}: {stop.largest_joint} moves {stop.largest_joint_move_rad:.2f} rad from the "

@@ -49,7 +49,7 @@ def best_time(function, repeat: int) -> tuple[float, object]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 20000, 100000])
+    parser.add_argument("--sizes", type=int, nargs="*", default=[1000, 10000, 20000, 100000])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--poses", type=int, nargs="*", default=[20, 200, 2000])
     parser.add_argument("--images", type=int, nargs="*", default=[20, 200])

@@ -154,3 +154,12 @@ def test_a_second_robot_pose_file_beside_images_is_refused(images, tmp_path, cap
     shutil.copy(folder / "pose_fPe_4.yaml", folder / "pose_fPe_3.yml")
     error = refused(["handeye", str(folder), "--eye-to-hand", *_board_flags()], capsys, tmp_path)
     assert "two files of pose 3: pose_fPe_3.yaml and pose_fPe_3.yml" in error
+
+
+def test_a_folder_in_the_place_of_an_output_file_is_refused_first(tmp_path, capsys):
+    """simulate --out O where O/truth.json is a folder: refused before the measurements are written."""
+    out = tmp_path / "O"
+    (out / "truth.json").mkdir(parents=True)
+    error = refused(["simulate", "--out", str(out)], capsys, tmp_path)
+    assert "truth.json: cannot write: is a directory" in error
+    assert sorted(p.name for p in out.iterdir()) == ["truth.json"]

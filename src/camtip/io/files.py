@@ -297,6 +297,8 @@ def check_outputs(files: Mapping[str, str | Path | None], inputs: Iterable[str |
     for option, path in targets:
         if option in files:
             check_output_file(path)
+        elif path.is_dir():  # a file the command writes into an output folder
+            raise OutputError("cannot write: is a directory", path=str(path), expected="a file path")
     for option, (folder, _) in folders.items():
         check_output_folder(folder, f"the {option} folder")
 

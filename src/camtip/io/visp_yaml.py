@@ -87,11 +87,27 @@ def read_pose_vector(path: str | Path) -> np.ndarray:
     HandEyeFileError
         Naming the file, what was expected and what was found.
     """
+    return poses_of_vectors(read_pose_values(path))
+
+
+def poses_of_vectors(vectors: np.ndarray) -> np.ndarray:
+    """The poses (..., 4, 4) of ViSP pose vectors (..., 6): translation (m), then theta-u (rad)."""
+    return se3.make_pose(se3.exp_so3(vectors[..., 3:]), vectors[..., :3])
+
+
+def read_pose_values(path: str | Path) -> np.ndarray:
+    """The 6 numbers (translation, theta-u) of one ViSP ``vpPoseVector`` YAML file, checked finite and plausible.
+
+    Raises
+    ------
+    HandEyeFileError
+        Naming the file, what was expected and what was found.
+    """
     path = str(path)
     text = read_text(path, HandEyeFileError)
     canonical = _CANONICAL.match(text)
     if canonical:  # what ViSP and camtip write: read without the YAML machinery (thousands of files)
-        return _pose_from_vector([float(v) for v in canonical.groups()], path)
+        return _checked_vector([float(v) for v in canonical.groups()], path)
     text = "\n".join(line for line in text.splitlines() if not line.lstrip().startswith("%YAML"))
     document = safe_yaml.parse(text.replace("!!opencv-matrix", ""), path, HandEyeFileError,
                                expected="a ViSP pose vector (rows: 6, cols: 1, data: [...])")
@@ -107,11 +123,11 @@ def read_pose_vector(path: str | Path) -> np.ndarray:
     if len(values) != 6 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
         raise HandEyeFileError("the pose vector has the wrong size or type", path=path, expected=expected,
                                found=repr(values)[:80])
-    return _pose_from_vector(values, path)
+    return _checked_vector(values, path)
 
 
-def _pose_from_vector(values: list, path: str) -> np.ndarray:
-    """The pose of a 6-vector (translation, theta-u), refused when not finite or beyond any plausible range."""
+def _checked_vector(values: list, path: str) -> np.ndarray:
+    """The 6-vector (translation, theta-u), refused when not finite or beyond any plausible range."""
     vector = np.array(values, dtype=float)
     if not np.all(np.isfinite(vector)):
         raise HandEyeFileError("the pose vector is not finite", path=path, expected="finite numbers",
@@ -119,7 +135,7 @@ def _pose_from_vector(values: list, path: str) -> np.ndarray:
     if np.any(np.abs(vector) > MAX_ABS_VALUE):
         raise HandEyeFileError("the pose vector is out of any plausible range", path=path,
                                expected=f"|value| <= {MAX_ABS_VALUE:g} (metres, radians)", found=repr(values)[:80])
-    return se3.make_pose(se3.exp_so3(vector[3:]), vector[:3])
+    return vector
 
 
 def write_pose_vector(path: str | Path, aMb: np.ndarray, *, header: str = "") -> None:
@@ -206,8 +222,8 @@ def read_handeye_folder(folder: str | Path) -> HandEyeData:
         raise HandEyeFileError("no pose has both its files", path=str(folder),
                                expected=f"{robot_name}_%d.yaml and pose_cPo_%d.yaml of the same numbers",
                                found=f"robot poses {_numbers(robot)}, board poses {_numbers(camera)}")
-    return HandEyeData(np.array([read_pose_vector(robot[k]) for k in indices]),
-                       np.array([read_pose_vector(camera[k]) for k in indices]), indices,
+    return HandEyeData(poses_of_vectors(np.array([read_pose_values(robot[k]) for k in indices])),
+                       poses_of_vectors(np.array([read_pose_values(camera[k]) for k in indices])), indices,
                        [str(robot[k]) for k in indices], [str(camera[k]) for k in indices], skipped, warnings)
 
 

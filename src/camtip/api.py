@@ -11,7 +11,8 @@ import numpy as np
 from . import se3
 from .calibration import CalibrationResult, calibrate
 from .errors import InputError, NotDeterminedError
-from .io.files import atomic_write_text, keep_copy, prepare_output_folder, refuse_stale_dataset
+from .io.files import (atomic_write_bytes, atomic_write_text, keep_copy, prepare_output_folder,
+                       refuse_stale_dataset)
 from .io.setup_yaml import check_image_margin, read_setup, write_setup
 from .io.widget_csv import read_measurements, write_measurements
 from .model import LocalizationNoise, Measurements, Setup, StopCriteria  # the last: the CLI's options
@@ -683,12 +684,15 @@ def simulated_board_flags() -> list[str]:
 
 def _write_png(cv2, path: Path, image: np.ndarray) -> None:
     """``image`` as PNG at ``path``, atomically."""
-    from .io.files import atomic_write_bytes
+    atomic_write_bytes(path, _png_bytes(cv2, image, path.name))
 
+
+def _png_bytes(cv2, image: np.ndarray, name: str) -> bytes:
+    """``image`` encoded as PNG (``name`` for the message if OpenCV cannot)."""
     ok, encoded = cv2.imencode(".png", image)
     if not ok:
-        raise RuntimeError(f"OpenCV could not encode {path.name} as PNG")
-    atomic_write_bytes(path, encoded.tobytes())
+        raise RuntimeError(f"OpenCV could not encode {name} as PNG")
+    return encoded.tobytes()
 
 
 @dataclass
@@ -1016,21 +1020,14 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
                             (projection_jacobian(m, points, plan.intrinsics) for m in cMo_nominal)])
     simulation = simulate_board_views(plan.bMe, plan.eMc, plan.bMo, plan.prior_std, plan.robot_pose_noise, rng,
                                       covariances)
+    pngs = _rendered_pngs(plan, simulation.cMo_true, rng) if images else {}  # all rendered before the first write
     out = prepare_output_folder(out)
     header = f"camtip simulate --plan {Path(plan_path).name} --seed {seed}"
-    if images:
-        from ._extras import require
-        from .vision.render import render_board
-
-        cv2 = require("cv2", "images")
-        grey = min(RENDER_GREY_PER_PX * plan.corner_noise_px, RENDER_MAX_GREY)
     for k, number in enumerate(plan.numbers):
         write_pose_vector(out / ROBOT_POSE_NAME.format(number), simulation.bMe[k], header=header)
         write_pose_vector(out / f"pose_cPo_{number}.yaml", simulation.cMo[k], header=header)
         if images:
-            image = render_board(plan.board, simulation.cMo_true[k], plan.intrinsics, blur_sigma_px=RENDER_BLUR_PX,
-                                 noise_std=grey, rng=rng)
-            _write_png(cv2, out / IMAGE_NAME.format(number), image)
+            atomic_write_bytes(out / IMAGE_NAME.format(number), pngs[number])
     write_visp_camera_xml(out / "camera.xml", plan.intrinsics)
     setup = Setup(hole_in_part=np.full(3, np.nan), tooltip_nominal=np.full(3, np.nan), eMc_nominal=plan.eMc,
                   prior_std_translation_m=float(plan.prior_std[0]), prior_std_rotation_rad=float(plan.prior_std[3]),
@@ -1041,6 +1038,21 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
              "target_in_base": pose_to_dict(simulation.bMo_true), "plan": str(plan_path), "seed": seed}
     atomic_write_text(out / "truth.json", json.dumps(truth, indent=2) + "\n")
     return out / "truth.json"
+
+
+def _rendered_pngs(plan, cMo_true: np.ndarray, rng: np.random.Generator) -> dict[int, bytes]:
+    """The PNG of the board seen at each stop of a board-view plan (by stop number), with the plan's image noise."""
+    from ._extras import require
+    from .robot.board_views import IMAGE_NAME
+    from .vision.render import render_board
+
+    cv2 = require("cv2", "images")
+    grey = min(RENDER_GREY_PER_PX * plan.corner_noise_px, RENDER_MAX_GREY)
+    pngs = {}
+    for number, pose in zip(plan.numbers, cMo_true):
+        image = render_board(plan.board, pose, plan.intrinsics, blur_sigma_px=RENDER_BLUR_PX, noise_std=grey, rng=rng)
+        pngs[number] = _png_bytes(cv2, image, IMAGE_NAME.format(number))
+    return pngs
 
 
 def write_report(result: CalibrationResult, directory: str | Path):

@@ -227,10 +227,15 @@ def _positive(document: dict, path: str, *keys: str) -> float:
     return value
 
 
+MAX_IMAGE_SIDE_PX = 20_000
+"""``camtip simulate --plan`` renders its images at the plan's size: a side beyond this (no camera has it) would
+ask for gigabytes."""
+
+
 def _image_side(camera: dict, path: str, key: str) -> int:
     """``camera_intrinsics.width`` or ``height``: a whole number of pixels > 0 (images are rendered at that size)."""
     value = _get(camera, path, key)
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 < value <= 100_000:
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 < value <= MAX_IMAGE_SIDE_PX:
         raise InputError(f"bad camera_intrinsics.{key} in the board-view plan", path=path,
-                         expected="a whole number of pixels from 1 to 100000", found=repr(value)[:40])
+                         expected=f"a whole number of pixels from 1 to {MAX_IMAGE_SIDE_PX}", found=repr(value)[:40])
     return value

@@ -16,10 +16,10 @@ pytestmark = pytest.mark.end_to_end
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 
-def camtip(*args: str) -> subprocess.CompletedProcess:
+def camtip(*args: str, **env: str) -> subprocess.CompletedProcess:
     """A new process: a crash inside OpenCV (SIGSEGV) must fail the test, not kill pytest."""
     return subprocess.run([sys.executable, "-m", "camtip", *args], capture_output=True, timeout=120,
-                          env=dict(os.environ, PYTHONPATH=str(SRC)))
+                          env=dict(os.environ, PYTHONPATH=str(SRC), **env))
 
 
 @pytest.fixture(scope="module")
@@ -65,3 +65,26 @@ def test_corrupt_images_give_camtips_line_not_opencvs(tmp_path):
     error = run.stderr.decode()
     assert error.startswith("camtip: error: ") and len(error.strip().splitlines()) == 1, error
     assert "ERROR" not in error and "WARN" not in error
+
+
+def test_odd_names_are_printed_and_written_not_a_unicode_error(odd_folder, tmp_path):
+    """A strict UTF-8 stdout (PYTHONIOENCODING=utf-8, or a locale without surrogate escapes) and report.md used to
+    raise UnicodeEncodeError on the folder's name (exit 1): the terminal gets its bytes, the files ``\\xff``."""
+    pytest.importorskip("matplotlib")
+    report = tmp_path / os.fsdecode(b"rep\xff")
+    run = camtip("handeye", str(odd_folder), "--eye-to-hand", *_flags(), "--report", str(report),
+                 PYTHONIOENCODING="utf-8")
+    assert run.returncode == 0, (run.returncode, run.stderr[-400:])
+    assert os.fsencode(odd_folder) in run.stdout
+    text = (report / "report.md").read_bytes().decode("utf-8")  # still UTF-8 text
+    assert "dat\\xffa" in text
+
+
+def test_a_text_file_keeps_odd_bytes_of_a_name_readable(tmp_path):
+    sys.path.insert(0, str(SRC))
+    from camtip.io.files import atomic_write_text
+
+    atomic_write_text(tmp_path / "t.md", "image " + os.fsdecode(b"x\xff\xfe.png") + " ±\n")
+    assert (tmp_path / "t.md").read_text(encoding="utf-8") == "image x\\xff\\xfe.png ±\n"
+    with pytest.raises(UnicodeEncodeError):  # only the file system's escapes: a lone surrogate of text stays an error
+        atomic_write_text(tmp_path / "u.md", "\ud800")

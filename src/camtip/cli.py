@@ -579,9 +579,17 @@ def use_one_blas_thread() -> None:
         os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 
+def print_file_names_as_they_are() -> None:
+    """A file name that is not UTF-8 (``dat\\xffa``) is printed as its bytes, never a UnicodeEncodeError."""
+    for stream in (sys.stdout, sys.stderr):
+        if getattr(stream, "errors", None) == "strict" and hasattr(stream, "reconfigure"):
+            stream.reconfigure(errors="surrogateescape")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     use_one_blas_thread()
+    print_file_names_as_they_are()
     from .errors import CamtipError
 
     args = build_parser().parse_args(argv)

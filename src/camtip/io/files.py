@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import codecs
 import os
 import re
 from collections.abc import Iterable, Mapping
@@ -43,9 +44,26 @@ def read_text(path: str | Path, error: type[InputError] = InputError) -> str:
     return text
 
 
+def _undecodable_as_hex(error: UnicodeError) -> tuple[str, int]:
+    """A byte of a file name that is not UTF-8 (Python's surrogate escape, U+DC80..U+DCFF) written as ``\\xNN``."""
+    if not isinstance(error, UnicodeEncodeError):
+        raise error
+    bad = error.object[error.start:error.end]
+    if not all(0xDC80 <= ord(c) <= 0xDCFF for c in bad):
+        raise error
+    return "".join(f"\\x{ord(c) - 0xDC00:02x}" for c in bad), error.end
+
+
+codecs.register_error("camtip-hex", _undecodable_as_hex)
+
+
 def atomic_write_text(path: str | Path, text: str) -> None:
-    """Write ``text`` (UTF-8, LF line ends) atomically: see :func:`atomic_write_bytes`."""
-    atomic_write_bytes(path, text.encode("utf-8"))
+    """Write ``text`` (UTF-8, LF line ends) atomically: see :func:`atomic_write_bytes`.
+
+    A file name in ``text`` that is not UTF-8 (``dat\\xffa``) is written with its odd bytes as ``\\xNN``: the
+    file stays UTF-8 text.
+    """
+    atomic_write_bytes(path, text.encode("utf-8", errors="camtip-hex"))
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:

@@ -35,7 +35,12 @@ def _cell(tmp_path: Path, face_up_quaternion: str) -> Path:
     text = (EXAMPLE / "setup.yaml").read_text()
     old = "quaternion_xyzw: [1.0, 0.0, 0.0, 0.0]    # face up"
     assert old in text
-    (cell / "setup.yaml").write_text(text.replace(old, f"quaternion_xyzw: {face_up_quaternion}    # face up"))
+    text = text.replace(old, f"quaternion_xyzw: {face_up_quaternion}    # face up")
+    # The wall is left out: what is tested here is the target's options, and the AprilGrid's 4-view plan moves
+    # into the wall (a colliding board-view motion is refused, tests/test_plan_safety.py).
+    wall = "    - {name: wall, centre_m: [-0.6, 0.0, 1.0], size_m: [0.1, 2.0, 2.0]}\n"
+    assert wall in text
+    (cell / "setup.yaml").write_text(text.replace(wall, "    []\n"))
     return cell / "setup.yaml"
 
 

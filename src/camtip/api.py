@@ -11,8 +11,9 @@ import numpy as np
 from . import se3
 from .calibration import CalibrationResult, calibrate
 from .errors import InputError, NotDeterminedError
-from .io.files import atomic_write_text, keep_copy, prepare_output_folder, refuse_overwriting_inputs
-from .io.setup_yaml import read_setup, write_setup
+from .io.files import (atomic_write_bytes, atomic_write_text, keep_copy, prepare_output_folder,
+                       refuse_stale_dataset)
+from .io.setup_yaml import check_image_margin, read_setup, write_setup
 from .io.widget_csv import read_measurements, write_measurements
 from .model import LocalizationNoise, Measurements, Setup, StopCriteria  # the last: the CLI's options
 
@@ -210,7 +211,7 @@ def write_robot_model(result: CalibrationResult, out: str | Path | None = None, 
         if target.resolve() == urdf.resolve():
             raise InputError("refusing to overwrite the input URDF", path=str(target),
                              expected="another output path, or --in-place (keeps a .bak)")
-        refuse_overwriting_inputs([target], _model_inputs(result))
+        check_outputs({"--write-urdf": target}, _model_inputs(result))
     data = outputs.urdf_bytes()
     from .robot.outputs import verify_urdf
 
@@ -250,7 +251,7 @@ def write_robot_snippets(result: CalibrationResult, *, camera_yaml: str | Path |
     texts = {camera_yaml: outputs.camera_yaml, xacro_args: lambda: outputs.xacro_args() + "\n",
              tf_command: lambda: outputs.tf_command() + "\n", board_snippet: lambda: outputs.board_snippet()}
     targets = [Path(p) for p in texts if p is not None]
-    refuse_overwriting_inputs(targets, _model_inputs(result))
+    check_outputs({str(p): p for p in targets}, _model_inputs(result))
     for path, text in texts.items():
         if path is not None:
             atomic_write_text(path, text())
@@ -448,13 +449,6 @@ def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> Cali
                                               intrinsics_covariance=covariance, source=camera.source or str(folder))
 
 
-def check_refined_intrinsics_output(out: str | Path) -> None:
-    """Refuse, before any work, an ``--out-intrinsics`` folder that cannot be written."""
-    from .io.files import check_output_folder
-
-    check_output_folder(out, "the --out-intrinsics folder")
-
-
 def write_refined_intrinsics(result: CalibrationResult, out: str | Path) -> list[Path]:
     """Write the intrinsics of ``handeye --refine-intrinsics`` into ``out``, as ``camtip intrinsics`` writes them.
 
@@ -509,6 +503,7 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
     from .simulate import Scenario, simulate
 
     scenario = scenario if scenario is not None else Scenario()
+    _check_dataset_outputs(out, SIMULATED_FILES)
     simulation = simulate(scenario, np.random.default_rng(seed), setup)
     out = prepare_output_folder(out)
     files = SimulatedFiles(out / "measurements.csv", out / "setup.yaml", out / "truth.json")
@@ -521,6 +516,16 @@ def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setu
 
     atomic_write_text(files.truth, json.dumps(truth_to_dict(simulation), indent=2) + "\n")
     return files
+
+
+SIMULATED_FILES = ("measurements.csv", "setup.yaml", "truth.json")
+"""What ``camtip simulate`` writes into ``--out`` (a touch plan: the first and the last)."""
+
+
+def _check_dataset_outputs(out: str | Path, names: list[str] | tuple[str, ...], inputs=(), setups=()) -> None:
+    """The output rule for a folder of simulated data, and no file of an earlier dataset left beside it."""
+    check_outputs({}, inputs, setups=setups, folders={"--out": (out, names)})
+    refuse_stale_dataset(out, names)
 
 
 SIMULATED_PART_STD = (0.0005, 0.0005)
@@ -594,6 +599,7 @@ def _simulate_touch_plan(document: dict, plan_path, out, seed: int) -> Simulated
     bMe = end_effector_poses(spec.urdf, spec.end_effector_frame, poses.joints)
     if setup.localization_noise is None:
         setup.localization_noise = CELL_LOCALIZATION_NOISE
+    _check_dataset_outputs(out, (SIMULATED_FILES[0], SIMULATED_FILES[2]), [plan_path], setups=[setup_path])
     rng = np.random.default_rng(seed)
     std = np.repeat(SIMULATED_PART_STD, 3)
     part = setup.plan_poses.bMo @ se3.exp_se3(rng.normal(size=6) * std)
@@ -634,6 +640,11 @@ def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: 
     from .io.result_json import pose_to_dict
     from .io.visp_yaml import write_pose_vector
 
+    # configuration_N too: CONTRACT has simulate write it beside view N
+    names = [name.format(k) for k in range(poses) for name in ("pose_fPe_{}.yaml", "configuration_{}")] + ["truth.json"]
+    names += [f"image-{k}.png" for k in range(poses)] + ["camera.xml"] if images else \
+        [f"pose_cPo_{k}.yaml" for k in range(poses)]
+    _check_dataset_outputs(out, names)
     rng = np.random.default_rng(seed)
     header = f"camtip simulate --eye-to-hand{' --images' if images else ''} --seed {seed}: {poses} poses"
     if images:
@@ -676,12 +687,15 @@ def simulated_board_flags() -> list[str]:
 
 def _write_png(cv2, path: Path, image: np.ndarray) -> None:
     """``image`` as PNG at ``path``, atomically."""
-    from .io.files import atomic_write_bytes
+    atomic_write_bytes(path, _png_bytes(cv2, image, path.name))
 
+
+def _png_bytes(cv2, image: np.ndarray, name: str) -> bytes:
+    """``image`` encoded as PNG (``name`` for the message if OpenCV cannot)."""
     ok, encoded = cv2.imencode(".png", image)
     if not ok:
-        raise RuntimeError(f"OpenCV could not encode {path.name} as PNG")
-    atomic_write_bytes(path, encoded.tobytes())
+        raise RuntimeError(f"OpenCV could not encode {name} as PNG")
+    return encoded.tobytes()
 
 
 @dataclass
@@ -743,13 +757,10 @@ def plan(setup_path: str | Path, *, measurements: int | None = None, offsets_pat
     """
     from .estimation.design import DEFAULT_TILT_RAD, SLIDER_RANGE_M, d_optimal_design, predict
     from .errors import InputError
-    from .io.files import check_output_files, refuse_overwriting_inputs
     from .io.plan_files import read_offsets, slider_values, write_operator_csv, write_plan_json
     from .model import DEFAULT_LOCALIZATION_NOISE
 
-    inputs = [setup_path] + ([offsets_path] if offsets_path is not None else [])
-    refuse_overwriting_inputs([json_path, csv_path], inputs)
-    check_output_files(csv_path, json_path)  # both writable before either is written
+    check_outputs({"--json": json_path, "--csv": csv_path}, [offsets_path], setups=[setup_path])
     tilt_rad = DEFAULT_TILT_RAD if tilt_rad is None else float(tilt_rad)
     setup = load_setup(setup_path)
     warnings = list(setup.warnings)
@@ -836,10 +847,8 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
                          expected="plan_poses: {part_in_base: {translation_m: [x, y, z], quaternion_xyzw: "
                                   "[qx, qy, qz, qw]}, approach_in_part: [0, 0, -1], max_tilt_deg: 25}",
                          found="no such key")
-    inputs = [setup_path] + [p for p in (setup.robot.spec.urdf, setup.robot.spec.srdf, setup.robot.spec.part_urdf)
-                             if p is not None]
-    _check_plan_outputs({"--json": json_path, "--out": out_path, "--urscript": urscript_path,
-                         "--trajectory": trajectory_path, "--waypoints": waypoints_path}, inputs)
+    check_outputs({"--json": json_path, "--out": out_path, "--urscript": urscript_path,
+                   "--trajectory": trajectory_path, "--waypoints": waypoints_path}, setups=[setup_path])
     if setup.localization_noise is None:
         setup.localization_noise = CELL_LOCALIZATION_NOISE
         setup.warnings.append("the setup gives no localization_noise: the UR10e cell's (3, 1, 1 mm along the "
@@ -856,17 +865,6 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
                   f"camtip plan --poses {poses}: the motion from the start through every stop and back "
                   f"(setup {Path(setup_path).name})")
     return result
-
-
-def _check_plan_outputs(outputs: dict, inputs: list) -> None:
-    """Refuse a plan's output file (by option) that names an input or another output."""
-    refuse_overwriting_inputs(list(outputs.values()), inputs)
-    given = [(option, Path(path).resolve()) for option, path in outputs.items() if path is not None]
-    for i, (option, path) in enumerate(given):
-        for other, other_path in given[i + 1:]:
-            if path == other_path:
-                raise InputError(f"{option} and {other} name the same file", path=str(path),
-                                 expected="different output files")
 
 
 def _write_motion(motion, setup: Setup, urscript_path, trajectory_path, waypoints_path, header: str,
@@ -1038,9 +1036,10 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
     outputs = {"--json": json_path, "--out": out_path, "--urscript": urscript_path, "--trajectory": trajectory_path,
                "--waypoints": waypoints_path, "the setup beside the plan": companions.setup,
                "the target beside the plan": companions.target}
-    _check_plan_outputs(outputs, [setup_path, intrinsics_path, setup.robot.spec.urdf])
-    check_output_files(*outputs.values())
+    check_outputs(outputs, [intrinsics_path], setups=[setup_path])
     intrinsics = read_intrinsics(intrinsics_path)
+    check_image_margin(setup.board_views.image_margin_px, intrinsics, "board_views.image_margin_px", setup_path,
+                       setup.board_views.line)
     result = plan(setup, board, intrinsics, views, seed=seed, feasible=feasible,
                   random_draws=RANDOM_DRAWS if random_draws is None else random_draws)
     command = companions.command(board)
@@ -1111,6 +1110,9 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
     from .vision.pnp import projection_jacobian
 
     plan = read_board_view_plan(plan_path, document)
+    names = [name.format(number) for number in plan.numbers
+             for name in (ROBOT_POSE_NAME, "pose_cPo_{}.yaml", "configuration_{}") + ((IMAGE_NAME,) if images else ())]
+    _check_dataset_outputs(out, names + ["camera.xml", "setup.yaml", "truth.json"], [plan_path])
     rng = np.random.default_rng(seed)
     cMo_nominal = se3.inverse(plan.bMe @ plan.eMc) @ plan.bMo
     points = plan.board.object_points()
@@ -1118,21 +1120,14 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
                             (projection_jacobian(m, points, plan.intrinsics) for m in cMo_nominal)])
     simulation = simulate_board_views(plan.bMe, plan.eMc, plan.bMo, plan.prior_std, plan.robot_pose_noise, rng,
                                       covariances)
+    pngs = _rendered_pngs(plan, simulation.cMo_true, rng) if images else {}  # all rendered before the first write
     out = prepare_output_folder(out)
     header = f"camtip simulate --plan {Path(plan_path).name} --seed {seed}"
-    if images:
-        from ._extras import require
-        from .vision.render import render_board
-
-        cv2 = require("cv2", "images")
-        grey = min(RENDER_GREY_PER_PX * plan.corner_noise_px, RENDER_MAX_GREY)
     for k, number in enumerate(plan.numbers):
         write_pose_vector(out / ROBOT_POSE_NAME.format(number), simulation.bMe[k], header=header)
         write_pose_vector(out / f"pose_cPo_{number}.yaml", simulation.cMo[k], header=header)
         if images:
-            image = render_board(plan.board, simulation.cMo_true[k], plan.intrinsics, blur_sigma_px=RENDER_BLUR_PX,
-                                 noise_std=grey, rng=rng)
-            cv2.imwrite(str(out / IMAGE_NAME.format(number)), image)
+            atomic_write_bytes(out / IMAGE_NAME.format(number), pngs[number])
     write_visp_camera_xml(out / "camera.xml", plan.intrinsics)
     setup = _board_view_setup(plan.eMc, (plan.prior_std[0], plan.prior_std[3]), plan.robot_pose_noise)
     write_setup(out / "setup.yaml", setup, header=header, keys=BOARD_VIEW_SETUP_KEYS)
@@ -1145,6 +1140,21 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
              "handeye_command": handeye_command(plan.board, str(out), setup=out / "setup.yaml", target=target)}
     atomic_write_text(out / "truth.json", json.dumps(truth, indent=2) + "\n")
     return out / "truth.json"
+
+
+def _rendered_pngs(plan, cMo_true: np.ndarray, rng: np.random.Generator) -> dict[int, bytes]:
+    """The PNG of the board seen at each stop of a board-view plan (by stop number), with the plan's image noise."""
+    from ._extras import require
+    from .robot.board_views import IMAGE_NAME
+    from .vision.render import render_board
+
+    cv2 = require("cv2", "images")
+    grey = min(RENDER_GREY_PER_PX * plan.corner_noise_px, RENDER_MAX_GREY)
+    pngs = {}
+    for number, pose in zip(plan.numbers, cMo_true):
+        image = render_board(plan.board, pose, plan.intrinsics, blur_sigma_px=RENDER_BLUR_PX, noise_std=grey, rng=rng)
+        pngs[number] = _png_bytes(cv2, image, IMAGE_NAME.format(number))
+    return pngs
 
 
 def write_report(result: CalibrationResult, directory: str | Path):
@@ -1283,16 +1293,6 @@ def _write_ros_and_opencv(ros_path: Path, opencv_path: Path, camera, pixel_sigma
     write_ros_camera_info(ros_path, camera)
     write_opencv_yaml(opencv_path, camera, scalars={"pixel_sigma_px": pixel_sigma, "reprojection_rms_px": rms_px},
                       matrices={"parameter_std": np.asarray(std).reshape(1, -1)})
-
-
-def check_intrinsics_outputs(out: str | Path, report: str | Path | None = None, json_path=None) -> None:
-    """Refuse, before any work, output folders (``--out``, ``--report``) and a JSON path that cannot be written."""
-    from .io.files import check_output_folder
-
-    check_output_folder(out, "the --out folder")
-    if report is not None:
-        check_output_folder(report, "the --report folder")
-    check_output_files(json_path)
 
 
 def intrinsics_to_dict(result: IntrinsicsResult) -> dict:
@@ -1604,11 +1604,17 @@ def _camera_info_to_write(info, images, warnings: list[str]):
 
 
 
-def check_output_files(*paths) -> None:
-    """Refuse, before any work, outputs that cannot be written (:func:`camtip.io.files.check_output_files`)."""
-    from .io.files import check_output_files as check
+def check_outputs(files: dict, inputs=(), *, setups=(), input_folders=(), folders: dict | None = None) -> None:
+    """The one rule of every command's outputs (:func:`camtip.io.files.check_outputs`), before the first is written.
 
-    check(*paths)
+    ``setups``: setup files read by the command; the files they name (robot model, intrinsics) count
+    as inputs too.
+    """
+    from .io.files import check_outputs as check
+    from .io.setup_yaml import referenced_files
+
+    check(files, [*inputs, *(file for setup in setups for file in referenced_files(setup))],
+          input_folders=input_folders, folders=folders)
 
 
 def write_result(path: str | Path, result: CalibrationResult) -> None:
@@ -1625,12 +1631,13 @@ def summary_text(result: CalibrationResult) -> str:
     return format_summary(result)
 
 
-def check_report_folder(folder: str | Path, *, with_paths: bool = False) -> list[Path]:
-    """Refuse a ``--report`` folder before any work; with ``with_paths`` the files it will hold."""
-    from .report.document import check_report_folder as check, report_paths
+def report_file_names(folder: str | Path) -> list[str]:
+    """The files a ``--report`` folder will hold (for :func:`check_outputs`); matplotlib checked first."""
+    from ._extras import require
+    from .report.document import report_paths
 
-    check(folder)
-    return list(report_paths(folder)) if with_paths else []
+    require("matplotlib", "report")
+    return [path.name for path in report_paths(folder)]
 
 
 def prepare_report_folder(folder: str | Path) -> None:

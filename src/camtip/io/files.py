@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import codecs
 import os
+import re
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from ..errors import InputError, OutputError
@@ -41,9 +44,26 @@ def read_text(path: str | Path, error: type[InputError] = InputError) -> str:
     return text
 
 
+def _undecodable_as_hex(error: UnicodeError) -> tuple[str, int]:
+    """A byte of a file name that is not UTF-8 (Python's surrogate escape, U+DC80..U+DCFF) written as ``\\xNN``."""
+    if not isinstance(error, UnicodeEncodeError):
+        raise error
+    bad = error.object[error.start:error.end]
+    if not all(0xDC80 <= ord(c) <= 0xDCFF for c in bad):
+        raise error
+    return "".join(f"\\x{ord(c) - 0xDC00:02x}" for c in bad), error.end
+
+
+codecs.register_error("camtip-hex", _undecodable_as_hex)
+
+
 def atomic_write_text(path: str | Path, text: str) -> None:
-    """Write ``text`` (UTF-8, LF line ends) atomically: see :func:`atomic_write_bytes`."""
-    atomic_write_bytes(path, text.encode("utf-8"))
+    """Write ``text`` (UTF-8, LF line ends) atomically: see :func:`atomic_write_bytes`.
+
+    A file name in ``text`` that is not UTF-8 (``dat\\xffa``) is written with its odd bytes as ``\\xNN``: the
+    file stays UTF-8 text.
+    """
+    atomic_write_bytes(path, text.encode("utf-8", errors="camtip-hex"))
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
@@ -240,21 +260,128 @@ def keep_copy(path: str | Path) -> Path:
     return backup
 
 
-def refuse_overwriting_inputs(outputs: list[str | Path | None], inputs: list[str | Path]) -> None:
-    """Raise InputError when an output path names one of the input files."""
-    resolved = {Path(p).resolve() for p in inputs}
-    for output in outputs:
-        if output is not None and (Path(output).resolve() in resolved or _same_file(output, inputs)):
-            raise InputError("refusing to overwrite an input file with a result", path=str(output),
-                             expected="an output path that is not an input")
+INPUT_FOLDER_FILE = re.compile(
+    r"^(?:pose_(?:fPe|rPe|cPo)_\d+\.ya?ml|configuration_\d+|camera\.xml|camera_info\.yaml|camera_opencv\.yaml"
+    r"|.+\.(?:png|jpe?g|bmp|tiff?))$", re.IGNORECASE)
+"""The files of an input folder that camtip's folder readers read (hand-eye pose files, configurations,
+intrinsics, images): an output may be a new file in such a folder, never one of these."""
 
 
-def _same_file(output: str | Path, inputs: list[str | Path]) -> bool:
-    """True when ``output`` exists and is the same file as an input (hard links included)."""
-    for candidate in inputs:
-        try:
-            if os.path.samefile(output, candidate):
-                return True
-        except OSError:
-            continue
-    return False
+def input_folder_files(folder: str | Path) -> list[Path]:
+    """The files of ``folder`` that a folder reader reads (:data:`INPUT_FOLDER_FILE`); [] for no folder."""
+    folder = Path(folder)
+    try:
+        return [entry for entry in folder.iterdir() if INPUT_FOLDER_FILE.match(entry.name) and entry.is_file()]
+    except OSError:
+        return []  # a missing folder is the reader's error, named there
+
+
+def check_outputs(files: Mapping[str, str | Path | None], inputs: Iterable[str | Path | None] = (), *,
+                  input_folders: Iterable[str | Path | None] = (),
+                  folders: Mapping[str, tuple[str | Path | None, Iterable[str]]] | None = None) -> None:
+    """The one rule of every command's outputs, checked before the first is written.
+
+    No output may be one of the command's input files (a file it reads, or a file of an input
+    folder that a folder reader reads: :func:`input_folder_files`; a new file into an input
+    folder is fine), no two outputs may be the same file, and each must be writable.
+
+    Parameters
+    ----------
+    files : mapping
+        Option (for the message, e.g. ``"--json"``) to an output file; None where not asked.
+    inputs : iterable of paths
+        The files the command reads (None skipped).
+    input_folders : iterable of paths
+        The folders the command reads files from (None skipped).
+    folders : mapping, optional
+        Option to ``(folder, names)``: an output folder (created if needed) and the names of the
+        files the command writes into it; None for a folder not asked.
+
+    Raises
+    ------
+    InputError
+        An output that names an input or another output.
+    OutputError
+        An output that cannot be written.
+    """
+    folders = {option: value for option, value in (folders or {}).items() if value[0] is not None}
+    targets = [(option, Path(path)) for option, path in files.items() if path is not None]
+    targets += [(f"{option} ({name})", Path(folder) / name) for option, (folder, names) in folders.items()
+                for name in names]
+    read = [Path(p) for p in inputs if p is not None]
+    read += [file for folder in input_folders if folder is not None for file in input_folder_files(folder)]
+    refuse_overwriting_inputs(targets, read)
+    _refuse_same_outputs(targets)
+    for option, path in targets:
+        if option in files:
+            check_output_file(path)
+        elif path.is_dir():  # a file the command writes into an output folder
+            raise OutputError("cannot write: is a directory", path=str(path), expected="a file path")
+    for option, (folder, _) in folders.items():
+        check_output_folder(folder, f"the {option} folder")
+
+
+def refuse_overwriting_inputs(outputs: Iterable[tuple[str, Path]], inputs: Iterable[str | Path]) -> None:
+    """Raise InputError when an output ``(option, path)`` is one of the input files.
+
+    Files are compared by identity (device and inode), so a relative path, ``..``, a symbolic or
+    a hard link to an input are caught; an output that does not exist yet is no input.
+    """
+    existing = [(option, output, _identity(output)) for option, output in outputs]
+    existing = [item for item in existing if item[2] is not None]
+    if not existing:
+        return
+    read = {_identity(path) for path in inputs}
+    for option, output, identity in existing:
+        if identity in read:
+            hint = " (or --in-place, which keeps a .bak)" if option == "--write-urdf" else ""
+            raise InputError(f"refusing to overwrite an input file with a result ({option})", path=str(output),
+                             expected="an output path that is not an input of the command" + hint)
+
+
+def _identity(path: str | Path) -> tuple[int, int] | None:
+    """``(device, inode)`` of the file at ``path`` (links followed), None when there is none."""
+    try:
+        status = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    return status.st_dev, status.st_ino
+
+
+def _refuse_same_outputs(outputs: list[tuple[str, Path]]) -> None:
+    seen: dict[Path, str] = {}
+    for option, path in outputs:
+        key = path.resolve()
+        if key in seen:
+            raise InputError(f"{seen[key]} and {option} name the same file", path=str(path),
+                             expected="a different file for each output")
+        seen[key] = option
+
+
+DATASET_FILE = re.compile(r"^(?:pose_(?:fPe|rPe|cPo)_\d+\.ya?ml|configuration_\d+|image-\d+\.(?:png|jpe?g))$",
+                          re.IGNORECASE)
+"""The numbered files of a hand-eye dataset: a reader pairs them by number, so old ones mix with new ones."""
+
+
+def refuse_stale_dataset(folder: str | Path, names: Iterable[str], option: str = "--out") -> None:
+    """Refuse an output folder holding numbered dataset files (:data:`DATASET_FILE`) that this run does not replace.
+
+    An earlier, larger dataset would otherwise leave its extra images and pose files beside the new
+    ones, and a reader of the folder would mix the two.
+
+    Raises
+    ------
+    InputError
+        Naming the folder and the first stale files.
+    """
+    names = set(names)
+    try:
+        entries = [entry.name for entry in Path(folder).iterdir()]
+    except OSError:
+        return  # a new folder (or one the writer will name in its error)
+    stale = sorted(name for name in entries if DATASET_FILE.match(name) and name not in names)
+    if stale:
+        shown = ", ".join(stale[:5]) + (f", ... ({len(stale) - 5} more)" if len(stale) > 5 else "")
+        raise InputError(f"the {option} folder holds files of an earlier dataset that this run would not replace",
+                         path=str(folder), expected="an empty or new folder, or one this run overwrites exactly "
+                         "(the old files would mix with the new ones)", found=shown)

@@ -7,7 +7,7 @@ The layout ViSP's and the cell's grabbers write, one pose per number ``k``::
     camera.xml / camera_info.yaml    the intrinsics (see camtip.io.camera_model)
 
 Numbers may have gaps; ``pose_cPo_k.yaml`` files (poses ViSP computed from the images)
-are ignored, and so is any other file. Images are read with ``cv2.imread`` in grayscale.
+are ignored, and so is any other file. Images are read in grayscale (:func:`camtip.io.image_files.read_grey_image`).
 
 The target is any :class:`camtip.vision.boards.BoardSpec` (chessboard, ChArUco, circle
 grid, AprilGrid, single marker: its features are corners or circle centres); a single
@@ -38,9 +38,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .._extras import require
+from .image_files import read_grey_image
 from ..errors import InputError
 from .camera_model import CameraIntrinsics, default_intrinsics_path, read_intrinsics
-from .visp_yaml import read_pose_vector
+from .visp_yaml import add_pose_file, read_pose_vector
 
 if TYPE_CHECKING:  # annotations only
     from ..vision.boards import BoardSpec
@@ -195,13 +196,13 @@ class ImageFolder:
     def _chessboard_size_shown(self, checks: int) -> tuple[int, int] | None:
         """The inner corners (more, fewer) that most of ``checks`` images without a board show (ties: the first
         image's), or None when none shows a chessboard."""
-        cv2 = require("cv2", "images")
+        require("cv2", "images")  # a missing OpenCV is said before any file is read
 
         from ..vision.detect import chessboard_size_in
 
         sizes = []
         for record in [r for r in self.records if _board_missed(r)][:checks]:
-            image = cv2.imread(record.file, cv2.IMREAD_GRAYSCALE)
+            image = read_grey_image(record.file)
             size = None if image is None else chessboard_size_in(image)
             if size is not None:
                 sizes.append(size)
@@ -243,7 +244,7 @@ def _list_files(folder: Path) -> tuple[dict[int, Path], dict[int, Path], str, li
                 entry = kept
             images[k] = entry
         elif pose:
-            robot[pose.group(1)][int(pose.group(2))] = entry
+            add_pose_file(robot[pose.group(1)], int(pose.group(2)), entry)
     if robot["fPe"] and robot["rPe"]:
         raise ImageFolderError("both pose_fPe_*.yaml and pose_rPe_*.yaml files: which robot frame?",
                                path=str(folder), expected="one of the two", found="both")
@@ -280,7 +281,7 @@ def read_image_folder(folder: str | Path, board: BoardSpec, *, intrinsics: Camer
     camtip.io.camera_model.CameraModelError, camtip.io.visp_yaml.HandEyeFileError
         For a bad intrinsics file or robot pose file.
     """
-    cv2 = require("cv2", "images")
+    require("cv2", "images")  # a missing OpenCV is said before any file is read
 
     from ..vision.detect import detect_board
     from ..vision.pnp import board_pose
@@ -301,7 +302,7 @@ def read_image_folder(folder: str | Path, board: BoardSpec, *, intrinsics: Camer
                                found="none")
     poses, records = [], []
     for k, path in sorted(images.items()):
-        image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        image = read_grey_image(path)
         reason = _unusable_image(image, camera)
         detection = None
         if not reason:
@@ -361,7 +362,7 @@ def _board_missed(record: ImageRecord) -> bool:
 
 
 def _unusable_image(image, camera: CameraIntrinsics) -> str:
-    """Why an image read by ``cv2.imread`` cannot be used, or ""."""
+    """Why an image read by :func:`read_grey_image` cannot be used, or ""."""
     if image is None:
         return "cannot be read as an image"
     height, width = image.shape[:2]

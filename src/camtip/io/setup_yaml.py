@@ -49,7 +49,6 @@
 
 from __future__ import annotations
 
-import re
 import reprlib
 from pathlib import Path
 from typing import Any
@@ -64,7 +63,9 @@ from ..model import (DEFAULT_MAX_JOINT_STEP_RAD, DEFAULT_MIN_CLEARANCE_M, DEFAUL
                      DEFAULT_ROBOT_TRANSLATION_M, DEFAULT_STANDOFF_M, BoardViews, Cell, LocalizationNoise, Obstacle,
                      PlanPoses, RobotPoseNoise, Setup)
 from ..robot.spec import REQUIRED_KEYS as ROBOT_MODEL_REQUIRED_KEYS
-from .files import atomic_write_text, comment_rows, read_text
+from . import safe_yaml
+from .files import atomic_write_text, comment_rows
+from .safe_yaml import LineDict
 
 QUATERNION_TOLERANCE = 1e-3
 """A setup quaternion must have a norm within this of 1 (it is typed by hand)."""
@@ -87,28 +88,13 @@ DEFAULT_MAX_TILT_DEG = 25.0
 """``plan_poses.max_tilt_deg`` by default (the tilt ``camtip simulate`` uses)."""
 
 
-class _LineDict(dict):
-    """A mapping that remembers the line of each key (1-based) and of itself."""
-
-    lines: dict[str, int]
-    line: int
-
-
-class _Loader(yaml.SafeLoader):
-    pass
-
-
-# YAML 1.1 (PyYAML) reads `1e-3` as a string: it wants a dot and a signed exponent. People
-# write 1e-3 for a millimetre; read it as the number it is (YAML 1.2 does).
-_Loader.add_implicit_resolver("tag:yaml.org,2002:float",
-                              re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
-                              list("-+0123456789."))
+_LineDict = LineDict  # the shared loader's line-aware mapping
 
 
 class _ShortRepr(reprlib.Repr):
     """``repr`` bounded in depth and length, also for the loader's mappings (aliases can nest deep)."""
 
-    def repr__LineDict(self, x, level):  # noqa: N802 - reprlib's naming scheme
+    def repr_LineDict(self, x, level):  # noqa: N802 - reprlib's naming scheme
         return self.repr_dict(x, level)
 
 
@@ -119,24 +105,6 @@ _short_repr.maxlevel, _short_repr.maxstring, _short_repr.maxother = 3, 50, 50
 def _found(value: Any) -> str:
     """What was found, for an error message: short whatever the value."""
     return _short_repr.repr(value)[:60]
-
-
-def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> _LineDict:
-    keys = {}
-    for key_node, _ in node.value:
-        if isinstance(key_node, yaml.ScalarNode) and key_node.value in keys:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key_node.value!r} (first on line {keys[key_node.value]})",
-                key_node.start_mark)
-        if isinstance(key_node, yaml.ScalarNode):
-            keys[key_node.value] = key_node.start_mark.line + 1
-    mapping = _LineDict(loader.construct_mapping(node, deep=True))
-    mapping.lines = {str(k.value): k.start_mark.line + 1 for k, _ in node.value}
-    mapping.line = node.start_mark.line + 1
-    return mapping
-
-
-_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
 class _Section:
@@ -384,9 +352,9 @@ def _points(section: _Section, key: str) -> np.ndarray:
     return np.array([[section._finite(key, v, value) for v in p] for p in value], dtype=float)
 
 
-def _range(section: _Section, key: str) -> tuple[float, float]:
-    """``[lower, upper]`` with lower < upper."""
-    lower, upper = section.vector(key, 2)
+def _range(section: _Section, key: str, positive: bool = False) -> tuple[float, float]:
+    """``[lower, upper]`` with lower < upper (and ``positive``: 0 <= lower)."""
+    lower, upper = section.vector(key, 2, positive=positive)
     if not lower < upper:
         raise _wrong(section, key, "[lower, upper] with lower < upper")
     return float(lower), float(upper)
@@ -437,7 +405,7 @@ def _cell(top: _Section) -> Cell:
     if "part_points" in section.mapping:
         cell.part_points = _points(section, "part_points")
     if "depth_range_m" in section.mapping:
-        cell.depth_range_m = _range(section, "depth_range_m")
+        cell.depth_range_m = _range(section, "depth_range_m", positive=True)  # a depth is in front of the camera
     if "joint_limits" in section.mapping:
         cell.joint_limits = _joint_limits(section)
     if "obstacles" in section.mapping:
@@ -450,6 +418,8 @@ def _cell(top: _Section) -> Cell:
             raise _wrong(section, "package_dirs", "a list of folder names")
         cell.package_dirs = [str(base / d) for d in dirs]
     cell.image_margin_px = section.non_negative("image_margin_px", 0.0)
+    check_image_margin(cell.image_margin_px, cell.intrinsics, "cell.image_margin_px", top.path,
+                       section.line("image_margin_px"))
     cell.max_joint_step_rad = section.positive("max_joint_step_rad", DEFAULT_MAX_JOINT_STEP_RAD)
     cell.standoff_m = section.non_negative("standoff_m", DEFAULT_STANDOFF_M)
     cell.min_clearance_m = section.non_negative("min_clearance_m", DEFAULT_MIN_CLEARANCE_M)
@@ -474,19 +444,9 @@ def _robot_model(top: _Section, optional: tuple[str, ...] = ()) -> _LineDict:
 
 
 def load_yaml(path: str | Path) -> _LineDict:
-    """Parse a YAML file into mappings that remember their lines; SetupError on bad syntax."""
-    text = read_text(path, SetupError)
-    try:
-        document = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
-    except RecursionError as exc:
-        raise SetupError("the YAML nests too deeply", path=str(path), expected="a setup mapping",
-                         found="deeply nested brackets") from exc
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        syntax = isinstance(exc, (yaml.scanner.ScannerError, yaml.parser.ParserError))
-        kind = "YAML syntax error" if syntax else "YAML error"  # e.g. a duplicate key
-        raise SetupError(f"{kind}: {getattr(exc, 'problem', None) or exc}", path=str(path),
-                         line=None if mark is None else mark.line + 1, expected="valid YAML") from exc
+    """Parse a YAML file into mappings that remember their lines (:mod:`camtip.io.safe_yaml`); SetupError on bad
+    syntax, a duplicate key or an alias bomb."""
+    document = safe_yaml.load(path, SetupError)
     if document is None:
         raise SetupError("the setup file is empty", path=str(path), expected="a YAML mapping",
                          found="nothing")
@@ -608,3 +568,43 @@ def write_setup(path: str | Path, setup: Setup, *, header: str = "", keys: tuple
         document = {key: value for key, value in document.items() if key in keys}
     comment = "".join(f"# {row}\n" for row in comment_rows(header))
     atomic_write_text(path, comment + yaml.safe_dump(document, sort_keys=False))
+
+
+def referenced_files(path: str | Path | None) -> list[Path]:
+    """The files a setup names (robot model URDF/SRDF, intrinsics), relative to its folder; the setup itself first.
+
+    For the check of a command's outputs against its inputs (:func:`camtip.io.files.check_outputs`),
+    before any work: a setup that cannot be read gives only itself (its reader names the error later).
+    """
+    if path is None:
+        return []
+    files = [Path(path)]
+    try:
+        document = load_yaml(path)
+    except SetupError:
+        return files
+    if not isinstance(document, dict):
+        return files
+    named = [(section, key) for section in ("robot_model",) for key in ("urdf", "srdf", "part_urdf")]
+    named += [(section, "camera_intrinsics") for section in ("board_views", "cell")]
+    for section, key in named:
+        value = document.get(section)
+        value = value.get(key) if isinstance(value, dict) else None
+        if isinstance(value, str) and value.strip():
+            files.append(Path(path).parent / value.strip())
+    return files
+
+
+def check_image_margin(margin_px: float, intrinsics, label: str, path: str | Path | None, line: int | None) -> None:
+    """Refuse an image margin (pixels) that leaves no image of ``intrinsics`` (None: not known yet, not checked).
+
+    Raises
+    ------
+    SetupError
+        Naming the setup file, the line and the largest margin the image allows.
+    """
+    sizes = [size for size in (getattr(intrinsics, "width", None), getattr(intrinsics, "height", None)) if size]
+    if len(sizes) == 2 and 2 * margin_px >= min(sizes):
+        raise SetupError(f"{label} leaves no image", path=None if path is None else str(path), line=line,
+                         expected=f"a margin below half the image's smaller side ({min(sizes) / 2:g} px of "
+                                  f"{sizes[0]}x{sizes[1]})", found=f"{margin_px:g} px")

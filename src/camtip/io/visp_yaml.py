@@ -33,7 +33,9 @@ import numpy as np
 
 from .. import se3
 from ..errors import InputError
+from . import safe_yaml
 from .files import atomic_write_text, read_text
+from .setup_yaml import MAX_ABS_VALUE
 
 
 class HandEyeFileError(InputError):
@@ -43,6 +45,14 @@ class HandEyeFileError(InputError):
 ROBOT_PATTERNS = ("pose_fPe_", "pose_rPe_")
 CAMERA_PATTERN = "pose_cPo_"
 _NAME = re.compile(r"^(pose_(?:fPe|rPe|cPo))_(\d+)\.ya?ml$")
+
+
+_NUMBER = r"[-+]?(?:(?:0|[1-9][0-9]*)(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"  # no leading 0: YAML 1.1 octal
+_CANONICAL = re.compile(r"(?:[ \t]*#[^\n]*\n)*rows: 6\ncols: 1\ndata:\n" + "".join(
+    rf"[ \t]*-[ \t]*\[[ \t]*({_NUMBER})[ \t]*\][ \t]*\n" for _ in range(6)) + r"\s*\Z")
+"""A pose file exactly as :func:`write_pose_vector` (and ViSP) writes it: header comments, then the 6x1 matrix of
+plain numbers; its numbers read by ``float`` are those YAML (:mod:`camtip.io.safe_yaml`) reads. Anything else
+goes through the YAML loader."""
 
 
 def _flatten(value) -> list:
@@ -77,18 +87,30 @@ def read_pose_vector(path: str | Path) -> np.ndarray:
     HandEyeFileError
         Naming the file, what was expected and what was found.
     """
-    import yaml
+    return poses_of_vectors(read_pose_values(path))
 
+
+def poses_of_vectors(vectors: np.ndarray) -> np.ndarray:
+    """The poses (..., 4, 4) of ViSP pose vectors (..., 6): translation (m), then theta-u (rad)."""
+    return se3.make_pose(se3.exp_so3(vectors[..., 3:]), vectors[..., :3])
+
+
+def read_pose_values(path: str | Path) -> np.ndarray:
+    """The 6 numbers (translation, theta-u) of one ViSP ``vpPoseVector`` YAML file, checked finite and plausible.
+
+    Raises
+    ------
+    HandEyeFileError
+        Naming the file, what was expected and what was found.
+    """
     path = str(path)
     text = read_text(path, HandEyeFileError)
+    canonical = _CANONICAL.match(text)
+    if canonical:  # what ViSP and camtip write: read without the YAML machinery (thousands of files)
+        return _checked_vector([float(v) for v in canonical.groups()], path)
     text = "\n".join(line for line in text.splitlines() if not line.lstrip().startswith("%YAML"))
-    text = text.replace("!!opencv-matrix", "")
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise HandEyeFileError("YAML syntax error", path=path, line=None if mark is None else mark.line + 1,
-                               expected="a ViSP pose vector (rows: 6, cols: 1, data: [...])") from exc
+    document = safe_yaml.parse(text.replace("!!opencv-matrix", ""), path, HandEyeFileError,
+                               expected="a ViSP pose vector (rows: 6, cols: 1, data: [...])")
     data, rows, cols = _find_data(document)
     expected = "a ViSP pose vector: rows: 6, cols: 1, data: [tx, ty, tz, tux, tuy, tuz]"
     if data is None:
@@ -101,11 +123,19 @@ def read_pose_vector(path: str | Path) -> np.ndarray:
     if len(values) != 6 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
         raise HandEyeFileError("the pose vector has the wrong size or type", path=path, expected=expected,
                                found=repr(values)[:80])
+    return _checked_vector(values, path)
+
+
+def _checked_vector(values: list, path: str) -> np.ndarray:
+    """The 6-vector (translation, theta-u), refused when not finite or beyond any plausible range."""
     vector = np.array(values, dtype=float)
     if not np.all(np.isfinite(vector)):
         raise HandEyeFileError("the pose vector is not finite", path=path, expected="finite numbers",
                                found=repr(values)[:80])
-    return se3.make_pose(se3.exp_so3(vector[3:]), vector[:3])
+    if np.any(np.abs(vector) > MAX_ABS_VALUE):
+        raise HandEyeFileError("the pose vector is out of any plausible range", path=path,
+                               expected=f"|value| <= {MAX_ABS_VALUE:g} (metres, radians)", found=repr(values)[:80])
+    return vector
 
 
 def write_pose_vector(path: str | Path, aMb: np.ndarray, *, header: str = "") -> None:
@@ -173,7 +203,7 @@ def read_handeye_folder(folder: str | Path) -> HandEyeData:
     for entry in sorted(folder.iterdir()):
         match = _NAME.match(entry.name)
         if match:
-            found[match.group(1)][int(match.group(2))] = entry
+            add_pose_file(found[match.group(1)], int(match.group(2)), entry)
     if found["pose_fPe"] and found["pose_rPe"]:
         raise HandEyeFileError("both pose_fPe_*.yaml and pose_rPe_*.yaml files: which robot frame?",
                                path=str(folder), expected="one of the two", found="both")
@@ -192,9 +222,24 @@ def read_handeye_folder(folder: str | Path) -> HandEyeData:
         raise HandEyeFileError("no pose has both its files", path=str(folder),
                                expected=f"{robot_name}_%d.yaml and pose_cPo_%d.yaml of the same numbers",
                                found=f"robot poses {_numbers(robot)}, board poses {_numbers(camera)}")
-    return HandEyeData(np.array([read_pose_vector(robot[k]) for k in indices]),
-                       np.array([read_pose_vector(camera[k]) for k in indices]), indices,
+    return HandEyeData(poses_of_vectors(np.array([read_pose_values(robot[k]) for k in indices])),
+                       poses_of_vectors(np.array([read_pose_values(camera[k]) for k in indices])), indices,
                        [str(robot[k]) for k in indices], [str(camera[k]) for k in indices], skipped, warnings)
+
+
+def add_pose_file(files: dict[int, Path], number: int, entry: Path) -> None:
+    """``files[number] = entry``, refusing a second file of the same pose (``pose_fPe_3.yml`` beside ``.yaml``).
+
+    Raises
+    ------
+    HandEyeFileError
+        Naming both files: which one holds the pose is not for camtip to guess (a stale copy is likely).
+    """
+    if number in files:
+        raise HandEyeFileError(f"two files of pose {number}: {files[number].name} and {entry.name}",
+                               path=str(entry), expected="one pose file per number (remove the stale one)",
+                               found=f"{files[number]} too")
+    files[number] = entry
 
 
 def _numbers(files: dict[int, Path]) -> str:

@@ -9,6 +9,7 @@ ur10e_tool_link -> ur10e_tooltip_joint -> ur10e_tooltip_link (0.25 m along z).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 # The demo's published camera joint origin and the D435 colour optical frame.
 CAMERA_XYZ = (0.0023, 0.1175, -0.0101)
@@ -121,3 +122,20 @@ def tf_line_and_camera_yaml(tf_path, yaml_path):
     from_yaml = se3.make_pose(se3.rpy_to_matrix(np.array([values[k] for k in ("roll", "pitch", "yaw")])),
                               np.array([values[k] for k in "xyz"]))
     return words, flags, origin, from_yaml
+
+
+MODEL_KEYS = {
+    "urdf": "cell.urdf", "end_effector_frame": "ur10e_d435_mount_link", "camera_frame": "ref_camera_link",
+    "tooltip_frame": "ur10e_tooltip_link", "camera_joint": "ref_camera_joint", "tooltip_joint": "ur10e_tooltip_joint",
+}
+NOISE = "localization_noise: {translation_m: [0.003, 0.001, 0.001], rotation_rad: 0.0035}\n"
+
+
+def write_cell(folder: Path, *, text: str | None = None, extra: str = "", hole: bool = True, **keys) -> Path:
+    """cell.urdf (``text``) and setup.yaml in ``folder``; ``keys`` override robot_model keys."""
+    (folder / "cell.urdf").write_text(cell_urdf() if text is None else text)
+    model = {**MODEL_KEYS, **keys}
+    text = ("hole_in_part: [0.1075, 0.0, 1.32]\n" if hole else "") + extra + NOISE + "robot_model:\n"
+    text += "".join(f"  {k}: {v}\n" for k, v in model.items() if v is not None)
+    (folder / "setup.yaml").write_text(text)
+    return folder / "setup.yaml"

@@ -15,6 +15,8 @@ from camtip import se3
 from camtip.estimation.baselines import kabsch_fit, plain_gauss_newton
 from camtip.simulate import cell_setup
 
+pytestmark = pytest.mark.unit
+
 EXACT = 1e-9
 """m and rad: noise-free data, double precision."""
 

@@ -24,6 +24,8 @@ from camtip.model import Measurements, Setup
 from camtip.robot import board_views
 from camtip.simulate import simulate_board_views
 
+pytestmark = pytest.mark.unit
+
 pytest.importorskip("pinocchio")
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -192,6 +194,7 @@ def test_the_plan_json_has_the_contract_keys_and_reads_back(plan):
 
 # ------------------------------------------------------------------ the prediction against the estimator
 
+@pytest.mark.statistical
 def test_the_predicted_rotation_matches_a_seeded_monte_carlo(plan):
     """15 seeded hand-eye calibrations at the plan's stops (board poses with the corner-noise covariance, the
     robot noise and prior the prediction assumes): the RMS rotation error within 35 % of the prediction."""
@@ -215,6 +218,7 @@ def test_the_predicted_rotation_matches_a_seeded_monte_carlo(plan):
 
 # ------------------------------------------------------------------ the rehearsal, end to end
 
+@pytest.mark.end_to_end
 def test_simulate_plan_writes_a_folder_handeye_reads(plan, tmp_path, capsys):
     pytest.importorskip("cv2")
     folder = tmp_path / "run"
@@ -249,6 +253,7 @@ def test_intrinsics_are_read_relative_to_the_setup():
     assert (intrinsics.width, intrinsics.height) == (640, 480)
 
 
+@pytest.mark.end_to_end
 def test_the_cell_limits_hold_and_the_motion_files_carry_every_stop(board, tmp_path, capsys):
     """The setup's cell.joint_limits replace the URDF's in the default check; the motion runs through every stop."""
     for name in ("cell.urdf", "part.urdf", "part.srdf", "camera.xml", "camera_info.yaml"):

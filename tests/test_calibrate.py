@@ -1,10 +1,13 @@
 """calibrate(): the noise model, the tooltip's two estimates, the warnings."""
 
 import numpy as np
+import pytest
 
 from camtip import calibrate
 from camtip.model import LocalizationNoise
 from camtip.simulate import Scenario, cell_setup, simulate
+
+pytestmark = pytest.mark.unit
 
 
 def test_without_a_noise_model_one_sigma_is_estimated_and_said(rng):
@@ -29,6 +32,7 @@ def test_tooltip_combination_is_the_weighted_mean(rng):
     np.testing.assert_allclose(np.diag(tooltip.from_offsets_covariance), 1e-6 / 12 / 12)
 
 
+@pytest.mark.statistical
 def test_the_tooltip_check_does_not_cry_wolf(rng):
     """Good data: the two tooltip estimates agree (chi-square under its 0.999 quantile, 16.3)
     in each of 30 datasets. They share the camera fit, so their difference is smaller than

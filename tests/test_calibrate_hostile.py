@@ -12,6 +12,7 @@ import os
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import pytest
 
 from camtip import se3
 from camtip.calibration import calibrate
@@ -20,6 +21,8 @@ from camtip.io.result_json import result_to_dict
 from camtip.model import LocalizationNoise, Measurements
 from camtip.report.summary import format_summary
 from camtip.simulate import cell_setup
+
+pytestmark = pytest.mark.statistical
 
 SCALE = float(os.environ.get("CAMTIP_HYPOTHESIS_SCALE", "1"))
 """CAMTIP_HYPOTHESIS_SCALE=50 with HYPOTHESIS_PROFILE=random for a long hunt."""
@@ -70,6 +73,7 @@ def _answers(seed: int) -> bool:
     return True
 
 
+@pytest.mark.unit
 @settings(max_examples=int(15 * SCALE), deadline=None)
 @given(st.integers(0, 2**32 - 1))
 def test_calibrate_gives_a_finite_answer_or_an_estimation_error(seed):

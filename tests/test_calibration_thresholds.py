@@ -27,6 +27,8 @@ from camtip.model import LocalizationNoise, Measurements
 from camtip.noise import hole_covariances
 from camtip.simulate import Scenario, cell_setup, simulate
 
+pytestmark = pytest.mark.unit
+
 INSIDE, OUTSIDE = 0.97, 1.03
 """Data placed 3 % below / above a threshold."""
 

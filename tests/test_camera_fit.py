@@ -1,12 +1,15 @@
 """Step 1: the Jacobian, exact recovery on noise-free data, damping and the iteration cap."""
 
 import numpy as np
+import pytest
 
 from camtip import calibrate, se3
 from camtip.estimation.unknowns import CAMERA
 from camtip.se3 import right_jacobian_inverse
 from camtip.simulate import cell_setup
 from solver_fixtures import camera_prior, fit_points
+
+pytestmark = pytest.mark.unit
 
 
 def residual(eMc, points_e, holes_c):

@@ -8,6 +8,8 @@ import pytest
 from camtip.io.camera_model import (CameraIntrinsics, CameraModelError, default_intrinsics_path, read_intrinsics,
                                     write_visp_camera_xml)
 
+pytestmark = pytest.mark.unit
+
 FX, FY, CX, CY = 606.6, 605.5, 320.6, 243.5
 
 VISP_WITHOUT = """<?xml version="1.0"?>

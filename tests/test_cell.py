@@ -25,6 +25,8 @@ from camtip.model import Obstacle
 from camtip.robot.cell import load_cell, with_joint_limits
 from camtip.robot.inverse_kinematics import load_chain
 
+pytestmark = pytest.mark.unit
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "robot"
 ALL_LIMITS = ("{" + ", ".join(f"{j}: [-2.5, 2.5]" for j in ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
@@ -149,6 +151,7 @@ def test_with_all_limits_at_2_5_rad_the_arm_keeps_its_branch(tmp_path):
         assert re.match(r"wrist_3_joint moves \d\.\d\d rad from (stop \d|the start)", warning)
 
 
+@pytest.mark.end_to_end
 def test_a_hole_inside_the_robot_base_exits_2(tmp_path):
     # the hole (0.1075, 0, 1.32 in the part) put 5 cm above the base link's origin: inside its collision cylinder
     setup = _copy(tmp_path, lambda t: t.replace("translation_m: [0.7, 0.1, -0.4]", "translation_m: [-0.1075, 0.0, -0.47]")

@@ -11,6 +11,8 @@ import pytest
 from camtip import se3
 from camtip.cli import main
 
+pytestmark = pytest.mark.end_to_end
+
 REQUIRED_KEYS = {"camera_in_end_effector", "tooltip_in_end_effector", "tooltip_in_camera",
                  "residuals_m", "outliers", "unobservable", "warnings"}
 

@@ -36,6 +36,8 @@ from camtip.model import LocalizationNoise
 from camtip.report.summary import format_summary
 from camtip.simulate import Scenario, simulate
 
+pytestmark = pytest.mark.unit
+
 EXACT = 1e-12
 """m, rad and unitless: values recomputed from the same doubles."""
 
@@ -143,6 +145,7 @@ def test_measurements_are_numbered_across_files_in_the_order_read(solved, tmp_pa
     np.testing.assert_allclose(result.diagnostics.residuals["hole_in_camera"], document["residuals_m"], atol=EXACT)
 
 
+@pytest.mark.end_to_end
 def test_handeye_json_has_the_contract_keys(tmp_path):
     from camtip.io.visp_yaml import write_pose_vector
     from camtip.simulate import simulate_hand_eye

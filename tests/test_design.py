@@ -13,6 +13,8 @@ from camtip.simulate import cell_setup
 from camtip.uncertainty import pose_parameters
 from solver_fixtures import fit_points
 
+pytestmark = pytest.mark.unit
+
 
 def _rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(values))))
@@ -69,6 +71,7 @@ def test_d_optimal_beats_every_design_it_could_have_picked_among_corners(setup, 
     assert predict(design4, setup, draws=4).log_det >= best_corners - 1e-9
 
 
+@pytest.mark.statistical
 def test_d_optimal_rotation_std_is_2_3_times_smaller_than_random_15mm(setup, design4):
     """The issue's criterion: 4 D-optimal offsets against 4 random offsets within +-15 mm."""
     designed = _rms(predict(design4, setup, draws=64).camera_rotation_std_rad)
@@ -88,6 +91,7 @@ def test_nearly_equal_offsets_leave_the_rotation_undetermined(setup, design4):
     assert predict(design4, setup, draws=16).unobservable == []
 
 
+@pytest.mark.statistical
 def test_prediction_matches_simulated_calibrations(setup, design4):
     """Seeded Monte Carlo: 200 calibrations of the D-optimal design against the predicted std.
 

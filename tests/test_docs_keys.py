@@ -15,31 +15,20 @@ import argparse
 import ast
 import json
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from camtip.cli import build_parser, main
+from file_fixtures import (BOARD_FLAGS, FORMATS, documented, section, write_board_dataset,
+                           write_pose_folder)
+
+pytestmark = pytest.mark.unit
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-FORMATS = DOCS / "formats.md"
 EXAMPLES = ROOT / "examples"
-
-
-def section(path: Path, heading: str) -> str:
-    """The text of the ``## heading`` section of a page, its subsections included."""
-    text = path.read_text(encoding="utf-8")
-    match = re.search(rf"^## {re.escape(heading)}\s*$(.*?)(?=^## |\Z)", text, re.M | re.S)
-    assert match, f"{path.name} has no section '## {heading}'"
-    return match.group(1)
-
-
-def documented(key: str, text: str) -> bool:
-    """``key`` is named in ``text``: as a code span (alone or opening one, `key: ...`), or as a YAML key."""
-    return bool(re.search(rf"`{re.escape(key)}(?=[`: ])|^\s*{re.escape(key)}:", text, re.M))
 
 
 # ------------------------------------------------------------------ (a) options of the commands
@@ -105,15 +94,11 @@ def solve_documents(tmp_path_factory) -> list[dict]:
 @pytest.fixture(scope="module")
 def handeye_documents(tmp_path_factory) -> list[dict]:
     """``camtip handeye --json`` on ViSP pose files and on rendered board images (tests' fixtures)."""
-    sys.path.insert(0, str(Path(__file__).parent))
-    from test_handeye import _write_folder
-    from test_handeye_images import BOARD_FLAGS, _write_dataset
-
     from camtip.simulate import simulate_hand_eye
 
     folder = tmp_path_factory.mktemp("handeye")
-    _write_folder(folder / "poses", simulate_hand_eye(6, np.random.default_rng(3)))
-    _write_dataset(folder / "images", np.random.default_rng(4), count=4, no_board=())
+    write_pose_folder(folder / "poses", simulate_hand_eye(6, np.random.default_rng(3)))
+    write_board_dataset(folder / "images", np.random.default_rng(4), count=4, no_board=())
     documents = []
     for name, flags in (("poses", []), ("images", BOARD_FLAGS)):
         out = folder / f"{name}.json"
@@ -134,12 +119,14 @@ def _keys(documents: list[dict]) -> set[str]:
     return keys
 
 
+@pytest.mark.end_to_end
 def test_every_solve_json_key_is_in_the_result_table(solve_documents):
     text = section(FORMATS, "Result (JSON)")
     missing = sorted(k for k in _keys(solve_documents) if not documented(k, text))
     assert not missing, f"docs/formats.md#result-json lacks {missing}"
 
 
+@pytest.mark.end_to_end
 def test_every_handeye_json_key_is_in_the_hand_eye_section(handeye_documents):
     text = section(FORMATS, "Hand-eye JSON")
     missing = sorted(k for k in _keys(handeye_documents) if not documented(k, text))

@@ -11,6 +11,8 @@ import pytest
 
 from camtip.evaluation import SCENARIOS, evaluate
 
+pytestmark = pytest.mark.statistical
+
 CLEAN = ["12 offsets +-60 mm (3D)", "4 offsets +-15 mm (original procedure)", "6 offsets on a line",
          "4 in the same hole"]
 TRIALS = {"12 offsets +-60 mm (3D)": 100, "4 offsets +-15 mm (original procedure)": 200,

@@ -7,6 +7,8 @@ import pytest
 
 from camtip.estimation.exchange import best_design, exchange, greedy
 
+pytestmark = pytest.mark.unit
+
 
 def _problem(rng, candidates=10, size=3):
     roots = rng.normal(size=(candidates, size, 2))  # rank 2 each: one alone never determines all

@@ -18,6 +18,8 @@ from camtip._extras import USES, require
 from camtip.cli import main
 from camtip.errors import MissingDependencyError
 
+pytestmark = pytest.mark.unit
+
 ROOT = Path(__file__).resolve().parents[1]
 UR10E = ROOT / "examples" / "ur10e"
 ROBOT = ROOT / "examples" / "robot"

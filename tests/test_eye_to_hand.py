@@ -39,6 +39,7 @@ def test_jacobians_match_finite_differences_away_from_the_solution():
     np.testing.assert_allclose(analytic, numeric, atol=2e-5)
 
 
+@pytest.mark.statistical
 def test_propagated_covariance_matches_a_sampled_one():
     """Robot noise bMe exp(d_e) and board noise cMo exp(d_o), sampled, against the first-order covariance."""
     rng = np.random.default_rng(2)
@@ -118,6 +119,7 @@ def test_the_result_names_the_camera_in_the_base_and_holds_the_truth_within_3_si
     assert not any(w.code == "configuration" for w in result.diagnostics.warnings)
 
 
+@pytest.mark.statistical
 @pytest.mark.parametrize("count, given", [(10, False), (20, False), (10, True)])
 def test_mean_nees_of_the_camera_is_honest(count, given):
     """40 seeded trials: mean NEES of bMc's xi in [4.5, 8] (6 for an honest covariance; standard error
@@ -133,6 +135,7 @@ def test_mean_nees_of_the_camera_is_honest(count, given):
     assert 4.5 <= np.mean(nees) <= 8.0, np.mean(nees)
 
 
+@pytest.mark.statistical
 def test_a_misdetected_board_among_20_is_named():
     """12 trials of 20 poses, one board 5 cm / 5 deg off: named alone in >= 90 % (11 of 12; measured 19 of 20
     on 20); the camera error RMS within 1.25 x that of the same data without it (measured 1.00)."""
@@ -187,6 +190,7 @@ def _warned(result) -> bool:
     return any(w.code == "configuration" for w in result.diagnostics.warnings)
 
 
+@pytest.mark.statistical
 def test_either_configuration_mix_up_is_warned_and_correct_data_are_not():
     """6 trials each of 10 poses: eye-in-hand data with eye_to_hand and eye-to-hand data without it
     are warned every time (the issue asks >= 95 %; measured 20 of 20 each), correct data of both never
@@ -214,11 +218,14 @@ def test_offsets_refuse_the_eye_to_hand_configuration():
 
 # --- the commands ---------------------------------------------------------------------
 
+pytestmark = pytest.mark.unit
+
 import json  # noqa: E402
 
 from camtip.cli import main  # noqa: E402
 
 
+@pytest.mark.end_to_end
 def test_simulate_then_handeye_eye_to_hand_writes_the_contract_json(tmp_path, capsys):
     folder, out = tmp_path / "e2h", tmp_path / "result.json"
     assert main(["simulate", "--eye-to-hand", "--out", str(folder), "--seed", "4", "--measurements", "12"]) == 0
@@ -239,6 +246,7 @@ def test_simulate_then_handeye_eye_to_hand_writes_the_contract_json(tmp_path, ca
     assert not any("configuration" in w for w in result["warning_codes"])
 
 
+@pytest.mark.end_to_end
 def test_eye_in_hand_files_given_eye_to_hand_warn_naming_the_flag(tmp_path, capsys):
     from camtip.io.visp_yaml import write_pose_vector
 
@@ -253,6 +261,7 @@ def test_eye_in_hand_files_given_eye_to_hand_warn_naming_the_flag(tmp_path, caps
     assert any("--eye-to-hand" in w for w in result["warnings"])
 
 
+@pytest.mark.end_to_end
 def test_a_setup_gives_the_noise_and_the_camera_in_the_base(tmp_path, capsys):
     """camera_nominal in a setup with --eye-to-hand is the prior of bMc; a robot_model without its keys is refused."""
     folder = tmp_path / "e2h"
@@ -302,6 +311,7 @@ def test_the_eye_to_hand_json_reads_back(tmp_path):
         read_result_json(path)
 
 
+@pytest.mark.end_to_end
 def test_camera_nominal_holds_an_undetermined_direction_and_the_summary_says_so(tmp_path, capsys):
     """Rotations about one axis of the base leave bMc's translation along it to the prior: the estimate
     there is camera_nominal (read from the setup YAML as the camera in the base), and the summary says so."""
@@ -354,6 +364,7 @@ def test_the_bench_feeds_opencv_the_eye_to_hand_directions_it_expects(bench):
     assert bench.check_opencv(bench.EYE_IN_HAND) < 1e-9
 
 
+@pytest.mark.statistical
 def test_with_the_noise_given_the_camera_is_as_good_as_the_map_and_better_than_opencv(bench):
     """12 seeded trials of 10 poses (bench/handeye.py's table on fewer trials): camtip with the true noise in
     its setup within 5 % of the MAP estimate (same data, so the ratio is steady; 200 trials: 1.017 and 1.019)
@@ -375,6 +386,7 @@ def test_with_the_noise_given_the_camera_is_as_good_as_the_map_and_better_than_o
     assert np.all(ratios[0] <= 1.05) and np.all(ratios[1] <= 1.0), ratios
 
 
+@pytest.mark.end_to_end
 def test_verify_refuses_an_eye_to_hand_result(tmp_path, capsys):
     """The reader takes an eye-to-hand JSON; ``camtip verify`` must not read its bMc as an eMc."""
     folder, out = tmp_path / "e2h", tmp_path / "e2h.json"

@@ -10,6 +10,8 @@ from camtip.api import extract, handeye
 from camtip.cli import main
 from camtip.io.visp_yaml import read_handeye_folder
 
+pytestmark = pytest.mark.end_to_end
+
 pytest.importorskip("rosbags")
 
 STOPS = 4

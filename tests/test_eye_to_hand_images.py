@@ -10,6 +10,8 @@ import pytest
 from camtip import se3
 from camtip.cli import main
 
+pytestmark = pytest.mark.end_to_end
+
 pytest.importorskip("cv2")
 
 POSES = 20

@@ -13,6 +13,8 @@ from camtip.cli import main
 from camtip.io.visp_yaml import write_pose_vector
 from camtip.simulate import simulate_eye_to_hand
 
+pytestmark = pytest.mark.end_to_end
+
 pin = pytest.importorskip("pinocchio")
 
 WORLD_M_BASE = se3.make_pose(se3.exp_so3(np.array([0.0, 0.0, 0.3])), np.array([0.5, -0.2, 0.8]))

@@ -20,6 +20,8 @@ from camtip.estimation.solver import mahalanobis2, pinv_solve as _pinv_solve, qu
 from camtip.io import widget_csv
 from camtip.simulate import Scenario, simulate
 
+pytestmark = pytest.mark.unit
+
 ANGLES = [0.0, 1e-9, 1e-7, 9.9e-7, 1.01e-6, 1e-5, 1e-3, 0.0999, 0.1001, 0.5, 1.0, 2.0, 3.0, np.pi - 1e-4, np.pi]
 
 

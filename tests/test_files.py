@@ -13,6 +13,8 @@ from camtip.errors import InputError, OutputError
 from camtip.io import files
 from camtip.io.files import atomic_write_text, comment_rows, keep_copy, read_text, refuse_overwriting_inputs
 
+pytestmark = pytest.mark.unit
+
 SRC = Path(__file__).resolve().parents[1] / "src" / "camtip"
 
 

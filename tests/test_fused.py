@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from camtip import se3
 from camtip.calibration import calibrate
@@ -21,6 +22,8 @@ def robust_fit_fused(data, noise, prior):
     return robust_solve(RobotPoseModel(data, noise), {CAMERA: prior.mean}, [prior])
 from camtip.model import Measurements
 from camtip.simulate import Scenario, simulate
+
+pytestmark = pytest.mark.unit
 
 DONE_WHEN = Scenario(measurements=4, offset_spread_m=0.015, tilt_rad=np.deg2rad(25.0), robot_poses=True)
 
@@ -89,6 +92,7 @@ def test_noise_jacobians_match_finite_differences_at_the_truth():
         assert np.abs(numeric - analytic[:, :, k]).max() < 1e-7, k
 
 
+@pytest.mark.statistical
 def test_residual_covariance_matches_sampled_noise():
     """The propagated 9x9 covariance against the residuals of simulated noise (first order)."""
     rng = np.random.default_rng(3)
@@ -133,6 +137,7 @@ def _map_on_same_data(sim) -> np.ndarray:
     return fit_fused(data, weights, sim.eMc_true, sim.bMo_true, prior).values[CAMERA]
 
 
+@pytest.mark.statistical
 def test_done_when_rotation_rms_within_1_15_of_the_map_optimum_and_the_bound():
     """4 orientations tilted 25 deg, offsets +-15 mm, robot poses: camera rotation RMS.
 
@@ -166,6 +171,7 @@ def test_done_when_rotation_rms_within_1_15_of_the_map_optimum_and_the_bound():
     assert 5.0 < np.mean(nees) < 7.2, np.mean(nees)
 
 
+@pytest.mark.statistical
 def test_fused_beats_points_only_on_the_same_data():
     rng = np.random.default_rng(7)
     fused, points = [], []
@@ -179,6 +185,7 @@ def test_fused_beats_points_only_on_the_same_data():
     assert np.sqrt(np.mean(np.square(points))) > 4 * np.sqrt(np.mean(np.square(fused)))
 
 
+@pytest.mark.statistical
 def test_part_in_base_is_found_with_an_honest_covariance():
     rng = np.random.default_rng(11)
     nees = []
@@ -193,6 +200,7 @@ def test_part_in_base_is_found_with_an_honest_covariance():
     assert 4.5 < np.mean(nees) < 7.8
 
 
+@pytest.mark.statistical
 def test_gross_error_is_rejected():
     scenario = Scenario(measurements=10, offset_spread_m=0.03, gross_errors=1, robot_poses=True)
     found = 0

@@ -13,6 +13,8 @@ import pytest
 from camtip import calibrate
 from camtip.simulate import Scenario, simulate
 
+pytestmark = pytest.mark.statistical
+
 
 @pytest.mark.parametrize("robot_poses", [False, True])
 def test_a_quarter_of_large_gross_errors_is_found(robot_poses):

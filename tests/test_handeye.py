@@ -16,6 +16,9 @@ from camtip.estimation.handeye import closed_form, spread
 from camtip.io.visp_yaml import HandEyeFileError, read_handeye_folder, read_pose_vector, write_pose_vector
 from camtip.model import LocalizationNoise, Measurements, RobotPoseNoise
 from camtip.simulate import simulate_hand_eye
+from file_fixtures import write_pose_folder as _write_folder
+
+pytestmark = pytest.mark.unit
 
 VECTOR = [0.1, -0.2, 0.5, 0.3, -0.2, 1.1]
 
@@ -63,13 +66,6 @@ def test_writer_round_trips(tmp_path):
     assert np.allclose(read_pose_vector(tmp_path / "p.yaml"), pose, atol=1e-14)
 
 
-def _write_folder(folder, sim, robot="fPe"):
-    folder.mkdir(exist_ok=True)
-    for k in range(len(sim.bMe)):
-        write_pose_vector(folder / f"pose_{robot}_{k}.yaml", sim.bMe[k])
-        write_pose_vector(folder / f"pose_cPo_{k}.yaml", sim.cMo[k])
-
-
 def test_folder_reading_and_its_errors(tmp_path):
     sim = simulate_hand_eye(4, np.random.default_rng(0))
     _write_folder(tmp_path / "a", sim, "rPe")
@@ -94,6 +90,7 @@ def test_folder_reading_and_its_errors(tmp_path):
         read_handeye_folder(tmp_path / "missing")
 
 
+@pytest.mark.end_to_end
 def test_command_skips_a_robot_pose_without_its_board_pose(tmp_path, capsys):
     """A grabber's pose_fPe_N.yaml without pose_cPo_N.yaml (the board not seen): skipped with a warning that
     names it, the others calibrated; with fewer than 3 pairs left, exit 2 saying which were skipped."""
@@ -164,6 +161,7 @@ def noise_estimated_trials():
     return {name: np.array(values) for name, values in trials.items()}
 
 
+@pytest.mark.statistical
 def test_refinement_beats_the_closed_form_and_reports_an_honest_covariance(noise_estimated_trials):
     """The 60 trials of 12 poses above.
 
@@ -204,6 +202,7 @@ def test_one_rotation_axis_is_warned_about():
     assert any("one axis" in w for w in calibrate_hand_eye(bMe, cMo).diagnostics.warnings)
 
 
+@pytest.mark.end_to_end
 def test_command_writes_the_documented_json(tmp_path, capsys):
     sim = simulate_hand_eye(8, np.random.default_rng(6))
     _write_folder(tmp_path / "d", sim)
@@ -239,6 +238,7 @@ def _kicked(sim, index, rng, metres=0.05, degrees=5.0):
     return cMo
 
 
+@pytest.mark.statistical
 def test_noise_estimated_from_the_data_gives_an_honest_covariance(noise_estimated_trials):
     """The 60 trials of 12 poses above, no noise model given.
 
@@ -251,6 +251,7 @@ def test_noise_estimated_from_the_data_gives_an_honest_covariance(noise_estimate
     assert 4.5 <= nees <= 8.0, nees
 
 
+@pytest.mark.statistical
 def test_a_misdetected_board_is_named_and_does_not_drag_the_camera():
     """8 trials of 20 poses with one board 5 cm / 5 deg off: named each time; camera error RMS
     within 1.25x of the same data without that pose (measured 1.00)."""
@@ -349,6 +350,7 @@ def test_identical_poses_determine_nothing():
     assert "identical" in result.diagnostics.unobservable[0].description
 
 
+@pytest.mark.end_to_end
 def test_command_on_undetermined_data_gives_no_joint_origin(tmp_path, capsys):
     rng = np.random.default_rng(35)
     sim, bMe, cMo, _ = _one_axis_data(rng)
@@ -367,6 +369,7 @@ def test_command_on_undetermined_data_gives_no_joint_origin(tmp_path, capsys):
     assert [d["kind"] for d in document["unobservable"]] == ["translation", "rotation"]
 
 
+@pytest.mark.end_to_end
 def test_command_names_outliers_by_file_number_and_reads_a_noise_only_setup(tmp_path, capsys):
     rng = np.random.default_rng(36)
     sim = simulate_hand_eye(12, rng)

@@ -9,37 +9,11 @@ import pytest
 
 from camtip import api, se3
 from camtip.cli import main
-from camtip.io.camera_model import CameraIntrinsics, write_visp_camera_xml
 from camtip.io.visp_yaml import write_pose_vector
-from camtip.vision.boards import BoardSpec
-from camtip.vision.render import look_at, render_board
+from file_fixtures import BOARD, BOARD_FLAGS, CAMERA, NO_BOARD, POSES
+from file_fixtures import write_board_dataset as _write_dataset
 
-CAMERA = CameraIntrinsics.from_values(606.6, 605.5, 320.6, 243.5, width=640, height=480)
-BOARD = BoardSpec.chessboard(9, 6, 0.027)
-BOARD_FLAGS = ["--board", "chessboard", "--board-size", "9x6", "--square", "0.027"]
-POSES = 8
-NO_BOARD = 5
-
-
-def _write_dataset(folder, rng, count=POSES, no_board=(NO_BOARD,)):
-    """Views from up to ~25 deg off the board's normal, turned about the optical axis; exact robot poses."""
-    import cv2
-
-    folder.mkdir()
-    eMc = se3.make_pose(se3.exp_so3(np.array([0.1, -0.2, 1.5])), np.array([0.03, 0.11, 0.02]))
-    bMo = se3.make_pose(se3.exp_so3(np.array([0.0, 0.0, 0.7])), np.array([0.7, -0.1, 0.0]))
-    centre = np.array([4 * 0.027, 2.5 * 0.027, 0.0])
-    for k in range(1, count + 1):
-        azimuth, tilt = rng.uniform(0, 2 * np.pi), rng.uniform(0.2, 0.45)
-        direction = np.array([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), -np.cos(tilt)])
-        cMo = look_at(centre, centre + 0.5 * direction, rng.uniform(-0.6, 0.6))
-        image = render_board(BOARD, cMo, CAMERA, blur_sigma_px=0.7, noise_std=2.0, rng=rng, supersample=2)
-        if k in no_board:
-            image = np.full_like(image, 120)
-        assert cv2.imwrite(str(folder / f"image-{k}.png"), image)
-        write_pose_vector(folder / f"pose_fPe_{k}.yaml", bMo @ se3.inverse(cMo) @ se3.inverse(eMc))
-    write_visp_camera_xml(folder / "camera.xml", CAMERA)
-    return eMc
+pytestmark = pytest.mark.end_to_end
 
 
 @pytest.fixture(scope="module")

@@ -8,12 +8,15 @@ method, the one camtip starts from), on the same seeded data.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from camtip import se3
 from camtip.api import handeye
 from camtip.io.visp_yaml import write_pose_vector
 from camtip.model import RobotPoseNoise
 from camtip.simulate import simulate_hand_eye
+
+pytestmark = pytest.mark.statistical
 
 TRIALS = 20
 POSES = 6

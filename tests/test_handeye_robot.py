@@ -14,6 +14,8 @@ from camtip.cli import main
 from camtip.io.visp_yaml import write_pose_vector
 from camtip.simulate import simulate_hand_eye
 
+pytestmark = pytest.mark.end_to_end
+
 pin = pytest.importorskip("pinocchio")
 
 END_EFFECTOR = "ur10e_d435_mount_link"

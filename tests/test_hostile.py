@@ -19,6 +19,8 @@ import pytest
 
 from camtip.cli import main
 
+pytestmark = pytest.mark.end_to_end
+
 DATA = Path(__file__).resolve().parent / "data" / "hostile"
 GOOD_CSV = DATA / "good.csv"
 GOOD_SETUP = DATA / "good_setup.yaml"

@@ -15,6 +15,8 @@ from camtip.io.visp_yaml import write_pose_vector
 from camtip.vision.boards import BoardSpec
 from camtip.vision.render import look_at, render_board
 
+pytestmark = pytest.mark.unit
+
 CAMERA = CameraIntrinsics.from_values(606.6, 605.5, 320.6, 243.5, width=640, height=480)
 BOARD = BoardSpec.chessboard(9, 6, 0.027)
 BOARD_NUMBERS = [1, 2, 4, 7, 8]  # gaps on purpose

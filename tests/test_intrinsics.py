@@ -17,6 +17,9 @@ from camtip.vision.boards import BoardSpec
 from camtip.vision.intrinsics import CalibrationView, opencv_arrays, calibrate_intrinsics, calibration_viewpoints
 from camtip.vision.pnp import project_points
 from camtip.vision.render import render_board
+from file_fixtures import FORMATS, documented, section
+
+pytestmark = pytest.mark.end_to_end
 
 cv2 = pytest.importorskip("cv2")
 
@@ -39,6 +42,7 @@ def _corner_views(rng, count=12, sigma_px=0.1):
     return views
 
 
+@pytest.mark.statistical
 def test_the_covariance_is_honest_on_gaussian_corners():
     """Seeded, 30 trials (bench/intrinsics.py does it on rendered images): each parameter within 3 sigma, NEES 4."""
     rng = np.random.default_rng(5)
@@ -107,8 +111,6 @@ def test_the_command_writes_three_files_that_read_back(folder, tmp_path, capsys)
 
 def _assert_documented(document: dict) -> None:
     """Every key of the JSON, and of its images' and parameters' entries, in docs/formats.md."""
-    from test_docs_keys import FORMATS, documented, section
-
     text = section(FORMATS, "Intrinsics JSON and files")
     keys = set(document) | set(document["images"][0]) | set(document["coverage"]) | set(document["parameters"]) \
         | set(next(iter(document["parameters"].values())))
@@ -167,6 +169,7 @@ def test_too_few_images_with_the_board_exit_2(folder, tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("distortion, model", [([0.1, -0.2, 0.001, 0.002, 0.05], "plumb_bob"),
                                                ([0.1, -0.2, 0.001, 0.002, 0.05, 0.01, -0.02, 0.03],
                                                 "rational_polynomial")])

@@ -12,6 +12,8 @@ from camtip.robot.kinematics import end_effector_poses
 
 from robot_fixtures import cell_urdf
 
+pytestmark = pytest.mark.unit
+
 FRAME = "ur10e_d435_mount_link"
 
 

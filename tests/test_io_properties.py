@@ -30,6 +30,8 @@ from camtip.io.widget_csv import format_line, read_measurements, write_measureme
 from camtip.model import LocalizationNoise, Measurements, Setup
 from camtip.simulate import Scenario, simulate
 
+pytestmark = pytest.mark.unit
+
 # CAMTIP_HYPOTHESIS_SCALE=50 for a long hunt; the default keeps CI fast.
 SCALE = float(os.environ.get("CAMTIP_HYPOTHESIS_SCALE", "1"))
 FEW = settings(max_examples=int(40 * SCALE), deadline=None, suppress_health_check=[HealthCheck.too_slow])

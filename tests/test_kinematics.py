@@ -12,6 +12,8 @@ from camtip.model import Measurements
 from camtip.robot.kinematics import end_effector_poses, with_robot_poses
 from camtip.simulate import Scenario, simulate
 
+pytestmark = pytest.mark.unit
+
 # A 3-joint arm: revolute z, revolute y (offset 0.4 up), prismatic x (offset 0.3 along x),
 # then a fixed tool frame rotated about x.
 URDF = """<?xml version="1.0"?>

@@ -8,6 +8,8 @@ from camtip.estimation import observability
 from camtip.estimation.observability import UNOBSERVABLE_RATIO, information_ratios, unobservable_directions
 from camtip.simulate import Scenario, simulate
 
+pytestmark = pytest.mark.unit
+
 
 def test_generalised_ratios_against_a_direct_check(rng):
     a = rng.normal(size=(6, 6))

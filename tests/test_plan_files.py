@@ -15,6 +15,8 @@ from camtip.cli import main
 from camtip.errors import MeasurementError
 from camtip.io.plan_files import format_operator_csv, read_offsets
 
+pytestmark = pytest.mark.unit
+
 
 def _write(tmp_path, name, text):
     path = tmp_path / name
@@ -84,6 +86,7 @@ def cell(tmp_path_factory):
     return simulate_to_directory(tmp_path_factory.mktemp("cell"), seed=1)
 
 
+@pytest.mark.end_to_end
 def test_plan_command_writes_the_issue_json_and_csv(cell, tmp_path, capsys):
     json_path, csv_path = tmp_path / "plan.json", tmp_path / "plan.csv"
     assert main(["plan", "--setup", str(cell.setup), "--measurements", "5",
@@ -100,6 +103,7 @@ def test_plan_command_writes_the_issue_json_and_csv(cell, tmp_path, capsys):
     assert "Offsets to set on the sliders" in capsys.readouterr().out
 
 
+@pytest.mark.end_to_end
 def test_plan_for_given_offsets_names_undetermined_directions(cell, tmp_path, capsys):
     offsets = _write(tmp_path, "same.csv", "dx,dy,dz\n0.01,0,0\n0.01,0.001,0\n0.01,0,0.001\n0.011,0,0\n")
     json_path = tmp_path / "plan.json"

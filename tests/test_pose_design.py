@@ -13,6 +13,8 @@ from camtip.estimation.fused import FusedData, jacobians, residuals
 from camtip.model import RobotPoseNoise
 from camtip.simulate import cell_setup
 
+pytestmark = pytest.mark.unit
+
 
 def _geometry(rng, tilt_deg=25.0):
     """The simulated cell's nominal values with a seeded random part pose and approach."""

@@ -31,6 +31,8 @@ from camtip.robot.inverse_kinematics import load_chain, reach
 from camtip.robot.pose_plan import _nothing_reached, geometry_of
 from camtip.robot.kinematics import end_effector_poses
 
+pytestmark = pytest.mark.end_to_end
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "robot"
 

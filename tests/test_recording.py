@@ -19,6 +19,8 @@ from camtip.recording import (PoseSamples, StopCriteria, StopSearch, TfTree, fin
 
 from bag_fixtures import blend, min_jerk, random_pose
 
+pytestmark = pytest.mark.unit
+
 TIGHT = 1e-12
 BOUNDARY_S = 0.025
 PERIOD = 0.02

@@ -19,6 +19,11 @@ from camtip.model import Measurements, RobotPoseNoise
 from camtip.vision.boards import BoardSpec
 from camtip.vision.pnp import intrinsics_jacobian, project_points
 from camtip.vision.render import look_at
+from file_fixtures import BOARD_FLAGS, FORMATS, documented, section, write_board_dataset
+from file_fixtures import BOARD as IMAGES_BOARD
+from file_fixtures import CAMERA as IMAGES_CAMERA
+
+pytestmark = pytest.mark.end_to_end
 
 TRUE = np.array([606.6, 605.5, 320.6, 243.5, 0.04, -0.08, 0.0005, -0.0004, 0.01])
 """fx fy cx cy (px) and plumb_bob's k1 k2 p1 p2 k3."""
@@ -27,6 +32,7 @@ OFF = np.array([606.6 * 1.01, 605.5 * 0.99, 325.6, 238.5, 0.0, 0.0, 0.0, 0.0, 0.
 BOARD = BoardSpec.chessboard(5, 4, 0.04)
 
 
+@pytest.mark.unit
 def test_several_views_project_at_once_as_one_by_one(rng):
     points = np.stack([BOARD.object_points()] * 2)
     cMo = np.stack([look_at(np.zeros(3), np.array([0.1 * k, 0.05, -0.5]), 0.2 * k) for k in (1, 2)])
@@ -48,6 +54,7 @@ def _numeric(function, x0: np.ndarray, step: float = 1e-6) -> np.ndarray:
     return np.stack(columns, axis=-1)
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("count", [0, 4, 5, 8, 12])
 def test_the_intrinsics_jacobian_is_the_derivative_of_the_projection(rng, count):
     points = BOARD.object_points()
@@ -85,6 +92,7 @@ def _measurements(corners: CornerData, intrinsics: np.ndarray) -> Measurements:
                         numbers=list(range(len(corners))))
 
 
+@pytest.mark.unit
 def test_the_block_set_jacobians_are_the_derivatives_of_its_residuals(rng):
     _, corners = _cell(rng, views=3)
     model = ReprojectionModel(corners, CornerNoise(np.full(3, 0.05), RobotPoseNoise(0.0005, 0.0005)), TRUE.size)
@@ -145,23 +153,19 @@ def test_a_prior_from_the_intrinsics_std_enters(rng):
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
     """8 rendered chessboard images (test_handeye_images' cell, exact robot poses) and a camera 1 % / 5 px off."""
-    from test_handeye_images import CAMERA, _write_dataset
-
     folder = tmp_path_factory.mktemp("refine") / "d"
     rng = np.random.default_rng(7)
-    eMc = _write_dataset(folder, rng, no_board=())
+    eMc = write_board_dataset(folder, rng, no_board=())
     for path in folder.glob("pose_fPe_*.yaml"):  # the robot's noise, 0.2 mm and 0.2 mrad
         write_pose_vector(path, read_pose_vector(path) @ se3.exp_se3(rng.normal(size=6) * 0.0002))
-    K = CAMERA.K
+    K = IMAGES_CAMERA.K
     wrong = folder.parent / "wrong.xml"
     write_visp_camera_xml(wrong, CameraIntrinsics.from_values(K[0, 0] * 1.01, K[1, 1] * 0.99, K[0, 2] + 5,
                                                               K[1, 2] - 5, width=640, height=480))
-    return folder, wrong, eMc, CAMERA
+    return folder, wrong, eMc, IMAGES_CAMERA
 
 
 def test_refine_intrinsics_end_to_end_writes_them(rendered, tmp_path, capsys):
-    from test_handeye_images import BOARD_FLAGS
-
     folder, wrong, eMc, camera = rendered
     out, written = tmp_path / "r.json", tmp_path / "intrinsics"
     assert main(["handeye", str(folder), *BOARD_FLAGS, "--camera", str(wrong), "--refine-intrinsics",
@@ -177,8 +181,6 @@ def test_refine_intrinsics_end_to_end_writes_them(rendered, tmp_path, capsys):
     camera_document = document["camera_in_end_effector"]
     xi = se3.log_se3(se3.inverse(np.array(camera_document["matrix"])) @ eMc)
     assert xi @ np.linalg.solve(np.array(camera_document["covariance"]), xi) < 22.5
-    from test_docs_keys import FORMATS, documented, section
-
     manual = section(FORMATS, "Hand-eye JSON")
     assert "corner_sigma_px" in document["noise"]
     missing = [key for key in ["intrinsics", *refined, "corner_sigma_px"] if not documented(key, manual)]
@@ -189,8 +191,6 @@ def test_refine_intrinsics_end_to_end_writes_them(rendered, tmp_path, capsys):
 
 
 def test_a_parameter_std_in_the_intrinsics_file_is_a_prior(rendered, tmp_path, capsys):
-    from test_handeye_images import BOARD, BOARD_FLAGS
-
     from camtip import api
     from camtip.io.camera_model import write_opencv_yaml
 
@@ -198,7 +198,7 @@ def test_a_parameter_std_in_the_intrinsics_file_is_a_prior(rendered, tmp_path, c
     good, bad = tmp_path / "good.yaml", tmp_path / "bad.yaml"
     write_opencv_yaml(good, camera, matrices={"parameter_std": np.array([[0.05, 0.05, 0.05, 0.05]])})
     write_opencv_yaml(bad, camera, matrices={"parameter_std": np.array([[0.05, 0.05, 0.05]])})
-    result = api.handeye(folder, board=BOARD, camera_path=good, refine_intrinsics=True)
+    result = api.handeye(folder, board=IMAGES_BOARD, camera_path=good, refine_intrinsics=True)
     assert result.intrinsics.prior and np.all(result.intrinsics.std < 0.05)
     assert main(["handeye", str(folder), *BOARD_FLAGS, "--camera", str(bad), "--refine-intrinsics"]) == 2
     assert "bad parameter_std" in capsys.readouterr().err

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -13,17 +12,12 @@ import pytest
 from camtip.api import simulate_to_directory, solve
 from camtip.cli import main
 from camtip.report.document import FIGURES, write_report
+from file_fixtures import png_size
 from camtip.simulate import Scenario
 
+pytestmark = pytest.mark.end_to_end
+
 SRC = Path(__file__).resolve().parents[1] / "src"
-
-
-def png_size(path: Path) -> tuple[int, int]:
-    """Width and height from a PNG's signature and IHDR chunk (no image library)."""
-    data = path.read_bytes()[:24]
-    assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
-    assert data[12:16] == b"IHDR"
-    return struct.unpack(">II", data[16:24])
 
 
 @pytest.fixture(scope="module")

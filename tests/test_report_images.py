@@ -13,7 +13,9 @@ from camtip.vision.boards import BoardSpec
 from camtip.vision.detect import detect_board
 from camtip.vision.pnp import project_points
 from camtip.vision.render import look_at, render_board
-from test_report import png_size
+from file_fixtures import png_size
+
+pytestmark = pytest.mark.unit
 
 CAMERA = CameraIntrinsics.from_values(303.3, 302.75, 160.3, 121.75, width=320, height=240)
 BOARD = BoardSpec.chessboard(9, 6, 0.027)

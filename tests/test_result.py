@@ -18,6 +18,8 @@ from camtip.result import Calibration, CalibrationWarning, PointEstimate
 from camtip.report.summary import format_summary
 from camtip.simulate import simulate_hand_eye
 
+pytestmark = pytest.mark.end_to_end
+
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = ROOT / "examples" / "robot"
 UR10E = ROOT / "examples" / "ur10e"
@@ -149,6 +151,7 @@ def points_result():
     return camtip.api.solve([UR10E / "measurements.csv"], UR10E / "setup.yaml")
 
 
+@pytest.mark.unit
 def test_no_plain_string_enters_the_warnings(points_result):
     diagnostics = points_result.diagnostics
     count = len(diagnostics.warnings)
@@ -214,6 +217,7 @@ def test_one_reader_reads_a_solve_and_a_handeye_json(points_result, pose_folder,
     assert document["outliers"] == [] and [m["number"] for m in document["measurements"]] == list(range(20, 30))
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("name, kind", [("points", "points"), ("fused_robot", "fused"), ("handeye", "handeye")])
 def test_the_reader_still_reads_schema_1(name, kind):
     document = json.loads((SCHEMA1 / f"{name}.json").read_text())

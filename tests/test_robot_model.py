@@ -11,25 +11,12 @@ import pinocchio as pin
 import pytest
 
 import robot_fixtures as fx
+from robot_fixtures import write_cell
 from camtip import api, se3
 from camtip.cli import main
 from camtip.errors import RobotModelError, SetupError
 
-MODEL_KEYS = {
-    "urdf": "cell.urdf", "end_effector_frame": "ur10e_d435_mount_link", "camera_frame": "ref_camera_link",
-    "tooltip_frame": "ur10e_tooltip_link", "camera_joint": "ref_camera_joint", "tooltip_joint": "ur10e_tooltip_joint",
-}
-NOISE = "localization_noise: {translation_m: [0.003, 0.001, 0.001], rotation_rad: 0.0035}\n"
-
-
-def write_cell(folder: Path, *, text: str | None = None, extra: str = "", hole: bool = True, **keys) -> Path:
-    """cell.urdf (``text``) and setup.yaml in ``folder``; ``keys`` override robot_model keys."""
-    (folder / "cell.urdf").write_text(fx.cell_urdf() if text is None else text)
-    model = {**MODEL_KEYS, **keys}
-    text = ("hole_in_part: [0.1075, 0.0, 1.32]\n" if hole else "") + extra + NOISE + "robot_model:\n"
-    text += "".join(f"  {k}: {v}\n" for k, v in model.items() if v is not None)
-    (folder / "setup.yaml").write_text(text)
-    return folder / "setup.yaml"
+pytestmark = pytest.mark.unit
 
 
 def published_eMc(optical: bool = False) -> np.ndarray:
@@ -166,6 +153,7 @@ def test_robot_model_that_is_not_a_mapping_is_an_input_error(tmp_path, capsys):
     assert "should be a mapping" in _error(tmp_path, capsys, tmp_path / "setup.yaml")
 
 
+@pytest.mark.end_to_end
 def test_solve_without_robot_model_never_imports_pinocchio(tmp_path):
     files = api.simulate_to_directory(tmp_path, seed=1)
     code = ("import sys, camtip.api as a; a.solve([sys.argv[1]], sys.argv[2]); "

@@ -12,10 +12,12 @@ import pytest
 import yaml
 
 import robot_fixtures as fx
+from robot_fixtures import write_cell
 from camtip import api, se3
 from camtip.cli import main
 from camtip.robot.outputs import robot_outputs
-from test_robot_model import write_cell
+
+pytestmark = pytest.mark.end_to_end
 
 CAMERA_SUBTREE = {"ref_camera_link", "camera_link", "camera_color_optical_frame"}
 TOOLTIP_SUBTREE = {"ur10e_tooltip_link"}

@@ -27,6 +27,8 @@ from camtip.errors import MissingDependencyError, RecordingError
 from camtip.io.visp_yaml import read_handeye_folder, write_pose_vector
 from camtip.recording import StopCriteria
 
+pytestmark = pytest.mark.end_to_end
+
 POSE_TOL = 1e-6  # the tolerance (m and rotation-matrix entries)
 MARGIN = StopCriteria().margin
 

@@ -6,6 +6,8 @@ import pytest
 
 from camtip import se3
 
+pytestmark = pytest.mark.unit
+
 
 def random_twists(rng, count, scale=1.0):
     return rng.normal(size=(count, 6)) * scale
@@ -119,6 +121,7 @@ def test_point_jacobian_broadcasts_one_rotation_or_one_point(rng):
     np.testing.assert_allclose(each, [se3.point_jacobian(r, p) for r, p in zip(rotations, points)])
 
 
+@pytest.mark.statistical
 def test_point_covariance_is_the_spread_of_sampled_poses_and_points(rng):
     """Monte Carlo: ``aMb exp(xi) (p_b + n)`` with small ``xi`` and ``n`` spreads as ``J C J^T + R N R^T``."""
     aMb = se3.exp_se3(rng.normal(size=6))
@@ -135,6 +138,7 @@ def test_point_covariance_is_the_spread_of_sampled_poses_and_points(rng):
     np.testing.assert_allclose(batched, [predicted, predicted])
 
 
+@pytest.mark.statistical
 def test_covariances_in_parent_are_the_spread_of_sampled_poses(rng):
     aMb = se3.exp_se3(rng.normal(size=6))
     root = 1e-3 * rng.normal(size=(6, 6))

@@ -16,6 +16,8 @@ from camtip import calibrate, se3
 from camtip.estimation.stats import chi2_quantile
 from camtip.simulate import Scenario, simulate
 
+pytestmark = pytest.mark.statistical
+
 FOUR_ORIENTATIONS = Scenario(measurements=4, offset_spread_m=0.015, tilt_rad=np.deg2rad(25.0), robot_poses=True)
 WITHIN_3_SIGMA = chi2_quantile(0.9973, 3)
 TRIALS = 40
@@ -132,6 +134,7 @@ def test_a_wrong_hole_without_tolerance_is_named_by_the_score_test():
     assert "hole_in_part explains them best" in warning and "hole_in_part_std_m" in warning
 
 
+@pytest.mark.unit
 @pytest.mark.parametrize("converged, sigmas, test_passed, rejected", [
     (False, 0.0, True, True),      # not converged: never trusted
     (True, 7.0, False, True),      # far from the nominal and the residuals do not fit

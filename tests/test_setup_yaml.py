@@ -8,6 +8,8 @@ from camtip.errors import SetupError
 from camtip.io.setup_yaml import read_setup, write_setup
 from camtip.simulate import cell_setup
 
+pytestmark = pytest.mark.unit
+
 GOOD = """\
 hole_in_part: [0.1075, 0.0, 1.32]
 tooltip_nominal: [0.0, 0.0, 0.25]

@@ -9,6 +9,8 @@ from camtip import se3
 from camtip.errors import SetupError
 from camtip.io.setup_yaml import DEFAULT_MAX_TILT_DEG, read_setup
 
+pytestmark = pytest.mark.unit
+
 MODEL = """\
 robot_model:
   urdf: cell.urdf

@@ -12,6 +12,8 @@ from camtip import se3
 from camtip.estimation.solver import (POINT, POSE, Layout, Prior, difference, gauss_newton, kind_of, retract,
                                       schur_complement, tangent_size, vector_kind)
 
+pytestmark = pytest.mark.unit
+
 
 class PointsInPose:
     """Toy block set: points ``p_j`` (keys ``p0..``) seen from a pose ``T`` (key ``T``): ``r = inverse(T) p_j - y``."""

@@ -7,6 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.end_to_end
+
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "hostile"
 HEAVY = ["scipy", "pinocchio", "matplotlib", "cv2", "pandas", "hypothesis", "numpy.random._examples",

@@ -3,6 +3,8 @@ from scipy.stats import chi2
 
 from camtip.estimation.stats import chi2_cdf, chi2_quantile
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.mark.parametrize("dof", range(1, 7))
 def test_chi2_matches_scipy(dof):

@@ -20,6 +20,8 @@ from camtip.vision.detect import Detection, detect_board
 from camtip.vision.pnp import board_pose, ellipse_centres, project_points, projection_jacobian
 from camtip.vision.render import look_at, render_board
 
+pytestmark = pytest.mark.unit
+
 CAMERA = CameraIntrinsics.from_values(606.6, 605.5, 320.6, 243.5, width=640, height=480)
 SMALL = CameraIntrinsics.from_values(303.3, 302.75, 160.3, 121.75, width=320, height=240)
 CIRCLES = BoardSpec.circles(9, 6, 0.027)
@@ -174,6 +176,7 @@ def test_ellipse_centre_is_the_centre_of_the_projected_circle():
     assert np.linalg.norm(model - project_points(cMo, centre[None], CAMERA)[0]) > 0.02
 
 
+@pytest.mark.statistical
 def test_circle_pose_models_the_ellipse_centres(rng):
     """Features at the ellipse centres plus 0.02 px noise: mean NEES within its 99.9 % band
     of 6 with the ellipse model (100 poses); taking the centres for projected circle centres biases the pose."""
@@ -194,6 +197,7 @@ def test_circle_pose_models_the_ellipse_centres(rng):
     assert np.mean(nees[False]) > 6 + 3 * band
 
 
+@pytest.mark.statistical
 def test_marker_corner_covariance_matches_monte_carlo(rng):
     """Edge points with unit noise -> corners by line intersection: the model's covariance within 10 %
     (2000 draws: the sampling error of a variance is 3 %)."""
@@ -210,6 +214,7 @@ def test_marker_corner_covariance_matches_monte_carlo(rng):
     assert np.abs(measured - model).max() < 0.1 * np.abs(model).max()
 
 
+@pytest.mark.statistical
 def test_pose_covariance_with_correlated_features(rng):
     """Corners drawn from sigma^2 S (S the marker's line-fit shape): with sigma estimated from the residuals
     of 200 draws pooled, the mean NEES is within its 99.9 % band of 6 (widened by the pooled sigma's own
@@ -245,6 +250,7 @@ def _aprilgrid_shape(cMo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return quads.reshape(-1, 2)[order], detect_module._block_diagonal(list(blocks))[np.ix_(rows, rows)]
 
 
+@pytest.mark.statistical
 def test_correlated_features_are_weighted_by_their_covariance(rng):
     """AprilGrid corners drawn from sigma^2 S: the pose minimises r^T S^-1 r (the best linear estimate);
     its errors over 300 draws have the covariance it reports (mean NEES within its 99.9 % band of 6 with
@@ -323,6 +329,7 @@ def _folder(tmp_path, board: BoardSpec, rng, poses=5):
     return eMc
 
 
+@pytest.mark.end_to_end
 def test_handeye_from_a_kalibr_aprilgrid(tmp_path, rng, capsys):
     board = BoardSpec.aprilgrid(4, 3, 0.045, 0.3)  # 3.4 px per bit: OpenCV misses smaller tags among Kalibr's squares
     eMc = _folder(tmp_path, board, rng)
@@ -338,6 +345,7 @@ def test_handeye_from_a_kalibr_aprilgrid(tmp_path, rng, capsys):
     assert np.linalg.norm(estimate[:3, 3] - eMc[:3, 3]) < 2e-3
 
 
+@pytest.mark.end_to_end
 def test_handeye_from_one_marker_warns(tmp_path, rng):
     _folder(tmp_path, MARKER, rng)
     result = tmp_path / "result.json"

@@ -30,6 +30,8 @@ from camtip.calibration import TOOLTIP_CHECK_PROBABILITY
 from camtip.model import Measurements
 from camtip.simulate import Scenario, cell_setup, simulate
 
+pytestmark = pytest.mark.statistical
+
 THRESHOLD = stats.chi2.ppf(TOOLTIP_CHECK_PROBABILITY, 3)
 """16.27 at 0.999: computed here with scipy, independently of camtip's quantile."""
 REQUIRED_POWER = 0.999

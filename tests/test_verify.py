@@ -26,6 +26,8 @@ from camtip.model import LocalizationNoise
 from camtip.simulate import Scenario, cell_setup, perturb_part_poses, simulate
 from camtip.validation import CrossValidation, cross_validate, verify_measurements
 
+pytestmark = pytest.mark.unit
+
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 
@@ -129,6 +131,7 @@ def test_isotropic_sigma_of_the_result_is_used_without_a_noise_model(files):
 
 # --- the normalised misses are distributed as predicted ----------------------------------
 
+@pytest.mark.statistical
 def test_normalised_misses_of_held_out_checks_average_three():
     # 200 trials x 4 checks. For a correct covariance each statistic is chi-square(3): mean 3,
     # variance 6. The 4 checks of a trial share the calibration error, so the 800 values are
@@ -158,6 +161,7 @@ def test_normalised_misses_of_held_out_checks_average_three():
     assert 0.4 <= below <= 0.6, below
 
 
+@pytest.mark.statistical
 def test_calibration_term_with_precise_check_views():
     # The same truth; calibration lines with the cell's noise, check lines localised 10 times
     # better, so the calibration's own error dominates the miss (expected RMS ~2.6 mm against
@@ -224,6 +228,7 @@ def test_leave_one_out_agrees_with_the_linearised_statistic_of_the_fit():
     np.testing.assert_allclose(cv.normalised, result.diagnostics.mahalanobis2, rtol=0.06)
 
 
+@pytest.mark.statistical
 def test_leave_one_out_normalised_misses_average_three():
     # 12 trials x 12 folds = 144 values; folds of one trial share 10 of their 11 measurements,
     # so take the trial means as the independent samples: each has variance <= 6 (fully
@@ -264,6 +269,7 @@ def test_leave_one_out_leaves_outliers_out_of_the_rms():
 
 # --- command line -------------------------------------------------------------------------
 
+@pytest.mark.end_to_end
 def test_cli_verify_end_to_end(files, tmp_path):
     paths, _ = files
     out = tmp_path / "verify.json"
@@ -357,6 +363,7 @@ def test_cli_refuses_to_write_over_an_input(files, capsys):
     assert paths["check.csv"].read_text() == before
 
 
+@pytest.mark.end_to_end
 def test_cli_solve_cross_validate(files, tmp_path, capsys):
     paths, _ = files
     out = tmp_path / "result.json"

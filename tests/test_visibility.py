@@ -7,6 +7,8 @@ from camtip import se3
 from camtip.io.camera_model import CameraIntrinsics
 from camtip.vision.visibility import view_of
 
+pytestmark = pytest.mark.unit
+
 CAMERA = CameraIntrinsics.from_values(600.0, 600.0, 319.5, 239.5, width=640, height=480)
 
 

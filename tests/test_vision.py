@@ -14,6 +14,8 @@ from camtip.vision.detect import Detection, detect_board
 from camtip.vision.pnp import board_pose, project_points, projection_jacobian
 from camtip.vision.render import look_at, render_board
 
+pytestmark = pytest.mark.unit
+
 CAMERA = CameraIntrinsics.from_values(606.6, 605.5, 320.6, 243.5, width=640, height=480)
 SMALL = CameraIntrinsics.from_values(303.3, 302.75, 160.3, 121.75, width=320, height=240)
 CHESSBOARD = BoardSpec.chessboard(9, 6, 0.027)
@@ -240,6 +242,7 @@ def _monte_carlo(rng, pixel_sigma, trials=300, given=True):
     return cMo, np.array(nees), np.array(centre_errors), np.array(covariances)
 
 
+@pytest.mark.statistical
 def test_covariance_is_honest_monte_carlo(rng):
     """Mean NEES of 300 noisy corner sets: chi-square(6) has mean 6, the mean of 300 a std of 0.2.
 
@@ -251,6 +254,7 @@ def test_covariance_is_honest_monte_carlo(rng):
     assert abs(np.mean(nees > stats.chi2.ppf(0.9, 6)) - 0.1) < 0.06  # the tail too, not only the mean
 
 
+@pytest.mark.statistical
 def test_covariance_with_the_noise_estimated_from_residuals(rng):
     """With sigma from the residuals (102 degrees of freedom) NEES / 6 is F(6, 102) distributed."""
     _, nees, _, _ = _monte_carlo(rng, 0.3, given=False)
@@ -259,6 +263,7 @@ def test_covariance_with_the_noise_estimated_from_residuals(rng):
     assert abs(nees.mean() - expected) < stats.norm.ppf(0.9995) * spread
 
 
+@pytest.mark.statistical
 def test_depth_is_the_least_certain_direction(rng):
     """Of the board centre's position in the camera: predicted and Monte Carlo, along z (optical axis) largest."""
     cMo, _, centre_errors, covariances = _monte_carlo(rng, 0.3, trials=150)

@@ -12,11 +12,14 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from camtip import calibrate, se3
 from camtip.evaluation import bayesian_bound
 from camtip.model import LocalizationNoise
 from camtip.simulate import Scenario, cell_setup, simulate
+
+pytestmark = pytest.mark.statistical
 
 TRIALS = 30
 DEPTH_NOISE = LocalizationNoise(np.array([0.005, 0.001, 0.001]), 0.0)
@@ -58,6 +61,7 @@ def test_the_weighted_estimate_meets_a_tolerance_that_isotropic_weights_fail():
     assert np.all(unweighted_ratio > TOLERANCE), unweighted_ratio  # the tolerance tells them apart
 
 
+@pytest.mark.unit
 def test_the_hole_covariance_is_the_camera_terms_plus_the_slider_term():
     """A hole 0.1 m along the camera axis: rotation noise spreads it across that axis only."""
     from camtip.noise import hole_covariances, localization_covariances

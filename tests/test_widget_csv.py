@@ -8,6 +8,8 @@ from camtip.errors import MeasurementError
 from camtip.io.widget_csv import read_measurements, write_measurements
 from camtip.model import Measurements
 
+pytestmark = pytest.mark.unit
+
 LINE = "offsets,0.001,-0.002,0.003,cMo,0.5,0.1,1.2,0.0,0.0,0.0,1.0,"
 
 

@@ -15,6 +15,8 @@ from camtip.io.widget_csv import parse_line_tagged, read_measurements, write_mea
 from camtip.model import DEFAULT_ROBOT_ROTATION_RAD, DEFAULT_ROBOT_TRANSLATION_M, Measurements
 from camtip.simulate import Scenario, simulate
 
+pytestmark = pytest.mark.unit
+
 LINE = "offsets,0.001,0,0,cMo,0.1,0.2,1.3,0,0,0,1,"
 OME = "oMe,0.5,0.1,0.3,0.1,0.2,0.3,0.9273618495495703,"
 
@@ -99,6 +101,7 @@ def test_setup_robot_pose_noise(tmp_path):
     assert info.value.line == 4
 
 
+@pytest.mark.end_to_end
 def test_cli_simulate_with_robot_poses_then_solve(tmp_path, capsys):
     out = tmp_path / "sim"
     assert main(["simulate", "--out", str(out), "--seed", "3", "--measurements", "6", "--robot-poses"]) == 0

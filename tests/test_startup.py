@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -24,16 +25,50 @@ print(json.dumps({"status": status, "modules": sorted(sys.modules)}))
 """
 
 
-def test_solve_imports_no_heavy_library(tmp_path):
+# The other commands' code (and the robot model's, the setup here has none): `camtip solve` on
+# widget lines imports none of it (cli.py and api.py import each command's modules where it runs).
+OTHER_COMMANDS = [
+    "camtip._extras", "camtip.simulate", "camtip.validation", "camtip.evaluation", "camtip.recording", "camtip.vision",
+    *(f"camtip.estimation.{name}" for name in ("fused", "handeye", "eye_to_hand", "reprojection", "design", "exchange",
+                                               "pose_design", "view_design", "verify", "baselines")),
+    *(f"camtip.io.{name}" for name in ("visp_yaml", "image_folder", "calibration_images", "camera_model", "rosbag",
+                                       "extract_files", "plan_files", "pose_plan_files", "board_view_files",
+                                       "motion_files", "robot_poses", "result_reader", "verify_json", "target_yaml")),
+    *(f"camtip.robot.{name}" for name in ("spec", "model", "kinematics", "outputs", "board_views", "cell",
+                                          "inverse_kinematics", "motion", "pose_plan", "robot_poses", "srdf",
+                                          "urdf_text")),
+    *(f"camtip.report.{name}" for name in ("document", "figures", "images", "intrinsics", "plan", "pose_plan",
+                                           "extract", "verification", "board_view_plan")),
+]
+
+
+@pytest.fixture(scope="module")
+def solve_modules(tmp_path_factory) -> list[str]:
+    """``sys.modules`` after one ``camtip solve --json`` on widget lines, in a fresh interpreter."""
+    out = tmp_path_factory.mktemp("startup") / "result.json"
     process = subprocess.run(
         [sys.executable, "-c", SCRIPT, "solve", str(DATA / "good.csv"), "--setup", str(DATA / "good_setup.yaml"),
-         "--json", str(tmp_path / "result.json")],
+         "--json", str(out)],
         capture_output=True, text=True, env={"PYTHONPATH": str(ROOT / "src")}, timeout=60)
     report = json.loads(process.stdout.splitlines()[-1])
     assert report["status"] == 0, process.stderr
-    loaded = [name for name in report["modules"] if any(name == h or name.startswith(h + ".") for h in HEAVY)]
-    assert loaded == []
-    assert "numpy" in report["modules"]  # the check is not vacuous
+    return report["modules"]
+
+
+def _loaded(modules: list[str], packages: list[str]) -> list[str]:
+    return [name for name in modules if any(name == p or name.startswith(p + ".") for p in packages)]
+
+
+def test_solve_imports_no_heavy_library(solve_modules):
+    assert _loaded(solve_modules, HEAVY) == []
+    assert "numpy" in solve_modules  # the check is not vacuous
+
+
+def test_solve_imports_no_other_commands_modules(solve_modules):
+    assert _loaded(solve_modules, OTHER_COMMANDS) == []
+    assert {"camtip.calibration", "camtip.io.widget_csv", "camtip.io.setup_yaml"} <= set(solve_modules)
+    missing = [name for name in OTHER_COMMANDS if importlib.util.find_spec(name) is None]
+    assert missing == []  # every name is a module of the package: a renamed one would pass unseen
 
 
 THREADS = """

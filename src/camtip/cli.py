@@ -509,7 +509,7 @@ def _run_plan(args) -> int:
 
 
 def _add_extract(subparsers) -> None:
-    from .api import StopCriteria
+    from .model import StopCriteria  # not the api: the parser of every command is built
 
     default = StopCriteria()
     parser = subparsers.add_parser(
@@ -545,7 +545,8 @@ def _add_extract(subparsers) -> None:
 
 
 def _run_extract(args) -> int:
-    from .api import StopCriteria, extract, extract_text
+    from .api import extract, extract_text
+    from .model import StopCriteria
 
     criteria = StopCriteria(args.max_speed, args.max_angular_speed, args.min_stop, args.margin, args.max_gap,
                             args.max_drift, args.max_drift_angle)

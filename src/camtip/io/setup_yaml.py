@@ -63,7 +63,6 @@ from ..model import (DEFAULT_MAX_JOINT_STEP_RAD, DEFAULT_MIN_CLEARANCE_M, DEFAUL
                      DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M, DEFAULT_ROBOT_ROTATION_RAD,
                      DEFAULT_ROBOT_TRANSLATION_M, DEFAULT_STANDOFF_M, BoardViews, Cell, LocalizationNoise, Obstacle,
                      PlanPoses, RobotPoseNoise, Setup)
-from ..robot.spec import REQUIRED_KEYS as ROBOT_MODEL_REQUIRED_KEYS
 from .files import atomic_write_text, comment_rows, read_text
 
 QUATERNION_TOLERANCE = 1e-3
@@ -463,6 +462,8 @@ def _robot_model(top: _Section, optional: tuple[str, ...] = ()) -> _LineDict:
     """The ``robot_model`` mapping (its keys checked by :func:`camtip.robot.spec.parse_spec`), refused
     here when it lacks a required key (but those ``optional``): the nominal values would otherwise be
     left unset (NaN)."""
+    from ..robot.spec import REQUIRED_KEYS as ROBOT_MODEL_REQUIRED_KEYS  # only a setup with a robot model
+
     section = top.section("robot_model")
     missing = [key for key in ROBOT_MODEL_REQUIRED_KEYS if key not in section.mapping and key not in optional]
     if missing:

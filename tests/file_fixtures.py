@@ -19,7 +19,7 @@ from camtip.vision.render import look_at, render_board
 ROOT = Path(__file__).resolve().parents[1]
 FORMATS = ROOT / "docs" / "formats.md"
 
-# The cell's RealSense colour camera and chessboard (FACTS.md), and the flags that name the board.
+# The cell's RealSense colour camera and 9 x 6 chessboard of 27 mm, and the flags that name the board.
 CAMERA = CameraIntrinsics.from_values(606.6, 605.5, 320.6, 243.5, width=640, height=480)
 BOARD = BoardSpec.chessboard(9, 6, 0.027)
 BOARD_FLAGS = ["--board", "chessboard", "--board-size", "9x6", "--square", "0.027"]

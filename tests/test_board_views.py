@@ -24,7 +24,7 @@ from camtip.model import Measurements, Setup
 from camtip.robot import board_views
 from camtip.simulate import simulate_board_views
 
-pytestmark = pytest.mark.unit
+pytestmark = pytest.mark.end_to_end
 
 pytest.importorskip("pinocchio")
 
@@ -61,6 +61,7 @@ def _setup_with(tmp_path: Path, section: str) -> Path:
 
 # ------------------------------------------------------------------ the setup section
 
+@pytest.mark.unit
 def test_the_example_section_is_read_with_its_defaults():
     views = read_setup(EXAMPLE / "setup.yaml").board_views
     assert views.optical_frame == "camera_color_optical_frame" and views.image_margin_px == 70
@@ -75,6 +76,7 @@ def test_the_example_section_is_read_with_its_defaults():
     ("board_views:\n  board_in_base: {translation_m: [0.6, 0.1, 0.81], rpy: [3.14159, 0, 0]}\n"
      "  camera_intrinsics: camera.xml\n  max_tilt_degs: 30\n", "did you mean 'max_tilt_deg'"),
 ])
+@pytest.mark.unit
 def test_a_bad_section_names_the_line_and_the_key(tmp_path, section, words):
     path = _setup_with(tmp_path, section)
     with pytest.raises(SetupError) as caught:
@@ -82,6 +84,7 @@ def test_a_bad_section_names_the_line_and_the_key(tmp_path, section, words):
     assert words in str(caught.value) and caught.value.line is not None
 
 
+@pytest.mark.unit
 def test_an_unknown_optical_frame_is_refused_with_the_close_names(tmp_path, board):
     path = _setup_with(tmp_path, "board_views:\n  board_in_base: {translation_m: [0.6, 0.1, 0.81], "
                                  "rpy: [3.14159, 0, 0]}\n  camera_intrinsics: camera.xml\n"
@@ -92,6 +95,7 @@ def test_an_unknown_optical_frame_is_refused_with_the_close_names(tmp_path, boar
 
 # ------------------------------------------------------------------ the design (pure math)
 
+@pytest.mark.unit
 def test_the_design_has_no_repeats_and_beats_its_greedy_start_and_random_subsets():
     rng = np.random.default_rng(5)
     factors = rng.normal(size=(40, 6, 12))
@@ -218,7 +222,6 @@ def test_the_predicted_rotation_matches_a_seeded_monte_carlo(plan):
 
 # ------------------------------------------------------------------ the rehearsal, end to end
 
-@pytest.mark.end_to_end
 def test_simulate_plan_writes_a_folder_handeye_reads(plan, tmp_path, capsys):
     pytest.importorskip("cv2")
     folder = tmp_path / "run"
@@ -235,6 +238,7 @@ def test_simulate_plan_writes_a_folder_handeye_reads(plan, tmp_path, capsys):
     assert error < 5 * 1e-3 * np.linalg.norm(plan.predicted.translation_std_m) + 1e-3
 
 
+@pytest.mark.unit
 def test_simulate_plan_refuses_a_plan_of_another_kind(tmp_path, capsys):
     path = tmp_path / "plan.json"
     path.write_text(json.dumps({"kind": "something_else", "configurations": []}))
@@ -242,18 +246,19 @@ def test_simulate_plan_refuses_a_plan_of_another_kind(tmp_path, capsys):
     assert "does not simulate this plan" in capsys.readouterr().err
 
 
+@pytest.mark.unit
 def test_plan_board_views_needs_the_board(capsys):
     assert main(["plan", "--setup", str(EXAMPLE / "setup.yaml"), "--board-views", "6"]) == 2
     assert "--board-views needs the board" in capsys.readouterr().err
 
 
+@pytest.mark.unit
 def test_intrinsics_are_read_relative_to_the_setup():
     setup = load_setup(EXAMPLE / "setup.yaml")
     intrinsics = read_intrinsics(setup.board_views.camera_intrinsics)
     assert (intrinsics.width, intrinsics.height) == (640, 480)
 
 
-@pytest.mark.end_to_end
 def test_the_cell_limits_hold_and_the_motion_files_carry_every_stop(board, tmp_path, capsys):
     """The setup's cell.joint_limits replace the URDF's in the default check; the motion runs through every stop."""
     for name in ("cell.urdf", "part.urdf", "part.srdf", "camera.xml", "camera_info.yaml"):
@@ -279,6 +284,7 @@ def test_the_cell_limits_hold_and_the_motion_files_carry_every_stop(board, tmp_p
     assert script.count("popup(") == script.count("save the image") == len(stops) and "tooltip" not in script
 
 
+@pytest.mark.unit
 def test_the_camera_of_the_board_views_defaults_to_the_cells(tmp_path):
     """Without board_views.camera_intrinsics and optical_frame, the cell section's are taken; with neither, exit 2."""
     for name in ("cell.urdf", "part.urdf", "part.srdf", "camera.xml", "camera_info.yaml"):

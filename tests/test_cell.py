@@ -83,6 +83,7 @@ def test_a_joint_limit_on_no_joint_is_refused(tmp_path):
         plan_poses(setup, 2)
 
 
+@pytest.mark.end_to_end
 def test_each_stop_passes_and_its_checks_are_reported(example_plan):
     setup = example_plan.setup
     cell = setup.cell
@@ -104,6 +105,7 @@ def test_each_stop_passes_and_its_checks_are_reported(example_plan):
     assert np.allclose([c.largest_move_rad for c in example_plan.checks[1:]], moves)
 
 
+@pytest.mark.end_to_end
 def test_a_failing_stop_is_named(example_plan):
     cell = example_plan.cell
     q = example_plan.configurations[0]
@@ -133,6 +135,7 @@ def test_without_collision_geometry_one_warning_and_the_boxes_still_checked(tmp_
     assert "obstacle wall" in cell.check(q, view=False).reason
 
 
+@pytest.mark.end_to_end
 def test_with_all_limits_at_2_5_rad_the_arm_keeps_its_branch(tmp_path):
     """The issue's cell: +-2.5 rad limits; no elbow or wrist flip between consecutive stops, warnings name joints."""
     def edit(text):

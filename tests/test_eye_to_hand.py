@@ -14,6 +14,8 @@ from camtip.estimation.unknowns import CAMERA_IN_BASE, TARGET_ON_END_EFFECTOR
 from camtip.model import DEFAULT_TARGET_NOISE, RobotPoseNoise
 from camtip.simulate import simulate_eye_to_hand
 
+pytestmark = pytest.mark.unit
+
 NOISE = FusedNoise(DEFAULT_TARGET_NOISE, RobotPoseNoise())
 
 
@@ -217,8 +219,6 @@ def test_offsets_refuse_the_eye_to_hand_configuration():
 
 
 # --- the commands ---------------------------------------------------------------------
-
-pytestmark = pytest.mark.unit
 
 import json  # noqa: E402
 

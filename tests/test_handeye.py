@@ -300,6 +300,7 @@ def _undetermined(result):
             np.array([d.axis_point_e for d in result.diagnostics.unobservable]))
 
 
+@pytest.mark.statistical
 @pytest.mark.parametrize("seed", range(12))
 def test_turns_about_a_random_axis_name_that_translation_and_rotation_in_any_order_and_base(seed):
     """Turns about one random axis (through the end-effector origin), every fourth case with

@@ -22,7 +22,7 @@ from camtip.api import load_setup
 from camtip.cli import main
 from camtip.robot.kinematics import end_effector_poses
 
-pytestmark = pytest.mark.unit
+pytestmark = pytest.mark.end_to_end
 
 ROOT = Path(__file__).resolve().parents[1]
 SETUP = ROOT / "examples" / "robot" / "setup.yaml"
@@ -93,7 +93,6 @@ def test_the_motion_files_need_poses(tmp_path):
     assert main(["plan", "--setup", str(SETUP), "--urscript", str(tmp_path / "p.script")]) == 2
 
 
-@pytest.mark.end_to_end
 def test_simulate_plan_rehearses_a_touch_plan_end_to_end(files, tmp_path):
     """simulate --plan writes the lines at the plan's configurations; solve --robot-poses finds the truth."""
     out = tmp_path / "rehearsal"

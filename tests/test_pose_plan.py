@@ -125,6 +125,7 @@ def test_plan_is_deterministic_and_starts_from_the_start_configuration(plan4):
     assert steps.max() <= np.pi + 1e-9
 
 
+@pytest.mark.statistical
 def test_monte_carlo_along_the_plan(plan4):
     """Seeded fused calibrations (camtip.calibrate with bMe) along the planned poses and along
     random orientations, with the setup's noise and the true part within (3 mm, 3 mrad) of

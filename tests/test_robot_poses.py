@@ -25,7 +25,7 @@ from camtip.io.widget_csv import write_measurements
 from camtip.model import Measurements
 from camtip.simulate import simulate_at_poses
 
-pytestmark = pytest.mark.unit
+pytestmark = pytest.mark.end_to_end
 
 ROOT = Path(__file__).resolve().parents[1]
 SETUP = ROOT / "examples" / "robot" / "setup.yaml"
@@ -84,7 +84,6 @@ def test_lines_from_several_files_are_numbered_in_order(dataset, tmp_path):
           solve([folder / "joints.csv"], SETUP))
 
 
-@pytest.mark.end_to_end
 def test_cli_solve_with_robot_poses(dataset, tmp_path):
     folder, _, _ = dataset
     out = tmp_path / "result.json"
@@ -98,7 +97,6 @@ def test_cli_solve_with_robot_poses(dataset, tmp_path):
     assert _comparable(json.loads(out.read_text())) == _comparable(json.loads(reference.read_text()))
 
 
-@pytest.mark.end_to_end
 def test_a_count_that_does_not_match_exits_2_with_both_counts(dataset, tmp_path):
     folder, _, _ = dataset
     short = tmp_path / "short.csv"
@@ -173,6 +171,7 @@ def test_reader_forms(dataset):
     ('{"joint_names": ', "not valid JSON", 1),
     ("[1, 2]", "the JSON is not an object", None),
 ])
+@pytest.mark.unit
 def test_reader_errors_name_the_file_and_the_line(tmp_path, text, message, line):
     path = tmp_path / ("poses.json" if text.startswith(("{", "[")) else "poses.csv")
     path.write_text(text)
@@ -181,6 +180,7 @@ def test_reader_errors_name_the_file_and_the_line(tmp_path, text, message, line)
     assert info.value.path == str(path) and info.value.line == line
 
 
+@pytest.mark.unit
 def test_a_slightly_unnormalised_quaternion_is_warned_about(tmp_path):
     path = tmp_path / "poses.csv"
     path.write_text("tx,ty,tz,qx,qy,qz,qw,\n0.1,0.2,0.3,0,0,0,1.001,\n")
@@ -188,7 +188,6 @@ def test_a_slightly_unnormalised_quaternion_is_warned_about(tmp_path):
     assert np.allclose(poses.bMe[0][:3, :3], np.eye(3)) and "normalised" in poses.warnings[0]
 
 
-@pytest.mark.end_to_end
 def test_the_example_of_the_docs(tmp_path):
     """docs/plan-poses.md: plan the example cell, and solve its simulated lines with its plan; the
     camera found agrees with the simulation's truth (squared Mahalanobis distance below the

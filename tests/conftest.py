@@ -1,8 +1,16 @@
 import os
 
-import numpy as np
-import pytest
-from hypothesis import settings
+from camtip.cli import use_one_blas_thread
+
+# One BLAS thread per test process, as the command line runs (unless the user chose a number,
+# e.g. OPENBLAS_NUM_THREADS=2 to run the suite multi-threaded): camtip's matrices are small, and
+# under -n auto a pool of BLAS threads per worker outnumbers the cores and spins (the hand-eye
+# tests with intrinsics ran 3 x slower with two threads on the 2-core machine). Before numpy loads.
+use_one_blas_thread()
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
 
 pytest_plugins = ["pytester"]  # tests/test_tiers.py runs pytest on this conftest
 

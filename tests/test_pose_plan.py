@@ -173,19 +173,21 @@ def test_monte_carlo_along_the_plan(plan4):
     assert rms_plan / plan4.predicted.rotation_total_rad == pytest.approx(1.0, abs=0.25)
 
 
-def test_unreachable_poses_are_reported_and_replaced(tmp_path):
+def test_unreachable_poses_are_reported_and_replaced(tmp_path, capsys):
     """wrist_3 limited to +-0.5 rad: some candidates (turns about the tooltip axis) cannot be reached;
-    the plan says so and uses others, all within the tight limit."""
+    the plan says so and uses others, all within the tight limit. (In this process: the tests around it
+    run the real command.)"""
+    from camtip.cli import main
+
     setup = _copy_example(tmp_path, wrist_limit=0.5)
     out_json = tmp_path / "plan.json"
-    process = subprocess.run([sys.executable, "-m", "camtip", "plan", "--setup", str(setup), "--poses", "4",
-                              "--json", str(out_json)], capture_output=True, text=True, timeout=120)
-    assert process.returncode == 0, process.stderr
+    assert main(["plan", "--setup", str(setup), "--poses", "4", "--json", str(out_json)]) == 0
+    printed = capsys.readouterr().out
     document = json.loads(out_json.read_text())
     _check_plan_json(document, setup, 4)
     assert document["unreachable"], "the tight wrists should make some candidates unreachable"
     assert np.abs(np.array(document["configurations"])[:, 5]).max() <= 0.5
-    assert "could not be reached within the joint limits" in process.stdout
+    assert "could not be reached within the joint limits" in printed
     assert any("could not be reached" in w for w in document["warnings"])
 
 
@@ -255,8 +257,13 @@ def test_bad_start_configuration(tmp_path):
     assert "cell.urdf" in info.value.expected and info.value.path == str(setup)
 
 
-def test_help_shows_the_whole_procedure():
-    process = subprocess.run([sys.executable, "-m", "camtip", "plan", "--help"], capture_output=True, text=True,
-                             timeout=60)
+@pytest.mark.unit
+def test_help_shows_the_whole_procedure(capsys):
+    from camtip.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["plan", "--help"])
+    assert exit_.value.code == 0
+    printed = capsys.readouterr().out
     for step in ("--poses", "--out", "Run the configurations", "align the tooltip", "--robot-poses"):
-        assert step in process.stdout
+        assert step in printed

@@ -18,6 +18,7 @@ import pytest
 
 from camtip import se3
 from camtip.api import plan_poses, solve
+from camtip.cli import main
 from camtip.errors import MeasurementError
 from camtip.io.result_json import result_to_dict
 from camtip.io.robot_poses import format_configurations_csv, read_robot_poses
@@ -84,16 +85,14 @@ def test_lines_from_several_files_are_numbered_in_order(dataset, tmp_path):
           solve([folder / "joints.csv"], SETUP))
 
 
-def test_cli_solve_with_robot_poses(dataset, tmp_path):
+def test_cli_solve_with_robot_poses(dataset, tmp_path, capsys):
+    """In this process (the next test runs the real command, for its exit status and message)."""
     folder, _, _ = dataset
     out = tmp_path / "result.json"
-    process = subprocess.run([sys.executable, "-m", "camtip", "solve", str(folder / "plain.csv"), "--setup",
-                              str(SETUP), "--robot-poses", str(folder / "plan.json"), "--json", str(out)],
-                             capture_output=True, text=True, timeout=120)
-    assert process.returncode == 0, process.stderr
+    assert main(["solve", str(folder / "plain.csv"), "--setup", str(SETUP), "--robot-poses", str(folder / "plan.json"),
+                 "--json", str(out)]) == 0, capsys.readouterr().err
     reference = tmp_path / "tagged.json"
-    subprocess.run([sys.executable, "-m", "camtip", "solve", str(folder / "joints.csv"), "--setup", str(SETUP),
-                    "--json", str(reference)], check=True, capture_output=True, timeout=120)
+    assert main(["solve", str(folder / "joints.csv"), "--setup", str(SETUP), "--json", str(reference)]) == 0
     assert _comparable(json.loads(out.read_text())) == _comparable(json.loads(reference.read_text()))
 
 

@@ -7,7 +7,7 @@ interpreter and environment, in pairs (the order inside a pair alternates, so th
 side always runs on a warm or a cold machine): the ratio is taken pair by pair, so a machine
 whose speed drifts during the run still gives a fair figure. The table prints each side's
 median and the median (and spread) of the paired ratios; the target is a median ratio of
-at most 1.6 (docs/accuracy.md).
+at most 1.4 (docs/accuracy.md).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "ur10e"
-TARGET_RATIO = 1.6
+TARGET_RATIO = 1.4  # issue 29
 
 
 def wall_time(command: list[str], env: dict[str, str]) -> float:

@@ -22,6 +22,8 @@ from camtip.api import load_setup
 from camtip.cli import main
 from camtip.robot.kinematics import end_effector_poses
 
+pytestmark = pytest.mark.end_to_end
+
 ROOT = Path(__file__).resolve().parents[1]
 SETUP = ROOT / "examples" / "robot" / "setup.yaml"
 

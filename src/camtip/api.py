@@ -404,8 +404,17 @@ def _handeye_measurements(folder, board, camera_path, refine: bool = False):
     images = read_image_folder(folder, board, intrinsics=camera_path)
     views = images.views
     return Measurements(None, images.cMo, [(v.image_file, v.index) for v in views], warnings + list(images.warnings),
-                        bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices), images, \
-        images.tally
+                        bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices,
+                        board_units=_board_units(board, images.intrinsics)), images, images.tally
+
+
+def _board_units(board, intrinsics):
+    """The square size and focal length the board poses were computed with (to name a failed scale test)."""
+    from .estimation.board_scale import BoardUnits
+
+    names = {"chessboard": "square", "charuco": "square", "circles": "circle spacing", "aprilgrid": "tag"}
+    return BoardUnits(board.square_m, float(intrinsics.K[0, 0]) if intrinsics is not None else None,
+                      names.get(board.kind, "marker"))
 
 
 def _check_refinable(board, configuration: str) -> None:

@@ -656,7 +656,9 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
                                f"{caveat}"))
     warnings += _fit_warnings(robust, measurements, alpha, lambda i: _pose_residual_text(robust.residuals[i]))
     test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, key)
-    warnings += mismatch + _configuration_warning(measurements, start_noise, pairs)
+    scales, scale_warnings, rejected = _scale_checks(noise, priors, estimated, alpha, rejected,
+                                                      measurements.board_units)
+    warnings += mismatch + scale_warnings + _configuration_warning(measurements, start_noise, pairs)
     if not estimated:
         warnings += _noise_model_warning(robust, "check the noise model of the setup, the pairing of the files "
                                                  "and that the poses are bMe (end effector in the base) and cMo")
@@ -669,13 +671,33 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
     warnings += _camera_warnings(fit.covariance(key), se3.log_se3(se3.inverse(start) @ camera), bool(unobservable))
     noise_info = {"estimated": bool(estimated), "estimated_groups": estimated, **_noise_dict(model.noise),
-                  **_test_dict(test)}
+                  **_test_dict(test), "scale_tests": [check.as_dict() for check in scales]}
     diagnostics = _diagnostics(robust, {"target_pose": robust.residuals}, unobservable, warnings, noise_info,
                                reference, rejected, key=key)
     return CalibrationResult(pairs.kind, pairs.estimate(robust, pairs.camera), diagnostics, measurements, setup,
                              target=pairs.estimate(robust, pairs.target),
                              spread=spread(pairs.chain(measurements.bMe), camera, measurements.cMo,
                                            fit.values[pairs.target[0]]), start_eMc=start)
+
+
+def _scale_checks(noise: NoiseEstimate, priors: list[Prior], estimated: list[str], alpha: float,
+                  rejected: str | None, units):
+    """The robot's test of the board poses' scale (square size, focal length): the checks, the
+    ``board_scale`` warning and the rejection reason (a failed scale test makes the result NOT DETERMINED)."""
+    from .estimation.board_scale import check_board_scales, scale_failure
+
+    robust = noise.robust
+
+    def refit(model, values):  # the noise estimated again, from the fit's, with the scale free
+        return robust_solve_estimating_noise(model, estimated, values, priors, alpha=alpha,
+                                             ladder=_hand_eye_ladder(estimated)).robust.fit
+
+    checks = check_board_scales(noise.blocks, robust.fit, np.flatnonzero(robust.inliers), priors,
+                                noise_estimated=bool(estimated), refit=refit if estimated else None)
+    reason = scale_failure(checks, units)
+    if reason is None:
+        return checks, [], rejected
+    return checks, [CalibrationWarning("board_scale", reason)], rejected or reason
 
 
 def _held_by_prior(prior: Prior | None, pairs: _PosePairs) -> str:

@@ -52,6 +52,9 @@ class Measurements:
     numbers : list of int, or None
         Hand-eye data: the pose file number ``k`` of each measurement (``pose_cPo_k.yaml``,
         ``image-k.png``); ``sources`` then hold the robot pose file.
+    board_units : camtip.estimation.board_scale.BoardUnits or None
+        Board poses from images: the square size and focal length they were computed with (to name
+        the values a failed board-scale test indicates); None when not known.
     """
 
     offsets: np.ndarray | None
@@ -62,6 +65,7 @@ class Measurements:
     joints: list[np.ndarray] | None = None
     cMo_covariance: np.ndarray | None = None
     numbers: list[int] | None = None
+    board_units: object | None = None
 
     def __len__(self) -> int:
         return len(self.cMo)
@@ -75,7 +79,8 @@ class Measurements:
                             bMe=pick(self.bMe),
                             joints=None if self.joints is None else [self.joints[i] for i in indices],
                             cMo_covariance=pick(self.cMo_covariance),
-                            numbers=None if self.numbers is None else [self.numbers[i] for i in indices])
+                            numbers=None if self.numbers is None else [self.numbers[i] for i in indices],
+                            board_units=self.board_units)
 
     def describe(self, index: int) -> str:
         """'file, line n' (or 'pose k, file') of measurement ``index``, or 'measurement index'."""

@@ -123,3 +123,12 @@ class EyeToHandModel:
 
     def with_noise_scales(self, scales: dict[str, float]) -> "EyeToHandModel":
         return EyeToHandModel(self.bMe, self.cMo, self.noise.scaled(scales))
+
+    @property
+    def board_poses(self) -> np.ndarray:
+        """The board poses ``cMo_i`` (N, 4, 4)."""
+        return self.cMo
+
+    def with_board_poses(self, cMo: np.ndarray) -> "EyeToHandModel":
+        """The same blocks with the board poses ``cMo`` (N, 4, 4) instead (a board-scale test rescales them)."""
+        return EyeToHandModel(self.bMe, cMo, self.noise)

@@ -305,3 +305,13 @@ class RobotPoseModel:
     def with_noise_scales(self, scales: dict[str, float]) -> "RobotPoseModel":
         return RobotPoseModel(self.data, self.noise.scaled(scales), closed_form_start=self.starts_from_closed_form,
                               free=self.points.free)
+
+    @property
+    def board_poses(self) -> np.ndarray:
+        """The target poses ``cMo_i`` (N, 4, 4) of the data."""
+        return self.data.cMo
+
+    def with_board_poses(self, cMo: np.ndarray) -> "RobotPoseModel":
+        """The same blocks with the target poses ``cMo`` (N, 4, 4) instead (a board-scale test rescales them)."""
+        return RobotPoseModel(replace(self.data, cMo=cMo), self.noise, closed_form_start=self.starts_from_closed_form,
+                              free=self.points.free)

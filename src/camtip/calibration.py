@@ -671,9 +671,10 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
     warnings += _camera_warnings(fit.covariance(key), se3.log_se3(se3.inverse(start) @ camera), bool(unobservable))
     noise_info = {"estimated": bool(estimated), "estimated_groups": estimated, **_noise_dict(model.noise),
-                  **_test_dict(test), "scale_tests": [check.as_dict() for check in scales]}
+                  **_test_dict(test)}
     diagnostics = _diagnostics(robust, {"target_pose": robust.residuals}, unobservable, warnings, noise_info,
                                reference, rejected, key=key)
+    diagnostics.scale_tests = [check.as_dict() for check in scales]
     return CalibrationResult(pairs.kind, pairs.estimate(robust, pairs.camera), diagnostics, measurements, setup,
                              target=pairs.estimate(robust, pairs.target),
                              spread=spread(pairs.chain(measurements.bMe), camera, measurements.cMo,
@@ -917,7 +918,7 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
                           outliers=[int(i) for i in np.flatnonzero(~robust.inliers)], unobservable=unobservable,
                           warnings=warnings, iterations=fit.iterations, converged=fit.converged,
                           data_information=fit.data_information_on(CAMERA), prior_information=reference,
-                          noise=noise_info, fit_rejected=rejected)
+                          noise=noise_info, fit_rejected=rejected, scale_tests=[])  # the focal length is free here
     bMo = fit.values[TARGET]
     cMo = refit_board_poses(corners, refined.value, noise.blocks.board_poses(fit.values))[0]  # at the intrinsics found
     return replace(plain, camera=PoseEstimate(camera, fit.covariance(CAMERA), "end_effector", "camera"),

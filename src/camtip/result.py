@@ -233,6 +233,9 @@ class Diagnostics:
     fit_rejected : str or None
         Why the fit cannot be right (far from the nominal with the whole-fit test failing), in
         one sentence; None when it may be trusted.
+    scale_tests : list of dict
+        Hand-eye: the robot's tests of the board poses' scale
+        (:meth:`camtip.estimation.board_scale.ScaleCheck.as_dict`); empty otherwise.
     """
 
     residuals: dict[str, np.ndarray]
@@ -249,6 +252,7 @@ class Diagnostics:
     noise: dict = field(default_factory=dict)
     residual_covariances: dict[str, np.ndarray] = field(default_factory=dict)
     fit_rejected: str | None = None
+    scale_tests: list[dict] = field(default_factory=list)
 
     def __setattr__(self, name: str, value) -> None:
         if name == "warnings":  # every assignment too: no plain string can enter

@@ -87,6 +87,7 @@ def _diagnostics(result) -> dict:
         "warnings": [str(w) for w in diagnostics.warnings],
         "warning_codes": [w.code for w in diagnostics.warnings],
         "noise": diagnostics.noise,
+        **({"scale_tests": diagnostics.scale_tests} if diagnostics.scale_tests else {}),
         **{RESIDUAL_KEYS[name]: rows.tolist() for name, rows in diagnostics.residuals.items()},
     }
 

@@ -6,16 +6,19 @@ two scales the robot can check:
 - the **square size**: a board whose squares are ``k`` times the size given sits ``k`` times
   as far, ``t_co -> k t_co`` (every component; the rotation is unchanged);
 - the **focal length**: PnP with ``fx, fy`` ``1/k`` times the true ones puts the board
-  ``1/k`` times as deep, to first order: the true depth is ``k t_z``, the lateral position
-  (``(u - cx) z / fx``) unchanged; so ``fx_true = k fx``.
+  ``1/k`` times as deep, to first order: the true depth is ``k`` times the depth given, the
+  lateral position (``(u - cx) z / fx``) unchanged; so ``fx_true = k fx``. The depth is taken
+  along :func:`line_of_sight`, the mean direction of the boards (the optical axis whatever the
+  camera frame's convention).
 
 A hand-eye block set (eye-in-hand or eye-to-hand) has the residual ``r_i = log(A_i cMo_i)``
 with the board pose last; the scaled pose ``cMo_i(k)``, translation ``t_co_i + (k - 1) s_i``,
 moves by the right perturbation ``[cRo_i^T s_i dk, 0]`` when ``k`` moves by ``dk``, so
 
-    d r_i / d k = Jr^-1(r_i) [cRo_i^T s_i; 0],    s_i = t_co_i (square) or (0, 0, t_z) (focal),
+    d r_i / d k = Jr^-1(r_i) [cRo_i^T s_i; 0],
 
-``s_i`` of the board poses given (``k = 1``). :class:`BoardScaleModel` adds the one unknown
+``s_i`` of the board poses given (``k = 1``): ``t_co_i`` (square) or its part along the line of
+sight (focal). :class:`BoardScaleModel` adds the one unknown
 ``k`` (key :data:`SQUARE_SCALE` or :data:`DEPTH_SCALE`) to such a block set; the test of
 ``k = 1`` is Rao's score test of :func:`camtip.estimation.consistency.score_test` at the fit
 (it needs nothing refitted, and with the noise estimated from the residuals it is the
@@ -118,9 +121,20 @@ def scaled_translations(cMo: np.ndarray, key: str) -> np.ndarray:
     translation = np.asarray(cMo, dtype=float)[:, :3, 3]
     if key == SQUARE_SCALE:
         return translation.copy()
-    out = np.zeros_like(translation)
-    out[:, 2] = translation[:, 2]
-    return out
+    sight = line_of_sight(cMo)
+    return np.outer(translation @ sight, sight)
+
+
+def line_of_sight(cMo: np.ndarray) -> np.ndarray:
+    """The unit mean direction (3,) from the camera to the board over the poses, camera frame.
+
+    It stands for the optical axis without naming the camera frame's convention (z of an
+    optical frame, x of a ROS ``camera_link``): boards seen near the image centre lie along it.
+    """
+    translation = np.asarray(cMo, dtype=float)[:, :3, 3]
+    directions = translation / np.linalg.norm(translation, axis=1, keepdims=True)
+    mean = directions.mean(axis=0)
+    return mean / np.linalg.norm(mean)
 
 
 SCALES = {SQUARE_SCALE: "square size", DEPTH_SCALE: "focal length"}

@@ -303,8 +303,19 @@ def test_default_intrinsics_path(tmp_path):
         default_intrinsics_path(tmp_path)
     (tmp_path / "camera_info.yaml").write_text(ROS_CALIBRATION)
     assert default_intrinsics_path(tmp_path) == tmp_path / "camera_info.yaml"
+    (tmp_path / "camera_info.yaml").unlink()
     (tmp_path / "camera.xml").write_text(VISP_WITHOUT)
     assert default_intrinsics_path(tmp_path) == tmp_path / "camera.xml"
+
+
+def test_two_intrinsics_files_in_one_folder_are_refused_naming_both(tmp_path):
+    """Issue 27: camera.xml was taken silently beside camera_info.yaml (7.5 mm off); now neither is chosen."""
+    (tmp_path / "camera_info.yaml").write_text(ROS_CALIBRATION)
+    (tmp_path / "camera.xml").write_text(VISP_WITHOUT)
+    with pytest.raises(CameraModelError, match="several camera intrinsics files") as info:
+        default_intrinsics_path(tmp_path)
+    assert "camera.xml and camera_info.yaml" in str(info.value) and "--camera" in str(info.value)
+    assert info.value.path == str(tmp_path)
 
 
 def test_the_extractors_camera_info_is_read_back(tmp_path):

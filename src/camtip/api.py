@@ -495,13 +495,10 @@ def write_refined_intrinsics(result: CalibrationResult, out: str | Path) -> list
 
 
 def _has_intrinsics_file(folder) -> bool:
-    from .io.camera_model import CameraModelError, default_intrinsics_path
+    """True when the folder holds an intrinsics file (several: the reader refuses them, naming them)."""
+    from .io.camera_model import intrinsics_files
 
-    try:
-        default_intrinsics_path(folder)
-    except CameraModelError:
-        return False
-    return True
+    return bool(intrinsics_files(folder))
 
 
 def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setup: Setup | None = None) -> SimulatedFiles:

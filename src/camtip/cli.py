@@ -37,6 +37,9 @@ def _add_robot_flags(parser, handeye: bool = False) -> None:
     group.add_argument("--write-urdf", metavar="OUT", help="a copy of the URDF with the camera "
                        + ("joint origin" if handeye else "and tooltip joint origins") + " calibrated (nothing else changes)")
     group.add_argument("--in-place", action="store_true", help="write the URDF over the input, keeping a .bak")
+    group.add_argument("--accept-mismatch", action="store_true",
+                       help="write the robot model even when the whole-fit test failed (a model_mismatch warning: "
+                            "the data and the setup disagree); without it nothing is written then, exit status 3")
     group.add_argument("--write-camera-yaml", metavar="OUT", help="camera: {x, y, z, roll, pitch, yaw} of the camera joint")
     if not handeye:  # hand-eye calibrates no tooltip
         group.add_argument("--write-xacro-args", metavar="OUT", help="tip_offset_x/y/z:=.. relative to the model's "
@@ -56,9 +59,21 @@ def _robot_files(args) -> list:
                                                             "write_tf_command", "write_board_snippet")]
 
 
+def _robot_model_refusal(args, result) -> str | None:
+    """Why no robot-model output may be written from ``result``; None when they may."""
+    if not result.determined:
+        return "the data do not determine the answer"
+    if result.robot_model_withheld is not None and not getattr(args, "accept_mismatch", False):
+        return result.robot_model_withheld
+    return None
+
+
 def _write_robot_files(args, result) -> list:
+    """The robot-model outputs asked for, written only when :func:`_robot_model_refusal` allows them."""
     from .api import write_robot_model, write_robot_snippets
 
+    if _robot_model_refusal(args, result) is not None:
+        return []
     written = []
     if args.write_urdf or args.in_place:
         written.append(write_robot_model(result, args.write_urdf, in_place=args.in_place))
@@ -239,7 +254,7 @@ def _run_handeye(args) -> int:
     result = handeye(args.folder, setup_path=args.setup, board=_board_from_args(args), camera_path=args.camera_path,
                      configuration=configuration, refine_intrinsics=args.refine_intrinsics)
     # before the JSON: a bad robot option leaves no result file; nothing when not determined
-    written = _write_robot_files(args, result) if result.determined and any(robot_files) else []
+    written = _write_robot_files(args, result) if any(robot_files) or args.in_place else []
     if args.out_intrinsics and result.determined:
         written += write_refined_intrinsics(result, args.out_intrinsics)
     if args.json_path:  # files first, as for solve
@@ -277,7 +292,8 @@ def _check_handeye_robot_files(args) -> list:
 
 
 NOT_DETERMINED_STATUS = 3
-"""``solve`` and ``handeye``: the data do not determine the answer; nothing went into the robot model."""
+"""``solve`` and ``handeye``: the data do not determine the answer, or a robot-model output was asked of a result
+with a ``model_mismatch`` warning without ``--accept-mismatch``; nothing went into the robot model."""
 
 
 def _finish(args, result, written: list) -> int:
@@ -289,11 +305,12 @@ def _finish(args, result, written: list) -> int:
     print(summary_text(result))
     for path in written:
         print(f"wrote {path}")
-    if result.determined:
-        return 0
-    refused = [path for path in _robot_files(args) if path]
+    refusal = _robot_model_refusal(args, result)
+    refused = [path for path in _robot_files(args) if path] if refusal is not None else []
     if refused:
-        print("not written (the data do not determine the answer): " + ", ".join(map(str, refused)))
+        print(f"not written ({refusal}): " + ", ".join(map(str, refused)))
+    if result.determined and not refused:
+        return 0
     return NOT_DETERMINED_STATUS
 
 
@@ -313,7 +330,7 @@ def _run_solve(args) -> int:
     if args.report:  # created before any file is written: a folder refused now leaves nothing
         prepare_report_folder(args.report)
     # before the JSON: a bad robot option leaves no result file; nothing when not determined
-    written = _write_robot_files(args, result) if result.determined else []
+    written = _write_robot_files(args, result)
     if args.json_path:  # files first: a closed pipe on stdout must not lose them
         write_result(args.json_path, result)
     return _finish(args, result, written)

@@ -365,6 +365,24 @@ class CalibrationResult:
         return reasons
 
     @property
+    def robot_model_withheld(self) -> str | None:
+        """Why a determined result does not go into the robot model unasked, or None.
+
+        A ``model_mismatch`` warning (the whole-fit test failed: the data and the setup disagree)
+        withholds every robot-model output (``--write-urdf``, ``--in-place``, ``--write-camera-yaml``,
+        ``--write-xacro-args``, ``--write-tf-command``, ``--write-board-snippet``): they are written only
+        with ``--accept-mismatch``, the user's word that the estimate is usable as it is. A result
+        that is not :attr:`determined` writes nothing in any case.
+        """
+        if not self.determined:
+            return None
+        mismatch = [w for w in self.diagnostics.warnings if w.code == "model_mismatch"]
+        if not mismatch:
+            return None
+        return ("the data and the setup disagree (model_mismatch: the residuals do not fit the noise model); "
+                "fix the setup or the data, or pass --accept-mismatch to write the robot model anyway")
+
+    @property
     def determined(self) -> bool:
         """True when the fit converged, may be right, and the data determine every direction of the camera."""
         diagnostics = self.diagnostics

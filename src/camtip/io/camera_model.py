@@ -157,21 +157,37 @@ def _short(values) -> str:
     return repr(np.asarray(values).tolist())[:100]
 
 
+INTRINSICS_FILE_NAMES = ("camera.xml", "camera_info.yaml", "camera_opencv.yaml")
+"""The intrinsics files an image folder may hold (ViSP, ROS, OpenCV: the names ``camtip intrinsics`` writes)."""
+
+
+def intrinsics_files(folder: str | Path) -> list[Path]:
+    """The intrinsics files of :data:`INTRINSICS_FILE_NAMES` that ``folder`` holds, in that order."""
+    folder = Path(folder)
+    return [folder / name for name in INTRINSICS_FILE_NAMES if (folder / name).is_file()]
+
+
 def default_intrinsics_path(folder: str | Path) -> Path:
-    """The intrinsics file of an image folder: ``camera.xml``, else ``camera_info.yaml``.
+    """The one intrinsics file of an image folder: ``camera.xml``, ``camera_info.yaml`` or ``camera_opencv.yaml``.
+
+    Never chosen silently among several: files of one camera in different models give different
+    cameras (a model without distortion against one with, millimetres apart in a hand-eye).
 
     Raises
     ------
     CameraModelError
-        When the folder holds neither.
+        When the folder holds none of them, or more than one (both named: ``--camera`` picks one).
     """
-    folder = Path(folder)
-    for name in ("camera.xml", "camera_info.yaml"):
-        if (folder / name).is_file():
-            return folder / name
-    raise CameraModelError("no camera intrinsics in the folder", path=str(folder),
-                           expected="camera.xml (ViSP) or camera_info.yaml (ROS), or a file given with --camera",
-                           found="neither")
+    found = intrinsics_files(folder)
+    if len(found) > 1:
+        raise CameraModelError("several camera intrinsics files in the folder, none chosen", path=str(folder),
+                               expected="one intrinsics file, or --camera FILE naming the one to use",
+                               found=" and ".join(path.name for path in found))
+    if not found:
+        raise CameraModelError("no camera intrinsics in the folder", path=str(folder),
+                               expected="camera.xml (ViSP), camera_info.yaml (ROS) or camera_opencv.yaml (OpenCV), "
+                                        "or a file given with --camera", found="none of them")
+    return found[0]
 
 
 def read_intrinsics(path: str | Path, *, camera_name: str | None = None,

@@ -182,6 +182,7 @@ def result_to_dict(result) -> dict:
         "kind": result.kind,
         "determined": result.determined,
         "undetermined_reasons": result.undetermined_reasons,
+        "robot_model_withheld": result.robot_model_withheld,
         f"camera_in_{result.camera.parent}": _estimate(result.camera),
         **({} if shift is None else {"camera_shift_from_nominal": vars(shift)}),
         **_diagnostics(result),

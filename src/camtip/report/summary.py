@@ -215,6 +215,13 @@ def robot_model_lines(result) -> list[str]:
     """The calibrated joint origins and snippets (6 decimals); a sentence when not determined."""
     if not result.determined:
         return ["", "Nothing for the robot model: the data do not determine the answer (see NOT DETERMINED above)."]
+    if result.robot_model_withheld is not None:
+        return [*_robot_model_lines(result), f"  Not for the robot model as it is: {result.robot_model_withheld}."]
+    return _robot_model_lines(result)
+
+
+def _robot_model_lines(result) -> list[str]:
+    """The calibrated joint origins and snippets of a determined result (6 decimals)."""
     if result.camera.parent == "base" or hasattr(result.robot_outputs, "board_snippet"):  # camtip handeye's outputs
         return _fixed_camera_lines(result)
     if result.robot_outputs is None:

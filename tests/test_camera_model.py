@@ -69,14 +69,19 @@ def test_visp_without_distortion(tmp_path):
     assert "WithoutDistortion" in camera.model
 
 
-def test_visp_with_both_models_uses_the_one_without_distortion_unless_asked(tmp_path):
+@pytest.mark.parametrize("order", ["with first", "without first"])
+def test_visp_with_both_models_uses_the_one_with_distortion_unless_asked(tmp_path, order):
+    """Issue 27: the model without distortion put the real cell's camera 4.8 mm from camera_info.yaml's; the
+    model with it is the closer camera, and the model read is named (order in the file must not matter)."""
     path = tmp_path / "camera.xml"
-    path.write_text(_visp(WITH_MODEL + _without_model()))  # the distortion model first: order must not matter
-    camera = read_intrinsics(path)
-    assert camera.K[0, 0] == FX and not camera.has_distortion
-    distorted = read_intrinsics(path, visp_model="perspectiveProjWithDistortion")
+    models = WITH_MODEL + _without_model() if order == "with first" else _without_model() + WITH_MODEL
+    path.write_text(_visp(models))
+    distorted = read_intrinsics(path)
     assert np.array_equal(distorted.K, [[600.1, 0, 321.5], [0, 599.2, 240.25], [0, 0, 1]])
-    assert np.array_equal(distorted.distortion, [-0.125, 0, 0, 0, 0])  # kud is OpenCV's k1; kdu unused
+    assert np.array_equal(distorted.distortion, [-0.125, 0, 0, 0, 0])  # kud is OpenCV's k1
+    assert distorted.model == "ViSP perspectiveProjWithDistortion"
+    camera = read_intrinsics(path, visp_model="perspectiveProjWithoutDistortion")
+    assert camera.K[0, 0] == FX and not camera.has_distortion
 
 
 def test_visp_kud_is_opencv_k1(tmp_path):
@@ -334,3 +339,23 @@ def test_the_extractors_camera_info_is_read_back(tmp_path):
     np.testing.assert_allclose(camera.K, K, atol=1e-12)
     np.testing.assert_allclose(camera.distortion[:5], D, atol=1e-12)
     assert (camera.width, camera.height) == (640, 480)
+
+
+def test_the_visp_kdu_written_undistorts_the_kud_model_better_than_minus_kud(tmp_path):
+    """Issue 27: kdu is fitted to the kud model over the image, not written as -kud (mutant: -kud)."""
+    from camtip.io.camera_model import visp_kdu
+
+    camera = CameraIntrinsics.from_values(600.0, 600.0, 320.0, 240.0, (-0.25, 0, 0, 0, 0), width=640, height=480)
+    path = tmp_path / "camera.xml"
+    write_visp_camera_xml(path, camera)
+    kdu = float(path.read_text().split("<kdu>")[1].split("</kdu>")[0])
+    assert kdu == visp_kdu(camera.K, -0.25, 640, 480) and kdu != 0.25
+
+    def miss_px(k: float) -> float:  # ViSP's undistortion with kdu = k against the exact inverse, worst pixel
+        x_u = np.stack(np.meshgrid(np.linspace(-0.5, 0.5, 21), np.linspace(-0.38, 0.38, 17)), -1).reshape(-1, 2)
+        x_d = x_u * (1 - 0.25 * np.sum(x_u**2, axis=1, keepdims=True))
+        back = x_d * (1 + k * np.sum(x_d**2, axis=1, keepdims=True))
+        return 600.0 * float(np.max(np.linalg.norm(back - x_u, axis=1)))
+
+    assert miss_px(kdu) < 0.5 * miss_px(0.25)
+    assert visp_kdu(camera.K, -0.25, None, None) == 0.25  # without the image size: the first-order inverse

@@ -358,7 +358,8 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     if refine_intrinsics:
         _check_refinable(board, configuration)
     setup = load_handeye_setup(setup_path, configuration)
-    measurements, images, tally = _handeye_measurements(folder, board, camera_path, refine_intrinsics)
+    measurements, images, tally, intrinsics_used = _handeye_measurements(folder, board, camera_path,
+                                                                         refine_intrinsics)
     if len(measurements) < MIN_POSES:
         raise HandEyeFileError("too few usable poses", path=str(folder),
                                expected=f"at least {MIN_POSES} pose pairs (robot pose and board pose)",
@@ -367,7 +368,7 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
         result = _refined_hand_eye(measurements, setup, images, folder)
     else:
         result = calibrate(measurements, setup, configuration=configuration)
-    result.images = images
+    result.images, result.intrinsics_used = images, intrinsics_used
     if setup is not None and setup.robot is not None and result.determined:
         _warn_camera_frame(result, robot_outputs(result))  # the summary and the JSON print it
     return result
@@ -388,24 +389,31 @@ def _warn_camera_frame(result: CalibrationResult, outputs) -> None:
 
 
 def _handeye_measurements(folder, board, camera_path, refine: bool = False):
-    """The pose pairs of a hand-eye folder as measurements (no offsets), the image folder if any, and a
-    function that says what the folder held (for a message)."""
+    """The pose pairs of a hand-eye folder as measurements (no offsets), the image folder if any, a
+    function that says what the folder held (for a message), and the intrinsics used (None without images)."""
     if board is None:
         from .io.visp_yaml import read_handeye_folder
 
         data = read_handeye_folder(folder)
         return Measurements(None, data.cMo, [(f, k) for f, k in zip(data.camera_files, data.indices)],
-                            list(data.warnings), bMe=data.bMe, numbers=list(data.indices)), None, data.tally
+                            list(data.warnings), bMe=data.bMe, numbers=list(data.indices)), None, data.tally, None
     from .io.image_folder import read_image_folder
 
-    warnings = []
-    if camera_path is None and not _has_intrinsics_file(folder):
+    warnings, calibrated = [], camera_path is None and not _has_intrinsics_file(folder)
+    if calibrated:
         camera_path, warnings = _self_calibrated_intrinsics(folder, board, refine)
     images = read_image_folder(folder, board, intrinsics=camera_path)
     views = images.views
     return Measurements(None, images.cMo, [(v.image_file, v.index) for v in views], warnings + list(images.warnings),
                         bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices,
-                        board_units=_board_units(board, images.intrinsics)), images, images.tally
+                        board_units=_board_units(board, images.intrinsics)), images, images.tally, \
+        _intrinsics_used(images.intrinsics, calibrated)
+
+
+def _intrinsics_used(camera, calibrated: bool) -> dict:
+    """``intrinsics_used`` of the result: the file and its model, or calibrated from the images."""
+    return {"file": None if calibrated else camera.source, "model": camera.model,
+            "calibrated_from_images": calibrated, "description": camera.describe()}
 
 
 def _board_units(board, intrinsics):

@@ -334,6 +334,10 @@ class CalibrationResult:
         setup has one and the result is :attr:`determined`.
     intrinsics : IntrinsicsEstimate or None
         ``camtip handeye --board --refine-intrinsics``: the intrinsics estimated with the camera.
+    intrinsics_used : dict or None
+        ``camtip handeye --board``: the intrinsics the board poses were computed with: ``file`` (None
+        when ``calibrated_from_images``), ``model`` (which of the file's models, e.g. ``ViSP
+        perspectiveProjWithDistortion``), ``calibrated_from_images``, ``description`` (one line).
     """
 
     kind: str
@@ -350,6 +354,7 @@ class CalibrationResult:
     setup_points: list[PointEstimate] = field(default_factory=list)
     robot_outputs: object | None = None
     intrinsics: IntrinsicsEstimate | None = None
+    intrinsics_used: dict | None = None
 
     @property
     def undetermined_reasons(self) -> list[str]:

@@ -16,8 +16,8 @@ pixel convention (OpenCV's, ViSP's, ROS's): the centre of pixel ``(0, 0)`` is at
     </camera></root>
 
 A file may hold both models: they are two calibrations of the same camera (their ``px``
-... differ). The model without distortion is used when present (``visp_model`` chooses
-otherwise), else the one with distortion. ViSP's distortion model is one radial
+... differ). The model with distortion is used when present (``visp_model`` chooses
+otherwise; the model read is named in ``CameraIntrinsics.model``), else the one without. ViSP's distortion model is one radial
 coefficient each way: ``kud`` maps undistorted to distorted,
 ``u = u0 + px x (1 + kud r^2)`` with ``r^2 = x^2 + y^2`` in normalised coordinates
 (``vpMeterPixelConversion``), which is exactly OpenCV's model with
@@ -28,7 +28,8 @@ inverse of the ``kud`` model. camtip ignores ``kdu`` and inverts the ``kud`` mod
 exactly (OpenCV iterates), so where ViSP itself undistorts detected points with ``kdu``
 its poses differ slightly from camtip's: the difference is of order
 ``|kud + kdu| r^3 + 3 kud^2 r^5`` in normalised units, pixels only in the image corners of
-a strongly distorted lens. Kannala-Brandt (fisheye) models are refused.
+a strongly distorted lens; the files camtip writes carry ``kdu`` fitted to ``kud`` over the
+image (:func:`visp_kdu`), not ``-kud``. Kannala-Brandt (fisheye) models are refused.
 
 **ROS** ``camera_info`` (``camera_calibration``'s YAML)::
 
@@ -201,7 +202,9 @@ def read_intrinsics(path: str | Path, *, camera_name: str | None = None,
         ViSP: which ``<camera>`` when the file holds several (by ``<name>``).
     visp_model : str, optional
         ViSP: ``perspectiveProjWithoutDistortion`` or ``perspectiveProjWithDistortion``;
-        by default the first when present, else the second.
+        by default the second when present (the closer model of a camera with distortion: the two
+        put a hand-eye camera millimetres apart), else the first. The model read is named in
+        ``CameraIntrinsics.model``.
 
     Returns
     -------
@@ -277,7 +280,7 @@ def _from_visp(root: ElementTree.Element, path: str, camera_name: str | None,
                                expected="one <camera>, or a camera name", found=", ".join(repr(n) for n in names))
     camera = cameras[0]
     models = {(m.findtext("type") or "").strip(): m for m in camera.findall("model")}
-    wanted = visp_model or (VISP_WITHOUT if VISP_WITHOUT in models else VISP_WITH)
+    wanted = visp_model or (VISP_WITH if VISP_WITH in models else VISP_WITHOUT)  # the closer model of the camera
     if wanted not in (VISP_WITHOUT, VISP_WITH):
         raise CameraModelError("unknown ViSP model requested", expected=f"{VISP_WITHOUT} or {VISP_WITH}",
                                found=repr(visp_model))
@@ -422,10 +425,10 @@ def write_visp_camera_xml(path: str | Path, intrinsics: CameraIntrinsics, *, nam
 
     Without distortion the file holds a ``perspectiveProjWithoutDistortion`` model. With a
     radial ``k1`` only, a ``perspectiveProjWithDistortion`` model with ``kud = k1`` (exact)
-    and ``kdu = -k1`` (the first-order inverse; camtip does not read it back).
+    and ``kdu`` fitted to it over the image (:func:`visp_kdu`; camtip does not read it back).
     ``without_distortion``: a second calibration, without distortion, written as the
     ``perspectiveProjWithoutDistortion`` model beside the first (as ViSP's own calibration
-    tool writes both; :func:`read_intrinsics` then reads this one unless asked otherwise).
+    tool writes both; :func:`read_intrinsics` reads the one with distortion unless asked otherwise).
 
     Raises
     ------
@@ -461,8 +464,51 @@ def _visp_model_lines(intrinsics: CameraIntrinsics, path) -> list[str]:
     lines = ["    <model>", f"      <type>{model}</type>", f"      <px>{float(fx)!r}</px>", f"      <py>{float(fy)!r}</py>",
              f"      <u0>{float(cx)!r}</u0>", f"      <v0>{float(cy)!r}</v0>"]
     if intrinsics.has_distortion:
-        lines += [f"      <kud>{float(d[0])!r}</kud>", f"      <kdu>{-float(d[0])!r}</kdu>"]
+        kdu = visp_kdu(intrinsics.K, float(d[0]), intrinsics.width, intrinsics.height)
+        lines += [f"      <kud>{float(d[0])!r}</kud>", f"      <kdu>{kdu!r}</kdu>"]
     return lines + ["    </model>"]
+
+
+KDU_GRID = (41, 31)
+"""Distorted pixels across the image (columns, rows) on which ViSP's ``kdu`` is fitted."""
+
+
+def visp_kdu(K: np.ndarray, kud: float, width: int | None, height: int | None) -> float:
+    """ViSP's ``kdu`` fitted to the ``kud`` model, least squares in pixels over the whole image.
+
+    ViSP undistorts a pixel with ``x_u = x_d (1 + kdu r_d^2)`` (``x_d = (u - u0) / px``, ``r_d`` its
+    radius), a polynomial that is only approximately the inverse of ``x_d = x_u (1 + kud r_u^2)``;
+    ``-kud`` is its first-order value, which misses by ``~3 kud^2 r^5`` at the image corners. On a
+    grid of distorted pixels over the image the exact undistorted points (``r_u`` from ``r_d`` by
+    Newton) give ``kdu`` by linear least squares. Without the image size, ``-kud``.
+
+    Parameters
+    ----------
+    K : ndarray, shape (3, 3)
+        ``px, py, u0, v0`` of the ``kud`` model, pixels.
+    kud : float
+    width, height : int or None
+        The image size, pixels.
+
+    Returns
+    -------
+    float
+    """
+    if not (width and height) or kud == 0.0:
+        return -kud
+    u, v = np.meshgrid(np.linspace(0.0, width, KDU_GRID[0]), np.linspace(0.0, height, KDU_GRID[1]))
+    focal = np.array([K[0, 0], K[1, 1]])
+    distorted = (np.stack([u.ravel(), v.ravel()], axis=1) - [K[0, 2], K[1, 2]]) / focal
+    r_d = np.linalg.norm(distorted, axis=1)
+    r_u = r_d.copy()
+    for _ in range(20):  # r_u (1 + kud r_u^2) = r_d
+        r_u -= (r_u * (1.0 + kud * r_u**2) - r_d) / (1.0 + 3.0 * kud * r_u**2)
+    exact = np.abs(r_u * (1.0 + kud * r_u**2) - r_d) < 1e-12 + 1e-9 * r_d  # beyond a barrel's fold: no inverse
+    keep = exact & (r_d > 0.0)
+    undistorted = distorted[keep] * (r_u[keep] / r_d[keep])[:, None]
+    a = distorted[keep] * (r_d[keep] ** 2)[:, None] * focal
+    b = (undistorted - distorted[keep]) * focal
+    return float(np.sum(a * b) / np.sum(a * a)) if np.sum(a * a) > 0.0 else -kud
 
 
 ROS_MODELS = {5: "plumb_bob", 8: "rational_polynomial"}

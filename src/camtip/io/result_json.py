@@ -148,6 +148,8 @@ def _sections(result) -> dict:
     if result.images is not None:
         document["images"] = [record.as_dict() for record in result.images.records]
         document["pixel_sigma_px"] = result.images.pixel_sigma
+    if result.intrinsics_used is not None:
+        document["intrinsics_used"] = result.intrinsics_used
     if result.intrinsics is not None:
         document["intrinsics"] = _intrinsics(result.intrinsics)
     if result.cross_validation is not None:

@@ -116,8 +116,19 @@ def _setup_point_lines(result) -> list[str]:
 
 
 def _intrinsics_lines(result) -> list[str]:
-    """The intrinsics estimated with the camera (``--refine-intrinsics``): estimate ± 1 sigma, and the start."""
-    refined = result.intrinsics
+    """The intrinsics the board poses were computed with; those estimated with the camera
+    (``--refine-intrinsics``): estimate ± 1 sigma, and the start."""
+    return _intrinsics_used_lines(result.intrinsics_used) + _refined_intrinsics_lines(result.intrinsics)
+
+
+def _intrinsics_used_lines(used: dict | None) -> list[str]:
+    if used is None:
+        return []
+    where = "calibrated from the images" if used["calibrated_from_images"] else used["file"]
+    return ["", f"Intrinsics: {where}: {used['description']}"]
+
+
+def _refined_intrinsics_lines(refined) -> list[str]:
     if refined is None:
         return []
     how = "with their start as a prior" if refined.prior else "from the images alone, started"

@@ -115,12 +115,25 @@ def test_the_message_names_the_best_explanation_first_and_both_when_both_fail():
     from camtip.estimation.board_scale import ScaleCheck
     from camtip.estimation.consistency import ScoreTest
 
-    square = ScaleCheck(SQUARE_SCALE, ScoreTest((SQUARE_SCALE,), 40.0, 1, 2e-10, np.zeros(1)), 0.7714, 0.0029)
-    focal = ScaleCheck(DEPTH_SCALE, ScoreTest((DEPTH_SCALE,), 30.0, 1, 4e-8, np.zeros(1)), 0.80, 0.01)
+    square = ScaleCheck(SQUARE_SCALE, ScoreTest((SQUARE_SCALE,), 40.0, 1, 2e-10, np.zeros(1)), 0.7714, 0.0029, np.zeros(6))
+    focal = ScaleCheck(DEPTH_SCALE, ScoreTest((DEPTH_SCALE,), 30.0, 1, 4e-8, np.zeros(1)), 0.80, 0.01, np.zeros(6))
     text = scale_failure([focal, square], BoardUnits(0.035, 600.0))
     assert text.index("27.0 ± 0.1 mm square, not 35.0") < text.index("focal length fx of 480.0 ± 6.0 px, not 600.0")
     assert "chi-square 40.0" in text
-    passing = ScaleCheck(SQUARE_SCALE, ScoreTest((SQUARE_SCALE,), 1.0, 1, 0.3, np.zeros(1)), 1.0, 0.01)
+    passing = ScaleCheck(SQUARE_SCALE, ScoreTest((SQUARE_SCALE,), 1.0, 1, 0.3, np.zeros(1)), 1.0, 0.01, np.zeros(6))
     assert scale_failure([passing]) is None
     assert "0.990 ± 0.010 times the size given" in scale_failure(
-        [ScaleCheck(SQUARE_SCALE, ScoreTest((SQUARE_SCALE,), 20.0, 1, 1e-5, np.zeros(1)), 0.99, 0.01)])
+        [ScaleCheck(SQUARE_SCALE, ScoreTest((SQUARE_SCALE,), 20.0, 1, 1e-5, np.zeros(1)), 0.99, 0.01, np.zeros(6))])
+
+
+@pytest.mark.parametrize("key", [SQUARE_SCALE, DEPTH_SCALE])
+def test_the_camera_shift_per_percent_is_what_a_percent_of_scale_does_to_the_camera(rng, key):
+    """The first-order sensitivity against a calibration of boards 1 % deeper (or larger): within 10 %."""
+    sim = simulate_hand_eye(15, rng)
+    base = calibrate(_measurements(sim), None)
+    along = line_of_sight(sim.cMo) if key == DEPTH_SCALE else None
+    moved = calibrate(_measurements(sim, _scaled(sim.cMo, 1.01, along)), None)
+    xi = se3.log_se3(se3.inverse(base.camera.aMb) @ moved.camera.aMb)
+    predicted = np.array(_check(base, key)["camera_shift_per_percent"])
+    assert np.linalg.norm(predicted[:3]) > 1e-3  # millimetres per percent at 0.4-0.7 m
+    assert np.linalg.norm(xi[:3] - predicted[:3]) < 0.1 * np.linalg.norm(predicted[:3])

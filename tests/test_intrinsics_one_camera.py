@@ -96,7 +96,9 @@ def test_the_summary_names_the_intrinsics_used(runs, capsys):
     assert main(["handeye", str(folder), *BOARD_FLAGS, "--camera", str(calibration / "camera.xml")]) == 0
     assert f"Intrinsics: {calibration / 'camera.xml'}: " in capsys.readouterr().out
     assert main(["handeye", str(folder), *BOARD_FLAGS]) == 0
-    assert "Intrinsics: calibrated from the images: " in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "Intrinsics: calibrated from the images: " in printed
+    assert "a focal length 1 % off would move the camera" in printed
 
 
 def test_two_intrinsics_files_in_the_folder_exit_2_naming_both(runs, tmp_path, capsys):

@@ -411,9 +411,15 @@ def _handeye_measurements(folder, board, camera_path, refine: bool = False):
 
 
 def _intrinsics_used(camera, calibrated: bool) -> dict:
-    """``intrinsics_used`` of the result: the file and its model, or calibrated from the images."""
+    """``intrinsics_used`` of the result: the file and its model, or calibrated from the images; ``fx_std_px``
+    when the file states it (``camtip intrinsics``' OpenCV YAML), else None."""
+    from .io.camera_model import read_parameter_std
+
+    std = None if calibrated or camera.source is None else read_parameter_std(camera.source,
+                                                                               4 + camera.distortion.size)
     return {"file": None if calibrated else camera.source, "model": camera.model,
-            "calibrated_from_images": calibrated, "description": camera.describe()}
+            "calibrated_from_images": calibrated, "description": camera.describe(),
+            "fx_std_px": None if std is None else float(std[0])}
 
 
 def _board_units(board, intrinsics):

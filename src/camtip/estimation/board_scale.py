@@ -36,7 +36,7 @@ import numpy as np
 
 from .. import se3
 from .consistency import ScoreTest, score_test
-from .solver import Fit, Prior, Values, gauss_newton, vector_kind
+from .solver import Fit, Prior, Values, gauss_newton, layout_of, normal_equations, pinv_solve, vector_kind
 
 SQUARE_SCALE = "square_scale"
 """Key of the board's scale: the true square is ``k`` times the square given."""
@@ -155,12 +155,17 @@ class ScaleCheck:
         ``k`` the data indicate (the scale-free fit from the fit).
     std : float
         Its 1-sigma uncertainty.
+    camera_per_unit : ndarray, shape (6,)
+        How far a unit of ``k`` (k - 1 = 1) moves the camera estimate, as a twist of it (m, rad, the
+        camera key's own frame; first order, the other unknowns refitted): times 0.01 what a
+        1 % error of that scale would make of the camera, which the camera's ± does not include.
     """
 
     key: str
     test: ScoreTest
     value: float
     std: float
+    camera_per_unit: np.ndarray
 
     @property
     def failed(self) -> bool:
@@ -174,7 +179,8 @@ class ScaleCheck:
     def as_dict(self) -> dict:
         """The JSON form: the scale, its ± and the test (``statistic``, ``dof``, ``p_value``, ``failed``)."""
         return {"of": self.what, "value": self.value, "std": self.std, "statistic": self.test.statistic,
-                "dof": self.test.dof, "p_value": self.test.p_value, "failed": self.failed}
+                "dof": self.test.dof, "p_value": self.test.p_value, "failed": self.failed,
+                "camera_shift_per_percent": (0.01 * self.camera_per_unit).tolist()}
 
 
 def check_board_scales(blocks, fit: Fit, kept: np.ndarray, priors: list[Prior], *, noise_estimated: bool,
@@ -220,8 +226,27 @@ def check_board_scales(blocks, fit: Fit, kept: np.ndarray, priors: list[Prior], 
             variance = free.covariance(key)[0, 0]
             if noise_estimated:
                 variance *= free.data_cost / max(free.redundancy, 1.0)
-        checks.append(ScaleCheck(key, test, float(free.values[key][0]), float(np.sqrt(variance))))
+        checks.append(ScaleCheck(key, test, float(free.values[key][0]), float(np.sqrt(variance)),
+                                 camera_sensitivity(used, values, weights, priors, key)))
     return checks
+
+
+def camera_sensitivity(model: BoardScaleModel, values: Values, weights: np.ndarray, priors: list[Prior],
+                       key: str) -> np.ndarray:
+    """``d camera / d k`` (6,): the camera's twist per unit of the scale ``key``, every other unknown refitted.
+
+    ``-(H_xx^-1 H_xk)`` of the information ``H`` of ``model`` at ``values``, rows of the camera (the inner
+    block set's first key): the first-order move of the least-squares estimate when ``k`` is held off 1."""
+    information, prior_information, _ = normal_equations(model, values, weights, priors)
+    total = information + prior_information
+    layout = layout_of(model)
+    scale = layout.indices((key,))
+    others = np.ones(layout.size, dtype=bool)
+    others[scale] = False
+    rest = np.flatnonzero(others)
+    full = np.zeros(layout.size)
+    full[rest] = -pinv_solve(total[np.ix_(rest, rest)], total[np.ix_(rest, scale)][:, 0])
+    return full[layout.slice(model.inner.keys[0])]
 
 
 @dataclass(frozen=True)

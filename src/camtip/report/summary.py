@@ -118,14 +118,27 @@ def _setup_point_lines(result) -> list[str]:
 def _intrinsics_lines(result) -> list[str]:
     """The intrinsics the board poses were computed with; those estimated with the camera
     (``--refine-intrinsics``): estimate ± 1 sigma, and the start."""
-    return _intrinsics_used_lines(result.intrinsics_used) + _refined_intrinsics_lines(result.intrinsics)
+    return _intrinsics_used_lines(result) + _refined_intrinsics_lines(result.intrinsics)
 
 
-def _intrinsics_used_lines(used: dict | None) -> list[str]:
+def _intrinsics_used_lines(result) -> list[str]:
+    """Which intrinsics, and how far their focal length's error would move the camera (not in its ±)."""
+    used = result.intrinsics_used
     if used is None:
         return []
     where = "calibrated from the images" if used["calibrated_from_images"] else used["file"]
-    return ["", f"Intrinsics: {where}: {used['description']}"]
+    lines = ["", f"Intrinsics: {where}: {used['description']}"]
+    focal = [t for t in result.diagnostics.scale_tests if t["of"] == "focal length"]
+    if focal and result.intrinsics is None:
+        per_percent = 1e3 * float(np.linalg.norm(focal[0]["camera_shift_per_percent"][:3]))
+        text = (f"  a focal length 1 % off would move the camera {per_percent:.1f} mm (mostly along its line of "
+                "sight); the camera's ± does not include the intrinsics' uncertainty")
+        fx_std = used.get("fx_std_px")
+        if fx_std:
+            percent = 100.0 * fx_std / float(result.images.intrinsics.K[0, 0])
+            text += f": the file's fx ± {fx_std:.2f} px ({percent:.2f} %) is {percent * per_percent:.2f} mm"
+        lines.append(text)
+    return lines
 
 
 def _refined_intrinsics_lines(refined) -> list[str]:

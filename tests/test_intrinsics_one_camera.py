@@ -114,3 +114,17 @@ def test_two_intrinsics_files_in_the_folder_exit_2_naming_both(runs, tmp_path, c
     assert "camera.xml and camera_info.yaml" in message and "--camera" in message and "Traceback" not in message
     assert not out.exists()
     assert main(["handeye", str(copy), *BOARD_FLAGS, "--camera", str(copy / "camera_info.yaml")]) == 0
+
+
+def test_refining_intrinsics_with_a_prior_from_the_same_images_is_warned(runs, tmp_path):
+    """camtip intrinsics records the digests of its images; --refine-intrinsics with camera_opencv.yaml's
+    parameter_std as a prior on those same images counts their corners twice (mutant: no digest written)."""
+    folder, calibration, _ = runs
+    codes = {}
+    for name in ("camera_opencv.yaml", "camera_info.yaml"):
+        out = tmp_path / f"{name}.json"
+        assert main(["handeye", str(folder), *BOARD_FLAGS, "--camera", str(calibration / name),
+                     "--refine-intrinsics", "--json", str(out)]) == 0
+        codes[name] = json.loads(out.read_text())["warning_codes"]
+    assert "intrinsics_same_images" in codes["camera_opencv.yaml"]
+    assert "intrinsics_same_images" not in codes["camera_info.yaml"]  # a start only: no prior, nothing counted twice

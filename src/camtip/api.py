@@ -467,8 +467,27 @@ def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> Cali
 
         std = read_parameter_std(camera.source, 4 + camera.distortion.size)
         covariance = None if std is None else np.diag(std**2)
-    return calibrate_hand_eye_with_intrinsics(measurements, setup, corners, camera.K, camera.distortion, pixel_sigma,
-                                              intrinsics_covariance=covariance, source=camera.source or str(folder))
+    result = calibrate_hand_eye_with_intrinsics(measurements, setup, corners, camera.K, camera.distortion,
+                                                pixel_sigma, intrinsics_covariance=covariance,
+                                                source=camera.source or str(folder))
+    if covariance is not None:
+        _warn_same_images(result, camera.source, [view.image_file for view in views])
+    return result
+
+
+def _warn_same_images(result: CalibrationResult, intrinsics_path: str, images: list[str]) -> None:
+    """``intrinsics_same_images``: the prior of --refine-intrinsics was calibrated from some of these images."""
+    from .io.camera_model import image_digest, read_image_digests
+
+    calibrated = read_image_digests(intrinsics_path)
+    shared = [Path(path).name for path in images if image_digest(path) in calibrated]
+    if shared:
+        listed = ", ".join(shared[:5]) + (", ..." if len(shared) > 5 else "")
+        result.add_warning("intrinsics_same_images", (
+            f"{intrinsics_path} was calibrated from {len(shared)} of these {len(images)} images ({listed}): "
+            "--refine-intrinsics takes its parameter_std as a prior, so their corners count twice and the ± of the "
+            "intrinsics and the camera is optimistic — refine from its camera_info.yaml (no prior), or calibrate the "
+            "intrinsics from other images"))
 
 
 def check_refined_intrinsics_output(out: str | Path) -> None:
@@ -1185,21 +1204,22 @@ def write_intrinsics(result: IntrinsicsResult, out: str | Path) -> list[Path]:
     out = prepare_output_folder(out, "the --out folder")
     paths = [out / name for name in INTRINSICS_FILES]
     _write_ros_and_opencv(paths[0], paths[2], result.camera, result.fit.pixel_sigma, result.fit.rms_px,
-                          result.fit.std)
+                          result.fit.std, [Path(view.name) for view in result.fit.used])
     write_visp_camera_xml(paths[1], result.visp_with, without_distortion=result.visp_without)
     result.files += paths
     return paths
 
 
 def _write_ros_and_opencv(ros_path: Path, opencv_path: Path, camera, pixel_sigma: float, rms_px: float,
-                          std: np.ndarray) -> None:
+                          std: np.ndarray, images: list[Path] = ()) -> None:
     """``camera_info.yaml`` and ``camera_opencv.yaml`` (with ``parameter_std``, ``pixel_sigma_px``,
-    ``reprojection_rms_px``) of calibrated intrinsics."""
-    from .io.camera_model import write_opencv_yaml, write_ros_camera_info
+    ``reprojection_rms_px`` and the digests of the ``images`` fitted) of calibrated intrinsics."""
+    from .io.camera_model import IMAGE_DIGESTS_KEY, image_digest, write_opencv_yaml, write_ros_camera_info
 
     write_ros_camera_info(ros_path, camera)
     write_opencv_yaml(opencv_path, camera, scalars={"pixel_sigma_px": pixel_sigma, "reprojection_rms_px": rms_px},
-                      matrices={"parameter_std": np.asarray(std).reshape(1, -1)})
+                      matrices={"parameter_std": np.asarray(std).reshape(1, -1)},
+                      strings={IMAGE_DIGESTS_KEY: [image_digest(path) for path in images]} if images else None)
 
 
 def check_intrinsics_outputs(out: str | Path, report: str | Path | None = None, json_path=None) -> None:

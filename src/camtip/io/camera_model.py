@@ -568,13 +568,14 @@ def _opencv_matrix(key: str, values: np.ndarray) -> list[str]:
 
 
 def write_opencv_yaml(path: str | Path, intrinsics: CameraIntrinsics, *, scalars: dict | None = None,
-                      matrices: dict | None = None) -> None:
+                      matrices: dict | None = None, strings: dict | None = None) -> None:
     """Write intrinsics as ``cv2.FileStorage`` reads them (YAML with its ``%YAML:1.0`` header), atomically.
 
     ``image_width``, ``image_height`` (when known), ``camera_matrix`` and
     ``distortion_coefficients`` (a 1 x k ``opencv-matrix``, OpenCV's order), then the
-    extra ``scalars`` (name -> number) and ``matrices`` (name -> array, written as
-    ``opencv-matrix`` rows x cols; a vector as one row).
+    extra ``scalars`` (name -> number), ``matrices`` (name -> array, written as
+    ``opencv-matrix`` rows x cols; a vector as one row) and ``strings`` (name -> list of
+    plain ASCII words, a YAML sequence).
     """
     lines = ["%YAML:1.0", "---"]
     if intrinsics.width and intrinsics.height:
@@ -585,7 +586,29 @@ def write_opencv_yaml(path: str | Path, intrinsics: CameraIntrinsics, *, scalars
         lines.append(f"{key}: {float(value)!r}")
     for key, value in (matrices or {}).items():
         lines += _opencv_matrix(key, value)
+    for key, words in (strings or {}).items():
+        lines.append(f"{key}: [" + ", ".join(f'"{word}"' for word in words) + "]")
     atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+IMAGE_DIGESTS_KEY = "calibration_image_digests"
+"""``camtip intrinsics``' OpenCV YAML: the digests (:func:`image_digest`) of the images it was fitted to."""
+
+
+def image_digest(path: str | Path) -> str:
+    """The first 16 hex digits of the SHA-256 of a file's bytes (to recognise an image whatever its name)."""
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+def read_image_digests(path: str | Path) -> set[str]:
+    """The digests of the images an intrinsics file was calibrated from (empty when it does not say)."""
+    text = read_text(path, CameraModelError)
+    if text.lstrip().startswith("<"):
+        return set()
+    words = _parse_yaml(text, str(path)).get(IMAGE_DIGESTS_KEY) or []
+    return {str(word) for word in words} if isinstance(words, list) else set()
 
 
 def _xml_text(text: str) -> str:

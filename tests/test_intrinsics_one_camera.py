@@ -120,10 +120,15 @@ def test_refining_intrinsics_with_a_prior_from_the_same_images_is_warned(runs, t
     """camtip intrinsics records the digests of its images; --refine-intrinsics with camera_opencv.yaml's
     parameter_std as a prior on those same images counts their corners twice (mutant: no digest written)."""
     folder, calibration, _ = runs
+    few = tmp_path / "few"  # 5 of the images: the joint fit of every corner is quicker
+    few.mkdir()
+    for k in range(5):
+        for name in (f"image-{k}.png", f"pose_fPe_{k}.yaml"):
+            shutil.copy(folder / name, few / name)
     codes = {}
     for name in ("camera_opencv.yaml", "camera_info.yaml"):
         out = tmp_path / f"{name}.json"
-        assert main(["handeye", str(folder), *BOARD_FLAGS, "--camera", str(calibration / name),
+        assert main(["handeye", str(few), *BOARD_FLAGS, "--camera", str(calibration / name),
                      "--refine-intrinsics", "--json", str(out)]) == 0
         codes[name] = json.loads(out.read_text())["warning_codes"]
     assert "intrinsics_same_images" in codes["camera_opencv.yaml"]

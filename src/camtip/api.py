@@ -321,9 +321,9 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     board : camtip.vision.boards.BoardSpec, optional
         The calibration board in the images (:func:`camtip.vision.boards.make_board`).
     camera_path : path, optional
-        The intrinsics (ViSP camera XML, ROS camera_info YAML, OpenCV YAML); default
-        ``folder/camera.xml``, else ``folder/camera_info.yaml``, else calibrated from the
-        folder's own images (:func:`intrinsics`; a warning says so; at least
+        The intrinsics (ViSP camera XML, ROS camera_info YAML, OpenCV YAML); default the one of
+        ``folder/camera.xml``, ``camera_info.yaml``, ``camera_opencv.yaml`` the folder holds (two
+        or more: an InputError naming them), else calibrated from the folder's own images (:func:`intrinsics`; a warning says so; at least
         :data:`MIN_SELF_CALIBRATION_VIEWS` images with the board and features in
         :data:`MIN_COVERAGE_CELLS` cells of the image, else an InputError saying which is missing).
     configuration : str

@@ -166,8 +166,9 @@ def _add_handeye(subparsers) -> None:
                                        "pose_cPo files are then ignored)")
     _add_board_flags(images)
     images.add_argument("--camera", dest="camera_path", metavar="FILE",
-                        help="intrinsics: ViSP camera XML, ROS camera_info YAML or OpenCV YAML (default "
-                             "FOLDER/camera.xml, else FOLDER/camera_info.yaml, else calibrated from the images)")
+                        help="intrinsics: ViSP camera XML, ROS camera_info YAML or OpenCV YAML (default: the one "
+                             "of FOLDER/camera.xml, camera_info.yaml, camera_opencv.yaml there is, two or more "
+                             "refused; else calibrated from the images)")
     images.add_argument("--refine-intrinsics", action="store_true",
                         help="estimate the intrinsics (fx fy cx cy and the distortion of those given or calibrated "
                              "first) jointly with the hand-eye from every image's corners")

@@ -97,9 +97,16 @@ def test_the_command_writes_three_files_that_read_back(folder, tmp_path, capsys)
     storage = cv2.FileStorage(str(out / "camera_opencv.yaml"), cv2.FILE_STORAGE_READ)
     np.testing.assert_array_equal(storage.getNode("camera_matrix").mat(), K)
     np.testing.assert_allclose(storage.getNode("parameter_std").mat().ravel(), std)
-    without, with_k1 = read_intrinsics(out / "camera.xml"), read_intrinsics(out / "camera.xml", visp_model=VISP_WITH)
+    # issue 27: camera.xml's model with distortion is read by default (the closer camera), the other when asked
+    without = read_intrinsics(out / "camera.xml", visp_model="perspectiveProjWithoutDistortion")
+    with_k1 = read_intrinsics(out / "camera.xml")
+    assert with_k1.model == f"ViSP {VISP_WITH}"
     assert not without.has_distortion and with_k1.distortion[0] != 0 and not np.any(with_k1.distortion[1:])
     assert abs(with_k1.K[0, 0] - K[0, 0]) < 5.0  # ViSP's simpler model, fitted to the same images
+    models = result["visp_models"]  # each model's own fit and how well it reproduces the images
+    assert models[VISP_WITH]["px"] == with_k1.K[0, 0] and models[VISP_WITH]["kud"] == with_k1.distortion[0]
+    assert 0 < models[VISP_WITH]["reprojection_rms_px"] < 2 * result["reprojection_rms_px"] + 0.05
+    assert models["perspectiveProjWithoutDistortion"]["reprojection_rms_px"] > models[VISP_WITH]["reprojection_rms_px"]
     assert result["coverage"]["cells"] >= 12 and all(image["used"] for image in result["images"])
     assert (report / "coverage.png").stat().st_size > 0
     _assert_documented(result)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -1135,6 +1135,8 @@ class IntrinsicsResult:
     images: object
     warnings: list
     files: list
+    visp_rms_px: dict = field(default_factory=dict)
+    """The reprojection RMS (px) of each ViSP model's own fit, by ViSP's model type."""
 
 
 def intrinsics(folder: str | Path, board, *, rational: bool = False) -> IntrinsicsResult:
@@ -1178,8 +1180,9 @@ def intrinsics(folder: str | Path, board, *, rational: bool = False) -> Intrinsi
     camera, visp_with, visp_without = (
         CameraIntrinsics(f.K, f.distortion, width, height, str(folder), f"camtip intrinsics {model}")
         for f, model in ((fit, fit.model), (simpler[0], "k1"), (simpler[1], "no distortion")))
+    rms = {"perspectiveProjWithDistortion": simpler[0].rms_px, "perspectiveProjWithoutDistortion": simpler[1].rms_px}
     return IntrinsicsResult(str(folder), board, fit, camera, visp_with, visp_without, images,
-                            images.warnings + _intrinsics_warnings(fit), [])
+                            images.warnings + _intrinsics_warnings(fit), [], rms)
 
 
 def _intrinsics_warnings(fit) -> list[str]:
@@ -1232,6 +1235,19 @@ def check_intrinsics_outputs(out: str | Path, report: str | Path | None = None, 
     check_output_files(json_path)
 
 
+def _visp_models(result: IntrinsicsResult) -> dict:
+    """``visp_models``: each model of ``camera.xml``, fitted to the images on its own, with its reprojection RMS."""
+    models = {}
+    for kind, camera in (("perspectiveProjWithDistortion", result.visp_with),
+                         ("perspectiveProjWithoutDistortion", result.visp_without)):
+        K = camera.K
+        models[kind] = {"px": float(K[0, 0]), "py": float(K[1, 1]), "u0": float(K[0, 2]), "v0": float(K[1, 2]),
+                        "reprojection_rms_px": result.visp_rms_px.get(kind)}
+        if camera.has_distortion:
+            models[kind]["kud"] = float(camera.distortion[0])
+    return models
+
+
 def intrinsics_to_dict(result: IntrinsicsResult) -> dict:
     """The ``camtip intrinsics --json`` summary (docs/formats.md)."""
     fit = result.fit
@@ -1247,6 +1263,7 @@ def intrinsics_to_dict(result: IntrinsicsResult) -> dict:
             "parameters": {n: {"value": float(v), "std": float(s)} for n, v, s in zip(fit.names, fit.values, fit.std)},
             "names": list(fit.names), "covariance": fit.covariance.tolist(),
             "pixel_sigma_px": fit.pixel_sigma, "reprojection_rms_px": fit.rms_px,
+            "visp_models": _visp_models(result),
             "coverage": {"grid": list(fit.coverage.occupied.shape[::-1]), "cells": fit.coverage.cells,
                          "occupied": fit.coverage.occupied.astype(int).tolist()},
             "images": images, "files": [str(p) for p in result.files], "warnings": list(result.warnings)}

@@ -25,12 +25,25 @@ def format_intrinsics(result) -> str:
     lines += ["  " + _value(n, v, s) for n, v, s in zip(fit.names, fit.values, fit.std)]
     lines.append(f"  feature noise {fit.pixel_sigma:.3f} px per coordinate, reprojection RMS {fit.rms_px:.3f} px; "
                  f"coverage: {fit.coverage.describe()}")
+    lines += _visp_lines(result)
     lines.append("Per image (reprojection RMS, px):")
     for view in fit.views:
         mark = "" if view.used else f"  LEFT OUT: {view.reason}"
         lines.append(f"  {Path(view.name).name:<24} {view.rms_px:7.3f}  ({view.features} features){mark}")
     lines += [f"warning: {w}" for w in result.warnings]
     return "\n".join(lines)
+
+
+def _visp_lines(result) -> list[str]:
+    """camera.xml's two models, each fitted to the same images, and how well each reproduces them."""
+    lines = ["camera.xml (ViSP), each model fitted to the images on its own:"]
+    for kind, camera in (("perspectiveProjWithDistortion", result.visp_with),
+                         ("perspectiveProjWithoutDistortion", result.visp_without)):
+        kud = f", kud {camera.distortion[0]:+.5f}" if camera.has_distortion else ""
+        rms = result.visp_rms_px.get(kind)
+        lines.append(f"  {kind:<33} fx {camera.K[0, 0]:.2f} fy {camera.K[1, 1]:.2f}{kud}, reprojection RMS "
+                     + ("?" if rms is None else f"{rms:.3f} px"))
+    return lines
 
 
 def coverage_figure(fit, path: str | Path) -> Path:

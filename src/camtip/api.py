@@ -520,7 +520,8 @@ def write_refined_intrinsics(result: CalibrationResult, out: str | Path) -> list
                               "camtip handeye --refine-intrinsics")
     out = prepare_output_folder(out, "the --out-intrinsics folder")
     paths = [out / INTRINSICS_FILES[0], out / INTRINSICS_FILES[2]]
-    _write_ros_and_opencv(paths[0], paths[1], camera, refined.pixel_sigma, refined.rms_px, refined.std)
+    fitted = [Path(view.image_file) for view in images.views] if images is not None else []
+    _write_ros_and_opencv(paths[0], paths[1], camera, refined.pixel_sigma, refined.rms_px, refined.std, fitted)
     if not np.any(refined.distortion[1:] != 0.0):
         paths.append(out / INTRINSICS_FILES[1])
         write_visp_camera_xml(paths[-1], camera)

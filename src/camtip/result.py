@@ -27,7 +27,9 @@ class CalibrationWarning(str):
     ``input`` (the readers), ``setup``, ``gross_errors``, ``outlier_share``,
     ``few_measurements``, ``iteration_cap``, ``noise_estimated``, ``noise_model``,
     ``camera_shift``, ``tooltip_disagreement``, ``tooltip_spread``, ``unobservable``,
-    ``camera_uncertain``, ``start_far``, ``images``, ``camera_frame``.
+    ``camera_uncertain``, ``start_far``, ``images``, ``camera_frame``, ``board_scale`` (the robot's motion
+    and the board poses disagree on their scale: not determined), ``intrinsics_same_images``
+    (``--refine-intrinsics`` with a prior calibrated from the same images).
     """
 
     code: str

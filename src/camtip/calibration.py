@@ -218,11 +218,6 @@ def _too_many_outliers(robust: RobustFit) -> bool:
     return int((~robust.inliers).sum()) > MAX_OUTLIER_SHARE * len(robust.inliers)
 
 
-def _tested_measurements(robust: RobustFit) -> np.ndarray:
-    """The measurements a test of the fit is made on: the inliers, or all when the gating rejected most of them."""
-    return np.arange(len(robust.inliers)) if _too_many_outliers(robust) else np.flatnonzero(robust.inliers)
-
-
 def _whole_fit(noise: NoiseEstimate, estimated: list[str]) -> FitTest:
     """The chi-square of the used residuals; with the noise estimated, the estimated scale against its start.
 
@@ -251,7 +246,7 @@ def _mismatch_warning(test: FitTest, noise: NoiseEstimate, priors: list[Prior], 
     if test.passed:
         return []
     robust = noise.robust
-    kept = _tested_measurements(robust)
+    kept = np.arange(len(robust.inliers)) if _too_many_outliers(robust) else np.flatnonzero(robust.inliers)
     weights = np.linalg.inv(robust.covariances[kept])
     best = None
     candidates = [] if extend is None else [(key, extend(free + (key,))) for key in SETUP_POINTS if key not in free]
@@ -693,7 +688,8 @@ def _scale_checks(noise: NoiseEstimate, priors: list[Prior], estimated: list[str
     from .estimation.board_scale import check_board_scales, scale_failure
 
     robust = noise.robust
-    kept = _tested_measurements(robust)
+    # the few measurements a gating that rejected most of them kept say little: then all are tested (as _whole_fit)
+    kept = np.arange(len(robust.inliers)) if _too_many_outliers(robust) else np.flatnonzero(robust.inliers)
 
     def refit(model, values):  # the noise estimated again, from the fit's, with the scale free
         return robust_solve_estimating_noise(model, estimated, values, priors, alpha=alpha,

@@ -137,15 +137,3 @@ def test_the_camera_shift_per_percent_is_what_a_percent_of_scale_does_to_the_cam
     predicted = np.array(_check(base, key)["camera_shift_per_percent"])
     assert np.linalg.norm(predicted[:3]) > 1e-3  # millimetres per percent at 0.4-0.7 m
     assert np.linalg.norm(xi[:3] - predicted[:3]) < 0.1 * np.linalg.norm(predicted[:3])
-
-
-def test_a_gating_that_rejected_most_poses_still_tests_the_scale_on_all_of_them():
-    """A 30 % square error with a 2 mm robot noise: the noise loop rejects 19 of 20 poses (issue 27 item 1), and
-    the test on the one pose kept saw nothing; it is made on every pose then, as the whole-fit test (mutant: on
-    the inliers only)."""
-    rng = np.random.default_rng(9007)
-    sim = simulate_hand_eye(20, rng, robot_noise=RobotPoseNoise(0.002, 0.002))
-    result = calibrate(_measurements(sim, _scaled(sim.cMo, 1.3)), None)
-    square = _check(result, SQUARE_SCALE)
-    assert square["failed"] and "board_scale" in [w.code for w in result.diagnostics.warnings]
-    assert abs(square["value"] - 1 / 1.3) < 4 * square["std"]

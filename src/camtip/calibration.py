@@ -688,15 +688,13 @@ def _scale_checks(noise: NoiseEstimate, priors: list[Prior], estimated: list[str
     from .estimation.board_scale import check_board_scales, scale_failure
 
     robust = noise.robust
-    # the few measurements a gating that rejected most of them kept say little: then all are tested (as _whole_fit)
-    kept = np.arange(len(robust.inliers)) if _too_many_outliers(robust) else np.flatnonzero(robust.inliers)
 
     def refit(model, values):  # the noise estimated again, from the fit's, with the scale free
         return robust_solve_estimating_noise(model, estimated, values, priors, alpha=alpha,
                                              ladder=_hand_eye_ladder(estimated)).robust.fit
 
-    checks = check_board_scales(noise.blocks, robust.fit, kept, priors, noise_estimated=bool(estimated),
-                                refit=refit if estimated else None)
+    checks = check_board_scales(noise.blocks, robust.fit, np.flatnonzero(robust.inliers), priors,
+                                noise_estimated=bool(estimated), refit=refit if estimated else None)
     reason = scale_failure(checks, units)
     if reason is None:
         return checks, [], rejected

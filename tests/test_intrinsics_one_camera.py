@@ -89,6 +89,8 @@ def test_the_result_names_the_intrinsics_used(runs):
     assert used["camera.xml"]["model"] == "ViSP perspectiveProjWithDistortion"
     assert "plumb_bob" in used["camera_info.yaml"]["model"] and not used["camera_info.yaml"]["calibrated_from_images"]
     assert used[None]["calibrated_from_images"] and used[None]["file"] is None
+    assert used[None]["fx_std_px"] > 0 and used["camera_opencv.yaml"]["fx_std_px"] > 0
+    assert used["camera_info.yaml"]["fx_std_px"] is None  # ROS camera_info states no ±
 
 
 def test_the_summary_names_the_intrinsics_used(runs, capsys):
@@ -98,7 +100,7 @@ def test_the_summary_names_the_intrinsics_used(runs, capsys):
     assert main(["handeye", str(folder), *BOARD_FLAGS]) == 0
     printed = capsys.readouterr().out
     assert "Intrinsics: calibrated from the images: " in printed
-    assert "a focal length 1 % off would move the camera" in printed
+    assert "a focal length 1 % off would move the camera" in printed and "their calibration's fx ± " in printed
 
 
 def test_two_intrinsics_files_in_the_folder_exit_2_naming_both(runs, tmp_path, capsys):

@@ -399,27 +399,27 @@ def _handeye_measurements(folder, board, camera_path, refine: bool = False):
                             list(data.warnings), bMe=data.bMe, numbers=list(data.indices)), None, data.tally, None
     from .io.image_folder import read_image_folder
 
-    warnings, calibrated = [], camera_path is None and not _has_intrinsics_file(folder)
+    warnings, calibrated, fx_std = [], camera_path is None and not _has_intrinsics_file(folder), None
     if calibrated:
-        camera_path, warnings = _self_calibrated_intrinsics(folder, board, refine)
+        camera_path, warnings, fx_std = _self_calibrated_intrinsics(folder, board, refine)
     images = read_image_folder(folder, board, intrinsics=camera_path)
     views = images.views
     return Measurements(None, images.cMo, [(v.image_file, v.index) for v in views], warnings + list(images.warnings),
                         bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices,
                         board_units=_board_units(board, images.intrinsics)), images, images.tally, \
-        _intrinsics_used(images.intrinsics, calibrated)
+        _intrinsics_used(images.intrinsics, calibrated, fx_std)
 
 
-def _intrinsics_used(camera, calibrated: bool) -> dict:
+def _intrinsics_used(camera, calibrated: bool, fx_std: float | None = None) -> dict:
     """``intrinsics_used`` of the result: the file and its model, or calibrated from the images; ``fx_std_px``
-    when the file states it (``camtip intrinsics``' OpenCV YAML), else None."""
+    that calibration's, or the file's when it states one (``camtip intrinsics``' OpenCV YAML), else None."""
     from .io.camera_model import read_parameter_std
 
-    std = None if calibrated or camera.source is None else read_parameter_std(camera.source,
-                                                                               4 + camera.distortion.size)
+    if not calibrated and camera.source is not None:
+        std = read_parameter_std(camera.source, 4 + camera.distortion.size)
+        fx_std = None if std is None else float(std[0])
     return {"file": None if calibrated else camera.source, "model": camera.model,
-            "calibrated_from_images": calibrated, "description": camera.describe(),
-            "fx_std_px": None if std is None else float(std[0])}
+            "calibrated_from_images": calibrated, "description": camera.describe(), "fx_std_px": fx_std}
 
 
 def _board_units(board, intrinsics):
@@ -1293,7 +1293,8 @@ def intrinsics_text(result: IntrinsicsResult) -> str:
 
 
 def _self_calibrated_intrinsics(folder, board, refine: bool = False):
-    """The intrinsics of a hand-eye image folder without an intrinsics file, from its own images, and a warning.
+    """The intrinsics of a hand-eye image folder without an intrinsics file, from its own images, a warning,
+    and the 1 sigma of their ``fx`` (px).
 
     Raises
     ------
@@ -1304,7 +1305,7 @@ def _self_calibrated_intrinsics(folder, board, refine: bool = False):
     from .io.calibration_images import CalibrationImagesError
 
     if not Path(folder).is_dir():
-        return None, []  # read_image_folder says so
+        return None, [], None  # read_image_folder says so
     result = intrinsics(folder, board)
     fit = result.fit
     missing = []
@@ -1320,13 +1321,14 @@ def _self_calibrated_intrinsics(folder, board, refine: bool = False):
                                               f"features cover {MIN_COVERAGE_CELLS} of the 16 cells of the image",
                                      found="; ".join(missing))
     std = dict(zip(fit.names, fit.std))
-    warning = (f"no intrinsics file in {folder} (camera.xml, camera_info.yaml) nor --camera: the intrinsics were "
+    warning = (f"no intrinsics file in {folder} (camera.xml, camera_info.yaml, camera_opencv.yaml) nor --camera: "
+               "the intrinsics were "
                f"calibrated from the same {len(fit.used)} images first ({result.camera.describe()}; ± fx "
                f"{std['fx']:.2f}, fy {std['fy']:.2f}, cx {std['cx']:.2f}, cy {std['cy']:.2f} px), "
                + ("the start of --refine-intrinsics" if refine else
                   "and the board poses' covariances do not include their uncertainty; camtip intrinsics writes them "
                   "to a file"))
-    return result.camera, [warning] + _intrinsics_warnings(fit)
+    return result.camera, [warning] + _intrinsics_warnings(fit), float(std["fx"])
 
 
 if TYPE_CHECKING:  # imported inside extract(): `camtip solve` does not pay for rosbags

@@ -136,7 +136,8 @@ def _intrinsics_used_lines(result) -> list[str]:
         fx_std = used.get("fx_std_px")
         if fx_std:
             percent = 100.0 * fx_std / float(result.images.intrinsics.K[0, 0])
-            text += f": the file's fx ± {fx_std:.2f} px ({percent:.2f} %) is {percent * per_percent:.2f} mm"
+            whose = "their calibration's" if used["calibrated_from_images"] else "the file's"
+            text += f": {whose} fx ± {fx_std:.2f} px ({percent:.2f} %) is {percent * per_percent:.2f} mm"
         lines.append(text)
     return lines
 

@@ -151,7 +151,7 @@ def test_every_plus_minus_of_the_summaries_has_one_form(pose_files, tmp_path):
     from types import SimpleNamespace
 
     from camtip.api import handeye, simulate_to_directory, solve, summary_text
-    from camtip.report.summary import _intrinsics_lines
+    from camtip.report.summary import _refined_intrinsics_lines
 
     folder, setup = pose_files
     assert _every_plus_minus_has_the_one_form(summary_text(handeye(folder, configuration="eye_to_hand"))) >= 12
@@ -160,6 +160,6 @@ def test_every_plus_minus_of_the_summaries_has_one_form(pose_files, tmp_path):
     refined = SimpleNamespace(prior=None, source="camera.xml", pixel_sigma=0.2, rms_px=1.9,
                               names=["fx", "fy", "cx", "cy", "k1"], value=[598.1234, 597.9, 320.1, 243.2, -0.01234],
                               std=[0.1, 0.12, 0.3, 0.25, 8.7e-05], start=[606.6, 605.5, 320.6, 243.5, 0.0])
-    lines = "\n".join(_intrinsics_lines(SimpleNamespace(intrinsics=refined)))
+    lines = "\n".join(_refined_intrinsics_lines(refined))
     assert _every_plus_minus_has_the_one_form(lines) == 5
     assert "fx    598.12 ± 0.10 px" in lines and "k1 -0.01234 ± 0.00009" in lines

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -322,9 +322,9 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     board : camtip.vision.boards.BoardSpec, optional
         The calibration board in the images (:func:`camtip.vision.boards.make_board`).
     camera_path : path, optional
-        The intrinsics (ViSP camera XML, ROS camera_info YAML, OpenCV YAML); default
-        ``folder/camera.xml``, else ``folder/camera_info.yaml``, else calibrated from the
-        folder's own images (:func:`intrinsics`; a warning says so; at least
+        The intrinsics (ViSP camera XML, ROS camera_info YAML, OpenCV YAML); default the one of
+        ``folder/camera.xml``, ``camera_info.yaml``, ``camera_opencv.yaml`` the folder holds (two
+        or more: an InputError naming them), else calibrated from the folder's own images (:func:`intrinsics`; a warning says so; at least
         :data:`MIN_SELF_CALIBRATION_VIEWS` images with the board and features in
         :data:`MIN_COVERAGE_CELLS` cells of the image, else an InputError saying which is missing).
     configuration : str
@@ -359,7 +359,8 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
     if refine_intrinsics:
         _check_refinable(board, configuration)
     setup = load_handeye_setup(setup_path, configuration)
-    measurements, images, tally = _handeye_measurements(folder, board, camera_path, refine_intrinsics)
+    measurements, images, tally, intrinsics_used = _handeye_measurements(folder, board, camera_path,
+                                                                         refine_intrinsics)
     if len(measurements) < MIN_POSES:
         raise HandEyeFileError("too few usable poses", path=str(folder),
                                expected=f"at least {MIN_POSES} pose pairs (robot pose and board pose)",
@@ -368,7 +369,7 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
         result = _refined_hand_eye(measurements, setup, images, folder)
     else:
         result = calibrate(measurements, setup, configuration=configuration)
-    result.images = images
+    result.images, result.intrinsics_used = images, intrinsics_used
     if setup is not None and setup.robot is not None and result.determined:
         _warn_camera_frame(result, robot_outputs(result))  # the summary and the JSON print it
     return result
@@ -389,24 +390,46 @@ def _warn_camera_frame(result: CalibrationResult, outputs) -> None:
 
 
 def _handeye_measurements(folder, board, camera_path, refine: bool = False):
-    """The pose pairs of a hand-eye folder as measurements (no offsets), the image folder if any, and a
-    function that says what the folder held (for a message)."""
+    """The pose pairs of a hand-eye folder as measurements (no offsets), the image folder if any, a
+    function that says what the folder held (for a message), and the intrinsics used (None without images)."""
     if board is None:
         from .io.visp_yaml import read_handeye_folder
 
         data = read_handeye_folder(folder)
         return Measurements(None, data.cMo, [(f, k) for f, k in zip(data.camera_files, data.indices)],
-                            list(data.warnings), bMe=data.bMe, numbers=list(data.indices)), None, data.tally
+                            list(data.warnings), bMe=data.bMe, numbers=list(data.indices)), None, data.tally, None
     from .io.image_folder import read_image_folder
 
-    warnings = []
-    if camera_path is None and not _has_intrinsics_file(folder):
-        camera_path, warnings = _self_calibrated_intrinsics(folder, board, refine)
+    warnings, calibrated, fx_std = [], camera_path is None and not _has_intrinsics_file(folder), None
+    if calibrated:
+        camera_path, warnings, fx_std = _self_calibrated_intrinsics(folder, board, refine)
     images = read_image_folder(folder, board, intrinsics=camera_path)
     views = images.views
     return Measurements(None, images.cMo, [(v.image_file, v.index) for v in views], warnings + list(images.warnings),
-                        bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices), images, \
-        images.tally
+                        bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices,
+                        board_units=_board_units(board, images.intrinsics)), images, images.tally, \
+        _intrinsics_used(images.intrinsics, calibrated, fx_std)
+
+
+def _intrinsics_used(camera, calibrated: bool, fx_std: float | None = None) -> dict:
+    """``intrinsics_used`` of the result: the file and its model, or calibrated from the images; ``fx_std_px``
+    that calibration's, or the file's when it states one (``camtip intrinsics``' OpenCV YAML), else None."""
+    from .io.camera_model import read_parameter_std
+
+    if not calibrated and camera.source is not None:
+        std = read_parameter_std(camera.source, 4 + camera.distortion.size)
+        fx_std = None if std is None else float(std[0])
+    return {"file": None if calibrated else camera.source, "model": camera.model,
+            "calibrated_from_images": calibrated, "description": camera.describe(), "fx_std_px": fx_std}
+
+
+def _board_units(board, intrinsics):
+    """The square size and focal length the board poses were computed with (to name a failed scale test)."""
+    from .estimation.board_scale import BoardUnits
+
+    names = {"chessboard": "square", "charuco": "square", "circles": "circle spacing", "aprilgrid": "tag"}
+    return BoardUnits(board.square_m, float(intrinsics.K[0, 0]) if intrinsics is not None else None,
+                      names.get(board.kind, "marker"))
 
 
 def _check_refinable(board, configuration: str) -> None:
@@ -445,8 +468,27 @@ def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> Cali
 
         std = read_parameter_std(camera.source, 4 + camera.distortion.size)
         covariance = None if std is None else np.diag(std**2)
-    return calibrate_hand_eye_with_intrinsics(measurements, setup, corners, camera.K, camera.distortion, pixel_sigma,
-                                              intrinsics_covariance=covariance, source=camera.source or str(folder))
+    result = calibrate_hand_eye_with_intrinsics(measurements, setup, corners, camera.K, camera.distortion,
+                                                pixel_sigma, intrinsics_covariance=covariance,
+                                                source=camera.source or str(folder))
+    if covariance is not None:
+        _warn_same_images(result, camera.source, [view.image_file for view in views])
+    return result
+
+
+def _warn_same_images(result: CalibrationResult, intrinsics_path: str, images: list[str]) -> None:
+    """``intrinsics_same_images``: the prior of --refine-intrinsics was calibrated from some of these images."""
+    from .io.camera_model import image_digest, read_image_digests
+
+    calibrated = read_image_digests(intrinsics_path)
+    shared = [Path(path).name for path in images if image_digest(path) in calibrated]
+    if shared:
+        listed = ", ".join(shared[:5]) + (", ..." if len(shared) > 5 else "")
+        result.add_warning("intrinsics_same_images", (
+            f"{intrinsics_path} was calibrated from {len(shared)} of these {len(images)} images ({listed}): "
+            "--refine-intrinsics takes its parameter_std as a prior, so their corners count twice and the ± of the "
+            "intrinsics and the camera is optimistic — refine from its camera_info.yaml (no prior), or calibrate the "
+            "intrinsics from other images"))
 
 
 def write_refined_intrinsics(result: CalibrationResult, out: str | Path) -> list[Path]:
@@ -472,7 +514,8 @@ def write_refined_intrinsics(result: CalibrationResult, out: str | Path) -> list
                               "camtip handeye --refine-intrinsics")
     out = prepare_output_folder(out, "the --out-intrinsics folder")
     paths = [out / INTRINSICS_FILES[0], out / INTRINSICS_FILES[2]]
-    _write_ros_and_opencv(paths[0], paths[1], camera, refined.pixel_sigma, refined.rms_px, refined.std)
+    fitted = [Path(view.image_file) for view in images.views] if images is not None else []
+    _write_ros_and_opencv(paths[0], paths[1], camera, refined.pixel_sigma, refined.rms_px, refined.std, fitted)
     if not np.any(refined.distortion[1:] != 0.0):
         paths.append(out / INTRINSICS_FILES[1])
         write_visp_camera_xml(paths[-1], camera)
@@ -480,13 +523,10 @@ def write_refined_intrinsics(result: CalibrationResult, out: str | Path) -> list
 
 
 def _has_intrinsics_file(folder) -> bool:
-    from .io.camera_model import CameraModelError, default_intrinsics_path
+    """True when the folder holds an intrinsics file (several: the reader refuses them, naming them)."""
+    from .io.camera_model import intrinsics_files
 
-    try:
-        default_intrinsics_path(folder)
-    except CameraModelError:
-        return False
-    return True
+    return bool(intrinsics_files(folder))
 
 
 def simulate_to_directory(out: str | Path, *, seed: int = 0, scenario=None, setup: Setup | None = None) -> SimulatedFiles:
@@ -1209,6 +1249,8 @@ class IntrinsicsResult:
     images: object
     warnings: list
     files: list
+    visp_rms_px: dict = field(default_factory=dict)
+    """The reprojection RMS (px) of each ViSP model's own fit, by ViSP's model type."""
 
 
 def intrinsics(folder: str | Path, board, *, rational: bool = False) -> IntrinsicsResult:
@@ -1252,8 +1294,9 @@ def intrinsics(folder: str | Path, board, *, rational: bool = False) -> Intrinsi
     camera, visp_with, visp_without = (
         CameraIntrinsics(f.K, f.distortion, width, height, str(folder), f"camtip intrinsics {model}")
         for f, model in ((fit, fit.model), (simpler[0], "k1"), (simpler[1], "no distortion")))
+    rms = {"perspectiveProjWithDistortion": simpler[0].rms_px, "perspectiveProjWithoutDistortion": simpler[1].rms_px}
     return IntrinsicsResult(str(folder), board, fit, camera, visp_with, visp_without, images,
-                            images.warnings + _intrinsics_warnings(fit), [])
+                            images.warnings + _intrinsics_warnings(fit), [], rms)
 
 
 def _intrinsics_warnings(fit) -> list[str]:
@@ -1278,21 +1321,35 @@ def write_intrinsics(result: IntrinsicsResult, out: str | Path) -> list[Path]:
     out = prepare_output_folder(out, "the --out folder")
     paths = [out / name for name in INTRINSICS_FILES]
     _write_ros_and_opencv(paths[0], paths[2], result.camera, result.fit.pixel_sigma, result.fit.rms_px,
-                          result.fit.std)
+                          result.fit.std, [Path(view.name) for view in result.fit.used])
     write_visp_camera_xml(paths[1], result.visp_with, without_distortion=result.visp_without)
     result.files += paths
     return paths
 
 
 def _write_ros_and_opencv(ros_path: Path, opencv_path: Path, camera, pixel_sigma: float, rms_px: float,
-                          std: np.ndarray) -> None:
+                          std: np.ndarray, images: list[Path] = ()) -> None:
     """``camera_info.yaml`` and ``camera_opencv.yaml`` (with ``parameter_std``, ``pixel_sigma_px``,
-    ``reprojection_rms_px``) of calibrated intrinsics."""
-    from .io.camera_model import write_opencv_yaml, write_ros_camera_info
+    ``reprojection_rms_px`` and the digests of the ``images`` fitted) of calibrated intrinsics."""
+    from .io.camera_model import IMAGE_DIGESTS_KEY, image_digest, write_opencv_yaml, write_ros_camera_info
 
     write_ros_camera_info(ros_path, camera)
     write_opencv_yaml(opencv_path, camera, scalars={"pixel_sigma_px": pixel_sigma, "reprojection_rms_px": rms_px},
-                      matrices={"parameter_std": np.asarray(std).reshape(1, -1)})
+                      matrices={"parameter_std": np.asarray(std).reshape(1, -1)},
+                      strings={IMAGE_DIGESTS_KEY: [image_digest(path) for path in images]} if images else None)
+
+
+def _visp_models(result: IntrinsicsResult) -> dict:
+    """``visp_models``: each model of ``camera.xml``, fitted to the images on its own, with its reprojection RMS."""
+    models = {}
+    for kind, camera in (("perspectiveProjWithDistortion", result.visp_with),
+                         ("perspectiveProjWithoutDistortion", result.visp_without)):
+        K = camera.K
+        models[kind] = {"px": float(K[0, 0]), "py": float(K[1, 1]), "u0": float(K[0, 2]), "v0": float(K[1, 2]),
+                        "reprojection_rms_px": result.visp_rms_px.get(kind)}
+        if camera.has_distortion:
+            models[kind]["kud"] = float(camera.distortion[0])
+    return models
 
 
 def intrinsics_to_dict(result: IntrinsicsResult) -> dict:
@@ -1310,6 +1367,7 @@ def intrinsics_to_dict(result: IntrinsicsResult) -> dict:
             "parameters": {n: {"value": float(v), "std": float(s)} for n, v, s in zip(fit.names, fit.values, fit.std)},
             "names": list(fit.names), "covariance": fit.covariance.tolist(),
             "pixel_sigma_px": fit.pixel_sigma, "reprojection_rms_px": fit.rms_px,
+            "visp_models": _visp_models(result),
             "coverage": {"grid": list(fit.coverage.occupied.shape[::-1]), "cells": fit.coverage.cells,
                          "occupied": fit.coverage.occupied.astype(int).tolist()},
             "images": images, "files": [str(p) for p in result.files], "warnings": list(result.warnings)}
@@ -1338,7 +1396,8 @@ def intrinsics_text(result: IntrinsicsResult) -> str:
 
 
 def _self_calibrated_intrinsics(folder, board, refine: bool = False):
-    """The intrinsics of a hand-eye image folder without an intrinsics file, from its own images, and a warning.
+    """The intrinsics of a hand-eye image folder without an intrinsics file, from its own images, a warning,
+    and the 1 sigma of their ``fx`` (px).
 
     Raises
     ------
@@ -1349,7 +1408,7 @@ def _self_calibrated_intrinsics(folder, board, refine: bool = False):
     from .io.calibration_images import CalibrationImagesError
 
     if not Path(folder).is_dir():
-        return None, []  # read_image_folder says so
+        return None, [], None  # read_image_folder says so
     result = intrinsics(folder, board)
     fit = result.fit
     missing = []
@@ -1365,13 +1424,14 @@ def _self_calibrated_intrinsics(folder, board, refine: bool = False):
                                               f"features cover {MIN_COVERAGE_CELLS} of the 16 cells of the image",
                                      found="; ".join(missing))
     std = dict(zip(fit.names, fit.std))
-    warning = (f"no intrinsics file in {folder} (camera.xml, camera_info.yaml) nor --camera: the intrinsics were "
+    warning = (f"no intrinsics file in {folder} (camera.xml, camera_info.yaml, camera_opencv.yaml) nor --camera: "
+               "the intrinsics were "
                f"calibrated from the same {len(fit.used)} images first ({result.camera.describe()}; ± fx "
                f"{std['fx']:.2f}, fy {std['fy']:.2f}, cx {std['cx']:.2f}, cy {std['cy']:.2f} px), "
                + ("the start of --refine-intrinsics" if refine else
                   "and the board poses' covariances do not include their uncertainty; camtip intrinsics writes them "
                   "to a file"))
-    return result.camera, [warning] + _intrinsics_warnings(fit)
+    return result.camera, [warning] + _intrinsics_warnings(fit), float(std["fx"])
 
 
 if TYPE_CHECKING:  # imported inside extract(): `camtip solve` does not pay for rosbags

@@ -38,6 +38,9 @@ def _add_robot_flags(parser, handeye: bool = False) -> None:
     group.add_argument("--write-urdf", metavar="OUT", help="a copy of the URDF with the camera "
                        + ("joint origin" if handeye else "and tooltip joint origins") + " calibrated (nothing else changes)")
     group.add_argument("--in-place", action="store_true", help="write the URDF over the input, keeping a .bak")
+    group.add_argument("--accept-mismatch", action="store_true",
+                       help="write the robot model even when the whole-fit test failed (a model_mismatch warning: "
+                            "the data and the setup disagree); without it nothing is written then, exit status 3")
     group.add_argument("--write-camera-yaml", metavar="OUT", help="camera: {x, y, z, roll, pitch, yaw} of the camera joint")
     if not handeye:  # hand-eye calibrates no tooltip
         group.add_argument("--write-xacro-args", metavar="OUT", help="tip_offset_x/y/z:=.. relative to the model's "
@@ -70,9 +73,21 @@ def _refuse_robot_files_without_a_model(args, result) -> None:
                          found=", ".join(map(str, asked)))
 
 
+def _robot_model_refusal(args, result) -> str | None:
+    """Why no robot-model output may be written from ``result``; None when they may."""
+    if not result.determined:
+        return "the data do not determine the answer"
+    if result.robot_model_withheld is not None and not getattr(args, "accept_mismatch", False):
+        return result.robot_model_withheld
+    return None
+
+
 def _write_robot_files(args, result) -> list:
+    """The robot-model outputs asked for, written only when :func:`_robot_model_refusal` allows them."""
     from .api import write_robot_model, write_robot_snippets
 
+    if _robot_model_refusal(args, result) is not None:
+        return []
     written = []
     if args.write_urdf or args.in_place:
         written.append(write_robot_model(result, args.write_urdf, in_place=args.in_place))
@@ -166,8 +181,9 @@ def _add_handeye(subparsers) -> None:
                                        "pose_cPo files are then ignored)")
     _add_board_flags(images)
     images.add_argument("--camera", dest="camera_path", metavar="FILE",
-                        help="intrinsics: ViSP camera XML, ROS camera_info YAML or OpenCV YAML (default "
-                             "FOLDER/camera.xml, else FOLDER/camera_info.yaml, else calibrated from the images)")
+                        help="intrinsics: ViSP camera XML, ROS camera_info YAML or OpenCV YAML (default: the one "
+                             "of FOLDER/camera.xml, camera_info.yaml, camera_opencv.yaml there is, two or more "
+                             "refused; else calibrated from the images)")
     images.add_argument("--refine-intrinsics", action="store_true",
                         help="estimate the intrinsics (fx fy cx cy and the distortion of those given or calibrated "
                              "first) jointly with the hand-eye from every image's corners")
@@ -250,7 +266,7 @@ def _run_handeye(args) -> int:
                      configuration=configuration, refine_intrinsics=args.refine_intrinsics)
     _refuse_robot_files_without_a_model(args, result)
     # before the JSON: a bad robot option leaves no result file; nothing when not determined
-    written = _write_robot_files(args, result) if result.determined and any(_robot_files(args)) else []
+    written = _write_robot_files(args, result) if any(_robot_files(args)) else []
     if args.out_intrinsics and result.determined:
         written += write_refined_intrinsics(result, args.out_intrinsics)
     if args.json_path:  # files first, as for solve
@@ -291,7 +307,8 @@ def _check_handeye_robot_files(args) -> None:
 
 
 NOT_DETERMINED_STATUS = 3
-"""``solve`` and ``handeye``: the data do not determine the answer; nothing went into the robot model."""
+"""``solve`` and ``handeye``: the data do not determine the answer, or a robot-model output was asked of a result
+with a ``model_mismatch`` warning without ``--accept-mismatch``; nothing went into the robot model."""
 
 
 def _finish(args, result, written: list) -> int:
@@ -304,11 +321,12 @@ def _finish(args, result, written: list) -> int:
     print(summary_text(result))
     for path in written:
         print(f"wrote {path}")
-    if result.determined:
-        return 0
-    refused = [path for path in _robot_files(args) if path]
+    refusal = _robot_model_refusal(args, result)
+    refused = [path for path in _robot_files(args) if path] if refusal is not None else []
     if refused:
-        print("not written (the data do not determine the answer): " + ", ".join(map(str, refused)))
+        print(f"not written ({refusal}): " + ", ".join(map(str, refused)))
+    if result.determined and not refused:
+        return 0
     return NOT_DETERMINED_STATUS
 
 
@@ -324,7 +342,7 @@ def _run_solve(args) -> int:
     if args.report:  # created before any file is written: a folder refused now leaves nothing
         prepare_report_folder(args.report)
     # before the JSON: a bad robot option leaves no result file; nothing when not determined
-    written = _write_robot_files(args, result) if result.determined else []
+    written = _write_robot_files(args, result)
     if args.json_path:  # files first: a closed pipe on stdout must not lose them
         write_result(args.json_path, result)
     return _finish(args, result, written)

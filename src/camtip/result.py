@@ -27,7 +27,9 @@ class CalibrationWarning(str):
     ``input`` (the readers), ``setup``, ``gross_errors``, ``outlier_share``,
     ``few_measurements``, ``iteration_cap``, ``noise_estimated``, ``noise_model``,
     ``camera_shift``, ``tooltip_disagreement``, ``tooltip_spread``, ``unobservable``,
-    ``camera_uncertain``, ``start_far``, ``images``, ``camera_frame``.
+    ``camera_uncertain``, ``start_far``, ``images``, ``camera_frame``, ``board_scale`` (the robot's motion
+    and the board poses disagree on their scale: not determined), ``intrinsics_same_images``
+    (``--refine-intrinsics`` with a prior calibrated from the same images).
     """
 
     code: str
@@ -233,6 +235,9 @@ class Diagnostics:
     fit_rejected : str or None
         Why the fit cannot be right (far from the nominal with the whole-fit test failing), in
         one sentence; None when it may be trusted.
+    scale_tests : list of dict
+        Hand-eye: the robot's tests of the board poses' scale
+        (:meth:`camtip.estimation.board_scale.ScaleCheck.as_dict`); empty otherwise.
     """
 
     residuals: dict[str, np.ndarray]
@@ -249,6 +254,7 @@ class Diagnostics:
     noise: dict = field(default_factory=dict)
     residual_covariances: dict[str, np.ndarray] = field(default_factory=dict)
     fit_rejected: str | None = None
+    scale_tests: list[dict] = field(default_factory=list)
 
     def __setattr__(self, name: str, value) -> None:
         if name == "warnings":  # every assignment too: no plain string can enter
@@ -330,6 +336,10 @@ class CalibrationResult:
         setup has one and the result is :attr:`determined`.
     intrinsics : IntrinsicsEstimate or None
         ``camtip handeye --board --refine-intrinsics``: the intrinsics estimated with the camera.
+    intrinsics_used : dict or None
+        ``camtip handeye --board``: the intrinsics the board poses were computed with: ``file`` (None
+        when ``calibrated_from_images``), ``model`` (which of the file's models, e.g. ``ViSP
+        perspectiveProjWithDistortion``), ``calibrated_from_images``, ``description`` (one line).
     """
 
     kind: str
@@ -346,6 +356,7 @@ class CalibrationResult:
     setup_points: list[PointEstimate] = field(default_factory=list)
     robot_outputs: object | None = None
     intrinsics: IntrinsicsEstimate | None = None
+    intrinsics_used: dict | None = None
 
     @property
     def undetermined_reasons(self) -> list[str]:
@@ -359,6 +370,24 @@ class CalibrationResult:
             reasons.append(diagnostics.fit_rejected)
         reasons += [direction.description for direction in diagnostics.unobservable]
         return reasons
+
+    @property
+    def robot_model_withheld(self) -> str | None:
+        """Why a determined result does not go into the robot model unasked, or None.
+
+        A ``model_mismatch`` warning (the whole-fit test failed: the data and the setup disagree)
+        withholds every robot-model output (``--write-urdf``, ``--in-place``, ``--write-camera-yaml``,
+        ``--write-xacro-args``, ``--write-tf-command``, ``--write-board-snippet``): they are written only
+        with ``--accept-mismatch``, the user's word that the estimate is usable as it is. A result
+        that is not :attr:`determined` writes nothing in any case.
+        """
+        if not self.determined:
+            return None
+        mismatch = [w for w in self.diagnostics.warnings if w.code == "model_mismatch"]
+        if not mismatch:
+            return None
+        return ("the data and the setup disagree (model_mismatch: the residuals do not fit the noise model); "
+                "fix the setup or the data, or pass --accept-mismatch to write the robot model anyway")
 
     @property
     def determined(self) -> bool:

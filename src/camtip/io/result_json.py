@@ -87,6 +87,7 @@ def _diagnostics(result) -> dict:
         "warnings": [str(w) for w in diagnostics.warnings],
         "warning_codes": [w.code for w in diagnostics.warnings],
         "noise": diagnostics.noise,
+        **({"scale_tests": diagnostics.scale_tests} if diagnostics.scale_tests else {}),
         **{RESIDUAL_KEYS[name]: rows.tolist() for name, rows in diagnostics.residuals.items()},
     }
 
@@ -147,6 +148,8 @@ def _sections(result) -> dict:
     if result.images is not None:
         document["images"] = [record.as_dict() for record in result.images.records]
         document["pixel_sigma_px"] = result.images.pixel_sigma
+    if result.intrinsics_used is not None:
+        document["intrinsics_used"] = result.intrinsics_used
     if result.intrinsics is not None:
         document["intrinsics"] = _intrinsics(result.intrinsics)
     if result.cross_validation is not None:
@@ -181,6 +184,7 @@ def result_to_dict(result) -> dict:
         "kind": result.kind,
         "determined": result.determined,
         "undetermined_reasons": result.undetermined_reasons,
+        "robot_model_withheld": result.robot_model_withheld,
         f"camera_in_{result.camera.parent}": _estimate(result.camera),
         **({} if shift is None else {"camera_shift_from_nominal": vars(shift)}),
         **_diagnostics(result),

@@ -639,7 +639,8 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     prior, reference = _hand_eye_prior(setup, key)
     priors = [prior] if prior else []
     start = pairs.closed_form(measurements)
-    noise = robust_solve_estimating_noise(pairs.model(measurements, start_noise), estimated, {key: start}, priors,
+    start_blocks = pairs.model(measurements, start_noise)
+    noise = robust_solve_estimating_noise(start_blocks, estimated, {key: start}, priors,
                                           alpha=alpha, ladder=_hand_eye_ladder(estimated))
     robust, model = noise.robust, noise.blocks
     _check_finite(robust)
@@ -654,6 +655,7 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
             "noise_estimated", f"no noise model given for {', '.join(estimated)}: estimated from the residuals "
                                f"({_noise_text(model.noise)}); give it in --setup for a better-founded result"
                                f"{caveat}"))
+    warnings += _rescue_warnings(noise, start_blocks)
     warnings += _fit_warnings(robust, measurements, alpha, lambda i: _pose_residual_text(robust.residuals[i]))
     test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, key)
     warnings += mismatch + _configuration_warning(measurements, start_noise, pairs)
@@ -661,7 +663,7 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
         warnings += _noise_model_warning(robust, "check the noise model of the setup, the pairing of the files "
                                                  "and that the poses are bMe (end effector in the base) and cMo")
     unobservable = unobservable_directions(fit.data_information_on(key), reference, camera, np.zeros((1, 3)))
-    hint = describe_motion(pairs.chain(measurements.bMe)[robust.inliers], pairs.motion_frame)
+    hint = describe_motion(pairs.chain(measurements.bMe), pairs.motion_frame)  # the motions given, not the kept
     for direction in unobservable:
         direction.description = describe_direction(direction, _held_by_prior(prior, pairs) + hint,
                                                    reference="prior's" if prior else "reference",
@@ -669,13 +671,32 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
     warnings += _camera_warnings(fit.covariance(key), se3.log_se3(se3.inverse(start) @ camera), bool(unobservable))
     noise_info = {"estimated": bool(estimated), "estimated_groups": estimated, **_noise_dict(model.noise),
-                  **_test_dict(test)}
+                  **_test_dict(test), "rescued_gating": _rescue_dicts(noise, start_blocks)}
     diagnostics = _diagnostics(robust, {"target_pose": robust.residuals}, unobservable, warnings, noise_info,
                                reference, rejected, key=key)
     return CalibrationResult(pairs.kind, pairs.estimate(robust, pairs.camera), diagnostics, measurements, setup,
                              target=pairs.estimate(robust, pairs.target),
                              spread=spread(pairs.chain(measurements.bMe), camera, measurements.cMo,
                                            fit.values[pairs.target[0]]), start_eMc=start)
+
+
+def _rescue_dicts(noise: NoiseEstimate, start) -> list[dict]:
+    """The JSON of each gating pass that rejected too many while the noise was estimated: how many, under which noise."""
+    return [{"rejected": rescue.rejected, "count": rescue.count,
+             "noise": _noise_dict(start.with_noise_scales(rescue.scales).noise),
+             "variance_factor": rescue.factor} for rescue in noise.rescues]
+
+
+def _rescue_warnings(noise: NoiseEstimate, start) -> list[CalibrationWarning]:
+    """``noise_rescaled``: a gating pass rejected more than a third under too small a noise; the scale was re-estimated."""
+    if not noise.rescues:
+        return []
+    passes = "; ".join(f"{rescue.rejected} of {rescue.count} poses rejected under the noise "
+                       f"{_noise_text(start.with_noise_scales(rescue.scales).noise)}, its variance then scaled by "
+                       f"{rescue.factor:.3g} (median residual)" for rescue in noise.rescues)
+    return [CalibrationWarning(
+        "noise_rescaled", f"the noise scale was too small, not the poses gross errors: {passes}; then gated again "
+                          f"({int((~noise.robust.inliers).sum())} rejected under the noise finally estimated)")]
 
 
 def _held_by_prior(prior: Prior | None, pairs: _PosePairs) -> str:

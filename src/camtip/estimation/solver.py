@@ -31,7 +31,7 @@ the keys and what they mean belong to the block sets. The equations are in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from itertools import combinations
 from typing import Protocol
@@ -741,6 +741,64 @@ NOISE_SCALE_RANGE = (1e-6, 1e6)
 see (no redundancy along it) must not vanish, which would make the covariances singular."""
 
 
+MAX_REJECTED_WHILE_ESTIMATING = 1.0 / 3.0
+"""With the noise estimated, a gating pass that rejects more than this share of the measurements says that
+the noise scale is too small, not that most measurements are gross errors: the scale is re-estimated from the
+median residual of every measurement and the gating is run again."""
+MAX_RESCUES = 4
+"""Cap on those re-estimates (each at least doubles the variances: 4 reach 16 x and more)."""
+
+
+@dataclass(frozen=True)
+class GatingPass:
+    """One gating pass that rejected too many measurements while the noise was estimated.
+
+    Attributes
+    ----------
+    rejected : int
+        Measurements it rejected, of ``count``.
+    count : int
+    scales : dict of str to float
+        The variance scales of the estimated groups it ran under (relative to the block set given).
+    factor : float
+        The variance factor the median residual then gave (applied to every estimated group).
+    """
+
+    rejected: int
+    count: int
+    scales: dict[str, float]
+    factor: float
+
+
+def _rejects_too_many(robust: RobustFit) -> bool:
+    return int(np.sum(~robust.inliers)) > MAX_REJECTED_WHILE_ESTIMATING * len(robust.inliers)
+
+
+def median_variance_factor(robust: RobustFit, residual_size: int) -> float:
+    """The variance factor of the median of every measurement's squared Mahalanobis residual.
+
+    Half of the measurements are good at least (else no estimate is possible): the median of
+    their chi-square (``residual_size`` dof) over its median under the noise model scales the
+    variances so that the median good measurement sits at the middle of its distribution. At
+    least 2 (the pass rejected too many: the scale was too small) so that the rescue ends.
+    """
+    factor = float(np.median(robust.mahalanobis2)) / chi2_quantile(0.5, residual_size)
+    return max(2.0, factor) if np.isfinite(factor) else 2.0
+
+
+def _rescued(start: NoisyBlockSet, robust: RobustFit, total: dict[str, float], guess: Values, priors,
+             alpha: float, rescues: list[GatingPass]) -> tuple[NoisyBlockSet, RobustFit, dict[str, float]]:
+    """Re-estimate the scales robustly and gate again while a pass rejects too many (at most :data:`MAX_RESCUES`)."""
+    blocks = start.with_noise_scales(total)
+    while _rejects_too_many(robust) and len(rescues) < MAX_RESCUES:
+        factor = median_variance_factor(robust, start.residual_size)
+        rescues.append(GatingPass(int(np.sum(~robust.inliers)), len(robust.inliers), dict(total), factor))
+        total = {g: float(np.clip(s * factor, *NOISE_SCALE_RANGE)) for g, s in total.items()}
+        blocks = start.with_noise_scales(total)
+        robust = robust_solve(blocks, guess, priors, alpha=alpha)
+    return blocks, robust, total
+
+
 @dataclass
 class NoiseEstimate:
     """The block set with the estimated noise, its robust fit, and the variance scales found.
@@ -755,6 +813,9 @@ class NoiseEstimate:
     rounds : int
     common_scale : bool
         True when the data were too few to tell the groups apart (one common scale).
+    rescues : list of GatingPass
+        The gating passes that rejected more than :data:`MAX_REJECTED_WHILE_ESTIMATING` of the
+        measurements, each followed by a robust re-estimate of the scale (empty when none did).
     """
 
     blocks: NoisyBlockSet
@@ -762,6 +823,7 @@ class NoiseEstimate:
     scales: dict[str, float]
     rounds: int
     common_scale: bool
+    rescues: list[GatingPass] = field(default_factory=list)
 
 
 def _partition(estimated: list[str], ladder: list[list[tuple[str, ...]]] | None, redundancy: float):
@@ -801,8 +863,10 @@ def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], g
     """
     robust = robust_solve(blocks, guess, priors, alpha=alpha)
     start, total = blocks, dict.fromkeys(estimated, 1.0)
-    rounds, common = 0, False
+    rounds, common, rescues = 0, False, []
     layout = layout_of(blocks)
+    if estimated:
+        blocks, robust, total = _rescued(start, robust, total, guess, priors, alpha, rescues)
     for rounds in range(1, NOISE_ROUNDS + 1 if estimated else 1):
         groups = blocks.group_covariances(robust.fit.values)
         partition = _partition(estimated, ladder, robust.fit.redundancy)
@@ -815,11 +879,13 @@ def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], g
         previous = robust.fit.values
         robust = robust_solve(blocks, previous, priors, alpha=alpha, warm_start=previous,
                               warm_inliers=robust.inliers)
+        if _rejects_too_many(robust):
+            blocks, robust, total = _rescued(start, robust, total, previous, priors, alpha, rescues)
         step = difference(robust.fit.values, previous, layout)
         moved2 = float(step @ pinv_solve(robust.fit.full_covariance, step))
         if max(abs(np.log(s)) for s in scales.values()) < NOISE_SCALE_TOLERANCE and moved2 < 1e-3:
             break
-    return NoiseEstimate(blocks, robust, total, rounds, common)
+    return NoiseEstimate(blocks, robust, total, rounds, common, rescues)
 
 
 def normal_equations(blocks: BlockSet, values: Values, weights: np.ndarray,

@@ -1,0 +1,48 @@
+"""Hand-eye with a systematic robot-pose error (an arm's kinematics): the gating must not eat the data."""
+
+import numpy as np
+import pytest
+
+from camtip import calibrate, se3
+from camtip.estimation.stats import chi2_quantile
+
+from systematic_fixtures import systematic_hand_eye
+
+pytestmark = pytest.mark.statistical
+
+ELLIPSOID = chi2_quantile(0.999, 6)
+"""The 99.9 % ellipsoid of a 6-dof camera pose: a subset's camera must lie inside it about the full set's."""
+
+
+def _distance2(camera, reference) -> float:
+    xi = se3.log_se3(se3.inverse(camera.aMb) @ reference.aMb)
+    return float(xi @ np.linalg.solve(camera.covariance, xi))
+
+
+def test_a_failing_subset_is_rescued_and_says_under_which_noise():
+    # Seed 0 without its first view: the default robot noise (0.5 mm) rejected 20 of 21 poses before the rescue,
+    # and the motion of the one kept was then "identical poses" (6 undetermined directions).
+    data = systematic_hand_eye(22, 0)
+    result = calibrate(data.measurements.subset(np.arange(1, 22)), None)
+    assert result.determined and not result.diagnostics.unobservable
+    assert result.diagnostics.outliers == []
+    rescued = result.diagnostics.noise["rescued_gating"]
+    assert rescued and rescued[0]["rejected"] > 21 / 3 and rescued[0]["count"] == 21
+    assert rescued[0]["noise"]["robot_translation_m"] == pytest.approx(0.0005)
+    assert "noise_rescaled" in [w.code for w in result.diagnostics.warnings]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_every_leave_one_out_and_random_twelve_view_subset_is_determined_near_the_full_set(seed):
+    count = 16
+    data = systematic_hand_eye(count, seed)
+    full = calibrate(data.measurements, None)
+    assert full.determined
+    rng = np.random.default_rng(seed)
+    subsets = [np.delete(np.arange(count), k) for k in range(count)]
+    subsets += [np.sort(rng.choice(count, 12, replace=False)) for _ in range(4)]
+    for keep in subsets:
+        part = calibrate(data.measurements.subset(keep), None)
+        assert part.determined, keep
+        # Nested data: the subset's camera is closer to the full set's than an independent estimate would be.
+        assert _distance2(part.camera, full.camera) < ELLIPSOID, keep

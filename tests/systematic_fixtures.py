@@ -12,11 +12,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from camtip import se3
+from camtip.estimation.stats import chi2_quantile
+from camtip.io.image_folder import COVARIANCE_BOUND_P
 from camtip.model import LocalizationNoise, Measurements, RobotPoseNoise
 from camtip.simulate import simulate_hand_eye
 
 BOARD_SIGMA = np.array([2e-4, 5e-5, 5e-5, 2e-4, 2e-4, 2e-4])
 """1-sigma of the board poses along the camera axes, then rotation (m, rad): an image's PnP pose."""
+CORNER_FREEDOM = 102
+"""Degrees of freedom of an image's corner noise (54 corners of a 9 x 6 chessboard: 2 x 54 - 6)."""
 SYSTEMATIC_RMS = (0.0017, 0.0034)
 """RMS of the systematic robot-pose error, translation (m) and rotation (rad): the real cell's disagreement."""
 
@@ -44,5 +48,7 @@ def systematic_hand_eye(count: int, seed: int) -> SystematicHandEye:
     sim = simulate_hand_eye(count, rng, noise=board, robot_noise=RobotPoseNoise(0.0, 0.0))
     bMe = sim.bMe @ se3.exp_se3(systematic_robot_error(sim.bMe, rng))
     covariance = np.tile(np.diag(BOARD_SIGMA**2), (count, 1, 1))
-    measurements = Measurements(None, sim.cMo, bMe=bMe, cMo_covariance=covariance, numbers=list(range(1, count + 1)))
+    bound = np.full(count, CORNER_FREEDOM / chi2_quantile(COVARIANCE_BOUND_P, CORNER_FREEDOM))  # as BoardView's
+    measurements = Measurements(None, sim.cMo, bMe=bMe, cMo_covariance=covariance, numbers=list(range(1, count + 1)),
+                                cMo_covariance_bound=bound)
     return SystematicHandEye(measurements, sim.eMc_true)

@@ -404,7 +404,8 @@ def _handeye_measurements(folder, board, camera_path, refine: bool = False):
     images = read_image_folder(folder, board, intrinsics=camera_path)
     views = images.views
     return Measurements(None, images.cMo, [(v.image_file, v.index) for v in views], warnings + list(images.warnings),
-                        bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices), images, \
+                        bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices,
+                        cMo_covariance_bound=images.covariance_bounds), images, \
         images.tally
 
 

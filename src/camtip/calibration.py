@@ -34,7 +34,7 @@ from .estimation.tooltip import TooltipEstimate, estimate_tooltip
 from .estimation.unknowns import (CAMERA, CAMERA_IN_BASE, HOLE, SETUP_POINTS, TARGET, TARGET_ON_END_EFFECTOR, TOOLTIP,
                                   SetupPoints)
 from .model import (DEFAULT_LOCALIZATION_NOISE, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
-                    DEFAULT_TARGET_NOISE, Measurements, RobotPoseNoise, Setup)
+                    DEFAULT_REPEATABILITY_ROTATION_RAD, DEFAULT_REPEATABILITY_TRANSLATION_M, DEFAULT_TARGET_NOISE, Measurements, RobotPoseNoise, Setup)
 from .noise import hole_covariances, isotropic_covariances, localization_covariances
 from .result import (CalibrationResult, CalibrationWarning, CameraShift, Diagnostics, PointEstimate, PoseEstimate,
                      as_warnings, camera_shift)
@@ -640,8 +640,9 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     priors = [prior] if prior else []
     start = pairs.closed_form(measurements)
     start_blocks = pairs.model(measurements, start_noise)
-    noise = robust_solve_estimating_noise(start_blocks, estimated, {key: start}, priors,
-                                          alpha=alpha, ladder=_hand_eye_ladder(estimated))
+    bounds = _target_scale_bounds(measurements, estimated)
+    noise = robust_solve_estimating_noise(start_blocks, estimated, {key: start}, priors, alpha=alpha,
+                                          ladder=_hand_eye_ladder(estimated), scale_bounds=bounds)
     robust, model = noise.robust, noise.blocks
     _check_finite(robust)
     fit = robust.fit
@@ -655,9 +656,10 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
             "noise_estimated", f"no noise model given for {', '.join(estimated)}: estimated from the residuals "
                                f"({_noise_text(model.noise)}); give it in --setup for a better-founded result"
                                f"{caveat}"))
-    warnings += _rescue_warnings(noise, start_blocks)
+    warnings += _rescue_warnings(noise, start_blocks) + _board_bound_warning(noise, bounds)
     warnings += _fit_warnings(robust, measurements, alpha, lambda i: _pose_residual_text(robust.residuals[i]))
     test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, key)
+    warnings += _robot_noise_excess(noise, estimated, setup)
     warnings += mismatch + _configuration_warning(measurements, start_noise, pairs)
     if not estimated:
         warnings += _noise_model_warning(robust, "check the noise model of the setup, the pairing of the files "
@@ -671,13 +673,87 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
     warnings += _camera_warnings(fit.covariance(key), se3.log_se3(se3.inverse(start) @ camera), bool(unobservable))
     noise_info = {"estimated": bool(estimated), "estimated_groups": estimated, **_noise_dict(model.noise),
-                  **_test_dict(test), "rescued_gating": _rescue_dicts(noise, start_blocks)}
+                  **_test_dict(test), "rescued_gating": _rescue_dicts(noise, start_blocks),
+                  "target_covariance_bound": bounds.get("target"),
+                  "robot_noise_excess": _robot_excess(noise, estimated, _repeatability(setup))}
     diagnostics = _diagnostics(robust, {"target_pose": robust.residuals}, unobservable, warnings, noise_info,
                                reference, rejected, key=key)
     return CalibrationResult(pairs.kind, pairs.estimate(robust, pairs.camera), diagnostics, measurements, setup,
                              target=pairs.estimate(robust, pairs.target),
                              spread=spread(pairs.chain(measurements.bMe), camera, measurements.cMo,
                                            fit.values[pairs.target[0]]), start_eMc=start)
+
+
+DEFAULT_REPEATABILITY = RobotPoseNoise(DEFAULT_REPEATABILITY_TRANSLATION_M, DEFAULT_REPEATABILITY_ROTATION_RAD)
+"""The robot_repeatability of a hand-eye run without a setup."""
+ROBOT_EXCESS_PROBABILITY = 0.999
+"""An estimated robot noise above the setup's robot_repeatability is warned about when the excess is beyond this
+quantile of the estimate's own spread (a variance estimate of ``tr R_g`` dof, :func:`noise_redundancies`)."""
+
+
+def _robot_excess(noise: NoiseEstimate, estimated: list[str], repeatability: RobotPoseNoise) -> dict[str, float]:
+    """The estimated robot groups whose sigma exceeds ``repeatability`` significantly: ``{group: sigma ratio}``."""
+    from .estimation.solver import noise_redundancies
+
+    limits = {"robot_translation": repeatability.translation_m, "robot_rotation": repeatability.rotation_rad}
+    robot = noise.blocks.noise.robot
+    sigmas = {"robot_translation": robot.translation_m, "robot_rotation": robot.rotation_rad}
+    groups = noise.blocks.group_covariances(noise.robust.fit.values)
+    tested = {g: groups[g] for g in limits if g in estimated}
+    excess = {}
+    for group, dof in noise_redundancies(noise.blocks, noise.robust, tested).items():
+        ratio = sigmas[group] / limits[group]
+        dof = max(1, int(round(dof)))
+        if ratio**2 > chi2_quantile(ROBOT_EXCESS_PROBABILITY, dof) / dof:
+            excess[group] = ratio
+    return excess
+
+
+def _repeatability(setup: Setup | None) -> RobotPoseNoise:
+    return setup.robot_repeatability if setup is not None else DEFAULT_REPEATABILITY
+
+
+def _robot_noise_excess(noise: NoiseEstimate, estimated: list[str], setup: Setup | None) -> list[CalibrationWarning]:
+    """``robot_noise_excess``: the robot noise estimated significantly above the setup's robot_repeatability."""
+    repeatability = _repeatability(setup)
+    excess = _robot_excess(noise, estimated, repeatability)
+    if not excess:
+        return []
+    robot = noise.blocks.noise.robot
+    return [CalibrationWarning(
+        "robot_noise_excess",
+        f"the robot-pose noise estimated from the residuals ({1e3 * robot.translation_m:.2f} mm, "
+        f"{1e3 * robot.rotation_rad:.2f} mrad) is "
+        + " and ".join(f"{ratio:.1f} x the robot_repeatability in {group.split('_')[1]}" for group, ratio in excess.items())
+        + f" ({1e3 * repeatability.translation_m:.2f} mm, {1e3 * repeatability.rotation_rad:.2f} mrad; beyond the "
+          f"estimate's own uncertainty, p < {1 - ROBOT_EXCESS_PROBABILITY:.0e}): no robot is that noisy, the model is "
+          "wrong — check the board's square size, the intrinsics, the pairing of the images and the robot poses, "
+          "and the arm's kinematics (joint offsets, link lengths: calibrate them with --kinematics); the camera's "
+          "± is that of the noise estimated")]
+
+
+def _target_scale_bounds(measurements: Measurements, estimated: list[str]) -> dict[str, float]:
+    """``{"target": bound}``: board poses from images may not be inflated beyond what their corners allow.
+
+    One scale is estimated for every board pose: it may not exceed the largest factor that any
+    image's own corner residuals allow (:attr:`camtip.io.image_folder.BoardView.covariance_bound`).
+    """
+    bound = measurements.cMo_covariance_bound
+    if "target" not in estimated or bound is None or not np.all(np.isfinite(bound)):
+        return {}
+    return {"target": float(np.max(bound))}
+
+
+def _board_bound_warning(noise: NoiseEstimate, bounds: dict[str, float]) -> list[CalibrationWarning]:
+    """``board_noise_bounded``: the board-pose scale stopped at what the images' corner residuals allow."""
+    if "target" not in bounds or noise.scales["target"] < bounds["target"] * (1.0 - 1e-9):
+        return []
+    return [CalibrationWarning(
+        "board_noise_bounded", f"the residuals asked for the board poses' covariance inflated beyond what the "
+                               f"images' own corner residuals allow (x {bounds['target']:.2f} in variance): it was "
+                               "kept there and the rest of the misfit left to the robot poses (a misfit the "
+                               "corners do not show: the robot poses, or the setup — square size, intrinsics, "
+                               "pairing)")]
 
 
 def _rescue_dicts(noise: NoiseEstimate, start) -> list[dict]:

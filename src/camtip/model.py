@@ -24,6 +24,12 @@ repeatability is +-0.05 mm; absolute accuracy of an uncalibrated arm is worse, s
 conservative 0.5 mm is the default (``robot_pose_noise.translation_m``)."""
 DEFAULT_ROBOT_ROTATION_RAD = 0.0005
 """Default 1-sigma of a recorded end-effector orientation, rad (``robot_pose_noise.rotation_rad``)."""
+DEFAULT_REPEATABILITY_TRANSLATION_M = 0.0005
+"""Default ``robot_repeatability.translation_m``: the largest 1-sigma robot-pose noise (m) taken as noise. A
+UR's ISO 9283 repeatability is 0.05 mm; the default allows ten times that (the default robot_pose_noise, an
+uncalibrated arm's pose noise), so an estimate significantly above it is a model error, not noise."""
+DEFAULT_REPEATABILITY_ROTATION_RAD = 0.001
+"""Default ``robot_repeatability.rotation_rad`` (rad): the translation default over a 0.5 m lever arm."""
 
 
 @dataclass
@@ -49,6 +55,10 @@ class Measurements:
     cMo_covariance : ndarray, shape (N, 6, 6), or None
         Covariance of each ``cMo`` (right twist ``[v, w]``, target frame, m and rad), e.g. of
         a chessboard pose from its corners; None to use the setup's noise model.
+    cMo_covariance_bound : ndarray, shape (N,), or None
+        The largest factor on each ``cMo_covariance`` that its image's own corner residuals allow (the 99.9 %
+        upper confidence limit of that image's corner variance over the one the covariance assumes); None: no
+        bound (covariances not from images).
     numbers : list of int, or None
         Hand-eye data: the pose file number ``k`` of each measurement (``pose_cPo_k.yaml``,
         ``image-k.png``); ``sources`` then hold the robot pose file.
@@ -62,6 +72,7 @@ class Measurements:
     joints: list[np.ndarray] | None = None
     cMo_covariance: np.ndarray | None = None
     numbers: list[int] | None = None
+    cMo_covariance_bound: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.cMo)
@@ -75,7 +86,8 @@ class Measurements:
                             bMe=pick(self.bMe),
                             joints=None if self.joints is None else [self.joints[i] for i in indices],
                             cMo_covariance=pick(self.cMo_covariance),
-                            numbers=None if self.numbers is None else [self.numbers[i] for i in indices])
+                            numbers=None if self.numbers is None else [self.numbers[i] for i in indices],
+                            cMo_covariance_bound=pick(self.cMo_covariance_bound))
 
     def describe(self, index: int) -> str:
         """'file, line n' (or 'pose k, file') of measurement ``index``, or 'measurement index'."""
@@ -301,6 +313,9 @@ class Setup:
         Noise of the recorded robot poses (used only when the measurements carry them).
     robot_pose_noise_given : bool
         True when the setup file gave ``robot_pose_noise`` (hand-eye estimates it otherwise).
+    robot_repeatability : RobotPoseNoise
+        The largest 1-sigma robot-pose noise that is noise (``robot_repeatability``): a hand-eye robot noise
+        estimated significantly above it is warned about as a model error (``robot_noise_excess``).
     path : str or None
         The file it was read from.
     robot_model : dict or None
@@ -328,6 +343,8 @@ class Setup:
     offset_resolution_m: float = DEFAULT_OFFSET_RESOLUTION_M
     robot_pose_noise: RobotPoseNoise = field(default_factory=RobotPoseNoise)
     robot_pose_noise_given: bool = False
+    robot_repeatability: RobotPoseNoise = field(default_factory=lambda: RobotPoseNoise(
+        DEFAULT_REPEATABILITY_TRANSLATION_M, DEFAULT_REPEATABILITY_ROTATION_RAD))
     path: str | None = None
     robot_model: dict | None = None
     warnings: list[str] = field(default_factory=list)

@@ -689,6 +689,23 @@ def estimate_noise_scales(blocks, robust: RobustFit, groups: dict[str, np.ndarra
     dict of str to float
         The updated scales (each kept within 1e-4 and 1e4 times its previous value).
     """
+    updated = {}
+    for name, (numerator, redundancy) in _variance_components(blocks, robust, groups, scales).items():
+        ratio = numerator / redundancy if redundancy > 1e-9 else 1.0
+        updated[name] = scales[name] * float(np.clip(ratio, 1e-4, 1e4))
+    return updated
+
+
+def noise_redundancies(blocks, robust: RobustFit, groups: dict[str, np.ndarray]) -> dict[str, float]:
+    """Each group's share ``tr(R_g)`` of the redundancy (:func:`estimate_noise_scales`), its shape ``G_g`` as
+    the fit used it: the degrees of freedom of its variance estimate, about ``s_g chi2(tr R_g) / tr R_g``."""
+    components = _variance_components(blocks, robust, groups, dict.fromkeys(groups, 1.0))
+    return {name: redundancy for name, (_, redundancy) in components.items()}
+
+
+def _variance_components(blocks, robust: RobustFit, groups: dict[str, np.ndarray],
+                         scales: dict[str, float]) -> dict[str, tuple[float, float]]:
+    """``(r^T W s_g G_g W r, tr(R_g))`` of each group over the inliers (:func:`estimate_noise_scales`)."""
     kept = np.flatnonzero(robust.inliers)
     residuals = robust.residuals[kept]
     weights = np.linalg.inv(robust.covariances[kept])
@@ -696,14 +713,12 @@ def estimate_noise_scales(blocks, robust: RobustFit, groups: dict[str, np.ndarra
     spread = (jacobians @ robust.fit.full_covariance) @ np.swapaxes(jacobians, 1, 2)
     projector = weights - weights @ spread @ weights  # W - W J C J^T W
     whitened = np.einsum("nij,nj->ni", weights, residuals)
-    updated = {}
+    components = {}
     for name, shape in groups.items():
         scaled = scales[name] * shape[kept]
-        numerator = float(np.einsum("ni,nij,nj->", whitened, scaled, whitened))
-        redundancy = float(np.einsum("nij,nji->", projector, scaled))
-        ratio = numerator / redundancy if redundancy > 1e-9 else 1.0
-        updated[name] = scales[name] * float(np.clip(ratio, 1e-4, 1e4))
-    return updated
+        components[name] = (float(np.einsum("ni,nij,nj->", whitened, scaled, whitened)),
+                            float(np.einsum("nij,nji->", projector, scaled)))
+    return components
 
 
 def difference(values: Values, reference: Values, layout: Layout) -> np.ndarray:
@@ -786,14 +801,21 @@ def median_variance_factor(robust: RobustFit, residual_size: int) -> float:
     return max(2.0, factor) if np.isfinite(factor) else 2.0
 
 
+def _bounded(total: dict[str, float], bounds: dict[str, float]) -> dict[str, float]:
+    """The scales within :data:`NOISE_SCALE_RANGE` and each group's upper bound."""
+    return {g: float(np.clip(s, NOISE_SCALE_RANGE[0], min(NOISE_SCALE_RANGE[1], bounds.get(g, np.inf))))
+            for g, s in total.items()}
+
+
 def _rescued(start: NoisyBlockSet, robust: RobustFit, total: dict[str, float], guess: Values, priors,
-             alpha: float, rescues: list[GatingPass]) -> tuple[NoisyBlockSet, RobustFit, dict[str, float]]:
+             alpha: float, rescues: list[GatingPass],
+             bounds: dict[str, float]) -> tuple[NoisyBlockSet, RobustFit, dict[str, float]]:
     """Re-estimate the scales robustly and gate again while a pass rejects too many (at most :data:`MAX_RESCUES`)."""
     blocks = start.with_noise_scales(total)
     while _rejects_too_many(robust) and len(rescues) < MAX_RESCUES:
         factor = median_variance_factor(robust, start.residual_size)
         rescues.append(GatingPass(int(np.sum(~robust.inliers)), len(robust.inliers), dict(total), factor))
-        total = {g: float(np.clip(s * factor, *NOISE_SCALE_RANGE)) for g, s in total.items()}
+        total = _bounded({g: s * factor for g, s in total.items()}, bounds)
         blocks = start.with_noise_scales(total)
         robust = robust_solve(blocks, guess, priors, alpha=alpha)
     return blocks, robust, total
@@ -837,7 +859,8 @@ def _partition(estimated: list[str], ladder: list[list[tuple[str, ...]]] | None,
 
 def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], guess: Values,
                                   priors: list[Prior] = (), *, alpha: float = DEFAULT_ALPHA,
-                                  ladder: list[list[tuple[str, ...]]] | None = None) -> NoiseEstimate:
+                                  ladder: list[list[tuple[str, ...]]] | None = None,
+                                  scale_bounds: dict[str, float] | None = None) -> NoiseEstimate:
     """:func:`robust_solve` alternated with :func:`estimate_noise_scales` of the groups ``estimated``.
 
     The one outer noise loop of every estimator: fit, update the scales of the unknown groups
@@ -856,6 +879,10 @@ def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], g
         tuples of groups that share one scale. Each round uses the finest one whose parts each
         have :data:`REDUNDANCY_PER_NOISE_GROUP` redundant rows, else one common scale. Default:
         every group on its own, then one common scale.
+    scale_bounds : dict of str to float, optional
+        Upper bounds of some groups' variance scales (relative to ``blocks``): what other evidence allows
+        (a board pose's covariance no larger than its image's corner residuals allow). A group at its bound
+        leaves the rest of the misfit to the others.
 
     Returns
     -------
@@ -863,10 +890,10 @@ def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], g
     """
     robust = robust_solve(blocks, guess, priors, alpha=alpha)
     start, total = blocks, dict.fromkeys(estimated, 1.0)
-    rounds, common, rescues = 0, False, []
+    rounds, common, rescues, bounds = 0, False, [], scale_bounds or {}
     layout = layout_of(blocks)
     if estimated:
-        blocks, robust, total = _rescued(start, robust, total, guess, priors, alpha, rescues)
+        blocks, robust, total = _rescued(start, robust, total, guess, priors, alpha, rescues, bounds)
     for rounds in range(1, NOISE_ROUNDS + 1 if estimated else 1):
         groups = blocks.group_covariances(robust.fit.values)
         partition = _partition(estimated, ladder, robust.fit.redundancy)
@@ -874,13 +901,13 @@ def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], g
         shares = {"+".join(part): sum(groups[g] for g in part) for part in partition}
         joint = estimate_noise_scales(blocks, robust, shares, dict.fromkeys(shares, 1.0))
         scales = {g: joint["+".join(part)] for part in partition for g in part}
-        total = {g: float(np.clip(total[g] * scales[g], *NOISE_SCALE_RANGE)) for g in total}
+        total = _bounded({g: total[g] * scales[g] for g in total}, bounds)
         blocks = start.with_noise_scales(total)
         previous = robust.fit.values
         robust = robust_solve(blocks, previous, priors, alpha=alpha, warm_start=previous,
                               warm_inliers=robust.inliers)
         if _rejects_too_many(robust):
-            blocks, robust, total = _rescued(start, robust, total, previous, priors, alpha, rescues)
+            blocks, robust, total = _rescued(start, robust, total, previous, priors, alpha, rescues, bounds)
         step = difference(robust.fit.values, previous, layout)
         moved2 = float(step @ pinv_solve(robust.fit.full_covariance, step))
         if max(abs(np.log(s)) for s in scales.values()) < NOISE_SCALE_TOLERANCE and moved2 < 1e-3:

@@ -118,6 +118,8 @@ class BoardView:
         ``J^T J`` of the pose fit: ``covariance = pixel_sigma^2 inv(information)``.
     own_sigma : float
         The noise this image's residuals alone give, pixels.
+    freedom : float
+        The degrees of freedom of ``own_sigma`` (``2M - 6`` for M independent corners).
     """
 
     index: int
@@ -134,6 +136,23 @@ class BoardView:
     ids: np.ndarray
     information: np.ndarray
     own_sigma: float
+    freedom: float = float("inf")
+
+    @property
+    def covariance_bound(self) -> float:
+        """The largest factor on ``covariance`` this image's own corner residuals allow: its corner variance's
+        99.9 % upper confidence limit, ``own_sigma^2 freedom / chi2_0.001(freedom)``, over ``pixel_sigma^2``."""
+        from ..estimation.stats import chi2_quantile
+
+        if not np.isfinite(self.freedom) or self.freedom < 1:
+            return float("inf")
+        dof = int(round(self.freedom))
+        return float((self.own_sigma / self.pixel_sigma) ** 2 * dof / chi2_quantile(COVARIANCE_BOUND_P, dof))
+
+
+COVARIANCE_BOUND_P = 0.001
+"""The lower chi-square quantile of :attr:`BoardView.covariance_bound`: a board pose's covariance inflated beyond
+it is more than its image's corner residuals allow (p < 0.001)."""
 
 
 @dataclass
@@ -219,6 +238,11 @@ class ImageFolder:
     def covariances(self) -> np.ndarray:
         """(N, 6, 6)."""
         return np.array([view.covariance for view in self.views]).reshape(-1, 6, 6)
+
+    @property
+    def covariance_bounds(self) -> np.ndarray:
+        """(N,) :attr:`BoardView.covariance_bound` of each view."""
+        return np.array([view.covariance_bound for view in self.views], dtype=float)
 
 
 def _list_files(folder: Path) -> tuple[dict[int, Path], dict[int, Path], str, list[str]]:
@@ -370,5 +394,5 @@ def _view(k, image_path, robot_path, bMe, detection, pose, sigma) -> BoardView:
         pose = pose.with_pixel_sigma(sigma)
     return BoardView(k, str(image_path), str(robot_path), bMe, pose.cMo, pose.covariance, pose.reprojection_rms_px,
                      pose.pixel_sigma, detection.image_points, pose.residuals_px, detection.object_points, detection.ids,
-                     pose.information, float(own))
+                     pose.information, float(own), float(pose.freedom))
 

@@ -15,6 +15,8 @@
     offset_resolution_m: 0.001           # the slider step; 0: the offsets are known exactly
     robot_pose_noise: {translation_m: 0.0005, rotation_rad: 0.0005}   # optional: 1-sigma of
                                            # a recorded end-effector pose (used with oMe/joints)
+    robot_repeatability: {translation_m: 0.0005, rotation_rad: 0.001}  # optional (these defaults): the
+                                           # largest robot-pose noise; a hand-eye robot noise estimated above it warns
     plan_poses:                            # optional, needs robot_model: camtip plan --poses
       part_in_base: {translation_m: [x, y, z], quaternion_xyzw: [qx, qy, qz, qw]}  # or rpy
       approach_in_part: [0, 0, -1]         # optional (this default): the tooltip enters along it
@@ -60,8 +62,8 @@ import yaml
 from .. import se3
 from ..errors import SetupError
 from ..model import (DEFAULT_MAX_JOINT_STEP_RAD, DEFAULT_MIN_CLEARANCE_M, DEFAULT_OFFSET_RESOLUTION_M,
-                     DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M, DEFAULT_ROBOT_ROTATION_RAD,
-                     DEFAULT_ROBOT_TRANSLATION_M, DEFAULT_STANDOFF_M, BoardViews, Cell, LocalizationNoise, Obstacle,
+                     DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M, DEFAULT_REPEATABILITY_ROTATION_RAD,
+                     DEFAULT_REPEATABILITY_TRANSLATION_M, DEFAULT_ROBOT_ROTATION_RAD, DEFAULT_ROBOT_TRANSLATION_M, DEFAULT_STANDOFF_M, BoardViews, Cell, LocalizationNoise, Obstacle,
                      PlanPoses, RobotPoseNoise, Setup)
 from ..robot.spec import REQUIRED_KEYS as ROBOT_MODEL_REQUIRED_KEYS
 from .files import atomic_write_text, comment_rows, read_text
@@ -76,7 +78,8 @@ MIN_POSITIVE = 1e-12
 """A standard deviation or step below this (a picometre) would overflow its inverse square."""
 
 TOP_LEVEL_KEYS = {"hole_in_part", "tooltip_nominal", "camera_nominal", "prior_std",
-                  "localization_noise", "offset_resolution_m", "robot_model", "robot_pose_noise", "plan_poses",
+                  "localization_noise", "offset_resolution_m", "robot_model", "robot_pose_noise", "robot_repeatability",
+                  "plan_poses",
                   "board_views",
                   "hole_in_part_std_m", "tooltip_nominal_std_m", "cell"}
 
@@ -558,6 +561,16 @@ def read_setup(path: str | Path, *, purpose: str = "solve") -> Setup:
         setup.robot_pose_noise = RobotPoseNoise(robot.positive("translation_m", DEFAULT_ROBOT_TRANSLATION_M),
                                                 robot.positive("rotation_rad", DEFAULT_ROBOT_ROTATION_RAD))
         setup.robot_pose_noise_given = True
+    if "robot_repeatability" in top.mapping:
+        repeatability = top.section("robot_repeatability")
+        repeatability.check_keys({"translation_m", "rotation_rad"})
+        rotation = repeatability.positive("rotation_rad", DEFAULT_REPEATABILITY_ROTATION_RAD)
+        if rotation > np.pi:
+            raise SetupError("robot_repeatability.rotation_rad is larger than pi", path=path,
+                             line=repeatability.line("rotation_rad"), expected="a standard deviation in radians, <= pi",
+                             found=_found(float(rotation)))
+        setup.robot_repeatability = RobotPoseNoise(
+            repeatability.positive("translation_m", DEFAULT_REPEATABILITY_TRANSLATION_M), rotation)
     if "plan_poses" in top.mapping:
         setup.plan_poses = _plan_poses(top)
     if "board_views" in top.mapping:
@@ -594,6 +607,8 @@ def setup_to_dict(setup: Setup) -> dict:
             document[key] = float(getattr(setup, key))
     document["robot_pose_noise"] = {"translation_m": float(setup.robot_pose_noise.translation_m),
                                     "rotation_rad": float(setup.robot_pose_noise.rotation_rad)}
+    document["robot_repeatability"] = {"translation_m": float(setup.robot_repeatability.translation_m),
+                                       "rotation_rad": float(setup.robot_repeatability.rotation_rad)}
     return document
 
 

@@ -218,11 +218,13 @@ def _too_many_outliers(robust: RobustFit) -> bool:
     return int((~robust.inliers).sum()) > MAX_OUTLIER_SHARE * len(robust.inliers)
 
 
-def _whole_fit(noise: NoiseEstimate, estimated: list[str]) -> FitTest:
+def _whole_fit(noise: NoiseEstimate, estimated: list[str], bounds: dict[str, float] | None = None) -> FitTest:
     """The chi-square of the used residuals; with the noise estimated, the estimated scale against its start.
 
     When the gating rejected more than :data:`MAX_OUTLIER_SHARE` of the measurements the few kept
-    say little: the test is then of every measurement's residual at the fit (and fails).
+    say little: the test is then of every measurement's residual at the fit (and fails). A group
+    stopped at its bound (``bounds``) no longer makes the chi-square fit by construction: the
+    chi-square test is then required to pass as well.
     """
     robust = noise.robust
     if _too_many_outliers(robust):
@@ -233,7 +235,9 @@ def _whole_fit(noise: NoiseEstimate, estimated: list[str]) -> FitTest:
     if not estimated:
         return test
     worst = max(noise.scales[group] for group in estimated)
-    return replace(test, passed=worst <= IMPLAUSIBLE_NOISE_FACTOR**2, noise_scale=worst)
+    bounded = any(noise.scales[g] >= b * (1.0 - 1e-9) for g, b in (bounds or {}).items())
+    return replace(test, passed=worst <= IMPLAUSIBLE_NOISE_FACTOR**2 and (test.passed or not bounded),
+                   noise_scale=None if bounded and not test.passed else worst)
 
 
 def _mismatch_warning(test: FitTest, noise: NoiseEstimate, priors: list[Prior], extend, free: tuple[str, ...],
@@ -295,11 +299,11 @@ def _rejection(robust: RobustFit, test: FitTest, shift: CameraShift | None) -> s
 
 
 def _check_whole_fit(noise: NoiseEstimate, estimated, priors, setup: Setup | None, key: str = CAMERA, *,
-                     extend=None, free: tuple[str, ...] = ()):
+                     extend=None, free: tuple[str, ...] = (), bounds: dict[str, float] | None = None):
     """The whole-fit test, its warning, and the rejection reason (None when the fit may be trusted).
 
     ``key`` is the camera's (``camera_nominal`` is its nominal value)."""
-    test = _whole_fit(noise, estimated)
+    test = _whole_fit(noise, estimated, bounds)
     warnings = _mismatch_warning(test, noise, priors, extend, free, estimated)
     has_nominal = setup is not None and np.all(np.isfinite(setup.eMc_nominal))
     shift = camera_shift(noise.robust.fit.values[key], setup) if has_nominal else None
@@ -658,7 +662,7 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
                                f"{caveat}"))
     warnings += _rescue_warnings(noise, start_blocks) + _board_bound_warning(noise, bounds)
     warnings += _fit_warnings(robust, measurements, alpha, lambda i: _pose_residual_text(robust.residuals[i]))
-    test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, key)
+    test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, key, bounds=bounds)
     warnings += _robot_noise_excess(noise, estimated, setup)
     warnings += mismatch + _configuration_warning(measurements, start_noise, pairs)
     if not estimated:

@@ -402,10 +402,11 @@ def test_motion_axes_with_two_relative_rotations_above_the_floor():
 
 
 @pytest.mark.parametrize("poses, caveat", [(10, True), (20, False)])
-def test_noise_estimated_from_few_poses_says_its_uncertainty_may_be_optimistic(poses, caveat):
-    """bench/handeye.py's held-out generator: from 10 poses the estimated robot noise is poorly separated from
-    the board's (mean NEES 14); the noise_estimated warning then says the ± may be optimistic."""
+def test_noise_estimated_from_few_poses_says_its_uncertainty_is_widened(poses, caveat):
+    """From few poses the estimated robot noise is poorly separated from the board's (bench/handeye.py's
+    held-out generator: mean NEES 14 at 10 poses before the widening); the noise_estimated warning says the ±
+    is widened to cover it."""
     sim = simulate_hand_eye(poses, np.random.default_rng(4))
     result = calibrate_hand_eye(sim.bMe, sim.cMo)
     (warning,) = [w for w in result.diagnostics.warnings if w.code == "noise_estimated"]
-    assert ("may be optimistic" in warning and "robot_pose_noise" in warning) == caveat, str(warning)
+    assert ("widened" in warning and "robot_pose_noise" in warning) == caveat, str(warning)

@@ -611,9 +611,11 @@ class _PosePairs:
 
         return closed_form(self.chain(measurements.bMe), measurements.cMo)
 
-    def estimate(self, robust: RobustFit, which: tuple[str, str, str]) -> PoseEstimate:
+    def estimate(self, robust: RobustFit, which: tuple[str, str, str], covariances: dict) -> PoseEstimate:
+        """The pose under ``which``'s key, with its covariance from ``covariances`` (else the fit's)."""
         key, parent, child = which
-        return PoseEstimate(robust.fit.values[key], robust.fit.covariance(key), parent, child)
+        covariance = covariances[key] if key in covariances else robust.fit.covariance(key)
+        return PoseEstimate(robust.fit.values[key], covariance, parent, child)
 
 
 EYE_IN_HAND = _PosePairs("handeye", (CAMERA, "end_effector", "camera"), (TARGET, "base", "target"), "end-effector", "")
@@ -654,8 +656,8 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     if estimated:
         few = int(robust.inliers.sum()) < FEW_POSES_FOR_NOISE and any(g.startswith("robot") for g in estimated)
         caveat = (f"; from {int(robust.inliers.sum())} poses the robot's share of the noise is poorly separated from "
-                  "the board's and the ± may be optimistic (up to 2x where the robot's error dominates, "
-                  "bench/handeye.py): give robot_pose_noise" if few else "")
+                  "the board's: the ± is widened to cover it (Student-t factor on the noise scale, weight-robust "
+                  "sandwich covariance; docs/how-it-works.md), give robot_pose_noise for a tighter one" if few else "")
         warnings.append(CalibrationWarning(
             "noise_estimated", f"no noise model given for {', '.join(estimated)}: estimated from the residuals "
                                f"({_noise_text(model.noise)}); give it in --setup for a better-founded result"
@@ -675,15 +677,18 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
                                                    reference="prior's" if prior else "reference",
                                                    frame=pairs.motion_frame)
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
-    warnings += _camera_warnings(fit.covariance(key), se3.log_se3(se3.inverse(start) @ camera), bool(unobservable))
+    covariances, widening = _estimated_noise_covariances(noise, estimated, (key, pairs.target[0]))
+    warnings += _camera_warnings(covariances.get(key, fit.covariance(key)), se3.log_se3(se3.inverse(start) @ camera),
+                                 bool(unobservable))
     noise_info = {"estimated": bool(estimated), "estimated_groups": estimated, **_noise_dict(model.noise),
                   **_test_dict(test), "rescued_gating": _rescue_dicts(noise, start_blocks),
                   "target_covariance_bound": bounds.get("target"),
-                  "robot_noise_excess": _robot_excess(noise, estimated, _repeatability(setup))}
+                  "robot_noise_excess": _robot_excess(noise, estimated, _repeatability(setup)),
+                  "scale_dof": _scale_dof(noise, estimated), **widening}
     diagnostics = _diagnostics(robust, {"target_pose": robust.residuals}, unobservable, warnings, noise_info,
                                reference, rejected, key=key)
-    return CalibrationResult(pairs.kind, pairs.estimate(robust, pairs.camera), diagnostics, measurements, setup,
-                             target=pairs.estimate(robust, pairs.target),
+    return CalibrationResult(pairs.kind, pairs.estimate(robust, pairs.camera, covariances), diagnostics, measurements,
+                             setup, target=pairs.estimate(robust, pairs.target, covariances),
                              spread=spread(pairs.chain(measurements.bMe), camera, measurements.cMo,
                                            fit.values[pairs.target[0]]), start_eMc=start)
 
@@ -734,6 +739,39 @@ def _robot_noise_excess(noise: NoiseEstimate, estimated: list[str], setup: Setup
           "wrong — check the board's square size, the intrinsics, the pairing of the images and the robot poses, "
           "and the arm's kinematics (joint offsets, link lengths: calibrate them with --kinematics); the camera's "
           "± is that of the noise estimated")]
+
+
+def _estimated_noise_covariances(noise: NoiseEstimate, estimated: list[str],
+                                 keys: tuple[str, ...]) -> tuple[dict[str, np.ndarray], dict]:
+    """With the noise estimated, the covariance of each pose ``keys`` that carries the noise's own uncertainty.
+
+    The model covariance times the Student-t factor of the fit's redundancy (the variance factor is estimated),
+    widened where the weight-robust sandwich covariance is larger (the shares of the groups may be wrong,
+    tied to one scale when the poses are few): :func:`camtip.estimation.solver.covering_covariance`. Also
+    ``{"covariance_t_factor": ..}`` for the JSON. Empty when the noise is given (the setup's model is used).
+    """
+    from .estimation.solver import covering_covariance, sandwich_covariance, student_t_factor
+
+    if not estimated:
+        return {}, {}
+    robust = noise.robust
+    fit = robust.fit
+    factor = student_t_factor(fit.redundancy)
+    sandwich = sandwich_covariance(noise.blocks, robust)
+    count = int(robust.inliers.sum())
+    covariances = {}
+    for key in keys:
+        index = fit.layout.indices((key,))
+        covariances[key] = covering_covariance(factor * fit.covariance(key), sandwich[np.ix_(index, index)], count)
+    return covariances, {"covariance_t_factor": factor}
+
+
+def _scale_dof(noise: NoiseEstimate, estimated: list[str]) -> dict[str, float]:
+    """Each estimated group's share of the redundancy: the degrees of freedom of its variance estimate."""
+    from .estimation.solver import noise_redundancies
+
+    groups = noise.blocks.group_covariances(noise.robust.fit.values)
+    return noise_redundancies(noise.blocks, noise.robust, {g: groups[g] for g in estimated})
 
 
 def _target_scale_bounds(measurements: Measurements, estimated: list[str]) -> dict[str, float]:

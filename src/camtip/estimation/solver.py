@@ -925,3 +925,53 @@ def normal_equations(blocks: BlockSet, values: Values, weights: np.ndarray,
     priors = _priors_on(layout, priors)
     _, _, residuals, errors = _evaluate(blocks, values, weights, priors)
     return _system(blocks, layout, values, residuals, errors, weights, priors)
+
+
+def sandwich_covariance(blocks, robust: RobustFit) -> np.ndarray:
+    """The covariance (P, P) of the estimate that holds whatever the weights: ``C (sum_i J_i^T W_i e_i e_i^T W_i J_i
+    + Lambda_prior) C``, ``e_i = (I - J_i C J_i^T W_i)^-1 r_i`` (each residual freed of its own pull, HC3).
+
+    ``C`` is the model covariance of ``robust.fit``; the sums run over its inliers. With the noise shape
+    wrong (groups tied to a common scale) it stays honest where ``C`` does not.
+    """
+    kept = np.flatnonzero(robust.inliers)
+    fit = robust.fit
+    residuals = robust.residuals[kept]
+    weights = np.linalg.inv(robust.covariances[kept])
+    jacobians = blocks.subset(kept).jacobians(fit.values, residuals)
+    covariance = fit.full_covariance
+    leverage = jacobians @ covariance @ np.swapaxes(jacobians, 1, 2) @ weights  # H_ii = J_i C J_i^T W_i
+    # pinv: along a direction a measurement fixes alone (leverage 1) its residual says nothing of the noise
+    freed = np.einsum("nij,nj->ni", np.linalg.pinv(np.eye(residuals.shape[1]) - leverage, rcond=1e-6), residuals)
+    scores = np.einsum("npi,nij,nj->np", np.swapaxes(jacobians, 1, 2), weights, freed)
+    meat = scores.T @ scores + fit.prior_information
+    return covariance @ meat @ covariance
+
+
+
+def student_t_factor(dof: float) -> float:
+    """``f / (f - 2)``: the covariance factor that carries a variance factor estimated with ``f`` degrees of freedom.
+
+    With ``s^2 ~ sigma^2 chi2_f / f`` the estimate's error over the covariance ``s^2 C`` is a multivariate
+    Student-t of ``f`` dof, whose covariance is ``f / (f - 2)`` times ``s^2 C``. Below 3 dof (variance
+    infinite at 2) the factor of 3 dof, 3.
+    """
+    return float(max(dof, 3.0) / (max(dof, 3.0) - 2.0))
+
+
+def covering_covariance(model: np.ndarray, sandwich: np.ndarray, count: int) -> np.ndarray:
+    """The model covariance (n, n), widened in each direction where the sandwich covariance is larger.
+
+    In the frame whitened by ``model`` (``L`` its Cholesky factor) the sandwich has eigenvalues ``w``;
+    from ``count`` independent measurements it is a noisy estimate (about ``count`` dof), shrunk toward
+    the model with ``n`` pseudo-measurements, ``(count w + n) / (count + n)``, and never below 1:
+    ``C = L V diag(max(1, w_shrunk)) V^T L^T``. A spectral function: independent of the eigen-solver's order
+    and signs.
+    """
+    size = len(model)
+    lower = np.linalg.cholesky(model)
+    inverse = np.linalg.inv(lower)
+    values, vectors = np.linalg.eigh(inverse @ sandwich @ inverse.T)
+    shrunk = np.maximum(1.0, (count * values + size) / (count + size))
+    covering = lower @ (vectors * shrunk) @ vectors.T @ lower.T
+    return 0.5 * (covering + covering.T)

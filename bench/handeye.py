@@ -32,6 +32,7 @@ OpenCV (opencv-python-headless, the ``images`` extra) is needed for the comparis
 Run:   PYTHONPATH=src python bench/handeye.py [--trials 200] [--poses 5 10 20] [--image-sets 4]
            [--configuration eye-in-hand|eye-to-hand|both]
 Write one dataset in ViSP's format:  ... bench/handeye.py --write DIR [--poses 12] [--seed 0]
+The few-poses table alone (NEES, error / best OpenCV):  ... bench/handeye.py --few-poses [--trials 200]
 """
 
 from __future__ import annotations
@@ -374,6 +375,28 @@ def print_robustness(cell: Cell, trials: int, seed: int) -> None:
           + "; ".join(f"{name}: {low}..{high}" for name, (low, high) in counts.items()))
 
 
+def few_poses(trials: int, seed: int, sizes) -> list[tuple[str, int, float, float, float]]:
+    """Issue 27 item 5: with the noise estimated from few poses, the camera's mean NEES and its error over the
+    best OpenCV method (rotation, translation; each column's own best), on the held-out (robot-dominated) and the
+    default generators: ``(generator, poses, NEES, rotation ratio, translation ratio)`` rows."""
+    rows = []
+    for label, generator in (("held-out (robot 2 mm / 2 mrad)", HELD_OUT), ("default", None)):
+        for poses in sizes:
+            table, nees = accuracy(poses, trials, seed, generator)
+            best = np.min([v for k, v in table.items() if k.startswith("OpenCV")], axis=0)
+            blind = table["camtip, noise estimated"]
+            rows.append((label, poses, nees["camtip, noise estimated"], blind[0] / best[0], blind[1] / best[1]))
+    return rows
+
+
+def print_few_poses(args) -> None:
+    print(f"\nNoise estimated from few poses, {args.trials} trials per row, seed {args.seed} (eye in hand)")
+    print("| generator                      | poses | mean NEES | rotation / best OpenCV | translation / best OpenCV |")
+    print("|--------------------------------|-------|-----------|------------------------|---------------------------|")
+    for label, poses, nees, rotation, translation in few_poses(args.trials, args.seed, args.poses):
+        print(f"| {label:30s} | {poses:5d} | {nees:9.2f} | {rotation:22.3f} | {translation:25.3f} |")
+
+
 def run_eye_in_hand(args) -> None:
     for label, generator in (("", None), (", held-out generator (robot 2 mm / 2 mrad, board 0.5 mm / 1 mrad)", HELD_OUT)):
         for poses in args.poses:
@@ -415,9 +438,14 @@ def main() -> None:
     parser.add_argument("--image-sets", type=int, default=4, help="rendered image datasets of 20 poses")
     parser.add_argument("--configuration", choices=["eye-in-hand", "eye-to-hand", "both"], default="both")
     parser.add_argument("--write", type=Path, help="write one dataset in ViSP's format and stop")
+    parser.add_argument("--few-poses", action="store_true",
+                        help="only the table of the noise estimated from few poses (NEES, error / best OpenCV)")
     args = parser.parse_args()
     if args.write:
         write_dataset(args.write, args.poses[0], args.seed)
+        return
+    if args.few_poses:
+        print_few_poses(args)
         return
     if args.configuration != "eye-to-hand":
         run_eye_in_hand(args)

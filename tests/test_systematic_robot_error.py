@@ -32,15 +32,15 @@ def test_a_failing_subset_is_rescued_and_says_under_which_noise():
     assert "noise_rescaled" in [w.code for w in result.diagnostics.warnings]
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_every_leave_one_out_and_random_twelve_view_subset_is_determined_near_the_full_set(seed):
-    count = 16
+@pytest.mark.parametrize("count, seed", [(12, 1), (16, 0)])
+def test_every_leave_one_out_and_random_twelve_view_subset_is_determined_near_the_full_set(count, seed):
+    # 12 views of seed 1: without the rescue 7 of the 12 leave-one-out subsets were not determined.
     data = systematic_hand_eye(count, seed)
     full = calibrate(data.measurements, None)
     assert full.determined
     rng = np.random.default_rng(seed)
     subsets = [np.delete(np.arange(count), k) for k in range(count)]
-    subsets += [np.sort(rng.choice(count, 12, replace=False)) for _ in range(4)]
+    subsets += [np.sort(rng.choice(count, 12, replace=False)) for _ in range(4 if count > 12 else 0)]
     for keep in subsets:
         part = calibrate(data.measurements.subset(keep), None)
         assert part.determined, keep

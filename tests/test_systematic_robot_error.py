@@ -1,4 +1,4 @@
-"""Hand-eye with a systematic robot-pose error (an arm's kinematics): the gating must not eat the data."""
+"""Hand-eye with a systematic robot-pose error (an arm's kinematics, camtip.arm): the gating must not eat the data."""
 
 import numpy as np
 import pytest
@@ -19,28 +19,27 @@ def _distance2(camera, reference) -> float:
     return float(xi @ np.linalg.solve(camera.covariance, xi))
 
 
-def test_a_failing_subset_is_rescued_and_says_under_which_noise():
-    # Seed 0 without its first view: the default robot noise (0.5 mm) rejected 20 of 21 poses before the rescue,
-    # and the motion of the one kept was then "identical poses" (6 undetermined directions).
-    data = systematic_hand_eye(22, 0)
-    result = calibrate(data.measurements.subset(np.arange(1, 22)), None)
+def test_a_gating_that_would_eat_the_data_is_rescued_and_says_under_which_noise():
+    # Seed 0, 13 views: without the rescue the default robot noise (0.5 mm) rejected more than 30 % of the
+    # poses as gross errors (outlier_share, model_mismatch).
+    data = systematic_hand_eye(13, 0)
+    result = calibrate(data.measurements, None)
     assert result.determined and not result.diagnostics.unobservable
     assert result.diagnostics.outliers == []
     rescued = result.diagnostics.noise["rescued_gating"]
-    assert rescued and rescued[0]["rejected"] > 21 / 3 and rescued[0]["count"] == 21
+    assert rescued and rescued[0]["rejected"] > 13 / 3 and rescued[0]["count"] == 13
     assert rescued[0]["noise"]["robot_translation_m"] == pytest.approx(0.0005)
     assert "noise_rescaled" in [w.code for w in result.diagnostics.warnings]
 
 
-@pytest.mark.parametrize("count, seed", [(12, 1), (16, 0)])
+@pytest.mark.parametrize("count, seed", [(13, 0), (16, 4)])
 def test_every_leave_one_out_and_random_twelve_view_subset_is_determined_near_the_full_set(count, seed):
-    # 12 views of seed 1: without the rescue 7 of the 12 leave-one-out subsets were not determined.
     data = systematic_hand_eye(count, seed)
     full = calibrate(data.measurements, None)
     assert full.determined
     rng = np.random.default_rng(seed)
     subsets = [np.delete(np.arange(count), k) for k in range(count)]
-    subsets += [np.sort(rng.choice(count, 12, replace=False)) for _ in range(4 if count > 12 else 0)]
+    subsets += [np.sort(rng.choice(count, 12, replace=False)) for _ in range(4)]
     for keep in subsets:
         part = calibrate(data.measurements.subset(keep), None)
         assert part.determined, keep

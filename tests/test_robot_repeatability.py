@@ -58,7 +58,7 @@ def test_a_systematic_arm_error_is_named_with_its_size_and_the_candidates():
     assert set(result.diagnostics.noise["robot_noise_excess"]) == {"robot_translation", "robot_rotation"}
     # With a repeatability that allows the error (3 mm, 6 mrad: twice the generator's per-axis RMS) it is quiet.
     tolerant = cell_setup(robot_repeatability=RobotPoseNoise(0.003, 0.006))
-    tolerant.eMc_nominal, tolerant.localization_noise = np.full((4, 4), np.nan), None  # no camera prior, noise estimated
+    tolerant.eMc_nominal, tolerant.localization_noise = np.full((4, 4), np.nan), None  # no prior, noise estimated
     assert EXCESS not in _codes(calibrate(data.measurements, tolerant))
 
 

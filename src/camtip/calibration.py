@@ -34,7 +34,8 @@ from .estimation.tooltip import TooltipEstimate, estimate_tooltip
 from .estimation.unknowns import (CAMERA, CAMERA_IN_BASE, HOLE, SETUP_POINTS, TARGET, TARGET_ON_END_EFFECTOR, TOOLTIP,
                                   SetupPoints)
 from .model import (DEFAULT_LOCALIZATION_NOISE, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
-                    DEFAULT_REPEATABILITY_ROTATION_RAD, DEFAULT_REPEATABILITY_TRANSLATION_M, DEFAULT_TARGET_NOISE, Measurements, RobotPoseNoise, Setup)
+                    DEFAULT_REPEATABILITY_ROTATION_RAD, DEFAULT_REPEATABILITY_TRANSLATION_M, DEFAULT_TARGET_NOISE,
+                    Measurements, RobotPoseNoise, Setup)
 from .noise import hole_covariances, isotropic_covariances, localization_covariances
 from .result import (CalibrationResult, CalibrationWarning, CameraShift, Diagnostics, PointEstimate, PoseEstimate,
                      as_warnings, camera_shift)
@@ -60,8 +61,9 @@ MAX_OUTLIER_SHARE = 0.3
 CAMERA_UNCERTAIN_DEG = 1.0
 """A hand-eye camera rotation more uncertain than this (1 sigma, worst axis) is warned about."""
 FEW_POSES_FOR_NOISE = 20
-"""Below this many poses the estimated hand-eye noise is said to be uncertain: on bench/handeye.py's held-out
-generator (robot error 4 x the default) the mean NEES was 25 at 5 poses, 14 at 10, 7.9 at 20."""
+"""Below this many poses the noise_estimated warning says the robot's share is poorly separated from the board's
+and the ± widened to cover it: on bench/handeye.py's held-out generator (robot error 4 x the default) the mean
+NEES was 25 at 5 poses, 14 at 10, 7.9 at 20 before the widening (docs/accuracy.md for after)."""
 ISOTROPIC_START_M = 0.003
 """Start of the isotropic noise estimated when the setup gives no localization_noise (an RGB-D depth sigma)."""
 IMPLAUSIBLE_NOISE_FACTOR = 20.0
@@ -665,7 +667,9 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     warnings += _rescue_warnings(noise, start_blocks) + _board_bound_warning(noise, bounds)
     warnings += _fit_warnings(robust, measurements, alpha, lambda i: _pose_residual_text(robust.residuals[i]))
     test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, key, bounds=bounds)
-    warnings += _robot_noise_excess(noise, estimated, setup)
+    dofs = _scale_dof(noise, estimated)
+    excess = _robot_excess(noise, dofs, _repeatability(setup))
+    warnings += _robot_noise_excess(noise, excess, _repeatability(setup))
     warnings += mismatch + _configuration_warning(measurements, start_noise, pairs)
     if not estimated:
         warnings += _noise_model_warning(robust, "check the noise model of the setup, the pairing of the files "
@@ -683,8 +687,7 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     noise_info = {"estimated": bool(estimated), "estimated_groups": estimated, **_noise_dict(model.noise),
                   **_test_dict(test), "rescued_gating": _rescue_dicts(noise, start_blocks),
                   "target_covariance_bound": bounds.get("target"),
-                  "robot_noise_excess": _robot_excess(noise, estimated, _repeatability(setup)),
-                  "scale_dof": _scale_dof(noise, estimated), **widening}
+                  "robot_noise_excess": excess, "scale_dof": dofs, **widening}
     diagnostics = _diagnostics(robust, {"target_pose": robust.residuals}, unobservable, warnings, noise_info,
                                reference, rejected, key=key)
     return CalibrationResult(pairs.kind, pairs.estimate(robust, pairs.camera, covariances), diagnostics, measurements,
@@ -700,19 +703,19 @@ ROBOT_EXCESS_PROBABILITY = 0.999
 quantile of the estimate's own spread (a variance estimate of ``tr R_g`` dof, :func:`noise_redundancies`)."""
 
 
-def _robot_excess(noise: NoiseEstimate, estimated: list[str], repeatability: RobotPoseNoise) -> dict[str, float]:
-    """The estimated robot groups whose sigma exceeds ``repeatability`` significantly: ``{group: sigma ratio}``."""
-    from .estimation.solver import noise_redundancies
+def _robot_excess(noise: NoiseEstimate, dofs: dict[str, float], repeatability: RobotPoseNoise) -> dict[str, float]:
+    """The estimated robot groups whose sigma exceeds ``repeatability`` significantly: ``{group: sigma ratio}``.
 
+    ``dofs``: each estimated group's degrees of freedom (:func:`_scale_dof`); its variance estimate is taken as
+    ``s^2 chi2(dof) / dof``, so the excess is significant above ``chi2_quantile(ROBOT_EXCESS_PROBABILITY, dof) / dof``.
+    """
     limits = {"robot_translation": repeatability.translation_m, "robot_rotation": repeatability.rotation_rad}
     robot = noise.blocks.noise.robot
     sigmas = {"robot_translation": robot.translation_m, "robot_rotation": robot.rotation_rad}
-    groups = noise.blocks.group_covariances(noise.robust.fit.values)
-    tested = {g: groups[g] for g in limits if g in estimated}
     excess = {}
-    for group, dof in noise_redundancies(noise.blocks, noise.robust, tested).items():
+    for group in (g for g in limits if g in dofs):
         ratio = sigmas[group] / limits[group]
-        dof = max(1, int(round(dof)))
+        dof = max(1, int(round(dofs[group])))
         if ratio**2 > chi2_quantile(ROBOT_EXCESS_PROBABILITY, dof) / dof:
             excess[group] = ratio
     return excess
@@ -722,10 +725,9 @@ def _repeatability(setup: Setup | None) -> RobotPoseNoise:
     return setup.robot_repeatability if setup is not None else DEFAULT_REPEATABILITY
 
 
-def _robot_noise_excess(noise: NoiseEstimate, estimated: list[str], setup: Setup | None) -> list[CalibrationWarning]:
+def _robot_noise_excess(noise: NoiseEstimate, excess: dict[str, float],
+                        repeatability: RobotPoseNoise) -> list[CalibrationWarning]:
     """``robot_noise_excess``: the robot noise estimated significantly above the setup's robot_repeatability."""
-    repeatability = _repeatability(setup)
-    excess = _robot_excess(noise, estimated, repeatability)
     if not excess:
         return []
     robot = noise.blocks.noise.robot
@@ -733,7 +735,8 @@ def _robot_noise_excess(noise: NoiseEstimate, estimated: list[str], setup: Setup
         "robot_noise_excess",
         f"the robot-pose noise estimated from the residuals ({1e3 * robot.translation_m:.2f} mm, "
         f"{1e3 * robot.rotation_rad:.2f} mrad) is "
-        + " and ".join(f"{ratio:.1f} x the robot_repeatability in {group.split('_')[1]}" for group, ratio in excess.items())
+        + " and ".join(f"{ratio:.1f} x the robot_repeatability in {group.split('_')[1]}"
+                       for group, ratio in excess.items())
         + f" ({1e3 * repeatability.translation_m:.2f} mm, {1e3 * repeatability.rotation_rad:.2f} mrad; beyond the "
           f"estimate's own uncertainty, p < {1 - ROBOT_EXCESS_PROBABILITY:.0e}): no robot is that noisy, the model is "
           "wrong — check the board's square size, the intrinsics, the pairing of the images and the robot poses, "
@@ -799,14 +802,14 @@ def _board_bound_warning(noise: NoiseEstimate, bounds: dict[str, float]) -> list
 
 
 def _rescue_dicts(noise: NoiseEstimate, start) -> list[dict]:
-    """The JSON of each gating pass that rejected too many while the noise was estimated: how many, under which noise."""
+    """The JSON of each gating pass that rejected too many while the noise was estimated: how many, under what noise."""
     return [{"rejected": rescue.rejected, "count": rescue.count,
              "noise": _noise_dict(start.with_noise_scales(rescue.scales).noise),
              "variance_factor": rescue.factor} for rescue in noise.rescues]
 
 
 def _rescue_warnings(noise: NoiseEstimate, start) -> list[CalibrationWarning]:
-    """``noise_rescaled``: a gating pass rejected more than a third under too small a noise; the scale was re-estimated."""
+    """``noise_rescaled``: a gating pass rejected more than a third under too small a noise; the scale re-estimated."""
     if not noise.rescues:
         return []
     passes = "; ".join(f"{rescue.rejected} of {rescue.count} poses rejected under the noise "

@@ -63,7 +63,8 @@ from .. import se3
 from ..errors import SetupError
 from ..model import (DEFAULT_MAX_JOINT_STEP_RAD, DEFAULT_MIN_CLEARANCE_M, DEFAULT_OFFSET_RESOLUTION_M,
                      DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M, DEFAULT_REPEATABILITY_ROTATION_RAD,
-                     DEFAULT_REPEATABILITY_TRANSLATION_M, DEFAULT_ROBOT_ROTATION_RAD, DEFAULT_ROBOT_TRANSLATION_M, DEFAULT_STANDOFF_M, BoardViews, Cell, LocalizationNoise, Obstacle,
+                     DEFAULT_REPEATABILITY_TRANSLATION_M, DEFAULT_ROBOT_ROTATION_RAD, DEFAULT_ROBOT_TRANSLATION_M,
+                     DEFAULT_STANDOFF_M, BoardViews, Cell, LocalizationNoise, Obstacle,
                      PlanPoses, RobotPoseNoise, Setup)
 from ..robot.spec import REQUIRED_KEYS as ROBOT_MODEL_REQUIRED_KEYS
 from .files import atomic_write_text, comment_rows, read_text

@@ -33,6 +33,8 @@ Run:   PYTHONPATH=src python bench/handeye.py [--trials 200] [--poses 5 10 20] [
            [--configuration eye-in-hand|eye-to-hand|both]
 Write one dataset in ViSP's format:  ... bench/handeye.py --write DIR [--poses 12] [--seed 0]
 The few-poses table alone (NEES, error / best OpenCV):  ... bench/handeye.py --few-poses [--trials 200]
+The arm's systematic error (camtip.arm) with and without the rescued gating:
+       ... bench/handeye.py --systematic [--poses 13] [--image-sets 4]
 """
 
 from __future__ import annotations
@@ -389,6 +391,62 @@ def few_poses(trials: int, seed: int, sizes) -> list[tuple[str, int, float, floa
     return rows
 
 
+def systematic(datasets: int, count: int, seed: int, rescue: bool = True) -> dict:
+    """The arm's systematic error (camtip.arm's UR10e, kinematic errors twice its defaults, the recorded poses
+    from the nominal kinematics, board poses with 0.3 px corner covariances): per dataset the full set and its
+    leave-one-out subsets, the noise estimated. ``rescue=False`` runs without the rescue of a gating that
+    rejects more than a third (``MAX_RESCUES = 0``): the behaviour before it. Shares over every run; errors
+    (RMS over the full sets) of camtip and of the best OpenCV method against the true optical frame."""
+    from camtip import arm
+    from camtip.estimation import solver
+    from camtip.simulate_arm import arm_cell
+
+    saved, solver.MAX_RESCUES = solver.MAX_RESCUES, solver.MAX_RESCUES if rescue else 0
+    runs = determined = rejected = excess = 0
+    errors, opencv = [], []
+    try:
+        for k in range(datasets):
+            rng = np.random.default_rng(seed + k)
+            errors_drawn = arm.draw_kinematic_errors(6, rng, translation_m=2 * arm.DEFAULT_PLACEMENT_TRANSLATION_M,
+                                                     rotation_rad=2 * arm.DEFAULT_PLACEMENT_ROTATION_RAD,
+                                                     zero_offset_rad=2 * arm.DEFAULT_ZERO_OFFSET_RAD)
+            cell = arm_cell(arm.simulate_arm_views(count, rng, errors=errors_drawn), rng)
+            bMe = cell.views.bMe_recorded
+            data = Measurements(None, cell.cMo, bMe=bMe, cMo_covariance=cell.covariances,
+                                numbers=list(range(1, count + 1)))
+            for keep in [np.arange(count)] + [np.delete(np.arange(count), i) for i in range(count)]:
+                result = calibrate(data.subset(keep), None)
+                runs += 1
+                determined += result.determined
+                rejected += len(result.diagnostics.outliers) > len(keep) / 3
+                if len(keep) == count:
+                    excess += any(w.code == "robot_noise_excess" for w in result.diagnostics.warnings)
+                    errors.append(_error(result.camera.aMb, cell.eMk_true))
+                    opencv.append([_error(opencv_hand_eye(bMe, cell.cMo, m), cell.eMk_true)
+                                   for m in _opencv_methods().values()])
+    finally:
+        solver.MAX_RESCUES = saved
+    rms = lambda xs: np.sqrt(np.mean([[x[3:] @ x[3:], x[:3] @ x[:3]] for x in xs], axis=0))  # noqa: E731
+    best = np.min([rms([row[m] for row in opencv]) for m in range(len(opencv[0]))], axis=0)
+    return {"runs": runs, "determined": determined / runs, "eaten": rejected / runs, "excess": excess / datasets,
+            "camtip": rms(errors), "opencv": best}
+
+
+def print_systematic(args) -> None:
+    count = max(args.poses)
+    print(f"\nThe arm's systematic error (camtip.arm, kinematic errors 2 x its defaults), {args.image_sets * 5} "
+          f"datasets of {count} views and their leave-one-out subsets, seed {args.seed}, noise estimated")
+    print("| gating                 | runs | determined | > 1/3 rejected | robot_noise_excess (full sets) "
+          "| camtip error (deg, mm) | best OpenCV (deg, mm) |")
+    print("|------------------------|------|------------|----------------|--------------------------------"
+          "|------------------------|-----------------------|")
+    for label, rescue in (("rescued (this version)", True), ("without the rescue", False)):
+        row = systematic(args.image_sets * 5, count, args.seed, rescue)
+        print(f"| {label:22s} | {row['runs']:4d} | {100 * row['determined']:9.1f}% | {100 * row['eaten']:13.1f}% "
+              f"| {100 * row['excess']:29.1f}% | {np.degrees(row['camtip'][0]):9.3f}, {1e3 * row['camtip'][1]:9.2f} "
+              f"| {np.degrees(row['opencv'][0]):9.3f}, {1e3 * row['opencv'][1]:8.2f} |")
+
+
 def print_few_poses(args) -> None:
     print(f"\nNoise estimated from few poses, {args.trials} trials per row, seed {args.seed} (eye in hand)")
     print("| generator                      | poses | mean NEES | rotation / best OpenCV | translation / best OpenCV |")
@@ -438,6 +496,8 @@ def main() -> None:
     parser.add_argument("--image-sets", type=int, default=4, help="rendered image datasets of 20 poses")
     parser.add_argument("--configuration", choices=["eye-in-hand", "eye-to-hand", "both"], default="both")
     parser.add_argument("--write", type=Path, help="write one dataset in ViSP's format and stop")
+    parser.add_argument("--systematic", action="store_true",
+                        help="only the arm's systematic error: 5 x --image-sets datasets of max(--poses) views")
     parser.add_argument("--few-poses", action="store_true",
                         help="only the table of the noise estimated from few poses (NEES, error / best OpenCV)")
     args = parser.parse_args()
@@ -446,6 +506,9 @@ def main() -> None:
         return
     if args.few_poses:
         print_few_poses(args)
+        return
+    if args.systematic:
+        print_systematic(args)
         return
     if args.configuration != "eye-to-hand":
         run_eye_in_hand(args)

@@ -20,8 +20,8 @@ def _distance2(camera, reference) -> float:
 
 
 def test_a_gating_that_would_eat_the_data_is_rescued_and_says_under_which_noise():
-    # Seed 0, 13 views: without the rescue the default robot noise (0.5 mm) rejected more than 30 % of the
-    # poses as gross errors (outlier_share, model_mismatch).
+    # Seed 0, 13 views: without the rescue the default robot noise (0.5 mm) rejected 6 of the 13 poses as gross
+    # errors (outlier_share, model_mismatch).
     data = systematic_hand_eye(13, 0)
     result = calibrate(data.measurements, None)
     assert result.determined and not result.diagnostics.unobservable

@@ -15,7 +15,7 @@ pytestmark = pytest.mark.end_to_end
 
 def test_rendered_views_of_an_arm_with_kinematic_errors_are_all_kept(tmp_path):
     cv2 = pytest.importorskip("cv2")
-    data = systematic_hand_eye(13, 0)  # the board poses alone: 5 of 13 rejected without the rescue
+    data = systematic_hand_eye(13, 0)  # without the rescue: 5 of 13 rejected here, 6 from the board poses alone
     for k, image in enumerate(render_images(data.cell, np.random.default_rng(0)), start=1):
         cv2.imwrite(str(tmp_path / f"image-{k}.png"), image)
         write_pose_vector(tmp_path / f"pose_fPe_{k}.yaml", data.measurements.bMe[k - 1])

@@ -54,3 +54,9 @@ def test_covering_covariance_widens_only_where_the_sandwich_is_larger():
     assert direction @ covering @ direction == pytest.approx((10 * 11 + 3) / 13)
     for other in basis[:, 1:].T:
         assert other @ covering @ other == pytest.approx(other @ model @ other)
+
+
+@pytest.mark.unit
+def test_covering_covariance_keeps_a_singular_model():
+    model = np.diag([1.0, 1.0, 0.0])  # a direction nothing determines
+    assert np.array_equal(covering_covariance(model, np.eye(3), 10), model)

@@ -966,10 +966,13 @@ def covering_covariance(model: np.ndarray, sandwich: np.ndarray, count: int) -> 
     from ``count`` independent measurements it is a noisy estimate (about ``count`` dof), shrunk toward
     the model with ``n`` pseudo-measurements, ``(count w + n) / (count + n)``, and never below 1:
     ``C = L V diag(max(1, w_shrunk)) V^T L^T``. A spectral function: independent of the eigen-solver's order
-    and signs.
+    and signs. A model covariance that is not positive definite (undetermined directions) is returned as it is.
     """
     size = len(model)
-    lower = np.linalg.cholesky(model)
+    try:
+        lower = np.linalg.cholesky(model)
+    except np.linalg.LinAlgError:  # a direction nothing determines (pseudo-inverse): no frame to widen in
+        return model
     inverse = np.linalg.inv(lower)
     values, vectors = np.linalg.eigh(inverse @ sandwich @ inverse.T)
     shrunk = np.maximum(1.0, (count * values + size) / (count + size))

@@ -33,6 +33,7 @@ Run:   PYTHONPATH=src python bench/handeye.py [--trials 200] [--poses 5 10 20] [
            [--configuration eye-in-hand|eye-to-hand|both]
 Write one dataset in ViSP's format:  ... bench/handeye.py --write DIR [--poses 12] [--seed 0]
 The few-poses table alone (NEES, error / best OpenCV):  ... bench/handeye.py --few-poses [--trials 200]
+       [--configuration eye-to-hand]
 The arm's systematic error (camtip.arm) with and without the rescued gating:
        ... bench/handeye.py --systematic [--poses 13] [--image-sets 4]
 """
@@ -377,14 +378,14 @@ def print_robustness(cell: Cell, trials: int, seed: int) -> None:
           + "; ".join(f"{name}: {low}..{high}" for name, (low, high) in counts.items()))
 
 
-def few_poses(trials: int, seed: int, sizes) -> list[tuple[str, int, float, float, float]]:
+def few_poses(trials: int, seed: int, sizes, cell: Cell = EYE_IN_HAND) -> list[tuple[str, int, float, float, float]]:
     """Issue 27 item 5: with the noise estimated from few poses, the camera's mean NEES and its error over the
     best OpenCV method (rotation, translation; each column's own best), on the held-out (robot-dominated) and the
     default generators: ``(generator, poses, NEES, rotation ratio, translation ratio)`` rows."""
     rows = []
     for label, generator in (("held-out (robot 2 mm / 2 mrad)", HELD_OUT), ("default", None)):
         for poses in sizes:
-            table, nees = accuracy(poses, trials, seed, generator)
+            table, nees = accuracy(poses, trials, seed, generator, cell)
             best = np.min([v for k, v in table.items() if k.startswith("OpenCV")], axis=0)
             blind = table["camtip, noise estimated"]
             rows.append((label, poses, nees["camtip, noise estimated"], blind[0] / best[0], blind[1] / best[1]))
@@ -448,10 +449,11 @@ def print_systematic(args) -> None:
 
 
 def print_few_poses(args) -> None:
-    print(f"\nNoise estimated from few poses, {args.trials} trials per row, seed {args.seed} (eye in hand)")
+    cell = EYE_TO_HAND if args.configuration == "eye-to-hand" else EYE_IN_HAND
+    print(f"\nNoise estimated from few poses, {args.trials} trials per row, seed {args.seed} ({cell.title})")
     print("| generator                      | poses | mean NEES | rotation / best OpenCV | translation / best OpenCV |")
     print("|--------------------------------|-------|-----------|------------------------|---------------------------|")
-    for label, poses, nees, rotation, translation in few_poses(args.trials, args.seed, args.poses):
+    for label, poses, nees, rotation, translation in few_poses(args.trials, args.seed, args.poses, cell):
         print(f"| {label:30s} | {poses:5d} | {nees:9.2f} | {rotation:22.3f} | {translation:25.3f} |")
 
 

@@ -34,6 +34,7 @@ Run:   PYTHONPATH=src python bench/handeye.py [--trials 200] [--poses 5 10 20] [
 Write one dataset in ViSP's format:  ... bench/handeye.py --write DIR [--poses 12] [--seed 0]
 The few-poses table alone (NEES, error / best OpenCV):  ... bench/handeye.py --few-poses [--trials 200]
        [--configuration eye-to-hand]
+robot_noise_excess's false alarms on correct data:  ... bench/handeye.py --repeatability-alarms --trials 40 --seed 7
 The arm's systematic error (camtip.arm) with and without the rescued gating:
        ... bench/handeye.py --systematic [--poses 13] [--image-sets 4]
 """
@@ -448,6 +449,26 @@ def print_systematic(args) -> None:
               f"| {np.degrees(row['opencv'][0]):9.3f}, {1e3 * row['opencv'][1]:8.2f} |")
 
 
+def repeatability_alarms(trials: int, seed: int, sizes) -> dict[tuple[str, int], int]:
+    """How often ``robot_noise_excess`` fires on correct data (the generators' default noise, no setup): per
+    configuration and pose count, the number of the ``trials`` seeded datasets it fired on."""
+    counts = {}
+    for cell in (EYE_IN_HAND, EYE_TO_HAND):
+        for poses in sizes:
+            rng = np.random.default_rng(seed)
+            counts[cell.title, poses] = sum(
+                any(w.code == "robot_noise_excess" for w in cell.calibrate(sim.bMe, sim.cMo).diagnostics.warnings)
+                for sim in (cell.simulate(poses, rng) for _ in range(trials)))
+    return counts
+
+
+def print_repeatability_alarms(args) -> None:
+    counts = repeatability_alarms(args.trials, args.seed, args.poses)
+    print(f"\nrobot_noise_excess on correct data (default noise, default robot_repeatability), seed {args.seed}: "
+          + "; ".join(f"{title}, {poses} poses: {n} of {args.trials}" for (title, poses), n in counts.items())
+          + f"; all: {sum(counts.values())} of {args.trials * len(counts)}")
+
+
 def print_few_poses(args) -> None:
     cell = EYE_TO_HAND if args.configuration == "eye-to-hand" else EYE_IN_HAND
     print(f"\nNoise estimated from few poses, {args.trials} trials per row, seed {args.seed} ({cell.title})")
@@ -500,6 +521,8 @@ def main() -> None:
     parser.add_argument("--write", type=Path, help="write one dataset in ViSP's format and stop")
     parser.add_argument("--systematic", action="store_true",
                         help="only the arm's systematic error: 5 x --image-sets datasets of max(--poses) views")
+    parser.add_argument("--repeatability-alarms", action="store_true",
+                        help="only the false alarms of robot_noise_excess on correct data (--trials per row)")
     parser.add_argument("--few-poses", action="store_true",
                         help="only the table of the noise estimated from few poses (NEES, error / best OpenCV)")
     args = parser.parse_args()
@@ -511,6 +534,9 @@ def main() -> None:
         return
     if args.systematic:
         print_systematic(args)
+        return
+    if args.repeatability_alarms:
+        print_repeatability_alarms(args)
         return
     if args.configuration != "eye-to-hand":
         run_eye_in_hand(args)

@@ -73,7 +73,7 @@ def test_false_alarm_rate_on_correct_data_at_most_one_in_forty():
     # The suite's generators at their default noise (robot 0.5 mm / 0.5 mrad: at the default repeatability in
     # translation, half of it in rotation). The test is at p = 0.001 per group; the estimate is not exactly
     # chi-square (groups partly confounded), so allow 1 alarm in 40 trials, the bound. Measured: 1 in 240
-    # (40 seeded trials each of 5, 10, 20 poses eye in hand and eye to hand, /tmp script in the report).
+    # (`bench/handeye.py --repeatability-alarms --trials 40 --seed 7`: 5, 10, 20 poses, both configurations).
     rng = np.random.default_rng(2026)
     alarms = 0
     for trial in range(40):

@@ -5,6 +5,8 @@ import pytest
 
 from camtip import calibrate, se3
 from camtip.estimation.stats import chi2_quantile
+from camtip.model import LocalizationNoise
+from camtip.simulate import Scenario, cell_setup, simulate
 
 from systematic_fixtures import systematic_hand_eye
 
@@ -45,3 +47,14 @@ def test_every_leave_one_out_and_random_twelve_view_subset_is_determined_near_th
         assert part.determined, keep
         # Nested data: the subset's camera is closer to the full set's than an independent estimate would be.
         assert _distance2(part.camera, full.camera) < ELLIPSOID, keep
+
+
+def test_widget_lines_whose_noise_is_far_above_the_start_are_rescued_too():
+    # The one noise loop: widget lines without localization_noise start from a 3 mm isotropic sigma; with a
+    # 30 mm / 10 mm localisation noise the first pass rejected 11 of 12 lines.
+    noisy = cell_setup(localization_noise=LocalizationNoise(np.array([0.03, 0.01, 0.01]), 0.02))
+    sim = simulate(Scenario(measurements=12), np.random.default_rng(0), noisy)
+    result = calibrate(sim.measurements, cell_setup(localization_noise=None))
+    assert result.diagnostics.outliers == []
+    (message,) = [w.message for w in result.diagnostics.warnings if w.code == "noise_rescaled"]
+    assert "11 of 12 measurements rejected under the noise isotropic sigma 3.00 mm" in message

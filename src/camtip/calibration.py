@@ -323,6 +323,10 @@ def _points_noise(measurements: Measurements, setup: Setup) -> tuple[dict[str, n
                                              setup.offset_resolution_m)}, []
 
 
+def _isotropic_text(scales: dict[str, float]) -> str:
+    return f"isotropic sigma {1e3 * ISOTROPIC_START_M * np.sqrt(scales['isotropic']):.2f} mm"
+
+
 def _hole_in_camera(measurements: Measurements, setup: Setup, groups, free) -> HoleInCamera:
     points = SetupPoints(setup.tooltip_nominal + measurements.offsets, setup.hole_in_part, setup.tooltip_nominal,
                          free)
@@ -348,6 +352,7 @@ def _calibrate_points(measurements: Measurements, setup: Setup, alpha: float) ->
             "estimated from the residuals; give the camera's noise for a weighted, better-founded result"))
         hole_only = blocks.noise_groups["isotropic"]
         covariances = hole_only
+        warnings += _rescue_warnings(noise, _isotropic_text)
     else:
         covariances = blocks.noise_groups["localization"]
         hole_only = localization_covariances(measurements.cMo, setup.hole_in_part, setup.localization_noise)
@@ -664,7 +669,8 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
             "noise_estimated", f"no noise model given for {', '.join(estimated)}: estimated from the residuals "
                                f"({_noise_text(model.noise)}); give it in --setup for a better-founded result"
                                f"{caveat}"))
-    warnings += _rescue_warnings(noise, start_blocks) + _board_bound_warning(noise, bounds)
+    describe = lambda scales: _noise_text(start_blocks.with_noise_scales(scales).noise)  # noqa: E731
+    warnings += _rescue_warnings(noise, describe) + _board_bound_warning(noise, bounds)
     warnings += _fit_warnings(robust, measurements, alpha, lambda i: _pose_residual_text(robust.residuals[i]))
     test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, key, bounds=bounds)
     dofs = _scale_dof(noise, estimated)
@@ -808,16 +814,18 @@ def _rescue_dicts(noise: NoiseEstimate, start) -> list[dict]:
              "variance_factor": rescue.factor} for rescue in noise.rescues]
 
 
-def _rescue_warnings(noise: NoiseEstimate, start) -> list[CalibrationWarning]:
-    """``noise_rescaled``: a gating pass rejected more than a third under too small a noise; the scale re-estimated."""
+def _rescue_warnings(noise: NoiseEstimate, describe_noise) -> list[CalibrationWarning]:
+    """``noise_rescaled``: a gating pass rejected more than a third under too small a noise; the scale re-estimated.
+
+    ``describe_noise(scales)``: the words for the noise at the estimated groups' ``scales``."""
     if not noise.rescues:
         return []
-    passes = "; ".join(f"{rescue.rejected} of {rescue.count} poses rejected under the noise "
-                       f"{_noise_text(start.with_noise_scales(rescue.scales).noise)}, its variance then scaled by "
-                       f"{rescue.factor:.3g} (median residual)" for rescue in noise.rescues)
+    passes = "; ".join(f"{rescue.rejected} of {rescue.count} measurements rejected under the noise "
+                       f"{describe_noise(rescue.scales)}, its variance then scaled by {rescue.factor:.3g} "
+                       "(median residual)" for rescue in noise.rescues)
     return [CalibrationWarning(
-        "noise_rescaled", f"the noise scale was too small, not the poses gross errors: {passes}; then gated again "
-                          f"({int((~noise.robust.inliers).sum())} rejected under the noise finally estimated)")]
+        "noise_rescaled", f"the noise scale was too small, not the measurements gross errors: {passes}; then gated "
+                          f"again ({int((~noise.robust.inliers).sum())} rejected under the noise finally estimated)")]
 
 
 def _held_by_prior(prior: Prior | None, pairs: _PosePairs) -> str:

@@ -32,6 +32,11 @@ OpenCV (opencv-python-headless, the ``images`` extra) is needed for the comparis
 Run:   PYTHONPATH=src python bench/handeye.py [--trials 200] [--poses 5 10 20] [--image-sets 4]
            [--configuration eye-in-hand|eye-to-hand|both]
 Write one dataset in ViSP's format:  ... bench/handeye.py --write DIR [--poses 12] [--seed 0]
+The few-poses table alone (NEES, error / best OpenCV):  ... bench/handeye.py --few-poses [--trials 200]
+       [--configuration eye-to-hand]
+robot_noise_excess's false alarms on correct data:  ... bench/handeye.py --repeatability-alarms --trials 40 --seed 7
+The arm's systematic error (camtip.arm) with and without the rescued gating:
+       ... bench/handeye.py --systematic [--poses 13] [--image-sets 4]
 """
 
 from __future__ import annotations
@@ -374,6 +379,105 @@ def print_robustness(cell: Cell, trials: int, seed: int) -> None:
           + "; ".join(f"{name}: {low}..{high}" for name, (low, high) in counts.items()))
 
 
+def few_poses(trials: int, seed: int, sizes, cell: Cell = EYE_IN_HAND) -> list[tuple[str, int, float, float, float]]:
+    """Issue 27 item 5: with the noise estimated from few poses, the camera's mean NEES and its error over the
+    best OpenCV method (rotation, translation; each column's own best), on the held-out (robot-dominated) and the
+    default generators: ``(generator, poses, NEES, rotation ratio, translation ratio)`` rows."""
+    rows = []
+    for label, generator in (("held-out (robot 2 mm / 2 mrad)", HELD_OUT), ("default", None)):
+        for poses in sizes:
+            table, nees = accuracy(poses, trials, seed, generator, cell)
+            best = np.min([v for k, v in table.items() if k.startswith("OpenCV")], axis=0)
+            blind = table["camtip, noise estimated"]
+            rows.append((label, poses, nees["camtip, noise estimated"], blind[0] / best[0], blind[1] / best[1]))
+    return rows
+
+
+def systematic(datasets: int, count: int, seed: int, rescue: bool = True) -> dict:
+    """The arm's systematic error (camtip.arm's UR10e, kinematic errors twice its defaults, the recorded poses
+    from the nominal kinematics, board poses with 0.3 px corner covariances): per dataset the full set and its
+    leave-one-out subsets, the noise estimated. ``rescue=False`` runs without the rescue of a gating that
+    rejects more than a third (``MAX_RESCUES = 0``): the behaviour before it. Shares over every run; errors
+    (RMS over the full sets) of camtip and of the best OpenCV method against the true optical frame."""
+    from camtip import arm
+    from camtip.estimation import solver
+    from camtip.simulate_arm import arm_cell
+
+    saved, solver.MAX_RESCUES = solver.MAX_RESCUES, solver.MAX_RESCUES if rescue else 0
+    runs = determined = rejected = excess = 0
+    errors, opencv = [], []
+    try:
+        for k in range(datasets):
+            rng = np.random.default_rng(seed + k)
+            errors_drawn = arm.draw_kinematic_errors(6, rng, translation_m=2 * arm.DEFAULT_PLACEMENT_TRANSLATION_M,
+                                                     rotation_rad=2 * arm.DEFAULT_PLACEMENT_ROTATION_RAD,
+                                                     zero_offset_rad=2 * arm.DEFAULT_ZERO_OFFSET_RAD)
+            cell = arm_cell(arm.simulate_arm_views(count, rng, errors=errors_drawn), rng)
+            bMe = cell.views.bMe_recorded
+            data = Measurements(None, cell.cMo, bMe=bMe, cMo_covariance=cell.covariances,
+                                numbers=list(range(1, count + 1)))
+            for keep in [np.arange(count)] + [np.delete(np.arange(count), i) for i in range(count)]:
+                result = calibrate(data.subset(keep), None)
+                runs += 1
+                determined += result.determined
+                rejected += len(result.diagnostics.outliers) > len(keep) / 3
+                if len(keep) == count:
+                    excess += any(w.code == "robot_noise_excess" for w in result.diagnostics.warnings)
+                    errors.append(_error(result.camera.aMb, cell.eMk_true))
+                    opencv.append([_error(opencv_hand_eye(bMe, cell.cMo, m), cell.eMk_true)
+                                   for m in _opencv_methods().values()])
+    finally:
+        solver.MAX_RESCUES = saved
+    rms = lambda xs: np.sqrt(np.mean([[x[3:] @ x[3:], x[:3] @ x[:3]] for x in xs], axis=0))  # noqa: E731
+    best = np.min([rms([row[m] for row in opencv]) for m in range(len(opencv[0]))], axis=0)
+    return {"runs": runs, "determined": determined / runs, "eaten": rejected / runs, "excess": excess / datasets,
+            "camtip": rms(errors), "opencv": best}
+
+
+def print_systematic(args) -> None:
+    count = max(args.poses)
+    print(f"\nThe arm's systematic error (camtip.arm, kinematic errors 2 x its defaults), {args.image_sets * 5} "
+          f"datasets of {count} views and their leave-one-out subsets, seed {args.seed}, noise estimated")
+    print("| gating                 | runs | determined | > 1/3 rejected | robot_noise_excess (full sets) "
+          "| camtip error (deg, mm) | best OpenCV (deg, mm) |")
+    print("|------------------------|------|------------|----------------|--------------------------------"
+          "|------------------------|-----------------------|")
+    for label, rescue in (("rescued (this version)", True), ("without the rescue", False)):
+        row = systematic(args.image_sets * 5, count, args.seed, rescue)
+        print(f"| {label:22s} | {row['runs']:4d} | {100 * row['determined']:9.1f}% | {100 * row['eaten']:13.1f}% "
+              f"| {100 * row['excess']:29.1f}% | {np.degrees(row['camtip'][0]):9.3f}, {1e3 * row['camtip'][1]:9.2f} "
+              f"| {np.degrees(row['opencv'][0]):9.3f}, {1e3 * row['opencv'][1]:8.2f} |")
+
+
+def repeatability_alarms(trials: int, seed: int, sizes) -> dict[tuple[str, int], int]:
+    """How often ``robot_noise_excess`` fires on correct data (the generators' default noise, no setup): per
+    configuration and pose count, the number of the ``trials`` seeded datasets it fired on."""
+    counts = {}
+    for cell in (EYE_IN_HAND, EYE_TO_HAND):
+        for poses in sizes:
+            rng = np.random.default_rng(seed)
+            counts[cell.title, poses] = sum(
+                any(w.code == "robot_noise_excess" for w in cell.calibrate(sim.bMe, sim.cMo).diagnostics.warnings)
+                for sim in (cell.simulate(poses, rng) for _ in range(trials)))
+    return counts
+
+
+def print_repeatability_alarms(args) -> None:
+    counts = repeatability_alarms(args.trials, args.seed, args.poses)
+    print(f"\nrobot_noise_excess on correct data (default noise, default robot_repeatability), seed {args.seed}: "
+          + "; ".join(f"{title}, {poses} poses: {n} of {args.trials}" for (title, poses), n in counts.items())
+          + f"; all: {sum(counts.values())} of {args.trials * len(counts)}")
+
+
+def print_few_poses(args) -> None:
+    cell = EYE_TO_HAND if args.configuration == "eye-to-hand" else EYE_IN_HAND
+    print(f"\nNoise estimated from few poses, {args.trials} trials per row, seed {args.seed} ({cell.title})")
+    print("| generator                      | poses | mean NEES | rotation / best OpenCV | translation / best OpenCV |")
+    print("|--------------------------------|-------|-----------|------------------------|---------------------------|")
+    for label, poses, nees, rotation, translation in few_poses(args.trials, args.seed, args.poses, cell):
+        print(f"| {label:30s} | {poses:5d} | {nees:9.2f} | {rotation:22.3f} | {translation:25.3f} |")
+
+
 def run_eye_in_hand(args) -> None:
     for label, generator in (("", None), (", held-out generator (robot 2 mm / 2 mrad, board 0.5 mm / 1 mrad)", HELD_OUT)):
         for poses in args.poses:
@@ -415,9 +519,24 @@ def main() -> None:
     parser.add_argument("--image-sets", type=int, default=4, help="rendered image datasets of 20 poses")
     parser.add_argument("--configuration", choices=["eye-in-hand", "eye-to-hand", "both"], default="both")
     parser.add_argument("--write", type=Path, help="write one dataset in ViSP's format and stop")
+    parser.add_argument("--systematic", action="store_true",
+                        help="only the arm's systematic error: 5 x --image-sets datasets of max(--poses) views")
+    parser.add_argument("--repeatability-alarms", action="store_true",
+                        help="only the false alarms of robot_noise_excess on correct data (--trials per row)")
+    parser.add_argument("--few-poses", action="store_true",
+                        help="only the table of the noise estimated from few poses (NEES, error / best OpenCV)")
     args = parser.parse_args()
     if args.write:
         write_dataset(args.write, args.poses[0], args.seed)
+        return
+    if args.few_poses:
+        print_few_poses(args)
+        return
+    if args.systematic:
+        print_systematic(args)
+        return
+    if args.repeatability_alarms:
+        print_repeatability_alarms(args)
         return
     if args.configuration != "eye-to-hand":
         run_eye_in_hand(args)

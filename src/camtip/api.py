@@ -407,7 +407,8 @@ def _handeye_measurements(folder, board, camera_path, refine: bool = False):
     views = images.views
     return Measurements(None, images.cMo, [(v.image_file, v.index) for v in views], warnings + list(images.warnings),
                         bMe=images.bMe, cMo_covariance=images.covariances, numbers=images.indices,
-                        board_units=_board_units(board, images.intrinsics)), images, images.tally, \
+                        board_units=_board_units(board, images.intrinsics),
+                        cMo_covariance_bound=images.covariance_bounds), images, images.tally, \
         _intrinsics_used(images.intrinsics, calibrated, fx_std)
 
 

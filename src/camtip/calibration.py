@@ -34,7 +34,8 @@ from .estimation.tooltip import TooltipEstimate, estimate_tooltip
 from .estimation.unknowns import (CAMERA, CAMERA_IN_BASE, HOLE, SETUP_POINTS, TARGET, TARGET_ON_END_EFFECTOR, TOOLTIP,
                                   SetupPoints)
 from .model import (DEFAULT_LOCALIZATION_NOISE, DEFAULT_PRIOR_ROTATION_RAD, DEFAULT_PRIOR_TRANSLATION_M,
-                    DEFAULT_TARGET_NOISE, Measurements, RobotPoseNoise, Setup)
+                    DEFAULT_REPEATABILITY_ROTATION_RAD, DEFAULT_REPEATABILITY_TRANSLATION_M, DEFAULT_TARGET_NOISE,
+                    Measurements, RobotPoseNoise, Setup)
 from .noise import hole_covariances, isotropic_covariances, localization_covariances
 from .result import (CalibrationResult, CalibrationWarning, CameraShift, Diagnostics, PointEstimate, PoseEstimate,
                      as_warnings, camera_shift)
@@ -60,8 +61,9 @@ MAX_OUTLIER_SHARE = 0.3
 CAMERA_UNCERTAIN_DEG = 1.0
 """A hand-eye camera rotation more uncertain than this (1 sigma, worst axis) is warned about."""
 FEW_POSES_FOR_NOISE = 20
-"""Below this many poses the estimated hand-eye noise is said to be uncertain: on bench/handeye.py's held-out
-generator (robot error 4 x the default) the mean NEES was 25 at 5 poses, 14 at 10, 7.9 at 20."""
+"""Below this many poses the noise_estimated warning says the robot's share is poorly separated from the board's
+and the ± widened to cover it: on bench/handeye.py's held-out generator (robot error 4 x the default) the mean
+NEES was 25 at 5 poses, 14 at 10, 7.9 at 20 before the widening (docs/accuracy.md for after)."""
 ISOTROPIC_START_M = 0.003
 """Start of the isotropic noise estimated when the setup gives no localization_noise (an RGB-D depth sigma)."""
 IMPLAUSIBLE_NOISE_FACTOR = 20.0
@@ -226,11 +228,13 @@ def _too_many_outliers(robust: RobustFit) -> bool:
     return int((~robust.inliers).sum()) > MAX_OUTLIER_SHARE * len(robust.inliers)
 
 
-def _whole_fit(noise: NoiseEstimate, estimated: list[str]) -> FitTest:
+def _whole_fit(noise: NoiseEstimate, estimated: list[str], bounds: dict[str, float] | None = None) -> FitTest:
     """The chi-square of the used residuals; with the noise estimated, the estimated scale against its start.
 
     When the gating rejected more than :data:`MAX_OUTLIER_SHARE` of the measurements the few kept
-    say little: the test is then of every measurement's residual at the fit (and fails).
+    say little: the test is then of every measurement's residual at the fit (and fails). A group
+    stopped at its bound (``bounds``) no longer makes the chi-square fit by construction: the
+    chi-square test is then required to pass as well.
     """
     robust = noise.robust
     if _too_many_outliers(robust):
@@ -241,7 +245,9 @@ def _whole_fit(noise: NoiseEstimate, estimated: list[str]) -> FitTest:
     if not estimated:
         return test
     worst = max(noise.scales[group] for group in estimated)
-    return replace(test, passed=worst <= IMPLAUSIBLE_NOISE_FACTOR**2, noise_scale=worst)
+    bounded = any(noise.scales[g] >= b * (1.0 - 1e-9) for g, b in (bounds or {}).items())
+    return replace(test, passed=worst <= IMPLAUSIBLE_NOISE_FACTOR**2 and (test.passed or not bounded),
+                   noise_scale=None if bounded and not test.passed else worst)
 
 
 def _mismatch_warning(test: FitTest, noise: NoiseEstimate, priors: list[Prior], extend, free: tuple[str, ...],
@@ -303,11 +309,11 @@ def _rejection(robust: RobustFit, test: FitTest, shift: CameraShift | None) -> s
 
 
 def _check_whole_fit(noise: NoiseEstimate, estimated, priors, setup: Setup | None, key: str = CAMERA, *,
-                     extend=None, free: tuple[str, ...] = ()):
+                     extend=None, free: tuple[str, ...] = (), bounds: dict[str, float] | None = None):
     """The whole-fit test, its warning, and the rejection reason (None when the fit may be trusted).
 
     ``key`` is the camera's (``camera_nominal`` is its nominal value)."""
-    test = _whole_fit(noise, estimated)
+    test = _whole_fit(noise, estimated, bounds)
     warnings = _mismatch_warning(test, noise, priors, extend, free, estimated)
     has_nominal = setup is not None and np.all(np.isfinite(setup.eMc_nominal))
     shift = camera_shift(noise.robust.fit.values[key], setup) if has_nominal else None
@@ -323,6 +329,10 @@ def _points_noise(measurements: Measurements, setup: Setup) -> tuple[dict[str, n
         return {"isotropic": isotropic_covariances(len(measurements), ISOTROPIC_START_M)}, ["isotropic"]
     return {"localization": hole_covariances(measurements.cMo, setup.hole_in_part, setup.localization_noise,
                                              setup.offset_resolution_m)}, []
+
+
+def _isotropic_text(scales: dict[str, float]) -> str:
+    return f"isotropic sigma {1e3 * ISOTROPIC_START_M * np.sqrt(scales['isotropic']):.2f} mm"
 
 
 def _hole_in_camera(measurements: Measurements, setup: Setup, groups, free) -> HoleInCamera:
@@ -350,6 +360,7 @@ def _calibrate_points(measurements: Measurements, setup: Setup, alpha: float) ->
             "estimated from the residuals; give the camera's noise for a weighted, better-founded result"))
         hole_only = blocks.noise_groups["isotropic"]
         covariances = hole_only
+        warnings += _rescue_warnings(noise, _isotropic_text)
     else:
         covariances = blocks.noise_groups["localization"]
         hole_only = localization_covariances(measurements.cMo, setup.hole_in_part, setup.localization_noise)
@@ -615,9 +626,11 @@ class _PosePairs:
 
         return closed_form(self.chain(measurements.bMe), measurements.cMo)
 
-    def estimate(self, robust: RobustFit, which: tuple[str, str, str]) -> PoseEstimate:
+    def estimate(self, robust: RobustFit, which: tuple[str, str, str], covariances: dict) -> PoseEstimate:
+        """The pose under ``which``'s key, with its covariance from ``covariances`` (else the fit's)."""
         key, parent, child = which
-        return PoseEstimate(robust.fit.values[key], robust.fit.covariance(key), parent, child)
+        covariance = covariances[key] if key in covariances else robust.fit.covariance(key)
+        return PoseEstimate(robust.fit.values[key], covariance, parent, child)
 
 
 EYE_IN_HAND = _PosePairs("handeye", (CAMERA, "end_effector", "camera"), (TARGET, "base", "target"), "end-effector", "")
@@ -647,8 +660,10 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     prior, reference = _hand_eye_prior(setup, key)
     priors = [prior] if prior else []
     start = pairs.closed_form(measurements)
-    noise = robust_solve_estimating_noise(pairs.model(measurements, start_noise), estimated, {key: start}, priors,
-                                          alpha=alpha, ladder=_hand_eye_ladder(estimated))
+    start_blocks = pairs.model(measurements, start_noise)
+    bounds = _target_scale_bounds(measurements, estimated)
+    noise = robust_solve_estimating_noise(start_blocks, estimated, {key: start}, priors, alpha=alpha,
+                                          ladder=_hand_eye_ladder(estimated), scale_bounds=bounds)
     robust, model = noise.robust, noise.blocks
     _check_finite(robust)
     fit = robust.fit
@@ -656,35 +671,44 @@ def _calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: 
     if estimated:
         few = int(robust.inliers.sum()) < FEW_POSES_FOR_NOISE and any(g.startswith("robot") for g in estimated)
         caveat = (f"; from {int(robust.inliers.sum())} poses the robot's share of the noise is poorly separated from "
-                  "the board's and the ± may be optimistic (up to 2x where the robot's error dominates, "
-                  "bench/handeye.py): give robot_pose_noise" if few else "")
+                  "the board's: the ± is widened to cover it (Student-t factor on the noise scale, weight-robust "
+                  "sandwich covariance; docs/how-it-works.md), give robot_pose_noise for a tighter one" if few else "")
         warnings.append(CalibrationWarning(
             "noise_estimated", f"no noise model given for {', '.join(estimated)}: estimated from the residuals "
                                f"({_noise_text(model.noise)}); give it in --setup for a better-founded result"
                                f"{caveat}"))
+    describe = lambda scales: _noise_text(start_blocks.with_noise_scales(scales).noise)  # noqa: E731
+    warnings += _rescue_warnings(noise, describe) + _board_bound_warning(noise, bounds)
     warnings += _fit_warnings(robust, measurements, alpha, lambda i: _pose_residual_text(robust.residuals[i]))
-    test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, key)
+    test, mismatch, rejected = _check_whole_fit(noise, estimated, priors, setup, key, bounds=bounds)
     scales, scale_warnings, rejected = _scale_checks(noise, priors, estimated, alpha, rejected,
                                                       measurements.board_units)
+    dofs = _scale_dof(noise, estimated)
+    excess = _robot_excess(noise, dofs, _repeatability(setup))
+    warnings += _robot_noise_excess(noise, excess, _repeatability(setup))
     warnings += mismatch + scale_warnings + _configuration_warning(measurements, start_noise, pairs)
     if not estimated:
         warnings += _noise_model_warning(robust, "check the noise model of the setup, the pairing of the files "
                                                  "and that the poses are bMe (end effector in the base) and cMo")
     unobservable = unobservable_directions(fit.data_information_on(key), reference, camera, np.zeros((1, 3)))
-    hint = describe_motion(pairs.chain(measurements.bMe)[robust.inliers], pairs.motion_frame)
+    hint = describe_motion(pairs.chain(measurements.bMe), pairs.motion_frame)  # the motions given, not the kept
     for direction in unobservable:
         direction.description = describe_direction(direction, _held_by_prior(prior, pairs) + hint,
                                                    reference="prior's" if prior else "reference",
                                                    frame=pairs.motion_frame)
     warnings += [CalibrationWarning("unobservable", d.description) for d in unobservable]
-    warnings += _camera_warnings(fit.covariance(key), se3.log_se3(se3.inverse(start) @ camera), bool(unobservable))
+    covariances, widening = _estimated_noise_covariances(noise, estimated, (key, pairs.target[0]))
+    warnings += _camera_warnings(covariances.get(key, fit.covariance(key)), se3.log_se3(se3.inverse(start) @ camera),
+                                 bool(unobservable))
     noise_info = {"estimated": bool(estimated), "estimated_groups": estimated, **_noise_dict(model.noise),
-                  **_test_dict(test)}
+                  **_test_dict(test), "rescued_gating": _rescue_dicts(noise, start_blocks),
+                  "target_covariance_bound": bounds.get("target"),
+                  "robot_noise_excess": excess, "scale_dof": dofs, **widening}
     diagnostics = _diagnostics(robust, {"target_pose": robust.residuals}, unobservable, warnings, noise_info,
                                reference, rejected, key=key)
     diagnostics.scale_tests = [check.as_dict() for check in scales]
-    return CalibrationResult(pairs.kind, pairs.estimate(robust, pairs.camera), diagnostics, measurements, setup,
-                             target=pairs.estimate(robust, pairs.target),
+    return CalibrationResult(pairs.kind, pairs.estimate(robust, pairs.camera, covariances), diagnostics, measurements,
+                             setup, target=pairs.estimate(robust, pairs.target, covariances),
                              spread=spread(pairs.chain(measurements.bMe), camera, measurements.cMo,
                                            fit.values[pairs.target[0]]), start_eMc=start)
 
@@ -707,6 +731,132 @@ def _scale_checks(noise: NoiseEstimate, priors: list[Prior], estimated: list[str
     if reason is None:
         return checks, [], rejected
     return checks, [CalibrationWarning("board_scale", reason)], rejected or reason
+
+
+DEFAULT_REPEATABILITY = RobotPoseNoise(DEFAULT_REPEATABILITY_TRANSLATION_M, DEFAULT_REPEATABILITY_ROTATION_RAD)
+"""The robot_repeatability of a hand-eye run without a setup."""
+ROBOT_EXCESS_PROBABILITY = 0.999
+"""An estimated robot noise above the setup's robot_repeatability is warned about when the excess is beyond this
+quantile of the estimate's own spread (a variance estimate of ``tr R_g`` dof, :func:`noise_redundancies`)."""
+
+
+def _robot_excess(noise: NoiseEstimate, dofs: dict[str, float], repeatability: RobotPoseNoise) -> dict[str, float]:
+    """The estimated robot groups whose sigma exceeds ``repeatability`` significantly: ``{group: sigma ratio}``.
+
+    ``dofs``: each estimated group's degrees of freedom (:func:`_scale_dof`); its variance estimate is taken as
+    ``s^2 chi2(dof) / dof``, so the excess is significant above ``chi2_quantile(ROBOT_EXCESS_PROBABILITY, dof) / dof``.
+    """
+    limits = {"robot_translation": repeatability.translation_m, "robot_rotation": repeatability.rotation_rad}
+    robot = noise.blocks.noise.robot
+    sigmas = {"robot_translation": robot.translation_m, "robot_rotation": robot.rotation_rad}
+    excess = {}
+    for group in (g for g in limits if g in dofs):
+        ratio = sigmas[group] / limits[group]
+        dof = max(1, int(round(dofs[group])))
+        if ratio**2 > chi2_quantile(ROBOT_EXCESS_PROBABILITY, dof) / dof:
+            excess[group] = ratio
+    return excess
+
+
+def _repeatability(setup: Setup | None) -> RobotPoseNoise:
+    return setup.robot_repeatability if setup is not None else DEFAULT_REPEATABILITY
+
+
+def _robot_noise_excess(noise: NoiseEstimate, excess: dict[str, float],
+                        repeatability: RobotPoseNoise) -> list[CalibrationWarning]:
+    """``robot_noise_excess``: the robot noise estimated significantly above the setup's robot_repeatability."""
+    if not excess:
+        return []
+    robot = noise.blocks.noise.robot
+    return [CalibrationWarning(
+        "robot_noise_excess",
+        f"the robot-pose noise estimated from the residuals ({1e3 * robot.translation_m:.2f} mm, "
+        f"{1e3 * robot.rotation_rad:.2f} mrad) is "
+        + " and ".join(f"{ratio:.1f} x the robot_repeatability in {group.split('_')[1]}"
+                       for group, ratio in excess.items())
+        + f" ({1e3 * repeatability.translation_m:.2f} mm, {1e3 * repeatability.rotation_rad:.2f} mrad; beyond the "
+          f"estimate's own uncertainty, p < {1 - ROBOT_EXCESS_PROBABILITY:.0e}): no robot is that noisy, the model is "
+          "wrong — check the board's square size, the intrinsics, the pairing of the images and the robot poses, "
+          "and the arm's kinematics (joint offsets, link lengths: calibrate them with --kinematics); the camera's "
+          "± is that of the noise estimated")]
+
+
+def _estimated_noise_covariances(noise: NoiseEstimate, estimated: list[str],
+                                 keys: tuple[str, ...]) -> tuple[dict[str, np.ndarray], dict]:
+    """With the noise estimated, the covariance of each pose ``keys`` that carries the noise's own uncertainty.
+
+    The model covariance times the Student-t factor of the fit's redundancy (the variance factor is estimated),
+    widened where the weight-robust sandwich covariance is larger (the shares of the groups may be wrong,
+    tied to one scale when the poses are few): :func:`camtip.estimation.solver.covering_covariance`. Also
+    ``{"covariance_t_factor": ..}`` for the JSON. Empty when the noise is given (the setup's model is used).
+    """
+    from .estimation.solver import covering_covariance, sandwich_covariance, student_t_factor
+
+    if not estimated:
+        return {}, {}
+    robust = noise.robust
+    fit = robust.fit
+    factor = student_t_factor(fit.redundancy)
+    sandwich = sandwich_covariance(noise.blocks, robust)
+    count = int(robust.inliers.sum())
+    covariances = {}
+    for key in keys:
+        index = fit.layout.indices((key,))
+        covariances[key] = covering_covariance(factor * fit.covariance(key), sandwich[np.ix_(index, index)], count)
+    return covariances, {"covariance_t_factor": factor}
+
+
+def _scale_dof(noise: NoiseEstimate, estimated: list[str]) -> dict[str, float]:
+    """Each estimated group's share of the redundancy: the degrees of freedom of its variance estimate."""
+    from .estimation.solver import noise_redundancies
+
+    groups = noise.blocks.group_covariances(noise.robust.fit.values)
+    return noise_redundancies(noise.blocks, noise.robust, {g: groups[g] for g in estimated})
+
+
+def _target_scale_bounds(measurements: Measurements, estimated: list[str]) -> dict[str, float]:
+    """``{"target": bound}``: board poses from images may not be inflated beyond what their corners allow.
+
+    One scale is estimated for every board pose: it may not exceed the largest factor that any
+    image's own corner residuals allow (:attr:`camtip.io.image_folder.BoardView.covariance_bound`).
+    """
+    bound = measurements.cMo_covariance_bound
+    if "target" not in estimated or bound is None or not np.all(np.isfinite(bound)):
+        return {}
+    return {"target": float(np.max(bound))}
+
+
+def _board_bound_warning(noise: NoiseEstimate, bounds: dict[str, float]) -> list[CalibrationWarning]:
+    """``board_noise_bounded``: the board-pose scale stopped at what the images' corner residuals allow."""
+    if "target" not in bounds or noise.scales["target"] < bounds["target"] * (1.0 - 1e-9):
+        return []
+    return [CalibrationWarning(
+        "board_noise_bounded", f"the residuals asked for the board poses' covariance inflated beyond what the "
+                               f"images' own corner residuals allow (x {bounds['target']:.2f} in variance): it was "
+                               "kept there and the rest of the misfit left to the robot poses (a misfit the "
+                               "corners do not show: the robot poses, or the setup — square size, intrinsics, "
+                               "pairing)")]
+
+
+def _rescue_dicts(noise: NoiseEstimate, start) -> list[dict]:
+    """The JSON of each gating pass that rejected too many while the noise was estimated: how many, under what noise."""
+    return [{"rejected": rescue.rejected, "count": rescue.count,
+             "noise": _noise_dict(start.with_noise_scales(rescue.scales).noise),
+             "variance_factor": rescue.factor} for rescue in noise.rescues]
+
+
+def _rescue_warnings(noise: NoiseEstimate, describe_noise) -> list[CalibrationWarning]:
+    """``noise_rescaled``: a gating pass rejected more than a third under too small a noise; the scale re-estimated.
+
+    ``describe_noise(scales)``: the words for the noise at the estimated groups' ``scales``."""
+    if not noise.rescues:
+        return []
+    passes = "; ".join(f"{rescue.rejected} of {rescue.count} measurements rejected under the noise "
+                       f"{describe_noise(rescue.scales)}, its variance then scaled by {rescue.factor:.3g} "
+                       "(median residual)" for rescue in noise.rescues)
+    return [CalibrationWarning(
+        "noise_rescaled", f"the noise scale was too small, not the measurements gross errors: {passes}; then gated "
+                          f"again ({int((~noise.robust.inliers).sum())} rejected under the noise finally estimated)")]
 
 
 def _held_by_prior(prior: Prior | None, pairs: _PosePairs) -> str:

@@ -31,7 +31,7 @@ the keys and what they mean belong to the block sets. The equations are in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from itertools import combinations
 from typing import Protocol
@@ -689,6 +689,23 @@ def estimate_noise_scales(blocks, robust: RobustFit, groups: dict[str, np.ndarra
     dict of str to float
         The updated scales (each kept within 1e-4 and 1e4 times its previous value).
     """
+    updated = {}
+    for name, (numerator, redundancy) in _variance_components(blocks, robust, groups, scales).items():
+        ratio = numerator / redundancy if redundancy > 1e-9 else 1.0
+        updated[name] = scales[name] * float(np.clip(ratio, 1e-4, 1e4))
+    return updated
+
+
+def noise_redundancies(blocks, robust: RobustFit, groups: dict[str, np.ndarray]) -> dict[str, float]:
+    """Each group's share ``tr(R_g)`` of the redundancy (:func:`estimate_noise_scales`), its shape ``G_g`` as
+    the fit used it: the degrees of freedom of its variance estimate, about ``s_g chi2(tr R_g) / tr R_g``."""
+    components = _variance_components(blocks, robust, groups, dict.fromkeys(groups, 1.0))
+    return {name: redundancy for name, (_, redundancy) in components.items()}
+
+
+def _variance_components(blocks, robust: RobustFit, groups: dict[str, np.ndarray],
+                         scales: dict[str, float]) -> dict[str, tuple[float, float]]:
+    """``(r^T W s_g G_g W r, tr(R_g))`` of each group over the inliers (:func:`estimate_noise_scales`)."""
     kept = np.flatnonzero(robust.inliers)
     residuals = robust.residuals[kept]
     weights = np.linalg.inv(robust.covariances[kept])
@@ -696,14 +713,12 @@ def estimate_noise_scales(blocks, robust: RobustFit, groups: dict[str, np.ndarra
     spread = (jacobians @ robust.fit.full_covariance) @ np.swapaxes(jacobians, 1, 2)
     projector = weights - weights @ spread @ weights  # W - W J C J^T W
     whitened = np.einsum("nij,nj->ni", weights, residuals)
-    updated = {}
+    components = {}
     for name, shape in groups.items():
         scaled = scales[name] * shape[kept]
-        numerator = float(np.einsum("ni,nij,nj->", whitened, scaled, whitened))
-        redundancy = float(np.einsum("nij,nji->", projector, scaled))
-        ratio = numerator / redundancy if redundancy > 1e-9 else 1.0
-        updated[name] = scales[name] * float(np.clip(ratio, 1e-4, 1e4))
-    return updated
+        components[name] = (float(np.einsum("ni,nij,nj->", whitened, scaled, whitened)),
+                            float(np.einsum("nij,nji->", projector, scaled)))
+    return components
 
 
 def difference(values: Values, reference: Values, layout: Layout) -> np.ndarray:
@@ -741,6 +756,71 @@ NOISE_SCALE_RANGE = (1e-6, 1e6)
 see (no redundancy along it) must not vanish, which would make the covariances singular."""
 
 
+MAX_REJECTED_WHILE_ESTIMATING = 1.0 / 3.0
+"""With the noise estimated, a gating pass that rejects more than this share of the measurements says that
+the noise scale is too small, not that most measurements are gross errors: the scale is re-estimated from the
+median residual of every measurement and the gating is run again."""
+MAX_RESCUES = 4
+"""Cap on those re-estimates (each at least doubles the variances: 4 reach 16 x and more)."""
+
+
+@dataclass(frozen=True)
+class GatingPass:
+    """One gating pass that rejected too many measurements while the noise was estimated.
+
+    Attributes
+    ----------
+    rejected : int
+        Measurements it rejected, of ``count``.
+    count : int
+    scales : dict of str to float
+        The variance scales of the estimated groups it ran under (relative to the block set given).
+    factor : float
+        The variance factor the median residual then gave (applied to every estimated group).
+    """
+
+    rejected: int
+    count: int
+    scales: dict[str, float]
+    factor: float
+
+
+def _rejects_too_many(robust: RobustFit) -> bool:
+    return int(np.sum(~robust.inliers)) > MAX_REJECTED_WHILE_ESTIMATING * len(robust.inliers)
+
+
+def median_variance_factor(robust: RobustFit, residual_size: int) -> float:
+    """The variance factor of the median of every measurement's squared Mahalanobis residual.
+
+    Half of the measurements are good at least (else no estimate is possible): the median of
+    their chi-square (``residual_size`` dof) over its median under the noise model scales the
+    variances so that the median good measurement sits at the middle of its distribution. At
+    least 2 (the pass rejected too many: the scale was too small) so that the rescue ends.
+    """
+    factor = float(np.median(robust.mahalanobis2)) / chi2_quantile(0.5, residual_size)
+    return max(2.0, factor) if np.isfinite(factor) else 2.0
+
+
+def _bounded(total: dict[str, float], bounds: dict[str, float]) -> dict[str, float]:
+    """The scales within :data:`NOISE_SCALE_RANGE` and each group's upper bound."""
+    return {g: float(np.clip(s, NOISE_SCALE_RANGE[0], min(NOISE_SCALE_RANGE[1], bounds.get(g, np.inf))))
+            for g, s in total.items()}
+
+
+def _rescued(start: NoisyBlockSet, robust: RobustFit, total: dict[str, float], guess: Values, priors,
+             alpha: float, rescues: list[GatingPass],
+             bounds: dict[str, float]) -> tuple[NoisyBlockSet, RobustFit, dict[str, float]]:
+    """Re-estimate the scales robustly and gate again while a pass rejects too many (at most :data:`MAX_RESCUES`)."""
+    blocks = start.with_noise_scales(total)
+    while _rejects_too_many(robust) and len(rescues) < MAX_RESCUES:
+        factor = median_variance_factor(robust, start.residual_size)
+        rescues.append(GatingPass(int(np.sum(~robust.inliers)), len(robust.inliers), dict(total), factor))
+        total = _bounded({g: s * factor for g, s in total.items()}, bounds)
+        blocks = start.with_noise_scales(total)
+        robust = robust_solve(blocks, guess, priors, alpha=alpha)
+    return blocks, robust, total
+
+
 @dataclass
 class NoiseEstimate:
     """The block set with the estimated noise, its robust fit, and the variance scales found.
@@ -755,6 +835,9 @@ class NoiseEstimate:
     rounds : int
     common_scale : bool
         True when the data were too few to tell the groups apart (one common scale).
+    rescues : list of GatingPass
+        The gating passes that rejected more than :data:`MAX_REJECTED_WHILE_ESTIMATING` of the
+        measurements, each followed by a robust re-estimate of the scale (empty when none did).
     """
 
     blocks: NoisyBlockSet
@@ -762,6 +845,7 @@ class NoiseEstimate:
     scales: dict[str, float]
     rounds: int
     common_scale: bool
+    rescues: list[GatingPass] = field(default_factory=list)
 
 
 def _partition(estimated: list[str], ladder: list[list[tuple[str, ...]]] | None, redundancy: float):
@@ -775,7 +859,8 @@ def _partition(estimated: list[str], ladder: list[list[tuple[str, ...]]] | None,
 
 def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], guess: Values,
                                   priors: list[Prior] = (), *, alpha: float = DEFAULT_ALPHA,
-                                  ladder: list[list[tuple[str, ...]]] | None = None) -> NoiseEstimate:
+                                  ladder: list[list[tuple[str, ...]]] | None = None,
+                                  scale_bounds: dict[str, float] | None = None) -> NoiseEstimate:
     """:func:`robust_solve` alternated with :func:`estimate_noise_scales` of the groups ``estimated``.
 
     The one outer noise loop of every estimator: fit, update the scales of the unknown groups
@@ -794,6 +879,10 @@ def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], g
         tuples of groups that share one scale. Each round uses the finest one whose parts each
         have :data:`REDUNDANCY_PER_NOISE_GROUP` redundant rows, else one common scale. Default:
         every group on its own, then one common scale.
+    scale_bounds : dict of str to float, optional
+        Upper bounds of some groups' variance scales (relative to ``blocks``): what other evidence allows
+        (a board pose's covariance no larger than its image's corner residuals allow). A group at its bound
+        leaves the rest of the misfit to the others.
 
     Returns
     -------
@@ -801,8 +890,10 @@ def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], g
     """
     robust = robust_solve(blocks, guess, priors, alpha=alpha)
     start, total = blocks, dict.fromkeys(estimated, 1.0)
-    rounds, common = 0, False
+    rounds, common, rescues, bounds = 0, False, [], scale_bounds or {}
     layout = layout_of(blocks)
+    if estimated:
+        blocks, robust, total = _rescued(start, robust, total, guess, priors, alpha, rescues, bounds)
     for rounds in range(1, NOISE_ROUNDS + 1 if estimated else 1):
         groups = blocks.group_covariances(robust.fit.values)
         partition = _partition(estimated, ladder, robust.fit.redundancy)
@@ -810,16 +901,18 @@ def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], g
         shares = {"+".join(part): sum(groups[g] for g in part) for part in partition}
         joint = estimate_noise_scales(blocks, robust, shares, dict.fromkeys(shares, 1.0))
         scales = {g: joint["+".join(part)] for part in partition for g in part}
-        total = {g: float(np.clip(total[g] * scales[g], *NOISE_SCALE_RANGE)) for g in total}
+        total = _bounded({g: total[g] * scales[g] for g in total}, bounds)
         blocks = start.with_noise_scales(total)
         previous = robust.fit.values
         robust = robust_solve(blocks, previous, priors, alpha=alpha, warm_start=previous,
                               warm_inliers=robust.inliers)
+        if _rejects_too_many(robust):
+            blocks, robust, total = _rescued(start, robust, total, previous, priors, alpha, rescues, bounds)
         step = difference(robust.fit.values, previous, layout)
         moved2 = float(step @ pinv_solve(robust.fit.full_covariance, step))
         if max(abs(np.log(s)) for s in scales.values()) < NOISE_SCALE_TOLERANCE and moved2 < 1e-3:
             break
-    return NoiseEstimate(blocks, robust, total, rounds, common)
+    return NoiseEstimate(blocks, robust, total, rounds, common, rescues)
 
 
 def normal_equations(blocks: BlockSet, values: Values, weights: np.ndarray,
@@ -832,3 +925,56 @@ def normal_equations(blocks: BlockSet, values: Values, weights: np.ndarray,
     priors = _priors_on(layout, priors)
     _, _, residuals, errors = _evaluate(blocks, values, weights, priors)
     return _system(blocks, layout, values, residuals, errors, weights, priors)
+
+
+def sandwich_covariance(blocks, robust: RobustFit) -> np.ndarray:
+    """The covariance (P, P) of the estimate that holds whatever the weights: ``C (sum_i J_i^T W_i e_i e_i^T W_i J_i
+    + Lambda_prior) C``, ``e_i = (I - J_i C J_i^T W_i)^-1 r_i`` (each residual freed of its own pull, HC3).
+
+    ``C`` is the model covariance of ``robust.fit``; the sums run over its inliers. With the noise shape
+    wrong (groups tied to a common scale) it stays honest where ``C`` does not.
+    """
+    kept = np.flatnonzero(robust.inliers)
+    fit = robust.fit
+    residuals = robust.residuals[kept]
+    weights = np.linalg.inv(robust.covariances[kept])
+    jacobians = blocks.subset(kept).jacobians(fit.values, residuals)
+    covariance = fit.full_covariance
+    leverage = jacobians @ covariance @ np.swapaxes(jacobians, 1, 2) @ weights  # H_ii = J_i C J_i^T W_i
+    # pinv: along a direction a measurement fixes alone (leverage 1) its residual says nothing of the noise
+    freed = np.einsum("nij,nj->ni", np.linalg.pinv(np.eye(residuals.shape[1]) - leverage, rcond=1e-6), residuals)
+    scores = np.einsum("npi,nij,nj->np", np.swapaxes(jacobians, 1, 2), weights, freed)
+    meat = scores.T @ scores + fit.prior_information
+    return covariance @ meat @ covariance
+
+
+
+def student_t_factor(dof: float) -> float:
+    """``f / (f - 2)``: the covariance factor that carries a variance factor estimated with ``f`` degrees of freedom.
+
+    With ``s^2 ~ sigma^2 chi2_f / f`` the estimate's error over the covariance ``s^2 C`` is a multivariate
+    Student-t of ``f`` dof, whose covariance is ``f / (f - 2)`` times ``s^2 C``. Below 3 dof (variance
+    infinite at 2) the factor of 3 dof, 3.
+    """
+    return float(max(dof, 3.0) / (max(dof, 3.0) - 2.0))
+
+
+def covering_covariance(model: np.ndarray, sandwich: np.ndarray, count: int) -> np.ndarray:
+    """The model covariance (n, n), widened in each direction where the sandwich covariance is larger.
+
+    In the frame whitened by ``model`` (``L`` its Cholesky factor) the sandwich has eigenvalues ``w``;
+    from ``count`` independent measurements it is a noisy estimate (about ``count`` dof), shrunk toward
+    the model with ``n`` pseudo-measurements, ``(count w + n) / (count + n)``, and never below 1:
+    ``C = L V diag(max(1, w_shrunk)) V^T L^T``. A spectral function: independent of the eigen-solver's order
+    and signs. A model covariance that is not positive definite (undetermined directions) is returned as it is.
+    """
+    size = len(model)
+    try:
+        lower = np.linalg.cholesky(model)
+    except np.linalg.LinAlgError:  # a direction nothing determines (pseudo-inverse): no frame to widen in
+        return model
+    inverse = np.linalg.inv(lower)
+    values, vectors = np.linalg.eigh(inverse @ sandwich @ inverse.T)
+    shrunk = np.maximum(1.0, (count * values + size) / (count + size))
+    covering = lower @ (vectors * shrunk) @ vectors.T @ lower.T
+    return 0.5 * (covering + covering.T)

@@ -78,15 +78,20 @@ def test_the_library_refuses_to_write_an_undetermined_result_into_the_model(same
 
 
 def _rejecting(monkeypatch, change):
-    """``camtip.api.calibrate`` with its result's diagnostics changed by ``change``."""
-    real = camtip.api.calibrate
+    """``calibrate``, as ``camtip solve`` and ``camtip handeye`` call it, with its result's diagnostics changed by
+    ``change``."""
+    import camtip.commands.handeye
+    import camtip.commands.solve
+
+    real = camtip.commands.solve.calibrate
 
     def calibrate(measurements, setup, **options):
         result = real(measurements, setup, **options)
         change(result.diagnostics)
         return result
 
-    monkeypatch.setattr(camtip.api, "calibrate", calibrate)
+    for command in (camtip.commands.solve, camtip.commands.handeye):
+        monkeypatch.setattr(command, "calibrate", calibrate)
 
 
 REJECTED = "the camera lies 52 times the mounting tolerance from camera_nominal and the whole-fit test fails"

@@ -379,7 +379,7 @@ def test_the_camera_info_topic_is_image_transports(topic, kind, expected):
 
 
 def test_camera_info_without_distortion_is_written_as_plumb_bob_zeros():
-    from camtip.api import _camera_info_to_write
+    from camtip.commands.extract import _camera_info_to_write
     from camtip.io.extract_files import camera_info_yaml
     from camtip.io.rosbag import CameraInfo
 

@@ -26,8 +26,11 @@ print(json.dumps({"status": status, "modules": sorted(sys.modules)}))
 
 
 # The other commands' code (and the robot model's, the setup here has none): `camtip solve` on
-# widget lines imports none of it (cli.py and api.py import each command's modules where it runs).
+# widget lines imports none of it (cli.py imports a command's names from api.py where it runs, api.py
+# imports the command's module of camtip.commands on first use, and that module what it runs).
 OTHER_COMMANDS = [
+    *(f"camtip.commands.{name}" for name in ("verify", "handeye", "boards", "simulate", "plan", "plan_poses",
+                                             "plan_board_views", "intrinsics", "extract")),
     "camtip._extras", "camtip.simulate", "camtip.validation", "camtip.evaluation", "camtip.recording", "camtip.vision",
     *(f"camtip.estimation.{name}" for name in ("fused", "handeye", "eye_to_hand", "reprojection", "design", "exchange",
                                                "pose_design", "view_design", "verify", "baselines")),
@@ -66,9 +69,70 @@ def test_solve_imports_no_heavy_library(solve_modules):
 
 def test_solve_imports_no_other_commands_modules(solve_modules):
     assert _loaded(solve_modules, OTHER_COMMANDS) == []
-    assert {"camtip.calibration", "camtip.io.widget_csv", "camtip.io.setup_yaml"} <= set(solve_modules)
+    assert {"camtip.calibration", "camtip.io.widget_csv", "camtip.io.setup_yaml", "camtip.commands.solve"} <= set(
+        solve_modules)
     missing = [name for name in OTHER_COMMANDS if importlib.util.find_spec(name) is None]
     assert missing == []  # every name is a module of the package: a renamed one would pass unseen
+
+
+API = """
+import json, sys
+import camtip.api as api
+before = sorted(name for name in sys.modules if name.startswith("camtip.commands."))
+api.plan_poses
+print(json.dumps({"before": before, "after": sorted(name for name in sys.modules if name.startswith("camtip."))}))
+"""
+
+
+def test_the_api_imports_a_command_module_only_when_one_of_its_names_is_used():
+    process = subprocess.run([sys.executable, "-c", API], capture_output=True, text=True,
+                             env={"PYTHONPATH": str(ROOT / "src")}, timeout=60)
+    report = json.loads(process.stdout.splitlines()[-1])
+    assert report["before"] == []
+    assert "camtip.commands.plan_poses" in report["after"]
+    assert _loaded(report["after"], ["camtip.commands.handeye", "camtip.commands.simulate", "camtip.calibration"]) == []
+
+
+def _public_names(module) -> set[str]:
+    """The public functions, classes and constants that ``module`` defines (not those it imports)."""
+    import ast
+
+    tree = ast.parse(Path(module.__file__).read_text(encoding="utf-8"))
+    names = {node.name for node in tree.body if isinstance(node, (ast.FunctionDef, ast.ClassDef))}
+    names |= {target.id for node in tree.body if isinstance(node, ast.Assign) for target in node.targets}
+    return {name for name in names if not name.startswith("_")}
+
+
+def test_the_api_re_exports_every_public_name_of_every_command_module():
+    import pkgutil
+    from importlib import import_module
+
+    import camtip.api
+    import camtip.commands
+
+    modules = {info.name for info in pkgutil.iter_modules(camtip.commands.__path__)}
+    assert modules == set(camtip.api._COMMANDS)  # a new command module is listed
+    for name in modules:
+        module = import_module(f"camtip.commands.{name}")
+        assert _public_names(module) == set(camtip.api._COMMANDS[name]), name
+        for public in camtip.api._COMMANDS[name]:
+            assert getattr(camtip.api, public) is getattr(module, public)
+    assert camtip.api.calibrate is import_module("camtip.calibration").calibrate
+    with pytest.raises(AttributeError):
+        camtip.api.no_such_command
+
+
+def test_the_package_gives_every_name_of_the_api_but_its_own_modules():
+    import types
+
+    import camtip
+    import camtip.api
+
+    assert camtip.solve is camtip.api.solve and camtip.plan_board_views is camtip.api.plan_board_views
+    assert {"solve", "handeye", "intrinsics", "extract"} <= set(dir(camtip))
+    import camtip.simulate  # a module of the package keeps its name (the api has simulate_* functions only)
+
+    assert isinstance(camtip.simulate, types.ModuleType)
 
 
 THREADS = """

@@ -6,7 +6,8 @@ a pose error is the twist ``xi = [v, w]`` applied on the right, ``aMb_true = aMb
 
 The names below are loaded on first use (PEP 562): ``import camtip.cli`` does not import
 numpy, so that the command line can choose numpy's threads before numpy starts them
-(:func:`camtip.cli.main`).
+(:func:`camtip.cli.main`). Every command's call of :mod:`camtip.api` is a name of the package
+too (``camtip.solve``, ``camtip.handeye``, ...), loaded on first use as well.
 """
 
 from __future__ import annotations
@@ -32,13 +33,25 @@ if TYPE_CHECKING:
 
 
 def __getattr__(name: str):
-    """Import a public name of :data:`_LAZY` on first use; submodules are left to the import system."""
+    """Import a public name of :data:`_LAZY` or of :mod:`camtip.api` on first use; submodules are left to the
+    import system."""
     if name in _LAZY:
         value = getattr(import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    elif name in _api_names():
+        value = getattr(import_module(".api", __name__), name)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def _api_names() -> set[str]:
+    """The names of :mod:`camtip.api`, but for those that are modules of the package too (``camtip.collect``)."""
+    import os
+
+    modules = {name.removesuffix(".py") for name in os.listdir(os.path.dirname(__file__))}
+    return set(import_module(".api", __name__).__all__) - modules
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+    return sorted(set(globals()) | set(__all__) | _api_names())

@@ -1,0 +1,9 @@
+"""One module per command of the ``camtip`` command line, each returning a result object.
+
+``solve``, ``verify``, ``handeye``, ``intrinsics``, ``simulate``, ``plan`` (widget offsets),
+``plan_poses`` (``plan --poses``), ``plan_board_views`` (``plan --board-views``) and ``extract``;
+``robot_model`` (the URDF and its snippets), ``report`` (the result JSON, summary and report
+folder), ``outputs`` (the output-path checks) and ``boards`` (the board options) are shared by
+several. :mod:`camtip.api` re-exports their public names lazily; a command module imports only
+what its command runs.
+"""

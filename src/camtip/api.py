@@ -54,19 +54,18 @@ if TYPE_CHECKING:
     from .commands.robot_model import HANDEYE_KINDS, robot_outputs, write_robot_model, write_robot_snippets
     from .commands.handeye import handeye, load_handeye_setup, write_refined_intrinsics
     from .commands.boards import handeye_command, make_board
-    from .commands.simulate import (RENDER_BLUR_PX, RENDER_GREY_PER_PX, RENDER_MAX_GREY,
-                                    simulate_board_view_plan_to_directory, simulate_eye_to_hand_to_directory,
-                                    simulate_plan, simulate_to_directory, simulated_board_flags, SIMULATED_FILES,
-                                    SIMULATED_PART_STD, simulated_plan_text, SimulatedFiles, simulation_inputs,
-                                    truth_to_dict)
+    from .commands.simulate import (RENDER_BLUR_PX, RENDER_GREY_PER_PX, RENDER_MAX_GREY, SIMULATED_FILES,
+                                    SIMULATED_PART_STD, SimulatedFiles, simulate_board_view_plan_to_directory,
+                                    simulate_eye_to_hand_to_directory, simulate_plan, simulate_to_directory,
+                                    simulated_board_flags, simulated_plan_text, simulation_inputs, truth_to_dict)
     from .commands.plan import Plan, plan, plan_text
     from .commands.plan_poses import MAX_PLANNED_POSES, plan_poses, pose_plan_text
-    from .commands.plan_board_views import (board_view_plan_text, BOARD_VIEW_SETUP_KEYS, BoardViewCompanions,
-                                            MAX_BOARD_VIEWS, plan_board_views)
-    from .commands.intrinsics import (intrinsics, INTRINSICS_FILES, intrinsics_text, intrinsics_to_dict,
-                                      IntrinsicsResult, MIN_COVERAGE_CELLS, MIN_SELF_CALIBRATION_VIEWS,
+    from .commands.plan_board_views import (BOARD_VIEW_SETUP_KEYS, BoardViewCompanions, MAX_BOARD_VIEWS,
+                                            board_view_plan_text, plan_board_views)
+    from .commands.intrinsics import (INTRINSICS_FILES, IntrinsicsResult, MIN_COVERAGE_CELLS,
+                                      MIN_SELF_CALIBRATION_VIEWS, intrinsics, intrinsics_text, intrinsics_to_dict,
                                       write_intrinsics, write_intrinsics_json, write_intrinsics_report)
-    from .commands.extract import extract, extract_text, ExtractResult
+    from .commands.extract import ExtractResult, extract, extract_text
     from .commands.outputs import check_outputs
     from .commands.report import prepare_report_folder, report_file_names, summary_text, write_report, write_result
     from .calibration import CalibrationResult, calibrate

@@ -1,4 +1,4 @@
-"""The ``camtip`` command line: a thin layer over :mod:`camtip.api`.
+"""The ``camtip`` command line: a thin layer over the commands of :mod:`camtip.commands` (:mod:`camtip.api`).
 
 Exit status: 0 success (warnings allowed), 2 bad usage or bad input (one line naming the
 file, the line and what is wrong; no result file left behind), 1 internal error; 3 for
@@ -84,7 +84,7 @@ def _robot_model_refusal(args, result) -> str | None:
 
 def _write_robot_files(args, result) -> list:
     """The robot-model outputs asked for, written only when :func:`_robot_model_refusal` allows them."""
-    from .api import write_robot_model, write_robot_snippets
+    from .commands.robot_model import write_robot_model, write_robot_snippets
 
     if _robot_model_refusal(args, result) is not None:
         return []
@@ -207,8 +207,9 @@ def _add_intrinsics(subparsers) -> None:
 
 
 def _run_intrinsics(args) -> int:
-    from .api import (INTRINSICS_FILES, check_outputs, intrinsics, intrinsics_text, write_intrinsics,
-                      write_intrinsics_json, write_intrinsics_report)
+    from .commands.intrinsics import (INTRINSICS_FILES, intrinsics, intrinsics_text, write_intrinsics,
+                                      write_intrinsics_json, write_intrinsics_report)
+    from .commands.outputs import check_outputs
     from .errors import InputError
 
     board = _board_from_args(args)
@@ -243,7 +244,7 @@ def _board_from_args(args):
             raise InputError(f"{', '.join(given)} without --board",
                              expected="--board chessboard, charuco, circles, aprilgrid or marker", found="no --board")
         return None
-    from .api import make_board
+    from .commands.boards import make_board
 
     return make_board(args.board, args.board_size, args.square, marker_m=args.marker, dictionary=args.dictionary,
                       spacing_m=args.spacing, asymmetric=args.asymmetric, marker_id=args.marker_id,
@@ -251,7 +252,10 @@ def _board_from_args(args):
 
 
 def _run_handeye(args) -> int:
-    from .api import INTRINSICS_FILES, check_outputs, handeye, write_refined_intrinsics, write_result
+    from .commands.handeye import handeye, write_refined_intrinsics
+    from .commands.intrinsics import INTRINSICS_FILES
+    from .commands.outputs import check_outputs
+    from .commands.report import write_result
     from .errors import InputError
 
     if args.out_intrinsics is not None and not args.refine_intrinsics:
@@ -280,15 +284,15 @@ OUTPUT_OPTIONS = ("json_path", "write_urdf", "write_camera_yaml", "write_xacro_a
 
 
 def _output_files(args) -> dict:
-    """Option to output file, for :func:`camtip.api.check_outputs` (None where not given)."""
+    """Option to output file, for :func:`camtip.commands.outputs.check_outputs` (None where not given)."""
     return {"--" + name.replace("_path", "").replace("_", "-"): getattr(args, name, None) for name in OUTPUT_OPTIONS}
 
 
 def _report_outputs(args) -> dict:
-    """The ``--report`` folder and the files it will hold, for :func:`camtip.api.check_outputs`."""
+    """The ``--report`` folder and the files it will hold, for :func:`camtip.commands.outputs.check_outputs`."""
     if not args.report:
         return {}
-    from .api import report_file_names
+    from .commands.report import report_file_names
 
     return {"--report": (args.report, report_file_names(args.report))}
 
@@ -313,7 +317,7 @@ with a ``model_mismatch`` warning without ``--accept-mismatch``; nothing went in
 
 def _finish(args, result, written: list) -> int:
     """The report, the summary and the files written; exit 3 when the data do not determine the answer."""
-    from .api import summary_text, write_report
+    from .commands.report import summary_text, write_report
 
     if args.report:
         report = write_report(result, args.report)
@@ -331,7 +335,9 @@ def _finish(args, result, written: list) -> int:
 
 
 def _run_solve(args) -> int:
-    from .api import check_outputs, prepare_report_folder, solve, write_result
+    from .commands.outputs import check_outputs
+    from .commands.report import prepare_report_folder, write_result
+    from .commands.solve import solve
 
     # checked before solving: bad input must leave no result file behind
     check_outputs(_output_files(args), [*args.measurements, args.robot_poses], setups=[args.setup],
@@ -353,7 +359,8 @@ INCONSISTENT_STATUS = 3
 
 
 def _run_verify(args) -> int:
-    from .api import check_outputs, verification_text, verify, write_verification
+    from .commands.outputs import check_outputs
+    from .commands.verify import verification_text, verify, write_verification
     from .errors import InputError
 
     if args.level is not None and not 0.0 < args.level < 1.0:
@@ -387,11 +394,11 @@ def _refuse_scenario_options_with_a_plan(args) -> None:
 def _run_simulate(args) -> int:
     import numpy as np
 
-    from .api import simulate_to_directory, simulation_inputs
+    from .commands.simulate import simulate_to_directory, simulation_inputs
     from .errors import InputError
 
     if args.plan is not None:
-        from .api import simulate_plan, simulated_plan_text
+        from .commands.simulate import simulate_plan, simulated_plan_text
 
         _refuse_scenario_options_with_a_plan(args)
         print(simulated_plan_text(simulate_plan(args.plan, args.out, seed=args.seed), args.plan))
@@ -409,14 +416,14 @@ def _run_simulate(args) -> int:
         raise InputError("--images renders eye-to-hand board images", expected="--eye-to-hand --images",
                          found="--images without --eye-to-hand")
     if args.eye_to_hand:
-        from .api import simulate_eye_to_hand_to_directory
+        from .commands.simulate import simulate_eye_to_hand_to_directory
 
         truth = simulate_eye_to_hand_to_directory(args.out, seed=args.seed, poses=args.measurements,
                                                   tilt_rad=np.deg2rad(args.tilt_deg), images=args.images)
         files = "pose_fPe_N.yaml, image-N.png, camera.xml" if args.images else "pose_fPe_N.yaml, pose_cPo_N.yaml"
         print(f"wrote {args.measurements} poses ({files}) and {truth}")
         if args.images:
-            from .api import simulated_board_flags
+            from .commands.simulate import simulated_board_flags
 
             print(f"next: camtip handeye {args.out} --eye-to-hand " + " ".join(simulated_board_flags()))
         return 0
@@ -484,7 +491,7 @@ def _add_plan(subparsers) -> None:
 
 
 def _run_board_views(args) -> int:
-    from .api import board_view_plan_text, plan_board_views
+    from .commands.plan_board_views import board_view_plan_text, plan_board_views
     from .errors import InputError
 
     if args.poses is not None:
@@ -536,7 +543,7 @@ def _run_plan(args) -> int:
             raise InputError("--poses plans robot poses; " + ", ".join(offset_options) + " belong to the offset "
                              "design", expected="--poses with --json/--out/--seed only (the tilt limit is the "
                              "setup's plan_poses.max_tilt_deg)", found=" ".join(offset_options))
-        from .api import plan_poses, pose_plan_text
+        from .commands.plan_poses import plan_poses, pose_plan_text
 
         result = plan_poses(args.setup, args.poses, json_path=args.json_path, out_path=args.out_path, seed=args.seed,
                             urscript_path=args.urscript, trajectory_path=args.trajectory,
@@ -549,7 +556,7 @@ def _run_plan(args) -> int:
         if value is not None:
             raise InputError(f"{option} writes a file of a robot plan", expected=f"--poses N or --board-views N "
                              f"with {option}", found=f"{option} without --poses or --board-views")
-    from .api import plan, plan_text
+    from .commands.plan import plan, plan_text
 
     result = plan(args.setup, measurements=args.measurements, offsets_path=args.offsets,
                   tilt_rad=None if args.tilt_deg is None else math.radians(args.tilt_deg), json_path=args.json_path,
@@ -595,7 +602,7 @@ def _add_extract(subparsers) -> None:
 
 
 def _run_extract(args) -> int:
-    from .api import extract, extract_text
+    from .commands.extract import extract, extract_text
     from .model import StopCriteria
 
     criteria = StopCriteria(args.max_speed, args.max_angular_speed, args.min_stop, args.margin, args.max_gap,

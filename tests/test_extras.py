@@ -14,14 +14,15 @@ from pathlib import Path
 
 import pytest
 
-from camtip._extras import USES, require
+from camtip._extras import DEVICE_EXTRAS, USES, require
 from camtip.cli import main
 from camtip.errors import MissingDependencyError
 
 ROOT = Path(__file__).resolve().parents[1]
 UR10E = ROOT / "examples" / "ur10e"
 ROBOT = ROOT / "examples" / "robot"
-OPTIONAL = {"pinocchio": "robot", "matplotlib": "report", "cv2": "images", "rosbags": "bags"}
+OPTIONAL = {"pinocchio": "robot", "matplotlib": "report", "cv2": "images", "rosbags": "bags",
+            "rtde_control": "ur", "pyrealsense2": "realsense"}
 """Each optional module and the extra that installs it (pyproject.toml)."""
 
 
@@ -108,5 +109,5 @@ def test_the_extras_install_what_the_package_imports():
     assert sorted(d.split(">")[0] for d in project["dependencies"]) == ["PyYAML", "numpy"]
     extras = project["optional-dependencies"]
     assert set(USES) <= set(extras) and set(OPTIONAL.values()) == set(USES)
-    assert extras["all"] == [f"camtip[{','.join(USES)}]"]
+    assert extras["all"] == [f"camtip[{','.join(u for u in USES if u not in DEVICE_EXTRAS)}]"]
     assert "camtip[all]" in extras["test"]

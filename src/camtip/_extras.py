@@ -18,11 +18,18 @@ USES = {
     "report": "drawing the figures of --report",
     "images": "reading or rendering board images",
     "bags": "reading ROS bags (camtip extract)",
+    "ur": "a UR arm (camtip collect --robot ur:HOST)",
+    "realsense": "a RealSense camera (camtip collect --camera realsense)",
 }
 """What each extra is for, in the words of the missing-extra message."""
 
-PACKAGES = {"pinocchio": "pinocchio", "matplotlib": "matplotlib", "cv2": "OpenCV", "rosbags": "rosbags"}
+PACKAGES = {"pinocchio": "pinocchio", "matplotlib": "matplotlib", "cv2": "OpenCV", "rosbags": "rosbags",
+            "rtde_control": "ur_rtde", "rtde_receive": "ur_rtde", "pyrealsense2": "pyrealsense2"}
 """The name a user knows each optional module by."""
+
+DEVICE_EXTRAS = ("ur", "realsense")
+"""Extras of devices (camtip collect), not in ``all``: they need the device, and their wheels exist for
+some platforms only."""
 
 
 def require(module: str, extra: str, use: str | None = None) -> ModuleType:

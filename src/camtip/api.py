@@ -1099,12 +1099,7 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
     Path
         ``truth.json``.
     """
-    import json
-
     from .io.board_view_files import read_board_view_plan
-    from .io.camera_model import write_visp_camera_xml
-    from .io.result_json import pose_to_dict
-    from .io.target_yaml import target_to_text
     from .io.visp_yaml import write_pose_vector
     from .robot.board_views import ROBOT_POSE_NAME, IMAGE_NAME
     from .simulate import simulate_board_views
@@ -1133,13 +1128,48 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
             image = render_board(plan.board, simulation.cMo_true[k], plan.intrinsics, blur_sigma_px=RENDER_BLUR_PX,
                                  noise_std=grey, rng=rng)
             cv2.imwrite(str(out / IMAGE_NAME.format(number)), image)
+    target = write_board_view_folder_files(plan, out, header)
+    return write_board_view_truth(simulation, plan, plan_path, seed, out, target)
+
+
+def write_board_view_folder_files(plan, out: Path, header: str) -> Path | None:
+    """Write what a hand-eye folder of a board-view plan holds once: ``camera.xml`` (the plan's
+    intrinsics), ``setup.yaml`` (the nominal optical frame as ``camera_nominal`` with the plan's
+    ``prior_std`` and ``robot_pose_noise``) and, for an AprilGrid, ``target.yaml``.
+
+    Parameters
+    ----------
+    plan : camtip.io.board_view_files.BoardViewPlanFile
+    out : Path
+        The folder (it exists).
+    header : str
+        The comment line of the files: the command that wrote them.
+
+    Returns
+    -------
+    Path or None
+        ``target.yaml`` when one was written.
+    """
+    from .io.camera_model import write_visp_camera_xml
+    from .io.target_yaml import target_to_text
+
     write_visp_camera_xml(out / "camera.xml", plan.intrinsics)
     setup = _board_view_setup(plan.eMc, (plan.prior_std[0], plan.prior_std[3]), plan.robot_pose_noise)
     write_setup(out / "setup.yaml", setup, header=header, keys=BOARD_VIEW_SETUP_KEYS)
-    target = None
-    if plan.board.kind == "aprilgrid":
-        target = out / "target.yaml"
-        atomic_write_text(target, target_to_text(plan.board, header))
+    if plan.board.kind != "aprilgrid":
+        return None
+    atomic_write_text(out / "target.yaml", target_to_text(plan.board, header))
+    return out / "target.yaml"
+
+
+def write_board_view_truth(simulation, plan, plan_path, seed: int, out: Path, target: Path | None) -> Path:
+    """Write ``truth.json`` of a simulated board-view folder: ``camera_in_end_effector`` and
+    ``target_in_base`` of ``simulation`` (a :class:`camtip.simulate.BoardViewSimulation`), the plan, the
+    seed and ``handeye_command`` (the line that reads the folder). Returns its path."""
+    import json
+
+    from .io.result_json import pose_to_dict
+
     truth = {"camera_in_end_effector": pose_to_dict(simulation.eMc_true),
              "target_in_base": pose_to_dict(simulation.bMo_true), "plan": str(plan_path), "seed": seed,
              "handeye_command": handeye_command(plan.board, str(out), setup=out / "setup.yaml", target=target)}
@@ -1718,3 +1748,68 @@ def simulation_inputs(measurements: int, spread_m: float, layout: str, tilt_rad:
     setup = cell_setup(localization_noise=LocalizationNoise(np.array(noise_translation_m), noise_rotation_rad),
                        offset_resolution_m=resolution_m)
     return scenario, setup
+
+
+def collect(plan_path: str | Path, *, robot: str, camera: str, out: str | Path, seed: int = 0, resume: bool = False,
+            speed: float | None = None, confirm=None, setup_path: str | Path | None = None, sim_occlude=(),
+            progress=print):
+    """``camtip collect``: run a board-view plan and record the hand-eye folder (docs/collect.md).
+
+    Parameters
+    ----------
+    plan_path : path
+        The JSON of ``camtip plan --board-views N --json``.
+    robot, camera : str
+        ``sim`` or ``ur:HOST``; ``sim``, ``opencv:N``, ``realsense[:SERIAL]`` or ``folder:PATH``.
+    out : path
+        The folder to write (created if needed).
+    seed : int
+        The simulation's seed (``sim``).
+    resume : bool
+        Continue the collection in ``out`` from its first missing stop.
+    speed : float, optional
+        Scales the cell's joint speed, 0 < speed <= 1; by default 1 in simulation, 0.25 on a real robot.
+    confirm : callable, optional
+        ``confirm(question) -> bool``, asked before a real robot's first move (required for one).
+    setup_path : path, optional
+        The setup of the plan; by default the plan's ``setup``.
+    sim_occlude : iterable of int
+        Stops at which the simulated camera hides half of the board (a test of the checks).
+    progress : callable
+        Receives one line per stop.
+
+    Returns
+    -------
+    camtip.collect.session.CollectResult
+    """
+    from .collect.backends import parse_camera, parse_robot
+    from .collect.session import load_collect_plan, open_backends, run_collection
+    from .collect.stop_files import complete_stops
+
+    robot_choice, camera_choice = parse_robot(robot), parse_camera(camera)
+    speed = (1.0 if robot_choice.simulated else 0.25) if speed is None else float(speed)
+    if not 0 < speed <= 1:
+        raise InputError("bad --speed", expected="a factor of the cell's joint speed, 0 < speed <= 1",
+                         found=repr(speed))
+    folder = prepare_output_folder(out)
+    only = None
+    if resume:
+        from .io.board_view_files import read_board_view_plan
+
+        numbers = read_board_view_plan(plan_path).numbers
+        done = set(complete_stops(folder, numbers))
+        only = [n for n in numbers if n not in done]
+    collect_plan = load_collect_plan(plan_path, setup_path, only=only)
+    backends = open_backends(robot_choice, camera_choice, collect_plan, seed=seed, occlude=tuple(sim_occlude))
+    try:
+        return run_collection(collect_plan, backends, folder, labels=(robot, camera), seed=seed, resume=resume,
+                              speed=speed, confirm=confirm, progress=progress)
+    finally:
+        backends.close()
+
+
+def collect_text(result) -> str:
+    """The summary of :func:`collect`."""
+    from .collect.session import collect_text as text
+
+    return text(result)

@@ -596,6 +596,52 @@ def _run_extract(args) -> int:
     return 0
 
 
+def _add_collect(subparsers) -> None:
+    parser = subparsers.add_parser("collect", help="run a board-view plan on the robot and record the hand-eye folder")
+    parser.add_argument("plan", help="the JSON of camtip plan --board-views N --json")
+    parser.add_argument("--robot", required=True, help="sim (camtip's simulated arm) or ur:HOST (a UR arm, ur-rtde)")
+    parser.add_argument("--camera", required=True,
+                        help="sim, opencv:N (cv2.VideoCapture), realsense[:SERIAL] (pyrealsense2) or folder:PATH "
+                             "(the newest image a grabber writes there)")
+    parser.add_argument("--out", required=True, help="the hand-eye folder to write (created if needed)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the simulation (sim; default 0)")
+    parser.add_argument("--resume", action="store_true", help="continue the collection in --out from its first "
+                                                              "missing stop")
+    parser.add_argument("--speed", type=float, help="factor of the cell's joint speed, 0 < speed <= 1 (default 0.25 on "
+                                                    "a real robot, 1 in simulation)")
+    parser.add_argument("--yes", action="store_true", help="move a real robot without asking first (scripts)")
+    parser.add_argument("--setup", help="the setup the plan was made from (default: the plan's setup key)")
+    parser.add_argument("--sim-occlude", default="", metavar="N,M",
+                        help="test option of --camera sim: hide half of the board at these stops")
+    parser.set_defaults(run=_run_collect)
+
+
+def _confirm_first_move(question: str) -> bool:
+    """Ask on the terminal; without one, exit 2 saying to pass --yes."""
+    from .errors import InputError
+
+    if sys.stdin is None or not sys.stdin.isatty():
+        raise InputError("no terminal to confirm the robot's first move", expected="--yes to move without asking",
+                         found="standard input is not a terminal")
+    return input(f"{question} [y/N] ").strip().lower() in ("y", "yes")
+
+
+def _run_collect(args) -> int:
+    from .api import collect, collect_text
+    from .errors import InputError
+
+    try:
+        occlude = [int(n) for n in args.sim_occlude.split(",") if n.strip()]
+    except ValueError as exc:
+        raise InputError("bad --sim-occlude", expected="stop numbers N,M,...", found=repr(args.sim_occlude)) from exc
+    confirm = (lambda question: True) if args.yes else _confirm_first_move
+    result = collect(args.plan, robot=args.robot, camera=args.camera, out=args.out, seed=args.seed,
+                     resume=args.resume, speed=args.speed, confirm=confirm, setup_path=args.setup,
+                     sim_occlude=occlude, progress=lambda line: print(line, flush=True))
+    print(collect_text(result))
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with its usage error in one line (the usage itself stays with ``--help``), exit status 2."""
 
@@ -612,7 +658,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"camtip {__version__}")
     subparsers = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_solve, _add_simulate, _add_verify, _add_plan, _add_extract):
+    for add in (_add_solve, _add_simulate, _add_verify, _add_plan, _add_extract, _add_collect):
         add(subparsers)
     _add_handeye(subparsers)
     _add_intrinsics(subparsers)

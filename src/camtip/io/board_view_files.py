@@ -7,7 +7,8 @@ camera's optical frame), and what a rehearsal needs without the robot model:
 ``end_effector_in_base`` (N ``{translation, quaternion_xyzw}``, the forward kinematics of
 the configurations, URDF root frame, m), ``board``, ``camera_intrinsics``,
 ``camera_in_end_effector`` (the nominal optical frame), ``board_in_base``, ``prior_std``,
-``robot_pose_noise``, ``corner_noise_px``; per stop ``stops`` (viewpoint, pixel box, depth,
+``robot_pose_noise``, ``corner_noise_px``, ``setup`` (the setup file the plan was made from, an
+absolute path: ``camtip collect`` re-checks the plan against its cell); per stop ``stops`` (viewpoint, pixel box, depth,
 largest joint move) and ``files`` (the names ``camtip handeye`` reads).
 """
 
@@ -112,6 +113,7 @@ def board_view_plan_to_dict(plan, handeye_command: str) -> dict:
                              "rotation_rad": geometry.robot_noise.rotation_rad},
         "corner_noise_px": geometry.corner_noise_px,
         "warnings": list(plan.warnings),
+        "setup": None if setup.path is None else str(Path(setup.path).resolve()),
     }
 
 

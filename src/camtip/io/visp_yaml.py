@@ -108,12 +108,17 @@ def read_pose_vector(path: str | Path) -> np.ndarray:
     return se3.make_pose(se3.exp_so3(vector[3:]), vector[:3])
 
 
-def write_pose_vector(path: str | Path, aMb: np.ndarray, *, header: str = "") -> None:
-    """Write a pose (4, 4) as ViSP writes a ``vpPoseVector`` (translation, theta-u), atomically."""
+def pose_vector_text(aMb: np.ndarray, *, header: str = "") -> str:
+    """A pose (4, 4) as ViSP writes a ``vpPoseVector`` (translation, theta-u), each header line a comment."""
     vector = np.concatenate([aMb[:3, 3], se3.log_so3(aMb[:3, :3])])
     lines = [f"# {row}" for row in header.splitlines()] + ["rows: 6", "cols: 1", "data:"]
     lines += [f"  - [{float(v)!r}]" for v in vector]
-    atomic_write_text(path, "\n".join(lines) + "\n")
+    return "\n".join(lines) + "\n"
+
+
+def write_pose_vector(path: str | Path, aMb: np.ndarray, *, header: str = "") -> None:
+    """Write :func:`pose_vector_text` atomically."""
+    atomic_write_text(path, pose_vector_text(aMb, header=header))
 
 
 @dataclass

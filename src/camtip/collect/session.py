@@ -69,6 +69,11 @@ class CollectPlan:
     chain : camtip.robot.inverse_kinematics.Chain
         The URDF's kinematics of the end effector, with the cell's joint limits.
     cell : camtip.robot.cell.CellModel
+    route : list of int
+        Indices of the stops the robot goes through, in order (all of them, but for ``--resume``).
+    via : int or None
+        ``--resume``: the index of the last complete stop before the first one to take, passed through
+        without a picture so that the robot comes to that stop as in an uninterrupted run.
     warnings : list of str
     """
 
@@ -81,6 +86,8 @@ class CollectPlan:
     setup: object
     chain: object
     cell: object
+    route: list = field(default_factory=list)
+    via: int | None = None
     warnings: list = field(default_factory=list)
 
     @property
@@ -219,14 +226,28 @@ def load_collect_plan(plan_path: str | Path, setup_path: str | Path | None = Non
                          found=str(names))
     bMo = setup.plan_poses.bMo if setup.plan_poses is not None else setup.board_views.bMo
     cell = load_cell(setup, chain, spec.urdf, bMo)
-    collect_plan = CollectPlan(plan_path, plan, names, configurations, start, setup_file, setup, chain, cell)
-    collect_plan.warnings = check_plan(collect_plan, only)
+    route, via = _route(plan.numbers, only)
+    collect_plan = CollectPlan(plan_path, plan, names, configurations, start, setup_file, setup, chain, cell,
+                               route, via)
+    collect_plan.warnings = check_plan(collect_plan)
     return collect_plan
 
 
-def check_plan(collect_plan: CollectPlan, only: list[int] | None = None) -> list[str]:
-    """The checks before the first move (module notes); returns the warnings (joint steps above
-    ``cell.max_joint_step_rad``).
+def _route(numbers: list[int], only: list[int] | None) -> tuple[list[int], int | None]:
+    """The indices the robot goes through and the stop passed through first (module notes of ``via``)."""
+    if only is None:
+        return list(range(len(numbers))), None
+    take = [k for k, n in enumerate(numbers) if n in only]
+    if not take:
+        return [], None
+    before = [k for k in range(take[0]) if numbers[k] not in only]
+    via = before[-1] if before else None
+    return ([via] if via is not None else []) + take, via
+
+
+def check_plan(collect_plan: CollectPlan) -> list[str]:
+    """The checks before the first move (module notes), along ``collect_plan.route``; returns the warnings
+    (joint steps above ``cell.max_joint_step_rad``, but at the stop passed through).
 
     Raises
     ------
@@ -243,7 +264,7 @@ def check_plan(collect_plan: CollectPlan, only: list[int] | None = None) -> list
                              "plan's end_effector_in_base", **where,
                              expected=f"the URDF the plan was made with (plan again with {cp.setup_path.name})",
                              found=f"{1e3 * gap:.1f} mm")
-    keep = [k for k, n in enumerate(cp.numbers) if only is None or n in only]
+    keep = cp.route
     warnings, previous = [], cp.start
     bound = cp.setup.cell.max_joint_step_rad
     for k in keep:
@@ -251,7 +272,7 @@ def check_plan(collect_plan: CollectPlan, only: list[int] | None = None) -> list
         if not check.passed:
             raise InputError(f"stop {cp.numbers[k]} fails the cell's checks: {check.reason}", **where,
                              expected="stops that pass the setup's cell (plan again)", found=check.reason)
-        if check.largest_move_rad is not None and check.largest_move_rad > bound:
+        if k != cp.via and check.largest_move_rad is not None and check.largest_move_rad > bound:
             warnings.append(f"stop {cp.numbers[k]}: {check.largest_move_joint} moves {check.largest_move_rad:.2f} "
                             f"rad from the configuration before (above cell.max_joint_step_rad {bound:g})")
         previous = cp.configurations[k]
@@ -489,7 +510,7 @@ def run_collection(collect_plan: CollectPlan, backends: Backends, folder: Path, 
     complete = complete_stops(folder, cp.numbers)
     previous = _previous_summary(folder, summary, resume, complete)
     outcomes = {e["number"]: _outcome(e) for e in previous.get("stops", []) if e.get("number") in complete}
-    todo = [(k, n) for k, n in enumerate(cp.numbers) if n not in complete]
+    todo = [(k, cp.numbers[k]) for k in cp.route if k != cp.via and cp.numbers[k] not in complete]
     for _, number in todo:
         remove_partial(folder, number)
     header = f"camtip collect {cp.path.name} --robot {labels[0]} --camera {labels[1]} --seed {seed}"
@@ -497,7 +518,8 @@ def run_collection(collect_plan: CollectPlan, backends: Backends, folder: Path, 
     truth = None if backends.truth is None else write_board_view_truth(backends.truth, plan, cp.path, seed, folder,
                                                                        target)
     command = handeye_command(plan.board, str(folder), setup=folder / "setup.yaml", target=target)
-    summary.update(handeye_command=command, warnings=list(cp.warnings))
+    warnings = list(dict.fromkeys(previous.get("warnings", []) + list(cp.warnings)))
+    summary.update(handeye_command=command, warnings=warnings)
     session = Session(cp, robot, camera, folder, header, speed, progress, summary)
     if todo and robot.real and not (confirm is not None and confirm(
             f"Move the robot at {speed:g} x {cp.setup.cell.joint_speed_rad_s:g} rad/s to the start configuration, "
@@ -507,6 +529,8 @@ def run_collection(collect_plan: CollectPlan, backends: Backends, folder: Path, 
     try:
         if todo:
             robot.move_to(cp.start, speed)
+            if cp.via is not None:
+                robot.move_to(cp.configurations[cp.via], speed)
         for index, (k, number) in enumerate(todo, start=1):
             outcomes[number] = session.take(index, len(todo), number, cp.configurations[k])
             session.record(status, outcomes)
@@ -524,7 +548,7 @@ def run_collection(collect_plan: CollectPlan, backends: Backends, folder: Path, 
     finally:
         session.record(status, outcomes)
     return CollectResult(folder, [outcomes[n] for n in cp.numbers if n in outcomes], complete,
-                         [n for n in cp.numbers if n not in outcomes], command, truth, list(cp.warnings))
+                         [n for n in cp.numbers if n not in outcomes], command, truth, warnings)
 
 
 def _stopped_message(what: str, folder: Path, outcomes: dict, cp: CollectPlan) -> str:

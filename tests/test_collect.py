@@ -92,7 +92,8 @@ def test_the_sim_truth_is_the_rehearsals_of_the_same_seed(collected, plan_path, 
     truth = json.loads((folder / "truth.json").read_text())
     for key in ("camera_in_end_effector", "target_in_base"):
         assert truth[key] == rehearsal[key]
-    assert (folder / "setup.yaml").read_text().splitlines()[1:] == (tmp_path / "r" / "setup.yaml").read_text().splitlines()[1:]
+    setups = [(f / "setup.yaml").read_text().splitlines()[1:] for f in (folder, tmp_path / "r")]
+    assert setups[0] == setups[1]  # the same setup.yaml, but for its header line (the command)
 
 
 def test_a_hidden_board_is_skipped_named_and_leaves_a_gap(plan_path, tmp_path):
@@ -154,14 +155,13 @@ def test_a_folder_with_a_collection_needs_resume_and_resume_needs_the_same_seed(
     folder = tmp_path / "d"
     shutil.copytree(collected[0], folder)
     before = _files(folder)
-    assert main(["collect", str(plan_path), "--robot", "sim", "--camera", "sim", "--out", str(folder), "--seed", "3"]) == 2
+    run = ["collect", str(plan_path), "--robot", "sim", "--camera", "sim", "--out", str(folder)]
+    assert main([*run, "--seed", "3"]) == 2
     assert "already holds a collection" in capsys.readouterr().err
-    assert main(["collect", str(plan_path), "--robot", "sim", "--camera", "sim", "--out", str(folder), "--seed", "4",
-                 "--resume"]) == 2
+    assert main([*run, "--seed", "4", "--resume"]) == 2
     assert "--resume with another seed" in capsys.readouterr().err
     assert _files(folder) == before
-    assert main(["collect", str(plan_path), "--robot", "sim", "--camera", "sim", "--out", str(folder), "--seed", "3",
-                 "--resume"]) == 0
+    assert main([*run, "--seed", "3", "--resume"]) == 0
     assert "4 of 4 stop(s) in" in capsys.readouterr().out and _files(folder) == _files(collected[0])
 
 
@@ -190,7 +190,8 @@ def test_the_plan_is_checked_against_the_cell_before_the_first_move(plan_path, t
 @pytest.mark.parametrize("flags, message", [(["--speed", "1.5"], "bad --speed"), (["--speed", "0"], "bad --speed"),
                                             (["--sim-occlude", "x"], "bad --sim-occlude")])
 def test_bad_options_exit_2(plan_path, tmp_path, capsys, flags, message):
-    status = main(["collect", str(plan_path), "--robot", "sim", "--camera", "sim", "--out", str(tmp_path / "d"), *flags])
+    status = main(["collect", str(plan_path), "--robot", "sim", "--camera", "sim", "--out", str(tmp_path / "d"),
+                   *flags])
     assert status == 2 and message in capsys.readouterr().err
 
 

@@ -28,9 +28,9 @@ def test_robot_values(text, kind, argument):
     assert (choice.kind, choice.argument) == (kind, argument)
 
 
-@pytest.mark.parametrize("text, kind, argument", [("sim", "sim", ""), ("opencv:2", "opencv", "2"),
-                                                  ("realsense", "realsense", ""), ("realsense:0123", "realsense", "0123"),
-                                                  ("folder:/tmp/x", "folder", "/tmp/x")])
+@pytest.mark.parametrize("text, kind, argument", [
+    ("sim", "sim", ""), ("opencv:2", "opencv", "2"), ("realsense", "realsense", ""),
+    ("realsense:0123", "realsense", "0123"), ("folder:/tmp/x", "folder", "/tmp/x")])
 def test_camera_values(text, kind, argument):
     choice = parse_camera(text)
     assert (choice.kind, choice.argument) == (kind, argument)

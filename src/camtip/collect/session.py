@@ -442,7 +442,8 @@ def _previous_summary(folder: Path, summary: dict, resume: bool, complete: list[
         if complete or path.exists():
             raise InputError("the folder already holds a collection", path=str(folder),
                              expected="--resume to continue it, or another --out",
-                             found=f"{len(complete)} complete stop(s)" + (f" and {SUMMARY_NAME}" if path.exists() else ""))
+                             found=f"{len(complete)} complete stop(s)"
+                             + (f" and {SUMMARY_NAME}" if path.exists() else ""))
         return {}
     if not path.exists():
         return {}
@@ -454,7 +455,8 @@ def _previous_summary(folder: Path, summary: dict, resume: bool, complete: list[
     for key in ("plan", "seed", "robot", "camera"):
         if previous.get(key) != summary[key]:
             raise InputError(f"--resume with another {key} than the collection in the folder", path=str(path),
-                             expected=f"{key} {previous.get(key)!r} (as the run that began it)", found=repr(summary[key]))
+                             expected=f"{key} {previous.get(key)!r} (as the run that began it)",
+                             found=repr(summary[key]))
     return previous
 
 

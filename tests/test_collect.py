@@ -146,9 +146,65 @@ def test_an_interrupted_run_resumed_gives_the_folder_of_an_uninterrupted_one(col
     assert summary["status"] in ("interrupted", "robot error") and summary["taken"] == [1, 2]
     assert summary["missing"] == [3, 4] and not (folder / "image-3.png").exists()
     lines: list[str] = []
-    result = collect(plan_path, robot="sim", camera="sim", out=folder, seed=3, resume=True, progress=lines.append)
+    resumed_plan = load_collect_plan(plan_path, only=[3, 4])
+    resumed = open_backends("sim", "sim", resumed_plan, seed=3)
+    result = run_collection(resumed_plan, resumed, folder, labels=("sim", "sim"), seed=3, resume=True,
+                            progress=lines.append)
     assert result.already == [1, 2] and len(lines) == 2 and lines[0].startswith("stop 1 of 2 (number 3)")
     assert _files(folder) == _files(collected[0])
+    # the robot comes to stop 3 through stop 2, as in the uninterrupted run, and back to the start
+    configurations = resumed_plan.configurations
+    expected = [resumed_plan.start, configurations[1], configurations[2], configurations[3], resumed_plan.start]
+    np.testing.assert_array_equal(np.array(resumed.robot.moves), np.array(expected))
+
+
+class _Shaking:
+    """A stand-in camera around the sim camera whose every second frame at stop ``at`` is shifted by a
+    pixel: the arm has not settled."""
+
+    def __init__(self, camera, at: int) -> None:
+        self.camera, self.at, self.frames = camera, at, 0
+
+    def grab(self):
+        image = self.camera.grab()
+        if self.camera.robot.stop_number != self.at:
+            return image
+        self.frames += 1
+        return np.roll(image, self.frames % 2, axis=1)
+
+    def close(self):
+        pass
+
+
+class _Off:
+    """A stand-in robot around the sim robot that stops 0.01 rad short on its wrist_3 joint at stop ``at``."""
+
+    def __init__(self, robot, at: int) -> None:
+        self.robot, self.at, self.real = robot, at, robot.real
+
+    def __getattr__(self, name):
+        return getattr(self.robot, name)
+
+    def configuration(self):
+        joints = self.robot.configuration()
+        if self.robot.stop_number == self.at:
+            joints[5] -= 0.01
+        return joints
+
+
+@pytest.mark.parametrize("wrap, reason", [
+    (lambda b: setattr(b, "camera", _Shaking(b.camera, 2)), "the image is not still: the corners moved 1."),
+    (lambda b: setattr(b, "robot", _Off(b.robot, 2)), "wrist_3_joint is 0.01 rad from the commanded value")])
+def test_a_stop_not_still_or_not_reached_is_skipped_and_named(plan_path, tmp_path, wrap, reason):
+    folder = tmp_path / "d"
+    folder.mkdir()
+    collect_plan = load_collect_plan(plan_path)
+    backends = open_backends("sim", "sim", collect_plan, seed=3)
+    wrap(backends)
+    lines: list[str] = []
+    result = run_collection(collect_plan, backends, folder, labels=("sim", "sim"), seed=3, progress=lines.append)
+    assert result.taken == [1, 3, 4] and reason in result.skipped[0].reason and reason in lines[1]
+    assert not any((folder / name).exists() for name in stop_names(2))
 
 
 def test_a_folder_with_a_collection_needs_resume_and_resume_needs_the_same_seed(collected, plan_path, tmp_path, capsys):

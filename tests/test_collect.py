@@ -54,6 +54,8 @@ def _files(folder: Path) -> dict[str, bytes]:
 
 
 def test_the_sim_run_writes_every_stop_and_the_folder_handeye_reads(collected, plan_path, tmp_path):
+    """Every stop's image, pose and configuration_N (the plan's joint values); camtip handeye reads the folder
+    as it is, configuration_N files and all."""
     folder, lines = collected
     plan = json.loads(plan_path.read_text())
     assert len(lines) == VIEWS and all(f"of {VIEWS}" in line and ": taken: image-" in line for line in lines)
@@ -240,7 +242,7 @@ def test_the_plan_is_checked_against_the_cell_before_the_first_move(plan_path, t
                    "--setup", str(setup)])
     error = capsys.readouterr().err
     assert status == 2 and f"{plan_path}: stop 1 fails the cell's checks" in error and "shoulder_pan_joint" in error
-    assert not any(out.iterdir())
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("flags, message", [(["--speed", "1.5"], "bad --speed"), (["--speed", "0"], "bad --speed"),

@@ -1791,17 +1791,19 @@ def collect(plan_path: str | Path, *, robot: str, camera: str, out: str | Path, 
     if not 0 < speed <= 1:
         raise InputError("bad --speed", expected="a factor of the cell's joint speed, 0 < speed <= 1",
                          found=repr(speed))
-    folder = prepare_output_folder(out)
-    only = None
-    if resume:
-        from .io.board_view_files import read_board_view_plan
+    from .io.board_view_files import read_board_view_plan
+    from .io.files import check_output_folder
 
+    check_output_folder(out)
+    only = None
+    if resume and Path(out).is_dir():
         numbers = read_board_view_plan(plan_path).numbers
-        done = set(complete_stops(folder, numbers))
+        done = set(complete_stops(Path(out), numbers))
         only = [n for n in numbers if n not in done]
     collect_plan = load_collect_plan(plan_path, setup_path, only=only)
     backends = open_backends(robot_choice, camera_choice, collect_plan, seed=seed, occlude=tuple(sim_occlude))
     try:
+        folder = prepare_output_folder(out)  # after the checks: a refused plan leaves no folder behind
         return run_collection(collect_plan, backends, folder, labels=(robot, camera), seed=seed, resume=resume,
                               speed=speed, confirm=confirm, progress=progress)
     finally:

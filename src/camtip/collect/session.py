@@ -224,7 +224,9 @@ def load_collect_plan(plan_path: str | Path, setup_path: str | Path | None = Non
         raise InputError("the plan's joints are not the robot model's", path=str(plan_path),
                          expected=f"joint_names {list(chain.joint_names)} (the URDF of {setup_file.name})",
                          found=str(names))
-    bMo = setup.plan_poses.bMo if setup.plan_poses is not None else setup.board_views.bMo
+    # the part the cell's checks keep clear of, as camtip plan --board-views takes it (the board without either)
+    bMo = (setup.plan_poses.bMo if setup.plan_poses is not None
+           else setup.board_views.bMo if setup.board_views is not None else plan.bMo)
     cell = load_cell(setup, chain, spec.urdf, bMo)
     route, via = _route(plan.numbers, only)
     collect_plan = CollectPlan(plan_path, plan, names, configurations, start, setup_file, setup, chain, cell,

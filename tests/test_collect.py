@@ -289,3 +289,12 @@ def test_done_when_ten_planned_views_collected_give_a_camera_within_its_ellipsoi
                       for p in (camera, truth))
     xi = se3.log_se3(se3.inverse(estimate) @ true)
     assert xi @ np.linalg.solve(np.array(camera["covariance"]), xi) < CHI2_6_999
+
+
+def test_calibrate_runs_the_handeye_line_on_the_folder(plan_path, tmp_path, capsys):
+    folder = tmp_path / "d"
+    assert main(["collect", str(plan_path), "--robot", "sim", "--camera", "sim", "--out", str(folder), "--seed", "3",
+                 "--calibrate"]) == 0
+    printed = capsys.readouterr().out
+    assert f"\n$ camtip handeye {folder} --board chessboard" in printed
+    assert "Camera pose in the end-effector frame" in printed.split("$ camtip handeye")[1]

@@ -887,7 +887,13 @@ MAX_BOARD_VIEWS = 100
 
 def handeye_command(board, folder: str = "DIR", *, setup: str | Path | None = "DIR/setup.yaml",
                     camera: str | Path | None = None, target: str | Path | None = None) -> str:
-    """The ``camtip handeye`` line that reads a board-view folder: every option the target needs.
+    """The ``camtip handeye`` line that reads a board-view folder: :func:`handeye_arguments` joined by spaces."""
+    return " ".join(handeye_arguments(board, folder, setup=setup, camera=camera, target=target))
+
+
+def handeye_arguments(board, folder: str = "DIR", *, setup: str | Path | None = "DIR/setup.yaml",
+                      camera: str | Path | None = None, target: str | Path | None = None) -> list[str]:
+    """The words of the ``camtip handeye`` line that reads a board-view folder: every option the target needs.
 
     Parameters
     ----------
@@ -914,7 +920,7 @@ def handeye_command(board, folder: str = "DIR", *, setup: str | Path | None = "D
     words = ["camtip", "handeye", str(folder), "--board", board.kind, *options]
     words += ["--camera", str(camera)] if camera is not None else []
     words += ["--setup", str(setup)] if setup is not None else []
-    return " ".join(words)
+    return words
 
 
 @dataclass

@@ -611,6 +611,7 @@ def _add_collect(subparsers) -> None:
                                                     "a real robot, 1 in simulation)")
     parser.add_argument("--yes", action="store_true", help="move a real robot without asking first (scripts)")
     parser.add_argument("--setup", help="the setup the plan was made from (default: the plan's setup key)")
+    parser.add_argument("--calibrate", action="store_true", help="then run the camtip handeye line on the folder")
     parser.add_argument("--sim-occlude", default="", metavar="N,M",
                         help="test option of --camera sim: hide half of the board at these stops")
     parser.set_defaults(run=_run_collect)
@@ -639,7 +640,13 @@ def _run_collect(args) -> int:
                      resume=args.resume, speed=args.speed, confirm=confirm, setup_path=args.setup,
                      sim_occlude=occlude, progress=lambda line: print(line, flush=True))
     print(collect_text(result))
-    return 0
+    if not args.calibrate:
+        return 0
+    if not result.taken:
+        raise InputError("--calibrate: no stop was taken", path=str(args.out), expected="complete stops",
+                         found="none")
+    print(f"\n$ {result.handeye_command}", flush=True)
+    return main(result.handeye_arguments[1:])
 
 
 class _Parser(argparse.ArgumentParser):

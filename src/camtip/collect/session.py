@@ -128,6 +128,8 @@ class CollectResult:
         Stops neither taken nor skipped (none after a complete run).
     handeye_command : str
         The ``camtip handeye`` line that reads the folder.
+    handeye_arguments : list of str
+        Its words (``camtip collect --calibrate`` runs them).
     truth : Path or None
         ``truth.json`` (``sim`` only).
     warnings : list of str
@@ -138,6 +140,7 @@ class CollectResult:
     already: list
     missing: list
     handeye_command: str
+    handeye_arguments: list = field(default_factory=list)
     truth: Path | None = None
     warnings: list = field(default_factory=list)
 
@@ -502,7 +505,7 @@ def run_collection(collect_plan: CollectPlan, backends: Backends, folder: Path, 
     RobotError, CameraError
         The robot or the camera failed: the motion was stopped; the folder holds complete stops.
     """
-    from ..api import handeye_command, write_board_view_folder_files, write_board_view_truth
+    from ..api import handeye_arguments, write_board_view_folder_files, write_board_view_truth
     from ..io.files import refuse_overwriting_inputs
 
     cp, plan = collect_plan, collect_plan.plan
@@ -521,7 +524,8 @@ def run_collection(collect_plan: CollectPlan, backends: Backends, folder: Path, 
     target = write_board_view_folder_files(plan, folder, header)
     truth = None if backends.truth is None else write_board_view_truth(backends.truth, plan, cp.path, seed, folder,
                                                                        target)
-    command = handeye_command(plan.board, str(folder), setup=folder / "setup.yaml", target=target)
+    arguments = handeye_arguments(plan.board, str(folder), setup=folder / "setup.yaml", target=target)
+    command = " ".join(arguments)
     warnings = list(dict.fromkeys(previous.get("warnings", []) + list(cp.warnings)))
     summary.update(handeye_command=command, warnings=warnings)
     session = Session(cp, robot, camera, folder, header, speed, progress, summary)
@@ -552,7 +556,7 @@ def run_collection(collect_plan: CollectPlan, backends: Backends, folder: Path, 
     finally:
         session.record(status, outcomes)
     return CollectResult(folder, [outcomes[n] for n in cp.numbers if n in outcomes], complete,
-                         [n for n in cp.numbers if n not in outcomes], command, truth, warnings)
+                         [n for n in cp.numbers if n not in outcomes], command, arguments, truth, warnings)
 
 
 def _stopped_message(what: str, folder: Path, outcomes: dict, cp: CollectPlan) -> str:

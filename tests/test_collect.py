@@ -298,3 +298,33 @@ def test_calibrate_runs_the_handeye_line_on_the_folder(plan_path, tmp_path, caps
     printed = capsys.readouterr().out
     assert f"\n$ camtip handeye {folder} --board chessboard" in printed
     assert "Camera pose in the end-effector frame" in printed.split("$ camtip handeye")[1]
+
+
+def test_the_simulated_arm_with_kinematic_errors_moves_the_true_end_effector_by_the_arms_error(plan_path, tmp_path):
+    """--sim-kinematic-errors: at every stop, the true end effector is FK(q) D(q) exp(d), D(q) the error of
+    camtip.arm's perturbed UR10e against its nominal chain (1e-12), the same robot noise d as without; the
+    recorded poses do not change, and truth.json holds the errors."""
+    from camtip import arm
+    from camtip.collect.robot_sim import SimRobot, draw_arm_errors
+
+    collect_plan = load_collect_plan(plan_path)
+    plan = collect_plan.plan
+    nominal, errors = draw_arm_errors(collect_plan.joint_names, 3)
+    with_errors = SimRobot(collect_plan.chain, plan.robot_pose_noise, 3, (nominal, errors))
+    without = SimRobot(collect_plan.chain, plan.robot_pose_noise, 3)
+    sizes = []
+    for number, q in zip(collect_plan.numbers, collect_plan.configurations):
+        for robot in (with_errors, without):
+            robot.move_to(q, 1.0, stop=number)
+        fk = collect_plan.chain.forward(q)
+        measured = se3.inverse(fk) @ with_errors.true_end_effector() @ se3.inverse(without.true_end_effector()) @ fk
+        expected = se3.inverse(nominal.forward(q)) @ arm.perturbed(nominal, errors).forward(q)
+        np.testing.assert_allclose(measured, expected, atol=1e-12)
+        sizes.append(np.linalg.norm(expected[:3, 3]))
+    assert min(sizes) > 1e-4  # errors of 0.5 mm and 2 mrad per joint: millimetres at the end effector
+    folder = tmp_path / "d"
+    assert main(["collect", str(plan_path), "--robot", "sim", "--camera", "sim", "--out", str(folder), "--seed", "3",
+                 "--sim-kinematic-errors"]) == 0
+    truth = json.loads((folder / "truth.json").read_text())["kinematic_errors"]
+    np.testing.assert_array_equal(truth["zero_offsets_rad"], errors.zero_offsets)
+    np.testing.assert_array_equal(truth["placement_twists"], errors.placement_twists)

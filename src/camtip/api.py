@@ -1168,17 +1168,19 @@ def write_board_view_folder_files(plan, out: Path, header: str) -> Path | None:
     return out / "target.yaml"
 
 
-def write_board_view_truth(simulation, plan, plan_path, seed: int, out: Path, target: Path | None) -> Path:
+def write_board_view_truth(simulation, plan, plan_path, seed: int, out: Path, target: Path | None,
+                           extra: dict | None = None) -> Path:
     """Write ``truth.json`` of a simulated board-view folder: ``camera_in_end_effector`` and
     ``target_in_base`` of ``simulation`` (a :class:`camtip.simulate.BoardViewSimulation`), the plan, the
-    seed and ``handeye_command`` (the line that reads the folder). Returns its path."""
+    seed, ``handeye_command`` (the line that reads the folder) and the keys of ``extra``. Returns its path."""
     import json
 
     from .io.result_json import pose_to_dict
 
     truth = {"camera_in_end_effector": pose_to_dict(simulation.eMc_true),
              "target_in_base": pose_to_dict(simulation.bMo_true), "plan": str(plan_path), "seed": seed,
-             "handeye_command": handeye_command(plan.board, str(out), setup=out / "setup.yaml", target=target)}
+             "handeye_command": handeye_command(plan.board, str(out), setup=out / "setup.yaml", target=target),
+             **(extra or {})}
     atomic_write_text(out / "truth.json", json.dumps(truth, indent=2) + "\n")
     return out / "truth.json"
 
@@ -1758,7 +1760,7 @@ def simulation_inputs(measurements: int, spread_m: float, layout: str, tilt_rad:
 
 def collect(plan_path: str | Path, *, robot: str, camera: str, out: str | Path, seed: int = 0, resume: bool = False,
             speed: float | None = None, confirm=None, setup_path: str | Path | None = None, sim_occlude=(),
-            progress=print):
+            sim_kinematic_errors: bool = False, progress=print):
     """``camtip collect``: run a board-view plan and record the hand-eye folder (docs/collect.md).
 
     Parameters
@@ -1781,6 +1783,8 @@ def collect(plan_path: str | Path, *, robot: str, camera: str, out: str | Path, 
         The setup of the plan; by default the plan's ``setup``.
     sim_occlude : iterable of int
         Stops at which the simulated camera hides half of the board (a test of the checks).
+    sim_kinematic_errors : bool
+        The simulated arm (UR10e) has kinematic errors (:mod:`camtip.collect.robot_sim`).
     progress : callable
         Receives one line per stop.
 
@@ -1807,7 +1811,8 @@ def collect(plan_path: str | Path, *, robot: str, camera: str, out: str | Path, 
         done = set(complete_stops(Path(out), numbers))
         only = [n for n in numbers if n not in done]
     collect_plan = load_collect_plan(plan_path, setup_path, only=only)
-    backends = open_backends(robot_choice, camera_choice, collect_plan, seed=seed, occlude=tuple(sim_occlude))
+    backends = open_backends(robot_choice, camera_choice, collect_plan, seed=seed, occlude=tuple(sim_occlude),
+                             kinematic_errors=sim_kinematic_errors)
     try:
         folder = prepare_output_folder(out)  # after the checks: a refused plan leaves no folder behind
         return run_collection(collect_plan, backends, folder, labels=(robot, camera), seed=seed, resume=resume,

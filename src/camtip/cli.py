@@ -612,6 +612,8 @@ def _add_collect(subparsers) -> None:
     parser.add_argument("--yes", action="store_true", help="move a real robot without asking first (scripts)")
     parser.add_argument("--setup", help="the setup the plan was made from (default: the plan's setup key)")
     parser.add_argument("--calibrate", action="store_true", help="then run the camtip handeye line on the folder")
+    parser.add_argument("--sim-kinematic-errors", action="store_true",
+                        help="test option of --robot sim: the simulated UR10e has kinematic errors (truth.json)")
     parser.add_argument("--sim-occlude", default="", metavar="N,M",
                         help="test option of --camera sim: hide half of the board at these stops")
     parser.set_defaults(run=_run_collect)
@@ -638,7 +640,8 @@ def _run_collect(args) -> int:
     confirm = (lambda question: True) if args.yes else _confirm_first_move
     result = collect(args.plan, robot=args.robot, camera=args.camera, out=args.out, seed=args.seed,
                      resume=args.resume, speed=args.speed, confirm=confirm, setup_path=args.setup,
-                     sim_occlude=occlude, progress=lambda line: print(line, flush=True))
+                     sim_occlude=occlude, sim_kinematic_errors=args.sim_kinematic_errors,
+                     progress=lambda line: print(line, flush=True))
     print(collect_text(result))
     if not args.calibrate:
         return 0

@@ -293,11 +293,13 @@ def check_plan(collect_plan: CollectPlan) -> list[str]:
 # ------------------------------------------------------------------------------------- the backends
 @dataclass
 class Backends:
-    """The opened robot and camera, and the truth of a simulation (None on a real cell)."""
+    """The opened robot and camera, the truth of a simulation (None on a real cell) and its arm's kinematic
+    errors (a :class:`camtip.arm.KinematicErrors`, or None)."""
 
     robot: object
     camera: object
     truth: object | None = None
+    kinematic_errors: object | None = None
 
     def close(self) -> None:
         for backend in (self.camera, self.robot):
@@ -305,14 +307,14 @@ class Backends:
 
 
 def open_backends(robot: str | BackendChoice, camera: str | BackendChoice, collect_plan: CollectPlan, *,
-                  seed: int = 0, occlude=()) -> Backends:
+                  seed: int = 0, occlude=(), kinematic_errors: bool = False) -> Backends:
     """The backends of ``--robot`` and ``--camera`` (``sim`` goes with ``sim`` only).
 
     Raises
     ------
     InputError
-        For an unknown backend, a simulated camera on a real robot (or the reverse), or ``occlude``
-        without the simulated camera.
+        For an unknown backend, a simulated camera on a real robot (or the reverse), ``occlude``
+        without the simulated camera, ``kinematic_errors`` without the simulated UR10e.
     """
     robot = parse_robot(robot) if isinstance(robot, str) else robot
     camera = parse_camera(camera) if isinstance(camera, str) else camera
@@ -322,9 +324,12 @@ def open_backends(robot: str | BackendChoice, camera: str | BackendChoice, colle
     if occlude and not camera.simulated:
         raise InputError("--sim-occlude is an option of the simulated camera", expected="--camera sim",
                          found=f"--camera {camera.kind}")
+    if kinematic_errors and not robot.simulated:
+        raise InputError("--sim-kinematic-errors is an option of the simulated robot", expected="--robot sim",
+                         found=f"--robot {robot.kind}")
     plan = collect_plan.plan
     if robot.simulated:
-        return _simulated(collect_plan, seed, occlude)
+        return _simulated(collect_plan, seed, occlude, kinematic_errors)
     from .robot_ur import URRobot
 
     opened = URRobot(robot.argument, collect_plan.setup.cell.joint_speed_rad_s)
@@ -335,18 +340,24 @@ def open_backends(robot: str | BackendChoice, camera: str | BackendChoice, colle
         raise
 
 
-def _simulated(collect_plan: CollectPlan, seed: int, occlude) -> Backends:
+def _simulated(collect_plan: CollectPlan, seed: int, occlude, kinematic_errors: bool) -> Backends:
+    from ..arm import UR10E_JOINT_NAMES
     from ..simulate import simulate_board_views
     from .camera_sim import SimCamera
-    from .robot_sim import SimRobot
+    from .robot_sim import SimRobot, draw_arm_errors
 
     plan = collect_plan.plan
+    arm_errors = draw_arm_errors(collect_plan.joint_names, seed) if kinematic_errors else None
+    if kinematic_errors and arm_errors is None:
+        raise InputError("--sim-kinematic-errors: the simulator has the kinematic errors of the UR10e chain only",
+                         path=str(collect_plan.path), expected=f"joint_names {list(UR10E_JOINT_NAMES)}",
+                         found=str(collect_plan.joint_names))
     truth = simulate_board_views(np.empty((0, 4, 4)), plan.eMc, plan.bMo, plan.prior_std, plan.robot_pose_noise,
                                  np.random.default_rng(seed))
-    robot = SimRobot(collect_plan.chain, plan.robot_pose_noise, seed)
+    robot = SimRobot(collect_plan.chain, plan.robot_pose_noise, seed, arm_errors)
     camera = SimCamera(robot, truth.eMc_true, truth.bMo_true, plan.board, plan.intrinsics, plan.corner_noise_px,
                        seed, occlude)
-    return Backends(robot, camera, truth)
+    return Backends(robot, camera, truth, None if arm_errors is None else arm_errors[1])
 
 
 def _real_camera(camera: BackendChoice, intrinsics):
@@ -523,7 +534,7 @@ def run_collection(collect_plan: CollectPlan, backends: Backends, folder: Path, 
     header = f"camtip collect {cp.path.name} --robot {labels[0]} --camera {labels[1]} --seed {seed}"
     target = write_board_view_folder_files(plan, folder, header)
     truth = None if backends.truth is None else write_board_view_truth(backends.truth, plan, cp.path, seed, folder,
-                                                                       target)
+                                                                       target, _extra_truth(backends))
     arguments = handeye_arguments(plan.board, str(folder), setup=folder / "setup.yaml", target=target)
     command = " ".join(arguments)
     warnings = list(dict.fromkeys(previous.get("warnings", []) + list(cp.warnings)))
@@ -557,6 +568,16 @@ def run_collection(collect_plan: CollectPlan, backends: Backends, folder: Path, 
         session.record(status, outcomes)
     return CollectResult(folder, [outcomes[n] for n in cp.numbers if n in outcomes], complete,
                          [n for n in cp.numbers if n not in outcomes], command, arguments, truth, warnings)
+
+
+def _extra_truth(backends: Backends) -> dict:
+    """``kinematic_errors`` of truth.json with ``--sim-kinematic-errors``: ``zero_offsets_rad`` (per joint)
+    and ``placement_twists`` (per joint ``[v, w]``, m and rad, in the joint frame: camtip.arm's convention)."""
+    errors = backends.kinematic_errors
+    if errors is None:
+        return {}
+    return {"kinematic_errors": {"zero_offsets_rad": np.asarray(errors.zero_offsets).tolist(),
+                                 "placement_twists": np.asarray(errors.placement_twists).tolist()}}
 
 
 def _stopped_message(what: str, folder: Path, outcomes: dict, cp: CollectPlan) -> str:

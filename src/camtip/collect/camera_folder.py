@@ -34,8 +34,13 @@ class FolderCamera:
         self.taken: set[Path] = set()
 
     def _newest(self, after: float) -> Path | None:
-        images = [(p.stat().st_mtime, p.name, p) for p in self.folder.iterdir()
-                  if p.suffix.lower() in SUFFIXES and p not in self.taken]
+        images = []
+        for path in self.folder.iterdir():
+            if path.suffix.lower() in SUFFIXES and path not in self.taken:
+                try:
+                    images.append((path.stat().st_mtime, path.name, path))
+                except OSError:  # the grabber removed or replaced it meanwhile
+                    continue
         fresh = [item for item in images if item[0] >= after]
         return max(fresh)[2] if fresh else None
 

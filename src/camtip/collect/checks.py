@@ -18,8 +18,9 @@ import numpy as np
 EDGE_MARGIN_PX = 10.0
 """Corners must lie this far inside the image, pixels."""
 STILL_PX = 0.2
-"""Largest mean shift of the corners between two frames of a still arm, pixels (the mean of the 54
-corners of a 9 x 6 chessboard with 0.25 px noise per corner and frame moves by about 0.05 px)."""
+"""Largest mean shift of the corners between two frames of a still arm, pixels: the mean of the 54
+corners of a 9 x 6 chessboard with 0.25 px noise per corner and frame moves by about 0.05 px (0.03 to
+0.11 px at the ten stops of docs/collect.md's simulated run)."""
 STILL_TRIES = 5
 """Pairs of frames tried before a stop is skipped as "not still"."""
 JOINT_TOLERANCE_RAD = 1e-3

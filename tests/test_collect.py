@@ -328,3 +328,31 @@ def test_the_simulated_arm_with_kinematic_errors_moves_the_true_end_effector_by_
     truth = json.loads((folder / "truth.json").read_text())["kinematic_errors"]
     np.testing.assert_array_equal(truth["zero_offsets_rad"], errors.zero_offsets)
     np.testing.assert_array_equal(truth["placement_twists"], errors.placement_twists)
+
+
+def test_a_real_robot_moves_at_a_quarter_speed_and_a_failed_move_stops_it(plan_path, tmp_path, monkeypatch, capsys):
+    """Stand-ins of ur_rtde: with --yes the first moveJ goes to the start configuration at 0.25 x the cell's
+    joint speed (0.5 rad/s); the controller failing it is a robot error (exit 2), stopJ is sent, and the
+    message says how to go on."""
+    calls = []
+
+    def move(q, speed, acceleration):
+        calls.append(("moveJ", list(q), speed, acceleration))
+        raise RuntimeError("RTDE control script is not running")
+
+    control = types.ModuleType("rtde_control")
+    control.RTDEControlInterface = lambda host: types.SimpleNamespace(
+        moveJ=move, stopJ=lambda a: calls.append(("stopJ",)), stopScript=lambda: calls.append(("stopScript",)))
+    receive = types.ModuleType("rtde_receive")
+    receive.RTDEReceiveInterface = lambda host: types.SimpleNamespace()
+    monkeypatch.setitem(sys.modules, "rtde_control", control)
+    monkeypatch.setitem(sys.modules, "rtde_receive", receive)
+    grabber = tmp_path / "grabber"
+    grabber.mkdir()
+    status = main(["collect", str(plan_path), "--robot", "ur:192.0.2.1", "--camera", f"folder:{grabber}",
+                   "--out", str(tmp_path / "d"), "--yes"])
+    error = capsys.readouterr().err
+    start = json.loads(plan_path.read_text())["start_configuration"]
+    assert status == 2 and "failed the move" in error and "--resume" in error
+    assert calls == [("moveJ", start, 0.125, 0.25), ("stopJ",), ("stopScript",)]
+    assert json.loads((tmp_path / "d" / "collect.json").read_text())["status"] == "robot error"

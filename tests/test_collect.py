@@ -270,7 +270,7 @@ def test_a_real_robot_without_a_terminal_and_without_yes_does_not_move(plan_path
                    "--out", str(tmp_path / "d")])
     error = capsys.readouterr().err
     assert status == 2 and "no terminal to confirm the robot's first move" in error and "--yes" in error
-    assert moves == [] and not list((tmp_path / "d").glob("image-*"))
+    assert moves == [] and list((tmp_path / "d").iterdir()) == []  # nothing moved, nothing written
 
 
 def test_done_when_ten_planned_views_collected_give_a_camera_within_its_ellipsoid(tmp_path, capsys):

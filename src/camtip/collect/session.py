@@ -529,6 +529,10 @@ def run_collection(collect_plan: CollectPlan, backends: Backends, folder: Path, 
     previous = _previous_summary(folder, summary, resume, complete)
     outcomes = {e["number"]: _outcome(e) for e in previous.get("stops", []) if e.get("number") in complete}
     todo = [(k, cp.numbers[k]) for k in cp.route if k != cp.via and cp.numbers[k] not in complete]
+    if todo and robot.real and not (confirm is not None and confirm(
+            f"Move the robot at {speed:g} x {cp.setup.cell.joint_speed_rad_s:g} rad/s to the start configuration, "
+            f"then through {len(todo)} stop(s)?")):
+        raise InputError("the first move was not confirmed: the robot did not move", expected="yes (or --yes)")
     for _, number in todo:
         remove_partial(folder, number)
     header = f"camtip collect {cp.path.name} --robot {labels[0]} --camera {labels[1]} --seed {seed}"
@@ -540,10 +544,6 @@ def run_collection(collect_plan: CollectPlan, backends: Backends, folder: Path, 
     warnings = list(dict.fromkeys(previous.get("warnings", []) + list(cp.warnings)))
     summary.update(handeye_command=command, warnings=warnings)
     session = Session(cp, robot, camera, folder, header, speed, progress, summary)
-    if todo and robot.real and not (confirm is not None and confirm(
-            f"Move the robot at {speed:g} x {cp.setup.cell.joint_speed_rad_s:g} rad/s to the start configuration, "
-            f"then through {len(todo)} stop(s)?")):
-        raise InputError("the first move was not confirmed: the robot did not move", expected="yes (or --yes)")
     status = "running"
     try:
         if todo:

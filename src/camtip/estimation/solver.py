@@ -882,15 +882,28 @@ def robust_solve_estimating_noise(blocks: NoisyBlockSet, estimated: list[str], g
     scale_bounds : dict of str to float, optional
         Upper bounds of some groups' variance scales (relative to ``blocks``): what other evidence allows
         (a board pose's covariance no larger than its image's corner residuals allow). A group at its bound
-        leaves the rest of the misfit to the others.
+        leaves the rest of the misfit to the others. A bound acts on the scales the loop settles on, not
+        on its way there: the loop runs free first, and again under the bounds (from the free fit) only
+        when a settled scale exceeds its bound (an early round's scale can be far above the final one; capped
+        there, the gating of that round can throw away the poses that would have brought it down).
 
     Returns
     -------
     NoiseEstimate
     """
+    free = _noise_loop(blocks, estimated, guess, priors, alpha, ladder, {})
+    bounds = scale_bounds or {}
+    if not any(free.scales.get(group, 0.0) > bound for group, bound in bounds.items()):
+        return free
+    return _noise_loop(blocks, estimated, free.robust.fit.values, priors, alpha, ladder, bounds)
+
+
+def _noise_loop(blocks: NoisyBlockSet, estimated: list[str], guess: Values, priors, alpha: float,
+                ladder, bounds: dict[str, float]) -> NoiseEstimate:
+    """The loop of :func:`robust_solve_estimating_noise` with the scales kept within ``bounds``."""
     robust = robust_solve(blocks, guess, priors, alpha=alpha)
     start, total = blocks, dict.fromkeys(estimated, 1.0)
-    rounds, common, rescues, bounds = 0, False, [], scale_bounds or {}
+    rounds, common, rescues = 0, False, []
     layout = layout_of(blocks)
     if estimated:
         blocks, robust, total = _rescued(start, robust, total, guess, priors, alpha, rescues, bounds)

@@ -1,6 +1,6 @@
 """Predicted against simulated posterior std for a few offset designs (camtip plan).
 
-For each design: the std that ``camtip.estimation.design.predict`` expects, and the spread
+For each design: the std that ``camtip.planning.offsets.predict`` expects, and the spread
 of ``trials`` simulated calibrations (true camera from the prior, one random tool
 orientation per measurement, localisation noise, the operator within +-0.5 mm of the
 slider value). RMS over the three axes of the end-effector frame.
@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from camtip.estimation.design import d_optimal_design, predict
+from camtip.planning.offsets import d_optimal_design, predict
 from camtip.evaluation import design_spread
 from camtip.simulate import cell_setup
 

@@ -37,9 +37,9 @@ from pathlib import Path
 import numpy as np
 
 from camtip.api import plan_poses
-from camtip.estimation import pose_design as pd
+from camtip.planning import poses as pd
 from camtip.evaluation import robot_pose_spread
-from camtip.robot.pose_plan import noise_of
+from camtip.planning.pose_plan import noise_of
 
 SETUP = Path(__file__).resolve().parents[1] / "examples" / "robot" / "setup.yaml"
 PART_STD = (0.003, 0.003)

@@ -16,12 +16,12 @@ from camtip.api import load_setup, make_board, plan_board_views
 from camtip.calibration import calibrate
 from camtip.cli import main
 from camtip.errors import SetupError
-from camtip.estimation import view_design
+from camtip.planning import views as view_design
 from camtip.io.board_view_files import read_board_view_plan
 from camtip.io.camera_model import read_intrinsics
 from camtip.io.setup_yaml import read_setup
 from camtip.model import Measurements, Setup
-from camtip.robot import board_views
+from camtip.planning import board_views
 from camtip.simulate import simulate_board_views
 
 pytest.importorskip("pinocchio")
@@ -98,7 +98,7 @@ def test_the_design_has_no_repeats_and_beats_its_greedy_start_and_random_subsets
     choice = view_design.choose_views(infos, 8, prior, seed=0)
     assert len(set(choice.tolist())) == 8
     cost = lambda c: float(view_design.d_cost(view_design._base(prior, False) + infos[c].sum(axis=0)))  # noqa: E731
-    from camtip.estimation.exchange import greedy
+    from camtip.planning.exchange import greedy
 
     start = greedy(infos, 8, view_design._base(prior, True), view_design.d_cost, distinct=True)
     assert cost(choice) <= cost(start) + 1e-9

@@ -1,4 +1,4 @@
-"""Tests of camtip.estimation.design: predicted posterior and D-optimal offsets."""
+"""Tests of camtip.planning.offsets: predicted posterior and D-optimal offsets."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from camtip import se3
-from camtip.estimation.design import (
+from camtip.planning.offsets import (
     SLIDER_RANGE_M, _jacobians, _orientation_covariances, d_optimal_design, predict, sample_orientations)
 from camtip.evaluation import design_spread
 from camtip.simulate import cell_setup
@@ -112,7 +112,7 @@ def test_planning_orientations_are_the_simulated_tilts_and_turns():
     """The grid the planner averages over: the tool axis (z of e) tilted by exactly
     ``tilt_rad`` from straight down, about horizontal axes at 12 equally spaced azimuths,
     and turned about the tool axis by 5 values evenly within +-pi/4 (as simulate draws)."""
-    from camtip.estimation.design import planning_orientations
+    from camtip.planning.offsets import planning_orientations
 
     tilt = np.deg2rad(25.0)
     oRe = planning_orientations(tilt)

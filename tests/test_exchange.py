@@ -1,11 +1,11 @@
-"""camtip.estimation.exchange: the one exchange optimiser against brute force, on random informations."""
+"""camtip.planning.exchange: the one exchange optimiser against brute force, on random informations."""
 
 from itertools import combinations_with_replacement
 
 import numpy as np
 import pytest
 
-from camtip.estimation.exchange import best_design, exchange, greedy
+from camtip.planning.exchange import best_design, exchange, greedy
 
 
 def _problem(rng, candidates=10, size=3):

@@ -99,7 +99,7 @@ def test_a_plan_with_an_impossible_value_is_not_rehearsed(plan, tmp_path, capsys
 def test_a_board_view_motion_that_fails_the_cell_is_refused(cell, tmp_path, capsys, monkeypatch):
     """The move back to the start into an obstacle was written with a warning: a UR program that collides. (A
     clearance below cell.min_clearance_m but above 0 stays a warning.)"""
-    from camtip.robot import board_views
+    from camtip.planning import board_views
 
     real = board_views.plan_motion
 

@@ -1,4 +1,4 @@
-"""The pose design (camtip.estimation.pose_design): candidates, prediction, exchange. Pure math, no robot model."""
+"""The pose design (camtip.planning.poses): candidates, prediction, exchange. Pure math, no robot model."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from camtip import se3
-from camtip.estimation import pose_design as pd
+from camtip.planning import poses as pd
 from camtip.estimation.fused import FusedData, jacobians, residuals
 from camtip.model import RobotPoseNoise
 from camtip.simulate import cell_setup

@@ -1,4 +1,4 @@
-"""`camtip plan --poses`: robot poses in front of the hole (camtip.robot.pose_plan, camtip.api.plan_poses).
+"""`camtip plan --poses`: robot poses in front of the hole (camtip.planning.pose_plan, camtip.api.plan_poses).
 
 On the example cell (examples/robot: a UR10e with the camera mount and tooltip, the part
 placed by ``plan_poses``), a copy of it with tight wrist limits, and one with the part out of
@@ -23,12 +23,12 @@ import pytest
 from camtip import se3
 from camtip.api import load_setup, plan_poses
 from camtip.errors import InputError, SetupError
-from camtip.estimation import pose_design as pd
+from camtip.planning import poses as pd
 from camtip.estimation.solver import DEFAULT_ALPHA
 from camtip.evaluation import robot_pose_spread
 from camtip.io.robot_poses import read_robot_poses
 from camtip.robot.inverse_kinematics import load_chain, reach
-from camtip.robot.pose_plan import _nothing_reached, geometry_of
+from camtip.planning.pose_plan import _nothing_reached, geometry_of
 from camtip.robot.kinematics import end_effector_poses
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -18,7 +18,7 @@ from .io.widget_csv import read_measurements, write_measurements
 from .model import LocalizationNoise, Measurements, Setup, StopCriteria  # the last: the CLI's options
 
 if TYPE_CHECKING:  # the planner is imported inside plan(): `camtip solve` does not pay for it
-    from .estimation.design import Prediction
+    from .planning.offsets import Prediction
 
 
 def load_setup(setup_path: str | Path) -> Setup:
@@ -704,7 +704,7 @@ class Plan:
 
     Attributes
     ----------
-    prediction : camtip.estimation.design.Prediction
+    prediction : camtip.planning.offsets.Prediction
         Offsets (m) and the predicted per-axis std, end-effector frame.
     setup : Setup
         The setup the prediction is for (with the noise model assumed, if it had none).
@@ -755,7 +755,7 @@ def plan(setup_path: str | Path, *, measurements: int | None = None, offsets_pat
         For a bad setup or offsets file, a bad ``measurements``, or an output that names an input
         (:class:`camtip.errors.OutputError` for an output that cannot be written).
     """
-    from .estimation.design import DEFAULT_TILT_RAD, SLIDER_RANGE_M, d_optimal_design, predict
+    from .planning.offsets import DEFAULT_TILT_RAD, SLIDER_RANGE_M, d_optimal_design, predict
     from .errors import InputError
     from .io.plan_files import read_offsets, slider_values, write_operator_csv, write_plan_json
     from .model import DEFAULT_LOCALIZATION_NOISE
@@ -805,7 +805,7 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
                trajectory_path: str | Path | None = None, waypoints_path: str | Path | None = None):
     """Plan the robot poses of a fused calibration: ``poses`` orientations in front of the hole.
 
-    See :mod:`camtip.robot.pose_plan` and ``docs/plan-poses.md``.
+    See :mod:`camtip.planning.pose_plan` and ``docs/plan-poses.md``.
 
     Parameters
     ----------
@@ -826,7 +826,7 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
 
     Returns
     -------
-    camtip.robot.pose_plan.PosePlan
+    camtip.planning.pose_plan.PosePlan
 
     Raises
     ------
@@ -836,7 +836,7 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
     """
     from .io.pose_plan_files import write_pose_plan_json
     from .io.robot_poses import write_configurations_csv
-    from .robot.pose_plan import plan_robot_poses
+    from .planning.pose_plan import plan_robot_poses
     from .simulate import CELL_LOCALIZATION_NOISE
 
     if not 1 <= poses <= MAX_PLANNED_POSES:
@@ -984,7 +984,7 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
                      waypoints_path: str | Path | None = None):
     """Plan the stops of an eye-in-hand hand-eye calibration: ``views`` views of the board.
 
-    See :mod:`camtip.robot.board_views` and ``docs/plan-board-views.md``.
+    See :mod:`camtip.planning.board_views` and ``docs/plan-board-views.md``.
 
     Parameters
     ----------
@@ -1002,13 +1002,13 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
         ``feasible(q) -> str | None`` on every configuration (default: the URDF's joint limits).
     random_draws : int, optional
         Draws of random views for the comparison (default
-        :data:`camtip.robot.board_views.RANDOM_DRAWS`; 0: none).
+        :data:`camtip.planning.board_views.RANDOM_DRAWS`; 0: none).
     urscript_path, trajectory_path, waypoints_path : path, optional
         Write the motion through the stops there (as :func:`plan_poses`).
 
     Returns
     -------
-    camtip.robot.board_views.BoardViewPlan
+    camtip.planning.board_views.BoardViewPlan
 
     Raises
     ------
@@ -1020,8 +1020,8 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
     from .io.board_view_files import write_board_view_plan_json
     from .io.camera_model import read_intrinsics
     from .io.robot_poses import write_configurations_csv
-    from .robot.board_views import RANDOM_DRAWS
-    from .robot.board_views import plan_board_views as plan
+    from .planning.board_views import RANDOM_DRAWS
+    from .planning.board_views import plan_board_views as plan
 
     if not MIN_POSES <= views <= MAX_BOARD_VIEWS:
         raise InputError("bad number of board views", expected=f"{MIN_POSES} <= --board-views <= {MAX_BOARD_VIEWS}",
@@ -1105,7 +1105,7 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
     from .io.result_json import pose_to_dict
     from .io.target_yaml import target_to_text
     from .io.visp_yaml import write_pose_vector
-    from .robot.board_views import ROBOT_POSE_NAME, IMAGE_NAME
+    from .planning.board_views import ROBOT_POSE_NAME, IMAGE_NAME
     from .simulate import simulate_board_views
     from .vision.pnp import projection_jacobian
 
@@ -1145,7 +1145,7 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
 def _rendered_pngs(plan, cMo_true: np.ndarray, rng: np.random.Generator) -> dict[int, bytes]:
     """The PNG of the board seen at each stop of a board-view plan (by stop number), with the plan's image noise."""
     from ._extras import require
-    from .robot.board_views import IMAGE_NAME
+    from .planning.board_views import IMAGE_NAME
     from .vision.render import render_board
 
     cv2 = require("cv2", "images")

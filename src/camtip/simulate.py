@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import se3
-from .estimation.design import sample_orientations
+from .planning.offsets import sample_orientations
 from .model import DEFAULT_LOCALIZATION_NOISE, DEFAULT_TARGET_NOISE, LocalizationNoise, Measurements, Setup
 
 CELL_HOLE_IN_PART = np.array([0.1075, 0.0, 1.32])

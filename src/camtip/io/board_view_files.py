@@ -72,7 +72,7 @@ def _intrinsics(intrinsics) -> dict:
 
 
 def board_view_plan_to_dict(plan, handeye_command: str) -> dict:
-    """The plan JSON of a :class:`camtip.robot.board_views.BoardViewPlan`."""
+    """The plan JSON of a :class:`camtip.planning.board_views.BoardViewPlan`."""
     geometry, setup = plan.geometry, plan.setup
     random = plan.random
     return {

@@ -39,7 +39,7 @@ TOUCH_STOP_TASK = "align the tooltip with the hole with the widget, save the lin
 """What the operator does at a stop of a touch plan (the URScript popup)."""
 BOARD_VIEW_STOP_TASK = "save the image (image-{number}.png) and the robot pose (pose_fPe_{number}.yaml)"
 """What the operator does at a stop of a board-view plan; ``{number}`` is the stop's number, from 1 as the plan's
-files are numbered (:data:`camtip.robot.board_views.FIRST_NUMBER`)."""
+files are numbered (:data:`camtip.planning.board_views.FIRST_NUMBER`)."""
 
 
 def format_urscript(motion, *, joint_speed_rad_s: float, tool_speed_m_s: float, header: str = "",

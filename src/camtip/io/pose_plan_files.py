@@ -44,7 +44,7 @@ def _comparison(random) -> dict:
 
 
 def pose_plan_to_dict(plan) -> dict:
-    """The plan JSON of a :class:`camtip.robot.pose_plan.PosePlan`."""
+    """The plan JSON of a :class:`camtip.planning.pose_plan.PosePlan`."""
     geometry = plan.geometry
     return {
         "kind": "touch",

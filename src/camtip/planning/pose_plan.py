@@ -1,6 +1,6 @@
 """Plan the robot poses of a calibration: orientations in front of the hole, reached within the joint limits.
 
-The pose design is :mod:`camtip.estimation.pose_design` (pure math: candidates, predicted
+The pose design is :mod:`camtip.planning.poses` (pure math: candidates, predicted
 fused uncertainty, exchange); the inverse kinematics is
 :mod:`camtip.robot.inverse_kinematics`. This module joins them:
 
@@ -32,12 +32,12 @@ import numpy as np
 
 from .. import se3
 from ..errors import SetupError
-from ..estimation import pose_design as design
+from . import poses as design
 from ..model import Setup
-from .cell import CellModel, StopCheck, load_cell, with_joint_limits
-from .inverse_kinematics import Chain, IkSolution, default_starts, load_chain, reach, solve, solve_all
-from .kinematics import urdf_path_of
-from .motion import Motion, plan_motion
+from ..robot.cell import CellModel, StopCheck, load_cell, with_joint_limits
+from ..robot.inverse_kinematics import Chain, IkSolution, default_starts, load_chain, reach, solve, solve_all
+from ..robot.kinematics import urdf_path_of
+from ..robot.motion import Motion, plan_motion
 
 RANDOM_DRAWS = 25
 """Seeded draws of random orientations for the comparison; their median is reported."""
@@ -80,7 +80,7 @@ class RandomComparison:
 
     Attributes
     ----------
-    predicted : camtip.estimation.pose_design.PredictedStd
+    predicted : camtip.planning.poses.PredictedStd
         That of the draw of median camera-rotation uncertainty.
     rotation_totals_rad : ndarray, shape (draws,)
         ``sqrt(trace)`` of the camera-rotation covariance of every draw.
@@ -116,10 +116,10 @@ class PosePlan:
     offsets : ndarray, shape (N, 3)
         The offsets the plan puts the tooltip at the hole with (zero), end-effector frame, m.
     tilt_rad, azimuth_rad, turn_rad : ndarray, shape (N,)
-        The orientation of each pose (see :mod:`camtip.estimation.pose_design`).
+        The orientation of each pose (see :mod:`camtip.planning.poses`).
     starts : list of str
         The start of the inverse kinematics that reached each pose.
-    predicted : camtip.estimation.pose_design.PredictedStd
+    predicted : camtip.planning.poses.PredictedStd
     random : RandomComparison
         Tilts about random axes (no turn).
     random_turned : RandomComparison
@@ -127,7 +127,7 @@ class PosePlan:
     unreachable : list of Unreachable
         Candidates chosen at some point but not reached (others were chosen instead).
     candidates : int
-    geometry : camtip.estimation.pose_design.Geometry
+    geometry : camtip.planning.poses.Geometry
     setup : Setup
     checks : list of camtip.robot.cell.StopCheck
         Per stop: the part's pixel box and depth, the clearance, the largest joint move from

@@ -6,8 +6,8 @@ prior's information, zero-padded to ``P``). A criterion ``cost`` of the total, l
 is minimised by Fedorov exchange (Fedorov, *Theory of Optimal Experiments*, 1972): each
 design point in turn is replaced by the candidate that lowers the cost most, until a sweep
 changes nothing; from several starts, the best end wins. The D-optimal offsets
-(:mod:`camtip.estimation.design`, ``cost = -log det``) and the planned robot poses
-(:mod:`camtip.estimation.pose_design`, the rotation-first trace criterion) both use it.
+(:mod:`camtip.planning.offsets`, ``cost = -log det``) and the planned robot poses
+(:mod:`camtip.planning.poses`, the rotation-first trace criterion) both use it.
 """
 
 from __future__ import annotations

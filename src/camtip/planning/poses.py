@@ -31,7 +31,7 @@ of its residual w.r.t. ``[xi, eta]`` (camera, part) and the residual covariance
 covariance ``C = H^-1``; its top-left 6x6 block is the camera's (``xi = [v, w]``,
 camera frame). This is the linearised (Cramér-Rao) covariance of the MAP estimate: the
 robot poses are commanded, so nothing about the geometry is random, unlike the
-offset planner of :mod:`camtip.estimation.design`.
+offset planner of :mod:`camtip.planning.offsets`.
 
 **Design.** Rotation first: the criterion is
 
@@ -58,11 +58,11 @@ import numpy as np
 from .. import se3
 from ..model import LocalizationNoise, RobotPoseNoise
 from ..noise import localization_covariances
-from .fused import FusedData, FusedNoise, jacobians, residual_covariances
+from ..estimation.fused import FusedData, FusedNoise, jacobians, residual_covariances
 from .exchange import best_design, greedy
-from .observability import Direction, describe_direction, unobservable_directions
-from .solver import schur_complement
-from .tooltip import estimate_tooltip
+from ..estimation.observability import Direction, describe_direction, unobservable_directions
+from ..estimation.solver import schur_complement
+from ..estimation.tooltip import estimate_tooltip
 
 TRANSLATION_WEIGHT = 1e-2
 """Weight of the (prior-normalised) camera translation variance in the criterion: rotation first."""

@@ -1,6 +1,6 @@
 """Plan the chessboard views of an eye-in-hand hand-eye calibration: stops the camera sees the whole board from.
 
-The view design is :mod:`camtip.estimation.view_design` (pure math: the information of a
+The view design is :mod:`camtip.planning.views` (pure math: the information of a
 view on the keyed core, D-optimal greedy + exchange); the inverse kinematics is
 :mod:`camtip.robot.inverse_kinematics`; whether the camera sees the board is
 :func:`camtip.vision.visibility.view_of`. Frames: ``b`` the URDF root, ``e`` the end
@@ -40,15 +40,15 @@ import numpy as np
 
 from .. import se3
 from ..errors import SetupError
-from ..estimation import view_design as design
+from . import views as design
 from ..model import Setup
 from ..vision.detect import subpixel_half_window_px
 from ..vision.pnp import project_points, projection_jacobian
 from ..vision.render import look_at
 from ..vision.visibility import view_of
-from .cell import load_cell, with_joint_limits
-from .motion import Motion, plan_motion
-from .inverse_kinematics import RANDOM_STARTS, Chain, IkSolution, default_starts, load_chain, reach, solve
+from ..robot.cell import load_cell, with_joint_limits
+from ..robot.motion import Motion, plan_motion
+from ..robot.inverse_kinematics import RANDOM_STARTS, Chain, IkSolution, default_starts, load_chain, reach, solve
 
 Feasible = Callable[[np.ndarray], "str | None"]
 """``feasible(q)``: why the configuration ``q`` (nv,) cannot be used, or None when it can."""
@@ -152,7 +152,7 @@ class ViewGeometry:
         return se3.inverse(bMe @ self.eMc) @ self.bMo
 
     def informations(self, bMe: np.ndarray) -> np.ndarray:
-        """:func:`camtip.estimation.view_design.view_informations` (K, 12, 12) of end-effector poses (K, 4, 4)."""
+        """:func:`camtip.planning.views.view_informations` (K, 12, 12) of end-effector poses (K, 4, 4)."""
         return design.view_informations(bMe, self.eMc, self.bMo, self.board_covariances(self.board_in_camera(bMe)),
                                         self.robot_noise)
 
@@ -279,7 +279,7 @@ class RandomViews:
 
     Attributes
     ----------
-    predicted : camtip.estimation.view_design.ViewPrediction
+    predicted : camtip.planning.views.ViewPrediction
         That of the draw of median camera-rotation uncertainty.
     rotation_totals_rad : ndarray, shape (draws,)
         ``sqrt(trace)`` of the camera-rotation covariance of every complete draw.
@@ -315,7 +315,7 @@ class BoardViewPlan:
     bMe : ndarray, shape (N, 4, 4)
         Forward kinematics of the configurations: the end effector in the URDF root, m.
     stops : list of Stop
-    predicted : camtip.estimation.view_design.ViewPrediction
+    predicted : camtip.planning.views.ViewPrediction
         Of the camera pose ``eMc`` (optical frame) from these views.
     random : RandomViews or None
         None when no draw of random views was complete.

@@ -17,7 +17,7 @@ Views are independent, so a set of views carries ``sum_k I_k``; with the prior o
 covariance of ``xi`` is the inverse of the Schur complement on ``xi`` of
 ``Lambda + sum_k I_k``. The design is D-optimal on that: ``-log det`` of the camera's
 information (unit-free: a change of units scales the determinant by a constant), greedy,
-then Fedorov exchange (:mod:`camtip.estimation.exchange`) from the greedy design and seeded
+then Fedorov exchange (:mod:`camtip.planning.exchange`) from the greedy design and seeded
 random ones, each candidate at most once. The board's pose gets a vanishing regularisation (:data:`BOARD_REGULARISATION`)
 so that the Schur complement exists before the first view.
 """
@@ -30,9 +30,9 @@ import numpy as np
 
 from .. import se3
 from .exchange import best_design, greedy
-from .fused import FusedData, FusedNoise, RobotPoseModel
-from .solver import schur_complement
-from .unknowns import CAMERA, TARGET
+from ..estimation.fused import FusedData, FusedNoise, RobotPoseModel
+from ..estimation.solver import schur_complement
+from ..estimation.unknowns import CAMERA, TARGET
 
 BOARD_REGULARISATION = 1e-9
 """Information added on the board pose (per m^2 and rad^2) in the design criterion only."""

@@ -35,8 +35,8 @@ from .. import se3
 from ..model import Setup
 from ..noise import hole_covariances, localization_covariances
 from .exchange import best_design
-from .observability import Direction, unobservable_directions
-from .tooltip import estimate_tooltip
+from ..estimation.observability import Direction, unobservable_directions
+from ..estimation.tooltip import estimate_tooltip
 
 SLIDER_RANGE_M = 0.1
 """The widget's sliders span +-0.1 m per axis (the calibration widget's)."""

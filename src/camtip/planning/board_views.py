@@ -35,6 +35,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -48,6 +49,8 @@ from ..vision.render import look_at
 from ..vision.visibility import view_of
 from ..robot.cell import load_cell, with_joint_limits
 from ..robot.motion import Motion, plan_motion
+from .comparison import RandomComparison, median_draw
+from .stops import nearest_first, pose_distance, start_configuration
 from ..robot.inverse_kinematics import RANDOM_STARTS, Chain, IkSolution, default_starts, load_chain, reach, solve
 
 Feasible = Callable[[np.ndarray], "str | None"]
@@ -220,17 +223,6 @@ def random_viewpoints(geometry: ViewGeometry, count: int, rng: np.random.Generat
                       rng.uniform(-geometry.max_roll_rad, geometry.max_roll_rad, size=count))
 
 
-def limits_check(chain: Chain) -> Feasible:
-    """The default :data:`Feasible`: the joint values within the URDF's limits."""
-
-    def feasible(q: np.ndarray) -> str | None:
-        outside = [f"{n} = {v:.4f} outside [{lo:.4f}, {hi:.4f}]"
-                   for n, v, lo, hi in zip(chain.joint_names, q, chain.lower, chain.upper) if not lo <= v <= hi]
-        return "; ".join(outside) or None
-
-    return feasible
-
-
 @dataclass
 class Stop:
     """One planned view: where the camera is, what it sees, how the robot gets there.
@@ -274,33 +266,6 @@ class Stop:
 
 
 @dataclass
-class RandomViews:
-    """The predicted uncertainty of random reachable views that see the board.
-
-    Attributes
-    ----------
-    predicted : camtip.planning.views.ViewPrediction
-        That of the draw of median camera-rotation uncertainty.
-    rotation_totals_rad : ndarray, shape (draws,)
-        ``sqrt(trace)`` of the camera-rotation covariance of every complete draw.
-    bMe : ndarray, shape (N, 4, 4)
-        The end-effector poses of the median draw (robot base, m).
-    seed : int
-    description : str
-    """
-
-    predicted: design.ViewPrediction
-    rotation_totals_rad: np.ndarray
-    bMe: np.ndarray
-    seed: int
-    description: str
-
-    @property
-    def draws(self) -> int:
-        return len(self.rotation_totals_rad)
-
-
-@dataclass
 class BoardViewPlan:
     """What :func:`plan_board_views` proposes.
 
@@ -317,7 +282,7 @@ class BoardViewPlan:
     stops : list of Stop
     predicted : camtip.planning.views.ViewPrediction
         Of the camera pose ``eMc`` (optical frame) from these views.
-    random : RandomViews or None
+    random : camtip.planning.comparison.RandomComparison or None
         None when no draw of random views was complete.
     candidates : int
         Viewpoints that see the board.
@@ -337,7 +302,7 @@ class BoardViewPlan:
     bMe: np.ndarray
     stops: list[Stop]
     predicted: design.ViewPrediction
-    random: RandomViews | None
+    random: RandomComparison | None
     candidates: int
     refused: list[str]
     geometry: ViewGeometry
@@ -380,35 +345,6 @@ def geometry_of(setup: Setup, board, intrinsics) -> ViewGeometry:
     return ViewGeometry(views.bMo, board, intrinsics, optical_frame_in_end_effector(setup), views.image_margin_px,
                         np.asarray(views.distances_m, dtype=float), views.max_tilt_rad, views.max_roll_rad,
                         views.corner_noise_px, setup.robot_pose_noise, setup.prior_information)
-
-
-def _start_configuration(setup: Setup, chain: Chain) -> np.ndarray:
-    """``board_views.start_configuration`` (nv,) checked against the model, or the neutral configuration."""
-    start = setup.board_views.start_configuration
-    if start is None:
-        return np.zeros(chain.nv)
-    where = dict(path=setup.path, line=setup.board_views.line)
-    if len(start) != chain.nv:
-        raise SetupError("board_views.start_configuration does not match the robot model", **where,
-                         expected=f"{chain.nv} joint values ({', '.join(chain.joint_names)})",
-                         found=f"{len(start)} values")
-    reason = limits_check(chain)(start)
-    if reason:
-        raise SetupError("board_views.start_configuration is outside the joint limits", **where,
-                         expected="values within the URDF's limits", found=reason)
-    return np.asarray(start, dtype=float)
-
-
-def _sequence(bMe: np.ndarray, home: np.ndarray) -> np.ndarray:
-    """An order of the poses (N, 4, 4): each the nearest to the one before (:data:`ORDER_LENGTH_M`), from ``home``."""
-    left, order, current = list(range(len(bMe))), [], home
-    while left:
-        lengths = [np.linalg.norm(bMe[k, :3, 3] - current[:3, 3])
-                   + ORDER_LENGTH_M * se3.rotation_angle(current[:3, :3].T @ bMe[k, :3, :3]) for k in left]
-        k = left.pop(int(np.argmin(lengths)))
-        order.append(k)
-        current = bMe[k]
-    return np.array(order, dtype=int)
 
 
 def _reach_feasibly(chain: Chain, target: np.ndarray, previous: np.ndarray, rng: np.random.Generator,
@@ -464,7 +400,7 @@ def _stops(geometry: ViewGeometry, chain: Chain, points: Viewpoints, configurati
 
 
 def _random_comparison(geometry: ViewGeometry, chain: Chain, count: int, seed: int, start: np.ndarray,
-                       feasible: Feasible, draws_wanted: int) -> RandomViews | None:
+                       feasible: Feasible, draws_wanted: int) -> RandomComparison | None:
     """``draws_wanted`` draws of ``count`` random viewpoints that see the board and are reached feasibly
     (inverse kinematics from the start configuration, the neutral one and the middle of the limits)."""
     rng = np.random.default_rng(seed)
@@ -490,14 +426,13 @@ def _random_comparison(geometry: ViewGeometry, chain: Chain, count: int, seed: i
             draws.append(np.array(poses))
     if not predictions:
         return None
-    totals = np.array([p.rotation_total_rad for p in predictions])
-    median = int(np.argsort(totals)[len(totals) // 2])
+    median, totals = median_draw(predictions)
     description = (f"{count} views drawn uniformly (distance {np.min(geometry.distances_m):g}-"
                    f"{np.max(geometry.distances_m):g} m, within {np.degrees(geometry.max_tilt_rad):.0f} deg of the "
                    f"board's normal, roll within +-{np.degrees(geometry.max_roll_rad):.0f} deg) that see the whole "
                    f"board and are reached feasibly; the draw of median camera-rotation uncertainty among "
                    f"{len(predictions)} (seed {seed})")
-    return RandomViews(predictions[median], totals, draws[median], seed, description)
+    return RandomComparison(predictions[median], totals, seed, description, bMe=draws[median])
 
 
 def _refuse_board_inside(cell, geometry: ViewGeometry, where: dict) -> None:
@@ -552,7 +487,9 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
     if feasible is None:
         def feasible(q: np.ndarray) -> str | None:
             return cell.check(q, view=False).reason
-    start = _start_configuration(setup, chain)
+    start = start_configuration(setup.board_views.start_configuration, chain, section="board_views",
+                                path=setup.path, line=setup.board_views.line, urdf=setup.robot.spec.urdf)
+    start = np.zeros(chain.nv) if start is None else start
     points = candidate_viewpoints(geometry)
     where = dict(path=setup.path, line=setup.board_views.line)
     _refuse_board_inside(cell, geometry, where)
@@ -575,7 +512,8 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
                                                "a marker's) towards the robot",
                              found="; ".join(refused[-3:]))
         choice = design.choose_views(infos, count, geometry.prior_information, allowed=allowed, seed=seed)
-        choice = choice[_sequence(targets[choice], chain.forward(start))]
+        choice = choice[nearest_first(targets[choice], chain.forward(start),
+                                      partial(pose_distance, metres_per_radian=ORDER_LENGTH_M))]
         solutions, failed, previous = [], [], start
         for i, k in enumerate(choice):
             solution, reason = _reach_feasibly(chain, targets[k], previous, rng, feasible)

@@ -35,6 +35,7 @@ from .. import se3
 from ..model import Setup
 from ..noise import hole_covariances, localization_covariances
 from .exchange import best_design
+from .information import fisher_information
 from ..estimation.observability import Direction, unobservable_directions
 from ..estimation.tooltip import estimate_tooltip
 
@@ -145,8 +146,7 @@ def _jacobians(offsets: np.ndarray, setup: Setup) -> np.ndarray:
 
 def data_information(offsets: np.ndarray, setup: Setup, weight: np.ndarray) -> np.ndarray:
     """Expected information (6, 6) on ``xi`` of measurements at ``offsets`` (N, 3), m."""
-    jacobians = _jacobians(offsets, setup)
-    return np.einsum("nji,jk,nkl->il", jacobians, weight, jacobians)
+    return fisher_information(_jacobians(offsets, setup), weight)
 
 
 def expected_covariance(offsets: np.ndarray, setup: Setup, *, tilt_rad: float = DEFAULT_TILT_RAD,
@@ -154,8 +154,7 @@ def expected_covariance(offsets: np.ndarray, setup: Setup, *, tilt_rad: float = 
     """``E[inverse(H_k + Lambda)]`` (6, 6) over ``draws`` seeded draws of the orientations."""
     oRe = sample_orientations((draws, len(offsets)), tilt_rad, np.random.default_rng(seed))
     weights = np.linalg.inv(_orientation_covariances(setup, oRe))
-    jacobians = _jacobians(offsets, setup)
-    informations = np.einsum("nji,knjm,nml->kil", jacobians, weights, jacobians)
+    informations = fisher_information(_jacobians(offsets, setup), weights)
     return np.linalg.inv(informations + setup.prior_information).mean(axis=0)
 
 
@@ -209,8 +208,7 @@ def candidate_grid(half_range_m: float = SLIDER_RANGE_M, step_m: float = 0.01) -
 
 def _point_information(offsets: np.ndarray, setup: Setup, weight: np.ndarray) -> np.ndarray:
     """Information (K, 6, 6) of one measurement at each offset."""
-    jacobians = _jacobians(offsets, setup)
-    return np.einsum("nji,jk,nkl->nil", jacobians, weight, jacobians)
+    return fisher_information(_jacobians(offsets, setup), weight, each=True)
 
 
 def _minus_log_det(informations: np.ndarray) -> np.ndarray:

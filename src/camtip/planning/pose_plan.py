@@ -38,6 +38,8 @@ from ..robot.cell import CellModel, StopCheck, load_cell, with_joint_limits
 from ..robot.inverse_kinematics import Chain, IkSolution, default_starts, load_chain, reach, solve, solve_all
 from ..robot.kinematics import urdf_path_of
 from ..robot.motion import Motion, plan_motion
+from .comparison import RandomComparison, median_draw
+from .stops import nearest_first, rotation_distance, start_configuration
 
 RANDOM_DRAWS = 25
 """Seeded draws of random orientations for the comparison; their median is reported."""
@@ -72,33 +74,6 @@ class Unreachable:
                else "beyond the arm's length")
         return (f"tilt {np.degrees(self.tilt_rad):.1f} deg about azimuth {np.degrees(self.azimuth_rad):.0f} deg, "
                 f"turn {np.degrees(self.turn_rad):+.0f} deg ({why})")
-
-
-@dataclass
-class RandomComparison:
-    """The predicted std of random orientations of the same count.
-
-    Attributes
-    ----------
-    predicted : camtip.planning.poses.PredictedStd
-        That of the draw of median camera-rotation uncertainty.
-    rotation_totals_rad : ndarray, shape (draws,)
-        ``sqrt(trace)`` of the camera-rotation covariance of every draw.
-    turn_range_rad : float
-        Random turns within +-this (0: tilts about random axes only).
-    seed : int
-    description : str
-    """
-
-    predicted: design.PredictedStd
-    rotation_totals_rad: np.ndarray
-    turn_range_rad: float
-    seed: int
-    description: str
-
-    @property
-    def draws(self) -> int:
-        return len(self.rotation_totals_rad)
 
 
 @dataclass
@@ -176,36 +151,6 @@ def noise_of(setup: Setup) -> design.Noise:
     """The noise the prediction assumes (the setup must have a localisation noise)."""
     return design.Noise(setup.localization_noise, setup.robot_pose_noise, setup.offset_resolution_m,
                         setup.prior_information)
-
-
-def _start_configuration(setup: Setup, chain: Chain, urdf) -> np.ndarray | None:
-    """``plan_poses.start_configuration`` (nv,), checked against the model ``urdf`` (a path, for the message)."""
-    start = setup.plan_poses.start_configuration
-    if start is None:
-        return None
-    where = dict(path=setup.path, line=setup.plan_poses.line)
-    if len(start) != chain.nv:
-        raise SetupError("plan_poses.start_configuration does not match the robot model", **where,
-                         expected=f"{chain.nv} joint values ({', '.join(chain.joint_names)})",
-                         found=f"{len(start)} values")
-    if not chain.within_limits(start):
-        outside = [f"{n} = {v:.6g} {'rad' if angle else 'm'} outside [{lo:.6g}, {hi:.6g}]"
-                   for n, v, lo, hi, angle in zip(chain.joint_names, start, chain.lower, chain.upper, chain.revolute)
-                   if not lo <= v <= hi]
-        raise SetupError("plan_poses.start_configuration is outside the joint limits", **where,
-                         expected=f"values within the limits of {urdf}", found="; ".join(outside))
-    return np.asarray(start, dtype=float)
-
-
-def _sequence(bRe: np.ndarray, home: np.ndarray) -> np.ndarray:
-    """An order of the orientations (N, 3, 3): each the nearest to the one before, from ``home``."""
-    left, order, current = list(range(len(bRe))), [], home
-    while left:
-        angles = [se3.rotation_angle(current.T @ bRe[k]) for k in left]
-        k = left.pop(int(np.argmin(angles)))
-        order.append(k)
-        current = bRe[k]
-    return np.array(order, dtype=int)
 
 
 def _stop_solution(chain: Chain, cell: CellModel, target: np.ndarray, previous: np.ndarray | None,
@@ -439,14 +384,13 @@ def _random_comparison(geometry, noise, count, seed, turn_range_rad, home) -> Ra
     for _ in range(RANDOM_DRAWS):
         drawn = design.random_orientations(geometry, count, rng, turn_range_rad=turn_range_rad, bRe_home=home)
         predictions.append(design.predict(geometry, design.poses_at_hole(geometry, drawn.bRe), noise))
-    totals = np.array([p.rotation_total_rad for p in predictions])
-    median = predictions[int(np.argsort(totals)[len(totals) // 2])]
+    median, totals = median_draw(predictions)
     tilt = np.degrees(geometry.max_tilt_rad)
     description = (f"{count} orientations tilted {tilt:g} deg about random axes"
                    + (f", turned within +-{np.degrees(turn_range_rad):.0f} deg about the tooltip axis"
                       if turn_range_rad > 0 else ", not turned")
                    + f"; the draw of median camera-rotation uncertainty among {RANDOM_DRAWS} (seed {seed})")
-    return RandomComparison(median, totals, turn_range_rad, seed, description)
+    return RandomComparison(predictions[median], totals, seed, description, turn_range_rad=turn_range_rad)
 
 
 @dataclass
@@ -494,7 +438,7 @@ class _Search:
             if self.branch is not None and all(h is not None for h in homes):
                 choice = choice[_joint_sequence(np.array(homes), self.branch)]
             else:
-                choice = choice[_sequence(candidates.bRe[choice], self.home)]
+                choice = choice[nearest_first(candidates.bRe[choice], self.home, rotation_distance)]
             solved = _solve_sequence(self.chain, self.cell, self.targets[choice], self.branch, rng, strict,
                                      [self.homes.get(int(k)) for k in choice])
             failed = {i: (None if c is None else c.reason) for i, (s, c) in enumerate(solved)
@@ -554,7 +498,8 @@ def plan_robot_poses(setup: Setup, count: int, *, seed: int = 0) -> PosePlan:
     else:  # a setup built in code: robot_model with urdf and end_effector_frame only
         urdf, frame = urdf_path_of(setup)
     chain = with_joint_limits(load_chain(urdf, frame), setup)
-    start = _start_configuration(setup, chain, urdf)
+    start = start_configuration(setup.plan_poses.start_configuration, chain, section="plan_poses",
+                                path=setup.path, line=setup.plan_poses.line, urdf=urdf)
     cell = load_cell(setup, chain, urdf, geometry.bMo)
     inside = cell.hole_inside()
     if inside is not None:

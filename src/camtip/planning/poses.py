@@ -60,6 +60,7 @@ from ..model import LocalizationNoise, RobotPoseNoise
 from ..noise import localization_covariances
 from ..estimation.fused import FusedData, FusedNoise, jacobians, residual_covariances
 from .exchange import best_design, greedy
+from .information import fisher_information
 from ..estimation.observability import Direction, describe_direction, unobservable_directions
 from ..estimation.solver import schur_complement
 from ..estimation.tooltip import estimate_tooltip
@@ -321,7 +322,7 @@ def pose_informations(geometry: Geometry, bMe: np.ndarray, noise: Noise,
     data = fused_data(geometry, bMe, offsets)
     jac = jacobians(geometry.eMc, geometry.bMo, data)
     weights = np.linalg.inv(residual_covariances(geometry.eMc, data, noise.fused))
-    return np.einsum("nji,njk,nkl->nil", jac, weights, jac)
+    return fisher_information(jac, weights, each=True)
 
 
 def _with_prior(information: np.ndarray, prior_information: np.ndarray) -> np.ndarray:

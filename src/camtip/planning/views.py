@@ -30,6 +30,7 @@ import numpy as np
 
 from .. import se3
 from .exchange import best_design, greedy
+from .information import fisher_information
 from ..estimation.fused import FusedData, FusedNoise, RobotPoseModel
 from ..estimation.solver import schur_complement
 from ..estimation.unknowns import CAMERA, TARGET
@@ -97,7 +98,7 @@ def view_informations(bMe: np.ndarray, eMc: np.ndarray, bMo: np.ndarray, board_c
     values = {CAMERA: np.asarray(eMc, dtype=float), TARGET: np.asarray(bMo, dtype=float)}
     jacobians = blocks.jacobians(values, blocks.residuals(values))
     weights = np.linalg.inv(blocks.covariances(values))
-    return np.einsum("nji,njk,nkl->nil", jacobians, weights, jacobians)
+    return fisher_information(jacobians, weights, each=True)
 
 
 def _base(prior_information: np.ndarray, regularise: bool) -> np.ndarray:

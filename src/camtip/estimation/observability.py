@@ -27,8 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import se3
+from .solver import schur_complement
 
 UNOBSERVABLE_RATIO = 0.25
+ROTATION_INDICES = np.arange(3, 6)  # where w sits in a twist [v, w]
 # A direction counts as a translation when the rotation in it is less than 1/11 of its
 # squared length in the prior metric (its rotation information below a tenth of its
 # translation information): the Lambda-angle to the pure translations below 17.5 deg.
@@ -82,8 +84,7 @@ def _rotation_metric(prior_information: np.ndarray) -> np.ndarray:
     The Schur complement ``Lambda_ww - Lambda_wv Lambda_vv^-1 Lambda_vw``; ``Lambda_ww`` when
     the prior does not couple translation and rotation.
     """
-    vv, vw, ww = prior_information[:3, :3], prior_information[:3, 3:], prior_information[3:, 3:]
-    return ww - vw.T @ np.linalg.solve(vv, vw)
+    return schur_complement(prior_information, ROTATION_INDICES, rest_invertible=True)
 
 
 def _split(basis: np.ndarray, prior_information: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

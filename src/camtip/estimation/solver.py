@@ -203,22 +203,42 @@ SCHUR_RCOND = 1e-15
 """Relative cut-off of the pseudo-inverses of information matrices (covariance, Schur complement)."""
 
 
-def schur_complement(information: np.ndarray, keep: np.ndarray) -> np.ndarray:
+def schur_complement(information: np.ndarray, keep: np.ndarray, *, rest_invertible: bool = False) -> np.ndarray:
     """The information on the parameters ``keep`` with all the others eliminated.
 
-    ``H_kk - H_kr pinv(H_rr) H_rk``: what the information says about ``keep`` when nothing
-    is known of the rest. ``keep`` is an index array into the rows of ``information``.
+    ``H_kk - H_kr inverse(H_rr) H_rk``: what the information says about ``keep`` when nothing
+    is known of the rest; the one Schur complement of the package (the solver's marginals,
+    the planners' designs, the observability's rotation metric).
+
+    Parameters
+    ----------
+    information : ndarray, shape (..., P, P)
+        Symmetric information matrices (leading axes: a batch, e.g. a design's candidates).
+    keep : ndarray of int, shape (k,)
+        Indices into the last two axes of the parameters kept.
+    rest_invertible : bool
+        The caller knows ``H_rr`` is positive definite (a regularised or prior block): solve
+        with it, unsymmetrised (the planners' hot loop). By default ``H_rr`` may be singular
+        (unknowns the data leave free): its pseudo-inverse (:data:`SCHUR_RCOND`), and the
+        result symmetrised.
+
+    Returns
+    -------
+    ndarray, shape (..., k, k)
     """
-    others = np.ones(len(information), dtype=bool)
+    keep = np.asarray(keep, dtype=int)
+    others = np.ones(information.shape[-1], dtype=bool)
     others[keep] = False
     rest = np.flatnonzero(others)  # not np.setdiff1d: its np.unique loads numpy.ma (11 ms of start-up)
-    h_kk = information[np.ix_(keep, keep)]
+    h_kk = information[..., keep[:, None], keep]
     if len(rest) == 0:
         return h_kk
-    h_kr = information[np.ix_(keep, rest)]
-    h_rr = information[np.ix_(rest, rest)]
-    reduced = h_kk - h_kr @ np.linalg.pinv(h_rr, rcond=SCHUR_RCOND, hermitian=True) @ h_kr.T
-    return 0.5 * (reduced + reduced.T)
+    h_kr = information[..., keep[:, None], rest]
+    h_rr = information[..., rest[:, None], rest]
+    if rest_invertible:
+        return h_kk - h_kr @ np.linalg.solve(h_rr, np.swapaxes(h_kr, -1, -2))
+    reduced = h_kk - h_kr @ np.linalg.pinv(h_rr, rcond=SCHUR_RCOND, hermitian=True) @ np.swapaxes(h_kr, -1, -2)
+    return 0.5 * (reduced + np.swapaxes(reduced, -1, -2))
 
 
 @dataclass

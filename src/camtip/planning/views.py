@@ -37,6 +37,8 @@ from ..estimation.unknowns import CAMERA, TARGET
 
 BOARD_REGULARISATION = 1e-9
 """Information added on the board pose (per m^2 and rad^2) in the design criterion only."""
+CAMERA_INDICES = np.arange(6)
+"""Where ``xi`` (the camera's perturbation) sits in ``[xi, eta]``."""
 RANDOM_STARTS = 4
 """Seeded random designs the exchange also starts from (besides the greedy one)."""
 
@@ -109,15 +111,9 @@ def _base(prior_information: np.ndarray, regularise: bool) -> np.ndarray:
     return base
 
 
-def camera_informations(totals: np.ndarray) -> np.ndarray:
-    """The information on ``xi`` (..., 6, 6) of total informations (..., 12, 12), the board eliminated."""
-    a, b, d = totals[..., :6, :6], totals[..., :6, 6:], totals[..., 6:, 6:]
-    return a - b @ np.linalg.solve(d, np.swapaxes(b, -1, -2))
-
-
 def d_cost(totals: np.ndarray) -> np.ndarray:
     """``-log det`` of the camera's information (...,) of total informations (..., 12, 12); lower is better."""
-    sign, logdet = np.linalg.slogdet(camera_informations(totals))
+    sign, logdet = np.linalg.slogdet(schur_complement(totals, CAMERA_INDICES, rest_invertible=True))
     return np.where(sign > 0, -logdet, np.inf)
 
 
@@ -164,4 +160,4 @@ def choose_views(infos: np.ndarray, count: int, prior_information: np.ndarray, *
 def predict(infos: np.ndarray, prior_information: np.ndarray) -> ViewPrediction:
     """The predicted covariance of ``xi`` from the views' informations (N, 12, 12) and the prior."""
     total = _base(prior_information, regularise=False) + np.asarray(infos).sum(axis=0)
-    return ViewPrediction(np.linalg.pinv(schur_complement(total, np.arange(6)), hermitian=True))
+    return ViewPrediction(np.linalg.pinv(schur_complement(total, CAMERA_INDICES), hermitian=True))

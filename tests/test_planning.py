@@ -129,3 +129,21 @@ def test_median_draw_is_the_upper_median(totals, median):
     index, all_totals = median_draw([_Prediction(t) for t in totals])
     assert index == median
     np.testing.assert_array_equal(all_totals, totals)
+
+
+def test_candidates_subset_takes_every_field_in_the_order_given(rng):
+    from camtip.planning.board_views import Viewpoints
+    from camtip.planning.poses import Orientations
+
+    bRe = se3.exp_so3(rng.normal(size=(4, 3)))
+    orientations = Orientations(bRe, np.arange(4.0), 10 + np.arange(4.0), 20 + np.arange(4.0))
+    chosen = orientations.subset([3, 1, 1])
+    assert isinstance(chosen, Orientations) and len(chosen) == 3 and len(orientations) == 4
+    np.testing.assert_array_equal(chosen.bRe, bRe[[3, 1, 1]])
+    np.testing.assert_array_equal(np.column_stack([chosen.tilt_rad, chosen.azimuth_rad, chosen.turn_rad]),
+                                  [[3, 13, 23], [1, 11, 21], [1, 11, 21]])
+    views = Viewpoints(se3.make_pose(bRe, rng.normal(size=(4, 3))), *(k + np.arange(4.0) for k in (0, 10, 20, 30)))
+    picked = views.subset(np.array([2]))
+    assert isinstance(picked, Viewpoints) and len(picked) == 1
+    np.testing.assert_array_equal(picked.oMc, views.oMc[[2]])
+    assert (picked.distance_m[0], picked.tilt_rad[0], picked.azimuth_rad[0], picked.roll_rad[0]) == (2, 12, 22, 32)

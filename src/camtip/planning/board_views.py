@@ -49,6 +49,7 @@ from ..vision.render import look_at
 from ..vision.visibility import view_of
 from ..robot.cell import load_cell, with_joint_limits
 from ..robot.motion import Motion, plan_motion
+from .candidates import Candidates
 from .comparison import RandomComparison, median_draw
 from .stops import nearest_first, pose_distance, start_configuration
 from ..robot.inverse_kinematics import RANDOM_STARTS, Chain, IkSolution, default_starts, load_chain, reach, solve
@@ -161,7 +162,7 @@ class ViewGeometry:
 
 
 @dataclass
-class Viewpoints:
+class Viewpoints(Candidates):
     """Camera poses looking at the board's centre, and how each was made.
 
     Attributes
@@ -176,13 +177,6 @@ class Viewpoints:
     tilt_rad: np.ndarray
     azimuth_rad: np.ndarray
     roll_rad: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.oMc)
-
-    def subset(self, indices) -> "Viewpoints":
-        return Viewpoints(self.oMc[indices], self.distance_m[indices], self.tilt_rad[indices],
-                          self.azimuth_rad[indices], self.roll_rad[indices])
 
 
 def viewpoints(geometry: ViewGeometry, distance, tilt, azimuth, roll) -> Viewpoints:

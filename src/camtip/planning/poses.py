@@ -59,6 +59,7 @@ from .. import se3
 from ..model import LocalizationNoise, RobotPoseNoise
 from ..noise import localization_covariances
 from ..estimation.fused import FusedData, FusedNoise, jacobians, residual_covariances
+from .candidates import Candidates
 from .exchange import best_design, greedy
 from .information import fisher_information
 from ..estimation.observability import Direction, describe_direction, unobservable_directions
@@ -137,7 +138,7 @@ class Noise:
 
 
 @dataclass
-class Orientations:
+class Orientations(Candidates):
     """Orientations of the end effector and their parameters.
 
     Attributes
@@ -151,14 +152,6 @@ class Orientations:
     tilt_rad: np.ndarray
     azimuth_rad: np.ndarray
     turn_rad: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.bRe)
-
-    def subset(self, indices) -> "Orientations":
-        indices = np.asarray(indices, dtype=int)
-        return Orientations(self.bRe[indices], self.tilt_rad[indices], self.azimuth_rad[indices],
-                            self.turn_rad[indices])
 
 
 @dataclass

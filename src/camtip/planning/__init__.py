@@ -1,4 +1,4 @@
-"""The planners: the offsets of ``camtip plan``, the robot poses of ``plan --poses``, the board views of ``plan --board-views``.
+"""The planners: the offsets of ``camtip plan``, the robot poses of ``--poses``, the board views of ``--board-views``.
 
 Pure design math (no pinocchio, no file reading): :mod:`.offsets` (D-optimal slider
 offsets), :mod:`.poses` (robot orientations at the hole), :mod:`.views` (board views),

@@ -10,7 +10,7 @@ import numpy as np
 
 @dataclass
 class RandomComparison:
-    """The predicted uncertainty of random designs of the plan's size, by the draw of median camera-rotation uncertainty.
+    """The predicted uncertainty of random designs of the plan's size: the draw of median camera-rotation uncertainty.
 
     Attributes
     ----------
@@ -41,6 +41,6 @@ class RandomComparison:
 
 
 def median_draw(predictions: Sequence) -> tuple[int, np.ndarray]:
-    """The index of the draw of median ``rotation_total_rad`` (the upper one of an even count) and every draw's (draws,)."""
+    """The index of the draw of median ``rotation_total_rad`` (the upper of an even count) and every draw's (draws,)."""
     totals = np.array([p.rotation_total_rad for p in predictions])
     return int(np.argsort(totals)[len(totals) // 2]), totals

@@ -58,7 +58,7 @@ def start_configuration(start: Sequence[float] | None, chain: Chain, *, section:
 
 
 def nearest_first(items: np.ndarray, home: Item, distance: Callable[[Item, Item], float]) -> np.ndarray:
-    """An order (N,) of ``items``: each the nearest by ``distance`` to the one before, the first the nearest to ``home``.
+    """An order (N,) of ``items``: each the nearest by ``distance`` to the one before, the first to ``home``.
 
     Ties go to the earlier item (``argmin``): the order does not depend on anything but the inputs.
     """

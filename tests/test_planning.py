@@ -14,7 +14,7 @@ from camtip import se3
 from camtip.errors import SetupError
 from camtip.estimation.solver import schur_complement
 from camtip.planning.comparison import median_draw
-from camtip.planning.information import fisher_information
+from camtip.planning.information import fisher_information, with_prior
 from camtip.planning.stops import nearest_first, pose_distance, rotation_distance, start_configuration
 
 pytestmark = pytest.mark.unit
@@ -59,7 +59,8 @@ def test_fisher_information_is_the_sum_of_each_measurement_s(rng):
     for jacobian, weight, information in zip(jacobians, weights, each):
         np.testing.assert_allclose(information, jacobian.T @ weight @ jacobian, rtol=1e-12)
     np.testing.assert_allclose(fisher_information(jacobians, weights), each.sum(axis=0), rtol=1e-12)
-    one = weights[0]  # one weight for every measurement
+    one = rng.normal(size=(3, 3))  # one weight for every measurement; not symmetric, so J^T W^T J would show
+    np.testing.assert_allclose(fisher_information(jacobians, one), sum(j.T @ one @ j for j in jacobians), rtol=1e-12)
     np.testing.assert_allclose(fisher_information(jacobians, one),
                                fisher_information(jacobians, np.broadcast_to(one, (4, 3, 3))), rtol=1e-12)
 
@@ -71,6 +72,17 @@ def test_fisher_information_keeps_the_draws_axis(rng):
     assert totals.shape == (2, 6, 6)
     for weights, total in zip(draws, totals):
         np.testing.assert_allclose(total, fisher_information(jacobians, weights), rtol=1e-12)
+
+
+def test_with_prior_adds_the_prior_on_the_camera_alone_to_a_copy(rng):
+    informations = _informations(rng, 3, 12)
+    before = informations.copy()
+    prior = np.diag([1e4, 1e4, 1e4, 800.0, 800.0, 800.0])
+    total = with_prior(informations, prior)
+    np.testing.assert_array_equal(informations, before)
+    np.testing.assert_array_equal(total[:, :6, :6], informations[:, :6, :6] + prior)
+    np.testing.assert_array_equal(total[:, 6:, :], informations[:, 6:, :])
+    np.testing.assert_array_equal(total[:, :6, 6:], informations[:, :6, 6:])
 
 
 def test_nearest_first_goes_from_each_stop_to_the_nearest_left():

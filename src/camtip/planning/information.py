@@ -25,3 +25,15 @@ def fisher_information(jacobians: np.ndarray, weights: np.ndarray, *, each: bool
     """
     weight_axes = "jk" if np.ndim(weights) == 2 else "...njk"
     return np.einsum(f"nji,{weight_axes},nkl->...{'n' if each else ''}il", jacobians, weights, jacobians)
+
+
+def with_prior(information: np.ndarray, prior_information: np.ndarray) -> np.ndarray:
+    """A copy of ``information`` (..., P, P) with the prior's (p, p) added on the first ``p`` perturbations.
+
+    The prior is the camera's mounting tolerance, on ``xi`` (the first 6); nothing is known
+    beforehand of the rest (the part or the board).
+    """
+    total = np.array(information, dtype=float)
+    size = len(prior_information)
+    total[..., :size, :size] += prior_information
+    return total

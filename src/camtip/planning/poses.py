@@ -61,7 +61,7 @@ from ..noise import localization_covariances
 from ..estimation.fused import FusedData, FusedNoise, jacobians, residual_covariances
 from .candidates import Candidates
 from .exchange import best_design, greedy
-from .information import fisher_information
+from .information import fisher_information, with_prior
 from ..estimation.observability import Direction, describe_direction, unobservable_directions
 from ..estimation.solver import schur_complement
 from ..estimation.tooltip import estimate_tooltip
@@ -318,12 +318,6 @@ def pose_informations(geometry: Geometry, bMe: np.ndarray, noise: Noise,
     return fisher_information(jac, weights, each=True)
 
 
-def _with_prior(information: np.ndarray, prior_information: np.ndarray) -> np.ndarray:
-    total = np.array(information, dtype=float)
-    total[..., :6, :6] += prior_information
-    return total
-
-
 def criterion(total_information: np.ndarray, prior_information: np.ndarray) -> np.ndarray:
     """The design criterion ``f`` (...,) of total informations (..., 12, 12); lower is better."""
     covariance = np.linalg.inv(total_information)
@@ -365,7 +359,7 @@ def choose_poses(infos: np.ndarray, count: int, prior_information: np.ndarray, *
     allowed = np.ones(len(infos), dtype=bool) if allowed is None else np.asarray(allowed, dtype=bool)
     if not allowed.any():
         raise ValueError("no candidate pose is allowed")
-    base = _with_prior(np.zeros(infos.shape[1:]), prior_information)
+    base = with_prior(np.zeros(infos.shape[1:]), prior_information)
     cost = lambda totals: criterion(totals, prior_information)  # noqa: E731
     starts = [greedy(infos, count, base, cost, allowed)]
     if start is not None:
@@ -390,7 +384,7 @@ def predict(geometry: Geometry, bMe: np.ndarray, noise: Noise, offsets: np.ndarr
     count = len(bMe)
     deltas = np.zeros((count, 3)) if offsets is None else np.broadcast_to(np.asarray(offsets, float), (count, 3))
     information = pose_informations(geometry, bMe, noise, deltas).sum(axis=0)
-    covariance = np.linalg.inv(_with_prior(information, noise.prior_information))[:6, :6]
+    covariance = np.linalg.inv(with_prior(information, noise.prior_information))[:6, :6]
     unobservable = _unobservable(information, noise.prior_information, geometry, deltas)
     translation, rotation = se3.covariances_in_parent(geometry.eMc, covariance)
     data = fused_data(geometry, bMe, deltas)

@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import se3
 from .exchange import best_design, greedy
-from .information import fisher_information
+from .information import fisher_information, with_prior
 from ..estimation.fused import FusedData, FusedNoise, RobotPoseModel
 from ..estimation.solver import schur_complement
 from ..estimation.unknowns import CAMERA, TARGET
@@ -104,8 +104,7 @@ def view_informations(bMe: np.ndarray, eMc: np.ndarray, bMo: np.ndarray, board_c
 
 
 def _base(prior_information: np.ndarray, regularise: bool) -> np.ndarray:
-    base = np.zeros((12, 12))
-    base[:6, :6] = prior_information
+    base = with_prior(np.zeros((12, 12)), prior_information)
     if regularise:
         base[6:, 6:] = BOARD_REGULARISATION * np.eye(6)
     return base

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OutputError
-from ..robot.board_views import IMAGE_NAME, ROBOT_POSE_NAME
+from ..planning.board_views import IMAGE_NAME, ROBOT_POSE_NAME
 
 CONFIGURATION_NAME = "configuration_{}"
 

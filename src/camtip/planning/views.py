@@ -17,7 +17,7 @@ Views are independent, so a set of views carries ``sum_k I_k``; with the prior o
 covariance of ``xi`` is the inverse of the Schur complement on ``xi`` of
 ``Lambda + sum_k I_k``. The design is D-optimal on that: ``-log det`` of the camera's
 information (unit-free: a change of units scales the determinant by a constant), greedy,
-then Fedorov exchange (:mod:`camtip.estimation.exchange`) from the greedy design and seeded
+then Fedorov exchange (:mod:`camtip.planning.exchange`) from the greedy design and seeded
 random ones, each candidate at most once. The board's pose gets a vanishing regularisation (:data:`BOARD_REGULARISATION`)
 so that the Schur complement exists before the first view.
 """
@@ -30,12 +30,15 @@ import numpy as np
 
 from .. import se3
 from .exchange import best_design, greedy
-from .fused import FusedData, FusedNoise, RobotPoseModel
-from .solver import schur_complement
-from .unknowns import CAMERA, TARGET
+from .information import fisher_information, with_prior
+from ..estimation.fused import FusedData, FusedNoise, RobotPoseModel
+from ..estimation.solver import schur_complement
+from ..estimation.unknowns import CAMERA, TARGET
 
 BOARD_REGULARISATION = 1e-9
 """Information added on the board pose (per m^2 and rad^2) in the design criterion only."""
+CAMERA_INDICES = np.arange(6)
+"""Where ``xi`` (the camera's perturbation) sits in ``[xi, eta]``."""
 RANDOM_STARTS = 4
 """Seeded random designs the exchange also starts from (besides the greedy one)."""
 
@@ -97,26 +100,19 @@ def view_informations(bMe: np.ndarray, eMc: np.ndarray, bMo: np.ndarray, board_c
     values = {CAMERA: np.asarray(eMc, dtype=float), TARGET: np.asarray(bMo, dtype=float)}
     jacobians = blocks.jacobians(values, blocks.residuals(values))
     weights = np.linalg.inv(blocks.covariances(values))
-    return np.einsum("nji,njk,nkl->nil", jacobians, weights, jacobians)
+    return fisher_information(jacobians, weights, each=True)
 
 
 def _base(prior_information: np.ndarray, regularise: bool) -> np.ndarray:
-    base = np.zeros((12, 12))
-    base[:6, :6] = prior_information
+    base = with_prior(np.zeros((12, 12)), prior_information)
     if regularise:
         base[6:, 6:] = BOARD_REGULARISATION * np.eye(6)
     return base
 
 
-def camera_informations(totals: np.ndarray) -> np.ndarray:
-    """The information on ``xi`` (..., 6, 6) of total informations (..., 12, 12), the board eliminated."""
-    a, b, d = totals[..., :6, :6], totals[..., :6, 6:], totals[..., 6:, 6:]
-    return a - b @ np.linalg.solve(d, np.swapaxes(b, -1, -2))
-
-
 def d_cost(totals: np.ndarray) -> np.ndarray:
     """``-log det`` of the camera's information (...,) of total informations (..., 12, 12); lower is better."""
-    sign, logdet = np.linalg.slogdet(camera_informations(totals))
+    sign, logdet = np.linalg.slogdet(schur_complement(totals, CAMERA_INDICES, rest_invertible=True))
     return np.where(sign > 0, -logdet, np.inf)
 
 
@@ -163,4 +159,4 @@ def choose_views(infos: np.ndarray, count: int, prior_information: np.ndarray, *
 def predict(infos: np.ndarray, prior_information: np.ndarray) -> ViewPrediction:
     """The predicted covariance of ``xi`` from the views' informations (N, 12, 12) and the prior."""
     total = _base(prior_information, regularise=False) + np.asarray(infos).sum(axis=0)
-    return ViewPrediction(np.linalg.pinv(schur_complement(total, np.arange(6)), hermitian=True))
+    return ViewPrediction(np.linalg.pinv(schur_complement(total, CAMERA_INDICES), hermitian=True))

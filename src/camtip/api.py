@@ -1,7 +1,7 @@
 """The library calls of the command line, one per command: what ``camtip`` does, callable from Python.
 
 Each command lives in its own module of :mod:`camtip.commands` (``solve``, ``verify``, ``handeye``,
-``intrinsics``, ``simulate``, ``plan``, ``plan_poses``, ``plan_board_views``, ``extract``, with the
+``intrinsics``, ``simulate``, ``plan``, ``plan_poses``, ``plan_board_views``, ``extract``, ``collect``, with the
 setup, the robot-model outputs, the result's files, the board options and the output-path checks
 that several share). This module only re-exports their names, lazily (PEP 562): ``from camtip.api
 import solve`` imports :mod:`camtip.commands.solve` and what it runs, not the other commands
@@ -19,11 +19,11 @@ _COMMANDS = {
     "verify": ("TOOLTIP_NOMINAL_AGREEMENT_M", "verify", "write_verification", "verification_text"),
     "robot_model": ("HANDEYE_KINDS", "robot_outputs", "write_robot_model", "write_robot_snippets"),
     "handeye": ("load_handeye_setup", "handeye", "write_refined_intrinsics"),
-    "boards": ("make_board", "handeye_command"),
+    "boards": ("make_board", "handeye_command", "handeye_arguments"),
     "simulate": ("SimulatedFiles", "truth_to_dict", "simulate_to_directory", "SIMULATED_FILES", "SIMULATED_PART_STD",
                  "simulate_plan", "simulated_plan_text", "simulate_eye_to_hand_to_directory", "simulated_board_flags",
                  "RENDER_BLUR_PX", "RENDER_GREY_PER_PX", "RENDER_MAX_GREY", "simulate_board_view_plan_to_directory",
-                 "simulation_inputs"),
+                 "write_board_view_folder_files", "write_board_view_truth", "simulation_inputs"),
     "plan": ("Plan", "plan", "plan_text"),
     "plan_poses": ("MAX_PLANNED_POSES", "plan_poses", "pose_plan_text"),
     "plan_board_views": ("MAX_BOARD_VIEWS", "BoardViewCompanions", "BOARD_VIEW_SETUP_KEYS", "plan_board_views",
@@ -32,6 +32,7 @@ _COMMANDS = {
                    "intrinsics", "write_intrinsics", "intrinsics_to_dict", "write_intrinsics_json",
                    "write_intrinsics_report", "intrinsics_text"),
     "extract": ("ExtractResult", "extract", "extract_text"),
+    "collect": ("collect", "collect_text"),
     "outputs": ("check_outputs",),
     "report": ("write_result", "summary_text", "write_report", "report_file_names", "prepare_report_folder"),
 }
@@ -53,11 +54,12 @@ if TYPE_CHECKING:
     from .commands.verify import TOOLTIP_NOMINAL_AGREEMENT_M, verification_text, verify, write_verification
     from .commands.robot_model import HANDEYE_KINDS, robot_outputs, write_robot_model, write_robot_snippets
     from .commands.handeye import handeye, load_handeye_setup, write_refined_intrinsics
-    from .commands.boards import handeye_command, make_board
+    from .commands.boards import handeye_arguments, handeye_command, make_board
     from .commands.simulate import (RENDER_BLUR_PX, RENDER_GREY_PER_PX, RENDER_MAX_GREY, SIMULATED_FILES,
                                     SIMULATED_PART_STD, SimulatedFiles, simulate_board_view_plan_to_directory,
                                     simulate_eye_to_hand_to_directory, simulate_plan, simulate_to_directory,
-                                    simulated_board_flags, simulated_plan_text, simulation_inputs, truth_to_dict)
+                                    simulated_board_flags, simulated_plan_text, simulation_inputs, truth_to_dict,
+                                    write_board_view_folder_files, write_board_view_truth)
     from .commands.plan import Plan, plan, plan_text
     from .commands.plan_poses import MAX_PLANNED_POSES, plan_poses, pose_plan_text
     from .commands.plan_board_views import (BOARD_VIEW_SETUP_KEYS, BoardViewCompanions, MAX_BOARD_VIEWS,
@@ -66,6 +68,7 @@ if TYPE_CHECKING:
                                       MIN_SELF_CALIBRATION_VIEWS, intrinsics, intrinsics_text, intrinsics_to_dict,
                                       write_intrinsics, write_intrinsics_json, write_intrinsics_report)
     from .commands.extract import ExtractResult, extract, extract_text
+    from .commands.collect import collect, collect_text
     from .commands.outputs import check_outputs
     from .commands.report import prepare_report_folder, report_file_names, summary_text, write_report, write_result
     from .calibration import CalibrationResult, calibrate

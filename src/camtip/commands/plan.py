@@ -12,8 +12,8 @@ from .outputs import check_outputs
 from .setup import load_setup
 
 if TYPE_CHECKING:
-    from ..estimation.design import Prediction
     from ..model import Setup
+    from ..planning.offsets import Prediction
 
 
 @dataclass
@@ -22,7 +22,7 @@ class Plan:
 
     Attributes
     ----------
-    prediction : camtip.estimation.design.Prediction
+    prediction : camtip.planning.offsets.Prediction
         Offsets (m) and the predicted per-axis std, end-effector frame.
     setup : Setup
         The setup the prediction is for (with the noise model assumed, if it had none).
@@ -73,7 +73,7 @@ def plan(setup_path: str | Path, *, measurements: int | None = None, offsets_pat
         For a bad setup or offsets file, a bad ``measurements``, or an output that names an input
         (:class:`camtip.errors.OutputError` for an output that cannot be written).
     """
-    from ..estimation.design import DEFAULT_TILT_RAD, SLIDER_RANGE_M, d_optimal_design, predict
+    from ..planning.offsets import DEFAULT_TILT_RAD, SLIDER_RANGE_M, d_optimal_design, predict
     from ..errors import InputError
     from ..io.plan_files import read_offsets, slider_values, write_operator_csv, write_plan_json
     from ..model import DEFAULT_LOCALIZATION_NOISE

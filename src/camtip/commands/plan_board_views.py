@@ -90,7 +90,7 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
                      waypoints_path: str | Path | None = None):
     """Plan the stops of an eye-in-hand hand-eye calibration: ``views`` views of the board.
 
-    See :mod:`camtip.robot.board_views` and ``docs/plan-board-views.md``.
+    See :mod:`camtip.planning.board_views` and ``docs/plan-board-views.md``.
 
     Parameters
     ----------
@@ -108,13 +108,13 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
         ``feasible(q) -> str | None`` on every configuration (default: the URDF's joint limits).
     random_draws : int, optional
         Draws of random views for the comparison (default
-        :data:`camtip.robot.board_views.RANDOM_DRAWS`; 0: none).
+        :data:`camtip.planning.board_views.RANDOM_DRAWS`; 0: none).
     urscript_path, trajectory_path, waypoints_path : path, optional
         Write the motion through the stops there (as :func:`plan_poses`).
 
     Returns
     -------
-    camtip.robot.board_views.BoardViewPlan
+    camtip.planning.board_views.BoardViewPlan
 
     Raises
     ------
@@ -126,8 +126,8 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
     from ..io.board_view_files import write_board_view_plan_json
     from ..io.camera_model import read_intrinsics
     from ..io.robot_poses import write_configurations_csv
-    from ..robot.board_views import RANDOM_DRAWS
-    from ..robot.board_views import plan_board_views as plan
+    from ..planning.board_views import RANDOM_DRAWS
+    from ..planning.board_views import plan_board_views as plan
 
     if not MIN_POSES <= views <= MAX_BOARD_VIEWS:
         raise InputError("bad number of board views", expected=f"{MIN_POSES} <= --board-views <= {MAX_BOARD_VIEWS}",

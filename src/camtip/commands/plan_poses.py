@@ -22,7 +22,7 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
                trajectory_path: str | Path | None = None, waypoints_path: str | Path | None = None):
     """Plan the robot poses of a fused calibration: ``poses`` orientations in front of the hole.
 
-    See :mod:`camtip.robot.pose_plan` and ``docs/plan-poses.md``.
+    See :mod:`camtip.planning.pose_plan` and ``docs/plan-poses.md``.
 
     Parameters
     ----------
@@ -43,7 +43,7 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
 
     Returns
     -------
-    camtip.robot.pose_plan.PosePlan
+    camtip.planning.pose_plan.PosePlan
 
     Raises
     ------
@@ -53,7 +53,7 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
     """
     from ..io.pose_plan_files import write_pose_plan_json
     from ..io.robot_poses import write_configurations_csv
-    from ..robot.pose_plan import plan_robot_poses
+    from ..planning.pose_plan import plan_robot_poses
     from ..simulate import CELL_LOCALIZATION_NOISE
 
     if not 1 <= poses <= MAX_PLANNED_POSES:

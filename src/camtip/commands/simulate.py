@@ -291,14 +291,9 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
     Path
         ``truth.json``.
     """
-    import json
-
     from ..io.board_view_files import read_board_view_plan
-    from ..io.camera_model import write_visp_camera_xml
-    from ..io.result_json import pose_to_dict
-    from ..io.target_yaml import target_to_text
     from ..io.visp_yaml import write_pose_vector
-    from ..robot.board_views import ROBOT_POSE_NAME, IMAGE_NAME
+    from ..planning.board_views import ROBOT_POSE_NAME, IMAGE_NAME
     from ..simulate import simulate_board_views
     from ..vision.pnp import projection_jacobian
 
@@ -321,16 +316,53 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
         write_pose_vector(out / f"pose_cPo_{number}.yaml", simulation.cMo[k], header=header)
         if images:
             atomic_write_bytes(out / IMAGE_NAME.format(number), pngs[number])
+    target = write_board_view_folder_files(plan, out, header)
+    return write_board_view_truth(simulation, plan, plan_path, seed, out, target)
+
+
+def write_board_view_folder_files(plan, out: Path, header: str) -> Path | None:
+    """Write what a hand-eye folder of a board-view plan holds once: ``camera.xml`` (the plan's
+    intrinsics), ``setup.yaml`` (the nominal optical frame as ``camera_nominal`` with the plan's
+    ``prior_std`` and ``robot_pose_noise``) and, for an AprilGrid, ``target.yaml``.
+
+    Parameters
+    ----------
+    plan : camtip.io.board_view_files.BoardViewPlanFile
+    out : Path
+        The folder (it exists).
+    header : str
+        The comment line of the files: the command that wrote them.
+
+    Returns
+    -------
+    Path or None
+        ``target.yaml`` when one was written.
+    """
+    from ..io.camera_model import write_visp_camera_xml
+    from ..io.target_yaml import target_to_text
+
     write_visp_camera_xml(out / "camera.xml", plan.intrinsics)
     setup = _board_view_setup(plan.eMc, (plan.prior_std[0], plan.prior_std[3]), plan.robot_pose_noise)
     write_setup(out / "setup.yaml", setup, header=header, keys=BOARD_VIEW_SETUP_KEYS)
-    target = None
-    if plan.board.kind == "aprilgrid":
-        target = out / "target.yaml"
-        atomic_write_text(target, target_to_text(plan.board, header))
+    if plan.board.kind != "aprilgrid":
+        return None
+    atomic_write_text(out / "target.yaml", target_to_text(plan.board, header))
+    return out / "target.yaml"
+
+
+def write_board_view_truth(simulation, plan, plan_path, seed: int, out: Path, target: Path | None,
+                           extra: dict | None = None) -> Path:
+    """Write ``truth.json`` of a simulated board-view folder: ``camera_in_end_effector`` and
+    ``target_in_base`` of ``simulation`` (a :class:`camtip.simulate.BoardViewSimulation`), the plan, the
+    seed, ``handeye_command`` (the line that reads the folder) and the keys of ``extra``. Returns its path."""
+    import json
+
+    from ..io.result_json import pose_to_dict
+
     truth = {"camera_in_end_effector": pose_to_dict(simulation.eMc_true),
              "target_in_base": pose_to_dict(simulation.bMo_true), "plan": str(plan_path), "seed": seed,
-             "handeye_command": handeye_command(plan.board, str(out), setup=out / "setup.yaml", target=target)}
+             "handeye_command": handeye_command(plan.board, str(out), setup=out / "setup.yaml", target=target),
+             **(extra or {})}
     atomic_write_text(out / "truth.json", json.dumps(truth, indent=2) + "\n")
     return out / "truth.json"
 
@@ -338,7 +370,7 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
 def _rendered_pngs(plan, cMo_true: np.ndarray, rng: np.random.Generator) -> dict[int, bytes]:
     """The PNG of the board seen at each stop of a board-view plan (by stop number), with the plan's image noise."""
     from .._extras import require
-    from ..robot.board_views import IMAGE_NAME
+    from ..planning.board_views import IMAGE_NAME
     from ..vision.render import render_board
 
     cv2 = require("cv2", "images")

@@ -31,7 +31,7 @@ of its residual w.r.t. ``[xi, eta]`` (camera, part) and the residual covariance
 covariance ``C = H^-1``; its top-left 6x6 block is the camera's (``xi = [v, w]``,
 camera frame). This is the linearised (Cramér-Rao) covariance of the MAP estimate: the
 robot poses are commanded, so nothing about the geometry is random, unlike the
-offset planner of :mod:`camtip.estimation.design`.
+offset planner of :mod:`camtip.planning.offsets`.
 
 **Design.** Rotation first: the criterion is
 
@@ -58,11 +58,13 @@ import numpy as np
 from .. import se3
 from ..model import LocalizationNoise, RobotPoseNoise
 from ..noise import localization_covariances
-from .fused import FusedData, FusedNoise, jacobians, residual_covariances
+from ..estimation.fused import FusedData, FusedNoise, jacobians, residual_covariances
+from .candidates import Candidates
 from .exchange import best_design, greedy
-from .observability import Direction, describe_direction, unobservable_directions
-from .solver import schur_complement
-from .tooltip import estimate_tooltip
+from .information import fisher_information, with_prior
+from ..estimation.observability import Direction, describe_direction, unobservable_directions
+from ..estimation.solver import schur_complement
+from ..estimation.tooltip import estimate_tooltip
 
 TRANSLATION_WEIGHT = 1e-2
 """Weight of the (prior-normalised) camera translation variance in the criterion: rotation first."""
@@ -136,7 +138,7 @@ class Noise:
 
 
 @dataclass
-class Orientations:
+class Orientations(Candidates):
     """Orientations of the end effector and their parameters.
 
     Attributes
@@ -150,14 +152,6 @@ class Orientations:
     tilt_rad: np.ndarray
     azimuth_rad: np.ndarray
     turn_rad: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.bRe)
-
-    def subset(self, indices) -> "Orientations":
-        indices = np.asarray(indices, dtype=int)
-        return Orientations(self.bRe[indices], self.tilt_rad[indices], self.azimuth_rad[indices],
-                            self.turn_rad[indices])
 
 
 @dataclass
@@ -321,13 +315,7 @@ def pose_informations(geometry: Geometry, bMe: np.ndarray, noise: Noise,
     data = fused_data(geometry, bMe, offsets)
     jac = jacobians(geometry.eMc, geometry.bMo, data)
     weights = np.linalg.inv(residual_covariances(geometry.eMc, data, noise.fused))
-    return np.einsum("nji,njk,nkl->nil", jac, weights, jac)
-
-
-def _with_prior(information: np.ndarray, prior_information: np.ndarray) -> np.ndarray:
-    total = np.array(information, dtype=float)
-    total[..., :6, :6] += prior_information
-    return total
+    return fisher_information(jac, weights, each=True)
 
 
 def criterion(total_information: np.ndarray, prior_information: np.ndarray) -> np.ndarray:
@@ -371,7 +359,7 @@ def choose_poses(infos: np.ndarray, count: int, prior_information: np.ndarray, *
     allowed = np.ones(len(infos), dtype=bool) if allowed is None else np.asarray(allowed, dtype=bool)
     if not allowed.any():
         raise ValueError("no candidate pose is allowed")
-    base = _with_prior(np.zeros(infos.shape[1:]), prior_information)
+    base = with_prior(np.zeros(infos.shape[1:]), prior_information)
     cost = lambda totals: criterion(totals, prior_information)  # noqa: E731
     starts = [greedy(infos, count, base, cost, allowed)]
     if start is not None:
@@ -396,7 +384,7 @@ def predict(geometry: Geometry, bMe: np.ndarray, noise: Noise, offsets: np.ndarr
     count = len(bMe)
     deltas = np.zeros((count, 3)) if offsets is None else np.broadcast_to(np.asarray(offsets, float), (count, 3))
     information = pose_informations(geometry, bMe, noise, deltas).sum(axis=0)
-    covariance = np.linalg.inv(_with_prior(information, noise.prior_information))[:6, :6]
+    covariance = np.linalg.inv(with_prior(information, noise.prior_information))[:6, :6]
     unobservable = _unobservable(information, noise.prior_information, geometry, deltas)
     translation, rotation = se3.covariances_in_parent(geometry.eMc, covariance)
     data = fused_data(geometry, bMe, deltas)

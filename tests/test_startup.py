@@ -131,9 +131,10 @@ def test_the_package_gives_every_name_of_the_api_but_its_own_modules():
 
     assert camtip.solve is camtip.api.solve and camtip.plan_board_views is camtip.api.plan_board_views
     assert {"solve", "handeye", "intrinsics", "extract"} <= set(dir(camtip))
-    import camtip.simulate  # a module of the package keeps its name (the api has simulate_* functions only)
+    assert not callable(getattr(camtip, "collect", None))  # the package camtip.collect, not the api's collect()
+    import camtip.collect
 
-    assert isinstance(camtip.simulate, types.ModuleType)
+    assert isinstance(camtip.collect, types.ModuleType) and camtip.api.collect is not camtip.collect
 
 
 THREADS = """

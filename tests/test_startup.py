@@ -30,7 +30,7 @@ print(json.dumps({"status": status, "modules": sorted(sys.modules)}))
 # imports the command's module of camtip.commands on first use, and that module what it runs).
 OTHER_COMMANDS = [
     *(f"camtip.commands.{name}" for name in ("verify", "handeye", "boards", "simulate", "plan", "plan_poses",
-                                             "plan_board_views", "intrinsics", "extract", "collect")),
+                                             "plan_board_views", "intrinsics", "extract")),
     "camtip._extras", "camtip.simulate", "camtip.validation", "camtip.evaluation", "camtip.recording", "camtip.vision",
     "camtip.planning", "camtip.collect", "camtip.arm",
     *(f"camtip.estimation.{name}" for name in ("fused", "handeye", "eye_to_hand", "reprojection", "verify", "baselines",

@@ -1,11 +1,11 @@
 """The library calls of the command line, one per command: what ``camtip`` does, callable from Python.
 
 Each command lives in its own module of :mod:`camtip.commands` (``solve``, ``verify``, ``handeye``,
-``intrinsics``, ``simulate``, ``plan``, ``plan_poses``, ``plan_board_views``, ``extract``, ``collect``, with the
-setup, the robot-model outputs, the result's files, the board options and the output-path checks
-that several share). This module only re-exports their names, lazily (PEP 562): ``from camtip.api
-import solve`` imports :mod:`camtip.commands.solve` and what it runs, not the other commands
-(tests/test_startup.py).
+``intrinsics``, ``simulate``, ``plan``, ``plan_poses``, ``plan_board_views``, ``extract``, with
+the setup, the robot-model outputs, the result's files, the board options and the output-path
+checks that several share); ``camtip collect``'s in :mod:`camtip.collect.command`. This module
+only re-exports their names, lazily (PEP 562): ``from camtip.api import solve`` imports
+:mod:`camtip.commands.solve` and what it runs, not the other commands (tests/test_startup.py).
 """
 
 from __future__ import annotations
@@ -32,16 +32,17 @@ _COMMANDS = {
                    "intrinsics", "write_intrinsics", "intrinsics_to_dict", "write_intrinsics_json",
                    "write_intrinsics_report", "intrinsics_text"),
     "extract": ("ExtractResult", "extract", "extract_text"),
-    "collect": ("collect", "collect_text"),
     "outputs": ("check_outputs",),
     "report": ("write_result", "summary_text", "write_report", "report_file_names", "prepare_report_folder"),
 }
 """The public names of each module of :mod:`camtip.commands`, re-exported here."""
 
-_PACKAGE = {".calibration": ("CalibrationResult", "calibrate"),
+_PACKAGE = {".collect.command": ("collect", "collect_text"),
+            ".calibration": ("CalibrationResult", "calibrate"),
             ".errors": ("InputError", "NotDeterminedError"),
             ".model": ("LocalizationNoise", "Measurements", "Setup", "StopCriteria")}
-"""Names of the package that the commands take and return, re-exported as before the commands moved."""
+"""``camtip collect``'s call (its package stands above commands/, whose folder writers it uses), and the names of
+the package that the commands take and return, re-exported as before the commands moved."""
 
 _LAZY = {name: f".commands.{module}" for module, names in _COMMANDS.items() for name in names}
 _LAZY.update({name: module for module, names in _PACKAGE.items() for name in names})
@@ -68,10 +69,10 @@ if TYPE_CHECKING:
                                       MIN_SELF_CALIBRATION_VIEWS, intrinsics, intrinsics_text, intrinsics_to_dict,
                                       write_intrinsics, write_intrinsics_json, write_intrinsics_report)
     from .commands.extract import ExtractResult, extract, extract_text
-    from .commands.collect import collect, collect_text
     from .commands.outputs import check_outputs
     from .commands.report import prepare_report_folder, report_file_names, summary_text, write_report, write_result
     from .calibration import CalibrationResult, calibrate
+    from .collect.command import collect, collect_text
     from .errors import InputError, NotDeterminedError
     from .model import LocalizationNoise, Measurements, Setup, StopCriteria
 

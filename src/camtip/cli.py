@@ -648,7 +648,7 @@ def _confirm_first_move(question: str) -> bool:
 
 
 def _run_collect(args) -> int:
-    from .commands.collect import collect, collect_text
+    from .collect.command import collect, collect_text
     from .errors import InputError
 
     try:

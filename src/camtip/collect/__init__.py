@@ -8,7 +8,8 @@
 - :mod:`.checks`: the live checks at each stop (the board, the image still, the configuration reached);
 - :mod:`.stop_files`: a stop's files written as one complete set, or not at all;
 - :mod:`.session`: the plan re-checked against the cell, then the loop over the stops, resume and
-  the summary (``collect.json``).
+  the summary (``collect.json``);
+- :mod:`.command`: the command's call, :func:`~.command.collect` (re-exported by :mod:`camtip.api`).
 
 Only the UR and RealSense adapters import their optional packages, inside their constructors.
 """

@@ -1,4 +1,4 @@
-"""``camtip collect``: a board-view plan run on the robot, the hand-eye folder recorded (:mod:`camtip.collect`)."""
+"""``camtip collect``: the command's library call: a board-view plan run on the robot, the hand-eye folder recorded."""
 
 from __future__ import annotations
 
@@ -42,9 +42,9 @@ def collect(plan_path: str | Path, *, robot: str, camera: str, out: str | Path, 
     -------
     camtip.collect.session.CollectResult
     """
-    from ..collect.backends import parse_camera, parse_robot
-    from ..collect.session import load_collect_plan, open_backends, run_collection
-    from ..collect.stop_files import complete_stops
+    from .backends import parse_camera, parse_robot
+    from .session import load_collect_plan, open_backends, run_collection
+    from .stop_files import complete_stops
 
     robot_choice, camera_choice = parse_robot(robot), parse_camera(camera)
     speed = (1.0 if robot_choice.simulated else 0.25) if speed is None else float(speed)
@@ -73,6 +73,6 @@ def collect(plan_path: str | Path, *, robot: str, camera: str, out: str | Path, 
 
 def collect_text(result) -> str:
     """The summary of :func:`collect`."""
-    from ..collect.session import collect_text as text
+    from .session import collect_text as text
 
     return text(result)

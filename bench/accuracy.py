@@ -1,8 +1,8 @@
 """Accuracy of camtip against plain Gauss-Newton, a closed-form fit and the bound.
 
-Seeded Monte Carlo over the scenarios of the estimation issue (camtip.evaluation.SCENARIOS),
+Seeded Monte Carlo over the scenarios of the estimation issue (bench/evaluation.py, SCENARIOS),
 noise of the UR10e cell (docs/simulate.md). Prints, per scenario and method, the RMS rotation (deg), translation
-(mm) and tooltip (mm) errors, the Bayesian Cramér-Rao bound (camtip.evaluation.bayesian_bound),
+(mm) and tooltip (mm) errors, the Bayesian Cramér-Rao bound (bench/evaluation.py, bayesian_bound),
 camtip's ratio to it, mean NEES, outlier recall/precision and how often directions were
 reported undetermined.
 
@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from camtip.evaluation import METHODS, SCENARIOS, evaluate
+from evaluation import METHODS, SCENARIOS, evaluate
 
 
 def main() -> None:

@@ -21,7 +21,7 @@ import numpy as np
 
 from camtip import se3
 from camtip.calibration import calibrate
-from camtip.estimation.baselines import plain_gauss_newton
+from baselines import plain_gauss_newton
 from camtip.estimation.fused import FusedData, FusedNoise, RobotPoseModel, jacobians, residual_covariances
 from camtip.estimation.solver import Prior, gauss_newton
 from camtip.estimation.unknowns import CAMERA, TARGET

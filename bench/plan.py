@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from camtip.estimation.design import d_optimal_design, predict
-from camtip.evaluation import design_spread
+from evaluation import design_spread
 from camtip.simulate import cell_setup
 
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from camtip.api import plan_poses
 from camtip.estimation import pose_design as pd
-from camtip.evaluation import robot_pose_spread
+from evaluation import robot_pose_spread
 from camtip.robot.pose_plan import noise_of
 
 SETUP = Path(__file__).resolve().parents[1] / "examples" / "robot" / "setup.yaml"

@@ -1,4 +1,4 @@
-"""The baselines of the README's comparison tables (camtip.estimation.baselines).
+"""The baselines of the README's comparison tables (bench/baselines.py).
 
 Both must be what they claim: exact on noise-free data (to 1e-9, rounding of a 4x4 pose
 built from ~1e-1 m numbers is ~1e-15), and the minimiser of the *unweighted* sum of
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from camtip import se3
-from camtip.estimation.baselines import kabsch_fit, plain_gauss_newton
+from baselines import kabsch_fit, plain_gauss_newton
 from camtip.simulate import cell_setup
 
 pytestmark = pytest.mark.unit

@@ -8,7 +8,7 @@ import pytest
 from camtip import se3
 from camtip.estimation.design import (
     SLIDER_RANGE_M, _jacobians, _orientation_covariances, d_optimal_design, predict, sample_orientations)
-from camtip.evaluation import design_spread
+from evaluation import design_spread
 from camtip.simulate import cell_setup
 from camtip.uncertainty import pose_parameters
 from solver_fixtures import fit_points

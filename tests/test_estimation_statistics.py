@@ -1,4 +1,4 @@
-"""Seeded Monte Carlo of the estimation against the Bayesian bound (camtip.evaluation).
+"""Seeded Monte Carlo of the estimation against the Bayesian bound (bench/evaluation.py).
 
 Tolerances: with K trials, the RMS of a 3-dof error has a relative standard error of
 about sqrt(1/(6K)) (4% at K = 100); each test computes that standard error from its own
@@ -9,7 +9,7 @@ The same seeds run in bench/accuracy.py with 500 trials (closing note of issue 3
 import numpy as np
 import pytest
 
-from camtip.evaluation import SCENARIOS, evaluate
+from evaluation import SCENARIOS, evaluate
 
 pytestmark = pytest.mark.statistical
 

@@ -25,7 +25,7 @@ from camtip.api import load_setup, plan_poses
 from camtip.errors import InputError, SetupError
 from camtip.estimation import pose_design as pd
 from camtip.estimation.solver import DEFAULT_ALPHA
-from camtip.evaluation import robot_pose_spread
+from evaluation import robot_pose_spread
 from camtip.io.robot_poses import read_robot_poses
 from camtip.robot.inverse_kinematics import load_chain, reach
 from camtip.robot.pose_plan import _nothing_reached, geometry_of

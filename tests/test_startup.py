@@ -28,9 +28,9 @@ print(json.dumps({"status": status, "modules": sorted(sys.modules)}))
 # The other commands' code (and the robot model's, the setup here has none): `camtip solve` on
 # widget lines imports none of it (cli.py and api.py import each command's modules where it runs).
 OTHER_COMMANDS = [
-    "camtip._extras", "camtip.simulate", "camtip.validation", "camtip.evaluation", "camtip.recording", "camtip.vision",
+    "camtip._extras", "camtip.simulate", "camtip.validation", "camtip.recording", "camtip.vision",
     *(f"camtip.estimation.{name}" for name in ("fused", "handeye", "eye_to_hand", "reprojection", "design", "exchange",
-                                               "pose_design", "view_design", "verify", "baselines")),
+                                               "pose_design", "view_design", "verify")),
     *(f"camtip.io.{name}" for name in ("visp_yaml", "image_folder", "calibration_images", "camera_model", "rosbag",
                                        "extract_files", "plan_files", "pose_plan_files", "board_view_files",
                                        "motion_files", "robot_poses", "result_reader", "verify_json", "target_yaml")),

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from camtip import calibrate, se3
-from camtip.evaluation import bayesian_bound
+from evaluation import bayesian_bound
 from camtip.model import LocalizationNoise
 from camtip.simulate import Scenario, cell_setup, simulate
 
@@ -36,7 +36,7 @@ def _squared_errors(eMc, truth) -> tuple[float, float]:
 
 def test_the_weighted_estimate_meets_a_tolerance_that_isotropic_weights_fail():
     """30 seeded trials of 12 offsets +-60 mm, both estimators on the same data, RMS error
-    of rotation and translation over the RMS Bayesian bound (camtip.evaluation).
+    of rotation and translation over the RMS Bayesian bound (bench/evaluation.py).
 
     Measured (seeds 0-19, 30 trials each), rotation / translation: weighted
     1.00 / 1.01 (sd 0.07 / 0.08, worst 1.23 / 1.26); isotropic weights 1.83 / 1.82

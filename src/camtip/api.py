@@ -626,7 +626,8 @@ def _simulate_touch_plan(document: dict, plan_path, out, seed: int) -> Simulated
 
     from .io.robot_poses import read_robot_poses
     from .robot.kinematics import end_effector_poses
-    from .simulate import CELL_LOCALIZATION_NOISE, simulate_at_poses
+    from .model import DEFAULT_LOCALIZATION_NOISE
+    from .simulate import simulate_at_poses
 
     setup_path = document.get("setup")
     if isinstance(setup_path, str):  # a relative path is relative to the plan JSON
@@ -639,7 +640,7 @@ def _simulate_touch_plan(document: dict, plan_path, out, seed: int) -> Simulated
     spec = setup.robot.spec
     bMe = end_effector_poses(spec.urdf, spec.end_effector_frame, poses.joints)
     if setup.localization_noise is None:
-        setup.localization_noise = CELL_LOCALIZATION_NOISE
+        setup.localization_noise = DEFAULT_LOCALIZATION_NOISE
     _check_dataset_outputs(out, (SIMULATED_FILES[0], SIMULATED_FILES[2]), [plan_path], setups=[setup_path])
     rng = np.random.default_rng(seed)
     std = np.repeat(SIMULATED_PART_STD, 3)
@@ -878,7 +879,7 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
     from .io.pose_plan_files import write_pose_plan_json
     from .io.robot_poses import write_configurations_csv
     from .robot.pose_plan import plan_robot_poses
-    from .simulate import CELL_LOCALIZATION_NOISE
+    from .model import DEFAULT_LOCALIZATION_NOISE
 
     if not 1 <= poses <= MAX_PLANNED_POSES:
         raise InputError("bad number of poses", expected=f"1 <= --poses <= {MAX_PLANNED_POSES}", found=str(poses))
@@ -891,7 +892,7 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
     check_outputs({"--json": json_path, "--out": out_path, "--urscript": urscript_path,
                    "--trajectory": trajectory_path, "--waypoints": waypoints_path}, setups=[setup_path])
     if setup.localization_noise is None:
-        setup.localization_noise = CELL_LOCALIZATION_NOISE
+        setup.localization_noise = DEFAULT_LOCALIZATION_NOISE
         setup.warnings.append("the setup gives no localization_noise: the UR10e cell's (3, 1, 1 mm along the "
                               "camera axes, 0.0035 rad) is assumed for the prediction")
     result = plan_robot_poses(setup, poses, seed=seed)

@@ -1,7 +1,7 @@
 """The one calibration entry: measurements and setup in, a :class:`CalibrationResult` out.
 
->>> import camtip
->>> result = camtip.solve(["examples/ur10e/measurements.csv"], "examples/ur10e/setup.yaml")  # doctest: +SKIP
+>>> from camtip.api import solve
+>>> result = solve(["examples/ur10e/measurements.csv"], "examples/ur10e/setup.yaml")  # doctest: +SKIP
 >>> result.camera.aMb         # eMc: the camera in the end-effector frame, 4x4, metres
 >>> result.camera.covariance  # of xi, eMc_true = eMc @ exp(xi), 6x6, [v, w], m and rad
 

@@ -39,7 +39,6 @@ CELL_HOLE_IN_PART = np.array([0.1075, 0.0, 1.32])
 CELL_TOOLTIP_NOMINAL = np.array([0.0, 0.0, 0.25])
 CELL_CAMERA_TRANSLATION = np.array([0.0023, 0.1175, -0.0101])
 CELL_CAMERA_RPY = np.array([-0.0128, -1.0544, -1.5579])
-CELL_LOCALIZATION_NOISE = DEFAULT_LOCALIZATION_NOISE
 
 LAYOUTS = ("box", "plane", "line", "same")
 
@@ -50,8 +49,8 @@ def cell_setup(**overrides) -> Setup:
         hole_in_part=CELL_HOLE_IN_PART.copy(),
         tooltip_nominal=CELL_TOOLTIP_NOMINAL.copy(),
         eMc_nominal=se3.make_pose(se3.rpy_to_matrix(CELL_CAMERA_RPY), CELL_CAMERA_TRANSLATION),
-        localization_noise=LocalizationNoise(CELL_LOCALIZATION_NOISE.translation_m.copy(),
-                                             CELL_LOCALIZATION_NOISE.rotation_rad),
+        localization_noise=LocalizationNoise(DEFAULT_LOCALIZATION_NOISE.translation_m.copy(),
+                                             DEFAULT_LOCALIZATION_NOISE.rotation_rad),
     )
     values.update(overrides)
     return Setup(**values)

@@ -1,4 +1,5 @@
-"""The methods camtip is measured against (bench/accuracy.py): pure math.
+"""The methods camtip is measured against (bench/accuracy.py, bench/evaluation.py): pure math,
+outside the package.
 
 - :func:`plain_gauss_newton`: the original procedure: unweighted Gauss-Newton
   from the robot model's value, Moore-Penrose pseudo-inverse steps, no prior, no damping.
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import se3
+from camtip import se3
 
 
 def plain_gauss_newton(points_e, holes_c, eMc_start, *, max_iterations: int = 50,

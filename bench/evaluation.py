@@ -1,6 +1,7 @@
 """Seeded Monte Carlo of calibration accuracy against the Bayesian Cramér-Rao bound.
 
-Used by ``bench/accuracy.py`` (many trials) and by the tests (fewer trials, same seeds).
+Used by ``bench/accuracy.py`` (many trials) and by the tests (fewer trials, same seeds; pytest puts ``bench/`` on
+the import path, pyproject.toml). Not part of the package: nothing in ``src/`` imports it.
 
 Per trial the truth is drawn from the prior (:func:`camtip.simulate.simulate`), so the
 bound is Bayesian (Van Trees): ``B = (I(truth) + Lambda)^-1`` with ``I`` the Fisher
@@ -19,11 +20,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import se3
-from .calibration import calibrate
-from .estimation.baselines import kabsch_fit, plain_gauss_newton
-from .noise import hole_covariances
-from .simulate import Scenario, Simulation, simulate
+from baselines import kabsch_fit, plain_gauss_newton
+from camtip import se3
+from camtip.calibration import calibrate
+from camtip.noise import hole_covariances
+from camtip.simulate import Scenario, Simulation, simulate
 
 METHODS = ("plain_gn", "kabsch", "camtip")
 
@@ -235,7 +236,7 @@ def robot_pose_spread(poses, setup, bMo, trials: int, rng: np.random.Generator, 
     -------
     PoseSpread
     """
-    from .simulate import simulate_at_poses
+    from camtip.simulate import simulate_at_poses
 
     rotation, translation, tooltip, rejected = [], [], [], []
     for _ in range(trials):

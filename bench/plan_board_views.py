@@ -49,7 +49,7 @@ from camtip.api import handeye, load_handeye_setup, make_board, plan_board_views
 from camtip.calibration import calibrate
 from camtip.errors import InputError
 from camtip.io.board_view_files import board_view_plan_to_dict, read_board_view_plan
-from camtip.io.visp_yaml import read_handeye_folder
+from camtip.io.handeye_folder import read_handeye_folder
 from camtip.model import Measurements
 from camtip.vision.pnp import projection_jacobian
 

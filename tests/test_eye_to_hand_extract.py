@@ -8,7 +8,7 @@ import pytest
 import bag_fixtures as bags
 from camtip.api import extract, handeye
 from camtip.cli import main
-from camtip.io.visp_yaml import read_handeye_folder
+from camtip.io.handeye_folder import read_handeye_folder
 
 pytestmark = pytest.mark.end_to_end
 

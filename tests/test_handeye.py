@@ -13,7 +13,8 @@ from camtip.cli import main
 from camtip import calibrate
 from camtip.estimation.fused import FusedData, jacobians, residuals
 from camtip.estimation.handeye import closed_form, spread
-from camtip.io.visp_yaml import HandEyeFileError, read_handeye_folder, read_pose_vector, write_pose_vector
+from camtip.io.handeye_folder import read_handeye_folder
+from camtip.io.visp_yaml import HandEyeFileError, read_pose_vector, write_pose_vector
 from camtip.model import LocalizationNoise, Measurements, RobotPoseNoise
 from camtip.simulate import simulate_hand_eye
 from file_fixtures import write_pose_folder as _write_folder

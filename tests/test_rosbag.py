@@ -24,7 +24,8 @@ from camtip import se3
 from camtip.api import extract, handeye
 from camtip.cli import main
 from camtip.errors import MissingDependencyError, RecordingError
-from camtip.io.visp_yaml import read_handeye_folder, write_pose_vector
+from camtip.io.handeye_folder import read_handeye_folder
+from camtip.io.visp_yaml import write_pose_vector
 from camtip.recording import StopCriteria
 
 pytestmark = pytest.mark.end_to_end

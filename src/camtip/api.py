@@ -393,7 +393,7 @@ def _handeye_measurements(folder, board, camera_path, refine: bool = False):
     """The pose pairs of a hand-eye folder as measurements (no offsets), the image folder if any, a
     function that says what the folder held (for a message), and the intrinsics used (None without images)."""
     if board is None:
-        from .io.visp_yaml import read_handeye_folder
+        from .io.handeye_folder import read_handeye_folder
 
         data = read_handeye_folder(folder)
         return Measurements(None, data.cMo, [(f, k) for f, k in zip(data.camera_files, data.indices)],
@@ -679,13 +679,14 @@ def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: 
     """
     import json
 
+    from .io.handeye_names import BOARD_POSE_NAME, CONFIGURATION_NAME, IMAGE_NAME, ROBOT_POSE_NAME
     from .io.result_json import pose_to_dict
     from .io.visp_yaml import write_pose_vector
 
     # configuration_N too: CONTRACT has simulate write it beside view N
-    names = [name.format(k) for k in range(poses) for name in ("pose_fPe_{}.yaml", "configuration_{}")] + ["truth.json"]
-    names += [f"image-{k}.png" for k in range(poses)] + ["camera.xml"] if images else \
-        [f"pose_cPo_{k}.yaml" for k in range(poses)]
+    names = [name.format(k) for k in range(poses) for name in (ROBOT_POSE_NAME, CONFIGURATION_NAME)] + ["truth.json"]
+    names += [IMAGE_NAME.format(k) for k in range(poses)] + ["camera.xml"] if images else \
+        [BOARD_POSE_NAME.format(k) for k in range(poses)]
     _check_dataset_outputs(out, names)
     rng = np.random.default_rng(seed)
     header = f"camtip simulate --eye-to-hand{' --images' if images else ''} --seed {seed}: {poses} poses"
@@ -702,11 +703,11 @@ def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: 
     bMc, eMo = simulation.bMc_true, simulation.eMo_true
     out = prepare_output_folder(out)
     for k in range(poses):
-        write_pose_vector(out / f"pose_fPe_{k}.yaml", simulation.bMe[k], header=header)
+        write_pose_vector(out / ROBOT_POSE_NAME.format(k), simulation.bMe[k], header=header)
         if images:
-            _write_png(cv2, out / f"image-{k}.png", simulation.images[k])
+            _write_png(cv2, out / IMAGE_NAME.format(k), simulation.images[k])
         else:
-            write_pose_vector(out / f"pose_cPo_{k}.yaml", simulation.cMo[k], header=header)
+            write_pose_vector(out / BOARD_POSE_NAME.format(k), simulation.cMo[k], header=header)
     truth = {"camera_in_base": pose_to_dict(bMc), "target_in_end_effector": pose_to_dict(eMo)}
     if images:
         from .io.camera_model import write_visp_camera_xml
@@ -1147,13 +1148,13 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
     from .io.result_json import pose_to_dict
     from .io.target_yaml import target_to_text
     from .io.visp_yaml import write_pose_vector
-    from .robot.board_views import ROBOT_POSE_NAME, IMAGE_NAME
+    from .io.handeye_names import BOARD_POSE_NAME, CONFIGURATION_NAME, IMAGE_NAME, ROBOT_POSE_NAME
     from .simulate import simulate_board_views
     from .vision.pnp import projection_jacobian
 
     plan = read_board_view_plan(plan_path, document)
     names = [name.format(number) for number in plan.numbers
-             for name in (ROBOT_POSE_NAME, "pose_cPo_{}.yaml", "configuration_{}") + ((IMAGE_NAME,) if images else ())]
+             for name in (ROBOT_POSE_NAME, BOARD_POSE_NAME, CONFIGURATION_NAME) + ((IMAGE_NAME,) if images else ())]
     _check_dataset_outputs(out, names + ["camera.xml", "setup.yaml", "truth.json"], [plan_path])
     rng = np.random.default_rng(seed)
     cMo_nominal = se3.inverse(plan.bMe @ plan.eMc) @ plan.bMo
@@ -1167,7 +1168,7 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
     header = f"camtip simulate --plan {Path(plan_path).name} --seed {seed}"
     for k, number in enumerate(plan.numbers):
         write_pose_vector(out / ROBOT_POSE_NAME.format(number), simulation.bMe[k], header=header)
-        write_pose_vector(out / f"pose_cPo_{number}.yaml", simulation.cMo[k], header=header)
+        write_pose_vector(out / BOARD_POSE_NAME.format(number), simulation.cMo[k], header=header)
         if images:
             atomic_write_bytes(out / IMAGE_NAME.format(number), pngs[number])
     write_visp_camera_xml(out / "camera.xml", plan.intrinsics)
@@ -1187,7 +1188,7 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
 def _rendered_pngs(plan, cMo_true: np.ndarray, rng: np.random.Generator) -> dict[int, bytes]:
     """The PNG of the board seen at each stop of a board-view plan (by stop number), with the plan's image noise."""
     from ._extras import require
-    from .robot.board_views import IMAGE_NAME
+    from .io.handeye_names import IMAGE_NAME
     from .vision.render import render_board
 
     cv2 = require("cv2", "images")

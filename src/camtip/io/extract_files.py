@@ -27,12 +27,13 @@ import numpy as np
 from .. import se3
 from ..errors import InputError
 from .files import atomic_write_bytes, refuse_overwriting_inputs
+from .handeye_names import BOARD_POSE_NAME, IMAGE_NAME, POSE_PATTERN, ROBOT_POSE_NAME
 from .visp_yaml import write_pose_vector
 
 ROBOT_POSES_HEADER = "tx,ty,tz,qx,qy,qz,qw"
 CAMERA_INFO_NAME = "camera_info.yaml"
 ROBOT_POSES_NAME = "robot_poses.csv"
-_OUTPUT_NAMES = re.compile(r"^(pose_(fPe|rPe|cPo)_\d+\.ya?ml|image-\d+\.png|robot_poses\.csv|camera_info\.yaml|camera\.xml)$")
+_OUTPUT_NAMES = re.compile(rf"^({POSE_PATTERN}|image-\d+\.png|robot_poses\.csv|camera_info\.yaml|camera\.xml)$")
 
 
 def existing_outputs(folder: str | Path) -> list[str]:
@@ -182,13 +183,13 @@ def extraction_writers(stops: list, images: list, camera_info, source: str,
     for stop in stops:
         k = stop.number
         when = f"camtip extract: stop {k} of {source}, still from {stop.start:.3f} s to {stop.end:.3f} s"
-        files[f"pose_fPe_{k}.yaml"] = pose_writer(stop.bMe, f"{when}\nthe end effector in the robot base (bMe)")
+        files[ROBOT_POSE_NAME.format(k)] = pose_writer(stop.bMe, f"{when}\nthe end effector in the robot base (bMe)")
         if stop.cMo is not None:
             target = "the board on the flange in the fixed camera, " if configuration == "eye_to_hand" else ""
-            files[f"pose_cPo_{k}.yaml"] = pose_writer(
+            files[BOARD_POSE_NAME.format(k)] = pose_writer(
                 stop.cMo, f"{when}\n{target}mean of {stop.messages} pose messages, in frame {', '.join(stop.frames)}")
     for stop, image in zip(stops, images):
-        files[f"image-{stop.number}.png"] = bytes_writer(png_bytes(image.image))
+        files[IMAGE_NAME.format(stop.number)] = bytes_writer(png_bytes(image.image))
     files[ROBOT_POSES_NAME] = bytes_writer(robot_poses_csv(np.array([s.bMe for s in stops])).encode("utf-8"))
     if camera_info is not None:
         files[CAMERA_INFO_NAME] = bytes_writer(camera_info_yaml(camera_info).encode("utf-8"))

@@ -9,6 +9,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from ..errors import InputError, OutputError
+from .handeye_names import CONFIGURATION_PATTERN, DATASET_FILE, POSE_PATTERN
 
 
 def read_text(path: str | Path, error: type[InputError] = InputError) -> str:
@@ -261,7 +262,7 @@ def keep_copy(path: str | Path) -> Path:
 
 
 INPUT_FOLDER_FILE = re.compile(
-    r"^(?:pose_(?:fPe|rPe|cPo)_\d+\.ya?ml|configuration_\d+|camera\.xml|camera_info\.yaml|camera_opencv\.yaml"
+    rf"^(?:{POSE_PATTERN}|{CONFIGURATION_PATTERN}|camera\.xml|camera_info\.yaml|camera_opencv\.yaml"
     r"|.+\.(?:png|jpe?g|bmp|tiff?))$", re.IGNORECASE)
 """The files of an input folder that camtip's folder readers read (hand-eye pose files, configurations,
 intrinsics, images): an output may be a new file in such a folder, never one of these."""
@@ -358,13 +359,9 @@ def _refuse_same_outputs(outputs: list[tuple[str, Path]]) -> None:
         seen[key] = option
 
 
-DATASET_FILE = re.compile(r"^(?:pose_(?:fPe|rPe|cPo)_\d+\.ya?ml|configuration_\d+|image-\d+\.(?:png|jpe?g))$",
-                          re.IGNORECASE)
-"""The numbered files of a hand-eye dataset: a reader pairs them by number, so old ones mix with new ones."""
-
-
 def refuse_stale_dataset(folder: str | Path, names: Iterable[str], option: str = "--out") -> None:
-    """Refuse an output folder holding numbered dataset files (:data:`DATASET_FILE`) that this run does not replace.
+    """Refuse an output folder holding numbered dataset files
+    (:data:`camtip.io.handeye_names.DATASET_FILE`) that this run does not replace.
 
     An earlier, larger dataset would otherwise leave its extra images and pose files beside the new
     ones, and a reader of the folder would mix the two.

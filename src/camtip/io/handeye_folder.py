@@ -1,4 +1,4 @@
-"""The hand-eye folder: its file names, defined once, and the one listing of a folder by number.
+"""The hand-eye folder: the one listing of a folder by number, and its readers (names: :mod:`camtip.io.handeye_names`).
 
 The layout that ViSP's and the cell's grabbers write (and ``camtip simulate``, ``extract``), one view per
 number ``k``, numbers with gaps allowed::
@@ -26,23 +26,13 @@ import numpy as np
 
 from ..errors import InputError
 from .files import read_text
+from .handeye_names import BOARD_POSE_NAME, CONFIGURATION_NAME, CONFIGURATION_PATTERN, IMAGE_PATTERN, POSE_PATTERN
 from .setup_yaml import MAX_ABS_VALUE
 from .visp_yaml import HandEyeFileError, poses_of_vectors, read_pose_values
 
-ROBOT_POSE_NAME = "pose_fPe_{}.yaml"
-"""The robot pose file of view ``k`` as camtip writes it (``pose_rPe_{}.yaml`` is read too)."""
-BOARD_POSE_NAME = "pose_cPo_{}.yaml"
-IMAGE_NAME = "image-{}.png"
-CONFIGURATION_NAME = "configuration_{}"
-
-_POSE = r"pose_(fPe|rPe|cPo)_(\d+)\.ya?ml"
-_IMAGE = r"image-(\d+)\.(png|jpe?g)"
-_CONFIGURATION = r"configuration_(\d+)"
-_POSE_FILE = re.compile(rf"^{_POSE}$")
-_IMAGE_FILE = re.compile(rf"^{_IMAGE}$", re.IGNORECASE)
-_CONFIGURATION_FILE = re.compile(rf"^{_CONFIGURATION}$")
-DATASET_FILE = re.compile(rf"^(?:{_POSE}|{_CONFIGURATION}|{_IMAGE})$", re.IGNORECASE)
-"""Any numbered file of a hand-eye folder: a reader pairs them by number, so old ones mix with new ones."""
+_POSE_FILE = re.compile(rf"^{POSE_PATTERN}$")
+_IMAGE_FILE = re.compile(rf"^{IMAGE_PATTERN}$", re.IGNORECASE)
+_CONFIGURATION_FILE = re.compile(rf"^{CONFIGURATION_PATTERN}$")
 _IMAGE_PREFERENCE = {"png": 0, "jpg": 1, "jpeg": 2}
 
 
@@ -183,9 +173,9 @@ def read_configuration(path: str | Path, error: type[InputError] = HandEyeFileEr
     for token in _joint_fields(text):
         try:
             value = float(token)
-        except ValueError:
+        except ValueError as exc:
             raise error("a joint value is not a number", path=path, line=line, expected=expected,
-                        found=repr(token)[:40]) from None
+                        found=repr(token)[:40]) from exc
         if not np.isfinite(value) or abs(value) > MAX_ABS_VALUE:
             raise error("a joint value is not finite or beyond any plausible range", path=path, line=line,
                         expected=f"finite values, |value| <= {MAX_ABS_VALUE:g}", found=repr(token)[:40])

@@ -1,12 +1,8 @@
 """A hand-eye image folder: board images paired with robot poses, each turned into ``cMo``.
 
-The layout ViSP's and the cell's grabbers write, one pose per number ``k``::
-
-    image-k.png (or .jpg, .jpeg)     the camera's view of the board
-    pose_fPe_k.yaml (or pose_rPe_k)  the end effector in the robot base (a ViSP pose vector)
-    camera.xml / camera_info.yaml    the intrinsics (see camtip.io.camera_model)
-
-Numbers may have gaps; ``pose_cPo_k.yaml`` files (poses ViSP computed from the images)
+The layout of :mod:`camtip.io.handeye_folder` (listed there): ``image-k.png`` (or .jpg, .jpeg) paired by number
+with the robot pose files ``pose_fPe_k.yaml`` (or ``pose_rPe_k``), the intrinsics in ``camera.xml`` /
+``camera_info.yaml``. Numbers may have gaps; ``pose_cPo_k.yaml`` files (poses ViSP computed from the images)
 are ignored, and so is any other file. Images are read in grayscale (:func:`camtip.io.image_files.read_grey_image`).
 
 The target is any :class:`camtip.vision.boards.BoardSpec` (chessboard, ChArUco, circle
@@ -29,7 +25,6 @@ image's own residuals; a number is taken as given.
 
 from __future__ import annotations
 
-import re
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,7 +36,9 @@ from .._extras import require
 from .image_files import read_grey_image
 from ..errors import InputError
 from .camera_model import CameraIntrinsics, default_intrinsics_path, read_intrinsics
-from .visp_yaml import add_pose_file, read_pose_vector
+from .handeye_folder import HandEyeFiles, list_handeye_folder
+from .handeye_names import IMAGE_NAME
+from .visp_yaml import read_pose_vector
 
 if TYPE_CHECKING:  # annotations only
     from ..vision.boards import BoardSpec
@@ -51,9 +48,6 @@ class ImageFolderError(InputError):
     """A hand-eye image folder cannot be used."""
 
 
-_IMAGE = re.compile(r"^image-(\d+)\.(png|jpe?g)$", re.IGNORECASE)
-_ROBOT = re.compile(r"^pose_(fPe|rPe)_(\d+)\.ya?ml$")
-_PREFERENCE = {"png": 0, "jpg": 1, "jpeg": 2}
 SIZE_CHECKS = 5
 """Images without a board searched for a chessboard of any size when too few are usable (0.3 s each). The size
 most of them show is suggested: OpenCV's search sometimes takes the board's outer edge for one more row."""
@@ -179,6 +173,8 @@ class ImageFolder:
         ``"pooled"``, ``"per-image"`` or ``"given"``.
     robot_frame : str
         ``"fPe"`` or ``"rPe"``.
+    files : HandEyeFiles or None
+        The folder's listing.
     """
 
     folder: str
@@ -190,6 +186,7 @@ class ImageFolder:
     pixel_sigma: float | None = None
     noise: str = "pooled"
     robot_frame: str = "fPe"
+    files: HandEyeFiles | None = None
 
     def tally(self, *, size_checks: int = SIZE_CHECKS) -> str:
         """What the images gave, for a message: in how many the board was found and used, and for a
@@ -227,6 +224,11 @@ class ImageFolder:
                 sizes.append(size)
         return max(sizes, key=sizes.count) if sizes else None
 
+    def configurations(self) -> np.ndarray | None:
+        """The joint values of the usable images, shape (N, n), or None
+        (:meth:`camtip.io.handeye_folder.HandEyeFiles.configurations_of`)."""
+        return None if self.files is None else self.files.configurations_of(self.indices, ImageFolderError)
+
     @property
     def indices(self) -> list[int]:
         """The file numbers of the usable images, ascending."""
@@ -251,29 +253,6 @@ class ImageFolder:
     def covariance_bounds(self) -> np.ndarray:
         """(N,) :attr:`BoardView.covariance_bound` of each view."""
         return np.array([view.covariance_bound for view in self.views], dtype=float)
-
-
-def _list_files(folder: Path) -> tuple[dict[int, Path], dict[int, Path], str, list[str]]:
-    """Images and robot pose files by number, the robot frame, and warnings on duplicates."""
-    images: dict[int, Path] = {}
-    robot: dict[str, dict[int, Path]] = {"fPe": {}, "rPe": {}}
-    warnings = []
-    for entry in sorted(folder.iterdir()):
-        image, pose = _IMAGE.match(entry.name), _ROBOT.match(entry.name)
-        if image:
-            k = int(image.group(1))
-            if k in images:
-                kept, other = sorted([images[k], entry], key=lambda p: _PREFERENCE[p.suffix[1:].lower()])
-                warnings.append(f"{other}: another image has number {k} ({kept.name}); using {kept.name}")
-                entry = kept
-            images[k] = entry
-        elif pose:
-            add_pose_file(robot[pose.group(1)], int(pose.group(2)), entry)
-    if robot["fPe"] and robot["rPe"]:
-        raise ImageFolderError("both pose_fPe_*.yaml and pose_rPe_*.yaml files: which robot frame?",
-                               path=str(folder), expected="one of the two", found="both")
-    frame = "rPe" if robot["rPe"] else "fPe"
-    return images, robot[frame], frame, warnings
 
 
 def read_image_folder(folder: str | Path, board: BoardSpec, *, intrinsics: CameraIntrinsics | str | Path | None = None,
@@ -315,7 +294,8 @@ def read_image_folder(folder: str | Path, board: BoardSpec, *, intrinsics: Camer
         raise ImageFolderError("no such folder", path=str(folder), expected="a folder of image-%d.png files")
     noise = _noise_mode(pixel_sigma)
     camera = _intrinsics(folder, intrinsics)
-    images, robot, frame, warnings = _list_files(folder)
+    files = list_handeye_folder(folder, ImageFolderError, board_poses=False)
+    images, robot, frame, warnings = files.images, files.robot, files.robot_frame, list(files.warnings)
     if board.kind == "marker":
         from ..vision.boards import MARKER_WARNING
 
@@ -348,12 +328,12 @@ def read_image_folder(folder: str | Path, board: BoardSpec, *, intrinsics: Camer
         else:
             warnings.append(f"{path}: {reason}; skipped")
     for k in sorted(set(robot) - set(images)):
-        warnings.append(f"{robot[k]}: no image image-{k}.png for this robot pose; skipped")
+        warnings.append(f"{robot[k]}: no image {IMAGE_NAME.format(k)} for this robot pose; skipped")
     sigma = _pooled_sigma([pose for *_, pose in poses]) if noise == "pooled" else \
         float(pixel_sigma) if noise == "given" else None
     views = [_view(k, path, robot[k], read_pose_vector(robot[k]), detection, pose, sigma)
              for k, path, detection, pose in poses]
-    return ImageFolder(str(folder), board, camera, views, records, warnings, sigma, noise, frame)
+    return ImageFolder(str(folder), board, camera, views, records, warnings, sigma, noise, frame, files)
 
 
 def _noise_mode(pixel_sigma) -> str:

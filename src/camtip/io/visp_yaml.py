@@ -16,7 +16,8 @@ a 6x1 vector, translation (m) then theta-u (the rotation vector: axis times angl
 optionally after header lines. Files come in pairs per pose index ``k``:
 ``pose_fPe_k.yaml`` (or ``pose_rPe_k.yaml``): the end effector in the robot's base
 (``f`` fixed frame, ``r`` reference; camtip's ``bMe``), and ``pose_cPo_k.yaml``: the
-target (chessboard, ``o``) in the camera frame (``cMo``).
+target (chessboard, ``o``) in the camera frame (``cMo``); the folder of them is read by
+:mod:`camtip.io.handeye_folder`.
 
 The reader is tolerant: ``data`` may be nested (``- [x]``) or flat (``[x, ...]``), 6x1 or
 1x6; an OpenCV-style ``%YAML:1.0`` directive and ``!!opencv-matrix`` tag are accepted; a
@@ -26,7 +27,6 @@ bare list of six numbers is accepted too.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -40,11 +40,6 @@ from .setup_yaml import MAX_ABS_VALUE
 
 class HandEyeFileError(InputError):
     """A ViSP hand-eye pose file or folder cannot be used."""
-
-
-ROBOT_PATTERNS = ("pose_fPe_", "pose_rPe_")
-CAMERA_PATTERN = "pose_cPo_"
-_NAME = re.compile(r"^(pose_(?:fPe|rPe|cPo))_(\d+)\.ya?ml$")
 
 
 _NUMBER = r"[-+]?(?:(?:0|[1-9][0-9]*)(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"  # no leading 0: YAML 1.1 octal
@@ -144,105 +139,3 @@ def write_pose_vector(path: str | Path, aMb: np.ndarray, *, header: str = "") ->
     lines = [f"# {row}" for row in header.splitlines()] + ["rows: 6", "cols: 1", "data:"]
     lines += [f"  - [{float(v)!r}]" for v in vector]
     atomic_write_text(path, "\n".join(lines) + "\n")
-
-
-@dataclass
-class HandEyeData:
-    """The pose pairs of a ViSP hand-eye folder.
-
-    Attributes
-    ----------
-    bMe : ndarray, shape (N, 4, 4)
-        End effector in the robot base (``fPe`` / ``rPe``).
-    cMo : ndarray, shape (N, 4, 4)
-        Target in the camera frame (``cPo``).
-    indices : list of int
-        The pose numbers ``k`` of the file names, ascending.
-    robot_files, camera_files : list of str
-    skipped : list of int
-        The numbers of the pose files without their partner (robot pose without board pose
-        or the reverse), ascending: not read.
-    warnings : list of str
-        One per skipped file, naming it.
-    """
-
-    bMe: np.ndarray
-    cMo: np.ndarray
-    indices: list[int]
-    robot_files: list[str]
-    camera_files: list[str]
-    skipped: list[int] = field(default_factory=list)
-    warnings: list[str] = field(default_factory=list)
-
-    def tally(self) -> str:
-        """What the folder held, for a message: the pairs and the poses skipped."""
-        text = f"{len(self.indices)} pose pair(s)"
-        if self.skipped:
-            text += f"; pose(s) {', '.join(map(str, self.skipped))} skipped, a file without its partner"
-        return text
-
-
-def read_handeye_folder(folder: str | Path) -> HandEyeData:
-    """Read every ``pose_fPe_k``/``pose_rPe_k`` + ``pose_cPo_k`` pair of a folder.
-
-    A file without its partner (a robot pose without its board pose, as a grabber leaves
-    when the board was not seen, or the reverse) is skipped with a warning naming it, as
-    :func:`camtip.io.image_folder.read_image_folder` skips an image without a board; the
-    caller counts the pairs left.
-
-    Raises
-    ------
-    HandEyeFileError
-        When the folder is missing, holds both ``fPe`` and ``rPe`` files or no pair, or a
-        file is malformed.
-    """
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise HandEyeFileError("no such folder", path=str(folder), expected="a folder of ViSP pose files")
-    found: dict[str, dict[int, Path]] = {"pose_fPe": {}, "pose_rPe": {}, "pose_cPo": {}}
-    for entry in sorted(folder.iterdir()):
-        match = _NAME.match(entry.name)
-        if match:
-            add_pose_file(found[match.group(1)], int(match.group(2)), entry)
-    if found["pose_fPe"] and found["pose_rPe"]:
-        raise HandEyeFileError("both pose_fPe_*.yaml and pose_rPe_*.yaml files: which robot frame?",
-                               path=str(folder), expected="one of the two", found="both")
-    robot = found["pose_fPe"] or found["pose_rPe"]
-    camera = found["pose_cPo"]
-    if not robot or not camera:
-        raise HandEyeFileError("no hand-eye pose files in the folder", path=str(folder),
-                               expected="pose_fPe_%d.yaml (or pose_rPe_%d.yaml) and pose_cPo_%d.yaml",
-                               found=f"{len(robot)} robot and {len(camera)} camera files")
-    robot_name = "pose_fPe" if found["pose_fPe"] else "pose_rPe"
-    skipped = sorted(set(robot) ^ set(camera))
-    warnings = [f"{robot[k]}: no pose_cPo_{k}.yaml for this robot pose; skipped" if k in robot
-                else f"{camera[k]}: no {robot_name}_{k}.yaml for this board pose; skipped" for k in skipped]
-    indices = sorted(set(robot) & set(camera))
-    if not indices:
-        raise HandEyeFileError("no pose has both its files", path=str(folder),
-                               expected=f"{robot_name}_%d.yaml and pose_cPo_%d.yaml of the same numbers",
-                               found=f"robot poses {_numbers(robot)}, board poses {_numbers(camera)}")
-    return HandEyeData(poses_of_vectors(np.array([read_pose_values(robot[k]) for k in indices])),
-                       poses_of_vectors(np.array([read_pose_values(camera[k]) for k in indices])), indices,
-                       [str(robot[k]) for k in indices], [str(camera[k]) for k in indices], skipped, warnings)
-
-
-def add_pose_file(files: dict[int, Path], number: int, entry: Path) -> None:
-    """``files[number] = entry``, refusing a second file of the same pose (``pose_fPe_3.yml`` beside ``.yaml``).
-
-    Raises
-    ------
-    HandEyeFileError
-        Naming both files: which one holds the pose is not for camtip to guess (a stale copy is likely).
-    """
-    if number in files:
-        raise HandEyeFileError(f"two files of pose {number}: {files[number].name} and {entry.name}",
-                               path=str(entry), expected="one pose file per number (remove the stale one)",
-                               found=f"{files[number]} too")
-    files[number] = entry
-
-
-def _numbers(files: dict[int, Path]) -> str:
-    """The file numbers, for a message: ``1, 2, 5`` (at most 10, then how many more)."""
-    numbers = sorted(files)
-    return ", ".join(map(str, numbers[:10])) + (f" and {len(numbers) - 10} more" if len(numbers) > 10 else "")

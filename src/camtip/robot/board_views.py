@@ -40,6 +40,7 @@ import numpy as np
 
 from .. import se3
 from ..errors import SetupError
+from ..io.handeye_names import IMAGE_NAME, ROBOT_POSE_NAME
 from ..estimation import view_design as design
 from ..model import Setup
 from ..vision.detect import subpixel_half_window_px
@@ -65,8 +66,6 @@ RANDOM_DRAWS = 15
 """Seeded draws of random views for the comparison; their median is reported."""
 RANDOM_TRIES = 30
 """Random viewpoints tried per view of a draw before the draw gives up."""
-IMAGE_NAME = "image-{}.png"
-ROBOT_POSE_NAME = "pose_fPe_{}.yaml"
 FIRST_NUMBER = 1
 """The stops' file numbers start here (as the cell's grabber numbers them)."""
 

@@ -680,6 +680,7 @@ def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: 
     import json
 
     from .io.handeye_names import BOARD_POSE_NAME, CONFIGURATION_NAME, IMAGE_NAME, ROBOT_POSE_NAME
+    from .io.image_files import write_png
     from .io.result_json import pose_to_dict
     from .io.visp_yaml import write_pose_vector
 
@@ -694,7 +695,7 @@ def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: 
         from ._extras import require
         from .simulate import render_eye_to_hand
 
-        cv2 = require("cv2", "images")
+        require("cv2", "images")
         simulation = render_eye_to_hand(poses, rng, tilt_rad=tilt_rad)
     else:
         from .simulate import simulate_eye_to_hand
@@ -705,7 +706,7 @@ def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: 
     for k in range(poses):
         write_pose_vector(out / ROBOT_POSE_NAME.format(k), simulation.bMe[k], header=header)
         if images:
-            _write_png(cv2, out / IMAGE_NAME.format(k), simulation.images[k])
+            write_png(out / IMAGE_NAME.format(k), simulation.images[k])
         else:
             write_pose_vector(out / BOARD_POSE_NAME.format(k), simulation.cMo[k], header=header)
     truth = {"camera_in_base": pose_to_dict(bMc), "target_in_end_effector": pose_to_dict(eMo)}
@@ -726,19 +727,6 @@ def simulated_board_flags() -> list[str]:
 
     columns, rows, square = EYE_TO_HAND_SQUARES
     return ["--board", "chessboard", "--board-size", f"{columns}x{rows}", "--square", f"{square:g}"]
-
-
-def _write_png(cv2, path: Path, image: np.ndarray) -> None:
-    """``image`` as PNG at ``path``, atomically."""
-    atomic_write_bytes(path, _png_bytes(cv2, image, path.name))
-
-
-def _png_bytes(cv2, image: np.ndarray, name: str) -> bytes:
-    """``image`` encoded as PNG (``name`` for the message if OpenCV cannot)."""
-    ok, encoded = cv2.imencode(".png", image)
-    if not ok:
-        raise RuntimeError(f"OpenCV could not encode {name} as PNG")
-    return encoded.tobytes()
 
 
 @dataclass
@@ -1189,14 +1177,15 @@ def _rendered_pngs(plan, cMo_true: np.ndarray, rng: np.random.Generator) -> dict
     """The PNG of the board seen at each stop of a board-view plan (by stop number), with the plan's image noise."""
     from ._extras import require
     from .io.handeye_names import IMAGE_NAME
+    from .io.image_files import png_bytes
     from .vision.render import render_board
 
-    cv2 = require("cv2", "images")
+    require("cv2", "images")
     grey = min(RENDER_GREY_PER_PX * plan.corner_noise_px, RENDER_MAX_GREY)
     pngs = {}
     for number, pose in zip(plan.numbers, cMo_true):
         image = render_board(plan.board, pose, plan.intrinsics, blur_sigma_px=RENDER_BLUR_PX, noise_std=grey, rng=rng)
-        pngs[number] = _png_bytes(cv2, image, IMAGE_NAME.format(number))
+        pngs[number] = png_bytes(image, IMAGE_NAME.format(number))
     return pngs
 
 

@@ -55,6 +55,7 @@ Distortion vectors have OpenCV's order and length 0, 4, 5, 8, 12 or 14:
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
@@ -542,14 +543,52 @@ def write_ros_camera_info(path: str | Path, intrinsics: CameraIntrinsics, *, nam
     """
     model, d = _ros_distortion(intrinsics, path)
     projection = np.hstack([intrinsics.K, np.zeros((3, 1))])
-    lines = [f"image_width: {int(intrinsics.width or 0)}", f"image_height: {int(intrinsics.height or 0)}",
-             f"camera_name: {_yaml_name(name)}",
-             f"camera_matrix: {{rows: 3, cols: 3, data: {_flow(intrinsics.K)}}}",
+    atomic_write_text(path, camera_info_text(int(intrinsics.width or 0), int(intrinsics.height or 0), name,
+                                             intrinsics.K, model, d, np.eye(3), projection))
+
+
+def camera_info_text(width: int, height: int, name: str, K: np.ndarray, distortion_model: str, D: np.ndarray,
+                     R: np.ndarray, P: np.ndarray) -> str:
+    """ROS's ``camera_info`` YAML (camera_calibration_parsers' keys, in its order), the one writer of it.
+
+    Parameters
+    ----------
+    width, height : int
+        Image size, px (0 when unknown).
+    name : str
+        ``camera_name`` (quoted).
+    K : ndarray, shape (3, 3)
+        Camera matrix, px.
+    distortion_model : str
+        ``plumb_bob``, ``rational_polynomial``, ``equidistant``, ...
+    D : ndarray, shape (N,)
+        Distortion coefficients.
+    R : ndarray, shape (3, 3)
+        Rectification matrix.
+    P : ndarray, shape (3, 4)
+        Projection matrix, px.
+
+    Returns
+    -------
+    str
+        ``image_width``, ``image_height``, ``camera_name``, ``camera_matrix``, ``distortion_model``,
+        ``distortion_coefficients``, ``rectification_matrix``, ``projection_matrix``; each matrix as
+        ``{rows, cols, data}``.
+    """
+    D = np.asarray(D, dtype=float).ravel()
+    plain = re.fullmatch(r"[a-z][a-z0-9_]*", distortion_model) and distortion_model not in _YAML_WORDS
+    model = distortion_model if plain else _yaml_name(distortion_model)
+    lines = [f"image_width: {int(width)}", f"image_height: {int(height)}", f"camera_name: {_yaml_name(name)}",
+             f"camera_matrix: {{rows: 3, cols: 3, data: {_flow(K)}}}",
              f"distortion_model: {model}",
-             f"distortion_coefficients: {{rows: 1, cols: {d.size}, data: {_flow(d)}}}",
-             f"rectification_matrix: {{rows: 3, cols: 3, data: {_flow(np.eye(3))}}}",
-             f"projection_matrix: {{rows: 3, cols: 4, data: {_flow(projection)}}}"]
-    atomic_write_text(path, "\n".join(lines) + "\n")
+             f"distortion_coefficients: {{rows: 1, cols: {D.size}, data: {_flow(D)}}}",
+             f"rectification_matrix: {{rows: 3, cols: 3, data: {_flow(R)}}}",
+             f"projection_matrix: {{rows: 3, cols: 4, data: {_flow(P)}}}"]
+    return "\n".join(lines) + "\n"
+
+
+_YAML_WORDS = {"true", "false", "yes", "no", "on", "off", "null", "y", "n"}
+"""Plain words YAML 1.1 reads as something else than a string."""
 
 
 def _yaml_name(name: str) -> str:

@@ -26,7 +26,9 @@ import numpy as np
 
 from .. import se3
 from ..errors import InputError
+from .camera_model import camera_info_text
 from .files import atomic_write_bytes, refuse_overwriting_inputs
+from .image_files import png_bytes
 from .handeye_names import BOARD_POSE_NAME, IMAGE_NAME, POSE_PATTERN, ROBOT_POSE_NAME
 from .visp_yaml import write_pose_vector
 
@@ -72,44 +74,11 @@ def robot_poses_csv(bMe: np.ndarray) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _yaml_string(text: str) -> str:
-    plain = re.fullmatch(r"[A-Za-z_][A-Za-z0-9_./-]*", text) and text.lower() not in {
-        "true", "false", "yes", "no", "on", "off", "null", "y", "n"}
-    return text if plain else '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
-def _matrix(name: str, values: np.ndarray, rows: int, cols: int) -> list[str]:
-    data = ", ".join(repr(float(v)) for v in np.asarray(values, dtype=float).reshape(-1))
-    return [f"{name}:", f"  rows: {rows}", f"  cols: {cols}", f"  data: [{data}]"]
-
-
 def camera_info_yaml(info) -> str:
-    """A ROS camera_info YAML (camera_calibration_parsers' layout) of a :class:`~camtip.io.rosbag.CameraInfo`.
-
-    Keys in the parser's order: ``image_width``, ``image_height``, ``camera_name``,
-    ``camera_matrix``, ``distortion_model``, ``distortion_coefficients``,
-    ``rectification_matrix``, ``projection_matrix``; matrices as ``{rows, cols, data}``.
-    """
-    lines = [f"image_width: {int(info.width)}", f"image_height: {int(info.height)}",
-             f"camera_name: {_yaml_string(info.camera_name or 'camera')}"]
-    lines += _matrix("camera_matrix", info.K, 3, 3)
-    lines.append(f"distortion_model: {_yaml_string(info.distortion_model)}")
-    lines += _matrix("distortion_coefficients", info.D, 1, int(np.size(info.D)))
-    lines += _matrix("rectification_matrix", info.R, 3, 3)
-    lines += _matrix("projection_matrix", info.P, 3, 4)
-    return "\n".join(lines) + "\n"
-
-
-def png_bytes(image: np.ndarray) -> bytes:
-    """PNG of an image (H, W) or (H, W, 3) BGR, uint8 or uint16 (lossless)."""
-    from .rosbag import import_cv2
-
-    cv2 = import_cv2()
-    ok, encoded = cv2.imencode(".png", image)
-    if not ok:
-        raise InputError("an image cannot be encoded as PNG", expected="uint8 or uint16 pixels",
-                         found=f"{image.dtype} of shape {image.shape}")
-    return encoded.tobytes()
+    """The ROS camera_info YAML (:func:`camtip.io.camera_model.camera_info_text`) of a
+    :class:`~camtip.io.rosbag.CameraInfo`, its distortion model, rectification and projection as recorded."""
+    return camera_info_text(info.width, info.height, info.camera_name or "camera", info.K, info.distortion_model,
+                            info.D, info.R, info.P)
 
 
 def pose_writer(aMb: np.ndarray, header: str = "") -> Callable[[Path], None]:

@@ -94,3 +94,18 @@ def test_numbers_the_fast_path_does_not_know_go_through_yaml(value):
     """YAML 1.1 reads 010 as octal 8 and 1_000 as 1000; the fast path must not read them its own way."""
     text = f"rows: 6\ncols: 1\ndata:\n  - [{value}]\n" + "  - [0]\n" * 5
     assert not _CANONICAL.match(text)
+
+
+@pytest.mark.parametrize("reader, name", [(read_intrinsics, "camera_opencv.yaml"), (read_pose_vector, "pose_cPo_1.yaml")])
+def test_an_opencv_file_is_read_by_the_one_parser_with_its_lines_kept(tmp_path, reader, name):
+    """safe_yaml.parse_opencv, shared by the camera and pose-vector readers: the %YAML:1.0 directive and the
+    !!opencv-matrix tag are accepted, and an error below them names the file's own line."""
+    path = tmp_path / name
+    path.write_text("%YAML:1.0\n---\ncamera_matrix: !!opencv-matrix\n  rows: 3\n  rows: 3\n")
+    with pytest.raises(InputError) as info:
+        reader(path)
+    assert info.value.path == str(path) and info.value.line == 5 and "rows" in str(info.value)
+    text = "%YAML:1.0\n---\npose: !!opencv-matrix\n  rows: 6\n  cols: 1\n  data: [0.1, 0.2, 0.3, 0.0, 0.0, 0.0]\n"
+    path.write_text(text)
+    if reader is read_pose_vector:
+        assert np.allclose(reader(path)[:3, 3], [0.1, 0.2, 0.3])

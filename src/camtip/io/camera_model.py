@@ -332,9 +332,7 @@ def _size(value, tag: str, path: str) -> int | None:
 def _parse_yaml(text: str, path: str):
     from . import safe_yaml
 
-    lines = [line for line in text.splitlines() if not line.lstrip().startswith("%YAML")]
-    text = "\n".join(lines).replace("!!opencv-matrix", "")
-    document = safe_yaml.parse(text, path, CameraModelError, expected=_EXPECTED, all_documents=True)
+    document = safe_yaml.parse_opencv(text, path, CameraModelError, expected=_EXPECTED, all_documents=True)
     documents = [] if document is None else [document]
     if not documents or not isinstance(documents[0], dict):
         raise CameraModelError("not a camera file", path=path, expected=_EXPECTED,

@@ -124,6 +124,14 @@ def parse(text: str, path: str | Path, error: type[InputError] = InputError, *, 
         loader.dispose()
 
 
+def parse_opencv(text: str, path: str | Path, error: type[InputError] = InputError, *, expected: str = "valid YAML",
+                 all_documents: bool = False):
+    """:func:`parse` of a YAML file that OpenCV's ``FileStorage`` may have written: its ``%YAML:1.0`` directive
+    (not YAML 1.1 syntax) is blanked, keeping the line numbers, and its ``!!opencv-matrix`` tag dropped."""
+    text = "\n".join("" if line.lstrip().startswith("%YAML") else line for line in text.splitlines())
+    return parse(text.replace("!!opencv-matrix", ""), path, error, expected=expected, all_documents=all_documents)
+
+
 def load(path: str | Path, error: type[InputError] = InputError, *, expected: str = "valid YAML"):
     """:func:`parse` of the text of the file ``path`` (:func:`camtip.io.files.read_text`)."""
     return parse(read_text(path, error), path, error, expected=expected)

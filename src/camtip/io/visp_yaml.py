@@ -103,9 +103,8 @@ def read_pose_values(path: str | Path) -> np.ndarray:
     canonical = _CANONICAL.match(text)
     if canonical:  # what ViSP and camtip write: read without the YAML machinery (thousands of files)
         return _checked_vector([float(v) for v in canonical.groups()], path)
-    text = "\n".join(line for line in text.splitlines() if not line.lstrip().startswith("%YAML"))
-    document = safe_yaml.parse(text.replace("!!opencv-matrix", ""), path, HandEyeFileError,
-                               expected="a ViSP pose vector (rows: 6, cols: 1, data: [...])")
+    document = safe_yaml.parse_opencv(text, path, HandEyeFileError,
+                                      expected="a ViSP pose vector (rows: 6, cols: 1, data: [...])")
     data, rows, cols = _find_data(document)
     expected = "a ViSP pose vector: rows: 6, cols: 1, data: [tx, ty, tz, tux, tuy, tuz]"
     if data is None:

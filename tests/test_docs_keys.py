@@ -5,7 +5,7 @@ The lists come from the code, never from this file: the options from the argpars
 ``camtip.cli``, the JSON keys from what ``camtip solve --json`` and ``camtip handeye --json``
 write on the shipped examples and on simulated folders, the setup keys from the reader's
 ``TOP_LEVEL_KEYS``, the key sets its sections check (read from its source) and the
-``robot_model`` keys of ``camtip.robot.spec``. A key or option added to the code without its
+``robot_model`` keys of ``camtip.io.robot_model_spec``. A key or option added to the code without its
 line in the manual fails here.
 """
 
@@ -138,7 +138,7 @@ def test_every_handeye_json_key_is_in_the_hand_eye_section(handeye_documents):
 def setup_keys() -> tuple[set[str], set[str]]:
     """(top-level keys, keys of the sections) that the setup reader accepts."""
     from camtip.io import setup_yaml
-    from camtip.robot import spec
+    from camtip.io import robot_model_spec as spec
 
     tree = ast.parse(Path(setup_yaml.__file__).read_text(encoding="utf-8"))
     nested = set(spec.REQUIRED_KEYS) | set(spec.OPTIONAL_KEYS)

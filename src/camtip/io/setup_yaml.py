@@ -433,10 +433,10 @@ def _cell(top: _Section) -> Cell:
 
 
 def _robot_model(top: _Section, optional: tuple[str, ...] = ()) -> _LineDict:
-    """The ``robot_model`` mapping (its keys checked by :func:`camtip.robot.spec.parse_spec`), refused
+    """The ``robot_model`` mapping (its keys checked by :func:`camtip.io.robot_model_spec.parse_spec`), refused
     here when it lacks a required key (but those ``optional``): the nominal values would otherwise be
     left unset (NaN)."""
-    from ..robot.spec import REQUIRED_KEYS as ROBOT_MODEL_REQUIRED_KEYS  # only a setup with a robot model
+    from .robot_model_spec import REQUIRED_KEYS as ROBOT_MODEL_REQUIRED_KEYS  # only a setup with a robot model
 
     section = top.section("robot_model")
     missing = [key for key in ROBOT_MODEL_REQUIRED_KEYS if key not in section.mapping and key not in optional]

@@ -15,7 +15,7 @@ import numpy as np
 from .. import se3
 from .._extras import require
 from ..errors import RobotModelError
-from .spec import RobotModelSpec, parse_spec
+from ..io.robot_model_spec import RobotModelSpec, parse_spec
 from .urdf_text import UrdfDocument, read_urdf
 
 
@@ -350,7 +350,7 @@ def resolve_setup(setup, configuration: str = "eye_in_hand", purpose: str = "sol
 def _resolve_camera_only(setup, configuration: str) -> RobotModel:
     """``camtip handeye``: ``camera_nominal`` from the model unless the setup gives it (``bMc`` eye-to-hand, ``eMc``
     eye-in-hand); ``camera_joint`` may be omitted (found in the model); ``setup.robot`` set."""
-    from .spec import REQUIRED_KEYS
+    from ..io.robot_model_spec import REQUIRED_KEYS
 
     spec = parse_spec(setup.robot_model, setup.path, required=tuple(k for k in REQUIRED_KEYS if k != "camera_joint"))
     model = load_robot_model(spec, configuration, purpose="handeye")

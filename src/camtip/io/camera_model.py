@@ -551,20 +551,8 @@ def camera_info_text(width: int, height: int, name: str, K: np.ndarray, distorti
 
     Parameters
     ----------
-    width, height : int
-        Image size, px (0 when unknown).
-    name : str
-        ``camera_name`` (quoted).
-    K : ndarray, shape (3, 3)
-        Camera matrix, px.
-    distortion_model : str
-        ``plumb_bob``, ``rational_polynomial``, ``equidistant``, ...
-    D : ndarray, shape (N,)
-        Distortion coefficients.
-    R : ndarray, shape (3, 3)
-        Rectification matrix.
-    P : ndarray, shape (3, 4)
-        Projection matrix, px.
+    width, height, name, K, distortion_model, D, R, P
+        As the fields of :class:`camtip.io.rosbag.CameraInfo` (size 0 when unknown; ``name`` is quoted).
 
     Returns
     -------

@@ -15,7 +15,8 @@ from camtip.io.visp_yaml import HandEyeFileError, write_pose_vector
 
 pytestmark = pytest.mark.unit
 
-JOINTS = np.array([[0.1, -1.2, 1.5, -0.3, 1.57, 0.0], [0.2, -1.1, 1.4, -0.2, 1.5, 0.1], [0.3, -1.0, 1.3, 0.0, 1.4, 0.2]])
+JOINTS = np.array([[0.1, -1.2, 1.5, -0.3, 1.57, 0.0], [0.2, -1.1, 1.4, -0.2, 1.5, 0.1],
+                   [0.3, -1.0, 1.3, 0.0, 1.4, 0.2]])
 
 
 def _folder(tmp_path, numbers=(1, 2, 5), *, configurations=True, images=True):
@@ -38,7 +39,8 @@ def _folder(tmp_path, numbers=(1, 2, 5), *, configurations=True, images=True):
 def test_the_listing_pairs_by_number_with_gaps_and_both_readers_use_it(tmp_path):
     folder = _folder(tmp_path)
     files = list_handeye_folder(folder)
-    assert sorted(files.robot) == sorted(files.board) == sorted(files.images) == sorted(files.configurations) == [1, 2, 5]
+    numbers = [sorted(files.robot), sorted(files.board), sorted(files.images), sorted(files.configurations)]
+    assert numbers == [[1, 2, 5]] * 4
     assert files.robot_frame == "fPe" and files.robot[5].name == "pose_fPe_5.yaml"
     data = read_handeye_folder(folder)
     assert data.indices == [1, 2, 5] and np.allclose(data.bMe[:, 0, 3], [0.1, 0.2, 0.5])

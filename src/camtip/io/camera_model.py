@@ -63,6 +63,7 @@ from xml.etree import ElementTree
 import numpy as np
 
 from ..errors import InputError
+from .handeye_names import INTRINSICS_FILE_NAMES
 from .files import atomic_write_text, read_text
 
 
@@ -158,9 +159,6 @@ def check_intrinsics(K: np.ndarray, distortion: np.ndarray, *, path: str | None 
 def _short(values) -> str:
     return repr(np.asarray(values).tolist())[:100]
 
-
-INTRINSICS_FILE_NAMES = ("camera.xml", "camera_info.yaml", "camera_opencv.yaml")
-"""The intrinsics files an image folder may hold (ViSP, ROS, OpenCV: the names ``camtip intrinsics`` writes)."""
 
 
 def intrinsics_files(folder: str | Path) -> list[Path]:

@@ -29,13 +29,13 @@ from ..errors import InputError
 from .camera_model import camera_info_text
 from .files import atomic_write_bytes, refuse_overwriting_inputs
 from .image_files import png_bytes
-from .handeye_names import BOARD_POSE_NAME, IMAGE_NAME, POSE_PATTERN, ROBOT_POSE_NAME
+from .handeye_names import BOARD_POSE_NAME, CAMERA_INFO_NAME, CAMERA_XML_NAME, IMAGE_NAME, POSE_PATTERN, ROBOT_POSE_NAME
 from .visp_yaml import write_pose_vector
 
 ROBOT_POSES_HEADER = "tx,ty,tz,qx,qy,qz,qw"
-CAMERA_INFO_NAME = "camera_info.yaml"
 ROBOT_POSES_NAME = "robot_poses.csv"
-_OUTPUT_NAMES = re.compile(rf"^({POSE_PATTERN}|image-\d+\.png|robot_poses\.csv|camera_info\.yaml|camera\.xml)$")
+_OUTPUT_NAMES = re.compile(rf"^({POSE_PATTERN}|image-\d+\.png|{re.escape(ROBOT_POSES_NAME)}"
+                           rf"|{re.escape(CAMERA_INFO_NAME)}|{re.escape(CAMERA_XML_NAME)})$")
 
 
 def existing_outputs(folder: str | Path) -> list[str]:

@@ -9,7 +9,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from ..errors import InputError, OutputError
-from .handeye_names import CONFIGURATION_PATTERN, DATASET_FILE, POSE_PATTERN
+from .handeye_names import CONFIGURATION_PATTERN, DATASET_FILE, INTRINSICS_FILE_NAMES, POSE_PATTERN
 
 
 def read_text(path: str | Path, error: type[InputError] = InputError) -> str:
@@ -262,7 +262,7 @@ def keep_copy(path: str | Path) -> Path:
 
 
 INPUT_FOLDER_FILE = re.compile(
-    rf"^(?:{POSE_PATTERN}|{CONFIGURATION_PATTERN}|camera\.xml|camera_info\.yaml|camera_opencv\.yaml"
+    rf"^(?:{POSE_PATTERN}|{CONFIGURATION_PATTERN}|{'|'.join(map(re.escape, INTRINSICS_FILE_NAMES))}"
     r"|.+\.(?:png|jpe?g|bmp|tiff?))$", re.IGNORECASE)
 """The files of an input folder that camtip's folder readers read (hand-eye pose files, configurations,
 intrinsics, images): an output may be a new file in such a folder, never one of these."""

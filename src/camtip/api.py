@@ -24,7 +24,7 @@ if TYPE_CHECKING:  # the planner is imported inside plan(): `camtip solve` does 
 def load_setup(setup_path: str | Path) -> Setup:
     """Read a setup YAML; nominal values missing from it come from its robot model.
 
-    With a ``robot_model`` section (keys in :mod:`camtip.robot.spec`), pinocchio's forward
+    With a ``robot_model`` section (keys in :mod:`camtip.io.robot_model_spec`), pinocchio's forward
     kinematics at the neutral configuration gives ``eMc_nominal`` and ``tooltip_nominal``
     (and an SRDF handle ``hole_in_part``); explicit values in the setup win, with a warning
     in ``setup.warnings``; ``setup.robot`` holds the resolved model.
@@ -393,7 +393,7 @@ def _handeye_measurements(folder, board, camera_path, refine: bool = False):
     """The pose pairs of a hand-eye folder as measurements (no offsets), the image folder if any, a
     function that says what the folder held (for a message), and the intrinsics used (None without images)."""
     if board is None:
-        from .io.visp_yaml import read_handeye_folder
+        from .io.handeye_folder import read_handeye_folder
 
         data = read_handeye_folder(folder)
         return Measurements(None, data.cMo, [(f, k) for f, k in zip(data.camera_files, data.indices)],
@@ -626,7 +626,8 @@ def _simulate_touch_plan(document: dict, plan_path, out, seed: int) -> Simulated
 
     from .io.robot_poses import read_robot_poses
     from .robot.kinematics import end_effector_poses
-    from .simulate import CELL_LOCALIZATION_NOISE, simulate_at_poses
+    from .model import DEFAULT_LOCALIZATION_NOISE
+    from .simulate import simulate_at_poses
 
     setup_path = document.get("setup")
     if isinstance(setup_path, str):  # a relative path is relative to the plan JSON
@@ -639,7 +640,7 @@ def _simulate_touch_plan(document: dict, plan_path, out, seed: int) -> Simulated
     spec = setup.robot.spec
     bMe = end_effector_poses(spec.urdf, spec.end_effector_frame, poses.joints)
     if setup.localization_noise is None:
-        setup.localization_noise = CELL_LOCALIZATION_NOISE
+        setup.localization_noise = DEFAULT_LOCALIZATION_NOISE
     _check_dataset_outputs(out, (SIMULATED_FILES[0], SIMULATED_FILES[2]), [plan_path], setups=[setup_path])
     rng = np.random.default_rng(seed)
     std = np.repeat(SIMULATED_PART_STD, 3)
@@ -678,13 +679,15 @@ def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: 
     """
     import json
 
+    from .io.handeye_names import BOARD_POSE_NAME, CONFIGURATION_NAME, IMAGE_NAME, ROBOT_POSE_NAME
+    from .io.image_files import write_png
     from .io.result_json import pose_to_dict
     from .io.visp_yaml import write_pose_vector
 
     # configuration_N too: CONTRACT has simulate write it beside view N
-    names = [name.format(k) for k in range(poses) for name in ("pose_fPe_{}.yaml", "configuration_{}")] + ["truth.json"]
-    names += [f"image-{k}.png" for k in range(poses)] + ["camera.xml"] if images else \
-        [f"pose_cPo_{k}.yaml" for k in range(poses)]
+    names = [name.format(k) for k in range(poses) for name in (ROBOT_POSE_NAME, CONFIGURATION_NAME)] + ["truth.json"]
+    names += [IMAGE_NAME.format(k) for k in range(poses)] + ["camera.xml"] if images else \
+        [BOARD_POSE_NAME.format(k) for k in range(poses)]
     _check_dataset_outputs(out, names)
     rng = np.random.default_rng(seed)
     header = f"camtip simulate --eye-to-hand{' --images' if images else ''} --seed {seed}: {poses} poses"
@@ -692,7 +695,7 @@ def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: 
         from ._extras import require
         from .simulate import render_eye_to_hand
 
-        cv2 = require("cv2", "images")
+        require("cv2", "images")
         simulation = render_eye_to_hand(poses, rng, tilt_rad=tilt_rad)
     else:
         from .simulate import simulate_eye_to_hand
@@ -701,11 +704,11 @@ def simulate_eye_to_hand_to_directory(out: str | Path, *, seed: int = 0, poses: 
     bMc, eMo = simulation.bMc_true, simulation.eMo_true
     out = prepare_output_folder(out)
     for k in range(poses):
-        write_pose_vector(out / f"pose_fPe_{k}.yaml", simulation.bMe[k], header=header)
+        write_pose_vector(out / ROBOT_POSE_NAME.format(k), simulation.bMe[k], header=header)
         if images:
-            _write_png(cv2, out / f"image-{k}.png", simulation.images[k])
+            write_png(out / IMAGE_NAME.format(k), simulation.images[k])
         else:
-            write_pose_vector(out / f"pose_cPo_{k}.yaml", simulation.cMo[k], header=header)
+            write_pose_vector(out / BOARD_POSE_NAME.format(k), simulation.cMo[k], header=header)
     truth = {"camera_in_base": pose_to_dict(bMc), "target_in_end_effector": pose_to_dict(eMo)}
     if images:
         from .io.camera_model import write_visp_camera_xml
@@ -724,19 +727,6 @@ def simulated_board_flags() -> list[str]:
 
     columns, rows, square = EYE_TO_HAND_SQUARES
     return ["--board", "chessboard", "--board-size", f"{columns}x{rows}", "--square", f"{square:g}"]
-
-
-def _write_png(cv2, path: Path, image: np.ndarray) -> None:
-    """``image`` as PNG at ``path``, atomically."""
-    atomic_write_bytes(path, _png_bytes(cv2, image, path.name))
-
-
-def _png_bytes(cv2, image: np.ndarray, name: str) -> bytes:
-    """``image`` encoded as PNG (``name`` for the message if OpenCV cannot)."""
-    ok, encoded = cv2.imencode(".png", image)
-    if not ok:
-        raise RuntimeError(f"OpenCV could not encode {name} as PNG")
-    return encoded.tobytes()
 
 
 @dataclass
@@ -877,8 +867,8 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
     """
     from .io.pose_plan_files import write_pose_plan_json
     from .io.robot_poses import write_configurations_csv
+    from .model import DEFAULT_LOCALIZATION_NOISE
     from .planning.pose_plan import plan_robot_poses
-    from .simulate import CELL_LOCALIZATION_NOISE
 
     if not 1 <= poses <= MAX_PLANNED_POSES:
         raise InputError("bad number of poses", expected=f"1 <= --poses <= {MAX_PLANNED_POSES}", found=str(poses))
@@ -891,7 +881,7 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
     check_outputs({"--json": json_path, "--out": out_path, "--urscript": urscript_path,
                    "--trajectory": trajectory_path, "--waypoints": waypoints_path}, setups=[setup_path])
     if setup.localization_noise is None:
-        setup.localization_noise = CELL_LOCALIZATION_NOISE
+        setup.localization_noise = DEFAULT_LOCALIZATION_NOISE
         setup.warnings.append("the setup gives no localization_noise: the UR10e cell's (3, 1, 1 mm along the "
                               "camera axes, 0.0035 rad) is assumed for the prediction")
     result = plan_robot_poses(setup, poses, seed=seed)
@@ -1147,13 +1137,13 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
     """
     from .io.board_view_files import read_board_view_plan
     from .io.visp_yaml import write_pose_vector
-    from .planning.board_views import ROBOT_POSE_NAME, IMAGE_NAME
+    from .io.handeye_names import BOARD_POSE_NAME, CONFIGURATION_NAME, IMAGE_NAME, ROBOT_POSE_NAME
     from .simulate import simulate_board_views
     from .vision.pnp import projection_jacobian
 
     plan = read_board_view_plan(plan_path, document)
     names = [name.format(number) for number in plan.numbers
-             for name in (ROBOT_POSE_NAME, "pose_cPo_{}.yaml", "configuration_{}") + ((IMAGE_NAME,) if images else ())]
+             for name in (ROBOT_POSE_NAME, BOARD_POSE_NAME, CONFIGURATION_NAME) + ((IMAGE_NAME,) if images else ())]
     _check_dataset_outputs(out, names + ["camera.xml", "setup.yaml", "truth.json"], [plan_path])
     rng = np.random.default_rng(seed)
     cMo_nominal = se3.inverse(plan.bMe @ plan.eMc) @ plan.bMo
@@ -1167,7 +1157,7 @@ def simulate_board_view_plan_to_directory(plan_path: str | Path, out: str | Path
     header = f"camtip simulate --plan {Path(plan_path).name} --seed {seed}"
     for k, number in enumerate(plan.numbers):
         write_pose_vector(out / ROBOT_POSE_NAME.format(number), simulation.bMe[k], header=header)
-        write_pose_vector(out / f"pose_cPo_{number}.yaml", simulation.cMo[k], header=header)
+        write_pose_vector(out / BOARD_POSE_NAME.format(number), simulation.cMo[k], header=header)
         if images:
             atomic_write_bytes(out / IMAGE_NAME.format(number), pngs[number])
     target = write_board_view_folder_files(plan, out, header)
@@ -1224,15 +1214,16 @@ def write_board_view_truth(simulation, plan, plan_path, seed: int, out: Path, ta
 def _rendered_pngs(plan, cMo_true: np.ndarray, rng: np.random.Generator) -> dict[int, bytes]:
     """The PNG of the board seen at each stop of a board-view plan (by stop number), with the plan's image noise."""
     from ._extras import require
-    from .planning.board_views import IMAGE_NAME
+    from .io.handeye_names import IMAGE_NAME
+    from .io.image_files import png_bytes
     from .vision.render import render_board
 
-    cv2 = require("cv2", "images")
+    require("cv2", "images")
     grey = min(RENDER_GREY_PER_PX * plan.corner_noise_px, RENDER_MAX_GREY)
     pngs = {}
     for number, pose in zip(plan.numbers, cMo_true):
         image = render_board(plan.board, pose, plan.intrinsics, blur_sigma_px=RENDER_BLUR_PX, noise_std=grey, rng=rng)
-        pngs[number] = _png_bytes(cv2, image, IMAGE_NAME.format(number))
+        pngs[number] = png_bytes(image, IMAGE_NAME.format(number))
     return pngs
 
 

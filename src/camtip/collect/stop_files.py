@@ -17,9 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OutputError
-from ..planning.board_views import IMAGE_NAME, ROBOT_POSE_NAME
-
-CONFIGURATION_NAME = "configuration_{}"
+from ..io.handeye_names import CONFIGURATION_NAME, IMAGE_NAME, ROBOT_POSE_NAME
 
 
 def stop_names(number: int) -> list[str]:

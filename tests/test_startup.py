@@ -26,19 +26,20 @@ print(json.dumps({"status": status, "modules": sorted(sys.modules)}))
 
 
 # The other commands' code (and the robot model's, the setup here has none): `camtip solve` on
-# widget lines imports none of it (cli.py imports a command's names from api.py where it runs, api.py
-# imports the command's module of camtip.commands on first use, and that module what it runs).
+# widget lines imports none of it (cli.py imports a command's module of camtip.commands where it runs,
+# camtip.api on first use of one of its names, and that module what it runs).
 OTHER_COMMANDS = [
     *(f"camtip.commands.{name}" for name in ("verify", "handeye", "boards", "simulate", "plan", "plan_poses",
                                              "plan_board_views", "intrinsics", "extract")),
-    "camtip._extras", "camtip.simulate", "camtip.validation", "camtip.evaluation", "camtip.recording", "camtip.vision",
+    "camtip._extras", "camtip.simulate", "camtip.validation", "camtip.recording", "camtip.vision",
     "camtip.planning", "camtip.collect", "camtip.arm",
-    *(f"camtip.estimation.{name}" for name in ("fused", "handeye", "eye_to_hand", "reprojection", "verify", "baselines",
+    *(f"camtip.estimation.{name}" for name in ("fused", "handeye", "eye_to_hand", "reprojection", "verify",
                                                "kinematics", "board_scale")),
     *(f"camtip.io.{name}" for name in ("visp_yaml", "image_folder", "calibration_images", "camera_model", "rosbag",
                                        "extract_files", "plan_files", "pose_plan_files", "board_view_files",
-                                       "motion_files", "robot_poses", "result_reader", "verify_json", "target_yaml")),
-    *(f"camtip.robot.{name}" for name in ("spec", "model", "kinematics", "outputs", "cell",
+                                       "motion_files", "robot_poses", "result_reader", "verify_json", "target_yaml",
+                                       "robot_model_spec", "handeye_folder")),
+    *(f"camtip.robot.{name}" for name in ("model", "kinematics", "outputs", "cell",
                                           "inverse_kinematics", "motion", "robot_poses", "srdf", "urdf_text",
                                           "arm_urdf")),
     *(f"camtip.report.{name}" for name in ("document", "figures", "images", "intrinsics", "plan", "pose_plan",

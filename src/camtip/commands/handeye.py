@@ -130,7 +130,7 @@ def _handeye_measurements(folder, board, camera_path, refine: bool = False):
     """The pose pairs of a hand-eye folder as measurements (no offsets), the image folder if any, a
     function that says what the folder held (for a message), and the intrinsics used (None without images)."""
     if board is None:
-        from ..io.visp_yaml import read_handeye_folder
+        from ..io.handeye_folder import read_handeye_folder
 
         data = read_handeye_folder(folder)
         return Measurements(None, data.cMo, [(f, k) for f, k in zip(data.camera_files, data.indices)],

@@ -53,8 +53,8 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
     """
     from ..io.pose_plan_files import write_pose_plan_json
     from ..io.robot_poses import write_configurations_csv
+    from ..model import DEFAULT_LOCALIZATION_NOISE
     from ..planning.pose_plan import plan_robot_poses
-    from ..simulate import CELL_LOCALIZATION_NOISE
 
     if not 1 <= poses <= MAX_PLANNED_POSES:
         raise InputError("bad number of poses", expected=f"1 <= --poses <= {MAX_PLANNED_POSES}", found=str(poses))
@@ -67,7 +67,7 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
     check_outputs({"--json": json_path, "--out": out_path, "--urscript": urscript_path,
                    "--trajectory": trajectory_path, "--waypoints": waypoints_path}, setups=[setup_path])
     if setup.localization_noise is None:
-        setup.localization_noise = CELL_LOCALIZATION_NOISE
+        setup.localization_noise = DEFAULT_LOCALIZATION_NOISE
         setup.warnings.append("the setup gives no localization_noise: the UR10e cell's (3, 1, 1 mm along the "
                               "camera axes, 0.0035 rad) is assumed for the prediction")
     result = plan_robot_poses(setup, poses, seed=seed)

@@ -14,7 +14,7 @@ if TYPE_CHECKING:
 def load_setup(setup_path: str | Path) -> Setup:
     """Read a setup YAML; nominal values missing from it come from its robot model.
 
-    With a ``robot_model`` section (keys in :mod:`camtip.robot.spec`), pinocchio's forward
+    With a ``robot_model`` section (keys in :mod:`camtip.io.robot_model_spec`), pinocchio's forward
     kinematics at the neutral configuration gives ``eMc_nominal`` and ``tooltip_nominal``
     (and an SRDF handle ``hole_in_part``); explicit values in the setup win, with a warning
     in ``setup.warnings``; ``setup.robot`` holds the resolved model.

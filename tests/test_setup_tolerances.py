@@ -144,7 +144,7 @@ def test_a_wrong_hole_without_tolerance_is_named_by_the_score_test():
 def test_a_fit_is_rejected_only_when_it_cannot_be_right(converged, sigmas, test_passed, rejected):
     from types import SimpleNamespace
 
-    from camtip.calibration import REJECT_SHIFT_SIGMAS, _rejection
+    from camtip.kinds.checks import REJECT_SHIFT_SIGMAS, rejection as _rejection
     from camtip.estimation.consistency import FitTest
     from camtip.result import CameraShift
 

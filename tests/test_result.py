@@ -162,7 +162,7 @@ def test_no_plain_string_enters_the_warnings(points_result):
     with pytest.raises(TypeError):
         diagnostics.warnings = ["text"]
     assert len(diagnostics.warnings) == count
-    warning = points_result.add_warning("input", "a note")
+    warning = diagnostics.warnings.add("input", "a note")
     assert isinstance(warning, CalibrationWarning) and diagnostics.warnings[-1].code == "input"
     assert pickle.loads(pickle.dumps(diagnostics)).warnings == diagnostics.warnings
     diagnostics.warnings.pop()

@@ -10,12 +10,14 @@ import numpy as np
 
 from . import se3
 from .calibration import CalibrationResult, calibrate
+from .kinds import KINDS, completed
 from .errors import InputError, NotDeterminedError
 from .io.files import (atomic_write_bytes, atomic_write_text, keep_copy, prepare_output_folder,
                        refuse_stale_dataset)
 from .io.setup_yaml import check_image_margin, read_setup, write_setup
 from .io.widget_csv import read_measurements, write_measurements
 from .model import LocalizationNoise, Measurements, Setup, StopCriteria  # the last: the CLI's options
+from .result import CalibrationWarning
 
 if TYPE_CHECKING:  # the planner is imported inside plan(): `camtip solve` does not pay for it
     from .estimation.design import Prediction
@@ -74,16 +76,16 @@ def solve(measurement_paths: list[str | Path], setup_path: str | Path, *,
 
         measurements = with_robot_poses(measurements, setup)
     result = calibrate(measurements, setup)
+    notes, records = [], {}
     if cross_validate:
         from .validation import cross_validate as leave_one_out
 
         if len(result.measurements) < 2:
-            result.add_warning("cross_validation", "leave-one-out skipped: it needs at least 2 measurements")
+            notes.append(CalibrationWarning("cross_validation",
+                                            "leave-one-out skipped: it needs at least 2 measurements"))
         else:
-            result.cross_validation = leave_one_out(result)
-    if setup.robot is not None and result.determined:
-        robot_outputs(result)  # fills result.robot_outputs, which the summary and the JSON print
-    return result
+            records["cross_validation"] = leave_one_out(result)
+    return completed(result, warnings=notes, **records)  # with the robot outputs the summary and the JSON print
 
 
 TOOLTIP_NOMINAL_AGREEMENT_M = 1e-6
@@ -130,10 +132,6 @@ def verify(check_paths: list[str | Path] | str | Path, result_path: str | Path, 
     return verification
 
 
-HANDEYE_KINDS = ("handeye", "eye_to_hand")
-"""The result kinds of ``camtip handeye``: their robot outputs are the camera joint and the board."""
-
-
 def robot_outputs(result: CalibrationResult):
     """The joint origins and snippets that put ``result`` into the setup's robot model.
 
@@ -160,16 +158,8 @@ def robot_outputs(result: CalibrationResult):
     if not result.determined:
         raise NotDeterminedError("the data do not determine the answer, so nothing is written to the robot model: "
                                  + "; ".join(result.undetermined_reasons))
-    if result.robot_outputs is None and result.kind in HANDEYE_KINDS:
-        from .robot.outputs import handeye_outputs
-
-        result.robot_outputs = handeye_outputs(setup.robot, result.camera.aMb, result.target.aMb,
-                                               eye_to_hand=result.kind == "eye_to_hand")
-    elif result.robot_outputs is None:
-        from .robot.outputs import robot_outputs as compute
-
-        result.robot_outputs = compute(setup.robot, result.camera.aMb, result.tooltip.in_end_effector,
-                                       setup.tooltip_nominal)
+    if result.robot_outputs is None:  # a result not through the pipeline's last stage (camtip.kinds.completed)
+        return KINDS[result.kind].robot_outputs(setup.robot, result)
     return result.robot_outputs
 
 
@@ -240,7 +230,7 @@ def write_robot_snippets(result: CalibrationResult, *, camera_yaml: str | Path |
     InputError
         ``xacro_args`` for a hand-eye result, ``board_snippet`` for a ``camtip solve`` result.
     """
-    handeye_kind = result.kind in HANDEYE_KINDS
+    handeye_kind = KINDS[result.kind].hand_eye
     for path, given, option, why in ((xacro_args, handeye_kind, "--write-xacro-args", "hand-eye calibrates no tooltip"),
                                      (board_snippet, not handeye_kind, "--write-board-snippet",
                                       "only camtip handeye estimates a board")):
@@ -366,27 +356,10 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
                                expected=f"at least {MIN_POSES} pose pairs (robot pose and board pose)",
                                found=f"{len(measurements)}: {tally()}")
     if refine_intrinsics:
-        result = _refined_hand_eye(measurements, setup, images, folder)
+        result, notes = _refined_hand_eye(measurements, setup, images, folder)
     else:
-        result = calibrate(measurements, setup, configuration=configuration)
-    result.images, result.intrinsics_used = images, intrinsics_used
-    if setup is not None and setup.robot is not None and result.determined:
-        _warn_camera_frame(result, robot_outputs(result))  # the summary and the JSON print it
-    return result
-
-
-def _warn_camera_frame(result: CalibrationResult, outputs) -> None:
-    """A warning when the calibrated camera frame is turned far from the model's: the board poses are likely in
-    another frame than ``robot_model.camera_frame`` (images: the optical frame)."""
-    from .robot.outputs import FRAME_MIXUP_ROTATION_RAD
-
-    angle = outputs.rotation_from_model()
-    if angle > FRAME_MIXUP_ROTATION_RAD:
-        frame = outputs.model.spec.camera_frame
-        result.add_warning("camera_frame", f"the calibrated camera frame is turned {np.rad2deg(angle):.1f} deg from "
-                           f"the model's robot_model.camera_frame {frame!r}: the board poses are likely in another "
-                           "frame (pose_cPo files must be in that frame; with images, name the camera's optical "
-                           f"frame as camera_frame); the robot outputs put {frame!r} at the estimate")
+        result, notes = calibrate(measurements, setup, configuration=configuration), []
+    return completed(result, warnings=notes, images=images, intrinsics_used=intrinsics_used)
 
 
 def _handeye_measurements(folder, board, camera_path, refine: bool = False):
@@ -443,8 +416,9 @@ def _check_refinable(board, configuration: str) -> None:
                          expected="no --eye-to-hand with --refine-intrinsics", found="--eye-to-hand")
 
 
-def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> CalibrationResult:
-    """The hand-eye of an image folder with its intrinsics refined on every corner."""
+def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> tuple[CalibrationResult, list]:
+    """The hand-eye of an image folder with its intrinsics refined on every corner, and the warning on its
+    intrinsics' images (:func:`_same_images_warnings`)."""
     from .calibration import calibrate_hand_eye_with_intrinsics
     from .estimation.reprojection import CornerData
     from .vision.pnp import MAX_DISTORTION
@@ -472,24 +446,24 @@ def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> Cali
     result = calibrate_hand_eye_with_intrinsics(measurements, setup, corners, camera.K, camera.distortion,
                                                 pixel_sigma, intrinsics_covariance=covariance,
                                                 source=camera.source or str(folder))
-    if covariance is not None:
-        _warn_same_images(result, camera.source, [view.image_file for view in views])
-    return result
+    notes = [] if covariance is None else _same_images_warnings(camera.source, [view.image_file for view in views])
+    return result, notes
 
 
-def _warn_same_images(result: CalibrationResult, intrinsics_path: str, images: list[str]) -> None:
+def _same_images_warnings(intrinsics_path: str, images: list[str]) -> list[CalibrationWarning]:
     """``intrinsics_same_images``: the prior of --refine-intrinsics was calibrated from some of these images."""
     from .io.camera_model import image_digest, read_image_digests
 
     calibrated = read_image_digests(intrinsics_path)
     shared = [Path(path).name for path in images if image_digest(path) in calibrated]
-    if shared:
-        listed = ", ".join(shared[:5]) + (", ..." if len(shared) > 5 else "")
-        result.add_warning("intrinsics_same_images", (
-            f"{intrinsics_path} was calibrated from {len(shared)} of these {len(images)} images ({listed}): "
-            "--refine-intrinsics takes its parameter_std as a prior, so their corners count twice and the ± of the "
-            "intrinsics and the camera is optimistic — refine from its camera_info.yaml (no prior), or calibrate the "
-            "intrinsics from other images"))
+    if not shared:
+        return []
+    listed = ", ".join(shared[:5]) + (", ..." if len(shared) > 5 else "")
+    return [CalibrationWarning("intrinsics_same_images", (
+        f"{intrinsics_path} was calibrated from {len(shared)} of these {len(images)} images ({listed}): "
+        "--refine-intrinsics takes its parameter_std as a prior, so their corners count twice and the ± of the "
+        "intrinsics and the camera is optimistic — refine from its camera_info.yaml (no prior), or calibrate the "
+        "intrinsics from other images"))]
 
 
 def write_refined_intrinsics(result: CalibrationResult, out: str | Path) -> list[Path]:

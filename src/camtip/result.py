@@ -302,9 +302,12 @@ class Calibration(Protocol):
     def isotropic_sigma_m(self) -> float | None: ...
 
 
-@dataclass
+@dataclass(frozen=True)
 class CalibrationResult:
     """What a calibration found, with its uncertainty and what it could not determine.
+
+    Immutable: the last stage of the pipeline (:func:`camtip.kinds.completed`) builds it once, with the robot
+    outputs and the warnings found beside the fit; nothing changes it afterwards.
 
     Attributes
     ----------
@@ -332,8 +335,8 @@ class CalibrationResult:
     images : camtip.io.image_folder.ImageFolder or None
         Hand-eye from images: every image file's record and the usable views.
     robot_outputs : camtip.robot.outputs.RobotOutputs or None
-        The joint origins for the setup's robot model, filled by :mod:`camtip.api` when the
-        setup has one and the result is :attr:`determined`.
+        The joint origins for the setup's robot model, a stage of the pipeline
+        (:func:`camtip.kinds.completed`) when the setup has one and the result is :attr:`determined`.
     intrinsics : IntrinsicsEstimate or None
         ``camtip handeye --board --refine-intrinsics``: the intrinsics estimated with the camera.
     intrinsics_used : dict or None
@@ -394,10 +397,6 @@ class CalibrationResult:
         """True when the fit converged, may be right, and the data determine every direction of the camera."""
         diagnostics = self.diagnostics
         return diagnostics.converged and diagnostics.fit_rejected is None and not diagnostics.unobservable
-
-    def add_warning(self, code: str, text: str) -> CalibrationWarning:
-        """Append a warning of ``code`` to the diagnostics; returns it."""
-        return self.diagnostics.warnings.add(code, text)
 
     @property
     def isotropic_sigma_m(self) -> float | None:

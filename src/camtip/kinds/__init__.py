@@ -12,18 +12,19 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Protocol
 
 from ..errors import EstimationError
 from ..estimation.solver import DEFAULT_ALPHA
 from ..model import Measurements, Setup
-from ..result import CalibrationResult
+from ..result import CalibrationResult, CalibrationWarning, Warnings
 from .checks import guarded, require_measurements
 from .fused import FUSED
 from .hand_eye import CONFIGURATIONS
 from .points import POINTS
 
-__all__ = ["CalibrationKind", "kind_of", "calibrate"]
+__all__ = ["CalibrationKind", "KINDS", "kind_of", "calibrate", "completed"]
 
 
 class CalibrationKind(Protocol):
@@ -34,7 +35,18 @@ class CalibrationKind(Protocol):
     @property
     def unknowns(self) -> tuple[str, ...]: ...
 
-    def calibrate(self, measurements: Measurements, setup: Setup | None, alpha: float) -> CalibrationResult: ...
+    @property
+    def hand_eye(self) -> bool:
+        """True for the kinds of ``camtip handeye`` (a board estimated, no tooltip)."""
+
+    def calibrate(self, measurements: Measurements, setup: Setup | None, alpha: float) -> CalibrationResult:
+        """The kind's pipeline: build the problem, solve, check; the result before its robot outputs."""
+
+    def robot_outputs(self, robot, result: CalibrationResult):
+        """The joint origins that put ``result`` into the robot model ``robot`` (camtip.robot.outputs)."""
+
+    def output_warnings(self, outputs) -> list[CalibrationWarning]:
+        """The kind's checks of its robot outputs against the model."""
 
 
 def kind_of(measurements: Measurements, configuration: str = "eye_in_hand") -> CalibrationKind:
@@ -63,3 +75,35 @@ def calibrate(measurements: Measurements, setup: Setup | None, *, alpha: float =
     require_measurements(measurements)
     kind = kind_of(measurements, configuration)
     return guarded(kind.calibrate, measurements, setup, alpha)
+
+
+KINDS: dict[str, CalibrationKind] = {kind.kind: kind for kind in (POINTS, FUSED, *CONFIGURATIONS.values())}
+"""Every kind under its result's ``kind`` (the JSON's)."""
+
+
+def completed(result: CalibrationResult, *, warnings: list[CalibrationWarning] = (), **records) -> CalibrationResult:
+    """The pipeline's last stage: the immutable result, built once from the kind's.
+
+    With a robot model in the setup and a determined answer, the robot outputs of the result's kind
+    (:attr:`CalibrationResult.robot_outputs`) and the kind's warnings on them (hand-eye: ``camera_frame``).
+
+    Parameters
+    ----------
+    result : CalibrationResult
+        What the kind's pipeline found (:func:`calibrate`).
+    warnings : list of CalibrationWarning
+        Found beside the fit (a skipped cross-validation, intrinsics calibrated from the same images); they
+        come after the fit's, before those on the robot outputs.
+    **records
+        The result's fields that record the inputs and later checks: ``images``, ``intrinsics_used``,
+        ``cross_validation``.
+    """
+    kind = KINDS[result.kind]
+    base = replace(result, **records)
+    notes, outputs = list(warnings), None
+    setup = base.setup
+    if setup is not None and setup.robot is not None and base.determined:
+        outputs = kind.robot_outputs(setup.robot, base)
+        notes += kind.output_warnings(outputs)
+    diagnostics = replace(base.diagnostics, warnings=Warnings([*base.diagnostics.warnings, *notes]))
+    return replace(base, diagnostics=diagnostics, robot_outputs=outputs)

@@ -18,7 +18,7 @@ from ..result import CalibrationResult, CalibrationWarning
 from .checks import (build_diagnostics, camera_estimate, check_finite, check_whole_fit, estimate_setup_points,
                      fit_test_dict, fit_warnings, input_warnings, noise_dict, noise_model_warning, setup_priors,
                      target_estimate, tolerances)
-from .points import tooltip_at_fit, tooltip_warnings
+from .points import touch_outputs, tooltip_at_fit, tooltip_warnings
 
 if TYPE_CHECKING:  # the robot-pose blocks are imported where they are used: not on the points path
     from ..estimation.fused import FusedNoise
@@ -90,9 +90,16 @@ class FusedKind:
 
     kind: str = "fused"
     unknowns: tuple[str, ...] = (CAMERA, TARGET, *SETUP_POINTS)
+    hand_eye: bool = False
 
     def calibrate(self, measurements: Measurements, setup: Setup, alpha: float) -> CalibrationResult:
         return calibrate_fused(measurements, setup, alpha)
+
+    def robot_outputs(self, robot, result: CalibrationResult):
+        return touch_outputs(robot, result)
+
+    def output_warnings(self, outputs) -> list[CalibrationWarning]:
+        return []
 
 
 FUSED = FusedKind()

@@ -108,9 +108,22 @@ class HandEyeKind:
         """The keys the solve estimates: the camera's and the target's pose."""
         return self.camera[0], self.target[0]
 
+    @property
+    def hand_eye(self) -> bool:
+        return True
+
     def calibrate(self, measurements: Measurements, setup: Setup | None, alpha: float) -> CalibrationResult:
         """The hand-eye pipeline of this configuration (:func:`calibrate_hand_eye`)."""
         return calibrate_hand_eye(measurements, setup, alpha, self)
+
+    def robot_outputs(self, robot, result: CalibrationResult):
+        """The camera joint's origin (from the end effector, or from the base or world link) and the board."""
+        from ..robot.outputs import handeye_outputs
+
+        return handeye_outputs(robot, result.camera.aMb, result.target.aMb, eye_to_hand=self.eye_to_hand)
+
+    def output_warnings(self, outputs) -> list[CalibrationWarning]:
+        return camera_frame_warnings(outputs)
 
     def chain(self, bMe: np.ndarray) -> np.ndarray:
         """The poses that play ``bMe_i`` in the eye-in-hand equations (``eMb_i`` for eye-to-hand)."""
@@ -398,3 +411,19 @@ def _noise_text(noise: FusedNoise) -> str:
 
 
 # --- hand-eye with the intrinsics refined: every corner on the keyed core ------------------
+
+
+def camera_frame_warnings(outputs) -> list[CalibrationWarning]:
+    """``camera_frame``: the calibrated camera frame turned far from the model's: the board poses are likely in
+    another frame than ``robot_model.camera_frame`` (images: the optical frame)."""
+    from ..robot.outputs import FRAME_MIXUP_ROTATION_RAD
+
+    angle = outputs.rotation_from_model()
+    if angle <= FRAME_MIXUP_ROTATION_RAD:
+        return []
+    frame = outputs.model.spec.camera_frame
+    return [CalibrationWarning(
+        "camera_frame", f"the calibrated camera frame is turned {np.rad2deg(angle):.1f} deg from "
+                        f"the model's robot_model.camera_frame {frame!r}: the board poses are likely in another "
+                        "frame (pose_cPo files must be in that frame; with images, name the camera's optical "
+                        f"frame as camera_frame); the robot outputs put {frame!r} at the estimate")]

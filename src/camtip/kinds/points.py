@@ -132,9 +132,23 @@ class PointsKind:
 
     kind: str = "points"
     unknowns: tuple[str, ...] = (CAMERA, *SETUP_POINTS)
+    hand_eye: bool = False
 
     def calibrate(self, measurements: Measurements, setup: Setup, alpha: float) -> CalibrationResult:
         return calibrate_points(measurements, setup, alpha)
+
+    def robot_outputs(self, robot, result: CalibrationResult):
+        return touch_outputs(robot, result)
+
+    def output_warnings(self, outputs) -> list[CalibrationWarning]:
+        return []
+
+
+def touch_outputs(robot, result: CalibrationResult):
+    """The camera and tooltip joint origins of a touch calibration in the robot model ``robot``."""
+    from ..robot.outputs import robot_outputs
+
+    return robot_outputs(robot, result.camera.aMb, result.tooltip.in_end_effector, result.setup.tooltip_nominal)
 
 
 POINTS = PointsKind()

@@ -152,3 +152,36 @@ def with_robot_poses(measurements: Measurements, setup: Setup) -> Measurements:
                                found=f"{joints.shape[1]} values") from exc
     return Measurements(measurements.offsets, measurements.cMo, measurements.sources, measurements.warnings,
                         bMe=bMe, joints=measurements.joints)
+
+
+class PinocchioChain:
+    """A URDF's chain from its root to ``end_effector_frame`` through pinocchio: a
+    :class:`camtip.estimation.forward_kinematics.ForwardKinematics` (joint values in the model's order)."""
+
+    def __init__(self, urdf_path: str | Path, end_effector_frame: str):
+        pin = require("pinocchio", "robot")
+
+        self.model = load_model(urdf_path, end_effector_frame)
+        self.data = self.model.createData()
+        self.frame_id = self.model.getFrameId(end_effector_frame)
+        self.neutral = pin.neutral(self.model)
+
+    @property
+    def dof(self) -> int:
+        return int(self.model.nv)
+
+    def forward(self, q: np.ndarray) -> np.ndarray:
+        """``bMe`` in the URDF's root: (nv,) -> (4, 4), (N, nv) -> (N, 4, 4)."""
+        rows = np.atleast_2d(np.asarray(q, dtype=float))
+        poses = np.stack([frame_placement(self.model, self.data, self.frame_id, row, self.neutral).homogeneous
+                          for row in rows])
+        return poses[0] if np.ndim(q) == 1 else poses
+
+    def joint_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """pinocchio's frame Jacobian in the LOCAL frame: rows ``[v, w]`` in ``e``, the right twist of ``bMe``."""
+        pin = require("pinocchio", "robot")
+
+        rows = np.atleast_2d(np.asarray(q, dtype=float))
+        out = np.stack([pin.computeFrameJacobian(self.model, self.data, configuration(self.model, row, self.neutral),
+                                                 self.frame_id, pin.ReferenceFrame.LOCAL) for row in rows])
+        return out[0] if np.ndim(q) == 1 else out

@@ -14,7 +14,7 @@ timed out, and the kill rate ``(killed + timeouts) / run``; the survivors are li
                             [--jobs 1] [--only FILE:LINE[:COLUMN] ...] [--list]
 
 Targets (globbed at run time): ``src/camtip/estimation/*.py``, ``src/camtip/noise.py``,
-``src/camtip/calibration.py``, ``src/camtip/validation.py``. Docstrings, f-strings (the
+``src/camtip/kinds/*.py``, ``src/camtip/validation.py``. Docstrings, f-strings (the
 text of messages) and ``__future__`` imports are never mutated. Not part of CI: a
 mutant's test run takes seconds, a full sweep hours.
 """
@@ -39,7 +39,7 @@ from pathlib import Path
 from queue import Queue
 
 ROOT = Path(__file__).resolve().parent.parent
-TARGETS = ("src/camtip/estimation/*.py", "src/camtip/noise.py", "src/camtip/calibration.py",
+TARGETS = ("src/camtip/estimation/*.py", "src/camtip/noise.py", "src/camtip/kinds/*.py",
            "src/camtip/validation.py")
 DEFAULT_TESTS = (
     "tests/test_baselines.py", "tests/test_camera_fit.py", "tests/test_calibrate.py",

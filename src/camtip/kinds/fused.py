@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -18,7 +16,7 @@ from ..result import CalibrationResult, CalibrationWarning
 from .checks import (build_diagnostics, camera_estimate, check_finite, check_whole_fit, estimate_setup_points,
                      fit_test_dict, fit_warnings, input_warnings, noise_dict, noise_model_warning, setup_priors,
                      target_estimate, tolerances)
-from .points import touch_outputs, tooltip_at_fit, tooltip_warnings
+from .points import TouchKind, tooltip_at_fit, tooltip_warnings
 
 if TYPE_CHECKING:  # the robot-pose blocks are imported where they are used: not on the points path
     from ..estimation.fused import FusedNoise
@@ -84,22 +82,5 @@ def calibrate_fused(measurements: Measurements, setup: Setup, alpha: float) -> C
                              setup_points=setup_points)
 
 
-@dataclass(frozen=True)
-class FusedKind:
-    """Offsets, part poses and robot poses: unknowns the camera ``eMc``, the part ``bMo`` (and the setup points)."""
-
-    kind: str = "fused"
-    unknowns: tuple[str, ...] = (CAMERA, TARGET, *SETUP_POINTS)
-    hand_eye: bool = False
-
-    def calibrate(self, measurements: Measurements, setup: Setup, alpha: float) -> CalibrationResult:
-        return calibrate_fused(measurements, setup, alpha)
-
-    def robot_outputs(self, robot, result: CalibrationResult):
-        return touch_outputs(robot, result)
-
-    def output_warnings(self, outputs) -> list[CalibrationWarning]:
-        return []
-
-
-FUSED = FusedKind()
+FUSED = TouchKind("fused", (CAMERA, TARGET, *SETUP_POINTS), calibrate_fused)
+"""Offsets, part poses and robot poses: the camera ``eMc``, the part ``bMo`` (and the setup points)."""

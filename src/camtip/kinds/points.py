@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,15 +128,16 @@ def shift_warnings(eMc: np.ndarray, setup: Setup) -> list[CalibrationWarning]:
 
 
 @dataclass(frozen=True)
-class PointsKind:
-    """Offsets and part poses only: unknowns the camera ``eMc`` (and the setup points given a tolerance)."""
+class TouchKind:
+    """A kind of widget touches (offsets and part poses): its result's ``kind``, its unknowns, its pipeline."""
 
-    kind: str = "points"
-    unknowns: tuple[str, ...] = (CAMERA, *SETUP_POINTS)
+    kind: str
+    unknowns: tuple[str, ...]
+    pipeline: Callable[[Measurements, Setup, float], CalibrationResult]
     hand_eye: bool = False
 
     def calibrate(self, measurements: Measurements, setup: Setup, alpha: float) -> CalibrationResult:
-        return calibrate_points(measurements, setup, alpha)
+        return self.pipeline(measurements, setup, alpha)
 
     def robot_outputs(self, robot, result: CalibrationResult):
         return touch_outputs(robot, result)
@@ -151,4 +153,5 @@ def touch_outputs(robot, result: CalibrationResult):
     return robot_outputs(robot, result.camera.aMb, result.tooltip.in_end_effector, result.setup.tooltip_nominal)
 
 
-POINTS = PointsKind()
+POINTS = TouchKind("points", (CAMERA, *SETUP_POINTS), calibrate_points)
+"""Offsets and part poses only: the camera ``eMc`` (and the setup points given a tolerance)."""

@@ -9,9 +9,9 @@ pose ``i``: ``bMe_i`` (robot) and ``cMo_i`` (board in the camera). Unknowns, und
 
     r_i = log(inverse(eMo) @ eMb_i @ bMc @ cMo_i),       eMb_i = inverse(bMe_i)
 
-This is the eye-in-hand residual of :mod:`camtip.estimation.fused` with ``eMb_i`` in place
-of ``bMe_i``, ``bMc`` of ``eMc`` and ``eMo`` of ``bMo``; its functions are reused with those
-data. Jacobians (``T_i`` the product inside the log, ``Jr^-1`` the inverse right Jacobian):
+This is the pose pair of :mod:`camtip.estimation.fused` (:func:`~camtip.estimation.fused.residuals`,
+role-neutral ``inverse(rMo) rMt_i tMc cMo_i``) with the chain ``rMt_i = eMb_i``, the camera on its tip
+``tMc = bMc`` and the target in its root ``rMo = eMo``; its functions are reused with those data. Jacobians (``T_i`` the product inside the log, ``Jr^-1`` the inverse right Jacobian):
 
 - ``bMc exp(xi)``: ``T_i -> T_i inverse(cMo_i) exp(xi) cMo_i = T_i exp(Ad(inverse(cMo_i)) xi)``,
   so ``d r / d xi = Jr^-1(r) Ad(inverse(cMo_i))``;

@@ -162,31 +162,34 @@ class FusedNoise:
                        target_scale=self.target_scale * scales.get("target", 1.0))
 
 
-def residuals(eMc: np.ndarray, bMo: np.ndarray, data: FusedData, *, points_e: np.ndarray | None = None,
+def residuals(tMc: np.ndarray, rMo: np.ndarray, data: FusedData, *, points_e: np.ndarray | None = None,
               hole_in_part: np.ndarray | None = None) -> np.ndarray:
     """``[r_pose, r_hole]`` (N, 9), or ``r_pose`` (N, 6) without holes (see the module docstring).
 
-    ``points_e`` and ``hole_in_part`` override the data's (their values as unknowns).
+    A pose pair, in role-neutral names: the chain's pose ``rMt_i`` (``data.bMe``: ``bMe_i`` eye-in-hand,
+    ``eMb_i`` eye-to-hand), the camera on its tip ``tMc`` (``eMc``; ``bMc``) and the target in its
+    root ``rMo`` (``bMo``; ``eMo``): ``r_pose = log(inverse(rMo) rMt_i tMc cMo_i)``. ``points_e`` and
+    ``hole_in_part`` override the data's (their values as unknowns).
     """
-    r_pose = se3.log_se3(se3.inverse(bMo) @ data.bMe @ eMc @ data.cMo)
+    r_pose = se3.log_se3(se3.inverse(rMo) @ data.bMe @ tMc @ data.cMo)
     if not data.has_holes:
         return r_pose
     points_e = data.points_e if points_e is None else points_e
     hole = data.hole_in_part if hole_in_part is None else hole_in_part
-    r_hole = se3.transform_points(data.bMe, points_e) - se3.transform_points(bMo, hole)
+    r_hole = se3.transform_points(data.bMe, points_e) - se3.transform_points(rMo, hole)
     return np.concatenate([r_pose, r_hole], axis=1)
 
 
-def jacobians(eMc: np.ndarray, bMo: np.ndarray, data: FusedData, r: np.ndarray | None = None, *,
+def jacobians(tMc: np.ndarray, rMo: np.ndarray, data: FusedData, r: np.ndarray | None = None, *,
               hole_in_part: np.ndarray | None = None) -> np.ndarray:
-    """Jacobians (N, d, 12) of :func:`residuals` w.r.t. ``[xi, eta]`` at ``xi = eta = 0``."""
-    r = residuals(eMc, bMo, data, hole_in_part=hole_in_part) if r is None else r
+    """Jacobians (N, d, 12) of :func:`residuals` w.r.t. ``[xi, eta]`` (``tMc exp(xi)``, ``rMo exp(eta)``) at 0."""
+    r = residuals(tMc, rMo, data, hole_in_part=hole_in_part) if r is None else r
     hole = data.hole_in_part if hole_in_part is None else hole_in_part
     out = np.zeros((len(data), data.residual_size, 12))
     out[:, :6, :6] = se3.right_jacobian_inverse(r[:, :6]) @ se3.adjoint(se3.inverse(data.cMo))
     out[:, :6, 6:] = -se3.right_jacobian_inverse(-r[:, :6])
     if data.has_holes:
-        out[:, 6:, 6:] = -se3.point_jacobian(bMo[:3, :3], hole)
+        out[:, 6:, 6:] = -se3.point_jacobian(rMo[:3, :3], hole)
     return out
 
 
@@ -216,9 +219,10 @@ def residual_covariances(eMc: np.ndarray, data: FusedData, noise: FusedNoise) ->
     return np.einsum("nij,njk,nlk->nil", g, source, g)
 
 
-def start_part_pose(data: FusedData, eMc: np.ndarray) -> np.ndarray:
-    """Chordal mean of ``bMe_i @ eMc @ cMo_i``: the target in the base seen by every measurement."""
-    return se3.mean_pose(data.bMe @ eMc @ data.cMo)
+def start_part_pose(data: FusedData, tMc: np.ndarray) -> np.ndarray:
+    """Chordal mean of ``rMt_i @ tMc @ cMo_i`` (:func:`residuals`' names): the target in the chain's root seen
+    by every measurement (``bMo`` eye-in-hand, ``eMo`` eye-to-hand)."""
+    return se3.mean_pose(data.bMe @ tMc @ data.cMo)
 
 
 class RobotPoseModel:

@@ -18,6 +18,7 @@ import numpy as np
 from .._extras import require
 from ..io.files import atomic_write_text, check_output_folder, prepare_output_folder
 from ..io.result_json import result_to_dict
+from ..kinds import KINDS
 from .figures import has_prior
 from .html import HTML_NAME, markdown_to_html
 from .summary import format_summary, residual_text, robot_model_lines
@@ -224,7 +225,7 @@ def _inputs_line(result) -> str:
 def format_document(result, figures: dict[str, Path]) -> str:
     """The Markdown text of the report; ``figures`` maps figure names to their files."""
     data = result_to_dict(result)
-    command = "camtip handeye" if result.kind in ("handeye", "eye_to_hand") else "camtip solve"
+    command = "camtip handeye" if KINDS[result.kind].hand_eye else "camtip solve"
     lines = [f"# camtip calibration report ({result.kind})", "", _inputs_line(result), "", "## Result", ""]
     lines += _verdict(result) + _result_table(result, data)
     lines += ["", "## Warnings", ""] + ([f"- {w}" for w in result.diagnostics.warnings] or ["None."])

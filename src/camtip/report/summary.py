@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io.result_json import urdf_origin
+from ..kinds import KINDS
 from ..uncertainty import pose_parameters
 
 
@@ -56,9 +57,10 @@ def format_summary(result) -> str:
 def _headline(result) -> str:
     measurements = result.measurements
     kept = int(result.inliers.sum())
-    if result.kind in ("handeye", "eye_to_hand"):
+    kind = KINDS[result.kind]
+    if kind.hand_eye:
         folder = f" from {Path(measurements.sources[0][0]).parent}" if measurements.sources else ""
-        configuration = " (eye-to-hand)" if result.kind == "eye_to_hand" else ""
+        configuration = " (eye-to-hand)" if kind.eye_to_hand else ""
         return f"camtip handeye{configuration}: {len(measurements)} poses{folder}, {kept} used"
     return (f"camtip: {len(measurements)} measurements, {kept} used, "
             f"residual RMS {1e3 * result.residual_rms_m:.2f} mm")

@@ -37,7 +37,8 @@ class ForwardKinematics(Protocol):
         """``bMe`` at joint values ``q`` (rad; m for a prismatic joint): (n,) -> (4, 4), (N, n) -> (N, 4, 4)."""
 
     def joint_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """``J`` with ``bMe(q + dq) = bMe(q) @ exp(J dq)``, rows ``[v, w]`` in ``e``: (n,) -> (6, n), (N, n) -> (N, 6, n)."""
+        """``J`` with ``bMe(q + dq) = bMe(q) @ exp(J dq)``, rows ``[v, w]`` in ``e``: (n,) -> (6, n),
+        (N, n) -> (N, 6, n)."""
 
 
 def robot_pose_covariances(chain: ForwardKinematics, configurations: np.ndarray, joint_sigma) -> np.ndarray:

@@ -78,7 +78,8 @@ def calibrate_fused(measurements: Measurements, setup: Setup, alpha: float) -> C
     from ..estimation.handeye import spread
 
     return CalibrationResult("fused", camera_estimate(robust), diagnostics, measurements, setup, tooltip=tooltip,
-                             target=target_estimate(robust, "part"), spread=spread(data.bMe, eMc, data.cMo, fit.values[TARGET]),
+                             target=target_estimate(robust, "part"),
+                             spread=spread(data.bMe, eMc, data.cMo, fit.values[TARGET]),
                              setup_points=setup_points)
 
 

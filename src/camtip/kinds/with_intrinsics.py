@@ -13,8 +13,8 @@ from ..estimation.solver import (DEFAULT_ALPHA, NoiseEstimate, Prior, RobustFit,
 from ..estimation.unknowns import CAMERA, TARGET
 from ..model import Measurements, RobotPoseNoise, Setup
 from ..result import CalibrationResult, CalibrationWarning, PoseEstimate
-from .checks import (camera_warnings, check_finite, check_whole_fit, fit_test_dict, fit_warnings, guarded, hand_eye_prior,
-                     require_measurements)
+from .checks import (build_diagnostics, camera_warnings, check_finite, check_whole_fit, fit_test_dict, fit_warnings,
+                     guarded, hand_eye_prior, require_measurements)
 from .hand_eye import EYE_IN_HAND
 
 
@@ -124,8 +124,9 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
     Returns
     -------
     CalibrationResult
-        As :func:`calibrate` for hand-eye, with ``intrinsics`` (an IntrinsicsEstimate), the
-        camera and the board from the joint fit, its gross-error test (per image, 2M dof) and noise.
+        Built once (not a copy of the board-pose fit's): as :func:`calibrate` for hand-eye, with
+        ``intrinsics`` (an IntrinsicsEstimate), the camera and the board from the joint fit, its
+        gross-error test (per image, 2M dof) and noise.
     """
     from ..estimation.handeye import spread
     from ..estimation.reprojection import INTRINSICS, intrinsics_vector, refit_board_poses
@@ -156,14 +157,12 @@ def calibrate_hand_eye_with_intrinsics(measurements: Measurements, setup: Setup 
                   "robot_translation_m": float(joint_noise.robot.translation_m),
                   "robot_rotation_rad": float(joint_noise.robot.rotation_rad),
                   "corner_sigma_px": corner_sigma, **fit_test_dict(test)}
-    diagnostics = replace(plain.diagnostics, mahalanobis2=robust.mahalanobis2, outlier_threshold=robust.threshold,
-                          outlier_dof=noise.blocks.residual_size,
-                          outliers=[int(i) for i in np.flatnonzero(~robust.inliers)], unobservable=unobservable,
-                          warnings=warnings, iterations=fit.iterations, converged=fit.converged,
-                          data_information=fit.data_information_on(CAMERA), prior_information=reference,
-                          noise=noise_info, fit_rejected=rejected, scale_tests=[])  # the focal length is free here
+    diagnostics = build_diagnostics(robust, plain.diagnostics.residuals, unobservable, warnings, noise_info, reference,
+                                    rejected)  # the board-pose fit's residuals; no scale test: the focal length is free
     bMo = fit.values[TARGET]
     cMo = refit_board_poses(corners, refined.value, noise.blocks.board_poses(fit.values))[0]  # at the intrinsics found
-    return replace(plain, camera=PoseEstimate(camera, fit.covariance(CAMERA), "end_effector", "camera"),
-                   target=PoseEstimate(bMo, fit.covariance(TARGET), "base", "target"), diagnostics=diagnostics,
-                   spread=spread(measurements.bMe, camera, cMo, bMo), intrinsics=refined)
+    return CalibrationResult(plain.kind, PoseEstimate(camera, fit.covariance(CAMERA), "end_effector", "camera"),
+                             diagnostics, measurements, setup,
+                             target=PoseEstimate(bMo, fit.covariance(TARGET), "base", "target"),
+                             spread=spread(measurements.bMe, camera, cMo, bMo), start_eMc=plain.start_eMc,
+                             intrinsics=refined)

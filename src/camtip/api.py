@@ -17,7 +17,7 @@ _COMMANDS = {
     "setup": ("load_setup",),
     "solve": ("solve",),
     "verify": ("TOOLTIP_NOMINAL_AGREEMENT_M", "verify", "write_verification", "verification_text"),
-    "robot_model": ("HANDEYE_KINDS", "robot_outputs", "write_robot_model", "write_robot_snippets"),
+    "robot_model": ("robot_outputs", "write_robot_model", "write_robot_snippets"),
     "handeye": ("load_handeye_setup", "handeye", "write_refined_intrinsics"),
     "boards": ("make_board", "handeye_command", "handeye_arguments"),
     "simulate": ("SimulatedFiles", "truth_to_dict", "simulate_to_directory", "SIMULATED_FILES", "SIMULATED_PART_STD",
@@ -53,7 +53,7 @@ if TYPE_CHECKING:
     from .commands.setup import load_setup
     from .commands.solve import solve
     from .commands.verify import TOOLTIP_NOMINAL_AGREEMENT_M, verification_text, verify, write_verification
-    from .commands.robot_model import HANDEYE_KINDS, robot_outputs, write_robot_model, write_robot_snippets
+    from .commands.robot_model import robot_outputs, write_robot_model, write_robot_snippets
     from .commands.handeye import handeye, load_handeye_setup, write_refined_intrinsics
     from .commands.boards import handeye_arguments, handeye_command, make_board
     from .commands.simulate import (RENDER_BLUR_PX, RENDER_GREY_PER_PX, RENDER_MAX_GREY, SIMULATED_FILES,

@@ -11,9 +11,10 @@ from ..calibration import calibrate
 from ..errors import InputError
 from ..io.files import prepare_output_folder
 from ..io.setup_yaml import read_setup
+from ..kinds import completed
 from ..model import Measurements
+from ..result import CalibrationWarning
 from .intrinsics import INTRINSICS_FILES, _self_calibrated_intrinsics, _write_ros_and_opencv
-from .robot_model import robot_outputs
 
 if TYPE_CHECKING:
     from ..calibration import CalibrationResult
@@ -103,27 +104,10 @@ def handeye(folder: str | Path, *, setup_path: str | Path | None = None, board=N
                                expected=f"at least {MIN_POSES} pose pairs (robot pose and board pose)",
                                found=f"{len(measurements)}: {tally()}")
     if refine_intrinsics:
-        result = _refined_hand_eye(measurements, setup, images, folder)
+        result, notes = _refined_hand_eye(measurements, setup, images, folder)
     else:
-        result = calibrate(measurements, setup, configuration=configuration)
-    result.images, result.intrinsics_used = images, intrinsics_used
-    if setup is not None and setup.robot is not None and result.determined:
-        _warn_camera_frame(result, robot_outputs(result))  # the summary and the JSON print it
-    return result
-
-
-def _warn_camera_frame(result: CalibrationResult, outputs) -> None:
-    """A warning when the calibrated camera frame is turned far from the model's: the board poses are likely in
-    another frame than ``robot_model.camera_frame`` (images: the optical frame)."""
-    from ..robot.outputs import FRAME_MIXUP_ROTATION_RAD
-
-    angle = outputs.rotation_from_model()
-    if angle > FRAME_MIXUP_ROTATION_RAD:
-        frame = outputs.model.spec.camera_frame
-        result.add_warning("camera_frame", f"the calibrated camera frame is turned {np.rad2deg(angle):.1f} deg from "
-                           f"the model's robot_model.camera_frame {frame!r}: the board poses are likely in another "
-                           "frame (pose_cPo files must be in that frame; with images, name the camera's optical "
-                           f"frame as camera_frame); the robot outputs put {frame!r} at the estimate")
+        result, notes = calibrate(measurements, setup, configuration=configuration), []
+    return completed(result, warnings=notes, images=images, intrinsics_used=intrinsics_used)
 
 
 def _handeye_measurements(folder, board, camera_path, refine: bool = False):
@@ -180,8 +164,9 @@ def _check_refinable(board, configuration: str) -> None:
                          expected="no --eye-to-hand with --refine-intrinsics", found="--eye-to-hand")
 
 
-def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> CalibrationResult:
-    """The hand-eye of an image folder with its intrinsics refined on every corner."""
+def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> tuple[CalibrationResult, list]:
+    """The hand-eye of an image folder with its intrinsics refined on every corner, and the warning on its
+    intrinsics' images (:func:`_same_images_warnings`)."""
     from ..calibration import calibrate_hand_eye_with_intrinsics
     from ..estimation.reprojection import CornerData
     from ..vision.pnp import MAX_DISTORTION
@@ -209,24 +194,24 @@ def _refined_hand_eye(measurements: Measurements, setup, images, folder) -> Cali
     result = calibrate_hand_eye_with_intrinsics(measurements, setup, corners, camera.K, camera.distortion,
                                                 pixel_sigma, intrinsics_covariance=covariance,
                                                 source=camera.source or str(folder))
-    if covariance is not None:
-        _warn_same_images(result, camera.source, [view.image_file for view in views])
-    return result
+    notes = [] if covariance is None else _same_images_warnings(camera.source, [view.image_file for view in views])
+    return result, notes
 
 
-def _warn_same_images(result: CalibrationResult, intrinsics_path: str, images: list[str]) -> None:
+def _same_images_warnings(intrinsics_path: str, images: list[str]) -> list[CalibrationWarning]:
     """``intrinsics_same_images``: the prior of --refine-intrinsics was calibrated from some of these images."""
     from ..io.camera_model import image_digest, read_image_digests
 
     calibrated = read_image_digests(intrinsics_path)
     shared = [Path(path).name for path in images if image_digest(path) in calibrated]
-    if shared:
-        listed = ", ".join(shared[:5]) + (", ..." if len(shared) > 5 else "")
-        result.add_warning("intrinsics_same_images", (
-            f"{intrinsics_path} was calibrated from {len(shared)} of these {len(images)} images ({listed}): "
-            "--refine-intrinsics takes its parameter_std as a prior, so their corners count twice and the ± of the "
-            "intrinsics and the camera is optimistic — refine from its camera_info.yaml (no prior), or calibrate the "
-            "intrinsics from other images"))
+    if not shared:
+        return []
+    listed = ", ".join(shared[:5]) + (", ..." if len(shared) > 5 else "")
+    return [CalibrationWarning("intrinsics_same_images", (
+        f"{intrinsics_path} was calibrated from {len(shared)} of these {len(images)} images ({listed}): "
+        "--refine-intrinsics takes its parameter_std as a prior, so their corners count twice and the ± of the "
+        "intrinsics and the camera is optimistic — refine from its camera_info.yaml (no prior), or calibrate the "
+        "intrinsics from other images"))]
 
 
 def write_refined_intrinsics(result: CalibrationResult, out: str | Path) -> list[Path]:

@@ -7,14 +7,11 @@ from typing import TYPE_CHECKING
 
 from ..errors import InputError, NotDeterminedError
 from ..io.files import atomic_write_text, keep_copy
+from ..kinds import KINDS
 from .outputs import check_outputs
 
 if TYPE_CHECKING:
     from ..calibration import CalibrationResult
-
-
-HANDEYE_KINDS = ("handeye", "eye_to_hand")
-"""The result kinds of ``camtip handeye``: their robot outputs are the camera joint and the board."""
 
 
 def robot_outputs(result: CalibrationResult):
@@ -43,16 +40,8 @@ def robot_outputs(result: CalibrationResult):
     if not result.determined:
         raise NotDeterminedError("the data do not determine the answer, so nothing is written to the robot model: "
                                  + "; ".join(result.undetermined_reasons))
-    if result.robot_outputs is None and result.kind in HANDEYE_KINDS:
-        from ..robot.outputs import handeye_outputs
-
-        result.robot_outputs = handeye_outputs(setup.robot, result.camera.aMb, result.target.aMb,
-                                               eye_to_hand=result.kind == "eye_to_hand")
-    elif result.robot_outputs is None:
-        from ..robot.outputs import robot_outputs as compute
-
-        result.robot_outputs = compute(setup.robot, result.camera.aMb, result.tooltip.in_end_effector,
-                                       setup.tooltip_nominal)
+    if result.robot_outputs is None:  # a result not through the pipeline's last stage (camtip.kinds.completed)
+        return KINDS[result.kind].robot_outputs(setup.robot, result)
     return result.robot_outputs
 
 
@@ -123,7 +112,7 @@ def write_robot_snippets(result: CalibrationResult, *, camera_yaml: str | Path |
     InputError
         ``xacro_args`` for a hand-eye result, ``board_snippet`` for a ``camtip solve`` result.
     """
-    handeye_kind = result.kind in HANDEYE_KINDS
+    handeye_kind = KINDS[result.kind].hand_eye
     for path, given, option, why in ((xacro_args, handeye_kind, "--write-xacro-args", "hand-eye calibrates no tooltip"),
                                      (board_snippet, not handeye_kind, "--write-board-snippet",
                                       "only camtip handeye estimates a board")):

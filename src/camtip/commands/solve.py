@@ -7,7 +7,8 @@ from typing import TYPE_CHECKING
 
 from ..calibration import calibrate
 from ..io.widget_csv import read_measurements
-from .robot_model import robot_outputs
+from ..kinds import completed
+from ..result import CalibrationWarning
 from .setup import load_setup
 
 if TYPE_CHECKING:
@@ -47,13 +48,13 @@ def solve(measurement_paths: list[str | Path], setup_path: str | Path, *,
 
         measurements = with_robot_poses(measurements, setup)
     result = calibrate(measurements, setup)
+    notes, records = [], {}
     if cross_validate:
         from ..validation import cross_validate as leave_one_out
 
         if len(result.measurements) < 2:
-            result.add_warning("cross_validation", "leave-one-out skipped: it needs at least 2 measurements")
+            notes.append(CalibrationWarning("cross_validation",
+                                            "leave-one-out skipped: it needs at least 2 measurements"))
         else:
-            result.cross_validation = leave_one_out(result)
-    if setup.robot is not None and result.determined:
-        robot_outputs(result)  # fills result.robot_outputs, which the summary and the JSON print
-    return result
+            records["cross_validation"] = leave_one_out(result)
+    return completed(result, warnings=notes, **records)  # with the robot outputs the summary and the JSON print

@@ -51,7 +51,7 @@ from ..robot.cell import load_cell, with_joint_limits
 from ..robot.motion import Motion, plan_motion
 from .candidates import Candidates
 from .comparison import RandomComparison, median_draw
-from .stops import nearest_first, pose_distance, start_configuration
+from .stops import joint_sequence, nearest_first, pose_distance, start_configuration
 from ..robot.inverse_kinematics import RANDOM_STARTS, Chain, IkSolution, default_starts, load_chain, reach, solve
 
 Feasible = Callable[[np.ndarray], "str | None"]
@@ -351,6 +351,45 @@ def _reach_feasibly(chain: Chain, target: np.ndarray, previous: np.ndarray, rng:
     return solution, feasible(solution.joints)
 
 
+def _largest_move(chain: Chain, q: np.ndarray, previous: np.ndarray) -> tuple[str, float]:
+    """The joint that moves most from ``previous`` to ``q`` (nv,) and its move, rad (m)."""
+    moves = np.abs(np.asarray(q) - previous)
+    j = int(np.argmax(moves))
+    return chain.joint_names[j], float(moves[j])
+
+
+def _reach_on_branch(chain: Chain, target: np.ndarray, previous: np.ndarray, home: np.ndarray | None,
+                     rng: np.random.Generator, feasible: Feasible, bound: float) -> tuple[IkSolution, str | None]:
+    """A feasible configuration of ``target`` that moves no joint more than ``bound`` (rad) from ``previous``.
+
+    Tried in turn, as :mod:`camtip.planning.pose_plan` keeps a touch plan on one branch: the
+    descent from ``previous`` (the same branch), from ``home`` (the view's solution on the start
+    configuration's branch); only when neither reaches the view, the first solution from the
+    starts of :func:`~camtip.robot.inverse_kinematics.default_starts` (a view whose solutions
+    near the branch move a joint too far is refused, not solved on another branch).
+    Returns the solution and why it is refused (None: it is not; a step above the bound is
+    refused naming the joint).
+    """
+    starts = default_starts(chain, rng, previous)
+    first = [starts[0]] + ([] if home is None else [("the start's branch", home)])
+    solutions = [solve(chain, target, [start], reference=previous) for start in first]
+    solutions = [s for s in solutions if s.reached]
+    if not solutions:
+        best = solve(chain, target, starts, reference=previous)
+        if not best.reached:
+            return best, f"not reached within the joint limits ({len(starts)} starts, best {best.error:.3g})"
+        solutions = [best]
+    first_reason = None
+    for solution in solutions:
+        reason = feasible(solution.joints)
+        joint, move = _largest_move(chain, solution.joints, previous)
+        if reason is None and move <= bound:
+            return solution, None
+        first_reason = first_reason or reason or (f"joint step: {joint} moves {move:.2f} rad from the stop before "
+                                                  f"(more than cell.max_joint_step_rad {bound:g})")
+    return solutions[0], first_reason
+
+
 MARGIN_SIGMAS = 2.5
 """The image margin should cover this many sigma of the image shift the camera's mounting tolerance gives."""
 
@@ -429,6 +468,41 @@ def _random_comparison(geometry: ViewGeometry, chain: Chain, count: int, seed: i
     return RandomComparison(predictions[median], totals, seed, description, bMe=draws[median])
 
 
+def _screen(chain: Chain, points: Viewpoints, targets: np.ndarray, allowed: np.ndarray, start: np.ndarray,
+            feasible: Feasible) -> tuple[dict[int, np.ndarray], list[str]]:
+    """Each allowed viewpoint's solution on the branch of the start configuration (one descent from ``start``).
+
+    As :func:`camtip.planning.pose_plan._screen`: a viewpoint whose solution there is refused by
+    ``feasible`` is disallowed (its other solutions are on other branches, far from the start).
+    Returns ``{viewpoint: joints}`` of the passing ones and why the others were disallowed.
+    """
+    homes, refused = {}, []
+    for k in np.flatnonzero(allowed):
+        solution = solve(chain, targets[k], [("the start configuration", start)], reference=start)
+        if not solution.reached:
+            continue
+        reason = feasible(solution.joints)
+        if reason is None:
+            homes[int(k)] = solution.joints
+        else:
+            allowed[k] = False
+            refused.append(f"{_describe(points, k)}: on the start configuration's branch, {reason}")
+    return homes, refused
+
+
+def _order(chain: Chain, targets: np.ndarray, choice: np.ndarray, start: np.ndarray,
+           homes: dict[int, np.ndarray]) -> np.ndarray:
+    """An order (N,) of the chosen views ``choice`` (N,) of small joint steps from ``start``.
+
+    Their solutions on the start's branch (:func:`_screen`) ordered by
+    :func:`camtip.planning.stops.joint_sequence`; when one of them has none, each view the
+    nearest in pose to the one before (:data:`ORDER_LENGTH_M`).
+    """
+    if all(int(k) in homes for k in choice):
+        return joint_sequence(np.array([homes[int(k)] for k in choice]), start)
+    return nearest_first(targets[choice], chain.forward(start), partial(pose_distance, metres_per_radian=ORDER_LENGTH_M))
+
+
 def _refuse_board_inside(cell, geometry: ViewGeometry, where: dict) -> None:
     """No plan for a board whose frame or centre lies inside an obstacle or the robot (as ``--poses`` refuses a hole
     there): no view could see it."""
@@ -498,6 +572,9 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
     allowed = np.linalg.norm(targets[:, :3, 3] - centre, axis=1) <= radius
     refused = [f"{_describe(points, k)}: beyond the arm's length" for k in np.flatnonzero(~allowed)]
     rng = np.random.default_rng(seed)
+    bound = setup.cell.max_joint_step_rad
+    homes, screened = _screen(chain, points, targets, allowed, start, feasible)
+    refused += screened
     while True:
         if allowed.sum() < 3:
             raise SetupError(f"fewer than 3 of {len(points)} viewpoints that see the board can be reached feasibly",
@@ -506,11 +583,10 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
                                                "a marker's) towards the robot",
                              found="; ".join(refused[-3:]))
         choice = design.choose_views(infos, count, geometry.prior_information, allowed=allowed, seed=seed)
-        choice = choice[nearest_first(targets[choice], chain.forward(start),
-                                      partial(pose_distance, metres_per_radian=ORDER_LENGTH_M))]
+        choice = choice[_order(chain, targets, choice, start, homes)]
         solutions, failed, previous = [], [], start
         for i, k in enumerate(choice):
-            solution, reason = _reach_feasibly(chain, targets[k], previous, rng, feasible)
+            solution, reason = _reach_on_branch(chain, targets[k], previous, homes.get(int(k)), rng, feasible, bound)
             solutions.append(solution)
             if reason is None:
                 previous = solution.joints
@@ -544,7 +620,6 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
                          found="; ".join(why for _, why in motion.failures[:3]))
     warnings += cell.warnings + [f"the motion to stop {k + 1}: {why}" for k, why in motion.failures]
     stops = _stops(geometry, chain, chosen, configurations, solutions, start)
-    bound = setup.cell.max_joint_step_rad
     warnings += [f"stop {stop.number}: {stop.largest_joint} moves {stop.largest_joint_move_rad:.2f} rad from the "
                  f"stop before (above cell.max_joint_step_rad {bound:g}: the arm may change its IK branch there)"
                  for stop in stops if stop.largest_joint_move_rad > bound]

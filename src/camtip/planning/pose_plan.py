@@ -39,7 +39,7 @@ from ..robot.inverse_kinematics import Chain, IkSolution, default_starts, load_c
 from ..robot.kinematics import urdf_path_of
 from ..robot.motion import Motion, plan_motion
 from .comparison import RandomComparison, median_draw
-from .stops import nearest_first, rotation_distance, start_configuration
+from .stops import joint_sequence, nearest_first, rotation_distance, start_configuration
 
 RANDOM_DRAWS = 25
 """Seeded draws of random orientations for the comparison; their median is reported."""
@@ -194,31 +194,6 @@ def _too_far(check: StopCheck, bound: float) -> StopCheck:
     return replace(check, passed=False, reason=f"joint step: {check.largest_move_joint} moves "
                                                f"{check.largest_move_rad:.2f} rad (more than "
                                                f"cell.max_joint_step_rad {bound:g})")
-
-
-def _joint_sequence(configurations: np.ndarray, start: np.ndarray) -> np.ndarray:
-    """An order of configurations (N, nv) from ``start`` of small joint steps.
-
-    The greedy nearest (largest joint move) first, then 2-opt reversals while they lower the
-    sum of the squared largest joint moves (which splits one long move into shorter ones).
-    """
-    left, order, current = list(range(len(configurations))), [], start
-    while left:
-        k = left.pop(int(np.argmin([np.max(np.abs(configurations[k] - current)) for k in left])))
-        order.append(k)
-        current = configurations[k]
-    path = np.vstack([start, configurations])
-    cost = lambda o: float(np.sum(np.max(np.abs(np.diff(path[[0] + [k + 1 for k in o]], axis=0)), axis=1) ** 2))  # noqa: E731
-    best, improved = cost(order), len(order) <= 30  # 2-opt only for short plans (quadratic passes)
-    while improved:
-        improved = False
-        for i in range(len(order) - 1):
-            for j in range(i + 1, len(order)):
-                trial = order[:i] + order[i:j + 1][::-1] + order[j + 1:]
-                value = cost(trial)
-                if value < best - 1e-12:
-                    order, best, improved = trial, value, True
-    return np.array(order, dtype=int)
 
 
 def _solve_sequence(chain: Chain, cell: CellModel, targets: np.ndarray, start: np.ndarray | None,
@@ -436,7 +411,7 @@ class _Search:
                                          start=choice, seed=self.seed)
             homes = [self.homes.get(int(k)) for k in choice]
             if self.branch is not None and all(h is not None for h in homes):
-                choice = choice[_joint_sequence(np.array(homes), self.branch)]
+                choice = choice[joint_sequence(np.array(homes), self.branch)]
             else:
                 choice = choice[nearest_first(candidates.bRe[choice], self.home, rotation_distance)]
             solved = _solve_sequence(self.chain, self.cell, self.targets[choice], self.branch, rng, strict,

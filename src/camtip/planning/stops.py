@@ -1,4 +1,4 @@
-"""What the robot-pose and board-view planners share about their stops: the start configuration and the order.
+"""What the robot-pose and board-view planners share about their stops: the start configuration and the orders.
 
 Robot glue on :class:`camtip.robot.inverse_kinematics.Chain` (no pinocchio of its own: the
 chain is built by the caller).
@@ -79,3 +79,28 @@ def pose_distance(aMb: np.ndarray, aMc: np.ndarray, metres_per_radian: float) ->
     """The distance between two poses (4, 4): translation (m) plus ``metres_per_radian`` times the rotation angle."""
     return float(np.linalg.norm(aMc[:3, 3] - aMb[:3, 3]) + metres_per_radian * rotation_distance(aMb[:3, :3],
                                                                                                  aMc[:3, :3]))
+
+
+def joint_sequence(configurations: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """An order of configurations (N, nv) from ``start`` of small joint steps.
+
+    The greedy nearest (largest joint move) first, then 2-opt reversals while they lower the
+    sum of the squared largest joint moves (which splits one long move into shorter ones).
+    """
+    left, order, current = list(range(len(configurations))), [], start
+    while left:
+        k = left.pop(int(np.argmin([np.max(np.abs(configurations[k] - current)) for k in left])))
+        order.append(k)
+        current = configurations[k]
+    path = np.vstack([start, configurations])
+    cost = lambda o: float(np.sum(np.max(np.abs(np.diff(path[[0] + [k + 1 for k in o]], axis=0)), axis=1) ** 2))  # noqa: E731
+    best, improved = cost(order), len(order) <= 30  # 2-opt only for short plans (quadratic passes)
+    while improved:
+        improved = False
+        for i in range(len(order) - 1):
+            for j in range(i + 1, len(order)):
+                trial = order[:i] + order[i:j + 1][::-1] + order[j + 1:]
+                value = cost(trial)
+                if value < best - 1e-12:
+                    order, best, improved = trial, value, True
+    return np.array(order, dtype=int)

@@ -303,10 +303,27 @@ def test_the_camera_of_the_board_views_defaults_to_the_cells(tmp_path):
         read_setup(tmp_path / "setup.yaml")
 
 
-def test_a_joint_step_above_the_cells_bound_is_warned_naming_the_joint(plan):
+def test_no_joint_moves_more_than_the_cells_bound_between_consecutive_views(plan):
+    # the example's 6-view plan moved the elbow 4.07 rad between two views before the views kept one branch
     bound = plan.setup.cell.max_joint_step_rad
-    large = [stop for stop in plan.stops if stop.largest_joint_move_rad > bound]
-    warned = [w for w in plan.warnings if "above cell.max_joint_step_rad" in w]
-    assert len(warned) == len(large)
-    for stop, warning in zip(large, warned):
-        assert warning.startswith(f"stop {stop.number}: {stop.largest_joint} moves")
+    steps = np.abs(np.diff(np.vstack([plan.start, plan.configurations]), axis=0))
+    assert steps.max() <= bound + 1e-9
+    assert [s.largest_joint_move_rad for s in plan.stops] == pytest.approx(steps.max(axis=1).tolist())
+    assert not [w for w in plan.warnings if "above cell.max_joint_step_rad" in w]
+
+
+def test_a_view_a_joint_step_away_is_refused_naming_the_joint(plan):
+    from camtip.planning.board_views import _reach_on_branch
+    from camtip.robot.inverse_kinematics import load_chain
+
+    spec = plan.setup.robot.spec
+    chain = load_chain(spec.urdf, spec.end_effector_frame)
+    previous = plan.configurations[0]
+    far = previous + np.where(np.array(chain.joint_names) == "elbow_joint", -2.0 * np.sign(previous[2]), 0.0)
+    target = chain.forward(far)
+    rng = np.random.default_rng(0)
+    solution, reason = _reach_on_branch(chain, target, previous, None, rng, lambda q: None, bound=1.5)
+    assert reason is not None and reason.startswith("joint step: ") and "cell.max_joint_step_rad 1.5" in reason
+    assert reason.split()[2] in chain.joint_names
+    solution, reason = _reach_on_branch(chain, target, previous, None, rng, lambda q: None, bound=4.0)
+    assert reason is None and np.allclose(chain.forward(solution.joints), target, atol=1e-6)

@@ -129,7 +129,7 @@ def test_candidates_that_would_cut_the_board_are_dropped(plan):
     """Near the board with a wide margin, part of the grid cuts it: only the viewpoints that see it all remain."""
     geometry = replace(plan.geometry, distances_m=np.array([0.3, 0.4]), margin_px=60.0)
     candidates = board_views.candidate_viewpoints(geometry)
-    grid = 2 * (1 + board_views.TILT_STEPS * board_views.AZIMUTHS) * (2 * board_views.ROLL_STEPS + 1)
+    grid = 2 * (1 + board_views.TILT_STEPS * board_views.AZIMUTHS) * len(board_views.candidate_rolls(geometry.max_roll_rad))
     assert 0 < len(candidates) < grid
     assert all(geometry.view(se3.inverse(m)).sees_all for m in candidates.oMc)
 

@@ -196,8 +196,9 @@ class BoardViews:
         Distances of the candidate viewpoints from the board's centre, m.
     max_tilt_rad : float
         Largest angle between the line of sight and the board's normal.
-    max_roll_rad : float
-        Largest turn of the camera about its line of sight (from the board's rows along the image rows).
+    max_roll_rad : float or None
+        Largest turn of the camera about its line of sight (from the board's rows along the image rows);
+        None: by the target (:func:`camtip.planning.board_views.default_max_roll_rad`).
     corner_noise_px : float
         1-sigma noise of a detected corner per image coordinate, pixels (for the prediction);
         by default 0.25, that of the UR10e cell's 23 public demo images (0.34 px RMS corner residual).
@@ -212,7 +213,7 @@ class BoardViews:
     image_margin_px: float = 20.0
     distances_m: np.ndarray = field(default_factory=lambda: np.array([0.4, 0.55, 0.7]))
     max_tilt_rad: float = float(np.deg2rad(35.0))
-    max_roll_rad: float = float(np.deg2rad(90.0))
+    max_roll_rad: float | None = None
     corner_noise_px: float = 0.25
     line: int | None = None
 

@@ -61,8 +61,8 @@ TILT_STEPS = 3
 """Candidate tilts: 0 and ``max_tilt * k / TILT_STEPS``, k = 1..TILT_STEPS."""
 AZIMUTHS = 8
 """Candidate azimuths of the tilt, evenly spaced over a turn."""
-ROLL_STEPS = 2
-"""Candidate rolls: ``max_roll * k / ROLL_STEPS``, k = -ROLL_STEPS..ROLL_STEPS."""
+ROLL_STEP_RAD = np.pi / 4
+"""Largest spacing of the candidate rolls (:func:`candidate_rolls`)."""
 ORDER_LENGTH_M = 0.5
 """In the ordering of the stops, a rotation of 1 rad counts as a move of this length."""
 RANDOM_DRAWS = 15
@@ -192,16 +192,22 @@ def viewpoints(geometry: ViewGeometry, distance, tilt, azimuth, roll) -> Viewpoi
     return Viewpoints(oMc, distance, tilt, azimuth, roll)
 
 
+def candidate_rolls(max_roll_rad: float) -> np.ndarray:
+    """The candidate rolls (R,), rad: ``max_roll * k / n``, k = -n..n, ``n`` the fewest steps of at most
+    :data:`ROLL_STEP_RAD` (5 rolls for a quarter turn each way, 8 for a full turn: +pi is the view of -pi)."""
+    steps = max(int(np.ceil(max_roll_rad / ROLL_STEP_RAD - 1e-9)), 1)
+    rolls = max_roll_rad * np.arange(-steps, steps + 1) / steps
+    return np.unique(rolls[:-1] if max_roll_rad >= np.pi - 1e-9 else rolls)
+
+
 def candidate_viewpoints(geometry: ViewGeometry) -> Viewpoints:
     """The grid of the module docstring (step 1), only the viewpoints that see every corner with the margin."""
     tilts = geometry.max_tilt_rad * np.arange(1, TILT_STEPS + 1) / TILT_STEPS
     azimuths = 2 * np.pi * np.arange(AZIMUTHS) / AZIMUTHS
-    rolls = geometry.max_roll_rad * np.arange(-ROLL_STEPS, ROLL_STEPS + 1) / ROLL_STEPS
-    if geometry.max_roll_rad >= np.pi - 1e-9:
-        rolls = rolls[:-1]  # a roll of +pi is the view of -pi
+    rolls = candidate_rolls(geometry.max_roll_rad)
     directions = [(0.0, 0.0)] + [(t, a) for t in tilts for a in azimuths] if geometry.max_tilt_rad > 0 \
         else [(0.0, 0.0)]
-    grid = np.array([(d, t, a, r) for d in geometry.distances_m for t, a in directions for r in np.unique(rolls)])
+    grid = np.array([(d, t, a, r) for d in geometry.distances_m for t, a in directions for r in rolls])
     candidates = viewpoints(geometry, *grid.T)
     seen = [geometry.view(se3.inverse(m)).sees_all for m in candidates.oMc]
     return candidates.subset(np.flatnonzero(seen))
@@ -333,11 +339,20 @@ def optical_frame_in_end_effector(setup: Setup) -> np.ndarray:
     return setup.robot.pose(setup.robot.spec.end_effector_frame, frame)
 
 
+def default_max_roll_rad(board) -> float:
+    """The roll range of a target without ``board_views.max_roll_deg``: a full turn (pi) when its origin is
+    unambiguous under every turn (a chessboard of odd x even inner corners, asymmetric circles of an odd row
+    count, ChArUco, AprilGrid, a marker), a quarter turn (pi / 2) when a half turn looks the same
+    (:attr:`camtip.vision.boards.BoardSpec.half_turn_symmetric`: its frame would jump by 180 degrees)."""
+    return float(np.pi / 2 if board.half_turn_symmetric else np.pi)
+
+
 def geometry_of(setup: Setup, board, intrinsics) -> ViewGeometry:
     """The planner's view of a setup with a ``board_views`` section and a resolved robot model."""
     views = setup.board_views
+    roll = default_max_roll_rad(board) if views.max_roll_rad is None else views.max_roll_rad
     return ViewGeometry(views.bMo, board, intrinsics, optical_frame_in_end_effector(setup), views.image_margin_px,
-                        np.asarray(views.distances_m, dtype=float), views.max_tilt_rad, views.max_roll_rad,
+                        np.asarray(views.distances_m, dtype=float), views.max_tilt_rad, roll,
                         views.corner_noise_px, setup.robot_pose_noise, setup.prior_information)
 
 
@@ -479,9 +494,7 @@ def _screen(chain: Chain, points: Viewpoints, targets: np.ndarray, allowed: np.n
     homes, refused = {}, []
     for k in np.flatnonzero(allowed):
         solution = solve(chain, targets[k], [("the start configuration", start)], reference=start)
-        if not solution.reached:
-            continue
-        reason = feasible(solution.joints)
+        reason = feasible(solution.joints) if solution.reached else "not reached from the start configuration"
         if reason is None:
             homes[int(k)] = solution.joints
         else:

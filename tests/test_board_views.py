@@ -23,6 +23,7 @@ from camtip.io.setup_yaml import read_setup
 from camtip.model import Measurements, Setup
 from camtip.planning import board_views
 from camtip.simulate import simulate_board_views
+from camtip.vision.boards import BoardSpec
 
 pytestmark = pytest.mark.end_to_end
 
@@ -66,7 +67,7 @@ def test_the_example_section_is_read_with_its_defaults():
     views = read_setup(EXAMPLE / "setup.yaml").board_views
     assert views.optical_frame == "camera_color_optical_frame" and views.image_margin_px == 70
     assert np.allclose(views.distances_m, [0.4, 0.55, 0.7]) and Path(views.camera_intrinsics).is_file()
-    assert np.isclose(views.max_tilt_rad, np.radians(35)) and views.corner_noise_px == 0.25
+    assert views.max_tilt_rad is None and views.max_roll_rad is None and views.corner_noise_px == 0.25
 
 
 @pytest.mark.parametrize("section, words", [
@@ -327,3 +328,23 @@ def test_a_view_a_joint_step_away_is_refused_naming_the_joint(plan):
     assert reason.split()[2] in chain.joint_names
     solution, reason = _reach_on_branch(chain, target, previous, None, rng, lambda q: None, bound=4.0)
     assert reason is None and np.allclose(chain.forward(solution.joints), target, atol=1e-6)
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("board, roll_deg, tilt_deg", [
+    (BoardSpec.chessboard(9, 6, 0.027), 180, 35),     # odd x even: the origin is unambiguous
+    (BoardSpec.chessboard(8, 6, 0.027), 90, 35),      # even x even: a half turn looks the same
+    (BoardSpec.circles(4, 11, 0.02, asymmetric=True), 180, 20),
+    (BoardSpec.circles(4, 11, 0.02), 90, 20),
+    (BoardSpec.aprilgrid(6, 6, 0.03, 0.3), 90, 35),  # not measured whole at the cell's noise: as before
+])
+def test_the_default_roll_and_tilt_follow_the_target(board, roll_deg, tilt_deg):
+    assert np.degrees(board_views.default_max_roll_rad(board)) == pytest.approx(roll_deg)
+    assert np.degrees(board_views.default_max_tilt_rad(board)) == pytest.approx(tilt_deg)
+
+
+@pytest.mark.unit
+def test_the_candidate_rolls_are_at_most_45_degrees_apart_and_a_full_turn_counts_pi_once():
+    np.testing.assert_allclose(np.degrees(board_views.candidate_rolls(np.pi / 2)), [-90, -45, 0, 45, 90])
+    np.testing.assert_allclose(np.degrees(board_views.candidate_rolls(np.pi)), np.arange(-180, 180, 45))
+    np.testing.assert_allclose(board_views.candidate_rolls(0.0), [0.0])

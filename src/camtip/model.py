@@ -194,8 +194,9 @@ class BoardViews:
         Every board corner must be at least this far inside the image, pixels.
     distances_m : ndarray, shape (D,)
         Distances of the candidate viewpoints from the board's centre, m.
-    max_tilt_rad : float
-        Largest angle between the line of sight and the board's normal.
+    max_tilt_rad : float or None
+        Largest angle between the line of sight and the board's normal; None: by the target
+        (:func:`camtip.planning.board_views.default_max_tilt_rad`).
     max_roll_rad : float or None
         Largest turn of the camera about its line of sight (from the board's rows along the image rows);
         None: by the target (:func:`camtip.planning.board_views.default_max_roll_rad`).
@@ -212,7 +213,7 @@ class BoardViews:
     optical_frame: str | None = None
     image_margin_px: float = 20.0
     distances_m: np.ndarray = field(default_factory=lambda: np.array([0.4, 0.55, 0.7]))
-    max_tilt_rad: float = float(np.deg2rad(35.0))
+    max_tilt_rad: float | None = None
     max_roll_rad: float | None = None
     corner_noise_px: float = 0.25
     line: int | None = None

@@ -339,20 +339,44 @@ def optical_frame_in_end_effector(setup: Setup) -> np.ndarray:
     return setup.robot.pose(setup.robot.spec.end_effector_frame, frame)
 
 
+DEFAULT_MAX_TILT_DEG = {"chessboard": 35.0, "charuco": 35.0, "circles": 20.0}
+"""``board_views.max_tilt_deg`` by target kind when the setup gives none (35 for the others): 10 degrees below
+the tilt up to which every image was found whole at the farthest default distance, 0.7 m
+(bench/detection_limits.py: a 9x6 chessboard of 23 px squares up to 45 deg, asymmetric circles 17 px apart up
+to 30 deg; docs/plan-board-views.md). The margin covers the 5 degree steps of the measurement and 2.5 sigma of
+the prior's 2 degrees on the camera's mounting (the true view is that much more tilted than the planned one: at
+40 degrees planned, a rehearsal of the example lost a 0.7 m view to the detector's misfit check). ChArUco takes
+the chessboard's; AprilGrid and markers (:data:`FULL_ROLL_KINDS`) keep 35."""
+
+
+def default_max_tilt_rad(board) -> float:
+    """The tilt range of a target without ``board_views.max_tilt_deg`` (:data:`DEFAULT_MAX_TILT_DEG`), rad."""
+    return float(np.radians(DEFAULT_MAX_TILT_DEG.get(board.kind, 35.0)))
+
+
+FULL_ROLL_KINDS = ("chessboard", "circles", "charuco")
+"""Targets that get a full turn of roll by default when their origin is unambiguous. Not the AprilGrid nor a
+marker: their tags are not found whole at the cell's image noise even untilted (bench/detection_limits.py), a
+rehearsal of an AprilGrid plan with a full turn lost a 0.7 m view (one tag found), so they keep the quarter
+turn they had until their detection is measured."""
+
+
 def default_max_roll_rad(board) -> float:
-    """The roll range of a target without ``board_views.max_roll_deg``: a full turn (pi) when its origin is
-    unambiguous under every turn (a chessboard of odd x even inner corners, asymmetric circles of an odd row
-    count, ChArUco, AprilGrid, a marker), a quarter turn (pi / 2) when a half turn looks the same
-    (:attr:`camtip.vision.boards.BoardSpec.half_turn_symmetric`: its frame would jump by 180 degrees)."""
-    return float(np.pi / 2 if board.half_turn_symmetric else np.pi)
+    """The roll range of a target without ``board_views.max_roll_deg``, rad: a full turn (pi) for a target of
+    :data:`FULL_ROLL_KINDS` whose origin is unambiguous under every turn (a chessboard of odd x even inner
+    corners, asymmetric circles of an odd row count, ChArUco), else a quarter turn (pi / 2: a half turn of a
+    :attr:`camtip.vision.boards.BoardSpec.half_turn_symmetric` grid looks the same, its frame would jump by
+    180 degrees)."""
+    return float(np.pi if board.kind in FULL_ROLL_KINDS and not board.half_turn_symmetric else np.pi / 2)
 
 
 def geometry_of(setup: Setup, board, intrinsics) -> ViewGeometry:
     """The planner's view of a setup with a ``board_views`` section and a resolved robot model."""
     views = setup.board_views
     roll = default_max_roll_rad(board) if views.max_roll_rad is None else views.max_roll_rad
+    tilt = default_max_tilt_rad(board) if views.max_tilt_rad is None else views.max_tilt_rad
     return ViewGeometry(views.bMo, board, intrinsics, optical_frame_in_end_effector(setup), views.image_margin_px,
-                        np.asarray(views.distances_m, dtype=float), views.max_tilt_rad, roll,
+                        np.asarray(views.distances_m, dtype=float), tilt, roll,
                         views.corner_noise_px, setup.robot_pose_noise, setup.prior_information)
 
 

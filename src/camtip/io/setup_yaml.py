@@ -29,8 +29,8 @@
       start_configuration: [q1, ..., qn]   # optional: where the robot starts
       image_margin_px: 20                  # optional: corners this far inside the image (and the detector window)
       distance_range_m: [0.4, 0.7]         # optional: or distances_m: [0.4, 0.55, 0.7]
-      max_tilt_deg: 35                     # optional: line of sight vs board normal
-      max_roll_deg: 90                     # optional: camera turn about the line of sight
+      max_tilt_deg: 35                     # optional: line of sight vs board normal (default by target)
+      max_roll_deg: 180                    # optional: camera turn about the line of sight (default by target)
       corner_noise_px: 0.25                # optional: corner noise for the prediction, px
     cell:                                  # optional: the checks of every stop and waypoint
       camera_intrinsics: camera_info.yaml  # ViSP XML, ROS camera_info or OpenCV file: check the view

@@ -12,14 +12,16 @@ joins them:
    of sight from the board's normal (up to ``max_tilt``), azimuths of that tilt and rolls
    of the camera about its line of sight (up to ``max_roll``), each looking at the board's
    centre, kept when every corner is in the image with the margin;
-2. the D-optimal ``N`` among those not yet found unreachable, for the predicted
-   covariance of ``eMc`` under the setup's robot noise and the corner noise;
-3. the chosen views put in a short sequence (each the nearest to the one before, from the
-   start configuration's pose) and solved by inverse kinematics, each from the previous
-   stop's configuration first (the same branch where one exists);
-4. a view no start reaches within the joint limits, or whose configuration the
-   ``feasible`` check refuses, is removed and step 2 runs again, until every stop is
-   reached and feasible.
+2. each candidate solved once from the start configuration (its solution on the start's IK
+   branch); one not reached there, or whose solution the ``feasible`` check refuses, is dropped;
+3. the D-optimal ``N`` among those not yet refused, for the predicted covariance of ``eMc``
+   under the setup's robot noise and the corner noise;
+4. the chosen views put in the order of small joint steps of their solutions on the start's
+   branch (:func:`camtip.planning.stops.joint_sequence`, as touch plans) and solved each from
+   the previous stop's configuration first, then from that solution (the same branch);
+5. a view not reached, refused by ``feasible``, or moving a joint more than
+   ``cell.max_joint_step_rad`` from the stop before (refused naming the joint) is removed and
+   step 3 runs again, until every stop is reached, feasible and within the step bound.
 
 The stops reported are the forward kinematics of the configurations found. The check of a
 configuration is one call, ``feasible(q) -> str | None`` (the reason it is refused, or
@@ -35,7 +37,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import partial
 
 import numpy as np
 
@@ -51,7 +52,7 @@ from ..robot.cell import load_cell, with_joint_limits
 from ..robot.motion import Motion, plan_motion
 from .candidates import Candidates
 from .comparison import RandomComparison, median_draw
-from .stops import joint_sequence, nearest_first, pose_distance, start_configuration
+from .stops import joint_sequence, start_configuration
 from ..robot.inverse_kinematics import RANDOM_STARTS, Chain, IkSolution, default_starts, load_chain, reach, solve
 
 Feasible = Callable[[np.ndarray], "str | None"]
@@ -63,8 +64,6 @@ AZIMUTHS = 8
 """Candidate azimuths of the tilt, evenly spaced over a turn."""
 ROLL_STEP_RAD = np.pi / 4
 """Largest spacing of the candidate rolls (:func:`candidate_rolls`)."""
-ORDER_LENGTH_M = 0.5
-"""In the ordering of the stops, a rotation of 1 rad counts as a move of this length."""
 RANDOM_DRAWS = 15
 """Seeded draws of random views for the comparison; their median is reported."""
 RANDOM_TRIES = 30
@@ -527,19 +526,6 @@ def _screen(chain: Chain, points: Viewpoints, targets: np.ndarray, allowed: np.n
     return homes, refused
 
 
-def _order(chain: Chain, targets: np.ndarray, choice: np.ndarray, start: np.ndarray,
-           homes: dict[int, np.ndarray]) -> np.ndarray:
-    """An order (N,) of the chosen views ``choice`` (N,) of small joint steps from ``start``.
-
-    Their solutions on the start's branch (:func:`_screen`) ordered by
-    :func:`camtip.planning.stops.joint_sequence`; when one of them has none, each view the
-    nearest in pose to the one before (:data:`ORDER_LENGTH_M`).
-    """
-    if all(int(k) in homes for k in choice):
-        return joint_sequence(np.array([homes[int(k)] for k in choice]), start)
-    return nearest_first(targets[choice], chain.forward(start), partial(pose_distance, metres_per_radian=ORDER_LENGTH_M))
-
-
 def _refuse_board_inside(cell, geometry: ViewGeometry, where: dict) -> None:
     """No plan for a board whose frame or centre lies inside an obstacle or the robot (as ``--poses`` refuses a hole
     there): no view could see it."""
@@ -620,7 +606,7 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
                                                "a marker's) towards the robot",
                              found="; ".join(refused[-3:]))
         choice = design.choose_views(infos, count, geometry.prior_information, allowed=allowed, seed=seed)
-        choice = choice[_order(chain, targets, choice, start, homes)]
+        choice = choice[joint_sequence(np.array([homes[int(k)] for k in choice]), start)]
         solutions, failed, previous = [], [], start
         for i, k in enumerate(choice):
             solution, reason = _reach_on_branch(chain, targets[k], previous, homes.get(int(k)), rng, feasible, bound)

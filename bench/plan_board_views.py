@@ -138,6 +138,64 @@ def corner_study(plan_path: Path, board, trials: int) -> None:
               f"{np.degrees(rotation0):19.4f} | {np.sqrt(np.mean([r**2 for _, r in noisy])) / predicted:13.2f} |")
 
 
+REAL_LIKE_LIMIT_RAD = 2.5
+"""The real UR10e cell's controller limits, on every joint (issue 32)."""
+CAREFUL_VIEWS = 23
+CAREFUL_MAX_TILT_DEG = 60.0
+CAREFUL_DRAWS = 5
+
+
+def real_like_cell(scratch: Path) -> Path:
+    """examples/robot with a ``cell:`` like the real one, written into ``scratch``: +-2.5 rad on every joint, no wall,
+    the board upright ahead of the robot at its shoulder height (its centre 1.1 m ahead along the base's -x, the
+    side the arm faces with the shoulder pan at 0, 0.18 m above the mounting plate), the start with the pan at 0."""
+    import shutil
+
+    folder = scratch / "real-like"
+    shutil.copytree(SETUP.parent, folder)
+    text = (folder / "setup.yaml").read_text()
+    limits = "".join(f"    {joint}: [-{REAL_LIKE_LIMIT_RAD}, {REAL_LIKE_LIMIT_RAD}]\n" for joint in (
+        "shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"))
+    old_limits = text[text.index("  joint_limits:"):text.index("  obstacles:")]
+    text = text.replace(old_limits, "  joint_limits:\n" + limits)
+    text = text.replace("    - {name: wall, centre_m: [-0.6, 0.0, 1.0], size_m: [0.1, 2.0, 2.0]}\n", "    []\n")
+    # the board's x along +y of the base, its y down, its z (into the board) along -x: its face towards the robot
+    text = text.replace("    translation_m: [0.6, 0.1, 0.81]          # on the table, 1 cm above the robot's mounting plate (z 0.8)\n"
+                        "    quaternion_xyzw: [1.0, 0.0, 0.0, 0.0]    # face up: its z points down into the table\n",
+                        "    translation_m: [-1.1, -0.108, 1.0475]\n    quaternion_xyzw: [-0.5, -0.5, 0.5, 0.5]\n")
+    text = text.replace("  start_configuration: [3.14159, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]\n  image_margin_px",
+                        "  start_configuration: [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0]\n  image_margin_px")
+    (folder / "setup.yaml").write_text(text)
+    return folder / "setup.yaml"
+
+
+def careful_views(plan, seed: int):
+    """:data:`CAREFUL_VIEWS` views chosen the way a careful person would: the planner's random comparison with the
+    direction uniform over the cap of :data:`CAREFUL_MAX_TILT_DEG` around the board's normal (median tilt 41
+    deg, as the real cell's authors' 42), the roll uniform over a full turn, the distance uniform in the range,
+    each seeing the whole board with the margin and reached feasibly from the start; the draw of median
+    predicted camera-rotation uncertainty among :data:`CAREFUL_DRAWS`."""
+    from dataclasses import replace
+
+    from camtip.planning.board_views import _random_comparison
+    from camtip.robot.cell import load_cell, with_joint_limits
+    from camtip.robot.inverse_kinematics import load_chain
+
+    setup = plan.setup
+    chain = with_joint_limits(load_chain(setup.robot.spec.urdf, setup.robot.spec.end_effector_frame), setup)
+    cell = load_cell(setup, chain, setup.robot.spec.urdf, setup.board_views.bMo)
+    geometry = replace(plan.geometry, max_tilt_rad=float(np.radians(CAREFUL_MAX_TILT_DEG)), max_roll_rad=float(np.pi))
+    return _random_comparison(geometry, chain, CAREFUL_VIEWS, seed, plan.start,
+                              lambda q: cell.check(q, view=False).reason, CAREFUL_DRAWS)
+
+
+def plan_with_poses(document: dict, bMe: np.ndarray) -> dict:
+    """The plan JSON with other stops ``bMe`` (N, 4, 4)."""
+    from camtip.io.board_view_files import _pose
+
+    return random_plan({**document, "random_views": {"end_effector_in_base": [_pose(m) for m in bMe]}})
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--views", type=int, default=12)
@@ -145,11 +203,26 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--fast", action="store_true", help="pose files instead of rendered images")
     parser.add_argument("--corners", action="store_true", help="the detector at every stop (module notes)")
+    parser.add_argument("--real-like", action="store_true", help="the cell like the real one, and a careful "
+                                                                  "person's 23 views instead of random ones")
     args = parser.parse_args()
     board = make_board(*BOARD)
+    setup_path = real_like_cell(Path(tempfile.mkdtemp())) if args.real_like else SETUP
     start = time.perf_counter()
-    plan = plan_board_views(SETUP, args.views, board, seed=args.seed)
+    plan = plan_board_views(setup_path, args.views, board, seed=args.seed)
     library = time.perf_counter() - start
+    steps = np.abs(np.diff(np.vstack([plan.start, plan.configurations]), axis=0)).max()
+    print(f"largest joint move between consecutive stops (the start first): {steps:.2f} rad")
+    if args.real_like:
+        careful = careful_views(plan, args.seed + 1)
+        print(f"{plan.candidates} candidates; planned {args.views}: predicted rotation "
+              f"{np.degrees(plan.predicted.rotation_total_rad):.4f} deg; careful {CAREFUL_VIEWS}: "
+              f"{np.degrees(careful.predicted.rotation_total_rad):.4f} deg ({careful.description})")
+        document = board_view_plan_to_dict(plan, "")
+        rows = (("plan", document, plan.predicted), ("careful", plan_with_poses(document, careful.bMe),
+                                                      careful.predicted))
+        run_rows(rows, board, args)
+        return
     print(f"camtip plan --board-views {args.views} on {SETUP.relative_to(ROOT)}: {cli_seconds(args.views, args.seed):.1f} s "
           f"(the command), {library:.1f} s (the library call); {plan.candidates} candidates; predicted rotation "
           f"{np.degrees(plan.predicted.rotation_total_rad):.4f} deg, random {np.degrees(plan.random.predicted.rotation_total_rad):.4f} deg "
@@ -162,6 +235,12 @@ def main() -> None:
                 (Path(scratch) / "plan.json").write_text(json.dumps(doc))
                 corner_study(Path(scratch) / "plan.json", board, args.trials)
         return
+    run_rows((("plan", document, plan.predicted), ("random", random_plan(document), plan.random.predicted)), board,
+             args)
+
+
+def run_rows(rows, board, args) -> None:
+    """The table of the module docstring, one row per ``(name, plan JSON document, prediction)``."""
     trial = trial_fast if args.fast else trial_images
     print(f"{args.trials} trials per row ({'pose files, corner-noise covariance' if args.fast else 'rendered images'}), "
           f"seed {args.seed}")
@@ -170,8 +249,7 @@ def main() -> None:
     print("|--------|---------------:|-------------:|--------:|-------------:|-----------:|--------:|-------:|-----:|"
           "----:|-------:|--:|")
     with tempfile.TemporaryDirectory() as scratch:
-        for name, doc, predicted in (("plan", document, plan.predicted),
-                                     ("random", random_plan(document), plan.random.predicted)):
+        for name, doc, predicted in rows:
             plan_path = Path(scratch) / f"{name}.json"
             plan_path.write_text(json.dumps(doc))
             start = time.perf_counter()
@@ -183,7 +261,7 @@ def main() -> None:
                     failed += 1
                     continue
                 used.append(len(result.measurements))
-                if used[-1] == args.views:  # the prediction is for every view used
+                if used[-1] == len(doc["end_effector_in_base"]):  # the prediction is for every view used
                     xi, value = error_of(result, truth)
                     errors.append(xi)
                     nees.append(value)

@@ -52,7 +52,7 @@ from ..robot.cell import load_cell, with_joint_limits
 from ..robot.motion import Motion, plan_motion
 from .candidates import Candidates
 from .comparison import RandomComparison, median_draw
-from .stops import joint_sequence, start_configuration
+from .stops import joint_sequence, pose_distance, start_configuration
 from ..robot.inverse_kinematics import RANDOM_STARTS, Chain, IkSolution, default_starts, load_chain, reach, solve
 
 Feasible = Callable[[np.ndarray], "str | None"]
@@ -64,6 +64,8 @@ AZIMUTHS = 8
 """Candidate azimuths of the tilt, evenly spaced over a turn."""
 ROLL_STEP_RAD = np.pi / 4
 """Largest spacing of the candidate rolls (:func:`candidate_rolls`)."""
+ORDER_LENGTH_M = 0.5
+"""In the distance between two end-effector poses, a rotation of 1 rad counts as a move of this length."""
 RANDOM_DRAWS = 15
 """Seeded draws of random views for the comparison; their median is reported."""
 RANDOM_TRIES = 30
@@ -506,23 +508,53 @@ def _random_comparison(geometry: ViewGeometry, chain: Chain, count: int, seed: i
     return RandomComparison(predictions[median], totals, seed, description, bMe=draws[median])
 
 
+SCREEN_PASSES = 3
+"""Passes of :func:`_screen` that reach viewpoints from the solutions of their neighbours."""
+
+
 def _screen(chain: Chain, points: Viewpoints, targets: np.ndarray, allowed: np.ndarray, start: np.ndarray,
             feasible: Feasible) -> tuple[dict[int, np.ndarray], list[str]]:
-    """Each allowed viewpoint's solution on the branch of the start configuration (one descent from ``start``).
+    """Each allowed viewpoint's solution on the branch of the start configuration.
 
-    As :func:`camtip.planning.pose_plan._screen`: a viewpoint whose solution there is refused by
-    ``feasible`` is disallowed (its other solutions are on other branches, far from the start).
-    Returns ``{viewpoint: joints}`` of the passing ones and why the others were disallowed.
+    One descent from ``start``; then, for a viewpoint it does not reach, passes of one descent
+    from the solution of the nearest viewpoint reached so far (end-effector poses, a radian
+    counting as :data:`ORDER_LENGTH_M`): the branch followed from the start through
+    neighbouring views. A viewpoint still not reached, or whose solution ``feasible`` refuses,
+    is disallowed (its other solutions are on other branches, far from the start). Returns
+    ``{viewpoint: joints}`` of the passing ones and why the others were disallowed.
     """
-    homes, refused = {}, []
+    homes: dict[int, np.ndarray] = {}
+    reasons: dict[int, str] = {}
+
+    def descend(k: int, x0: np.ndarray, label: str) -> None:
+        solution = solve(chain, targets[k], [(label, x0)], reference=start)
+        if solution.reached:
+            reason = feasible(solution.joints)
+            if reason is None:
+                homes[k] = solution.joints
+                reasons.pop(k, None)
+            else:
+                reasons[k] = f"on the start configuration's branch, {reason}"
+
     for k in np.flatnonzero(allowed):
-        solution = solve(chain, targets[k], [("the start configuration", start)], reference=start)
-        reason = feasible(solution.joints) if solution.reached else "not reached from the start configuration"
-        if reason is None:
-            homes[int(k)] = solution.joints
-        else:
+        descend(int(k), start, "the start configuration")
+    for _ in range(SCREEN_PASSES):
+        left = [int(k) for k in np.flatnonzero(allowed) if int(k) not in homes and int(k) not in reasons]
+        if not left or not homes:
+            break
+        found = len(homes)
+        reached = np.array(sorted(homes))
+        for k in left:
+            j = reached[int(np.argmin([pose_distance(targets[k], targets[r], ORDER_LENGTH_M) for r in reached]))]
+            descend(k, homes[int(j)], "a neighbouring view's configuration")
+        if len(homes) == found:
+            break
+    refused = []
+    for k in np.flatnonzero(allowed):
+        if int(k) not in homes:
             allowed[k] = False
-            refused.append(f"{_describe(points, k)}: on the start configuration's branch, {reason}")
+            refused.append(f"{_describe(points, k)}: "
+                           + reasons.get(int(k), "not reached on the start configuration's branch"))
     return homes, refused
 
 
@@ -599,8 +631,9 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
     homes, screened = _screen(chain, points, targets, allowed, start, feasible)
     refused += screened
     while True:
-        if allowed.sum() < 3:
-            raise SetupError(f"fewer than 3 of {len(points)} viewpoints that see the board can be reached feasibly",
+        if allowed.sum() < max(count, 3):
+            raise SetupError(f"fewer than {max(count, 3)} of {len(points)} viewpoints that see the board can be "
+                             "reached feasibly on the start configuration's branch",
                              **where, expected="board_views.board_in_base within the arm's reach, the board's "
                                                "printed face (-z of a chessboard's frame, +z of an AprilGrid's or "
                                                "a marker's) towards the robot",

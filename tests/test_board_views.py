@@ -348,3 +348,13 @@ def test_the_candidate_rolls_are_at_most_45_degrees_apart_and_a_full_turn_counts
     np.testing.assert_allclose(np.degrees(board_views.candidate_rolls(np.pi / 2)), [-90, -45, 0, 45, 90])
     np.testing.assert_allclose(np.degrees(board_views.candidate_rolls(np.pi)), np.arange(-180, 180, 45))
     np.testing.assert_allclose(board_views.candidate_rolls(0.0), [0.0])
+
+
+def test_more_views_than_the_branch_allows_is_a_setup_error_not_a_crash(board, tmp_path):
+    # untilted, at most 3 distances x 8 rolls = 24 candidates; asking for more was a ValueError (exit 1) before
+    text = (EXAMPLE / "setup.yaml").read_text().replace("  distance_range_m: [0.4, 0.7]",
+                                                         "  distance_range_m: [0.4, 0.7]\n  max_tilt_deg: 0")
+    shutil.copytree(EXAMPLE, tmp_path / "cell")
+    (tmp_path / "cell" / "setup.yaml").write_text(text)
+    with pytest.raises(SetupError, match="fewer than 30 of [0-9]+ viewpoints .* on the start configuration's branch"):
+        plan_board_views(tmp_path / "cell" / "setup.yaml", 30, board, seed=0, random_draws=0)

@@ -29,7 +29,12 @@ the render of ``simulate --plan``), the board pose's rotation error on the noise
 image and the RMS over the noisy ones against the rotation 1 sigma of the board-pose
 covariance the prediction uses.
 
-    PYTHONPATH=src python bench/plan_board_views.py [--views 12] [--trials 30] [--seed 0] [--fast | --corners]
+``--real-like`` plans on a cell like the real UR10e cell of issue 32 (:func:`real_like_cell`:
++-2.5 rad on every joint, the board upright ahead at shoulder height) and compares with
+:data:`CAREFUL_VIEWS` views chosen the way a careful person would (:func:`careful_views`)
+instead of random ones. Every run prints the largest joint move between consecutive stops.
+
+    PYTHONPATH=src python bench/plan_board_views.py [--views 12] [--trials 30] [--seed 0] [--fast | --corners] [--real-like]
 """
 
 from __future__ import annotations

@@ -65,9 +65,12 @@ def test_a_setup_that_allows_no_board_view_is_refused(cell, tmp_path, capsys, ol
 
 
 def test_a_single_marker_is_planned(cell, tmp_path, capsys):
-    """``--board marker``: board_views.py reshaped its 4 corners into a 1 x 1 grid (a traceback). Seed 1: the
-    plan of seed 0 is refused, its motion grazes the robot's own links."""
-    assert main(["plan", "--setup", str(cell / "setup.yaml"), "--board-views", "4", "--board", "marker",
+    """``--board marker``: board_views.py reshaped its 4 corners into a 1 x 1 grid (a traceback). The marker's
+    frame has z out of its printed face: face up on the table, its quaternion is [0, 0, 0, 1] (with the
+    chessboard's [1, 0, 0, 0] it faced the table, and since the stops keep one IK branch no view of it from
+    below the table was left: exit 2 naming the joint steps)."""
+    setup = _setup(cell, "    quaternion_xyzw: [1.0, 0.0, 0.0, 0.0]    # face up", "    quaternion_xyzw: [0.0, 0.0, 0.0, 1.0]    #")
+    assert main(["plan", "--setup", str(setup), "--board-views", "4", "--board", "marker",
                  "--marker-size", "0.1", "--dictionary", "DICT_5X5_100", "--marker-id", "7", "--seed", "1",
                  "--json", str(tmp_path / "m.json")]) == 0
     assert len(json.loads((tmp_path / "m.json").read_text())["configurations"]) == 4

@@ -23,6 +23,7 @@ from camtip.io.setup_yaml import read_setup
 from camtip.model import Measurements, Setup
 from camtip.planning import board_views
 from camtip.simulate import simulate_board_views
+from camtip.vision.boards import BoardSpec
 
 pytestmark = pytest.mark.end_to_end
 
@@ -66,7 +67,7 @@ def test_the_example_section_is_read_with_its_defaults():
     views = read_setup(EXAMPLE / "setup.yaml").board_views
     assert views.optical_frame == "camera_color_optical_frame" and views.image_margin_px == 70
     assert np.allclose(views.distances_m, [0.4, 0.55, 0.7]) and Path(views.camera_intrinsics).is_file()
-    assert np.isclose(views.max_tilt_rad, np.radians(35)) and views.corner_noise_px == 0.25
+    assert views.max_tilt_rad is None and views.max_roll_rad is None and views.corner_noise_px == 0.25
 
 
 @pytest.mark.parametrize("section, words", [
@@ -129,7 +130,7 @@ def test_candidates_that_would_cut_the_board_are_dropped(plan):
     """Near the board with a wide margin, part of the grid cuts it: only the viewpoints that see it all remain."""
     geometry = replace(plan.geometry, distances_m=np.array([0.3, 0.4]), margin_px=60.0)
     candidates = board_views.candidate_viewpoints(geometry)
-    grid = 2 * (1 + board_views.TILT_STEPS * board_views.AZIMUTHS) * (2 * board_views.ROLL_STEPS + 1)
+    grid = 2 * (1 + board_views.TILT_STEPS * board_views.AZIMUTHS) * len(board_views.candidate_rolls(geometry.max_roll_rad))
     assert 0 < len(candidates) < grid
     assert all(geometry.view(se3.inverse(m)).sees_all for m in candidates.oMc)
 
@@ -303,10 +304,57 @@ def test_the_camera_of_the_board_views_defaults_to_the_cells(tmp_path):
         read_setup(tmp_path / "setup.yaml")
 
 
-def test_a_joint_step_above_the_cells_bound_is_warned_naming_the_joint(plan):
+def test_no_joint_moves_more_than_the_cells_bound_between_consecutive_views(plan):
+    # the example's 6-view plan moved the elbow 4.07 rad between two views before the views kept one branch
     bound = plan.setup.cell.max_joint_step_rad
-    large = [stop for stop in plan.stops if stop.largest_joint_move_rad > bound]
-    warned = [w for w in plan.warnings if "above cell.max_joint_step_rad" in w]
-    assert len(warned) == len(large)
-    for stop, warning in zip(large, warned):
-        assert warning.startswith(f"stop {stop.number}: {stop.largest_joint} moves")
+    steps = np.abs(np.diff(np.vstack([plan.start, plan.configurations]), axis=0))
+    assert steps.max() <= bound + 1e-9
+    assert [s.largest_joint_move_rad for s in plan.stops] == pytest.approx(steps.max(axis=1).tolist())
+    assert not [w for w in plan.warnings if "above cell.max_joint_step_rad" in w]
+
+
+def test_a_view_a_joint_step_away_is_refused_naming_the_joint(plan):
+    from camtip.planning.board_views import _reach_on_branch
+    from camtip.robot.inverse_kinematics import load_chain
+
+    spec = plan.setup.robot.spec
+    chain = load_chain(spec.urdf, spec.end_effector_frame)
+    previous = plan.configurations[0]
+    far = previous + np.where(np.array(chain.joint_names) == "elbow_joint", -2.0 * np.sign(previous[2]), 0.0)
+    target = chain.forward(far)
+    rng = np.random.default_rng(0)
+    solution, reason = _reach_on_branch(chain, target, previous, None, rng, lambda q: None, bound=1.5)
+    assert reason is not None and reason.startswith("joint step: ") and "cell.max_joint_step_rad 1.5" in reason
+    assert reason.split()[2] in chain.joint_names
+    solution, reason = _reach_on_branch(chain, target, previous, None, rng, lambda q: None, bound=4.0)
+    assert reason is None and np.allclose(chain.forward(solution.joints), target, atol=1e-6)
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("board, roll_deg, tilt_deg", [
+    (BoardSpec.chessboard(9, 6, 0.027), 180, 35),     # odd x even: the origin is unambiguous
+    (BoardSpec.chessboard(8, 6, 0.027), 90, 35),      # even x even: a half turn looks the same
+    (BoardSpec.circles(4, 11, 0.02, asymmetric=True), 180, 20),
+    (BoardSpec.circles(4, 11, 0.02), 90, 20),
+    (BoardSpec.aprilgrid(6, 6, 0.03, 0.3), 90, 35),  # not measured whole at the cell's noise: as before
+])
+def test_the_default_roll_and_tilt_follow_the_target(board, roll_deg, tilt_deg):
+    assert np.degrees(board_views.default_max_roll_rad(board)) == pytest.approx(roll_deg)
+    assert np.degrees(board_views.default_max_tilt_rad(board)) == pytest.approx(tilt_deg)
+
+
+@pytest.mark.unit
+def test_the_candidate_rolls_are_at_most_45_degrees_apart_and_a_full_turn_counts_pi_once():
+    np.testing.assert_allclose(np.degrees(board_views.candidate_rolls(np.pi / 2)), [-90, -45, 0, 45, 90])
+    np.testing.assert_allclose(np.degrees(board_views.candidate_rolls(np.pi)), np.arange(-180, 180, 45))
+    np.testing.assert_allclose(board_views.candidate_rolls(0.0), [0.0])
+
+
+def test_more_views_than_the_branch_allows_is_a_setup_error_not_a_crash(board, tmp_path):
+    # untilted, at most 3 distances x 8 rolls = 24 candidates; asking for more was a ValueError (exit 1) before
+    text = (EXAMPLE / "setup.yaml").read_text().replace("  distance_range_m: [0.4, 0.7]",
+                                                         "  distance_range_m: [0.4, 0.7]\n  max_tilt_deg: 0")
+    shutil.copytree(EXAMPLE, tmp_path / "cell")
+    (tmp_path / "cell" / "setup.yaml").write_text(text)
+    with pytest.raises(SetupError, match="fewer than 30 of [0-9]+ viewpoints .* on the start configuration's branch"):
+        plan_board_views(tmp_path / "cell" / "setup.yaml", 30, board, seed=0, random_draws=0)

@@ -12,14 +12,16 @@ joins them:
    of sight from the board's normal (up to ``max_tilt``), azimuths of that tilt and rolls
    of the camera about its line of sight (up to ``max_roll``), each looking at the board's
    centre, kept when every corner is in the image with the margin;
-2. the D-optimal ``N`` among those not yet found unreachable, for the predicted
-   covariance of ``eMc`` under the setup's robot noise and the corner noise;
-3. the chosen views put in a short sequence (each the nearest to the one before, from the
-   start configuration's pose) and solved by inverse kinematics, each from the previous
-   stop's configuration first (the same branch where one exists);
-4. a view no start reaches within the joint limits, or whose configuration the
-   ``feasible`` check refuses, is removed and step 2 runs again, until every stop is
-   reached and feasible.
+2. each candidate solved once from the start configuration (its solution on the start's IK
+   branch); one not reached there, or whose solution the ``feasible`` check refuses, is dropped;
+3. the D-optimal ``N`` among those not yet refused, for the predicted covariance of ``eMc``
+   under the setup's robot noise and the corner noise;
+4. the chosen views put in the order of small joint steps of their solutions on the start's
+   branch (:func:`camtip.planning.stops.joint_sequence`, as touch plans) and solved each from
+   the previous stop's configuration first, then from that solution (the same branch);
+5. a view not reached, refused by ``feasible``, or moving a joint more than
+   ``cell.max_joint_step_rad`` from the stop before (refused naming the joint) is removed and
+   step 3 runs again, until every stop is reached, feasible and within the step bound.
 
 The stops reported are the forward kinematics of the configurations found. The check of a
 configuration is one call, ``feasible(q) -> str | None`` (the reason it is refused, or
@@ -35,7 +37,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import partial
 
 import numpy as np
 
@@ -52,7 +53,7 @@ from ..robot.cell import load_cell, with_joint_limits
 from ..robot.motion import Motion, plan_motion
 from .candidates import Candidates
 from .comparison import RandomComparison, median_draw
-from .stops import nearest_first, pose_distance, start_configuration
+from .stops import joint_sequence, pose_distance, start_configuration
 from ..robot.inverse_kinematics import RANDOM_STARTS, Chain, IkSolution, default_starts, load_chain, reach, solve
 
 Feasible = Callable[[np.ndarray], "str | None"]
@@ -62,10 +63,10 @@ TILT_STEPS = 3
 """Candidate tilts: 0 and ``max_tilt * k / TILT_STEPS``, k = 1..TILT_STEPS."""
 AZIMUTHS = 8
 """Candidate azimuths of the tilt, evenly spaced over a turn."""
-ROLL_STEPS = 2
-"""Candidate rolls: ``max_roll * k / ROLL_STEPS``, k = -ROLL_STEPS..ROLL_STEPS."""
+ROLL_STEP_RAD = np.pi / 4
+"""Largest spacing of the candidate rolls (:func:`candidate_rolls`)."""
 ORDER_LENGTH_M = 0.5
-"""In the ordering of the stops, a rotation of 1 rad counts as a move of this length."""
+"""In the distance between two end-effector poses, a rotation of 1 rad counts as a move of this length."""
 RANDOM_DRAWS = 15
 """Seeded draws of random views for the comparison; their median is reported."""
 RANDOM_TRIES = 30
@@ -191,16 +192,22 @@ def viewpoints(geometry: ViewGeometry, distance, tilt, azimuth, roll) -> Viewpoi
     return Viewpoints(oMc, distance, tilt, azimuth, roll)
 
 
+def candidate_rolls(max_roll_rad: float) -> np.ndarray:
+    """The candidate rolls (R,), rad: ``max_roll * k / n``, k = -n..n, ``n`` the fewest steps of at most
+    :data:`ROLL_STEP_RAD` (5 rolls for a quarter turn each way, 8 for a full turn: +pi is the view of -pi)."""
+    steps = max(int(np.ceil(max_roll_rad / ROLL_STEP_RAD - 1e-9)), 1)
+    rolls = max_roll_rad * np.arange(-steps, steps + 1) / steps
+    return np.unique(rolls[:-1] if max_roll_rad >= np.pi - 1e-9 else rolls)
+
+
 def candidate_viewpoints(geometry: ViewGeometry) -> Viewpoints:
     """The grid of the module docstring (step 1), only the viewpoints that see every corner with the margin."""
     tilts = geometry.max_tilt_rad * np.arange(1, TILT_STEPS + 1) / TILT_STEPS
     azimuths = 2 * np.pi * np.arange(AZIMUTHS) / AZIMUTHS
-    rolls = geometry.max_roll_rad * np.arange(-ROLL_STEPS, ROLL_STEPS + 1) / ROLL_STEPS
-    if geometry.max_roll_rad >= np.pi - 1e-9:
-        rolls = rolls[:-1]  # a roll of +pi is the view of -pi
+    rolls = candidate_rolls(geometry.max_roll_rad)
     directions = [(0.0, 0.0)] + [(t, a) for t in tilts for a in azimuths] if geometry.max_tilt_rad > 0 \
         else [(0.0, 0.0)]
-    grid = np.array([(d, t, a, r) for d in geometry.distances_m for t, a in directions for r in np.unique(rolls)])
+    grid = np.array([(d, t, a, r) for d in geometry.distances_m for t, a in directions for r in rolls])
     candidates = viewpoints(geometry, *grid.T)
     seen = [geometry.view(se3.inverse(m)).sees_all for m in candidates.oMc]
     return candidates.subset(np.flatnonzero(seen))
@@ -332,11 +339,44 @@ def optical_frame_in_end_effector(setup: Setup) -> np.ndarray:
     return setup.robot.pose(setup.robot.spec.end_effector_frame, frame)
 
 
+DEFAULT_MAX_TILT_DEG = {"chessboard": 35.0, "charuco": 35.0, "circles": 20.0}
+"""``board_views.max_tilt_deg`` by target kind when the setup gives none (35 for the others): 10 degrees below
+the tilt up to which every image was found whole at the farthest default distance, 0.7 m
+(bench/detection_limits.py: a 9x6 chessboard of 23 px squares up to 45 deg, asymmetric circles 17 px apart up
+to 30 deg; docs/plan-board-views.md). The margin covers the 5 degree steps of the measurement and 2.5 sigma of
+the prior's 2 degrees on the camera's mounting (the true view is that much more tilted than the planned one: at
+40 degrees planned, a rehearsal of the example lost a 0.7 m view to the detector's misfit check). ChArUco takes
+the chessboard's; AprilGrid and markers (:data:`FULL_ROLL_KINDS`) keep 35."""
+
+
+def default_max_tilt_rad(board) -> float:
+    """The tilt range of a target without ``board_views.max_tilt_deg`` (:data:`DEFAULT_MAX_TILT_DEG`), rad."""
+    return float(np.radians(DEFAULT_MAX_TILT_DEG.get(board.kind, 35.0)))
+
+
+FULL_ROLL_KINDS = ("chessboard", "circles", "charuco")
+"""Targets that get a full turn of roll by default when their origin is unambiguous. Not the AprilGrid nor a
+marker: their tags are not found whole at the cell's image noise even untilted (bench/detection_limits.py), a
+rehearsal of an AprilGrid plan with a full turn lost a 0.7 m view (one tag found), so they keep the quarter
+turn they had until their detection is measured."""
+
+
+def default_max_roll_rad(board) -> float:
+    """The roll range of a target without ``board_views.max_roll_deg``, rad: a full turn (pi) for a target of
+    :data:`FULL_ROLL_KINDS` whose origin is unambiguous under every turn (a chessboard of odd x even inner
+    corners, asymmetric circles of an odd row count, ChArUco), else a quarter turn (pi / 2: a half turn of a
+    :attr:`camtip.vision.boards.BoardSpec.half_turn_symmetric` grid looks the same, its frame would jump by
+    180 degrees)."""
+    return float(np.pi if board.kind in FULL_ROLL_KINDS and not board.half_turn_symmetric else np.pi / 2)
+
+
 def geometry_of(setup: Setup, board, intrinsics) -> ViewGeometry:
     """The planner's view of a setup with a ``board_views`` section and a resolved robot model."""
     views = setup.board_views
+    roll = default_max_roll_rad(board) if views.max_roll_rad is None else views.max_roll_rad
+    tilt = default_max_tilt_rad(board) if views.max_tilt_rad is None else views.max_tilt_rad
     return ViewGeometry(views.bMo, board, intrinsics, optical_frame_in_end_effector(setup), views.image_margin_px,
-                        np.asarray(views.distances_m, dtype=float), views.max_tilt_rad, views.max_roll_rad,
+                        np.asarray(views.distances_m, dtype=float), tilt, roll,
                         views.corner_noise_px, setup.robot_pose_noise, setup.prior_information)
 
 
@@ -348,6 +388,45 @@ def _reach_feasibly(chain: Chain, target: np.ndarray, previous: np.ndarray, rng:
     if not solution.reached:
         return solution, f"not reached within the joint limits ({solution.attempts} starts, best {solution.error:.3g})"
     return solution, feasible(solution.joints)
+
+
+def _largest_move(chain: Chain, q: np.ndarray, previous: np.ndarray) -> tuple[str, float]:
+    """The joint that moves most from ``previous`` to ``q`` (nv,) and its move, rad (m)."""
+    moves = np.abs(np.asarray(q) - previous)
+    j = int(np.argmax(moves))
+    return chain.joint_names[j], float(moves[j])
+
+
+def _reach_on_branch(chain: Chain, target: np.ndarray, previous: np.ndarray, home: np.ndarray | None,
+                     rng: np.random.Generator, feasible: Feasible, bound: float) -> tuple[IkSolution, str | None]:
+    """A feasible configuration of ``target`` that moves no joint more than ``bound`` (rad) from ``previous``.
+
+    Tried in turn, as :mod:`camtip.planning.pose_plan` keeps a touch plan on one branch: the
+    descent from ``previous`` (the same branch), from ``home`` (the view's solution on the start
+    configuration's branch); only when neither reaches the view, the first solution from the
+    starts of :func:`~camtip.robot.inverse_kinematics.default_starts` (a view whose solutions
+    near the branch move a joint too far is refused, not solved on another branch).
+    Returns the solution and why it is refused (None: it is not; a step above the bound is
+    refused naming the joint).
+    """
+    starts = default_starts(chain, rng, previous)
+    first = [starts[0]] + ([] if home is None else [("the start's branch", home)])
+    solutions = [solve(chain, target, [start], reference=previous) for start in first]
+    solutions = [s for s in solutions if s.reached]
+    if not solutions:
+        best = solve(chain, target, starts, reference=previous)
+        if not best.reached:
+            return best, f"not reached within the joint limits ({len(starts)} starts, best {best.error:.3g})"
+        solutions = [best]
+    first_reason = None
+    for solution in solutions:
+        reason = feasible(solution.joints)
+        joint, move = _largest_move(chain, solution.joints, previous)
+        if reason is None and move <= bound:
+            return solution, None
+        first_reason = first_reason or reason or (f"joint step: {joint} moves {move:.2f} rad from the stop before "
+                                                  f"(more than cell.max_joint_step_rad {bound:g})")
+    return solutions[0], first_reason
 
 
 MARGIN_SIGMAS = 2.5
@@ -428,6 +507,56 @@ def _random_comparison(geometry: ViewGeometry, chain: Chain, count: int, seed: i
     return RandomComparison(predictions[median], totals, seed, description, bMe=draws[median])
 
 
+SCREEN_PASSES = 3
+"""Passes of :func:`_screen` that reach viewpoints from the solutions of their neighbours."""
+
+
+def _screen(chain: Chain, points: Viewpoints, targets: np.ndarray, allowed: np.ndarray, start: np.ndarray,
+            feasible: Feasible) -> tuple[dict[int, np.ndarray], list[str]]:
+    """Each allowed viewpoint's solution on the branch of the start configuration.
+
+    One descent from ``start``; then, for a viewpoint it does not reach, passes of one descent
+    from the solution of the nearest viewpoint reached so far (end-effector poses, a radian
+    counting as :data:`ORDER_LENGTH_M`): the branch followed from the start through
+    neighbouring views. A viewpoint still not reached, or whose solution ``feasible`` refuses,
+    is disallowed (its other solutions are on other branches, far from the start). Returns
+    ``{viewpoint: joints}`` of the passing ones and why the others were disallowed.
+    """
+    homes: dict[int, np.ndarray] = {}
+    reasons: dict[int, str] = {}
+
+    def descend(k: int, x0: np.ndarray, label: str) -> None:
+        solution = solve(chain, targets[k], [(label, x0)], reference=start)
+        if solution.reached:
+            reason = feasible(solution.joints)
+            if reason is None:
+                homes[k] = solution.joints
+                reasons.pop(k, None)
+            else:
+                reasons[k] = f"on the start configuration's branch, {reason}"
+
+    for k in np.flatnonzero(allowed):
+        descend(int(k), start, "the start configuration")
+    for _ in range(SCREEN_PASSES):
+        left = [int(k) for k in np.flatnonzero(allowed) if int(k) not in homes and int(k) not in reasons]
+        if not left or not homes:
+            break
+        found = len(homes)
+        reached = np.array(sorted(homes))
+        for k in left:
+            j = reached[int(np.argmin([pose_distance(targets[k], targets[r], ORDER_LENGTH_M) for r in reached]))]
+            descend(k, homes[int(j)], "a neighbouring view's configuration")
+        if len(homes) == found:
+            break
+    refused = []
+    for k in np.flatnonzero(allowed):
+        if int(k) not in homes:
+            allowed[k] = False
+            refused.append(f"{_describe(points, k)}: "
+                           + reasons.get(int(k), "not reached on the start configuration's branch"))
+    return homes, refused
+
+
 def _refuse_board_inside(cell, geometry: ViewGeometry, where: dict) -> None:
     """No plan for a board whose frame or centre lies inside an obstacle or the robot (as ``--poses`` refuses a hole
     there): no view could see it."""
@@ -497,19 +626,22 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
     allowed = np.linalg.norm(targets[:, :3, 3] - centre, axis=1) <= radius
     refused = [f"{_describe(points, k)}: beyond the arm's length" for k in np.flatnonzero(~allowed)]
     rng = np.random.default_rng(seed)
+    bound = setup.cell.max_joint_step_rad
+    homes, screened = _screen(chain, points, targets, allowed, start, feasible)
+    refused += screened
     while True:
-        if allowed.sum() < 3:
-            raise SetupError(f"fewer than 3 of {len(points)} viewpoints that see the board can be reached feasibly",
+        if allowed.sum() < max(count, 3):
+            raise SetupError(f"fewer than {max(count, 3)} of {len(points)} viewpoints that see the board can be "
+                             "reached feasibly on the start configuration's branch",
                              **where, expected="board_views.board_in_base within the arm's reach, the board's "
                                                "printed face (-z of a chessboard's frame, +z of an AprilGrid's or "
                                                "a marker's) towards the robot",
                              found="; ".join(refused[-3:]))
         choice = design.choose_views(infos, count, geometry.prior_information, allowed=allowed, seed=seed)
-        choice = choice[nearest_first(targets[choice], chain.forward(start),
-                                      partial(pose_distance, metres_per_radian=ORDER_LENGTH_M))]
+        choice = choice[joint_sequence(np.array([homes[int(k)] for k in choice]), start)]
         solutions, failed, previous = [], [], start
         for i, k in enumerate(choice):
-            solution, reason = _reach_feasibly(chain, targets[k], previous, rng, feasible)
+            solution, reason = _reach_on_branch(chain, targets[k], previous, homes.get(int(k)), rng, feasible, bound)
             solutions.append(solution)
             if reason is None:
                 previous = solution.joints
@@ -543,7 +675,6 @@ def plan_board_views(setup: Setup, board, intrinsics, count: int, *, seed: int =
                          found="; ".join(why for _, why in motion.failures[:3]))
     warnings += cell.warnings + [f"the motion to stop {k + 1}: {why}" for k, why in motion.failures]
     stops = _stops(geometry, chain, chosen, configurations, solutions, start)
-    bound = setup.cell.max_joint_step_rad
     warnings += [f"stop {stop.number}: {stop.largest_joint} moves {stop.largest_joint_move_rad:.2f} rad from the "
                  f"stop before (above cell.max_joint_step_rad {bound:g}: the arm may change its IK branch there)"
                  for stop in stops if stop.largest_joint_move_rad > bound]

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import ast
-import fnmatch
 import os
 import random
 import shutil
@@ -229,10 +228,11 @@ def run_mutant(mutant: Mutant, source_root: Path, tests: list[str], timeout: flo
 
 
 def _targets(patterns: list[str] | None) -> list[Path]:
-    paths = sorted({p for glob in TARGETS for p in ROOT.glob(glob) if p.name != "__init__.py"})
-    if patterns:
-        paths = [p for p in paths if any(fnmatch.fnmatch(str(p.relative_to(ROOT)), g) for g in patterns)]
-    return paths
+    if patterns:  # any file of the package, not only the default targets (io/, collect/, report/ ...)
+        globs = patterns
+    else:
+        globs = list(TARGETS)
+    return sorted({p for glob in globs for p in ROOT.glob(glob) if p.name != "__init__.py" and p.suffix == ".py"})
 
 
 def _table(outcomes: list[Outcome]) -> str:
@@ -264,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max", type=int, default=None, help="run a seeded sample of this many mutants")
     parser.add_argument("--seed", type=int, default=0, help="seed of the sample (default 0)")
     parser.add_argument("--files", nargs="+", default=None, metavar="GLOB",
-                        help="only the target files matching these globs (paths from the repository root)")
+                        help="these files instead of the default targets (globs, paths from the repository root)")
     parser.add_argument("--tests", nargs="+", default=list(DEFAULT_TESTS), help="test files or node ids to run")
     parser.add_argument("--timeout", type=float, default=None,
                         help="seconds per mutant (default: 3 times the unmutated run, at least 30)")

@@ -41,7 +41,7 @@ from .solver import Fit, Prior, Values, gauss_newton, layout_of, normal_equation
 SQUARE_SCALE = "square_scale"
 """Key of the board's scale: the true square is ``k`` times the square given."""
 DEPTH_SCALE = "depth_scale"
-"""Key of the depth scale: the true board depth is ``k`` times that of the board poses (``fx_true = fx / k``)."""
+"""Key of the depth scale: the true board depth is ``k`` times that of the board poses (``fx_true = k fx``)."""
 SCALE_TEST_P = 1e-3
 """A scale test fails below this p-value (with two scales tested, at most 2 false alarms in 1000 good fits
 when the noise model holds; tests/test_board_scale.py measures the rate on simulated correct data)."""
@@ -218,14 +218,12 @@ def check_board_scales(blocks, fit: Fit, kept: np.ndarray, priors: list[Prior], 
         values = {**fit.values, key: np.ones(1)}
         weights = np.linalg.inv(used.covariances(values))
         test = score_test(used, values, weights, priors, (key,))
-        if refit is not None and test.p_value < SCALE_TEST_P:
-            free = refit(model, values)
-            variance = free.covariance(key)[0, 0]
-        else:
-            free = gauss_newton(used, weights, values, priors, max_iterations=SCALE_ITERATIONS)
-            variance = free.covariance(key)[0, 0]
-            if noise_estimated:
-                variance *= free.data_cost / max(free.redundancy, 1.0)
+        refitted = refit is not None and test.p_value < SCALE_TEST_P
+        free = refit(model, values) if refitted else gauss_newton(used, weights, values, priors,
+                                                                    max_iterations=SCALE_ITERATIONS)
+        variance = free.covariance(key)[0, 0]
+        if noise_estimated and not refitted:
+            variance *= free.data_cost / max(free.redundancy, 1.0)
         checks.append(ScaleCheck(key, test, float(free.values[key][0]), float(np.sqrt(variance)),
                                  camera_sensitivity(used, values, weights, priors, key)))
     return checks

@@ -240,3 +240,13 @@ def test_a_copy_that_cannot_be_kept_is_an_output_error(tmp_path, monkeypatch):
     with pytest.raises(OutputError, match=r"robot.urdf.bak: cannot keep a copy \(No space left on device\)"):
         keep_copy(path)
     assert _tree(tmp_path) == ["robot.urdf"]
+
+
+def test_every_undecodable_byte_of_a_file_name_is_written_as_its_hex_escape(tmp_path):
+    """The file system's escapes run from U+DC80 (byte 0x80) to U+DCFF (byte 0xff), both ends included;
+    U+DC7F just below is not one (a lone surrogate of text) and stays an error."""
+    name = os.fsdecode(b"a\x80b\xffc")
+    atomic_write_text(tmp_path / "t.md", name)
+    assert (tmp_path / "t.md").read_text(encoding="utf-8") == "a\\x80b\\xffc"
+    with pytest.raises(UnicodeEncodeError):
+        atomic_write_text(tmp_path / "u.md", "\udc7f")

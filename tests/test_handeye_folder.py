@@ -128,7 +128,8 @@ def test_configurations_of_only_some_views_or_of_another_length_are_refused(tmp_
     (folder / CONFIGURATION_NAME.format(2)).write_text("0.1 0.2 0.3\n")
     with pytest.raises(HandEyeFileError, match="another number of joints") as info:
         read_handeye_folder(folder).configurations()
-    assert info.value.path == str(folder / "configuration_2") and info.value.found == "3 values"
+    assert info.value.path == str(folder / "configuration_2") and info.value.line == 1
+    assert info.value.found == "3 values"
 
 
 def test_a_configuration_of_a_view_without_its_pair_is_not_read(tmp_path):

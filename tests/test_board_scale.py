@@ -120,6 +120,8 @@ def test_the_message_names_the_best_explanation_first_and_both_when_both_fail():
     text = scale_failure([focal, square], BoardUnits(0.035, 600.0))
     assert text.index("27.0 ± 0.1 mm square, not 35.0") < text.index("focal length fx of 480.0 ± 6.0 px, not 600.0")
     assert "chi-square 40.0" in text
+    # each value indicated holds with the other scale as given
+    assert "not 35.0 (at the focal length given)" in text and "not 600.0 (at the square size given)" in text
     passing = ScaleCheck(SQUARE_SCALE, ScoreTest((SQUARE_SCALE,), 1.0, 1, 0.3, np.zeros(1)), 1.0, 0.01, np.zeros(6))
     assert scale_failure([passing]) is None
     assert "0.990 ± 0.010 times the size given" in scale_failure(

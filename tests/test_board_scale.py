@@ -139,3 +139,28 @@ def test_the_camera_shift_per_percent_is_what_a_percent_of_scale_does_to_the_cam
     predicted = np.array(_check(base, key)["camera_shift_per_percent"])
     assert np.linalg.norm(predicted[:3]) > 1e-3  # millimetres per percent at 0.4-0.7 m
     assert np.linalg.norm(xi[:3] - predicted[:3]) < 0.1 * np.linalg.norm(predicted[:3])
+
+
+def test_the_value_indicated_takes_the_variance_factor_only_when_the_noise_was_estimated():
+    """Without a refit, the ± of the value indicated is the scale-free fit's, times the square root of its
+    variance factor (data cost per redundant row) when the noise came from these residuals, as it is when
+    the noise was given (mutants: the factor never or always applied)."""
+    from camtip.estimation.board_scale import SCALE_ITERATIONS, check_board_scales
+    from camtip.estimation.solver import gauss_newton
+
+    sim = simulate_hand_eye(10, np.random.default_rng(12))
+    inner = RobotPoseModel(FusedData(sim.bMe, sim.cMo), FusedNoise(DEFAULT_TARGET_NOISE, RobotPoseNoise()))
+    values = {CAMERA: sim.eMc_true, TARGET: sim.bMo_true}
+    weights = np.linalg.inv(inner.covariances(values))
+    fit = gauss_newton(inner, weights, values, [])
+    kept = np.arange(len(sim.bMe))
+    given = check_board_scales(inner, fit, kept, [], noise_estimated=False)
+    estimated = check_board_scales(inner, fit, kept, [], noise_estimated=True)
+    for plain, scaled in zip(given, estimated):
+        model, start = BoardScaleModel(inner, plain.key), {**fit.values, plain.key: np.ones(1)}
+        at_fit = np.linalg.inv(model.covariances(start))  # the weights at the fit, as the check takes them
+        free = gauss_newton(model, at_fit, start, [], max_iterations=SCALE_ITERATIONS)
+        factor = free.data_cost / free.redundancy
+        assert abs(factor - 1.0) > 0.05, factor  # the case tells the two apart
+        assert scaled.value == plain.value
+        assert scaled.std == pytest.approx(plain.std * np.sqrt(factor), rel=1e-9)

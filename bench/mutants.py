@@ -14,7 +14,8 @@ timed out, and the kill rate ``(killed + timeouts) / run``; the survivors are li
                             [--jobs 1] [--only FILE:LINE[:COLUMN] ...] [--list]
 
 Targets (globbed at run time): ``src/camtip/estimation/*.py``, ``src/camtip/noise.py``,
-``src/camtip/calibration.py``, ``src/camtip/validation.py``. Docstrings, f-strings (the
+``src/camtip/calibration.py``, ``src/camtip/validation.py``; ``--files`` names any others
+instead (``src/camtip/io/safe_yaml.py``, with its ``--tests``). Docstrings, f-strings (the
 text of messages) and ``__future__`` imports are never mutated. Not part of CI: a
 mutant's test run takes seconds, a full sweep hours.
 """

@@ -250,3 +250,10 @@ def test_every_undecodable_byte_of_a_file_name_is_written_as_its_hex_escape(tmp_
     assert (tmp_path / "t.md").read_text(encoding="utf-8") == "a\\x80b\\xffc"
     with pytest.raises(UnicodeEncodeError):
         atomic_write_text(tmp_path / "u.md", "\udc7f")
+
+
+def test_a_missing_input_folder_is_left_to_its_reader(tmp_path):
+    """The output rule does not fail on an input folder that does not exist (the reader names it)."""
+    assert files.input_folder_files(tmp_path / "missing") == []
+    check_outputs({"--json": tmp_path / "out.json"}, input_folders=[tmp_path / "missing", None])
+    assert not (tmp_path / "out.json").exists()

@@ -63,26 +63,23 @@ def _blocks(lines: list[str]):
             yield "code", lines[i + 1:end]
             i = end + 1
         else:
-            kind = ("table" if line.startswith("|") else "list" if line.startswith("- ") else
-                    "heading" if line.startswith("#") else "image" if _IMAGE.match(line) else "paragraph")
+            kind = _kind(line)
             if kind in ("heading", "image"):
                 yield kind, [line]
                 i += 1
                 continue
             end = i + 1
             while end < len(lines) and lines[end].strip() and not lines[end].startswith(("```", "#")) \
-                    and _same_block(kind, lines[end]):
+                    and _kind(lines[end]) == kind:
                 end += 1
             yield kind, lines[i:end]
             i = end
 
 
-def _same_block(kind: str, line: str) -> bool:
-    if kind == "table":
-        return line.startswith("|")
-    if kind == "list":
-        return line.startswith("- ")
-    return not line.startswith(("|", "- ")) and not _IMAGE.match(line)
+def _kind(line: str) -> str:
+    """The block a non-blank, non-fence line starts or continues: table, list, heading, image or paragraph."""
+    return ("table" if line.startswith("|") else "list" if line.startswith("- ") else
+            "heading" if line.startswith("#") else "image" if _IMAGE.match(line) else "paragraph")
 
 
 def markdown_to_html(markdown: str, folder: str | Path, title: str) -> str:

@@ -26,7 +26,8 @@ import numpy as np
 
 from ..errors import InputError
 from .files import read_text
-from .handeye_names import BOARD_POSE_NAME, CONFIGURATION_NAME, CONFIGURATION_PATTERN, IMAGE_PATTERN, POSE_PATTERN
+from .handeye_names import (BOARD_POSE_NAME, CONFIGURATION_NAME, CONFIGURATION_PATTERN, IMAGE_PATTERN, POSE_PATTERN,
+                            ROBOT_POSE_NAME)
 from .setup_yaml import MAX_ABS_VALUE
 from .visp_yaml import HandEyeFileError, poses_of_vectors, read_pose_values
 
@@ -140,7 +141,7 @@ def list_handeye_folder(folder: str | Path, error: type[InputError] = HandEyeFil
 def _refuse_duplicate(number: int, first: Path, second: Path) -> None:
     """Which of two files holds the pose is not for camtip to guess (a stale copy is likely)."""
     raise HandEyeFileError(f"two files of pose {number}: {first.name} and {second.name}", path=str(second),
-                expected="one pose file per number (remove the stale one)", found=f"{first} too")
+                           expected="one pose file per number (remove the stale one)", found=f"{first} too")
 
 
 def _add_image(images: dict[int, Path], number: int, entry: Path, warnings: list[str]) -> None:
@@ -256,7 +257,8 @@ def read_handeye_folder(folder: str | Path) -> HandEyeData:
     robot, camera, robot_name = files.robot, files.board, files.robot_name
     if not robot or not camera:
         raise HandEyeFileError("no hand-eye pose files in the folder", path=str(folder),
-                               expected="pose_fPe_%d.yaml (or pose_rPe_%d.yaml) and pose_cPo_%d.yaml",
+                               expected=f"{ROBOT_POSE_NAME.format('%d')} (or pose_rPe_%d.yaml) and "
+                                        f"{BOARD_POSE_NAME.format('%d')}",
                                found=f"{len(robot)} robot and {len(camera)} camera files")
     skipped = sorted(set(robot) ^ set(camera))
     warnings = [f"{robot[k]}: no {BOARD_POSE_NAME.format(k)} for this robot pose; skipped" if k in robot
@@ -264,7 +266,7 @@ def read_handeye_folder(folder: str | Path) -> HandEyeData:
     indices = sorted(set(robot) & set(camera))
     if not indices:
         raise HandEyeFileError("no pose has both its files", path=str(folder),
-                               expected=f"{robot_name}_%d.yaml and pose_cPo_%d.yaml of the same numbers",
+                               expected=f"{robot_name}_%d.yaml and {BOARD_POSE_NAME.format('%d')} of the same numbers",
                                found=f"robot poses {_listed(sorted(robot))}, board poses {_listed(sorted(camera))}")
     return HandEyeData(poses_of_vectors(np.array([read_pose_values(robot[k]) for k in indices])),
                        poses_of_vectors(np.array([read_pose_values(camera[k]) for k in indices])), indices,

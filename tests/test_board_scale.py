@@ -120,6 +120,8 @@ def test_the_message_names_the_best_explanation_first_and_both_when_both_fail():
     text = scale_failure([focal, square], BoardUnits(0.035, 600.0))
     assert text.index("27.0 ± 0.1 mm square, not 35.0") < text.index("focal length fx of 480.0 ± 6.0 px, not 600.0")
     assert "chi-square 40.0" in text
+    # each value indicated holds with the other scale as given
+    assert "not 35.0 (at the focal length given)" in text and "not 600.0 (at the square size given)" in text
     passing = ScaleCheck(SQUARE_SCALE, ScoreTest((SQUARE_SCALE,), 1.0, 1, 0.3, np.zeros(1)), 1.0, 0.01, np.zeros(6))
     assert scale_failure([passing]) is None
     assert "0.990 ± 0.010 times the size given" in scale_failure(
@@ -137,3 +139,28 @@ def test_the_camera_shift_per_percent_is_what_a_percent_of_scale_does_to_the_cam
     predicted = np.array(_check(base, key)["camera_shift_per_percent"])
     assert np.linalg.norm(predicted[:3]) > 1e-3  # millimetres per percent at 0.4-0.7 m
     assert np.linalg.norm(xi[:3] - predicted[:3]) < 0.1 * np.linalg.norm(predicted[:3])
+
+
+def test_the_value_indicated_takes_the_variance_factor_only_when_the_noise_was_estimated():
+    """Without a refit, the ± of the value indicated is the scale-free fit's, times the square root of its
+    variance factor (data cost per redundant row) when the noise came from these residuals, as it is when
+    the noise was given (mutants: the factor never or always applied)."""
+    from camtip.estimation.board_scale import SCALE_ITERATIONS, check_board_scales
+    from camtip.estimation.solver import gauss_newton
+
+    sim = simulate_hand_eye(10, np.random.default_rng(12))
+    inner = RobotPoseModel(FusedData(sim.bMe, sim.cMo), FusedNoise(DEFAULT_TARGET_NOISE, RobotPoseNoise()))
+    values = {CAMERA: sim.eMc_true, TARGET: sim.bMo_true}
+    weights = np.linalg.inv(inner.covariances(values))
+    fit = gauss_newton(inner, weights, values, [])
+    kept = np.arange(len(sim.bMe))
+    given = check_board_scales(inner, fit, kept, [], noise_estimated=False)
+    estimated = check_board_scales(inner, fit, kept, [], noise_estimated=True)
+    for plain, scaled in zip(given, estimated):
+        model, start = BoardScaleModel(inner, plain.key), {**fit.values, plain.key: np.ones(1)}
+        at_fit = np.linalg.inv(model.covariances(start))  # the weights at the fit, as the check takes them
+        free = gauss_newton(model, at_fit, start, [], max_iterations=SCALE_ITERATIONS)
+        factor = free.data_cost / free.redundancy
+        assert abs(factor - 1.0) > 0.05, factor  # the case tells the two apart
+        assert scaled.value == plain.value
+        assert scaled.std == pytest.approx(plain.std * np.sqrt(factor), rel=1e-9)

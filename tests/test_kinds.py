@@ -12,6 +12,7 @@ import pytest
 from camtip import api
 from camtip.errors import EstimationError
 from camtip.io.result_reader import KINDS as JSON_KINDS
+from camtip.io.widget_csv import read_measurements
 from camtip.kinds import KINDS, calibrate, completed, kind_of
 from camtip.kinds.fused import FUSED
 from camtip.kinds.hand_eye import EYE_IN_HAND, EYE_TO_HAND
@@ -51,7 +52,7 @@ def test_every_kind_of_the_json_has_its_object_and_says_what_it_estimates():
 @pytest.fixture(scope="module")
 def points_result():
     setup = api.load_setup(EXAMPLES / "ur10e" / "setup.yaml")
-    return calibrate(api.read_measurements([EXAMPLES / "ur10e" / "measurements.csv"]), setup)
+    return calibrate(read_measurements([EXAMPLES / "ur10e" / "measurements.csv"]), setup)
 
 
 def test_the_last_stage_builds_a_new_frozen_result_and_changes_nothing_it_was_given(points_result):
@@ -69,7 +70,7 @@ def test_the_robot_outputs_are_a_stage_of_the_pipeline():
     """With a robot model in the setup and a determined answer, the last stage adds the kind's robot outputs."""
     pytest.importorskip("pinocchio")
     setup = api.load_setup(EXAMPLES / "robot" / "setup.yaml")
-    result = calibrate(api.read_measurements([EXAMPLES / "robot" / "measurements.csv"]), setup)
+    result = calibrate(read_measurements([EXAMPLES / "robot" / "measurements.csv"]), setup)
     assert result.determined and result.robot_outputs is None
     final = completed(result)
     assert final.robot_outputs is not None

@@ -55,6 +55,8 @@ def test_a_wrong_square_size_cannot_hide_in_the_board_noise():
     assert not noise["fit_test"]["passed"]
     codes = [w.code for w in result.diagnostics.warnings]
     assert "board_noise_bounded" in codes and "model_mismatch" in codes
+    mismatch = next(str(w) for w in result.diagnostics.warnings if w.code == "model_mismatch")
+    assert "square size" in mismatch and "hole_in_part" not in mismatch  # hand-eye has no setup point to blame
     # Without robot_pose_noise the robot's scale takes the misfit and is named a model error.
     assert "robot_noise_excess" in [w.code for w in calibrate(_board_data(0.025 / 0.027), None).diagnostics.warnings]
 

@@ -211,10 +211,17 @@ def _mismatch_warning(test: FitTest, noise: NoiseEstimate, priors: list[Prior], 
             f"{head}: {name} explains them best (score test chi-square {result.statistic:.1f}, {result.dof} dof; it "
             f"would move by ({', '.join(f'{v:+.1f}' for v in shift)}) mm in the {frame} frame) — check it, or "
             f"state its drawing tolerance in the setup as {name}_std_m: {tolerance:.3g}")]
+    factor = np.sqrt(test.noise_scale or test.scale)
+    if extend is None:  # hand-eye: no setup point to test; the candidates are the setup's other values
+        return [CalibrationWarning(
+            "model_mismatch",
+            f"{head}: the board poses and the robot poses disagree by {factor:.1f} times their noise in sigma — "
+            "check the square size, the intrinsics, the pairing of the board and robot pose files and the arm's "
+            "kinematics, or state the measured localization_noise and robot_pose_noise in the setup")]
     return [CalibrationWarning(
         "model_mismatch",
         f"{head}: no setup point explains them (hole_in_part, tooltip_nominal): the noise model is too optimistic "
-        f"by a factor {np.sqrt(test.noise_scale or test.scale):.1f} in sigma — state the measured localization_noise "
+        f"by a factor {factor:.1f} in sigma — state the measured localization_noise "
         "(and robot_pose_noise) in the setup, or check the pairing of the data")]
 
 

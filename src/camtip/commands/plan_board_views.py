@@ -13,7 +13,7 @@ from ..io.setup_yaml import check_image_margin, write_setup
 from ..model import Setup
 from .boards import handeye_command
 from .outputs import check_outputs
-from .plan_poses import _write_motion
+from .plan_poses import _write_plan_files
 from .setup import load_setup
 
 
@@ -125,7 +125,6 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
     from ..estimation.handeye import MIN_POSES
     from ..io.board_view_files import write_board_view_plan_json
     from ..io.camera_model import read_intrinsics
-    from ..io.robot_poses import write_configurations_csv
     from ..planning.board_views import RANDOM_DRAWS
     from ..planning.board_views import plan_board_views as plan
 
@@ -151,16 +150,13 @@ def plan_board_views(setup_path: str | Path, views: int, board, *, json_path: st
     command = companions.command(board)
     _write_board_view_companions(companions, result, f"camtip plan --board-views {views} (setup "
                                                      f"{Path(setup_path).name}): for {command}")
-    if out_path is not None:
-        header = (f"camtip plan --board-views {views}: joint values (rad; m for a prismatic joint), one row per "
+    csv_header = (f"camtip plan --board-views {views}: joint values (rad; m for a prismatic joint), one row per "
                   f"stop, in order\nat stop N (from {result.stops[0].number}) save image-N.png and pose_fPe_N.yaml\n"
                   f"then: {command}")
-        write_configurations_csv(out_path, result.joint_names, result.configurations, header)
-    if json_path is not None:
-        write_board_view_plan_json(json_path, result, command)
-    _write_motion(result.motion, setup, urscript_path, trajectory_path, waypoints_path,
-                  f"camtip plan --board-views {views}: the motion from the start through every stop and back "
-                  f"(setup {Path(setup_path).name})", board_views=True)
+    _write_plan_files(result, setup, f"camtip plan --board-views {views}", setup_path, csv_header,
+                     lambda path: write_board_view_plan_json(path, result, command), out_path=out_path,
+                     json_path=json_path, urscript_path=urscript_path, trajectory_path=trajectory_path,
+                     waypoints_path=waypoints_path, board_views=True)
     return result
 
 

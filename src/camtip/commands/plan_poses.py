@@ -52,7 +52,6 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
         reachable pose.
     """
     from ..io.pose_plan_files import write_pose_plan_json
-    from ..io.robot_poses import write_configurations_csv
     from ..model import DEFAULT_LOCALIZATION_NOISE
     from ..planning.pose_plan import plan_robot_poses
 
@@ -71,17 +70,28 @@ def plan_poses(setup_path: str | Path, poses: int, *, json_path: str | Path | No
         setup.warnings.append("the setup gives no localization_noise: the UR10e cell's (3, 1, 1 mm along the "
                               "camera axes, 0.0035 rad) is assumed for the prediction")
     result = plan_robot_poses(setup, poses, seed=seed)
-    if out_path is not None:
-        header = (f"camtip plan --poses {poses}: joint values (rad; m for a prismatic joint), one row per pose, "
+    csv_header = (f"camtip plan --poses {poses}: joint values (rad; m for a prismatic joint), one row per pose, "
                   f"in order\nrun each, align the tooltip with the hole, save one widget line per pose\n"
                   f"then: camtip solve LINES.csv --setup {Path(setup_path).name} --robot-poses THIS_FILE")
-        write_configurations_csv(out_path, result.joint_names, result.configurations, header)
-    if json_path is not None:
-        write_pose_plan_json(json_path, result)
-    _write_motion(result.motion, setup, urscript_path, trajectory_path, waypoints_path,
-                  f"camtip plan --poses {poses}: the motion from the start through every stop and back "
-                  f"(setup {Path(setup_path).name})")
+    _write_plan_files(result, setup, f"camtip plan --poses {poses}", setup_path, csv_header,
+                     lambda path: write_pose_plan_json(path, result), out_path=out_path, json_path=json_path,
+                     urscript_path=urscript_path, trajectory_path=trajectory_path, waypoints_path=waypoints_path)
     return result
+
+
+def _write_plan_files(result, setup: Setup, command: str, setup_path, csv_header: str, write_json, *, out_path,
+                     json_path, urscript_path, trajectory_path, waypoints_path, board_views: bool = False) -> None:
+    """The files a plan was asked for, after every output was checked: the configurations CSV (``--out``,
+    with ``csv_header``), the JSON (``write_json(path)``) and the motion files, headed by ``command``."""
+    from ..io.robot_poses import write_configurations_csv
+
+    if out_path is not None:
+        write_configurations_csv(out_path, result.joint_names, result.configurations, csv_header)
+    if json_path is not None:
+        write_json(json_path)
+    _write_motion(result.motion, setup, urscript_path, trajectory_path, waypoints_path,
+                  f"{command}: the motion from the start through every stop and back (setup {Path(setup_path).name})",
+                  board_views=board_views)
 
 
 def _write_motion(motion, setup: Setup, urscript_path, trajectory_path, waypoints_path, header: str,

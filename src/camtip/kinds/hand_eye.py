@@ -185,8 +185,9 @@ def calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: f
     fit = robust.fit
     camera = fit.values[key]
     if estimated:
-        few = int(robust.inliers.sum()) < FEW_POSES_FOR_NOISE and any(g.startswith("robot") for g in estimated)
-        caveat = (f"; from {int(robust.inliers.sum())} poses the robot's share of the noise is poorly separated from "
+        kept = int(robust.inliers.sum())
+        few = kept < FEW_POSES_FOR_NOISE and any(g.startswith("robot") for g in estimated)
+        caveat = (f"; from {kept} poses the robot's share of the noise is poorly separated from "
                   "the board's: the ± is widened to cover it (Student-t factor on the noise scale, weight-robust "
                   "sandwich covariance; docs/how-it-works.md), give robot_pose_noise for a tighter one" if few else "")
         warnings.append(CalibrationWarning(
@@ -200,14 +201,16 @@ def calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: f
     scales, scale_warnings, rejected = _scale_checks(noise, priors, estimated, alpha, rejected,
                                                       measurements.board_units)
     dofs = _scale_dof(noise, estimated)
-    excess = _robot_excess(noise, dofs, _repeatability(setup))
-    warnings += _robot_noise_excess(noise, excess, _repeatability(setup))
+    repeatability = _repeatability(setup)
+    excess = _robot_excess(noise, dofs, repeatability)
+    warnings += _robot_noise_excess(noise, excess, repeatability)
     warnings += mismatch + scale_warnings + _configuration_warning(measurements, start_noise, pairs)
     if not estimated:
         warnings += noise_model_warning(robust, "check the noise model of the setup, the pairing of the files "
                                                  "and that the poses are bMe (end effector in the base) and cMo")
     unobservable = unobservable_directions(fit.data_information_on(key), reference, camera, np.zeros((1, 3)))
-    hint = describe_motion(pairs.chain(measurements.bMe), pairs.motion_frame)  # the motions given, not the kept
+    chain = pairs.chain(measurements.bMe)
+    hint = describe_motion(chain, pairs.motion_frame)  # the motions given, not the kept
     for direction in unobservable:
         direction.description = describe_direction(direction, _held_by_prior(prior, pairs) + hint,
                                                    reference="prior's" if prior else "reference",
@@ -225,7 +228,7 @@ def calibrate_hand_eye(measurements: Measurements, setup: Setup | None, alpha: f
     diagnostics.scale_tests = [check.as_dict() for check in scales]
     return CalibrationResult(pairs.kind, pairs.estimate(robust, pairs.camera, covariances), diagnostics, measurements,
                              setup, target=pairs.estimate(robust, pairs.target, covariances),
-                             spread=spread(pairs.chain(measurements.bMe), camera, measurements.cMo,
+                             spread=spread(chain, camera, measurements.cMo,
                                            fit.values[pairs.target[0]]), start_eMc=start)
 
 
